@@ -1,0 +1,3 @@
+"""hem: parameters and predictions for hydraulic engine mounts."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,3 @@
+from hem_cli.cli import main
+
+main()

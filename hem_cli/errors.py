@@ -1,0 +1,32 @@
+"""The project's own errors; the CLI maps each to an exit code (DESIGN section 5).
+
+Core functions may raise these (raising is not printing or exiting): `InputError` for data a
+user must fix (exit 3), `NotTrustworthy` for a result that was computed but fails a check (exit 4).
+"""
+
+
+class HemError(Exception):
+    """Base class. `where` names the file, line or key; `hint` says what to do."""
+
+    exit_code = 1
+
+    def __init__(self, what: str, *, where: str | None = None, hint: str | None = None):
+        super().__init__(what)
+        self.what = what
+        self.where = where
+        self.hint = hint
+
+    def __str__(self) -> str:
+        return f"{self.where}: {self.what}" if self.where else self.what
+
+
+class InputError(HemError, ValueError):
+    """Bad input: file, column, unit, value or schema (exit 3)."""
+
+    exit_code = 3
+
+
+class NotTrustworthy(HemError):
+    """Computed but not trustworthy: no convergence, a failed quality gate (exit 4)."""
+
+    exit_code = 4
