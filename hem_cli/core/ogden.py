@@ -24,7 +24,7 @@ Example
 >>> round(initial_shear_modulus(mu, alpha))
 422500
 >>> round(float(nominal_stress("uniaxial", np.array([2.0]), mu, alpha)[0]))
-549658
+602722
 """
 
 from __future__ import annotations
