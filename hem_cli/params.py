@@ -1,0 +1,508 @@
+"""The parameter set: one YAML file per mount (DESIGN section 2). Load, validate, merge, dump.
+
+Files store canonical SI as `{value, unit}` entries; the loader accepts any pint unit and the string
+form `"1.6e5 mm^5/N"`, and converts. Key paths are fixed (other tools read them); unknown keys are
+errors with a "did you mean" hint; a wrong dimension names the key, the unit and the dimension
+expected. Every computed value points (`provenance: ID`) to a record under `provenance:` that says
+which command made it from which inputs (sha256), by which method, with what fit quality.
+
+A command calls `merge` with its results and one provenance record, then `write_atomic`: the file
+is written to a temporary file beside the target and renamed, so a failed run leaves the old file
+byte-identical (also when the input and output are the same file).
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import os
+import re
+import tempfile
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+from hem_cli import __version__
+from hem_cli.errors import InputError
+from hem_cli.units import DIMENSIONLESS, to_si
+
+SCHEMA = "hem.params/1"
+
+# Dotted key -> canonical SI unit, in the order the file is written. decoupler.E depends on contact.
+QUANTITY_KEYS: dict[str, str] = {
+    "rubber.ogden.mu": "Pa",
+    "rubber.ogden.alpha": DIMENSIONLESS,
+    "rubber.ogden.mu0": "Pa",
+    "rubber.Ks": "N/m",
+    "rubber.dynamic_factor": DIMENSIONLESS,
+    "rubber.Kr": "N/m",
+    "rubber.Br": "N*s/m",
+    "rubber.loss_factor": DIMENSIONLESS,
+    "fluid.density": "kg/m^3",
+    "fluid.viscosity": "Pa*s",
+    "chamber.C1": "m^5/N",
+    "chamber.C2": "m^5/N",
+    "chamber.Ap": "m^2",
+    "inertia_track.Ii": "kg/m^4",
+    "inertia_track.Ri1": "N*s/m^5",
+    "inertia_track.Ri2": "N*s^2/m^8",
+    "decoupler.Id": "kg/m^4",
+    "decoupler.Rd1": "N*s/m^5",
+    "decoupler.Rd2": "N*s^2/m^8",
+    "decoupler.Ad": "m^2",
+    "decoupler.gap": "m",
+    "decoupler.E": "N*s/m^5",
+    "decoupler.gamma": DIMENSIONLESS,
+}
+LIST_KEYS = frozenset({"rubber.ogden.mu", "rubber.ogden.alpha"})
+E_UNIT = {"resistance": "N*s/m^5", "spring": "Pa"}
+# Dotted key -> allowed values (None: any text).
+TEXT_KEYS: dict[str, tuple[str, ...] | None] = {
+    "mount.name": None,
+    "mount.description": None,
+    "rubber.ogden.convention": ("ogden", "abaqus"),
+    "decoupler.contact": ("resistance", "spring"),
+}
+ENTRY_FIELDS = ("value", "unit", "stderr", "provenance", "note")
+SECTION_ORDER = ("schema", "mount", "rubber", "fluid", "chamber", "inertia_track", "decoupler", "provenance")
+
+# Which command writes a key, for "missing" messages.
+PRODUCERS = {
+    "rubber.ogden": "hem fit-ogden --uniaxial U.csv ... writes it",
+    "rubber.Ks": "hem stiffness FD.csv writes it",
+    "rubber.Kr": "hem stiffness FD.csv writes it",
+    "rubber.Br": "hem stiffness FD.csv --loss-angle 4deg --at-frequency 10Hz writes it",
+    "chamber.C1": "hem chamber --pv PV.csv writes it",
+    "chamber.C2": "hem chamber --pv PV.csv writes it (C2 = 1000 C1 unless --lower-pv)",
+    "chamber.Ap": "hem chamber --piston AP.csv writes it",
+    "inertia_track.Ii": "hem identify inertia-track REC.csv writes it",
+    "inertia_track.Ri1": "hem identify inertia-track REC.csv writes it",
+    "inertia_track.Ri2": "hem identify inertia-track REC.csv writes it",
+    "decoupler.Id": "hem identify decoupler REC.csv writes it",
+    "decoupler.Rd1": "hem identify decoupler REC.csv writes it",
+    "decoupler.Rd2": "hem identify decoupler REC.csv writes it",
+    "decoupler.Ad": "set it in the parameter file (decoupler plate area)",
+    "decoupler.gap": "set it in the parameter file (half the plate's free travel)",
+    "decoupler.E": "set it in the parameter file (contact stiffness, DESIGN 4.2)",
+    "decoupler.gamma": "set it in the parameter file (contact exponent, DESIGN 4.2)",
+}
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One value: SI `value` (float or tuple of floats) in canonical `unit`."""
+
+    value: float | tuple[float, ...]
+    unit: str
+    stderr: float | tuple[float | None, ...] | None = None
+    provenance: str | None = None
+    note: str | None = None
+
+
+@dataclass(frozen=True)
+class ParameterSet:
+    entries: Mapping[str, Entry] = field(default_factory=dict)
+    text: Mapping[str, str] = field(default_factory=dict)
+    provenance: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    def value(self, key: str, default=None):
+        entry = self.entries.get(key)
+        return default if entry is None else entry.value
+
+    def has(self, key: str) -> bool:
+        return key in self.entries
+
+    def require(self, key: str):
+        if key not in self.entries:
+            raise InputError("missing", where=key, hint=PRODUCERS.get(key, PRODUCERS.get(key.rsplit(".", 1)[0])))
+        return self.entries[key].value
+
+    @property
+    def has_decoupler(self) -> bool:
+        return any(k.startswith("decoupler.") for k in self.entries)
+
+
+# ---------------------------------------------------------------- loading
+
+
+def load_params(path: str | Path) -> ParameterSet:
+    """Read and validate a parameter file. `-` is not handled here (see `parse_params_text`)."""
+    path = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("parameter file not found", where=path) from None
+    except IsADirectoryError:
+        raise InputError("is a directory, not a parameter file", where=path) from None
+    except UnicodeDecodeError:
+        raise InputError("not a UTF-8 text file", where=path) from None
+    return parse_params_text(text, source=path)
+
+
+def parse_params_text(text: str, *, source: str = "<stdin>") -> ParameterSet:
+    import yaml
+
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = f":{mark.line + 1}" if mark is not None else ""
+        raise InputError(f"YAML syntax error: {exc.problem or exc.context}", where=f"{source}{line}") from None
+    except yaml.YAMLError as exc:
+        raise InputError(f"YAML error: {exc}", where=source) from None
+    except (ValueError, TypeError, OverflowError, RecursionError) as exc:
+        # PyYAML's constructors raise these on some malformed scalars (dates, huge ints)
+        raise InputError(f"YAML value error: {exc}", where=source) from None
+    if data is None:
+        return ParameterSet()
+    lines = _key_lines(root)
+    return parse_params(data, source=source, lines=lines)
+
+
+def _key_lines(node, prefix: str = "") -> dict[str, int]:
+    """Dotted key -> 1-based line in the YAML text, from the composed node tree."""
+    import yaml
+
+    out: dict[str, int] = {}
+    if isinstance(node, yaml.MappingNode):
+        for key_node, value_node in node.value:
+            key = f"{prefix}{key_node.value}" if isinstance(key_node, yaml.ScalarNode) else prefix
+            out[key] = key_node.start_mark.line + 1
+            out.update(_key_lines(value_node, key + "."))
+    return out
+
+
+def parse_params(data: Any, *, source: str = "<params>", lines: Mapping[str, int] | None = None) -> ParameterSet:
+    """Validate a parsed YAML/JSON document into a ParameterSet (values converted to SI)."""
+    lines = lines or {}
+
+    def where(key: str) -> str:
+        return f"{source}:{lines[key]}" if key in lines else source
+
+    def fail(key: str, what: str, hint: str | None = None):
+        raise InputError(f"{key}: {what}", where=where(key), hint=hint)
+
+    if not isinstance(data, dict):
+        raise InputError("a parameter set is a YAML mapping (schema: hem.params/1, mount:, rubber:, ...)", where=source)
+    schema = data.get("schema", SCHEMA)
+    if schema != SCHEMA:
+        fail("schema", f"'{schema}' is not a schema this version reads", hint=f"expected schema: {SCHEMA}")
+
+    entries: dict[str, Entry] = {}
+    text: dict[str, str] = {}
+    provenance: dict[str, dict] = {}
+    raw_quantities: dict[str, Any] = {}
+
+    for section, body in data.items():
+        section = str(section)
+        if section == "schema":
+            continue
+        if section not in SECTION_ORDER:
+            fail(section, "unknown key", hint=_did_you_mean(section, SECTION_ORDER))
+        if section == "provenance":
+            if not isinstance(body, dict):
+                fail("provenance", "must be a mapping of record id to record")
+            for rid, record in body.items():
+                if not isinstance(record, dict):
+                    fail(f"provenance.{rid}", "a provenance record is a mapping (command, inputs, method, ...)")
+                provenance[str(rid)] = _plain(record)
+            continue
+        if not isinstance(body, dict):
+            fail(section, "must be a mapping")
+        _walk(section, body, raw_quantities, text, fail)
+
+    contact = text.get("decoupler.contact", "resistance")
+    for key, raw in raw_quantities.items():
+        unit = E_UNIT[contact] if key == "decoupler.E" else QUANTITY_KEYS[key]
+        entries[key] = _parse_entry(key, raw, unit, fail)
+
+    if text.get("rubber.ogden.convention") == "abaqus":
+        entries = _ogden_from_abaqus(entries, fail)
+        text["rubber.ogden.convention"] = "ogden"
+    if ("rubber.ogden.mu" in entries) != ("rubber.ogden.alpha" in entries):
+        fail("rubber.ogden", "needs both mu and alpha")
+    if "rubber.ogden.mu" in entries:
+        if len(entries["rubber.ogden.mu"].value) != len(entries["rubber.ogden.alpha"].value):
+            fail("rubber.ogden", "mu and alpha have different lengths")
+        text.setdefault("rubber.ogden.convention", "ogden")
+    for key, entry in entries.items():
+        if entry.provenance is not None and entry.provenance not in provenance:
+            fail(key, f"provenance '{entry.provenance}' has no record under provenance:")
+    return ParameterSet(entries, text, provenance)
+
+
+def _walk(prefix: str, body: dict, quantities: dict, text: dict, fail) -> None:
+    for name, value in body.items():
+        key = f"{prefix}.{name}"
+        if key in QUANTITY_KEYS:
+            quantities[key] = value
+        elif key in TEXT_KEYS:
+            allowed = TEXT_KEYS[key]
+            if not isinstance(value, str) or (allowed and value not in allowed):
+                fail(key, f"'{value}' is not allowed", hint=f"one of: {', '.join(allowed)}" if allowed else "a text value")
+            text[key] = value
+        elif key == "rubber.ogden" and isinstance(value, dict):
+            _walk(key, value, quantities, text, fail)
+        else:
+            fail(key, "unknown key", hint=_did_you_mean(key, list(QUANTITY_KEYS) + list(TEXT_KEYS)))
+
+
+def _did_you_mean(key: str, valid) -> str:
+    leaf = key.rsplit(".", 1)[-1]
+    # a known leaf under the wrong section first (C1 under rubber -> chamber.C1), then spelling
+    moved = [v for v in valid if v.rsplit(".", 1)[-1] == leaf and v != key]
+    close = moved or difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
+    if not close:
+        siblings = [v for v in valid if v.rsplit(".", 1)[0] == key.rsplit(".", 1)[0]]
+        close = difflib.get_close_matches(key, siblings, n=1, cutoff=0.3)
+    return f"did you mean '{close[0]}'?" if close else "see DESIGN section 2 for the keys"
+
+
+def _parse_entry(key: str, raw: Any, unit: str, fail) -> Entry:
+    if isinstance(raw, str):
+        raw = {"value": raw}
+    elif isinstance(raw, (int, float, list)) and not isinstance(raw, bool):
+        raw = {"value": raw}
+    if not isinstance(raw, dict):
+        fail(key, "must be {value: ..., unit: ...} or a string like '1.6e5 mm^5/N'")
+    for name in raw:
+        if name not in ENTRY_FIELDS:
+            fail(f"{key}.{name}", "unknown key", hint=_did_you_mean(str(name), ENTRY_FIELDS))
+    if "value" not in raw:
+        fail(key, "has no value")
+    given_unit = raw.get("unit")
+    value = raw["value"]
+    if isinstance(value, str):
+        m = re.fullmatch(r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*", value)
+        number, text_unit = (m.group(1), m.group(2)) if m else (value, "")
+        if given_unit is not None and text_unit:
+            fail(key, "has a unit both in the value and in unit:")
+        given_unit = text_unit.strip() or given_unit
+        value = _number(key, number, fail)
+    is_list = key in LIST_KEYS
+    if is_list:
+        if not isinstance(value, list) or not value:
+            fail(key, "must be a non-empty list of numbers")
+        values = [_number(key, v, fail) for v in value]
+    else:
+        if isinstance(value, list):
+            fail(key, "must be a single number, not a list")
+        values = [_number(key, value, fail)]
+    if given_unit is None:
+        if unit != DIMENSIONLESS:
+            fail(key, "has no unit", hint=f"write e.g. {{value: {values[0]}, unit: {unit}}}")
+        given_unit = DIMENSIONLESS
+    try:
+        si = [to_si(v, str(given_unit), unit) for v in values]
+    except InputError as exc:
+        fail(key, exc.what, exc.hint)
+    stderr = raw.get("stderr")
+    if stderr is not None:
+        if is_list:
+            if not isinstance(stderr, list) or len(stderr) != len(values):
+                fail(f"{key}.stderr", "must be a list as long as value")
+            stderr = tuple(None if s is None else to_si(_number(key, s, fail), str(given_unit), unit) for s in stderr)
+        else:
+            stderr = to_si(_number(key, stderr, fail), str(given_unit), unit)
+    provenance = raw.get("provenance")
+    note = raw.get("note")
+    return Entry(
+        value=tuple(si) if is_list else si[0],
+        unit=unit,
+        stderr=stderr,
+        provenance=None if provenance is None else str(provenance),
+        note=None if note is None else str(note),
+    )
+
+
+def _number(key: str, value: Any, fail) -> float:
+    import math
+
+    if isinstance(value, bool):
+        fail(key, f"'{value}' is not a number")
+    try:
+        number = float(value)
+    except (TypeError, ValueError, OverflowError):
+        fail(key, f"'{value}' is not a number")
+    if not math.isfinite(number):
+        fail(key, f"'{value}' is not a finite number")
+    return number
+
+
+def _ogden_from_abaqus(entries: dict, fail) -> dict:
+    """Abaqus/felupe constants mu_i (W = sum 2 mu_i/alpha_i^2 (...)) -> DESIGN's mu_n = 2 mu_i / alpha_i."""
+    if "rubber.ogden.mu" not in entries or "rubber.ogden.alpha" not in entries:
+        fail("rubber.ogden", "needs both mu and alpha")
+    mu, alpha = entries["rubber.ogden.mu"], entries["rubber.ogden.alpha"]
+    if len(mu.value) != len(alpha.value):
+        fail("rubber.ogden", "mu and alpha have different lengths")
+    converted = tuple(2.0 * m / a for m, a in zip(mu.value, alpha.value))
+    stderr = None
+    if mu.stderr is not None:
+        stderr = tuple(None if s is None else abs(2.0 * s / a) for s, a in zip(mu.stderr, alpha.value))
+    return {**entries, "rubber.ogden.mu": replace(mu, value=converted, stderr=stderr)}
+
+
+def _plain(value: Any) -> Any:
+    """numpy scalars and tuples -> plain Python (YAML and JSON refuse numpy types)."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if hasattr(value, "item") and callable(value.item):
+        return value.item()
+    return value
+
+
+# ---------------------------------------------------------------- merging
+
+
+def file_record(path: str | Path) -> dict:
+    """{path, sha256} of an input file, for a provenance record."""
+    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return {"path": str(path), "sha256": digest}
+
+
+def provenance_record(command: str, *, inputs=(), method: str, quality: Mapping | None = None,
+                      warnings=(), **extra) -> dict:
+    """A provenance record: command line, hem version, inputs (with sha256), method, quality."""
+    record = {"command": command, "hem_version": __version__, "inputs": [dict(i) for i in inputs], "method": method}
+    if quality:
+        record["quality"] = _plain(dict(quality))
+    if warnings:
+        record["warnings"] = [str(w) for w in warnings]
+    record.update(_plain(extra))
+    return record
+
+
+def merge(pset: ParameterSet, updates: Mapping[str, Entry], *, record: Mapping | None = None,
+          record_prefix: str | None = None, text: Mapping[str, str] | None = None) -> ParameterSet:
+    """A new set with `updates` (and `text`) replacing what `pset` had; everything else kept.
+
+    The new values point to one new provenance record `record_prefix-N` (N the smallest free
+    number); records that no value points to any more are dropped.
+    """
+    entries = {k: v for k, v in pset.entries.items() if k not in updates}
+    referenced = {e.provenance for e in entries.values() if e.provenance}
+    provenance = {rid: r for rid, r in pset.provenance.items() if rid in referenced}
+    rid = None
+    if record is not None:
+        prefix = record_prefix or "record"
+        n = 1
+        while f"{prefix}-{n}" in provenance:
+            n += 1
+        rid = f"{prefix}-{n}"
+        provenance[rid] = _plain(dict(record))
+    for key, entry in updates.items():
+        if key not in QUANTITY_KEYS:
+            raise KeyError(f"not a parameter key: {key}")
+        entries[key] = replace(entry, provenance=rid) if rid else entry
+    new_text = {**pset.text, **(text or {})}
+    return ParameterSet(entries, new_text, provenance)
+
+
+def entry(value, key: str, *, stderr=None, note: str | None = None) -> Entry:
+    """An Entry for `key` with its canonical unit (the value already SI)."""
+    value = tuple(float(v) for v in value) if key in LIST_KEYS else float(value)
+    if stderr is not None:
+        stderr = tuple(None if s is None else float(s) for s in stderr) if key in LIST_KEYS else float(stderr)
+    return Entry(value=value, unit=QUANTITY_KEYS[key], stderr=stderr, note=note)
+
+
+# ---------------------------------------------------------------- dumping
+
+
+def to_document(pset: ParameterSet) -> dict:
+    """The parameter set as plain nested dicts, in the file's order (for YAML and JSON)."""
+    doc: dict[str, Any] = {"schema": SCHEMA}
+    nested: dict[str, dict] = {}
+
+    def put(key: str, value: Any) -> None:
+        parts = key.split(".")
+        node = nested.setdefault(parts[0], {})
+        for part in parts[1:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = value
+
+    contact = pset.text.get("decoupler.contact", "resistance")
+    for key in TEXT_KEYS:
+        if key in pset.text and key != "decoupler.contact" and key != "rubber.ogden.convention":
+            put(key, pset.text[key])
+    if "rubber.ogden.mu" in pset.entries:
+        put("rubber.ogden.convention", "ogden")
+    for key in QUANTITY_KEYS:
+        if key in pset.entries:
+            e = pset.entries[key]
+            unit = E_UNIT[contact] if key == "decoupler.E" else e.unit
+            item: dict[str, Any] = {"value": list(e.value) if isinstance(e.value, tuple) else e.value, "unit": unit}
+            if e.stderr is not None:
+                item["stderr"] = list(e.stderr) if isinstance(e.stderr, tuple) else e.stderr
+            if e.provenance:
+                item["provenance"] = e.provenance
+            if e.note:
+                item["note"] = e.note
+            put(key, _Flow(item))
+    if "decoupler.contact" in pset.text or pset.has_decoupler:
+        put("decoupler.contact", contact)
+    for section in SECTION_ORDER[1:-1]:
+        if section in nested:
+            doc[section] = nested[section]
+    if pset.provenance:
+        doc["provenance"] = {rid: dict(r) for rid, r in sorted(pset.provenance.items())}
+    return doc
+
+
+class _Flow(dict):
+    """A mapping written in YAML flow style: `{value: 1.6e-10, unit: m^5/N}`."""
+
+
+def dump_params(pset: ParameterSet, *, header: str | None = None) -> str:
+    """YAML text of the set; load_params(dump_params(s)) == s."""
+    import yaml
+
+    class Dumper(yaml.SafeDumper):
+        pass
+
+    def flow_dict(dumper, data):
+        return dumper.represent_mapping("tag:yaml.org,2002:map", data.items(), flow_style=True)
+
+    def flow_list(dumper, data):
+        flow = all(not isinstance(v, (dict, list)) for v in data)
+        return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
+
+    Dumper.add_representer(_Flow, flow_dict)
+    Dumper.add_representer(list, flow_list)
+    body = yaml.dump(to_document(pset), Dumper=Dumper, sort_keys=False, width=120, allow_unicode=True)
+    head = f"# {header}\n" if header else f"# hem {__version__} parameter set (values in SI; see provenance)\n"
+    return head + body
+
+
+def dump_json(pset: ParameterSet) -> str:
+    return json.dumps(to_document(pset), indent=2) + "\n"
+
+
+def write_atomic(path: str | Path, text: str) -> None:
+    """Write `text` to `path` via a temporary file in the same folder and a rename."""
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        raise InputError("folder does not exist", where=str(directory))
+    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        if path.exists():
+            os.chmod(tmp, path.stat().st_mode & 0o777)
+        else:
+            os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
