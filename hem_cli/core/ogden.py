@@ -299,6 +299,31 @@ def drucker_stability(mu, alpha, stretch_range=(0.2, 8.0), n_grid: int = 4001) -
     return tuple(out)
 
 
+def constant_warnings(mu, alpha) -> tuple[str, ...]:
+    """Warnings about a set of constants: mu0 <= 0, and degenerate terms (|alpha| < 0.1,
+    |mu| > 1000 mu0, |mu| < 1e-6 max |mu|, or two alphas within 5% of each other, which trade
+    large opposite mu)."""
+    mu, alpha = _params(mu, alpha)
+    out = []
+    mu0 = initial_shear_modulus(mu, alpha)
+    if mu0 <= 0:
+        out.append(f"initial shear modulus mu0 = {mu0:.4g} Pa <= 0: not a physical material")
+    for i in range(mu.size):
+        if abs(alpha[i]) < 0.1:
+            out.append(f"degenerate term {i + 1}: |alpha| = {abs(alpha[i]):.3g} < 0.1")
+        if mu0 > 0 and abs(mu[i]) > 1e3 * mu0:
+            out.append(f"degenerate term {i + 1}: |mu| = {abs(mu[i]):.3g} Pa > 1000 mu0")
+        if mu.size > 1 and abs(mu[i]) < 1e-6 * np.max(np.abs(mu)):
+            out.append(f"degenerate term {i + 1}: mu = {mu[i]:.3g} Pa is negligible; use fewer terms")
+    for i in range(mu.size):
+        for j in range(i + 1, mu.size):
+            if abs(alpha[i] - alpha[j]) < 0.05 * max(1.0, abs(alpha[i]), abs(alpha[j])):
+                out.append(
+                    f"degenerate terms {i + 1} and {j + 1}: nearly equal alpha ({alpha[i]:.4g}, {alpha[j]:.4g})"
+                )
+    return tuple(out)
+
+
 # ----------------------------------------------------------------------------------------------
 # Fitting
 
@@ -631,18 +656,7 @@ def fit_ogden(
             f"only one load case ({modes[0]}) given: the other modes ({others}) are unconstrained; "
             "constants are not unique"
         )
-    if mu0 <= 0:
-        warnings.append(f"initial shear modulus mu0 = {mu0:.4g} Pa <= 0: not a physical material")
-    for i in range(n):
-        if abs(alpha[i]) < 0.1:
-            warnings.append(f"degenerate term {i + 1}: |alpha| = {abs(alpha[i]):.3g} < 0.1")
-        if mu0 > 0 and abs(mu[i]) > 1e3 * mu0:
-            warnings.append(f"degenerate term {i + 1}: |mu| = {abs(mu[i]):.3g} Pa > 1000 mu0")
-    for i in range(n - 1):
-        if abs(alpha[i] - alpha[i + 1]) < 0.05 * max(1.0, abs(alpha[i])):
-            warnings.append(
-                f"degenerate terms {i + 1} and {i + 2}: nearly equal alpha ({alpha[i]:.4g}, {alpha[i + 1]:.4g})"
-            )
+    warnings.extend(constant_warnings(mu, alpha))
     stability = drucker_stability(mu, alpha, stability_range)
     for chk in stability:
         if not chk.stable:
