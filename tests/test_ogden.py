@@ -239,7 +239,7 @@ def test_constant_warnings():
     assert any("mu0 = -1e+05 Pa <= 0" in w for w in constant_warnings([1e5], [-2.0]))
     assert any("term 2: |alpha| = 0.05 < 0.1" in w for w in constant_warnings([1e5, 1e3], [2.0, 0.05]))
     assert any("term 1: |mu| = 1e+09 Pa > 1000 mu0" in w
-               for w in constant_warnings([1e9, -1e9, 1e5], [2.0, 2.5, 1.0]))
+               for w in constant_warnings([1e9, -1e9, 1e5], [2.001, 2.0, 1.0]))
     assert any("terms 1 and 2: nearly equal alpha (2, 2.02)" in w
                for w in constant_warnings([1e5, 1e4], [2.0, 2.02]))
 
