@@ -1,0 +1,61 @@
+"""The `hem` command line: a thin layer that parses, calls the core and renders.
+
+Each command group lives in its own module; this one assembles them. Heavy libraries (numpy,
+scipy, pandas, pint, matplotlib) are imported inside the commands, so `hem --help` stays fast.
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import typer
+
+from hem_cli import __version__
+from hem_cli.cli.common import HemGroup
+
+app = typer.Typer(
+    name="hem",
+    cls=HemGroup,
+    help="Parameters and predictions for hydraulic engine mounts (lumped-parameter model).\n\n"
+    "Commands chain through one YAML parameter set, by files or pipes:\n\n"
+    "  hem fit-ogden --uniaxial u.csv | hem stiffness fd.csv | hem chamber --pv pv.csv > mount.yaml",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"hem {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Optional[bool] = typer.Option(None, "--version", callback=_version, is_eager=True, help="Print the version and exit."),
+    debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors (accepted anywhere on the line)."),
+) -> None:
+    """hem: hydraulic engine mount toolchain."""
+
+
+def _register() -> None:
+    from hem_cli.cli import params_cmd
+
+    app.add_typer(params_cmd.app, name="params")
+    for module_name in ("fit_ogden", "stiffness", "chamber", "identify", "sweep", "calibrate", "check", "pipeline", "fe"):
+        try:
+            module = __import__(f"hem_cli.cli.{module_name}", fromlist=["register"])
+        except ModuleNotFoundError as exc:
+            if exc.name == f"hem_cli.cli.{module_name}":
+                continue
+            raise
+        module.register(app)
+
+
+_register()
+
+
+def main() -> None:
+    app()

@@ -1,0 +1,104 @@
+"""`hem params show|validate|diff`: look at a parameter set."""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from hem_cli.cli.common import HemGroup, stderr_console
+from hem_cli.errors import InputError, NotTrustworthy
+
+app = typer.Typer(cls=HemGroup, help="Show, validate and compare parameter sets.", no_args_is_help=True)
+
+
+def _load(path: str):
+    from hem_cli.cli.common import read_input_set
+
+    return read_input_set(path)
+
+
+@app.command()
+def show(path: str = typer.Argument("-", help="Parameter file, or - for stdin.")) -> None:
+    """Show a parameter set in engineering units, with the provenance of each value.
+
+    Example: hem params show mount.yaml
+    """
+    from rich.console import Console
+
+    from hem_cli.cli.render import params_table, records_table
+
+    pset = _load(path)
+    console = Console(highlight=False)
+    console.print(params_table(pset, title=None))
+    if pset.provenance:
+        console.print(records_table(pset))
+
+
+@app.command()
+def validate(
+    path: str = typer.Argument("-", help="Parameter file, or - for stdin."),
+    strict: bool = typer.Option(False, "--strict", help="Exit 4 on warnings too."),
+) -> None:
+    """Check schema and physical sanity: signs, typical ranges, terms too small to matter.
+
+    Exit 0 when valid, 3 on errors (schema or physics), 4 with --strict on warnings.
+
+    Example: hem params validate configs/shangguan2006.yaml
+    """
+    from hem_cli.sanity import physical_findings
+
+    pset = _load(path)
+    findings = physical_findings(pset)
+    console = stderr_console()
+    for f in findings:
+        console.print(f"{f.level}: {f.key}: {f.message}", markup=False)
+    errors = [f for f in findings if f.level == "error"]
+    warnings = [f for f in findings if f.level == "warning"]
+    sys.stdout.write(f"{path}: {len(errors)} errors, {len(warnings)} warnings\n")
+    if errors:
+        raise InputError(f"{errors[0].key}: {errors[0].message}", where=path,
+                         hint=f"{len(errors)} physical errors in all" if len(errors) > 1 else None)
+    if strict and warnings:
+        raise NotTrustworthy(f"{len(warnings)} warnings (--strict)", where=path)
+
+
+@app.command()
+def diff(
+    a: str = typer.Argument(..., help="First parameter file."),
+    b: str = typer.Argument(..., help="Second parameter file."),
+    rtol: float = typer.Option(1e-9, "--rtol", help="Relative tolerance under which values count as equal."),
+) -> None:
+    """Compare two parameter sets value by value; exit 4 when they differ beyond --rtol.
+
+    Example: hem params diff before.yaml after.yaml --rtol 0.01
+    """
+    from hem_cli.params import load_params
+    from hem_cli.cli.render import display_unit, shown
+
+    pa, pb = load_params(a), load_params(b)
+    rows = []
+    for key in sorted(set(pa.entries) | set(pb.entries)):
+        va, vb = pa.value(key), pb.value(key)
+        if va is None or vb is None:
+            rows.append((key, va, vb, "only in " + (a if vb is None else b)))
+            continue
+        xs = va if isinstance(va, tuple) else (va,)
+        ys = vb if isinstance(vb, tuple) else (vb,)
+        if len(xs) != len(ys):
+            rows.append((key, va, vb, "different lengths"))
+            continue
+        rel = max(abs(x - y) / max(abs(x), abs(y), 1e-300) for x, y in zip(xs, ys))
+        if rel > rtol:
+            rows.append((key, va, vb, f"rel. diff {rel:.3g}"))
+    for key in sorted(set(pa.text) | set(pb.text)):
+        if pa.text.get(key) != pb.text.get(key):
+            rows.append((key, pa.text.get(key), pb.text.get(key), "text differs"))
+    for key, va, vb, why in rows:
+        if isinstance(va, (float, tuple)) or isinstance(vb, (float, tuple)):
+            unit = display_unit(key, pa)
+            va, vb = shown(va, unit), f"{shown(vb, unit)} {unit}"
+        sys.stdout.write(f"{key}: {va} -> {vb} ({why})\n")
+    if rows:
+        raise NotTrustworthy(f"{len(rows)} values differ beyond rtol {rtol:g}", where=f"{a} vs {b}")
+    sys.stdout.write(f"no differences beyond rtol {rtol:g}\n")

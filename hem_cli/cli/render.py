@@ -1,0 +1,86 @@
+"""Rich tables for people (stderr or a terminal); never used for machine output."""
+
+from __future__ import annotations
+
+# Engineering units for display; files keep SI.
+DISPLAY_UNITS = {
+    "rubber.ogden.mu": "MPa",
+    "rubber.ogden.alpha": "1",
+    "rubber.ogden.mu0": "MPa",
+    "rubber.Ks": "N/mm",
+    "rubber.dynamic_factor": "1",
+    "rubber.Kr": "N/mm",
+    "rubber.Br": "N*s/m",
+    "rubber.loss_factor": "1",
+    "fluid.density": "kg/m^3",
+    "fluid.viscosity": "mPa*s",
+    "chamber.C1": "mm^5/N",
+    "chamber.C2": "mm^5/N",
+    "chamber.Ap": "mm^2",
+    "inertia_track.Ii": "kg/m^4",
+    "inertia_track.Ri1": "N*s/m^5",
+    "inertia_track.Ri2": "N*s^2/m^8",
+    "decoupler.Id": "kg/m^4",
+    "decoupler.Rd1": "N*s/m^5",
+    "decoupler.Rd2": "N*s^2/m^8",
+    "decoupler.Ad": "mm^2",
+    "decoupler.gap": "mm",
+    "decoupler.gamma": "1",
+}
+
+
+def display_unit(key: str, pset=None) -> str:
+    if key == "decoupler.E":
+        return "Pa" if pset is not None and pset.text.get("decoupler.contact") == "spring" else "N*s/m^5"
+    return DISPLAY_UNITS[key]
+
+
+def shown(value, unit: str, digits: int = 5) -> str:
+    from hem_cli.units import from_si
+
+    if value is None:
+        return "-"
+    if isinstance(value, tuple):
+        return ", ".join(shown(v, unit, digits) for v in value)
+    return f"{from_si(value, unit):.{digits}g}"
+
+
+def params_table(pset, title: str | None = None):
+    from rich.table import Table
+
+    name = pset.text.get("mount.name")
+    table = Table(title=title or (f"mount {name}" if name else "parameter set"), title_justify="left")
+    for column in ("key", "value", "stderr", "unit", "source"):
+        table.add_column(column, justify="right" if column in ("value", "stderr") else "left", no_wrap=column == "key")
+    for key, entry in pset.entries.items():
+        unit = display_unit(key, pset)
+        source = entry.provenance or ""
+        if entry.provenance and entry.provenance in pset.provenance:
+            record = pset.provenance[entry.provenance]
+            source = f"{entry.provenance}: {record.get('method', '')}"
+        if entry.note:
+            source = f"{source} ({entry.note})" if source else entry.note
+        table.add_row(key, shown(entry.value, unit), shown(entry.stderr, unit, 2), unit, source)
+    for key, text in pset.text.items():
+        table.add_row(key, text, "", "", "")
+    return table
+
+
+def records_table(pset):
+    from rich.table import Table
+
+    table = Table(title="provenance", title_justify="left")
+    table.add_column("id")
+    table.add_column("command")
+    table.add_column("inputs")
+    table.add_column("quality")
+    for rid, record in sorted(pset.provenance.items()):
+        inputs = ", ".join(f"{i.get('path')} ({str(i.get('sha256', ''))[:8]})" for i in record.get("inputs", []))
+        quality = record.get("quality", {})
+        qtext = ", ".join(f"{k}={_short(v)}" for k, v in quality.items() if not isinstance(v, (dict, list)))
+        table.add_row(rid, str(record.get("command", "")), inputs, qtext)
+    return table
+
+
+def _short(value) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)

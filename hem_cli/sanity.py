@@ -1,0 +1,97 @@
+"""Physical sanity of a parameter set, for `hem params validate`.
+
+Errors are values no mount can have (a negative compliance); warnings are values outside the
+ranges reported for engine mounts (Kr = 1.2..1.6 Ks, rubber loss angle 3-6 degrees, C2 about
+1000 C1) or terms too small to matter. A quadratic resistance is judged at a typical flow: the
+volume the piston pumps, Q = Ap X w, at X = 1 mm and 10 Hz for the track and X = 0.1 mm and
+50 Hz for the decoupler; below Ri2 |Q| / Ri1 = 1e-3 it changes nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+POSITIVE = ("rubber.Ks", "rubber.Kr", "chamber.C1", "chamber.C2", "chamber.Ap", "inertia_track.Ii",
+            "decoupler.Id", "decoupler.Ad", "decoupler.gap", "fluid.density", "fluid.viscosity",
+            "rubber.dynamic_factor", "decoupler.gamma")
+NON_NEGATIVE = ("rubber.Br", "rubber.loss_factor", "inertia_track.Ri1", "inertia_track.Ri2",
+                "decoupler.Rd1", "decoupler.Rd2", "decoupler.E")
+
+
+@dataclass(frozen=True)
+class Finding:
+    level: str  # "error" or "warning"
+    key: str
+    message: str
+
+
+def physical_findings(pset) -> list[Finding]:
+    out: list[Finding] = []
+    v = pset.value
+
+    def error(key, message):
+        out.append(Finding("error", key, message))
+
+    def warning(key, message):
+        out.append(Finding("warning", key, message))
+
+    for key in POSITIVE:
+        if pset.has(key) and not v(key) > 0:
+            error(key, f"must be positive (is {v(key):.4g})")
+    for key in NON_NEGATIVE:
+        if pset.has(key) and v(key) < 0:
+            error(key, f"must not be negative (is {v(key):.4g})")
+
+    if pset.has("rubber.ogden.mu"):
+        mu, alpha = v("rubber.ogden.mu"), v("rubber.ogden.alpha")
+        mu0 = 0.5 * sum(m * a for m, a in zip(mu, alpha))
+        if mu0 <= 0:
+            error("rubber.ogden", f"initial shear modulus 0.5 sum mu alpha = {mu0:.4g} Pa is not positive")
+        if pset.has("rubber.ogden.mu0") and not math.isclose(v("rubber.ogden.mu0"), mu0, rel_tol=1e-6):
+            warning("rubber.ogden.mu0", f"is {v('rubber.ogden.mu0'):.6g} Pa but 0.5 sum mu alpha = {mu0:.6g} Pa")
+        if any(abs(a) < 1e-9 for a in alpha):
+            error("rubber.ogden.alpha", "an exponent is zero (the term vanishes)")
+
+    if pset.has("rubber.dynamic_factor") and not 1.2 <= v("rubber.dynamic_factor") <= 1.6:
+        warning("rubber.dynamic_factor", f"{v('rubber.dynamic_factor'):.3g} is outside 1.2-1.6, the range reported for rubber springs")
+    if pset.has("rubber.Ks") and pset.has("rubber.Kr") and pset.has("rubber.dynamic_factor"):
+        expected = v("rubber.dynamic_factor") * v("rubber.Ks")
+        if v("rubber.Ks") > 0 and not math.isclose(v("rubber.Kr"), expected, rel_tol=1e-3):
+            warning("rubber.Kr", f"is not dynamic_factor * Ks ({expected:.6g} N/m)")
+    if pset.has("rubber.Br") and pset.has("rubber.Kr") and v("rubber.Kr") > 0:
+        angle = math.degrees(math.atan(2 * math.pi * 10.0 * v("rubber.Br") / v("rubber.Kr")))
+        if not 3.0 <= angle <= 6.0:
+            warning("rubber.Br", f"gives a rubber loss angle of {angle:.2f} deg at 10 Hz; 3-6 deg is typical")
+    if pset.has("chamber.C1") and pset.has("chamber.C2") and v("chamber.C1") > 0:
+        ratio = v("chamber.C2") / v("chamber.C1")
+        if ratio < 10:
+            warning("chamber.C2", f"is only {ratio:.3g} C1; the lower chamber (a bellows) is usually about 1000 times more compliant")
+    ap = v("chamber.Ap")
+    _quadratic(pset, "inertia_track", "Ri1", "Ri2", ap, 1e-3, 10.0, warning)
+    _quadratic(pset, "decoupler", "Rd1", "Rd2", ap, 1e-4, 50.0, warning)
+    if ap and pset.has("decoupler.Ad") and v("decoupler.Ad") >= ap:
+        warning("decoupler.Ad", "is not smaller than the piston area Ap")
+    if pset.text.get("decoupler.contact") == "spring" and pset.has("decoupler.gamma"):
+        g = v("decoupler.gamma")
+        if g != round(g) or int(round(g)) % 2 == 0:
+            error("decoupler.gamma", f"must be an odd integer for contact: spring (is {g:g})")
+    if all(pset.has(k) for k in ("chamber.C1", "chamber.C2", "inertia_track.Ii")) and v("inertia_track.Ii") > 0 and v("chamber.C1") > 0 and v("chamber.C2") > 0:
+        f = math.sqrt((1 / v("chamber.C1") + 1 / v("chamber.C2")) / v("inertia_track.Ii")) / (2 * math.pi)
+        if not 3.0 <= f <= 40.0:
+            warning("inertia_track.Ii", f"puts the track resonance at {f:.3g} Hz; engine mounts tune it to 5-20 Hz")
+    return out
+
+
+def _quadratic(pset, section, linear, quadratic, ap, amplitude, frequency, warning):
+    r1, r2 = pset.value(f"{section}.{linear}"), pset.value(f"{section}.{quadratic}")
+    if r1 is None or r2 is None or not ap or r1 <= 0 or r2 <= 0:
+        return
+    q = ap * amplitude * 2 * math.pi * frequency
+    ratio = r2 * q / r1
+    if ratio < 1e-3:
+        warning(
+            f"{section}.{quadratic}",
+            f"is too small to have any effect: {quadratic}|Q|/{linear} = {ratio:.2g} at a typical flow "
+            f"{q:.2g} m^3/s ({amplitude * 1e3:g} mm at {frequency:g} Hz); probably a unit slip",
+        )
