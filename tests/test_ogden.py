@@ -340,3 +340,11 @@ def test_mismatched_lengths_and_empty():
         fit_ogden([])
     with pytest.raises(InputError, match="holds no points"):
         fit_ogden([LoadCase("uniaxial", [], [], source="e.csv")])
+
+
+def test_plot_writes_png(tmp_path, treloar_fit):
+    from hem_cli.plots.ogden import plot_ogden_fit
+
+    out = tmp_path / "ogden.png"
+    plot_ogden_fit(treloar_fit, treloar(), out)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

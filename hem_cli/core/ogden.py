@@ -472,24 +472,25 @@ def _jacobian_full(theta: np.ndarray, s: _Stack, n: int) -> np.ndarray:
 
 
 def _start_alphas(n: int, n_starts: int, alpha_bound: float, alpha_min: float, seed: int) -> np.ndarray:
-    """Seeded Latin-hypercube starts for alpha in [-bound, -min] U [min, bound], with well-separated
-    values (no two within 0.5, none near 0). Deterministic for a given seed."""
+    """Seeded Latin-hypercube starts for alpha in [-bound, bound], each row sorted descending,
+    keeping only rows whose values are away from 0 and from each other (|alpha| and spacing at
+    least `gap`). The first start is always the evenly spread row, so n_starts=1 is sensible."""
     rng = np.random.default_rng(seed)
-    out = []
-    tries = 0
-    while len(out) < n_starts and tries < 50:
-        tries += 1
-        m = n_starts
-        # LHS on [0, 1]^n, mapped to [-bound, bound]
-        u = (rng.permuted(np.tile(np.arange(m), (n, 1)), axis=1).T + rng.random((m, n))) / m
-        a = (2.0 * u - 1.0) * alpha_bound
-        a = np.where(np.abs(a) < max(alpha_min, 0.3), np.sign(a + 1e-300) * max(alpha_min, 0.3) * 2, a)
-        for row in a:
+    gap = min(0.5, alpha_bound / (2 * n + 2))
+    floor = max(alpha_min, gap)
+    spread = np.linspace(alpha_bound, -alpha_bound, n + 2)[1:-1] if n > 1 else np.array([2.0])
+    spread = np.where(np.abs(spread) < floor, floor, spread)
+    out = [np.clip(spread, -alpha_bound, alpha_bound)]
+    for _ in range(100):
+        if len(out) >= n_starts:
+            break
+        u = (rng.permuted(np.tile(np.arange(n_starts), (n, 1)), axis=1).T + rng.random((n_starts, n))) / n_starts
+        for row in (2.0 * u - 1.0) * alpha_bound:
             row = np.sort(row)[::-1]
-            if n > 1 and np.min(-np.diff(row)) < 0.5:
+            if np.min(np.abs(row)) < floor or (n > 1 and np.min(-np.diff(row)) < gap):
                 continue
             out.append(row)
-            if len(out) == n_starts:
+            if len(out) >= n_starts:
                 break
     return np.array(out[:n_starts])
 
