@@ -1,0 +1,65 @@
+"""Plots of the chamber results: P–V with its fit, and Ap(x) = V/x with the plateau."""
+
+from __future__ import annotations
+
+
+def plot_chamber(compliance, pressure, volume, piston_result, x, V, path) -> None:
+    """Write a PNG with one or two panels; either piece may be None.
+
+    compliance (Compliance) with pressure [Pa] and volume [m^3]: volume [mm^3] vs pressure [kPa],
+    the line over the shaded window, and the tangent for method "tangent".
+    piston_result (PistonArea) with x [m] and V [m^3]: Ap(x) = V/x [m^2] for x != 0, the plateau
+    |x| >= min_displacement shaded and the plateau value Ap.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    panels = [p for p in ("pv", "ap") if (compliance if p == "pv" else piston_result) is not None]
+    if not panels:
+        raise ValueError("plot_chamber needs a compliance or a piston result")
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.0 * len(panels), 4.4), squeeze=False)
+    for ax, panel in zip(axes[0], panels):
+        if panel == "pv":
+            c = compliance
+            p = np.asarray(pressure, dtype=float)
+            v = np.asarray(volume, dtype=float)
+            ax.plot(p * 1e-3, v * 1e9, ".", ms=3, color="0.35", label="data")
+            lo, hi = c.window
+            ax.axvspan(lo * 1e-3, hi * 1e-3, color="C0", alpha=0.08, label="window")
+            ps = np.linspace(lo, hi, 50)
+            ax.plot(ps * 1e-3, (c.line_slope * ps + c.line_intercept) * 1e9, "C0-",
+                    label=f"line {c.line_slope * 1e15:.4g} mm$^5$/N, R$^2$ = {c.r2:.4f}")
+            if c.method == "tangent":
+                span = 0.15 * (p.max() - p.min())
+                pt = np.linspace(c.at - span, c.at + span, 20)
+                ax.plot(pt * 1e-3, (c.volume_at + c.C * (pt - c.at)) * 1e9, "C3-", lw=2,
+                        label=f"tangent at {c.at * 1e-3:.3g} kPa")
+            ax.set(xlabel="pressure [kPa]", ylabel="volume change [mm$^3$]",
+                   title=f"C = {c.C * 1e15:.4g} mm$^5$/N ({c.method})")
+        else:
+            a = piston_result
+            xx = np.asarray(x, dtype=float)
+            vv = np.asarray(V, dtype=float)
+            nz = xx != 0
+            ap = vv[nz] / xx[nz]
+            plateau = np.abs(xx[nz]) >= a.min_displacement
+            ax.plot(xx[nz][~plateau] * 1e3, ap[~plateau] * 1e6, "x", color="0.6", label="V/x, below plateau")
+            ax.plot(xx[nz][plateau] * 1e3, ap[plateau] * 1e6, ".", color="0.2", label="V/x, plateau")
+            xm = np.abs(xx).max() * 1e3
+            md = a.min_displacement * 1e3
+            for s in (-1, 1):
+                ax.axvspan(s * md, s * xm, color="C0", alpha=0.08)
+            ax.axhline(a.Ap * 1e6, color="C0", label=f"Ap = {a.Ap * 1e6:.4g} mm$^2$ (spread {100 * a.spread:.1f}%)")
+            # points near x = 0 amplify the noise of V: keep the axis on the plateau's scale
+            top = max(float(ap[plateau].max()), a.Ap) * 1e6
+            ax.set_ylim(0.5 * a.Ap * 1e6, top + 0.2 * a.Ap * 1e6)
+            ax.set(xlabel="top displacement x$_r$ [mm]", ylabel="Ap(x) = V$_r$/x$_r$ [mm$^2$]",
+                   title="equivalent piston area")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
