@@ -248,7 +248,7 @@ def test_superfluous_term_flagged():
     lam = np.linspace(1.1, 3.0, 10)
     case = LoadCase("uniaxial", lam, nominal_stress("uniaxial", lam, [2e5], [2.0]))
     fit = fit_ogden([case], n_terms=2)
-    assert any("negligible; use fewer terms" in w for w in fit.warnings)
+    assert any("degenerate term" in w and "use fewer terms" in w for w in fit.warnings)
 
 
 # ---------------------------------------------------------------- bad input

@@ -301,8 +301,7 @@ def drucker_stability(mu, alpha, stretch_range=(0.2, 8.0), n_grid: int = 4001) -
 
 def constant_warnings(mu, alpha) -> tuple[str, ...]:
     """Warnings about a set of constants: mu0 <= 0, and degenerate terms (|alpha| < 0.1,
-    |mu| > 1000 mu0, |mu| < 1e-6 max |mu|, or two alphas within 5% of each other, which trade
-    large opposite mu)."""
+    |mu| > 1000 mu0, or two alphas within 5% of each other, which trade large opposite mu)."""
     mu, alpha = _params(mu, alpha)
     out = []
     mu0 = initial_shear_modulus(mu, alpha)
@@ -313,8 +312,6 @@ def constant_warnings(mu, alpha) -> tuple[str, ...]:
             out.append(f"degenerate term {i + 1}: |alpha| = {abs(alpha[i]):.3g} < 0.1")
         if mu0 > 0 and abs(mu[i]) > 1e3 * mu0:
             out.append(f"degenerate term {i + 1}: |mu| = {abs(mu[i]):.3g} Pa > 1000 mu0")
-        if mu.size > 1 and abs(mu[i]) < 1e-6 * np.max(np.abs(mu)):
-            out.append(f"degenerate term {i + 1}: mu = {mu[i]:.3g} Pa is negligible; use fewer terms")
     for i in range(mu.size):
         for j in range(i + 1, mu.size):
             if abs(alpha[i] - alpha[j]) < 0.05 * max(1.0, abs(alpha[i]), abs(alpha[j])):
@@ -658,6 +655,12 @@ def fit_ogden(
             "constants are not unique"
         )
     warnings.extend(constant_warnings(mu, alpha))
+    contribution = np.max(np.abs(_basis(s, alpha)[0] * mu), axis=0) / np.max(np.abs(s.data))
+    for i in np.flatnonzero(contribution < 1e-4):
+        warnings.append(
+            f"degenerate term {i + 1}: contributes at most {contribution[i]:.2g} of the largest stress "
+            "over the data; use fewer terms"
+        )
     stability = drucker_stability(mu, alpha, stability_range)
     for chk in stability:
         if not chk.stable:
