@@ -612,15 +612,16 @@ def fit_ogden(
     else:
         s2 = 2.0 * cost / dof
         js = jac / colnorm
-        cov = s2 * np.linalg.inv(js.T @ js) / np.outer(colnorm, colnorm)
+        inv = np.linalg.inv(js.T @ js)
+        cov = s2 * inv / np.outer(colnorm, colnorm)
+        dinv = np.sqrt(np.abs(np.diag(inv)))
+        corr = inv / np.outer(dinv, dinv)  # independent of s^2, so defined for exact data too
         if cond > 1e10:
             warnings.append(f"standard errors unreliable: scaled condition number of J^T J is {cond:.3g}")
     at_bound = np.isclose(alpha, np.where(alpha > 0, alpha_bound, -alpha_bound)) | np.isclose(
         np.abs(alpha), alpha_min)
     if cov is not None:
         se = np.sqrt(np.clip(np.diag(cov), 0, None))
-        d = np.sqrt(np.diag(cov))
-        corr = cov / np.outer(d, d)
         mu_se = [float(x) for x in se[:n]]
         alpha_se: list[float | None] = [float(x) for x in se[n:]]
         for i in np.flatnonzero(at_bound):
