@@ -55,9 +55,6 @@ def params_table(pset, title: str | None = None):
     for key, entry in pset.entries.items():
         unit = display_unit(key, pset)
         source = entry.provenance or ""
-        if entry.provenance and entry.provenance in pset.provenance:
-            record = pset.provenance[entry.provenance]
-            source = f"{entry.provenance}: {record.get('method', '')}"
         if entry.note:
             source = f"{source} ({entry.note})" if source else entry.note
         table.add_row(key, shown(entry.value, unit), shown(entry.stderr, unit, 2), unit, source)
@@ -72,13 +69,14 @@ def records_table(pset):
     table = Table(title="provenance", title_justify="left")
     table.add_column("id")
     table.add_column("command")
+    table.add_column("method")
     table.add_column("inputs")
     table.add_column("quality")
     for rid, record in sorted(pset.provenance.items()):
         inputs = ", ".join(f"{i.get('path')} ({str(i.get('sha256', ''))[:8]})" for i in record.get("inputs", []))
         quality = record.get("quality", {})
         qtext = ", ".join(f"{k}={_short(v)}" for k, v in quality.items() if not isinstance(v, (dict, list)))
-        table.add_row(rid, str(record.get("command", "")), inputs, qtext)
+        table.add_row(rid, str(record.get("command", "")), str(record.get("method", "")), inputs, qtext)
     return table
 
 
