@@ -124,8 +124,8 @@ def chamber_compliance(
 class PistonArea:
     """Equivalent piston area of the rubber spring.
 
-    Ap : [m^2] plateau value: least-squares fit of V = Ap x through the origin over the plateau
-        points |x| >= min_displacement (the x^2-weighted mean of Ap(x) = V/x); stderr [m^2].
+    Ap : [m^2] plateau value: the mean of Ap(x) = V/x over the plateau points
+        |x| >= min_displacement (x = 0 excluded); stderr [m^2] = std / sqrt(n) of those values.
     spread : [-] (max - min) / Ap of a smooth trend Ap(x) = a + b x + c x^2 fitted (as
         V = a x + b x^2 + c x^3) over the plateau, evaluated at the plateau points: the systematic
         variation of Ap, not the noise. Warning when above 2% and the trend is significant
@@ -164,15 +164,16 @@ def piston_area(displacement, volume, *, min_displacement: float = 2e-3, source:
             hint="lower min_displacement",
         )
     xp, vp = x[sel], v[sel]
-    ap = float(np.sum(xp * vp) / np.sum(xp**2))
+    ratios = vp / xp
+    ap = float(ratios.mean())
     if ap <= 0:
         raise InputError(
             f"piston area from the data is negative ({ap:g} m^2)",
             where=source,
             hint="probably a sign convention error: the displaced volume has the sign of the displacement",
         )
-    res = vp - ap * xp
-    se = float(np.sqrt(np.sum(res**2) / max(n - 1, 1) / np.sum(xp**2)))
+    se = float(ratios.std(ddof=1) / np.sqrt(n))
+    res = vp - float(np.sum(xp * vp) / np.sum(xp**2)) * xp  # constant-Ap model for the F-test
     deg = 3 if np.ptp(xp) > 0 and np.unique(xp).size >= 4 else 1
     A = np.column_stack([xp ** (k + 1) for k in range(deg)])
     coef, *_ = np.linalg.lstsq(A, vp, rcond=None)
