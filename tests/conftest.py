@@ -1,0 +1,37 @@
+"""Shared test helpers: run the CLI in-process and check that files were left alone."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "data"
+
+
+@pytest.fixture
+def run():
+    """run(args, input=None) -> click Result with .exit_code, .stdout, .stderr."""
+    from hem_cli.cli import app
+    from hem_cli.cli.common import State
+
+    def _run(args, input=None):
+        State.debug = False
+        return CliRunner().invoke(app, [str(a) for a in args], input=input)
+
+    return _run
+
+
+def digest(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+@pytest.fixture
+def existing_out(tmp_path):
+    """An existing parameter file that a failing command must leave byte-identical."""
+    path = tmp_path / "mount.yaml"
+    path.write_text("schema: hem.params/1\nmount: {name: keep-me}\nchamber:\n  C1: {value: 1.6e-10, unit: m^5/N}\n")
+    return path
