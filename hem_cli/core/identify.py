@@ -1,0 +1,570 @@
+"""Identification of the inertia track and free-decoupler parameters (method sections 4.4-4.5).
+
+Model (SI), for the inertia track (kind="inertia-track", parameters Ii, Ri1, Ri2) or the free
+decoupler (kind="decoupler", parameters Id, Rd1, Rd2):
+
+    dp(t) = P1 - P2 = I dQ/dt + (R1 + R2 |Q|) Q [+ c]
+
+    dp : [Pa]  upper minus lower chamber pressure
+    Q  : [m^3/s] flow through the branch, positive from the upper (1) to the lower (2) chamber
+    I [kg/m^4], R1 [N*s/m^5], R2 [N*s^2/m^8]; c [Pa] an optional per-record pressure offset
+    (transducer offset or static preload; `fit_offset=True`), a nuisance parameter.
+
+Linear least squares in beta = (I, R1, R2, c_1..c_r), rows from every record stacked:
+
+- method="integral" (default): the equation averaged over a sliding window of T seconds,
+
+      mean_T(dp) = I (Q(t+T) - Q(t)) / T + R1 mean_T(Q) + R2 mean_T(|Q| Q) + c,
+
+  with trapezoid window means (cumulative sums, linear time). No derivative of the noisy flow is
+  taken, so noise in Q biases I only by about var(noise)/var(Q(t+T)-Q(t)) (1e-4 at 1 % noise).
+  T defaults to 1 / (2 f_max).
+- method="derivative": dp = I dQ/dt + R1 Q + R2 |Q| Q + c sample by sample, dQ/dt from a
+  Savitzky-Golay filter (polyorder 3) whose window puts its -3 dB point near 2 f_max
+  (Schafer 2011: f_c ~ (p+1)/(3.2 M - 4.6) fs for half-width M). Noise that passes the filter is
+  an error in a regressor and biases I low (sg_window=3 is the plain central difference).
+
+f_max (`max_frequency`) defaults to an estimate from the record, sqrt(3) times the RMS frequency
+of dp, f_rms = sqrt(mean(d(dp)/dt^2) / var(dp)) / (2 pi) (exact for a flat band from 0 to f_max).
+
+Solution: the design columns are scaled to unit RMS before solving; the scaled cross-product matrix
+(condition number cond(Xs)^2, typically 1e2-1e4, against about 1e24 for raw SI columns) is
+diagonalised (eigh = SVD of a symmetric matrix); if cond(Xs) > 1e5, the stacked scaled design is
+solved by `numpy.linalg.lstsq` (SVD) instead. The cross products are summed per block of
+`block_length` samples, so everything is linear in the number of rows.
+
+Standard errors: residuals of a windowed (or filtered) equation are strongly autocorrelated, and
+ordinary least-squares errors are then far too small (a factor ~sqrt(T fs)). The covariance is the
+block (batch-means) sandwich, a HAC estimator: cov = B (sum_b g_b g_b^T) B nb/(nb - p), with
+B = (X^T X)^-1 and g_b = X_b^T e_b the score summed over non-overlapping blocks b of length
+L >> the residual correlation length (L = 20 window lengths by default). With stderr="bootstrap",
+a seeded block bootstrap over the same blocks (resampled within each record) gives the covariance.
+95 % intervals use Student's t with nb - p degrees of freedom.
+
+Identifiability: a free parameter is flagged (`identifiable=False`, and a warning) when its relative
+standard error exceeds 50 %, when |correlation| with another physical parameter exceeds 0.99, or,
+for R1 and R2, when the flow has no amplitude diversity: Q and |Q|Q are ~0.98 correlated for a
+sine and R1, R2 then separate only through harmonic distortion, where any model error lives.
+Diversity is measured by the kurtosis k = E[Q^4]/E[Q^2]^2 of the pooled flow: for Q = A sin,
+k = 1.5 E[A^4]/E[A^2]^2, so CV(A^2) = sqrt(k/1.5 - 1) (0 for one sine, 1 for Gaussian noise, 0.71
+for three sines at amplitudes 1:2:3); below 0.25 R1 and R2 are flagged.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from scipy import stats
+from scipy.signal import savgol_filter
+
+from hem_cli.errors import InputError
+
+NAMES = {"inertia-track": ("Ii", "Ri1", "Ri2"), "decoupler": ("Id", "Rd1", "Rd2")}
+UNITS = ("kg/m^4", "N*s/m^5", "N*s^2/m^8")
+MIN_PERIODS = 3  # a record must span this many periods of min_frequency
+REL_SE_LIMIT = 0.5
+CORR_LIMIT = 0.99
+DIVERSITY_LIMIT = 0.25
+UNIFORM_TOL = 0.01  # relative spread of the time step still called uniform
+
+
+@dataclass(frozen=True)
+class Record:
+    """One time series. t [s] uniform and increasing; dp = p1 - p2 [Pa]; q [m^3/s] (1 -> 2)."""
+
+    t: np.ndarray
+    dp: np.ndarray
+    q: np.ndarray
+    source: str = "<data>"
+
+    @classmethod
+    def from_pressures(cls, t, p1, p2, q, source: str = "<data>") -> "Record":
+        """Record from the two chamber pressures p1, p2 [Pa]: dp = p1 - p2."""
+        return cls(np.asarray(t, float), np.asarray(p1, float) - np.asarray(p2, float),
+                   np.asarray(q, float), source)
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One parameter: value and stderr [unit], ci95 (Student t), fixed (not fitted), flag and why."""
+
+    name: str
+    value: float
+    stderr: float
+    ci95: tuple[float, float]
+    fixed: bool
+    identifiable: bool
+    unit: str = ""
+    rel_stderr: float = float("nan")
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class Identification:
+    """Result of `identify`.
+
+    estimates : (I, R1, R2) in that order, SI.
+    correlation : 3x3 correlation of the estimates (NaN rows/columns for fixed parameters).
+    condition_number : of the column-scaled design matrix (all free columns, offsets included).
+    r2, nrmse : fit of the predicted dp to the measured dp, in the regression domain (window means
+        for "integral", samples for "derivative"); nrmse = rms(residual) / rms(measured - mean).
+    time, measured, predicted : per record, the regression-domain time [s] (window centres),
+        measured dp [Pa] and predicted dp [Pa] (offset included), for the plot.
+    offsets : per-record fitted pressure offset c [Pa] (0.0 when fit_offset=False).
+    window : T [s] (integral) or the Savitzky-Golay window [s] (derivative).
+    """
+
+    kind: str
+    method: str
+    estimates: tuple[Estimate, ...]
+    correlation: np.ndarray
+    condition_number: float
+    r2: float
+    nrmse: float
+    n_samples: int
+    n_records: int
+    stderr_method: str
+    warnings: tuple[str, ...]
+    predicted: tuple[np.ndarray, ...]
+    time: tuple[np.ndarray, ...] = ()
+    measured: tuple[np.ndarray, ...] = ()
+    offsets: tuple[float, ...] = ()
+    window: float = float("nan")
+    max_frequency: float = float("nan")
+    amplitude_diversity: float = float("nan")
+    n_blocks: int = 0
+
+    def __getitem__(self, name: str) -> Estimate:
+        for e in self.estimates:
+            if e.name == name:
+                return e
+        raise KeyError(name)
+
+    @property
+    def identifiable(self) -> bool:
+        return all(e.identifiable for e in self.estimates)
+
+
+@dataclass(frozen=True)
+class TrackGeometryEstimate:
+    """Ii = rho L / A [kg/m^4] (Eq. 11); Ri1 = 8 mu L / (pi r^4) [N*s/m^5], A = pi r^2 (Poiseuille)."""
+
+    Ii: float
+    Ri1: float
+    radius: float
+
+
+@dataclass(frozen=True)
+class DecouplerMassEstimate:
+    """Id = m / Ad^2 [kg/m^4]: the plate alone (the fluid moving with it makes the identified Id larger)."""
+
+    Id: float
+
+
+def track_geometry_estimate(length: float, area: float, density: float, viscosity: float) -> TrackGeometryEstimate:
+    """Cross-check of the inertia track from geometry.
+
+    length [m], area [m^2] (cross-section), density [kg/m^3], viscosity [Pa*s].
+    Ii = density length / area; Ri1 = 8 viscosity length / (pi r^4) with r = sqrt(area / pi).
+    """
+    for name, v in (("length", length), ("area", area), ("density", density), ("viscosity", viscosity)):
+        if not (np.isfinite(v) and v > 0):
+            raise InputError(f"{name} must be a positive number, got {v!r}")
+    r = math.sqrt(area / math.pi)
+    return TrackGeometryEstimate(density * length / area, 8.0 * viscosity * length / (math.pi * r**4), r)
+
+
+def decoupler_mass_estimate(mass: float, area: float) -> DecouplerMassEstimate:
+    """Id = mass / area^2; mass [kg] of the plate, area [m^2] Ad."""
+    for name, v in (("mass", mass), ("area", area)):
+        if not (np.isfinite(v) and v > 0):
+            raise InputError(f"{name} must be a positive number, got {v!r}")
+    return DecouplerMassEstimate(mass / area**2)
+
+
+def flow_from_displacement(t, x, p1, Ap: float, C1: float, *, sg_window: int | None = None) -> np.ndarray:
+    """Track flow of a blocked-decoupler test: Qi = Ap dx/dt - C1 dP1/dt [m^3/s].
+
+    t [s] uniform; x [m] rubber-spring displacement, positive compressing the upper chamber;
+    p1 [Pa]; Ap [m^2]; C1 [m^5/N]. Derivatives by second-order central differences
+    (`numpy.gradient`), or by a Savitzky-Golay filter (polyorder 3) of `sg_window` samples.
+    Differentiation amplifies noise: smooth when x or p1 are noisy.
+    """
+    t, x, p1 = (np.asarray(a, float) for a in (t, x, p1))
+    if not (t.shape == x.shape == p1.shape) or t.ndim != 1:
+        raise InputError(f"t, x, p1 must be 1-D of equal length, got {t.shape}, {x.shape}, {p1.shape}")
+    dt = _check_time(t, "<data>")
+    if sg_window is None:
+        dx, dp1 = np.gradient(x, dt), np.gradient(p1, dt)
+    else:
+        dx = savgol_filter(x, sg_window, 3, deriv=1, delta=dt)
+        dp1 = savgol_filter(p1, sg_window, 3, deriv=1, delta=dt)
+    return Ap * dx - C1 * dp1
+
+
+def resample_uniform(t, *signals, dt: float | None = None):
+    """Linear interpolation onto t0 + k dt (dt default: median step). Returns (t_uniform, *signals)."""
+    t = np.asarray(t, float)
+    d = np.diff(t)
+    if t.ndim != 1 or t.size < 2 or not np.all(d > 0):
+        raise InputError("time must increase strictly to be resampled")
+    dt = float(np.median(d)) if dt is None else float(dt)
+    n = int(math.floor((t[-1] - t[0]) / dt + 1e-9)) + 1
+    tu = t[0] + dt * np.arange(n)
+    return (tu, *(np.interp(tu, t, np.asarray(s, float)) for s in signals))
+
+
+def _check_time(t: np.ndarray, source: str) -> float:
+    d = np.diff(t)
+    bad = np.flatnonzero(d <= 0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        what = "is duplicated" if d[bad[0]] == 0 else "decreases"
+        raise InputError(f"time {what} at sample {i} (t = {t[i]!r} s after {t[i - 1]!r} s)", where=source,
+                         hint="time must increase strictly; sort the file or drop repeated rows")
+    dt = (t[-1] - t[0]) / (t.size - 1)
+    lo, hi = float(d.min()), float(d.max())
+    if hi - lo > UNIFORM_TOL * dt:
+        raise InputError(f"sampling is not uniform: the time step varies from {lo:.6g} to {hi:.6g} s",
+                         where=source, hint="resample onto a uniform grid (resample_uniform; CLI --resample)")
+    return float(dt)
+
+
+def _validate(rec: Record, min_frequency: float):
+    src = rec.source
+    t, dp, q = (np.asarray(a, dtype=float) for a in (rec.t, rec.dp, rec.q))
+    if t.ndim != 1 or dp.shape != t.shape or q.shape != t.shape:
+        raise InputError(f"t, dp, q must be 1-D of equal length, got {t.shape}, {dp.shape}, {q.shape}", where=src)
+    if t.size < 8:
+        raise InputError(f"record holds {t.size} samples; need many more", where=src)
+    for name, a in (("time", t), ("dp", dp), ("q", q)):
+        if not np.all(np.isfinite(a)):
+            i = int(np.flatnonzero(~np.isfinite(a))[0])
+            raise InputError(f"{name} is not finite at sample {i}", where=src)
+    dt = _check_time(t, src)
+    duration = t[-1] - t[0]
+    if duration * min_frequency < MIN_PERIODS:
+        raise InputError(f"record is {duration:.4g} s long, shorter than {MIN_PERIODS} periods of the lowest band "
+                         f"frequency {min_frequency:g} Hz ({MIN_PERIODS / min_frequency:.4g} s)", where=src,
+                         hint="use a longer record, or pass a higher min_frequency if the excitation starts higher")
+    if not np.any(q):
+        raise InputError("flow q is zero throughout: nothing to identify", where=src)
+    if np.ptp(q) == 0:
+        raise InputError("flow q is constant: inertia and resistances cannot be separated", where=src)
+    if np.ptp(dp) == 0:
+        raise InputError("pressure difference dp is constant", where=src)
+    return t, dp, q, dt
+
+
+def _f_rms(x: np.ndarray, dt: float) -> float:
+    xc = x - x.mean()
+    return math.sqrt(np.mean(np.diff(xc) ** 2) / np.mean(xc**2)) / (2 * math.pi * dt)
+
+
+def _box_mean(f: np.ndarray, m: int) -> np.ndarray:
+    """Mean of f over every window of m intervals, trapezoid rule with Gregory's end correction
+    (error O(dt^4), so the plain trapezoid's -(w dt)^2/12 bias does not leak into I).
+    Entry k is the window over samples k+1 .. k+1+m; len(f) - m - 2 values."""
+    s = np.cumsum(f)
+    out = s[m + 1:-1] - s[1:-m - 1]
+    del s
+    out += 0.5 * (f[1:-m - 1] - f[m + 1:-1])
+    out -= ((f[m + 2:] - f[m:-2]) - (f[2:-m] - f[:-m - 2])) / 24.0
+    out /= m
+    return out
+
+
+def _design(t, dp, q, dt, method, window_samples):
+    """Regression rows for one record: columns [x_I, x_R1, x_R2, 1, y], and their times."""
+    n = t.size
+    qq = np.abs(q) * q
+    if method == "integral":
+        # triangular kernel of width 2T (two box means): dQ/dt enters as the difference of two
+        # half-window means of Q, so flow noise hardly reaches the I column
+        m = window_samples
+        tw = m * dt
+        w1 = _box_mean(q, m)
+        d = (q[m + 1:w1.size + m + 1] - q[1:w1.size + 1]) / tw
+        cols = [_box_mean(d, m), _box_mean(w1, m)]
+        del w1, d
+        cols.append(_box_mean(_box_mean(qq, m), m))
+        cols.append(None)
+        cols.append(_box_mean(_box_mean(dp, m), m))
+        rows = cols[0].size
+        a = np.empty((rows, 5))
+        for j, c in enumerate(cols):
+            if c is not None:
+                a[:, j] = c
+        a[:, 3] = 1.0
+        times = t[2:rows + 2] + tw
+    else:
+        h = window_samples // 2
+        sl = slice(h, n - h)
+        po = min(3, window_samples - 1)
+        dq = savgol_filter(q, window_samples, po, deriv=1, delta=dt)
+        # the same low-pass on every column keeps the equation consistent in the filter's band
+        cols = [dq] + [savgol_filter(f, window_samples, po) for f in (q, qq)]
+        a = np.column_stack([c[sl] for c in cols] + [np.ones(n - 2 * h), savgol_filter(dp, window_samples, po)[sl]])
+        times = t[sl]
+    return a, times
+
+
+def identify(records: Sequence[Record], kind: str = "inertia-track", method: str = "integral", *,
+             fixed: dict[str, float] | None = None, min_frequency: float = 1.0,
+             max_frequency: float | None = None, window: float | None = None,
+             sg_window: int | None = None, fit_offset: bool = True, block_length: int | None = None,
+             stderr: str = "sandwich", n_boot: int = 400, seed: int = 0) -> Identification:
+    """Identify (I, R1, R2) of the inertia track or the free decoupler from one or more records.
+
+    records : Record(t [s], dp [Pa], q [m^3/s]); several records (e.g. excitation levels) are fitted
+        jointly, which is what separates R1 from R2.
+    kind : "inertia-track" -> (Ii, Ri1, Ri2); "decoupler" -> (Id, Rd1, Rd2).
+    method : "integral" (window means, default) or "derivative" (Savitzky-Golay dQ/dt).
+    fixed : {name: value} held fixed (SI), e.g. {"Ri2": 0.0}; the others are fitted.
+    min_frequency : [Hz] lowest excitation frequency; each record must span 3 periods of it.
+    max_frequency : [Hz] top of the excitation band; default estimated from dp (module docstring).
+    window : [s] integral window T, default 1/(2 max_frequency).
+    sg_window : [samples, odd] derivative filter window; default from max_frequency and fs.
+    fit_offset : fit a constant pressure offset per record (nuisance).
+    block_length : [samples] blocks for the standard errors; default 20 x window, >= 10 blocks/record.
+    stderr : "sandwich" (block HAC) or "bootstrap" (seeded block bootstrap, n_boot replicates).
+    """
+    if kind not in NAMES:
+        raise InputError(f"unknown kind {kind!r}; expected one of {sorted(NAMES)}")
+    if method not in ("integral", "derivative"):
+        raise InputError(f"unknown method {method!r}; expected 'integral' or 'derivative'")
+    if stderr not in ("sandwich", "bootstrap"):
+        raise InputError(f"unknown stderr {stderr!r}; expected 'sandwich' or 'bootstrap'")
+    if not (min_frequency > 0):
+        raise InputError(f"min_frequency must be positive, got {min_frequency!r}")
+    names = NAMES[kind]
+    fixed = dict(fixed or {})
+    for k, v in fixed.items():
+        if k not in names:
+            close = difflib.get_close_matches(k, names, n=1)
+            raise InputError(f"fixed names unknown parameter {k!r}; {kind} has {', '.join(names)}",
+                             hint=f"did you mean {close[0]!r}?" if close else None)
+        if not np.isfinite(v):
+            raise InputError(f"fixed value of {k} is not finite: {v!r}")
+    if len(fixed) == 3:
+        raise InputError("all three parameters are fixed: nothing to identify")
+    records = list(records)
+    if not records:
+        raise InputError("no records given")
+
+    checked = [_validate(r, min_frequency) for r in records]
+    fmax = float(max_frequency) if max_frequency else max(math.sqrt(3) * _f_rms(dp, dt) for _, dp, _, dt in checked)
+    warns: list[str] = []
+
+    # design per record, block cross products
+    nr = len(records)
+    col_off = 3 if fit_offset else None
+    p_all = 3 + (nr if fit_offset else 0)
+    designs, times, grams, block_rec = [], [], [], []
+    win_s = []
+    n_rows = 0
+    q_m2 = q_m4 = 0.0
+    q_n = 0
+    for r, (t, dp, q, dt) in enumerate(checked):
+        if method == "integral":
+            m = max(2, int(round((window if window else 1.0 / (2.0 * fmax)) / dt)))
+            win_s.append(m * dt)
+            corr_len = 2 * m
+        else:
+            if sg_window is None:
+                fc = 2.0 * fmax
+                half = int(math.ceil((4.0 / (fc * dt) + 4.6) / 3.2))
+                w = 2 * max(half, 2) + 1
+            else:
+                w = int(sg_window)
+                if w < 3 or w % 2 == 0:
+                    raise InputError(f"sg_window must be an odd integer >= 3, got {sg_window!r}")
+            m = w
+            win_s.append(w * dt)
+            corr_len = w
+        if t.size < 4 * m:
+            raise InputError(f"record holds {t.size} samples, too few for a window of {m} samples",
+                             where=records[r].source)
+        a, tm = _design(t, dp, q, dt, method, m)
+        rows = a.shape[0]
+        L = block_length or 20 * corr_len
+        L = max(min(L, rows // 10), 2 * corr_len, 16)
+        nb = max(rows // L, 1)
+        idx = [0, 1, 2] + ([col_off + r] if fit_offset else []) + [p_all]
+        cols = [0, 1, 2] + ([3] if fit_offset else []) + [4]
+        sub = a[:, cols]
+        gb = np.matmul(sub[: nb * L].reshape(nb, L, len(cols)).transpose(0, 2, 1),
+                       sub[: nb * L].reshape(nb, L, len(cols)))
+        if nb * L < rows:
+            rest = sub[nb * L:]
+            gb[-1] += rest.T @ rest
+        del sub
+        g = np.zeros((nb, p_all + 1, p_all + 1))
+        g[np.ix_(np.arange(nb), idx, idx)] = gb
+        grams.append(g)
+        block_rec.append(np.full(nb, r))
+        designs.append(a)
+        times.append(tm)
+        n_rows += rows
+        qc = q - q.mean()
+        q_m2 += float(np.dot(qc, qc))
+        q_m4 += float(np.sum(qc**4))
+        q_n += q.size
+    gblocks = np.concatenate(grams)
+    block_rec = np.concatenate(block_rec)
+    n_blocks = gblocks.shape[0]
+
+    free = [j for j in range(p_all) if j >= 3 or names[j] not in fixed]
+    fix = [j for j in range(3) if names[j] in fixed]
+    vfix = np.array([fixed[names[j]] for j in fix])
+    y = p_all
+    p = len(free)
+
+    def reduce(g):
+        """(X_U^T X_U, X_U^T y') with y' = y - X_F v_F, for one summed Gram g."""
+        xtx = g[np.ix_(free, free)]
+        xty = g[free, y] - (g[np.ix_(free, fix)] @ vfix if fix else 0.0)
+        return xtx, xty
+
+    def solve(g):
+        xtx, xty = reduce(g)
+        d = np.sqrt(np.diag(xtx))
+        if np.any(d == 0):
+            return None, None, None, math.inf
+        gs = xtx / np.outer(d, d)
+        w, v = np.linalg.eigh(gs)
+        if w[0] <= 0:
+            return None, None, None, math.inf
+        beta = (v @ ((v.T @ (xty / d)) / w)) / d
+        bread = (v / w) @ v.T / np.outer(d, d)
+        return beta, bread, d, math.sqrt(w[-1] / w[0])
+
+    gsum = gblocks.sum(axis=0)
+    beta, bread, dscale, cond = solve(gsum)
+    if beta is None or cond > 1e5:
+        beta, cond = _lstsq(designs, free, fix, vfix, fit_offset, p_all)
+        if beta is None:
+            raise InputError("the regressors are linearly dependent: I, R1, R2 cannot be identified "
+                             "(is the flow excitation degenerate?)")
+        xtx, _ = reduce(gsum)
+        bread = np.linalg.pinv(xtx)
+
+    # covariance
+    if stderr == "sandwich":
+        gf = gblocks[:, free]
+        scores = gf[:, :, y] - gf[:, :, free] @ beta
+        if fix:
+            scores -= gf[:, :, fix] @ vfix
+        meat = scores.T @ scores
+        cov = bread @ meat @ bread * (n_blocks / max(n_blocks - p, 1))
+        se_method = f"block HAC sandwich ({n_blocks} blocks)"
+    else:
+        rng = np.random.default_rng(seed)
+        reps = np.empty((n_boot, p))
+        groups = [np.flatnonzero(block_rec == r) for r in range(nr)]
+        for i in range(n_boot):
+            pick = np.concatenate([gr[rng.integers(0, gr.size, gr.size)] for gr in groups])
+            bi = solve(gblocks[pick].sum(axis=0))[0]
+            reps[i] = bi if bi is not None else np.nan
+        cov = np.cov(reps[np.all(np.isfinite(reps), axis=1)], rowvar=False)
+        se_method = f"block bootstrap ({n_blocks} blocks, {n_boot} replicates, seed {seed})"
+    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    dof = max(n_blocks - p, 1)
+    tq = float(stats.t.ppf(0.975, dof))
+    if n_blocks < 30:
+        warns.append(f"only {n_blocks} blocks for the standard errors: they are rough (use longer records)")
+
+    # full parameter vector, offsets, predictions
+    full = np.zeros(p_all)
+    full[free] = beta
+    full[fix] = vfix
+    offsets = tuple(float(full[3 + r]) if fit_offset else 0.0 for r in range(nr))
+    predicted, measured = [], []
+    ss_res = ss_tot = 0.0
+    ymean = sum(float(a[:, 4].sum()) for a in designs) / n_rows
+    for r, a in enumerate(designs):
+        pr = a[:, :3] @ full[:3] + offsets[r]
+        res = a[:, 4] - pr
+        ss_res += float(res @ res)
+        dev = a[:, 4] - ymean
+        ss_tot += float(dev @ dev)
+        predicted.append(pr)
+        measured.append(a[:, 4])
+    r2 = 1.0 - ss_res / ss_tot
+    nrmse = math.sqrt(ss_res / ss_tot)
+
+    # diversity, correlation, flags
+    kurt = (q_m4 / q_n) / (q_m2 / q_n) ** 2
+    diversity = math.sqrt(max(kurt / 1.5 - 1.0, 0.0))
+    corr = np.full((3, 3), np.nan)
+    pos = {j: i for i, j in enumerate(free)}
+    for a_ in range(3):
+        for b_ in range(3):
+            if a_ in pos and b_ in pos:
+                i, k = pos[a_], pos[b_]
+                corr[a_, b_] = cov[i, k] / (se[i] * se[k]) if se[i] > 0 and se[k] > 0 else np.nan
+    estimates = []
+    for j, name in enumerate(names):
+        if name in fixed:
+            v = float(fixed[name])
+            estimates.append(Estimate(name, v, 0.0, (v, v), True, True, UNITS[j], 0.0, "fixed"))
+            continue
+        i = pos[j]
+        v, s = float(beta[i]), float(se[i])
+        rel = s / abs(v) if v != 0 else math.inf
+        why = []
+        if rel > REL_SE_LIMIT:
+            why.append(f"relative standard error {rel:.0%} > {REL_SE_LIMIT:.0%}")
+        others = [k for k in range(3) if k != j and k in pos]
+        cmax = max((abs(corr[j, k]) for k in others), default=0.0)
+        if cmax > CORR_LIMIT:
+            k = max(others, key=lambda k: abs(corr[j, k]))
+            why.append(f"|correlation| with {names[k]} is {cmax:.4f} > {CORR_LIMIT}")
+        if j in (1, 2) and 1 in pos and 2 in pos and diversity < DIVERSITY_LIMIT:
+            why.append(f"the flow has no amplitude diversity (CV of squared amplitude {diversity:.2f} < "
+                       f"{DIVERSITY_LIMIT}): {names[1]} and {names[2]} separate only through harmonic "
+                       f"distortion; fit records at several excitation levels, or fix one of them")
+        note = "; ".join(why)
+        if why:
+            warns.append(f"{name} is not identifiable: {note}")
+        estimates.append(Estimate(name, v, s, (v - tq * s, v + tq * s), False, not why, UNITS[j], rel, note))
+    if r2 < 0.9:
+        warns.append(f"poor fit of the pressure difference: R^2 = {r2:.3f}")
+    if cond > 1e4:
+        warns.append(f"ill-conditioned design: condition number {cond:.3g} of the scaled regressors")
+
+    return Identification(kind, method, tuple(estimates), corr, float(cond), float(r2), float(nrmse),
+                          int(sum(c[0].size for c in checked)), nr, se_method, tuple(warns),
+                          tuple(predicted), tuple(times), tuple(measured), offsets,
+                          float(np.mean(win_s)), fmax, float(diversity), int(n_blocks))
+
+
+def _lstsq(designs, free, fix, vfix, fit_offset, p_all):
+    """Fallback: SVD least squares on the stacked, column-scaled design (holds all rows)."""
+    blocks, ys = [], []
+    for r, a in enumerate(designs):
+        x = np.zeros((a.shape[0], p_all))
+        x[:, :3] = a[:, :3]
+        if fit_offset:
+            x[:, 3 + r] = 1.0
+        yv = a[:, 4] - (x[:, fix] @ vfix if fix else 0.0)
+        blocks.append(x[:, free])
+        ys.append(yv)
+    x = np.concatenate(blocks)
+    yv = np.concatenate(ys)
+    d = np.sqrt(np.sum(x**2, axis=0))
+    if np.any(d == 0):
+        return None, math.inf
+    bs, _, rank, sv = np.linalg.lstsq(x / d, yv, rcond=None)
+    if rank < x.shape[1]:
+        return None, math.inf
+    return bs / d, float(sv[0] / sv[-1])
+
+
+__all__ = ["Record", "Estimate", "Identification", "identify", "resample_uniform", "flow_from_displacement",
+           "track_geometry_estimate", "decoupler_mass_estimate", "TrackGeometryEstimate",
+           "DecouplerMassEstimate", "NAMES", "UNITS"]
