@@ -1,0 +1,280 @@
+"""The lumped-parameter (LP) model of a hydraulic engine mount (DESIGN section 4.2).
+
+Conventions (SI throughout): x(t) is the prescribed displacement of the mount top [m], positive in
+compression; P1, P2 are the gauge pressures of the upper and lower chamber [Pa]; Qi, Qd the volume
+flows through the inertia track and past the decoupler plate, positive from chamber 1 to chamber 2
+[m^3/s]; xd the decoupler plate position [m] (0 = centred, free travel |xd| < gap); F the force the
+mount transmits [N], positive in compression.
+
+Equations implemented (x prescribed)::
+
+    C1 dP1/dt = Ap dx/dt - Qi - Qd                 C2 dP2/dt = Qi + Qd
+    P1 - P2   = Ii dQi/dt + (Ri1 + Ri2 |Qi|) Qi                           (inertia track)
+    P1 - P2   = Id dQd/dt + (Rd1 + Rd2 |Qd| + Rinf) Qd + Pc,  dxd/dt = Qd / Ad   (decoupler)
+    contact "resistance": Rinf = E |xd/gap|^gamma, Pc = 0            (E in N s/m^5)
+    contact "spring":     Rinf = 0,  Pc = E (xd/gap)^gamma, gamma odd (E in Pa)
+    F = Kr x + Br dx/dt + Ap P1                                                    |xd| >= gap
+    F = Kr x + Br dx/dt + (Ap - Ad)(P1 - P2) + Ap P2 + Ad (Rd1 + Rd2 |Qd|) Qd      |xd| <  gap
+
+Both readings of DESIGN 4.2 are used: Rinf takes |xd/gap| (non-negative on both sides) and the
+free-plate force takes (Ap - Ad)(P1 - P2) (continuous in P, not counting P2 twice). Without a
+decoupler Qd = 0 and F = Kr x + Br dx/dt + Ap P1.
+
+The sum C1 P1 + C2 P2 - Ap x is conserved by the equations (its time derivative is zero). It fixes
+the mean pressure level, which the periodic problem leaves free; this module sets it to zero
+(mean gauge pressure level zero), so P2 = (Ap x - C1 P1) / C2 and the state is (P1, Qi[, Qd, xd]).
+
+Rubber damping: viscous `Br` by default. With `loss_factor` (eta) the rubber is hysteretic instead
+(Br is then ignored): in the time domain it is realised per excitation frequency as the equivalent
+viscous damper Br_eq = eta Kr / w, which is exact for the first harmonic, so F1/X1 contains
+j eta Kr exactly (higher harmonics of F get the viscous, not the hysteretic, rubber damping; they
+only enter the distortion figure, and only at the rubber's share, which is small).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hem_cli.errors import InputError
+
+__all__ = [
+    "Decoupler",
+    "LPParams",
+    "validate_params",
+    "closed_form_stiffness",
+    "is_linear",
+    "rhs",
+    "force",
+]
+
+
+@dataclass(frozen=True)
+class Decoupler:
+    """Decoupler plate (DESIGN 4.2).
+
+    Id : float [kg/m^4]  fluid inertance past the plate
+    Rd1 : float [N s/m^5]  linear resistance
+    Rd2 : float [N s^2/m^8]  quadratic resistance (Rd2 |Qd| Qd)
+    Ad : float [m^2]  plate area (dxd/dt = Qd / Ad)
+    gap : float [m]  half free travel (Delta of Eq. 13); free for |xd| < gap
+    E : float  contact constant: [N s/m^5] for contact="resistance", [Pa] for contact="spring"
+    gamma : float [-]  contact exponent; an odd integer for contact="spring"
+    contact : "resistance" (Rinf = E |xd/gap|^gamma) or "spring" (Pc = E (xd/gap)^gamma)
+    """
+
+    Id: float
+    Rd1: float
+    Rd2: float
+    Ad: float
+    gap: float
+    E: float
+    gamma: float
+    contact: str = "resistance"
+
+
+@dataclass(frozen=True)
+class LPParams:
+    """LP-model parameters, SI.
+
+    Kr : float [N/m]  dynamic rubber stiffness
+    Br : float [N s/m]  rubber viscous damping (ignored when loss_factor is given)
+    Ap : float [m^2]  effective pumping area
+    C1, C2 : float [m^5/N]  upper / lower chamber compliance
+    Ii : float [kg/m^4]  inertia-track inertance
+    Ri1 : float [N s/m^5]  inertia-track linear resistance
+    Ri2 : float [N s^2/m^8]  inertia-track quadratic resistance (Ri2 |Qi| Qi)
+    loss_factor : float or None [-]  hysteretic rubber loss factor eta (replaces Br)
+    decoupler : Decoupler or None  (None: no decoupler, Qd = 0)
+    """
+
+    Kr: float
+    Br: float
+    Ap: float
+    C1: float
+    C2: float
+    Ii: float
+    Ri1: float
+    Ri2: float = 0.0
+    loss_factor: float | None = None
+    decoupler: Decoupler | None = None
+
+
+def _check(name: str, value, *, positive: bool, where: str | None) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} = {value!r} is not a number", where=where) from None
+    if not math.isfinite(v):
+        raise InputError(f"{name} = {v} is not finite", where=where)
+    if positive and not v > 0:
+        raise InputError(f"{name} = {v:g} must be positive", where=where, hint="SI units")
+    if not positive and v < 0:
+        raise InputError(f"{name} = {v:g} must not be negative", where=where, hint="SI units")
+    return v
+
+
+def validate_params(params: LPParams, *, source: str | None = None) -> None:
+    """Raise InputError naming the first non-physical parameter.
+
+    Positive: Kr, Ap, C1, C2, Ii, Id, Ad, gap. Non-negative: Br, Ri1, Ri2, loss_factor, Rd1, Rd2, E,
+    gamma. All finite. Spring contact needs gamma an odd integer; Ad must be smaller than Ap.
+    """
+    if not isinstance(params, LPParams):
+        raise InputError(f"expected LPParams, got {type(params).__name__}", where=source)
+    for name in ("Kr", "Ap", "C1", "C2", "Ii"):
+        _check(name, getattr(params, name), positive=True, where=source)
+    for name in ("Br", "Ri1", "Ri2"):
+        _check(name, getattr(params, name), positive=False, where=source)
+    if params.loss_factor is not None:
+        _check("loss_factor", params.loss_factor, positive=False, where=source)
+    d = params.decoupler
+    if d is None:
+        return
+    if not isinstance(d, Decoupler):
+        raise InputError(f"decoupler: expected Decoupler, got {type(d).__name__}", where=source)
+    for name in ("Id", "Ad", "gap"):
+        _check(f"decoupler.{name}", getattr(d, name), positive=True, where=source)
+    for name in ("Rd1", "Rd2", "E", "gamma"):
+        _check(f"decoupler.{name}", getattr(d, name), positive=False, where=source)
+    if d.contact not in ("resistance", "spring"):
+        raise InputError(
+            f"decoupler.contact = {d.contact!r}; expected 'resistance' or 'spring'", where=source
+        )
+    if d.contact == "spring":
+        g = float(d.gamma)
+        if g != round(g) or int(round(g)) % 2 != 1:
+            raise InputError(
+                f"decoupler.gamma = {g:g} must be an odd integer for the spring contact",
+                where=source,
+                hint="Pc = E (xd/gap)^gamma must be odd in xd; use e.g. gamma = 9 or 11",
+            )
+    if not d.Ad < params.Ap:
+        raise InputError(f"decoupler.Ad = {d.Ad:g} must be smaller than Ap = {params.Ap:g}",
+                         where=source)
+
+
+def is_linear(params: LPParams) -> bool:
+    """True when the model is linear: Ri2 = 0 and, with a decoupler, Rd2 = 0 and E = 0.
+
+    (The force formula still switches at |xd| = gap; the closed form assumes |xd| < gap.)
+    """
+    d = params.decoupler
+    return params.Ri2 == 0 and (d is None or (d.Rd2 == 0 and d.E == 0))
+
+
+def _check_frequency(frequency_hz) -> np.ndarray:
+    f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    if f.ndim != 1 or f.size == 0:
+        raise InputError("frequency: need a non-empty 1-D array of frequencies [Hz]")
+    if not np.all(np.isfinite(f)) or np.any(f <= 0):
+        bad = f[~(np.isfinite(f) & (f > 0))][0]
+        raise InputError(f"frequency {bad:g} Hz must be positive and finite")
+    return f
+
+
+def rubber_damping(params: LPParams, omega):
+    """Viscous rubber damping [N s/m] used at angular frequency omega [rad/s]: Br, or eta Kr / w."""
+    if params.loss_factor is None:
+        return np.full_like(np.asarray(omega, dtype=float), params.Br)
+    return params.loss_factor * params.Kr / np.asarray(omega, dtype=float)
+
+
+def closed_form_stiffness(params: LPParams, frequency_hz, *, force_linear: bool = False) -> np.ndarray:
+    """Complex dynamic stiffness K*(w) [N/m] of the linear model (closed form).
+
+    Valid only for the linear model: Ri2 = 0 and, with a decoupler, Rd2 = 0 and E = 0 (no contact),
+    with the plate free (|xd| < gap) throughout; raises InputError otherwise, unless
+    `force_linear` is set, in which case Ri2, Rd2 and the contact are dropped (the linearised model).
+
+    Derivation, phasors x = X e^{jwt} (s = jw), with the track impedance Zi = s Ii + Ri1 and the
+    decoupler impedance Zd = s Id + Rd1 in parallel, admittance Y = 1/Zi + 1/Zd (Y = 1/Zi without
+    a decoupler), dP = P1 - P2, Q = Qi + Qd = Y dP:
+        s C1 P1 = s Ap X - Y dP,    s C2 P2 = Y dP
+      => P2 = Y dP / (s C2),  P1 = (Ap X - Y dP / s) / C1,
+         dP = P1 - P2 = Ap X / C1 - (Y dP / s)(1/C1 + 1/C2)
+      => dP = (Ap X / C1) / (1 + Y (1/C1 + 1/C2) / s).
+    Without decoupler: F = Kr X + s Br X + Ap P1, which reduces to DESIGN's
+        K* = Kr + jw Br + (Ap^2/C1)(1/C2 - Ii w^2 + jw Ri1)/(1/C1 + 1/C2 - Ii w^2 + jw Ri1).
+    With the free decoupler: F = Kr X + s Br X + (Ap - Ad) dP + Ap P2 + Ad Rd1 Qd
+        = Kr X + s Br X + Ap P1 - Ad (dP - Rd1 dP / Zd) = Kr X + s Br X + Ap P1 - Ad dP s Id / Zd.
+    With loss_factor eta, s Br is replaced by j eta Kr.
+
+    frequency_hz : array [Hz], > 0. Returns complex array, K* = F1/X1, storage = Re, loss = Im.
+    """
+    validate_params(params)
+    f = _check_frequency(frequency_hz)
+    if not force_linear and not is_linear(params):
+        raise InputError(
+            "closed_form_stiffness: the model is nonlinear (Ri2, Rd2 or contact E non-zero)",
+            hint="use sweep(); or force_linear=True for the linearised model",
+        )
+    p = params
+    w = 2 * np.pi * f
+    s = 1j * w
+    Zi = s * p.Ii + p.Ri1
+    Y = 1.0 / Zi
+    d = p.decoupler
+    if d is not None:
+        Zd = s * d.Id + d.Rd1
+        Y = Y + 1.0 / Zd
+    dP = (p.Ap / p.C1) / (1.0 + Y * (1.0 / p.C1 + 1.0 / p.C2) / s)  # per unit X
+    P1 = (p.Ap - Y * dP / s) / p.C1
+    rubber = p.Kr + (1j * p.loss_factor * p.Kr if p.loss_factor is not None else s * p.Br)
+    K = rubber + p.Ap * P1
+    if d is not None:
+        K = K - d.Ad * dP * s * d.Id / Zd
+    return K
+
+
+def _contact(d: Decoupler, xd):
+    """(Rinf, Pc) at plate position xd [m]."""
+    u = np.abs(xd / d.gap)
+    if d.contact == "spring":
+        return 0.0 * u, d.E * np.sign(xd) * u ** d.gamma
+    return d.E * u ** d.gamma, 0.0 * u
+
+
+def rhs(params: LPParams, t, state, X: float, omega: float, full: bool = False):
+    """Right-hand side dy/dt, y = (P1, P2, Qi[, Qd, xd]) with all five states (for reference runs).
+
+    x = X sin(omega t). With full=False the function is the plain ODE used by solve_ivp checks.
+    """
+    p = params
+    y = np.asarray(state, dtype=float)
+    xdot = X * omega * np.cos(omega * t)
+    P1, P2, Qi = y[0], y[1], y[2]
+    dP = P1 - P2
+    d = p.decoupler
+    if d is None:
+        Q = Qi
+        dQd = dxd = None
+    else:
+        Qd, xd = y[3], y[4]
+        Rinf, Pc = _contact(d, xd)
+        dQd = (dP - (d.Rd1 + d.Rd2 * abs(Qd) + Rinf) * Qd - Pc) / d.Id
+        dxd = Qd / d.Ad
+        Q = Qi + Qd
+    out = [(p.Ap * xdot - Q) / p.C1, Q / p.C2, (dP - (p.Ri1 + p.Ri2 * abs(Qi)) * Qi) / p.Ii]
+    if d is not None:
+        out += [dQd, dxd]
+    return np.array(out)
+
+
+def force(params: LPParams, t, x, xdot, P1, P2, Qd=None, xd=None, omega=None):
+    """Transmitted force F [N] (DESIGN 4.2), elementwise on arrays.
+
+    The rubber damping is Br, or eta Kr / omega when loss_factor is set (omega [rad/s] needed).
+    """
+    p = params
+    Br = p.Br if p.loss_factor is None else p.loss_factor * p.Kr / omega
+    F = p.Kr * x + Br * xdot + p.Ap * P1
+    d = p.decoupler
+    if d is None:
+        return F
+    free = np.abs(xd) < d.gap
+    Ffree = (p.Kr * x + Br * xdot + (p.Ap - d.Ad) * (P1 - P2) + p.Ap * P2
+             + d.Ad * (d.Rd1 + d.Rd2 * np.abs(Qd)) * Qd)
+    return np.where(free, Ffree, F)
