@@ -506,3 +506,32 @@ def write_atomic(path: str | Path, text: str) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+# ---------------------------------------------------------------- to the LP model
+
+
+def lp_params(pset: ParameterSet):
+    """The LP model's parameters (core.lp_model.LPParams) from a set; missing keys name their producer.
+
+    Defaults: Ri2 = Rd2 = 0 when absent (a linear track or decoupler); Br = 0 when only a
+    hysteretic rubber.loss_factor is given. Without any decoupler key the model has no decoupler.
+    """
+    from hem_cli.core.lp_model import Decoupler, LPParams
+
+    loss_factor = pset.value("rubber.loss_factor")
+    br = pset.value("rubber.Br") if pset.has("rubber.Br") or loss_factor is None else 0.0
+    if br is None:
+        pset.require("rubber.Br")
+    decoupler = None
+    if pset.has_decoupler:
+        decoupler = Decoupler(
+            Id=pset.require("decoupler.Id"), Rd1=pset.require("decoupler.Rd1"), Rd2=pset.value("decoupler.Rd2", 0.0),
+            Ad=pset.require("decoupler.Ad"), gap=pset.require("decoupler.gap"), E=pset.require("decoupler.E"),
+            gamma=pset.require("decoupler.gamma"), contact=pset.text.get("decoupler.contact", "resistance"),
+        )
+    return LPParams(
+        Kr=pset.require("rubber.Kr"), Br=br, Ap=pset.require("chamber.Ap"), C1=pset.require("chamber.C1"),
+        C2=pset.require("chamber.C2"), Ii=pset.require("inertia_track.Ii"), Ri1=pset.require("inertia_track.Ri1"),
+        Ri2=pset.value("inertia_track.Ri2", 0.0), loss_factor=loss_factor, decoupler=decoupler,
+    )

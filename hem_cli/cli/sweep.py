@@ -1,0 +1,264 @@
+"""`hem sweep` and `hem simulate`: the LP model's dynamic stiffness and time histories."""
+
+from __future__ import annotations
+
+import sys
+from enum import Enum
+from typing import List, Optional
+
+import typer
+
+from hem_cli.cli.common import PlotOption, read_input_set, warn
+from hem_cli.errors import InputError, NotTrustworthy
+
+SWEEP_COLUMNS = ("frequency [Hz]", "amplitude [mm]", "K_storage [N/mm]", "K_loss [N/mm]", "K_dyn [N/mm]",
+                 "loss_angle [deg]", "distortion [-]", "residual [-]", "decoupler_offset [-]", "centred_unstable")
+HISTORY_COLUMNS = ("time [s]", "x [mm]", "F [N]", "P1 [kPa]", "P2 [kPa]", "Qi [cm^3/s]", "Qd [cm^3/s]", "xd [mm]")
+
+
+class Spacing(str, Enum):
+    log = "log"
+    linear = "linear"
+
+
+class TableFormat(str, Enum):
+    auto = "auto"
+    table = "table"
+    csv = "csv"
+    json = "json"
+
+
+def register(app: typer.Typer) -> None:
+    app.command("sweep")(sweep_command)
+    app.command("simulate")(simulate_command)
+
+
+def parse_frequencies(text: str, points: int, spacing: Spacing):
+    """'1:200' (with --points, --spacing) or '5,10,20' -> array [Hz]; units allowed ('1Hz:200Hz')."""
+    import numpy as np
+
+    from hem_cli.units import parse_quantity, parse_range
+
+    if ":" in text:
+        lo, hi = parse_range(text, "Hz", where="--freq")
+        if lo <= 0:
+            raise InputError(f"'{text}': frequencies must be positive", where="--freq")
+        if points < 1:
+            raise InputError(f"{points}: need at least one point", where="--points")
+        if points == 1:
+            return np.array([lo])
+        return np.geomspace(lo, hi, points) if spacing == Spacing.log else np.linspace(lo, hi, points)
+    try:
+        values = np.array([parse_quantity(v, "Hz", where="--freq") for v in text.split(",") if v.strip()])
+    except InputError as exc:
+        raise InputError(f"'{text}' is not lo:hi or a list f1,f2,...: {exc.what}", where="--freq") from None
+    if values.size == 0 or np.any(values <= 0):
+        raise InputError(f"'{text}': frequencies must be positive", where="--freq")
+    return values
+
+
+def parse_amplitudes(values: List[str]):
+    """Peak amplitudes X of x = X sin(wt), each with a unit ('1mm', '0.1 mm') -> array [m]."""
+    import numpy as np
+
+    from hem_cli.units import parse_quantity
+
+    out = []
+    for text in values:
+        try:
+            float(text)
+            raise InputError(f"'{text}' has no unit", where="--amplitude", hint="write e.g. --amplitude 1mm")
+        except ValueError:
+            pass
+        out.append(parse_quantity(text, "m", where="--amplitude"))
+    amps = np.array(out)
+    if np.any(amps <= 0):
+        raise InputError("amplitudes must be positive (the peak X of x = X sin wt)", where="--amplitude")
+    return amps
+
+
+def load_model(path: str):
+    from hem_cli.params import lp_params
+    from hem_cli.core.lp_model import validate_params
+
+    pset = read_input_set(path)
+    params = lp_params(pset)
+    validate_params(params, source=path)
+    return pset, params
+
+
+def sweep_rows(result) -> list[tuple]:
+    """Rows of the sweep CSV in its display units (SWEEP_COLUMNS)."""
+    rows = []
+    for i in range(len(result.frequency)):
+        rows.append((result.frequency[i], result.amplitude[i] * 1e3, result.K_storage[i] / 1e3, result.K_loss[i] / 1e3,
+                     result.K_dyn[i] / 1e3, result.loss_angle[i], result.distortion[i], result.residual[i],
+                     result.decoupler_offset[i], bool(result.centred_unstable[i])))
+    return rows
+
+
+def sweep_csv(result, header: str | None = None) -> str:
+    lines = [f"# {header}"] if header else []
+    lines.append(",".join(SWEEP_COLUMNS))
+    for row in sweep_rows(result):
+        *numbers, flag = row
+        lines.append(",".join(f"{v:.10g}" for v in numbers) + f",{str(flag).lower()}")
+    return "\n".join(lines) + "\n"
+
+
+def read_measured(path: str, units: dict | None = None):
+    from hem_cli.core.compare import measured_sweep
+    from hem_cli.tables import read_table
+
+    table = read_table(path, units=units)
+    _, frequency = table.require("frequency")
+    _, amplitude = table.require("amplitude")
+    if table.has("K_dyn") and table.has("loss_angle"):
+        return measured_sweep(frequency, amplitude, K_dyn=table.get("K_dyn"), loss_angle=table.get("loss_angle"), source=path)
+    if table.has("K_storage") and table.has("K_loss"):
+        return measured_sweep(frequency, amplitude, K_storage=table.get("K_storage"), K_loss=table.get("K_loss"), source=path)
+    raise InputError("needs K_dyn and loss_angle columns, or K_storage and K_loss", where=f"{path}:{table.header_line}",
+                     hint="headers like 'K_dyn [N/mm]', 'loss_angle [deg]'")
+
+
+def errors_table(errors, title: str):
+    from rich.table import Table
+
+    table = Table(title=title, title_justify="left")
+    for column in ("amplitude [mm]", "n", "Kd error mean", "Kd error max", "loss angle error mean", "max"):
+        table.add_column(column, justify="right")
+    for e in errors:
+        table.add_row(f"{e.amplitude * 1e3:g}", str(e.n), f"{100 * e.kd_rel_mean:.2f}%", f"{100 * e.kd_rel_max:.2f}%",
+                      f"{e.phase_abs_mean:.2f} deg", f"{e.phase_abs_max:.2f} deg")
+    return table
+
+
+def write_text_result(text: str, out: Optional[str]) -> None:
+    if out:
+        from hem_cli.params import write_atomic
+
+        write_atomic(out, text)
+    else:
+        sys.stdout.write(text)
+
+
+def unconverged_error(result) -> NotTrustworthy | None:
+    import numpy as np
+
+    bad = np.flatnonzero(~np.asarray(result.converged, bool))
+    if bad.size == 0:
+        return None
+    named = ", ".join(f"{result.frequency[i]:.4g} Hz at {result.amplitude[i] * 1e3:g} mm" for i in bad[:8])
+    more = f" and {bad.size - 8} more" if bad.size > 8 else ""
+    return NotTrustworthy(f"{bad.size} points did not converge: {named}{more}", where="sweep",
+                          hint="their residual column says how far from periodic they are")
+
+
+def sweep_command(
+    params: str = typer.Argument(..., help="Parameter set (FILE, or - for stdin)."),
+    freq: str = typer.Option("1:200", "--freq", help="Frequencies: lo:hi (with --points, --spacing) or a list 5,10,20 [Hz]."),
+    points: int = typer.Option(100, "--points", help="Number of frequencies for a lo:hi range."),
+    spacing: Spacing = typer.Option(Spacing.log, "--spacing", help="Spacing of a lo:hi range."),
+    amplitude: Optional[List[str]] = typer.Option(None, "--amplitude", help="Peak amplitude X of x = X sin(wt), with unit (repeatable); default 1mm and 0.1mm."),
+    linear: bool = typer.Option(False, "--linear", help="Closed form of the linear model (needs Ri2 = Rd2 = 0 and no contact)."),
+    measured: Optional[str] = typer.Option(None, "--measured", help="Measured sweep CSV to compare with (same columns)."),
+    out: Optional[str] = typer.Option(None, "-o", "--out", help="Write the sweep CSV here (atomically); default stdout."),
+    fmt: TableFormat = typer.Option(TableFormat.auto, "--format", help="auto: a table on a terminal, CSV otherwise."),
+    plot: Optional[str] = PlotOption,
+) -> None:
+    """Dynamic stiffness Kd and loss angle over frequency and amplitude (periodic steady state).
+
+    K* = F1/X1 from the first harmonics of force and displacement over whole steady cycles;
+    Kd = |K*|, loss angle = atan2(Im K*, Re K*) in degrees. Where the decoupler plate drifts off
+    centre, the state a long test settles to is reported (decoupler_offset = mean xd / gap).
+
+    Example: hem sweep mount.yaml --freq 1:50 --points 60 --amplitude 1mm --amplitude 0.1mm -o sweep.csv --plot sweep.png
+    """
+    import numpy as np
+
+    from hem_cli.core.sweep import sweep
+
+    freqs = parse_frequencies(freq, points, spacing)
+    amps = parse_amplitudes(amplitude or ["1mm", "0.1mm"])
+    measured_sweep = read_measured(measured) if measured else None
+    pset, model = load_model(params)
+    result = sweep(model, freqs, amps, linear=linear)
+    for w in result.warnings:
+        warn(w)
+    resolved = fmt
+    if fmt == TableFormat.auto:
+        resolved = TableFormat.csv if out or not sys.stdout.isatty() else TableFormat.table
+    if resolved == TableFormat.json:
+        import json
+
+        doc = [dict(zip(SWEEP_COLUMNS, (*map(float, r[:-1]), r[-1]))) for r in sweep_rows(result)]
+        write_text_result(json.dumps(doc, indent=1) + "\n", out)
+    elif resolved == TableFormat.table and not out:
+        from rich.console import Console
+        from rich.table import Table
+
+        table = Table(title=f"sweep of {params} ({result.method})", title_justify="left")
+        for column in SWEEP_COLUMNS:
+            table.add_column(column, justify="right")
+        for row in sweep_rows(result):
+            table.add_row(*[f"{v:.4g}" for v in row[:-1]], "yes" if row[-1] else "")
+        Console().print(table)
+    else:
+        write_text_result(sweep_csv(result), out)
+
+    comparison = None
+    if measured_sweep is not None:
+        from hem_cli.core.compare import model_at, sweep_errors
+
+        K_model, _ = model_at(model, measured_sweep, linear=linear)
+        comparison = sweep_errors(K_model, measured_sweep)
+        from hem_cli.cli.common import stderr_console
+
+        stderr_console().print(errors_table(comparison, f"model vs {measured}"))
+    if plot:
+        from hem_cli.plots.sweep import plot_sweep
+
+        plot_sweep(result, plot, measured=measured_sweep)
+    error = unconverged_error(result)
+    if error:
+        raise error
+
+
+def simulate_command(
+    params: str = typer.Argument(..., help="Parameter set (FILE, or - for stdin)."),
+    freq: str = typer.Option(..., "--freq", help="Excitation frequency [Hz], e.g. 10 or 10Hz."),
+    amplitude: str = typer.Option("1mm", "--amplitude", help="Peak amplitude X of x = X sin(wt), with unit."),
+    cycles: int = typer.Option(3, "--cycles", help="Number of steady cycles to write."),
+    out: Optional[str] = typer.Option(None, "-o", "--out", help="Write the time-history CSV here; default stdout."),
+    plot: Optional[str] = PlotOption,
+) -> None:
+    """Time histories over steady cycles: x, F, P1, P2, Qi, Qd and the decoupler position xd.
+
+    Example: hem simulate mount.yaml --freq 10 --amplitude 1mm --cycles 3 -o history.csv --plot history.png
+    """
+    from hem_cli.core.sweep import simulate
+    from hem_cli.units import parse_quantity
+
+    f = parse_quantity(freq, "Hz", where="--freq")
+    if f <= 0:
+        raise InputError(f"'{freq}': the frequency must be positive", where="--freq")
+    if cycles < 1:
+        raise InputError(f"{cycles}: need at least one cycle", where="--cycles")
+    (X,) = parse_amplitudes([amplitude])
+    pset, model = load_model(params)
+    history = simulate(model, f, X, cycles=cycles)
+    for w in history.warnings:
+        warn(w)
+    lines = [f"# hem simulate: {f:g} Hz, {X * 1e3:g} mm peak; Kd {abs(history.K) / 1e3:.6g} N/mm, "
+             f"residual {history.residual:.3g}", ",".join(HISTORY_COLUMNS)]
+    scale = (1.0, 1e3, 1.0, 1e-3, 1e-3, 1e6, 1e6, 1e3)
+    series = (history.t, history.x, history.F, history.P1, history.P2, history.Qi, history.Qd, history.xd)
+    for i in range(len(history.t)):
+        lines.append(",".join(f"{s[i] * k:.10g}" for s, k in zip(series, scale)))
+    write_text_result("\n".join(lines) + "\n", out)
+    if plot:
+        from hem_cli.plots.sweep import plot_history
+
+        plot_history(history, plot)
+    if not history.converged:
+        raise NotTrustworthy(f"the periodic state at {f:g} Hz did not converge (residual {history.residual:.3g})", where="simulate")
