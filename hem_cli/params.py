@@ -157,11 +157,11 @@ def parse_params_text(text: str, *, source: str = "<stdin>") -> ParameterSet:
         raise InputError(f"YAML value error: {exc}", where=source) from None
     if data is None:
         return ParameterSet()
-    lines = _key_lines(root)
+    lines = key_lines(root)
     return parse_params(data, source=source, lines=lines)
 
 
-def _key_lines(node, prefix: str = "") -> dict[str, int]:
+def key_lines(node, prefix: str = "") -> dict[str, int]:
     """Dotted key -> 1-based line in the YAML text, from the composed node tree."""
     import yaml
 
@@ -170,7 +170,7 @@ def _key_lines(node, prefix: str = "") -> dict[str, int]:
         for key_node, value_node in node.value:
             key = f"{prefix}{key_node.value}" if isinstance(key_node, yaml.ScalarNode) else prefix
             out[key] = key_node.start_mark.line + 1
-            out.update(_key_lines(value_node, key + "."))
+            out.update(key_lines(value_node, key + "."))
     return out
 
 

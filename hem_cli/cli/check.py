@@ -1,0 +1,193 @@
+"""`hem check`: design targets on a sweep, pass/fail, exit 4 when any target is missed."""
+
+from __future__ import annotations
+
+import sys
+from enum import Enum
+from typing import List
+
+import typer
+
+from hem_cli.errors import InputError, NotTrustworthy
+
+SPEC_SCHEMA = "hem.spec/1"
+TARGET_KEYS = ("quantity", "statistic", "amplitude", "band", "at", "min", "max", "target", "tolerance")
+UNIT_OF = {"K_dyn": "N/m", "K_storage": "N/m", "K_loss": "N/m", "loss_angle": "deg"}
+SHOW_UNIT = {"K_dyn": "N/mm", "K_storage": "N/mm", "K_loss": "N/mm", "loss_angle": "deg"}
+
+
+class CheckFormat(str, Enum):
+    table = "table"
+    json = "json"
+
+
+def register(app: typer.Typer) -> None:
+    app.command("check")(check_command)
+
+
+def load_spec_text(text: str, source: str):
+    """Targets from spec YAML text: {spec: hem.spec/1, targets: {name: {...}}}."""
+    import yaml
+
+    from hem_cli.params import key_lines
+
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise InputError(f"YAML syntax error: {getattr(exc, 'problem', exc)}",
+                         where=f"{source}:{mark.line + 1}" if mark else source) from None
+    lines = key_lines(root) if root is not None else {}
+    return parse_spec(data, source, lines)
+
+
+def parse_spec(data, source: str, lines: dict | None = None):
+    import difflib
+
+    from hem_cli.core.spec import Target, check_target
+    from hem_cli.units import parse_quantity, parse_range
+
+    lines = lines or {}
+
+    def where(key):
+        return f"{source}:{lines[key]}" if key in lines else source
+
+    if not isinstance(data, dict) or not isinstance(data.get("targets"), dict) or not data["targets"]:
+        raise InputError("a spec is a mapping with targets: {name: {quantity, amplitude, ...}}", where=source)
+    if data.get("spec", SPEC_SCHEMA) != SPEC_SCHEMA:
+        raise InputError(f"spec: '{data.get('spec')}' is not {SPEC_SCHEMA}", where=where("spec"))
+    for key in data:
+        if key not in ("spec", "targets"):
+            raise InputError(f"{key}: unknown key", where=where(key), hint="a spec has spec: and targets:")
+    targets = []
+    for name, body in data["targets"].items():
+        prefix = f"targets.{name}"
+        if not isinstance(body, dict):
+            raise InputError(f"{prefix}: must be a mapping", where=where(prefix))
+        for key in body:
+            if key not in TARGET_KEYS:
+                close = difflib.get_close_matches(str(key), TARGET_KEYS, n=1)
+                raise InputError(f"{prefix}.{key}: unknown key", where=where(f"{prefix}.{key}"),
+                                 hint=f"did you mean '{close[0]}'?" if close else f"keys: {', '.join(TARGET_KEYS)}")
+        quantity = body.get("quantity")
+        if quantity not in UNIT_OF:
+            raise InputError(f"{prefix}.quantity: '{quantity}' is not one of {', '.join(UNIT_OF)}", where=where(f"{prefix}.quantity"))
+        unit = UNIT_OF[quantity]
+
+        def q(key, target_unit):
+            if body.get(key) is None:
+                return None
+            return parse_quantity(body[key], target_unit, where=f"{where(f'{prefix}.{key}')}: {prefix}.{key}")
+
+        if "amplitude" not in body:
+            raise InputError(f"{prefix}: needs amplitude (e.g. 1mm)", where=where(prefix))
+        statistic = body.get("statistic", "at" if "at" in body else None)
+        band = parse_range(str(body["band"]), "Hz", where=f"{prefix}.band") if "band" in body else None
+        tolerance = q("tolerance", "1")
+        target = Target(name=str(name), quantity=quantity, statistic=str(statistic), amplitude=q("amplitude", "m"),
+                        band=band, at=q("at", "Hz"), min=q("min", unit), max=q("max", unit), target=q("target", unit),
+                        tolerance=tolerance)
+        try:
+            check_target(target)
+        except InputError as exc:
+            raise InputError(f"{prefix}: {exc.what}", where=where(prefix)) from None
+        targets.append(target)
+    return targets
+
+
+def read_sweeps(paths: List[str]):
+    """Concatenated sweep columns (SI; loss angle in degrees) from one or more sweep CSVs."""
+    import numpy as np
+
+    from hem_cli.tables import read_table
+
+    columns: dict[str, list] = {k: [] for k in ("frequency", "amplitude", *UNIT_OF)}
+    for path in paths:
+        table = read_table(path)
+        _, f = table.require("frequency")
+        _, a = table.require("amplitude")
+        columns["frequency"].append(f)
+        columns["amplitude"].append(a)
+        for name in UNIT_OF:
+            values = table.get(name) if table.has(name) else np.full(len(f), np.nan)
+            columns[name].append(values)
+    return {k: np.concatenate(v) for k, v in columns.items()}
+
+
+def evaluate_spec(targets, sweeps: dict):
+    import numpy as np
+
+    from hem_cli.core.spec import evaluate
+
+    results = []
+    for t in targets:
+        values = sweeps[t.quantity]
+        if np.isnan(values).all():
+            raise InputError(f"the sweep has no {t.quantity} column", where=t.name)
+        results.append(evaluate(t, sweeps["frequency"], sweeps["amplitude"], values))
+    return results
+
+
+def results_table(results):
+    from rich.table import Table
+
+    from hem_cli.units import from_si
+
+    table = Table(title="design targets", title_justify="left")
+    for column in ("target", "quantity", "amplitude", "where", "value", "bound", "margin", "result"):
+        table.add_column(column, justify="right" if column in ("value", "margin") else "left")
+    for r in results:
+        unit = SHOW_UNIT[r.target.quantity]
+        k = from_si(1.0, unit) if unit != "deg" else 1.0
+        t = r.target
+        where = f"{r.frequency:.4g} Hz" if t.statistic == "at" else f"{t.statistic} over {t.band[0]:g}-{t.band[1]:g} Hz (at {r.frequency:.4g} Hz)"
+        bound = r.bound
+        if t.target is None:
+            bound = " and ".join(f"{op} {float(v) * k:.4g}" for op, v in (p.split() for p in r.bound.split(" and ")))
+            margin = f"{r.margin * k:+.4g} {unit}"
+        else:
+            bound = f"= {t.target * k:.4g} +- {100 * t.tolerance:g}%" if t.tolerance is not None else f"= {t.target * k:.4g}"
+            margin = f"{100 * r.margin:+.3g}%"
+        table.add_row(t.name, t.quantity, f"{t.amplitude * 1e3:g} mm", where, f"{r.value * k:.4g} {unit}", bound, margin,
+                      "pass" if r.passed else "FAIL")
+    return table
+
+
+def check_command(
+    sweeps: List[str] = typer.Argument(..., help="Sweep CSV(s) written by hem sweep (or measured, same columns)."),
+    spec: str = typer.Option(..., "--spec", help="Targets YAML (schema hem.spec/1)."),
+    fmt: CheckFormat = typer.Option(CheckFormat.table, "--format", help="table or json."),
+) -> None:
+    """Check design targets on a sweep: pass/fail table with margins; exit 4 when any target is missed.
+
+    Example spec:
+
+      targets:
+        peak-loss-angle: {quantity: loss_angle, statistic: max, band: "8:15Hz", amplitude: 1mm, min: 40deg}
+        kd-100hz: {quantity: K_dyn, at: 100Hz, amplitude: 0.1mm, max: 350 N/mm}
+        kd-1hz: {quantity: K_dyn, at: 1Hz, amplitude: 1mm, target: 406 N/mm, tolerance: 10%}
+
+    Example: hem check out/sweep-1.csv out/sweep-2.csv --spec configs/example-spec.yaml
+    """
+    from pathlib import Path
+
+    try:
+        text = Path(spec).read_text(encoding="utf-8")
+    except (FileNotFoundError, IsADirectoryError):
+        raise InputError("spec file not found", where=spec) from None
+    targets = load_spec_text(text, spec)
+    results = evaluate_spec(targets, read_sweeps(sweeps))
+    if fmt == CheckFormat.json:
+        import json
+
+        doc = [{"target": r.target.name, "quantity": r.target.quantity, "value": r.value, "frequency": r.frequency,
+                "bound": r.bound, "margin": r.margin, "passed": r.passed} for r in results]
+        sys.stdout.write(json.dumps(doc, indent=1) + "\n")
+    else:
+        from rich.console import Console
+
+        Console(highlight=False, width=max(100, Console().width)).print(results_table(results))
+    failed = [r.target.name for r in results if not r.passed]
+    if failed:
+        raise NotTrustworthy(f"{len(failed)} of {len(results)} targets missed: {', '.join(failed)}", where=spec)

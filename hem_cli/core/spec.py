@@ -1,0 +1,109 @@
+"""Design targets on a dynamic-stiffness sweep, for `hem check` (pass/fail in mount-design CI).
+
+A target reads one quantity of the sweep (K_dyn [N/m] or loss_angle [deg], also K_storage,
+K_loss) at one amplitude, reduced by a statistic:
+- `max` / `min` over a frequency band [lo, hi] (sweep points inside the band, ends included);
+- `at` a frequency, interpolated linearly in log frequency between the neighbouring points.
+and compares it with a bound: `min` (value >= min), `max` (value <= max) or `target` with a
+relative `tolerance` (|value / target - 1| <= tolerance). The margin is how far the value is
+inside its bound, in the quantity's unit (negative when the target is missed); for `target` it
+is the tolerance left, relative.
+Amplitudes match a sweep amplitude to 1e-6 relative; a target at an amplitude or frequency the
+sweep does not cover is an input error, never a silent pass.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hem_cli.errors import InputError
+
+QUANTITIES = ("K_dyn", "loss_angle", "K_storage", "K_loss")
+STATISTICS = ("max", "min", "at")
+
+
+@dataclass(frozen=True)
+class Target:
+    name: str
+    quantity: str
+    statistic: str
+    amplitude: float  # [m]
+    band: tuple[float, float] | None = None  # [Hz], for max/min
+    at: float | None = None  # [Hz], for at
+    min: float | None = None
+    max: float | None = None
+    target: float | None = None
+    tolerance: float | None = None  # relative, with target
+
+
+@dataclass(frozen=True)
+class TargetResult:
+    target: Target
+    value: float
+    frequency: float  # [Hz] where a max/min was found, or the `at` frequency
+    passed: bool
+    margin: float
+    bound: str  # e.g. ">= 40", "<= 3.5e5", "= 3e5 +- 10%"
+
+
+def evaluate(target: Target, frequency, amplitude, values) -> TargetResult:
+    """Evaluate one target on sweep columns (frequency [Hz], amplitude [m], the quantity's values)."""
+    frequency, amplitude, values = (np.asarray(a, dtype=float) for a in (frequency, amplitude, values))
+    rows = np.flatnonzero(np.isclose(amplitude, target.amplitude, rtol=1e-6, atol=0.0))
+    if rows.size == 0:
+        have = ", ".join(f"{a * 1e3:g} mm" for a in np.unique(amplitude))
+        raise InputError(f"no sweep points at amplitude {target.amplitude * 1e3:g} mm (the sweep has {have})",
+                         where=target.name)
+    f, v = frequency[rows], values[rows]
+    order = np.argsort(f)
+    f, v = f[order], v[order]
+    if target.statistic == "at":
+        if not f[0] <= target.at <= f[-1]:
+            raise InputError(f"{target.at:g} Hz is outside the sweep ({f[0]:g}..{f[-1]:g} Hz)", where=target.name)
+        value = float(np.interp(np.log(target.at), np.log(f), v))
+        where_f = target.at
+    else:
+        lo, hi = target.band
+        inside = (f >= lo * (1 - 1e-9)) & (f <= hi * (1 + 1e-9))
+        if not inside.any():
+            raise InputError(f"no sweep points in {lo:g}..{hi:g} Hz", where=target.name)
+        pick = np.argmax if target.statistic == "max" else np.argmin
+        i = int(pick(v[inside]))
+        value, where_f = float(v[inside][i]), float(f[inside][i])
+    if target.target is not None:
+        tol = target.tolerance if target.tolerance is not None else 0.0
+        deviation = abs(value / target.target - 1.0)
+        margin = tol - deviation
+        bound = f"= {target.target:g} +- {100 * tol:g}%"
+    else:
+        margins = []
+        parts = []
+        if target.min is not None:
+            margins.append(value - target.min)
+            parts.append(f">= {target.min:g}")
+        if target.max is not None:
+            margins.append(target.max - value)
+            parts.append(f"<= {target.max:g}")
+        margin = min(margins)
+        bound = " and ".join(parts)
+    return TargetResult(target, value, where_f, margin >= 0, float(margin), bound)
+
+
+def check_target(target: Target) -> None:
+    """Raise InputError for a target that cannot be evaluated."""
+    if target.quantity not in QUANTITIES:
+        raise InputError(f"unknown quantity '{target.quantity}'; one of {', '.join(QUANTITIES)}", where=target.name)
+    if target.statistic not in STATISTICS:
+        raise InputError(f"unknown statistic '{target.statistic}'; one of {', '.join(STATISTICS)}", where=target.name)
+    if target.statistic == "at" and target.at is None:
+        raise InputError("statistic 'at' needs at: FREQUENCY", where=target.name)
+    if target.statistic in ("max", "min") and target.band is None:
+        raise InputError(f"statistic '{target.statistic}' needs band: lo:hi", where=target.name)
+    if target.target is None and target.min is None and target.max is None:
+        raise InputError("needs a bound: min, max, or target with tolerance", where=target.name)
+    if target.target is not None and (target.min is not None or target.max is not None):
+        raise InputError("give either target (with tolerance) or min/max, not both", where=target.name)
+    if not target.amplitude > 0:
+        raise InputError("amplitude must be positive", where=target.name)
