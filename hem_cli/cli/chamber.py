@@ -1,0 +1,211 @@
+"""`hem chamber`: chamber compliances C1, C2 and the equivalent piston area Ap."""
+
+from __future__ import annotations
+
+from typing import List, Optional
+
+import typer
+
+from hem_cli.cli.common import (FormatOption, OutOption, ParamsOption, PlotOption, UnitOption, command_line,
+                                emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
+from hem_cli.errors import InputError
+
+DEFAULT_C2_RATIO = 1000.0
+
+
+def register(app: typer.Typer) -> None:
+    app.command("chamber")(chamber)
+
+
+def read_pv(path: str, units: dict, face_area: float | None = None):
+    """(pressure [Pa], volume [m^3]) from a P-V CSV; with `face_area` [m^2] the volume is A S from
+    a piston displacement column S (V = A S, the second method of Shangguan & Lu)."""
+    from hem_cli.core.chamber import volume_from_piston
+    from hem_cli.tables import read_table
+
+    table = read_table(path, units=units)
+    _, pressure = table.require("pressure")
+    if face_area is None:
+        _, volume = table.require("volume", what="volume change")
+        return pressure, volume
+    if not table.has("displacement"):
+        raise InputError(
+            "--piston-face-area needs a piston displacement column" + (" (the file has a volume column)" if table.has("volume") else ""),
+            where=f"{path}:{table.header_line}",
+            hint="name a column 'displacement [mm]' (or 'stroke [mm]'), or drop --piston-face-area to use the volume",
+        )
+    if table.has("volume"):
+        warn(f"{path}: the volume column is ignored; with --piston-face-area the volume is A x displacement")
+    _, stroke = table.require("displacement")
+    return pressure, volume_from_piston(stroke, face_area, source=path)
+
+
+def chamber(
+    ctx: typer.Context,
+    pv: Optional[str] = typer.Option(None, "--pv", help="Upper-chamber CSV: pressure and volume change (any column order), with units."),
+    piston: Optional[str] = typer.Option(None, "--piston", help="Piston CSV at zero chamber pressure: displacement x_r of the spring top and displaced volume V_r."),
+    lower_pv: Optional[str] = typer.Option(None, "--lower-pv", help="Lower-chamber CSV (pressure, volume change): C2 measured instead of --c2-ratio."),
+    window: Optional[str] = typer.Option(None, "--range", help="Pressure window lo:hi of the least-squares line for C1, e.g. 0:50kPa (default: all points; a bare number is Pa)."),
+    at: Optional[str] = typer.Option(None, "--at", help="C1 = tangent dV/dP at this pressure, e.g. 20kPa (local quadratic fit)."),
+    face_area: Optional[str] = typer.Option(None, "--piston-face-area", help="The --pv file gives a piston displacement instead of the volume: V = A S with this face area, e.g. 1963mm^2."),
+    min_displacement: str = typer.Option("2mm", "--min-displacement", help="Ap plateau: the points with |x_r| >= this."),
+    c2_ratio: Optional[float] = typer.Option(None, "--c2-ratio", help=f"C2 = ratio x C1 when no --lower-pv is given (default {DEFAULT_C2_RATIO:g})."),
+    min_r2: Optional[float] = typer.Option(None, "--min-r2", help="Exit 4 when R^2 of a P-V line is below this (result still written)."),
+    unit: Optional[List[str]] = UnitOption,
+    params: Optional[str] = ParamsOption,
+    out: Optional[str] = OutOption,
+    fmt=FormatOption,
+    plot: Optional[str] = PlotOption,
+) -> None:
+    """Chamber compliances and the equivalent piston area; writes chamber.C1, chamber.C2, chamber.Ap.
+
+    C1 = dV/dP of the upper chamber (--pv), the slope of a least-squares line over --range or the
+    tangent at --at; volume is the increase of chamber volume under positive pressure. Ap is the
+    plateau value of V_r/x_r over |x_r| >= --min-displacement (--piston); dV/dx is reported beside it.
+
+    C2: measured from --lower-pv (all its points) if given; otherwise C2 = --c2-ratio x C1 (default
+    1000) whenever this run measures C1. With --piston alone, C1 and C2 of the input set are left as
+    they are, unless --c2-ratio is given: then C2 = ratio x the set's C1. Give at least one of --pv,
+    --piston, --lower-pv. C2 from a ratio carries no standard error (the record says why).
+
+    Example:
+
+      hem chamber --pv data/chamber_pv.csv --piston data/chamber_piston.csv --params mount.yaml -o mount.yaml
+    """
+    from hem_cli.core.chamber import chamber_compliance, lower_compliance, piston_area
+    from hem_cli.params import entry, merge, provenance_record
+    from hem_cli.tables import read_table
+    from hem_cli.units import parse_quantity, parse_range
+
+    if pv is None and piston is None and lower_pv is None:
+        raise InputError("give --pv and/or --piston (and optionally --lower-pv)", where="chamber",
+                         hint="hem chamber --pv PV.csv --piston AP.csv")
+    if pv is None:
+        for name, value in (("--range", window), ("--at", at), ("--piston-face-area", face_area)):
+            if value is not None:
+                raise InputError(f"{name} applies to the upper-chamber fit and needs --pv", where=name)
+    if lower_pv is not None and c2_ratio is not None:
+        raise InputError("give --lower-pv or --c2-ratio, not both", where="--lower-pv/--c2-ratio")
+    if c2_ratio is not None and not c2_ratio > 0:
+        raise InputError(f"C2/C1 ratio must be positive, got {c2_ratio:g}", where="--c2-ratio")
+    win = parse_range(window, "Pa", where="--range") if window is not None else None
+    at_pa = parse_quantity(at, "Pa", where="--at") if at is not None else None
+    area = parse_quantity(face_area, "m^2", where="--piston-face-area") if face_area is not None else None
+    if area is not None and not area > 0:
+        raise InputError(f"piston face area must be positive, got {face_area}", where="--piston-face-area")
+    md = parse_quantity(min_displacement, "m", where="--min-displacement")
+    if not md >= 0:
+        raise InputError(f"must be non-negative, got {min_displacement}", where="--min-displacement")
+    units = parse_units_option(unit)
+    pset = read_input_set(params)
+
+    c1 = c2 = ap = None
+    p1 = v1 = p2 = v2 = xr = vr = None
+    if pv is not None:
+        p1, v1 = read_pv(pv, units, area)
+        c1 = chamber_compliance(p1, v1, window=win, at=at_pa, source=pv)
+    if lower_pv is not None:
+        p2, v2 = read_pv(lower_pv, units)
+        c2 = chamber_compliance(p2, v2, source=lower_pv)
+    if piston is not None:
+        table = read_table(piston, units=units)
+        _, xr = table.require("displacement", what="displacement x_r")
+        _, vr = table.require("volume", what="displaced volume V_r")
+        ap = piston_area(xr, vr, min_displacement=md, source=piston)
+
+    updates, uncertainty, quality, methods = {}, {}, {}, []
+    if c1 is not None:
+        updates["chamber.C1"] = entry(c1.C, "chamber.C1", stderr=c1.stderr)
+        quality["C1"] = compliance_quality(c1, pv)
+        methods.append("C1 " + compliance_method(c1, area))
+    if c2 is not None:
+        updates["chamber.C2"] = entry(c2.C, "chamber.C2", stderr=c2.stderr)
+        quality["C2"] = compliance_quality(c2, lower_pv)
+        methods.append("C2 " + compliance_method(c2, None))
+    elif c1 is not None or c2_ratio is not None:
+        ratio = DEFAULT_C2_RATIO if c2_ratio is None else c2_ratio
+        if c1 is not None:
+            base, base_text = c1.C, "C1 of this run"
+        elif pset.has("chamber.C1"):
+            base, base_text = pset.value("chamber.C1"), "C1 of the input set"
+        else:
+            raise InputError("--c2-ratio needs C1: give --pv, or a parameter set that has chamber.C1", where="--c2-ratio")
+        updates["chamber.C2"] = entry(lower_compliance(base, ratio), "chamber.C2")
+        uncertainty["chamber.C2"] = f"C2 = {ratio:g} x {base_text} (--c2-ratio), no uncertainty"
+        quality["C2"] = {"ratio": ratio, "C1": base}
+        methods.append(f"C2 = {ratio:g} x {base_text}")
+    if ap is not None:
+        updates["chamber.Ap"] = entry(ap.Ap, "chamber.Ap", stderr=ap.stderr)
+        quality["Ap"] = {"source": piston, "spread": ap.spread, "scatter": ap.scatter, "trend_p": ap.trend_p,
+                         "slope": ap.slope, "slope_stderr": ap.slope_stderr, "n": ap.n_plateau,
+                         "min_displacement": ap.min_displacement}
+        methods.append(f"Ap = mean of V_r/x_r over the plateau |x_r| >= {ap.min_displacement * 1e3:.6g} mm")
+    fits = [c for c in (c1, c2) if c is not None]
+    if fits:
+        quality = {"r2": min(c.r2 for c in fits), "nonlinearity": max(c.nonlinearity for c in fits), **quality}
+
+    warnings = [w for r in (c1, c2, ap) if r is not None for w in r.warnings]
+    failures = []
+    if min_r2 is not None:
+        failures = [f"{name} R^2 of the line {c.r2:.4f} < --min-r2 {min_r2}"
+                    for name, c in (("C1", c1), ("C2", c2)) if c is not None and c.r2 < min_r2]
+    record = provenance_record(
+        command_line(ctx),
+        inputs=inputs_of(pv, lower_pv, piston),
+        method="; ".join(methods),
+        quality=quality,
+        warnings=tuple(warnings) + tuple(failures),
+        **({"uncertainty": uncertainty} if uncertainty else {}),
+    )
+    result = merge(pset, updates, record=record, record_prefix="chamber")
+    for w in warnings:
+        warn(w)
+    if plot:
+        from hem_cli.plots.chamber import plot_chamber
+
+        shown, p, v = (c1, p1, v1) if c1 is not None else (c2, p2, v2)
+        plot_chamber(shown, p, v, ap, xr, vr, plot)
+    emit_set(result, out=out, fmt=fmt, summary=lambda console: console.print(summary_table(c1, c2, ap, updates)))
+    gate(failures, "chamber")
+
+
+def compliance_method(c, area) -> str:
+    lo, hi = c.window
+    volume = "; volume = piston face area x displacement" if area is not None else ""
+    if c.method == "tangent":
+        return (f"tangent dV/dP at {c.at * 1e-3:.6g} kPa from a local quadratic least-squares fit "
+                f"({c.n_points} points); line over {lo * 1e-3:.6g}..{hi * 1e-3:.6g} kPa for R^2{volume}")
+    return f"least-squares line V = C P + V0 over {lo * 1e-3:.6g}..{hi * 1e-3:.6g} kPa{volume}"
+
+
+def compliance_quality(c, source) -> dict:
+    """Diagnostics in SI (m^5/N, m^3, Pa); see hem_cli.core.chamber.Compliance."""
+    q = {"source": source, "method": c.method, "r2": c.r2, "nonlinearity": c.nonlinearity, "n": c.n_points,
+         "window": list(c.window), "line_slope": c.line_slope, "line_intercept": c.line_intercept}
+    if c.at is not None:
+        q["at"] = c.at
+        q["volume_at"] = c.volume_at
+    return q
+
+
+def summary_table(c1, c2, ap, updates):
+    from rich.table import Table
+
+    table = Table(title="chamber", title_justify="left")
+    for column in ("quantity", "value", "stderr", "unit", "diagnostics"):
+        table.add_column(column, justify="right" if column in ("value", "stderr") else "left")
+
+    def se(e, scale):
+        return "-" if e.stderr is None else f"{e.stderr * scale:.2g}"
+
+    for key, res in (("chamber.C1", c1), ("chamber.C2", c2)):
+        if key in updates:
+            e = updates[key]
+            diag = (f"{res.method}, R^2 {res.r2:.5f}, nonlinearity {100 * res.nonlinearity:.2f}%, n {res.n_points}"
+                    if res is not None else "from --c2-ratio")
+            table.add_row(key.split(".")[1], f"{e.value * 1e15:.5g}", se(e, 1e15), "mm^5/N", diag)
+    if ap is not None:
+        e = updates["chamber.Ap"]
+        table.add_row("Ap", f"{ap.Ap * 1e6:.5g}", se(e, 1e6), "mm^2",
+                      f"plateau n {ap.n_plateau}, spread {100 * ap.spread:.2f}%, dV/dx {ap.slope * 1e6:.5g} mm^2")
+    return table

@@ -1,0 +1,212 @@
+"""`hem stiffness`: static stiffness Ks of the rubber spring, dynamic stiffness Kr and damping Br."""
+
+from __future__ import annotations
+
+import math
+from enum import Enum
+from typing import List, Optional
+
+import typer
+
+from hem_cli.cli.common import (FormatOption, OutOption, ParamsOption, PlotOption, UnitOption, command_line,
+                                emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
+from hem_cli.errors import InputError
+
+
+class Branch(str, Enum):
+    loading = "loading"
+    unloading = "unloading"
+    mean = "mean"
+
+
+def register(app: typer.Typer) -> None:
+    app.command("stiffness")(stiffness)
+
+
+# core message fragment -> the option the user typed (rubber_dynamics knows no option names)
+_DYNAMICS_OPTIONS = (
+    ("dynamic factor", "--factor"),
+    ("loss angle", "--loss-angle"),
+    ("loss_angle", "--loss-angle"),
+    ("at_frequency", "--at-frequency"),
+    ("damping", "--damping"),
+    ("loss factor", "--loss-factor"),
+)
+
+
+def stiffness(
+    ctx: typer.Context,
+    fd: str = typer.Argument(..., metavar="FD.csv", help="Force-displacement CSV: columns displacement and force, with units."),
+    window: Optional[str] = typer.Option(None, "--range", help="Displacement window lo:hi of the least-squares line, e.g. 0:5mm (default: the whole branch; a bare number is m)."),
+    at: Optional[str] = typer.Option(None, "--at", help="Ks = tangent at this displacement, e.g. 2mm (local quadratic fit)."),
+    at_force: Optional[str] = typer.Option(None, "--at-force", help="Ks = tangent where the branch reaches this force, e.g. 2000N."),
+    branch: Branch = typer.Option(Branch.loading, "--branch", help="Branch of a test loop: loading, unloading, or the mean of both."),
+    factor: float = typer.Option(1.4, "--factor", help="Dynamic factor, Kr = factor Ks (warning outside 1.2..1.6)."),
+    loss_angle: Optional[str] = typer.Option(None, "--loss-angle", help="Rubber loss angle, e.g. 5deg (a bare number is deg); needs --at-frequency: Br = Kr tan(phi) / (2 pi f)."),
+    at_frequency: Optional[str] = typer.Option(None, "--at-frequency", help="Frequency of the loss angle, e.g. 10Hz."),
+    damping: Optional[str] = typer.Option(None, "--damping", help="Viscous damping Br given directly, e.g. 500N*s/m (not with --loss-angle)."),
+    loss_factor: Optional[float] = typer.Option(None, "--loss-factor", help="Hysteretic loss factor eta, recorded as rubber.loss_factor for the sweep."),
+    min_r2: Optional[float] = typer.Option(None, "--min-r2", help="Exit 4 when R^2 of the line is below this (result still written)."),
+    unit: Optional[List[str]] = UnitOption,
+    params: Optional[str] = ParamsOption,
+    out: Optional[str] = OutOption,
+    fmt=FormatOption,
+    plot: Optional[str] = PlotOption,
+) -> None:
+    """Static stiffness Ks of the rubber spring from a force-displacement test; writes rubber.Ks,
+    rubber.dynamic_factor, rubber.Kr and (with --loss-angle or --damping) rubber.Br.
+
+    Ks is the slope of a least-squares line F = Ks x + F0 over --range, or the tangent dF/dx at an
+    operating point (--at or --at-force, local quadratic fit). A test loop (loading out to a
+    turning point, then unloading) is recognised: the loading branch is used unless --branch says
+    otherwise, and the loop's hysteresis is reported. Kr = --factor Ks; Br = Kr tan(phi) / (2 pi f)
+    from --loss-angle and --at-frequency, or --damping directly. Kr, and Br from a loss angle,
+    carry no standard error (the record says why).
+
+    Example:
+
+      hem stiffness data/spring_fd.csv --range 0:8mm --loss-angle 4deg --at-frequency 10Hz -o mount.yaml
+    """
+    from hem_cli.core.stiffness import rubber_dynamics, static_stiffness
+    from hem_cli.params import entry, merge, provenance_record
+    from hem_cli.tables import read_table
+    from hem_cli.units import parse_quantity, parse_range
+
+    if at is not None and at_force is not None:
+        raise InputError("give the operating point as --at or --at-force, not both", where="--at/--at-force")
+    if damping is not None and loss_angle is not None:
+        raise InputError("give --damping or --loss-angle (with --at-frequency), not both", where="--damping/--loss-angle")
+    win = parse_range(window, "m", where="--range") if window is not None else None
+    at_m = parse_quantity(at, "m", where="--at") if at is not None else None
+    at_n = parse_quantity(at_force, "N", where="--at-force") if at_force is not None else None
+    phi = math.radians(parse_quantity(loss_angle, "deg", where="--loss-angle")) if loss_angle is not None else None
+    freq = parse_quantity(at_frequency, "Hz", where="--at-frequency") if at_frequency is not None else None
+    br = parse_quantity(damping, "N*s/m", where="--damping") if damping is not None else None
+    units = parse_units_option(unit)
+    pset = read_input_set(params)
+
+    table = read_table(fd, units=units)
+    _, x = table.require("displacement")
+    _, f = table.require("force")
+    ks = static_stiffness(x, f, window=win, at=at_m, at_force=at_n, branch=branch.value, source=fd)
+    try:
+        dyn = rubber_dynamics(ks.Ks, factor=factor, loss_angle=phi, at_frequency=freq, damping=br, loss_factor=loss_factor)
+    except InputError as exc:
+        if exc.where:
+            raise
+        option = next((o for frag, o in _DYNAMICS_OPTIONS if frag in exc.what), "stiffness")
+        raise InputError(exc.what, where=option, hint=exc.hint) from None
+
+    warnings = list(ks.warnings) + list(dyn.warnings)
+    failures = []
+    if min_r2 is not None and ks.r2 < min_r2:
+        failures.append(f"R^2 of the line {ks.r2:.4f} < --min-r2 {min_r2}")
+    updates = {
+        "rubber.Ks": entry(ks.Ks, "rubber.Ks", stderr=ks.Ks_stderr),
+        "rubber.dynamic_factor": entry(dyn.dynamic_factor, "rubber.dynamic_factor"),
+        "rubber.Kr": entry(dyn.Kr, "rubber.Kr"),
+    }
+    uncertainty = {
+        "rubber.dynamic_factor": "given by --factor, no uncertainty",
+        "rubber.Kr": "Kr = --factor x Ks; the factor has no uncertainty, so neither has Kr",
+    }
+    if dyn.Br is not None:
+        updates["rubber.Br"] = entry(dyn.Br, "rubber.Br")
+        uncertainty["rubber.Br"] = ("Br = Kr tan(--loss-angle) / (2 pi --at-frequency), no uncertainty"
+                                    if phi is not None else "given by --damping, no uncertainty")
+    if dyn.loss_factor is not None:
+        updates["rubber.loss_factor"] = entry(dyn.loss_factor, "rubber.loss_factor")
+        uncertainty["rubber.loss_factor"] = "given by --loss-factor, no uncertainty"
+    record = provenance_record(
+        command_line(ctx),
+        inputs=inputs_of(fd),
+        method=method_of(ks, dyn),
+        quality=quality_of(ks, dyn),
+        warnings=tuple(warnings) + tuple(failures),
+        uncertainty=uncertainty,
+    )
+    result = merge(pset, updates, record=record, record_prefix="stiffness")
+    for w in warnings:
+        warn(w)
+    if plot:
+        from hem_cli.plots.stiffness import plot_stiffness
+
+        plot_stiffness(ks, x, f, plot)
+    emit_set(result, out=out, fmt=fmt, summary=lambda console: console.print(summary_table(ks, dyn)))
+    gate(failures, "stiffness")
+
+
+def _mm(lo: float, hi: float) -> str:
+    return f"{lo * 1e3:.6g}..{hi * 1e3:.6g} mm"
+
+
+def method_of(ks, dyn) -> str:
+    lo, hi = ks.window
+    if ks.method == "tangent":
+        text = (f"tangent at {ks.at * 1e3:.6g} mm from a local quadratic least-squares fit ({ks.n_points} points), "
+                f"{ks.branch} branch; line over {_mm(lo, hi)} for R^2 and nonlinearity")
+    else:
+        text = f"least-squares line over {_mm(lo, hi)}, {ks.branch} branch"
+    text += f"; Kr = {dyn.dynamic_factor:g} Ks"
+    if dyn.loss_angle is not None:
+        text += f"; Br = Kr tan({math.degrees(dyn.loss_angle):g} deg) / (2 pi {dyn.at_frequency:g} Hz)"
+    return text
+
+
+def quality_of(ks, dyn) -> dict:
+    """Diagnostics in SI (N/m, N, m, J); see hem_cli.core.stiffness.StaticStiffness."""
+    q = {
+        "r2": ks.r2,
+        "nonlinearity": ks.nonlinearity,
+        "n": ks.n_points,
+        "method": ks.method,
+        "branch": ks.branch,
+        "is_loop": ks.is_loop,
+        "window": list(ks.window),
+        "line_slope": ks.line_slope,
+        "line_intercept": ks.line_intercept,
+        "secant": ks.secant,
+        "tangent": ks.tangent,
+    }
+    if ks.at is not None:
+        q["at"] = ks.at
+        q["force_at"] = ks.force_at
+    if ks.hysteresis is not None:
+        h = ks.hysteresis
+        q["hysteresis"] = {"energy": h.energy, "work_loading": h.work_loading, "relative": h.relative,
+                           "max_force_gap": h.max_force_gap, "at_displacement": h.at_displacement}
+    if dyn.loss_angle is not None:
+        q["loss_angle_deg"] = math.degrees(dyn.loss_angle)
+        q["at_frequency"] = dyn.at_frequency
+    return q
+
+
+def summary_table(ks, dyn):
+    from rich.table import Table
+
+    title = f"static stiffness ({ks.method}, {ks.branch} branch, window {_mm(*ks.window)})"
+    table = Table(title=title, title_justify="left")
+    for column in ("quantity", "value", "unit"):
+        table.add_column(column, justify="right" if column == "value" else "left")
+    rows = [
+        ("Ks", f"{ks.Ks * 1e-3:.5g} +- {ks.Ks_stderr * 1e-3:.2g}", "N/mm"),
+        ("R^2 of the line", f"{ks.r2:.5f}", ""),
+        ("nonlinearity", f"{100 * ks.nonlinearity:.2f}", "% of force range"),
+        ("secant", f"{ks.secant * 1e-3:.5g}", "N/mm"),
+        ("tangent", f"{ks.tangent * 1e-3:.5g}", "N/mm"),
+        ("points", str(ks.n_points), ""),
+    ]
+    if ks.at is not None:
+        rows.append(("operating point", f"{ks.at * 1e3:.4g} mm, {ks.force_at:.5g} N", ""))
+    if ks.hysteresis is not None:
+        h = ks.hysteresis
+        rows += [("loop energy", f"{h.energy:.4g} ({100 * h.relative:.2f}% of loading work)", "J/cycle"),
+                 ("max force gap", f"{h.max_force_gap:.4g} at {h.at_displacement * 1e3:.3g} mm", "N")]
+    rows.append(("Kr", f"{dyn.Kr * 1e-3:.5g} (factor {dyn.dynamic_factor:g})", "N/mm"))
+    if dyn.Br is not None:
+        rows.append(("Br", f"{dyn.Br:.5g}", "N*s/m"))
+    if dyn.loss_factor is not None:
+        rows.append(("loss factor", f"{dyn.loss_factor:.4g}", ""))
+    for row in rows:
+        table.add_row(*row)
+    return table
