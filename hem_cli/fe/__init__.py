@@ -1,0 +1,43 @@
+"""Optional finite-element estimates of the rubber spring (extra [fe]: felupe, tensortrax).
+
+Importable without felupe: the FE functions are loaded lazily, and `require_felupe()` raises
+`InputError` with an install hint when felupe is missing. Submodules:
+- geometry : the spring's meridian outline (YAML -> SpringGeometry), no felupe
+- mesh     : quad meshes of the outline, no felupe
+- model    : felupe model, `fe_stiffness`, `fe_chamber`
+- convergence : mesh study with Richardson extrapolation of Ks, C1, Ap
+"""
+
+from __future__ import annotations
+
+from hem_cli.errors import InputError
+
+_LAZY = {
+    "SpringGeometry": "geometry", "conical_spring": "geometry", "load_geometry": "geometry",
+    "geometry_from_dict": "geometry",
+    "build_mesh": "mesh",
+    "FEResult": "model", "fe_stiffness": "model", "fe_chamber": "model",
+    "felupe_ogden_parameters": "model",
+    "fe_spring": "convergence", "fe_convergence": "convergence", "SpringEstimate": "convergence",
+    "MeshStudy": "convergence",
+}
+
+__all__ = ["require_felupe", *_LAZY]
+
+
+def require_felupe():
+    """Return the felupe module, or raise InputError when the [fe] extra is not installed."""
+    try:
+        import felupe
+    except ImportError:
+        raise InputError("felupe is not installed", hint="pip install 'hem-cli[fe]'") from None
+    return felupe
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        module = importlib.import_module(f"hem_cli.fe.{_LAZY[name]}")
+        return getattr(module, name)
+    raise AttributeError(f"module 'hem_cli.fe' has no attribute {name!r}")
