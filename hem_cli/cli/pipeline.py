@@ -1,0 +1,282 @@
+"""`hem pipeline CONFIG.yaml --out DIR`: the whole chain from a config, the product's front door.
+
+A config names the steps in order, each with the options of its command (same names, without the
+leading dashes; positional arguments under the argument's name), the sweep plan and, optionally,
+design targets:
+
+    pipeline: hem.pipeline/1
+    params: example-mount-base.yaml          # optional starting set (paths relative to this file)
+    steps:
+      - fit-ogden: {uniaxial: ../data/treloar1944_uniaxial.csv, terms: 3}
+      - stiffness: {data: ../data/spring_fd.csv, loss-angle: 4deg, at-frequency: 10Hz}
+      - identify inertia-track: {records: [../data/track_level1.csv, ../data/track_level2.csv]}
+    sweeps:
+      - {freq: "1:50", points: 50, amplitude: 1mm}
+    spec: example-spec.yaml                  # or an inline {targets: ...}
+
+Each step runs the command itself (the same code path as on the command line) with
+`--params DIR/mount.yaml -o DIR/mount.yaml --plot DIR/<step>.png`, so DIR/mount.yaml always holds
+a complete, valid set: a failing step leaves the set of the steps before it. Outputs carry no
+timestamps, so a re-run gives byte-identical files.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from hem_cli.errors import HemError, InputError, NotTrustworthy
+
+SCHEMA = "hem.pipeline/1"
+TOP_KEYS = ("pipeline", "params", "steps", "sweeps", "spec")
+STEP_COMMANDS = ("fit-ogden", "stiffness", "chamber", "identify inertia-track", "identify decoupler", "calibrate",
+                 "fe stiffness", "fe chamber")
+PATH_OPTIONS = {"uniaxial", "biaxial", "shear", "pv", "piston", "lower_pv", "measured", "geometry"}
+SWEEP_KEYS = ("freq", "points", "spacing", "amplitude", "linear")
+
+
+@dataclass(frozen=True)
+class Step:
+    command: str  # e.g. "identify inertia-track"
+    argv: tuple[str, ...]  # the command's own arguments (no --params/-o/--plot)
+    plot: bool
+
+
+@dataclass(frozen=True)
+class Plan:
+    source: str
+    base: str | None
+    steps: tuple[Step, ...]
+    sweeps: tuple[tuple[str, ...], ...]  # argv of each `hem sweep` after the parameter file
+    spec: object | None  # list of core.spec.Target
+    spec_source: str | None
+
+
+def register(app: typer.Typer) -> None:
+    app.command("pipeline")(pipeline_command)
+
+
+def _root_command():
+    from hem_cli.cli import app
+
+    return typer.main.get_command(app)
+
+
+def _find(group, words: list[str]):
+    command = group
+    for word in words:
+        command = command.commands[word]
+    return command
+
+
+def _relative(base_dir: Path, value) -> str:
+    """A config path (relative to the config file) as a path relative to the working directory."""
+    path = Path(str(value))
+    if not path.is_absolute():
+        path = base_dir / path
+    return os.path.relpath(path)
+
+
+def load_plan(config: str) -> Plan:
+    import yaml
+
+    from hem_cli.params import key_lines
+
+    try:
+        text = Path(config).read_text(encoding="utf-8")
+    except (FileNotFoundError, IsADirectoryError):
+        raise InputError("pipeline config not found", where=config) from None
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise InputError(f"YAML syntax error: {getattr(exc, 'problem', exc)}",
+                         where=f"{config}:{mark.line + 1}" if mark else config) from None
+    lines = key_lines(root) if root is not None else {}
+
+    def where(key: str) -> str:
+        return f"{config}:{lines[key]}" if key in lines else config
+
+    if not isinstance(data, dict):
+        raise InputError("a pipeline config is a mapping (pipeline:, params:, steps:, sweeps:, spec:)", where=config)
+    for key in data:
+        if key not in TOP_KEYS:
+            raise InputError(f"{key}: unknown key", where=where(str(key)), hint=_hint(str(key), TOP_KEYS))
+    if data.get("pipeline", SCHEMA) != SCHEMA:
+        raise InputError(f"pipeline: '{data['pipeline']}' is not {SCHEMA}", where=where("pipeline"))
+    base_dir = Path(config).resolve().parent
+    base = _relative(base_dir, data["params"]) if data.get("params") else None
+    group = _root_command()
+
+    steps = []
+    for i, item in enumerate(data.get("steps") or [], start=1):
+        if not isinstance(item, dict) or len(item) != 1:
+            raise InputError(f"steps[{i}]: each step is one mapping 'command: {{options}}'", where=where("steps"))
+        (name, options), = item.items()
+        name = str(name)
+        if name not in STEP_COMMANDS:
+            raise InputError(f"steps[{i}]: unknown step '{name}'", where=where(f"steps.{name}") if f"steps.{name}" in lines else where("steps"),
+                             hint=_hint(name, STEP_COMMANDS))
+        try:
+            command = _find(group, name.split())
+        except KeyError:
+            raise InputError(f"steps[{i}]: '{name}' is not available in this installation",
+                             where=where("steps"), hint="the fe steps need pip install 'hem-cli[fe]'") from None
+        steps.append(_step(name, command, options or {}, base_dir, f"{where('steps')} steps[{i}] ({name})"))
+
+    sweep_cmd = group.commands["sweep"]
+    sweeps = []
+    for i, entry in enumerate(data.get("sweeps") or [], start=1):
+        if not isinstance(entry, dict):
+            raise InputError(f"sweeps[{i}]: must be a mapping (freq, points, amplitude, ...)", where=where("sweeps"))
+        for key in entry:
+            if key not in SWEEP_KEYS:
+                raise InputError(f"sweeps[{i}].{key}: unknown key", where=where("sweeps"), hint=_hint(str(key), SWEEP_KEYS))
+        sweeps.append(_step("sweep", sweep_cmd, entry, base_dir, f"{where('sweeps')} sweeps[{i}]").argv)
+
+    spec, spec_source = None, None
+    if data.get("spec") is not None:
+        from hem_cli.cli.check import load_spec_text, parse_spec
+
+        if isinstance(data["spec"], str):
+            spec_source = _relative(base_dir, data["spec"])
+            try:
+                spec = load_spec_text(Path(spec_source).read_text(encoding="utf-8"), spec_source)
+            except FileNotFoundError:
+                raise InputError("spec file not found", where=spec_source) from None
+        else:
+            spec_source = f"{config} (spec:)"
+            spec = parse_spec(data["spec"], where("spec"))
+    return Plan(config, base, tuple(steps), tuple(sweeps), spec, spec_source)
+
+
+def _hint(name: str, valid) -> str:
+    close = difflib.get_close_matches(name, valid, n=1, cutoff=0.5)
+    return f"did you mean '{close[0]}'?" if close else "one of: " + ", ".join(valid)
+
+
+def _step(name: str, command, options: dict, base_dir: Path, where: str) -> Step:
+    """argv for a command from config options, checked against the command's own parameters."""
+    if not isinstance(options, dict):
+        raise InputError("options must be a mapping", where=where)
+    arguments = [p for p in command.params if getattr(p, "param_type_name", "") == "argument"]
+    by_name = {}
+    for p in command.params:
+        if getattr(p, "param_type_name", "") == "option":
+            for opt in p.opts:
+                if opt.startswith("--"):
+                    by_name[opt[2:]] = p
+    reserved = {"params", "out", "plot", "format", "help"}
+    argv: list[str] = []
+    for p in arguments:
+        key = p.name
+        if key in options:
+            values = options[key] if isinstance(options[key], list) else [options[key]]
+            argv += [_relative(base_dir, v) if name != "sweep" else str(v) for v in values]
+        elif p.required and name != "sweep":
+            raise InputError(f"needs {key}", where=where, hint=f"add {key}: FILE to the step")
+    known = [a.name for a in arguments] + [k for k in by_name if k not in reserved]
+    for key, value in options.items():
+        key = str(key)
+        if key in [a.name for a in arguments]:
+            continue
+        option_key = key.replace("_", "-")
+        if option_key in reserved or option_key not in by_name:
+            raise InputError(f"'{key}' is not an option of hem {name}", where=where, hint=_hint(key, known))
+        p = by_name[option_key]
+        flag = f"--{option_key}"
+        if getattr(p, "is_flag", False):
+            if value:
+                argv.append(flag)
+            continue
+        for v in value if isinstance(value, list) else [value]:
+            text = _relative(base_dir, v) if p.name in PATH_OPTIONS else str(v)
+            argv += [flag, text]
+    has_plot = any("--plot" in p.opts for p in command.params if getattr(p, "param_type_name", "") == "option")
+    return Step(name, tuple(argv), has_plot)
+
+
+def _run(argv: list[str], label: str) -> None:
+    """Run one hem command in this process; map its exit code to our errors, naming the step."""
+    from hem_cli.cli.common import State
+
+    debug = State.debug
+    try:
+        rc = _root_command().main(argv + (["--debug"] if debug else []), standalone_mode=False, prog_name="hem")
+    except HemError:
+        raise
+    except Exception as exc:  # usage errors of a misconfigured step
+        raise InputError(f"{label}: {getattr(exc, 'message', None) or exc}") from None
+    finally:
+        State.debug = debug
+    if rc not in (None, 0):
+        cls = NotTrustworthy if rc == 4 else InputError if rc in (2, 3) else HemError
+        raise cls(f"step failed with exit {rc}; the outputs of the steps before it are kept", where=label)
+
+
+def pipeline_command(
+    config: str = typer.Argument(..., help="Pipeline config YAML, e.g. configs/example-mount.yaml."),
+    out: str = typer.Option("out", "-o", "--out", help="Output folder for the parameter set, sweeps, plots and report.md."),
+    plots: bool = typer.Option(True, "--plots/--no-plots", help="Write a PNG for every step and sweep."),
+) -> None:
+    """Run the whole chain from a config: parameters, sweeps, plots, design targets and report.md.
+
+    Writes DIR/mount.yaml (the parameter set), DIR/sweep-N.csv and .png, one PNG per step, and
+    DIR/report.md. Exit 3 or 4 names the step that failed; what was written before it stays valid.
+
+    Example: hem pipeline configs/example-mount.yaml --out out
+    """
+    from hem_cli.cli.report import write_report
+    from hem_cli.params import ParameterSet, dump_params, load_params, write_atomic
+
+    plan = load_plan(config)
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    mount = folder / "mount.yaml"
+    start = load_params(plan.base) if plan.base else ParameterSet()
+    write_atomic(mount, dump_params(start))
+    total = len(plan.steps) + len(plan.sweeps)
+    plot_files: list[tuple[str, str]] = []
+    for i, step in enumerate(plan.steps, start=1):
+        slug = step.command.replace(" ", "-")
+        argv = [*step.command.split(), *step.argv, "--params", str(mount), "-o", str(mount)]
+        if plots and step.plot:
+            png = folder / f"{i:02d}-{slug}.png"
+            argv += ["--plot", str(png)]
+            plot_files.append((step.command, png.name))
+        _progress(i, total, f"hem {step.command}")
+        _run(argv, f"{plan.source}: step {i} ({step.command})")
+    sweep_files = []
+    for k, sweep_argv in enumerate(plan.sweeps, start=1):
+        csv = folder / f"sweep-{k}.csv"
+        argv = ["sweep", str(mount), *sweep_argv, "-o", str(csv)]
+        if plots:
+            argv += ["--plot", str(folder / f"sweep-{k}.png")]
+        _progress(len(plan.steps) + k, total, f"hem sweep {' '.join(sweep_argv)}")
+        _run(argv, f"{plan.source}: sweep {k}")
+        sweep_files.append((csv, sweep_argv))
+    results = None
+    if plan.spec is not None:
+        from hem_cli.cli.check import evaluate_spec, read_sweeps
+
+        results = evaluate_spec(plan.spec, read_sweeps([str(c) for c, _ in sweep_files]))
+    write_report(folder / "report.md", plan, load_params(mount), mount, sweep_files, plot_files if plots else [],
+                 results, plots)
+    sys.stderr.write(f"hem pipeline: wrote {mount}, {len(sweep_files)} sweeps and {folder / 'report.md'}\n")
+    if results is not None:
+        failed = [r.target.name for r in results if not r.passed]
+        if failed:
+            raise NotTrustworthy(f"{len(failed)} of {len(results)} design targets missed: {', '.join(failed)}",
+                                 where=plan.spec_source, hint=f"see {folder / 'report.md'}")
+
+
+def _progress(i: int, total: int, text: str) -> None:
+    sys.stderr.write(f"hem pipeline: [{i}/{total}] {text}\n")
+    sys.stderr.flush()

@@ -1,0 +1,141 @@
+"""report.md for `hem pipeline`: one page a design review can read."""
+
+from __future__ import annotations
+
+import shlex
+from pathlib import Path
+
+from hem_cli import __version__
+
+QUALITY_KEYS = ("r2", "rms_rel", "nrmse", "nonlinearity", "spread", "cost", "n")
+
+
+def _quality(record: dict) -> str:
+    quality = record.get("quality", {})
+    parts = []
+    for key in QUALITY_KEYS:
+        value = quality.get(key)
+        if isinstance(value, float):
+            parts.append(f"{key} {value:.4g}")
+        elif isinstance(value, int):
+            parts.append(f"{key} {value}")
+    return ", ".join(parts)
+
+
+def parameter_rows(pset) -> list[str]:
+    from hem_cli.cli.render import display_unit, shown
+
+    rows = ["| parameter | value | std. error | unit | source | fit quality |", "|---|---:|---:|---|---|---|"]
+    for key, entry in pset.entries.items():
+        unit = display_unit(key, pset)
+        record = pset.provenance.get(entry.provenance or "", {})
+        source = f"`{entry.provenance}`" if entry.provenance else (entry.note or "given in the starting set")
+        if entry.provenance and entry.note:
+            source += f" ({entry.note})"
+        rows.append(f"| `{key}` | {shown(entry.value, unit)} | {shown(entry.stderr, unit, 2)} | {unit} | {source} | {_quality(record)} |")
+    return rows
+
+
+def sweep_summary(csv: Path) -> list[str]:
+    """Per amplitude: frequency range, Kd range, peak loss angle and where, points not converged."""
+    import numpy as np
+
+    from hem_cli.core.compare import amplitude_groups
+    from hem_cli.tables import read_table
+
+    table = read_table(csv)
+    f, a, kd, phi = (table.get(n) for n in ("frequency", "amplitude", "K_dyn", "loss_angle"))
+    rows = ["| amplitude | frequencies | Kd min..max | peak loss angle | at |", "|---|---|---|---:|---:|"]
+    for idx in amplitude_groups(a):
+        i = idx[int(np.argmax(phi[idx]))]
+        rows.append(f"| {a[idx[0]] * 1e3:g} mm | {f[idx].min():.4g}..{f[idx].max():.4g} Hz | "
+                    f"{kd[idx].min() / 1e3:.4g}..{kd[idx].max() / 1e3:.4g} N/mm | {phi[i]:.3g} deg | {f[i]:.3g} Hz |")
+    return rows
+
+
+def reproduce_commands(plan, pset, mount: Path, sweep_files) -> list[str]:
+    """The shell commands that rebuild the set (one pipe) and each sweep."""
+    commands = []
+    first = True
+    for record_id in _records_in_step_order(plan, pset):
+        command = pset.provenance[record_id]["command"]
+        if first and plan.base:
+            command += f" --params {shlex.quote(plan.base)}"
+        commands.append(command)
+        first = False
+    lines = []
+    if commands:
+        lines.append(" \\\n  | ".join(commands) + f" \\\n  > {shlex.quote(str(mount))}")
+    for csv, argv in sweep_files:
+        lines.append(shlex.join(["hem", "sweep", str(mount), *argv, "-o", str(csv)]))
+    return lines
+
+
+def _records_in_step_order(plan, pset) -> list[str]:
+    """Provenance ids of the current values, in the order their steps ran."""
+    order = {step.command.replace(" ", "-"): i for i, step in enumerate(plan.steps)}
+    ids = sorted({e.provenance for e in pset.entries.values() if e.provenance})
+
+    def rank(rid: str):
+        prefix = rid.rsplit("-", 1)[0].replace("identify-", "identify-")
+        return (order.get(prefix, len(order)), rid)
+
+    return sorted(ids, key=rank)
+
+
+def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, results, plots: bool) -> None:
+    from hem_cli.params import write_atomic
+    from hem_cli.sanity import physical_findings
+
+    name = pset.text.get("mount.name", "mount")
+    out = [f"# {name}: hem report", "",
+           f"Made by hem {__version__} from `{plan.source}`" + (f", starting from `{plan.base}`" if plan.base else "") + ".",
+           f"Parameter set: `{mount.name}` (SI inside; shown here in engineering units).", ""]
+    if pset.text.get("mount.description"):
+        out += [pset.text["mount.description"], ""]
+    out += ["## LP parameters", "", *parameter_rows(pset), ""]
+    out += ["## Dynamic stiffness", ""]
+    for k, (csv, argv) in enumerate(sweep_files, start=1):
+        out += [f"### Sweep {k}: `{csv.name}`", "", f"`{shlex.join(['hem', 'sweep', mount.name, *argv])}`", "",
+                *sweep_summary(csv), ""]
+        if plots:
+            out += [f"![sweep {k}]({csv.with_suffix('.png').name})", ""]
+    if results is not None:
+        out += ["## Design targets", "", "| target | quantity | amplitude | value | bound | margin | result |",
+                "|---|---|---|---:|---|---:|---|"]
+        for r in results:
+            k = 1e-3 if r.target.quantity != "loss_angle" else 1.0
+            unit = "N/mm" if k != 1.0 else "deg"
+            margin = f"{100 * r.margin:+.3g}%" if r.target.target is not None else f"{r.margin * k:+.4g} {unit}"
+            bound = _bound(r, k)
+            out.append(f"| {r.target.name} | {r.target.quantity} | {r.target.amplitude * 1e3:g} mm | "
+                       f"{r.value * k:.4g} {unit} @ {r.frequency:.3g} Hz | {bound} | {margin} | {'pass' if r.passed else '**FAIL**'} |")
+        out.append("")
+    if plot_files:
+        out += ["## Steps", ""]
+        for command, png in plot_files:
+            out += [f"### {command}", "", f"![{command}]({png})", ""]
+    warnings = []
+    for rid, record in sorted(pset.provenance.items()):
+        warnings += [f"- `{rid}`: {w}" for w in record.get("warnings", [])]
+    warnings += [f"- {f.level}: `{f.key}` {f.message}" for f in physical_findings(pset)]
+    out += ["## Warnings", "", *(warnings or ["None."]), ""]
+    out += ["## Provenance", "", "| id | command | method | inputs (sha256) |", "|---|---|---|---|"]
+    for rid, record in sorted(pset.provenance.items()):
+        inputs = "<br>".join(f"`{i['path']}` ({i['sha256'][:12]})" for i in record.get("inputs", []))
+        out.append(f"| `{rid}` | `{record.get('command', '')}` | {record.get('method', '')} | {inputs} |")
+    out += ["", "## Reproduce", "", "From the working directory the pipeline ran in:", "", "```sh",
+            *reproduce_commands(plan, pset, mount, sweep_files), "```", ""]
+    write_atomic(path, "\n".join(out))
+
+
+def _bound(result, k: float) -> str:
+    t = result.target
+    if t.target is not None:
+        return f"= {t.target * k:.4g} +- {100 * (t.tolerance or 0):g}%"
+    parts = []
+    if t.min is not None:
+        parts.append(f">= {t.min * k:.4g}")
+    if t.max is not None:
+        parts.append(f"<= {t.max * k:.4g}")
+    return " and ".join(parts)

@@ -1,0 +1,54 @@
+"""A SYNTHETIC "test-rig" dynamic-stiffness sweep of the example mount (for --measured, calibrate).
+
+The nonlinear LP model with the true parameters of EXAMPLE_MOUNT (decoupler with contact:
+resistance), at the two usual test regimes, 1-50 Hz at 1 mm and 20-200 Hz at 0.1 mm peak,
+25 log-spaced points each, with seeded measurement noise: 1 % (relative, Gaussian) on Kd and
+0.3 deg on the loss angle.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from hem_cli.synthetic import EXAMPLE_MOUNT
+
+REGIMES = ((1.0, 50.0, 1e-3), (20.0, 200.0, 1e-4))  # (f_lo [Hz], f_hi [Hz], amplitude [m])
+POINTS = 25
+SEED = 20068
+
+
+def true_params():
+    from hem_cli.core.lp_model import Decoupler, LPParams
+
+    m = EXAMPLE_MOUNT
+    return LPParams(Kr=m["Kr"], Br=m["Br"], Ap=m["Ap"], C1=m["C1"], C2=m["C2"], Ii=m["Ii"], Ri1=m["Ri1"], Ri2=m["Ri2"],
+                    decoupler=Decoupler(Id=m["Id"], Rd1=m["Rd1"], Rd2=m["Rd2"], Ad=m["Ad"], gap=m["gap"], E=m["E"],
+                                        gamma=m["gamma"], contact="resistance"))
+
+
+def generate(seed: int = SEED, kd_noise: float = 0.01, phase_noise_deg: float = 0.3):
+    """(frequency [Hz], amplitude [m], K_dyn [N/m], loss_angle [deg]) rows, noisy, amplitude-major."""
+    from hem_cli.core.sweep import sweep
+
+    rng = np.random.default_rng(seed)
+    rows = []
+    for lo, hi, amp in REGIMES:
+        f = np.geomspace(lo, hi, POINTS)
+        r = sweep(true_params(), f, np.array([amp]))
+        kd = r.K_dyn * (1.0 + kd_noise * rng.standard_normal(f.size))
+        phi = r.loss_angle + phase_noise_deg * rng.standard_normal(f.size)
+        rows.append(np.column_stack([f, np.full(f.size, amp), kd, phi]))
+    return np.vstack(rows)
+
+
+def write_examples(directory) -> list[Path]:
+    path = Path(directory) / "measured_sweep.csv"
+    rows = generate()
+    lines = [f"# SYNTHETIC test-rig sweep: hem_cli.synthetic.measured.generate(seed={SEED}), true EXAMPLE_MOUNT "
+             "parameters, noise 1% on Kd and 0.3 deg on the loss angle",
+             "frequency [Hz],amplitude [mm],K_dyn [N/mm],loss_angle [deg]"]
+    lines += [f"{f:.6g},{a * 1e3:g},{kd / 1e3:.6g},{phi:.4f}" for f, a, kd, phi in rows]
+    path.write_text("\n".join(lines) + "\n")
+    return [path]
