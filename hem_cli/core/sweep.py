@@ -227,10 +227,10 @@ class _Points:
             r = tuple(B[i] + c * f[i] - Y[i] for i in range(self.ns))
             dY = self.solve(c, J, r)
             Y = tuple(Y[i] + dY[i] for i in range(self.ns))
+            f = tuple(f[i] + (dY[i] - r[i]) / c for i in range(self.ns))  # linearised f(Y)
             err = max(np.max(np.abs(dY[i]) / sc[i]) for i in range(self.ns))
             if not err > tol:  # also stops on nan
                 break
-        f, J = self.rhs_jac(t, Y)
         ok = np.ones(Y[0].shape, bool)
         for i in range(self.ns):
             ok &= np.abs(dY[i]) <= 1e3 * tol * sc[i]
@@ -379,6 +379,38 @@ _UNSTABLE = 1.0 + 1e-6  # Floquet multiplier modulus above which an orbit counts
 
 
 def _drifted(pts: _Points, yc, tol):
+    """Drifted stable orbit: bracket and locate on a coarse grid (N/4 steps), polish on pts."""
+    N = pts.N
+    Nc = max(64, (N // 4) // 2 * 2)
+    if Nc >= N:
+        return _drifted_at(pts, yc, tol)
+    coarse = object.__new__(_Points)
+    coarse.__dict__.update(pts.__dict__)
+    coarse.N, coarse.h = Nc, pts.T / Nc
+    ycc, _, _, _, _ = _centred(coarse, yc, tol=tol)
+    y1, M1, r1, c1, note = _drifted_at(coarse, ycc, 1e-7)
+    ns, n = pts.ns, pts.X.shape[0]
+    yout = np.array(yc, float)
+    Mon = np.zeros((ns, ns, n))
+    res = np.full(n, np.inf)
+    conv = np.zeros(n, bool)
+    idx = np.flatnonzero(c1)
+    if idx.size:
+        sub = pts.take(idx)
+        y, M, r, c, _ = _full(sub, y1[:, idx], tol=tol, maxit=12)
+        moved = np.abs(y[3] - y1[3, idx]) / pts.d.gap
+        good = c & (moved < 0.1)
+        gi = idx[good]
+        yout[:, gi], Mon[:, :, gi], res[gi], conv[gi] = y[:, good], M[:, :, good], r[good], True
+    rest = np.flatnonzero(~conv)
+    if rest.size:  # fall back to the bracket search on the fine grid
+        y2, M2, r2, c2, n2 = _drifted_at(pts.take(rest), yc[:, rest], tol)
+        yout[:, rest], Mon[:, :, rest], res[rest], conv[rest] = y2, M2, r2, c2
+        note[rest] = n2
+    return yout, Mon, res, conv, note
+
+
+def _drifted_at(pts: _Points, yc, tol):
     """Stable off-centre orbit reached by the drift from the centred orbit yc (ns, n).
 
     Scans the drift per cycle D(m) = xd(T) - xd(0) with the plate started at yc_xd + m gap
