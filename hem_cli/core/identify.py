@@ -18,7 +18,7 @@ Linear least squares in beta = (I, R1, R2, c_1..c_r), rows from every record sta
 
   with trapezoid window means (cumulative sums, linear time). No derivative of the noisy flow is
   taken, so noise in Q biases I only by about var(noise)/var(Q(t+T)-Q(t)) (1e-4 at 1 % noise).
-  T defaults to 1 / (2 f_max).
+  T defaults to max(1 / (2 f_max), 10 dt).
 - method="derivative": dp = I dQ/dt + R1 Q + R2 |Q| Q + c sample by sample, dQ/dt from a
   Savitzky-Golay filter (polyorder 3) whose window puts its -3 dB point near 2 f_max
   (Schafer 2011: f_c ~ (p+1)/(3.2 M - 4.6) fs for half-width M). Noise that passes the filter is
@@ -69,7 +69,8 @@ MIN_PERIODS = 3  # a record must span this many periods of min_frequency
 REL_SE_LIMIT = 0.5
 CORR_LIMIT = 0.99
 DIVERSITY_LIMIT = 0.25
-UNIFORM_TOL = 0.01  # relative spread of the time step still called uniform
+UNIFORM_TOL = 0.01
+MIN_WINDOW = 10  # samples; shorter integral windows weight the band where w dt is not small  # relative spread of the time step still called uniform
 
 
 @dataclass(frozen=True)
@@ -269,48 +270,84 @@ def _box_mean(f: np.ndarray, m: int) -> np.ndarray:
     """Mean of f over every window of m intervals, trapezoid rule with Gregory's end correction
     (error O(dt^4), so the plain trapezoid's -(w dt)^2/12 bias does not leak into I).
     Entry k is the window over samples k+1 .. k+1+m; len(f) - m - 2 values."""
-    s = np.cumsum(f)
-    out = s[m + 1:-1] - s[1:-m - 1]
-    del s
-    out += 0.5 * (f[1:-m - 1] - f[m + 1:-1])
-    out -= ((f[m + 2:] - f[m:-2]) - (f[2:-m] - f[:-m - 2])) / 24.0
-    out /= m
+    c = np.cumsum(f)
+    c -= 0.5 * f  # trapezoid cumulative integral / dt
+    out = c[m + 1:-1] - c[1:-m - 1]
+    g = f[2:] - f[:-2]
+    out -= (g[m:] - g[:-m]) * (1.0 / 24.0)
+    out *= 1.0 / m
     return out
 
 
-def _design(t, dp, q, dt, method, window_samples):
-    """Regression rows for one record: columns [x_I, x_R1, x_R2, 1, y], and their times."""
-    n = t.size
-    qq = np.abs(q) * q
-    if method == "integral":
+CHUNK = 1 << 15  # samples per chunk: the box means run in cache
+
+
+def _integral_rows(dp, q, m, tw, out):
+    """Fill out (4, n - 2m - 4) with [x_I, x_R1, x_R2, y], chunk by chunk (each chunk independent)."""
+    rows = out.shape[1]
+    for i0 in range(0, rows, CHUNK):
+        i1 = min(i0 + CHUNK, rows)
+        qc = q[i0:i1 + 2 * m + 4]
+        w1 = _box_mean(qc, m)
         # triangular kernel of width 2T (two box means): dQ/dt enters as the difference of two
         # half-window means of Q, so flow noise hardly reaches the I column
+        np.subtract(w1[m + 1:m + 1 + i1 - i0], w1[1:1 + i1 - i0], out=out[0, i0:i1])
+        out[0, i0:i1] *= 1.0 / tw
+        out[1, i0:i1] = _box_mean(w1, m)
+        out[2, i0:i1] = _box_mean(_box_mean(np.abs(qc) * qc, m), m)
+        out[3, i0:i1] = _box_mean(_box_mean(dp[i0:i1 + 2 * m + 4], m), m)
+
+
+def _design(t, dp, q, dt, method, window_samples):
+    """Regression rows for one record, column-major (4, rows): [x_I, x_R1, x_R2, y], and their times."""
+    n = t.size
+    if method == "integral":
         m = window_samples
-        tw = m * dt
-        w1 = _box_mean(q, m)
-        d = (q[m + 1:w1.size + m + 1] - q[1:w1.size + 1]) / tw
-        cols = [_box_mean(d, m), _box_mean(w1, m)]
-        del w1, d
-        cols.append(_box_mean(_box_mean(qq, m), m))
-        cols.append(None)
-        cols.append(_box_mean(_box_mean(dp, m), m))
-        rows = cols[0].size
-        a = np.empty((rows, 5))
-        for j, c in enumerate(cols):
-            if c is not None:
-                a[:, j] = c
-        a[:, 3] = 1.0
-        times = t[2:rows + 2] + tw
+        rows = n - 2 * m - 4
+        a = np.empty((4, rows))
+        _integral_rows(dp, q, m, m * dt, a)
+        times = t[2:rows + 2] + m * dt
     else:
-        h = window_samples // 2
+        w = window_samples
+        h = w // 2
         sl = slice(h, n - h)
-        po = min(3, window_samples - 1)
-        dq = savgol_filter(q, window_samples, po, deriv=1, delta=dt)
+        po = min(3, w - 1)
+        qq = np.abs(q) * q
         # the same low-pass on every column keeps the equation consistent in the filter's band
-        cols = [dq] + [savgol_filter(f, window_samples, po) for f in (q, qq)]
-        a = np.column_stack([c[sl] for c in cols] + [np.ones(n - 2 * h), savgol_filter(dp, window_samples, po)[sl]])
+        cols = [savgol_filter(q, w, po, deriv=1, delta=dt)] + [savgol_filter(f, w, po) for f in (q, qq, dp)]
+        a = np.stack([c[sl] for c in cols])
         times = t[sl]
     return a, times
+
+
+def _block_grams(a: np.ndarray, L: int, fit_offset: bool) -> np.ndarray:
+    """Cross products of [x_I, x_R1, x_R2, (1,) y] per block of L rows; the last block takes the rest."""
+    rows = a.shape[1]
+    nb = max(rows // L, 1)
+    g4 = np.empty((nb, 4, 4))
+    s4 = np.empty((nb, 4))
+    cnt = np.full(nb, float(L))
+    per = max(1, CHUNK // L)
+    for b0 in range(0, nb, per):
+        b1 = min(b0 + per, nb)
+        x = a[:, b0 * L:b1 * L].reshape(4, b1 - b0, L).transpose(1, 0, 2)
+        g4[b0:b1] = x @ x.transpose(0, 2, 1)
+        s4[b0:b1] = x.sum(axis=2)
+    rest = a[:, nb * L:]
+    if rest.shape[1]:
+        g4[-1] += rest @ rest.T
+        s4[-1] += rest.sum(axis=1)
+        cnt[-1] += rest.shape[1]
+    if not fit_offset:
+        return g4
+    g = np.empty((nb, 5, 5))
+    i4 = [0, 1, 2, 4]
+    g[:, :, i4] = 0.0
+    g[np.ix_(np.arange(nb), i4, i4)] = g4
+    g[:, 3, i4] = s4
+    g[:, i4, 3] = s4
+    g[:, 3, 3] = cnt
+    return g
 
 
 def identify(records: Sequence[Record], kind: str = "inertia-track", method: str = "integral", *,
@@ -327,7 +364,7 @@ def identify(records: Sequence[Record], kind: str = "inertia-track", method: str
     fixed : {name: value} held fixed (SI), e.g. {"Ri2": 0.0}; the others are fitted.
     min_frequency : [Hz] lowest excitation frequency; each record must span 3 periods of it.
     max_frequency : [Hz] top of the excitation band; default estimated from dp (module docstring).
-    window : [s] integral window T, default 1/(2 max_frequency).
+    window : [s] integral window T, default max(1/(2 max_frequency), 10 dt).
     sg_window : [samples, odd] derivative filter window; default from max_frequency and fs.
     fit_offset : fit a constant pressure offset per record (nuisance).
     block_length : [samples] blocks for the standard errors; default 20 x window, >= 10 blocks/record.
@@ -371,7 +408,10 @@ def identify(records: Sequence[Record], kind: str = "inertia-track", method: str
     q_n = 0
     for r, (t, dp, q, dt) in enumerate(checked):
         if method == "integral":
-            m = max(2, int(round((window if window else 1.0 / (2.0 * fmax)) / dt)))
+            m = int(round(window / dt)) if window else max(MIN_WINDOW, int(round(1.0 / (2.0 * fmax * dt))))
+            if m < 2:
+                raise InputError(f"window {window!r} s is shorter than 2 samples (dt = {dt:.4g} s)",
+                                 where=records[r].source)
             win_s.append(m * dt)
             corr_len = 2 * m
         else:
@@ -386,33 +426,27 @@ def identify(records: Sequence[Record], kind: str = "inertia-track", method: str
             m = w
             win_s.append(w * dt)
             corr_len = w
-        if t.size < 4 * m:
+        if t.size < 4 * m + 8:
             raise InputError(f"record holds {t.size} samples, too few for a window of {m} samples",
                              where=records[r].source)
         a, tm = _design(t, dp, q, dt, method, m)
-        rows = a.shape[0]
+        rows = a.shape[1]
         L = block_length or 20 * corr_len
         L = max(min(L, rows // 10), 2 * corr_len, 16)
-        nb = max(rows // L, 1)
+        gl = _block_grams(a, L, fit_offset)
+        nb = gl.shape[0]
         idx = [0, 1, 2] + ([col_off + r] if fit_offset else []) + [p_all]
-        cols = [0, 1, 2] + ([3] if fit_offset else []) + [4]
-        sub = a[:, cols]
-        gb = np.matmul(sub[: nb * L].reshape(nb, L, len(cols)).transpose(0, 2, 1),
-                       sub[: nb * L].reshape(nb, L, len(cols)))
-        if nb * L < rows:
-            rest = sub[nb * L:]
-            gb[-1] += rest.T @ rest
-        del sub
         g = np.zeros((nb, p_all + 1, p_all + 1))
-        g[np.ix_(np.arange(nb), idx, idx)] = gb
+        g[np.ix_(np.arange(nb), idx, idx)] = gl
         grams.append(g)
         block_rec.append(np.full(nb, r))
         designs.append(a)
         times.append(tm)
         n_rows += rows
         qc = q - q.mean()
-        q_m2 += float(np.dot(qc, qc))
-        q_m4 += float(np.sum(qc**4))
+        qc *= qc
+        q_m2 += float(qc.sum())
+        q_m4 += float(np.dot(qc, qc))
         q_n += q.size
     gblocks = np.concatenate(grams)
     block_rec = np.concatenate(block_rec)
@@ -485,15 +519,19 @@ def identify(records: Sequence[Record], kind: str = "inertia-track", method: str
     offsets = tuple(float(full[3 + r]) if fit_offset else 0.0 for r in range(nr))
     predicted, measured = [], []
     ss_res = ss_tot = 0.0
-    ymean = sum(float(a[:, 4].sum()) for a in designs) / n_rows
+    ymean = sum(float(a[3].sum()) for a in designs) / n_rows
     for r, a in enumerate(designs):
-        pr = a[:, :3] @ full[:3] + offsets[r]
-        res = a[:, 4] - pr
+        pr = full[0] * a[0]
+        pr += full[1] * a[1]
+        pr += full[2] * a[2]
+        pr += offsets[r]
+        res = a[3] - pr
         ss_res += float(res @ res)
-        dev = a[:, 4] - ymean
-        ss_tot += float(dev @ dev)
+        res = a[3] - ymean
+        ss_tot += float(res @ res)
+        del res
         predicted.append(pr)
-        measured.append(a[:, 4])
+        measured.append(a[3])
     r2 = 1.0 - ss_res / ss_tot
     nrmse = math.sqrt(ss_res / ss_tot)
 
@@ -547,11 +585,11 @@ def _lstsq(designs, free, fix, vfix, fit_offset, p_all):
     """Fallback: SVD least squares on the stacked, column-scaled design (holds all rows)."""
     blocks, ys = [], []
     for r, a in enumerate(designs):
-        x = np.zeros((a.shape[0], p_all))
-        x[:, :3] = a[:, :3]
+        x = np.zeros((a.shape[1], p_all))
+        x[:, :3] = a[:3].T
         if fit_offset:
             x[:, 3 + r] = 1.0
-        yv = a[:, 4] - (x[:, fix] @ vfix if fix else 0.0)
+        yv = a[3] - (x[:, fix] @ vfix if fix else 0.0)
         blocks.append(x[:, free])
         ys.append(yv)
     x = np.concatenate(blocks)
