@@ -1,0 +1,53 @@
+"""Benchmark: nonlinear LP sweep, 200 log-spaced frequencies 1..200 Hz x (1 mm, 0.1 mm), example
+mount with the decoupler (resistance contact), against per-point solve_ivp (Radau, rtol 1e-8)
+timed on a few points in the same run and scaled to the sweep.
+
+The baseline per point integrates from rest for 10 track decay times (2 Ii / Ri1 each) plus 3
+cycles -- the least that removes the track transient; it ignores the plate drift (hundreds of
+cycles), so the baseline is flattered. Prints medians; tracemalloc peak memory of one sweep.
+Run: python benchmarks/bench_sweep.py [repeats]
+"""
+
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from hem_cli.core.lp_model import Decoupler, LPParams, rhs
+from hem_cli.core.sweep import sweep
+from hem_cli.synthetic import EXAMPLE_MOUNT as M
+
+d = Decoupler(M["Id"], M["Rd1"], M["Rd2"], M["Ad"], M["gap"], M["E"], M["gamma"])
+p = LPParams(M["Kr"], M["Br"], M["Ap"], M["C1"], M["C2"], M["Ii"], M["Ri1"], M["Ri2"], decoupler=d)
+f = np.geomspace(1, 200, 200)
+amps = [1e-3, 1e-4]
+reps = int(sys.argv[1]) if len(sys.argv) > 1 else 3
+
+times = []
+for _ in range(reps):
+    t0 = time.perf_counter()
+    r = sweep(p, f, amps)
+    times.append(time.perf_counter() - t0)
+tracemalloc.start()
+sweep(p, f[::10], amps)
+peak = tracemalloc.get_traced_memory()[1]
+tracemalloc.stop()
+
+settle = 10 * 2 * M["Ii"] / M["Ri1"]
+base = []
+for fb, X in [(2.0, 1e-3), (20.0, 1e-4), (150.0, 1e-4)]:
+    w = 2 * np.pi * fb
+    t0 = time.perf_counter()
+    solve_ivp(lambda t, y: rhs(p, t, y, X, w), (0, settle + 3 / fb), np.zeros(5), method="Radau",
+              rtol=1e-8, atol=1e-14)
+    base.append(time.perf_counter() - t0)
+base_sweep = np.mean(base) * f.size * len(amps)
+med = float(np.median(times))
+print(f"sweep 200 f x 2 amplitudes: median {med:.2f} s over {reps} runs ({np.round(times, 2)})")
+print(f"converged {r.converged.sum()}/{r.converged.size}; centred unstable {r.centred_unstable.sum()}")
+print(f"per-point solve_ivp Radau rtol 1e-8 (transient only): {np.round(base, 2)} s per point, "
+      f"scaled to the sweep {base_sweep:.0f} s")
+print(f"speed ratio {base_sweep / med:.0f}x")
+print(f"tracemalloc peak (20 f x 2 amplitudes): {peak / 1e6:.1f} MB")
