@@ -69,11 +69,18 @@ def test_interval_coverage_50_draws(clean, kind):
 
 
 def test_ols_would_be_overconfident(clean):
-    """The autocorrelation is real: the block errors are several times the naive iid ones."""
-    res = identify(noisy(clean["inertia-track"], 3), "inertia-track", block_length=1)
-    naive = identify(noisy(clean["inertia-track"], 3), "inertia-track")
-    # block_length=1 is clamped to 2 correlation lengths, so compare against a long-block result
-    assert naive["Ri1"].stderr > 0.5 * res["Ri1"].stderr
+    """The residual autocorrelation is real: iid OLS errors of the same regression are several
+    times smaller than the block errors that pass the coverage test above."""
+    from hem_cli.core.identify import _design
+
+    r = noisy(clean["inertia-track"], 3)[2]
+    res = identify([r], "inertia-track", fit_offset=False, window=0.01)
+    a, _ = _design(r.t, r.dp, r.q, r.t[1] - r.t[0], "integral", 50)
+    x, y = a[:3].T, a[3]
+    beta, *_ = np.linalg.lstsq(x, y, rcond=None)
+    e = y - x @ beta
+    ols_se = np.sqrt(np.diag(np.linalg.inv(x.T @ x)) * (e @ e) / (y.size - 3))
+    assert np.all(np.array([q.stderr for q in res.estimates]) > 3 * ols_se)
 
 
 def test_bootstrap_agrees_with_sandwich(clean):

@@ -262,8 +262,9 @@ def _validate(rec: Record, min_frequency: float):
 
 
 def _f_rms(x: np.ndarray, dt: float) -> float:
-    xc = x - x.mean()
-    return math.sqrt(np.mean(np.diff(xc) ** 2) / np.mean(xc**2)) / (2 * math.pi * dt)
+    d = np.diff(x)
+    var = float(np.dot(x, x)) / x.size - float(x.mean()) ** 2
+    return math.sqrt(float(np.dot(d, d)) / d.size / var) / (2 * math.pi * dt)
 
 
 def _box_mean(f: np.ndarray, m: int) -> np.ndarray:
