@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -289,7 +290,9 @@ class _Model:
                 ckpt = self.solid.checkpoint()
                 field_before = self.field
                 try:
-                    iters.append(self._solve(trial * x_max, trial * p_max))
+                    with warnings.catch_warnings(), np.errstate(all="ignore"):
+                        warnings.simplefilter("ignore")  # singular or NaN trials are caught below
+                        iters.append(self._solve(trial * x_max, trial * p_max))
                     lam = trial
                     if halvings and lam < target - 1e-12:
                         inc = min(2 * inc, target - lam)
@@ -301,10 +304,13 @@ class _Model:
                     cutbacks += 1
                     inc /= 2
                     if halvings > max_cutbacks:
-                        what = (f"x = {trial * x_max * 1e3:.4g} mm" if x_max else f"p = {trial * p_max / 1e3:.4g} kPa")
+                        def what(f):
+                            return f"x = {f * x_max * 1e3:.4g} mm" if x_max else f"p = {f * p_max / 1e3:.4g} kPa"
+
                         raise NotTrustworthy(
-                            f"Newton failed in load step {k} of {steps} ({kind}, {what}) after "
-                            f"{max_cutbacks} cut-backs", where=self.geometry.name,
+                            f"Newton failed in load step {k} of {steps} ({kind}, {what(target)}) after "
+                            f"{max_cutbacks} cut-backs (last tried {what(trial)}, converged up to "
+                            f"{what(lam)})", where=self.geometry.name,
                             hint="a smaller stroke or pressure, a finer mesh, or check the Ogden constants "
                                  "(Drucker-stable in the strain range?)") from None
             force, vol, hf = self.measure(lam * p_max)
@@ -312,14 +318,14 @@ class _Model:
         a = np.array(out)
         log = ConvergenceLog(iterations=tuple(iters), cutbacks=cutbacks, steps=steps,
                              seconds=time.perf_counter() - t0)
-        warnings = ()
+        notes = ()
         if cutbacks:
-            warnings = (f"{cutbacks} Newton cut-back(s) in the {kind} run",)
+            notes = (f"{cutbacks} Newton cut-back(s) in the {kind} run",)
         return FEResult(kind=kind, displacement=a[:, 0], pressure=a[:, 1], force=a[:, 2], volume=a[:, 3],
                         housing_force=a[:, 4], mesh=self.info(), convergence=log, bulk_modulus=self.bulk,
                         points=self.rz.copy(), cells=self.qm.cells.copy(),
                         final_displacement=self.displacement_rz(), insert_face_radius=self.r_a,
-                        warnings=warnings)
+                        warnings=notes)
 
 
 def _check_load(value: float, name: str, unit: str, scale: float) -> float:
