@@ -193,3 +193,12 @@ def test_package_imports_without_felupe():
             "    print(e.what, '|', e.hint)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "felupe is not installed | pip install 'hem-cli[fe]'"
+
+
+def test_cutback_recovers_a_failed_step(example):
+    one = fe_stiffness(example, MU, ALPHA, 0.03, mesh="coarse", steps=1, order=1)
+    six = fe_stiffness(example, MU, ALPHA, 0.03, mesh="coarse", steps=6, order=1)
+    assert one.convergence.cutbacks >= 1 and six.convergence.cutbacks == 0
+    assert len(one.convergence.iterations) == 1 + one.convergence.cutbacks
+    assert one.warnings and "cut-back" in one.warnings[0]
+    assert one.force[-1] == pytest.approx(six.force[-1], rel=1e-6)  # same path-independent state
