@@ -9,8 +9,8 @@ fluid:
   density: {value: 1070, unit: kg/m^3}
   viscosity: {value: 5, unit: mPa*s}
 decoupler:
-  Ad: {value: 1000, unit: mm^2, note: design value (drawing)}
-  gap: {value: 1.0, unit: mm, note: design value (half free travel)}
-  E: {value: 1.0e10, unit: N*s/m^5, note: contact law, DESIGN 4.2}
-  gamma: {value: 10, unit: "1", note: contact law, DESIGN 4.2}
+  Ad: {value: 1000, unit: mm^2, note: "design value (drawing)"}
+  gap: {value: 1.0, unit: mm, note: "design value (half free travel)"}
+  E: {value: 1.0e10, unit: N*s/m^5, note: "contact law (DESIGN 4.2)"}
+  gamma: {value: 10, unit: "1", note: "contact law (DESIGN 4.2)"}
   contact: resistance
