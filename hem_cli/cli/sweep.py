@@ -65,16 +65,21 @@ def parse_amplitudes(values: List[str]):
 
     out = []
     for text in values:
-        try:
-            float(text)
+        if _is_bare_number(text):
             raise InputError(f"'{text}' has no unit", where="--amplitude", hint="write e.g. --amplitude 1mm")
-        except ValueError:
-            pass
         out.append(parse_quantity(text, "m", where="--amplitude"))
     amps = np.array(out)
     if np.any(amps <= 0):
         raise InputError("amplitudes must be positive (the peak X of x = X sin wt)", where="--amplitude")
     return amps
+
+
+def _is_bare_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def load_model(path: str):
