@@ -1,0 +1,58 @@
+"""The README's main job: `hem pipeline configs/example-mount.yaml --out DIR` on the bundled data."""
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from hem_cli.params import load_params
+from hem_cli.tables import read_table
+
+
+@pytest.fixture(scope="module")
+def main_job(tmp_path_factory):
+    import os
+
+    from typer.testing import CliRunner
+
+    from hem_cli.cli import app
+
+    out = tmp_path_factory.mktemp("main") / "out"
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        result = CliRunner().invoke(app, ["pipeline", "configs/example-mount.yaml", "--out", str(out)])
+    finally:
+        os.chdir(cwd)
+    return result, out
+
+
+def test_main_job_succeeds_and_writes_every_output(main_job):
+    result, out = main_job
+    assert result.exit_code == 0, result.stderr
+    expected = {"mount.yaml", "report.md", "sweep-1.csv", "sweep-1.png", "sweep-2.csv", "sweep-2.png",
+                "01-fit-ogden.png", "02-stiffness.png", "03-chamber.png", "04-identify-inertia-track.png",
+                "05-identify-decoupler.png"}
+    assert expected <= {p.name for p in out.iterdir()}
+    for png in out.glob("*.png"):
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png.name
+    pset = load_params(out / "mount.yaml")
+    for key in ("rubber.Kr", "rubber.Br", "chamber.C1", "chamber.C2", "chamber.Ap", "inertia_track.Ii",
+                "inertia_track.Ri1", "inertia_track.Ri2", "decoupler.Id", "decoupler.Rd1", "decoupler.Rd2"):
+        assert pset.has(key) and pset.entries[key].provenance in pset.provenance, key
+    report = (out / "report.md").read_text()
+    assert all(f"`{key}`" in report for key in pset.entries)
+    assert "## Design targets" in report and "FAIL" not in report
+
+
+def test_example_mount_looks_like_a_hydraulic_mount(main_job):
+    """Loss-angle peak in 5-15 Hz at 1 mm; at 0.1 mm the free decoupler keeps the loss angle low."""
+    _, out = main_job
+    large = read_table(out / "sweep-1.csv")
+    f, phi = large.get("frequency"), large.get("loss_angle")
+    assert 5.0 <= f[np.argmax(phi)] <= 15.0
+    assert phi.max() > 20.0
+    small = read_table(out / "sweep-2.csv")
+    f2, phi2 = small.get("frequency"), small.get("loss_angle")
+    assert phi2[f2 <= 50].max() < phi.max()
+    for table in (large, small):
+        assert np.all(table.get("residual") < 1e-3)
