@@ -1,89 +1,152 @@
-"""Benchmark: `hem identify` core on a 10-million-row CSV against pandas reading that file.
+"""Benchmark: `hem identify inertia-track big.csv` on a 10-million-row CSV against pandas reading it.
 
-Writes a SYNTHETIC record (time [s], dp [kPa], q [cm^3/s]; 5 kHz, 2000 s, band-limited flow, dp from
-the track equation with 1 % noise) to a temporary directory, then times, in the same run:
-  baseline  pandas.read_csv(path, skiprows=1, engine="pyarrow")  (comment="#" is refused by pandas 3
-            with the pyarrow engine)
-  full      the same read + conversion to SI + identify(...)
-and prints the medians, the ratio full/baseline (target <= 1.5) and the peak memory (target < 2 GB).
-Usage: python benchmarks/bench_identify.py [n_rows] [repeats]
+A separate process first writes a SYNTHETIC record like the example files
+(`time [s],p1 [kPa],p2 [kPa],q [cm^3/s]`, one `# SYNTHETIC` comment line; 5 kHz, band-limited
+1-50 Hz flow, dp from the track equation with EXAMPLE_MOUNT's Ii, Ri1, Ri2, 1 % noise), so the
+generation is neither timed nor counted in the memory. Then, interleaved, `repeats` times, each in
+a fresh child process (as every `hem` run is):
+  baseline  pandas.read_csv(path, skiprows=1, engine="pyarrow")   (pandas refuses comment="#"
+            with the pyarrow engine; the file has one leading comment line)
+  full      exactly what `hem identify inertia-track big.csv` does in-process: the CLI's
+            `read_record` (hem_cli.tables.read_table -> get -> SI, dp = p1 - p2) + core `identify`
+Imports are done before the clock starts in both children. Prints the medians, the ratio
+full/baseline (target <= 1.5), the breakdown of the full run (read, columns, identify), and the peak
+RSS of the full child (target < 2 GB).
+
+Usage: python benchmarks/bench_identify.py [n_rows] [repeats]     (default 10_000_000 3)
 """
 
 from __future__ import annotations
 
+import json
 import resource
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
+FS = 5000.0
 
 
-def write_csv(path: Path, n: int, fs: float = 5000.0, seed: int = 0) -> None:
+def write_csv(path: str, n: int, seed: int = 0) -> None:
+    """SYNTHETIC record: q band-limited, dp = Ii dq/dt + (Ri1 + Ri2|q|) q, p2 = V / C2, p1 = p2 + dp."""
+    import numpy as np
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
     from hem_cli.synthetic import EXAMPLE_MOUNT as m
 
     rng = np.random.default_rng(seed)
-    f = np.fft.rfftfreq(n, 1 / fs)
-    spec = np.where((f >= 1) & (f <= 50), rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size), 0)
+    f = np.fft.rfftfreq(n, 1 / FS)
+    band = (f >= 1) & (f <= 50)
+    spec = np.zeros(f.size, complex)
+    spec[band] = rng.standard_normal(band.sum()) + 1j * rng.standard_normal(band.sum())
     q = np.fft.irfft(spec, n)
     dq = np.fft.irfft(spec * 2j * np.pi * f, n)
-    scale = 2e-4 / np.sqrt(np.mean(q**2))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = np.fft.irfft(np.where(band, spec / (2j * np.pi * np.where(band, f, 1.0)), 0), n)
+    scale = 2e-4 / np.sqrt(np.mean(q**2))  # RMS flow 2e-4 m^3/s: Ri2|q| ~ 2 Ri1
     q *= scale
     dq *= scale
+    v *= scale
     dp = m["Ii"] * dq + (m["Ri1"] + m["Ri2"] * np.abs(q)) * q
-    dp += 0.01 * dp.std() * rng.standard_normal(n)
+    del dq
+    p2 = v / m["C2"]
+    del v
+    p1 = p2 + dp
+    p1 += 0.01 * p1.std() * rng.standard_normal(n)
+    p2 += 0.01 * p2.std() * rng.standard_normal(n)
     q += 0.01 * q.std() * rng.standard_normal(n)
-    table = pa.table({"time [s]": np.round(np.arange(n) / fs, 6), "dp [kPa]": np.round(dp / 1e3, 4),
-                      "q [cm^3/s]": np.round(q * 1e6, 3)})
+    table = pa.table({"time [s]": np.round(np.arange(n) / FS, 6), "p1 [kPa]": np.round(p1 / 1e3, 5),
+                      "p2 [kPa]": np.round(p2 / 1e3, 5), "q [cm^3/s]": np.round(q * 1e6, 4)})
     with open(path, "wb") as fh:
-        fh.write(b"# SYNTHETIC benchmarks/bench_identify.py seed=0 Ii=1.9084e6 Ri1=1.02e8 Ri2=1e11\n")
-        pacsv.write_csv(table, fh)
+        fh.write(f"# SYNTHETIC benchmarks/bench_identify.py seed={seed} fs={FS:g} Hz band=1-50 Hz; truth "
+                 f"Ii={m['Ii']:g} Ri1={m['Ri1']:g} Ri2={m['Ri2']:g} (SI)\n".encode())
+        pacsv.write_csv(table, fh, pacsv.WriteOptions(quoting_style="none"))
 
 
-def read(path):
-    # pandas 3 refuses comment="#" with engine="pyarrow"; the file has one leading comment line
-    return pd.read_csv(path, skiprows=1, engine="pyarrow")
+def child_baseline(path: str) -> dict:
+    import pandas as pd
+    import pyarrow  # noqa: F401  (imported before the clock, as in the full child)
+
+    t0 = time.perf_counter()
+    pd.read_csv(path, skiprows=1, engine="pyarrow")
+    return {"read": time.perf_counter() - t0}
 
 
-def read_and_identify(path):
-    from hem_cli.core.identify import Record, identify
+def child_full(path: str) -> dict:
+    import numpy as np  # noqa: F401
+    import pandas as pd  # noqa: F401
+    import pyarrow  # noqa: F401
+    import scipy.signal  # noqa: F401
+    import scipy.stats  # noqa: F401
 
-    df = read(path)
-    t = df["time [s]"].to_numpy()
-    dp = df["dp [kPa]"].to_numpy() * 1e3
-    q = df["q [cm^3/s]"].to_numpy() * 1e-6
-    del df
-    return identify([Record(t, dp, q, str(path))], "inertia-track")
+    import hem_cli.tables as tables
+    from hem_cli.cli.identify import read_record
+    from hem_cli.core.identify import identify
+
+    # time the pieces of read_record by wrapping read_table (no change to what runs)
+    marks = {}
+    orig = tables.read_table
+
+    def timed_read_table(*a, **k):
+        t = time.perf_counter()
+        out = orig(*a, **k)
+        marks["read_table"] = time.perf_counter() - t
+        return out
+
+    tables.read_table = timed_read_table
+    t0 = time.perf_counter()
+    rec = read_record(path, {}, flow_from=None, pset=None, resample=False)
+    t1 = time.perf_counter()
+    res = identify([rec], kind="inertia-track", method="integral", fixed={}, min_frequency=1.0,
+                   max_frequency=None, stderr="sandwich")
+    t2 = time.perf_counter()
+    tables.read_table = orig
+    return {"full": t2 - t0, "read_record": t1 - t0, "read_table": marks["read_table"],
+            "columns": t1 - t0 - marks["read_table"], "identify": t2 - t1,
+            "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,  # kB on Linux
+            "estimates": {e.name: [e.value, e.stderr] for e in res.estimates}, "r2": res.r2}
+
+
+def _child(mode: str, *args: str) -> dict:
+    out = subprocess.run([sys.executable, __file__, mode, *args], check=True, capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
+    import statistics
+
     n = int(float(sys.argv[1])) if len(sys.argv) > 1 else 10_000_000
-    repeats = int(sys.argv[2]) if len(sys.argv) > 2 else 5
+    repeats = int(sys.argv[2]) if len(sys.argv) > 2 else 3
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "big.csv"
+        path = str(Path(tmp) / "big.csv")
         t0 = time.perf_counter()
-        write_csv(path, n)
-        print(f"wrote {n} rows, {path.stat().st_size / 1e6:.0f} MB in {time.perf_counter() - t0:.1f} s")
+        subprocess.run([sys.executable, __file__, "--generate", path, str(n)], check=True)
+        print(f"wrote {n} rows, {Path(path).stat().st_size / 1e6:.0f} MB in {time.perf_counter() - t0:.1f} s "
+              f"(separate process)")
         base, full = [], []
         for _ in range(repeats):  # interleaved, so drifts in machine load hit both alike
-            t0 = time.perf_counter()
-            read(path)
-            base.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            res = read_and_identify(path)
-            full.append(time.perf_counter() - t0)
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6  # kB -> GB on Linux
-    b, f = float(np.median(base)), float(np.median(full))
-    print("estimates:", ", ".join(f"{e.name}={e.value:.5g}+-{e.stderr:.2g}" for e in res.estimates))
-    print(f"pandas.read_csv(pyarrow) median {b:.3f} s; read + identify median {f:.3f} s; "
-          f"identify alone ~{f - b:.3f} s")
-    print(f"ratio (read+identify)/read = {f / b:.2f} (target <= 1.5); peak RSS {peak:.2f} GB (target < 2)")
+            base.append(_child("--baseline", path))
+            full.append(_child("--full", path))
+    med = lambda rows, key: statistics.median(r[key] for r in rows)  # noqa: E731
+    b, f = med(base, "read"), med(full, "full")
+    est = full[-1]["estimates"]
+    print("estimates:", ", ".join(f"{k}={v:.5g}+-{s:.2g}" for k, (v, s) in est.items()), f"R^2={full[-1]['r2']:.5f}")
+    print(f"baseline pandas.read_csv(engine='pyarrow'): median {b:.3f} s  (runs {[round(r['read'], 3) for r in base]})")
+    print(f"hem identify in-process (read_record + identify): median {f:.3f} s  "
+          f"(runs {[round(r['full'], 3) for r in full]})")
+    print(f"  breakdown (medians): read_table {med(full, 'read_table'):.3f} s, columns to SI + dp "
+          f"{med(full, 'columns'):.3f} s, identify {med(full, 'identify'):.3f} s")
+    peak = max(r["peak_rss_gb"] for r in full)
+    print(f"ratio full/read = {f / b:.2f} (target <= 1.5); peak RSS of the full child {peak:.2f} GB (target < 2)")
 
 
 if __name__ == "__main__":
-    main()
+    if len(sys.argv) > 1 and sys.argv[1] == "--generate":
+        write_csv(sys.argv[2], int(sys.argv[3]))
+    elif len(sys.argv) > 1 and sys.argv[1] in ("--baseline", "--full"):
+        print(json.dumps((child_baseline if sys.argv[1] == "--baseline" else child_full)(sys.argv[2])))
+    else:
+        main()

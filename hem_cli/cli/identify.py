@@ -61,14 +61,14 @@ def read_record(path: str, units: dict, *, flow_from: str | None, pset, resample
         d = np.diff(t)
         if d.size and (d.max() - d.min()) > 0.01 * np.mean(d):
             signals = (dp, q) if q is not None else (dp, x, p1)
-            t, *signals = resample_uniform(t, *signals)
+            t, *signals = resample_uniform(t, *signals, source=path)
             if q is not None:
                 dp, q = signals
             else:
                 dp, x, p1 = signals
             warn(f"{path}: resampled onto a uniform grid of {len(t)} samples")
     if q is None:
-        q = flow_from_displacement(t, x, p1, pset.require("chamber.Ap"), pset.require("chamber.C1"))
+        q = flow_from_displacement(t, x, p1, pset.require("chamber.Ap"), pset.require("chamber.C1"), source=path)
     return Record(t, dp, q, source=path)
 
 

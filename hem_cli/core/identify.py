@@ -187,18 +187,19 @@ def decoupler_mass_estimate(mass: float, area: float) -> DecouplerMassEstimate:
     return DecouplerMassEstimate(mass / area**2)
 
 
-def flow_from_displacement(t, x, p1, Ap: float, C1: float, *, sg_window: int | None = None) -> np.ndarray:
+def flow_from_displacement(t, x, p1, Ap: float, C1: float, *, sg_window: int | None = None,
+                           source: str = "<data>") -> np.ndarray:
     """Track flow of a blocked-decoupler test: Qi = Ap dx/dt - C1 dP1/dt [m^3/s].
 
     t [s] uniform; x [m] rubber-spring displacement, positive compressing the upper chamber;
     p1 [Pa]; Ap [m^2]; C1 [m^5/N]. Derivatives by second-order central differences
     (`numpy.gradient`), or by a Savitzky-Golay filter (polyorder 3) of `sg_window` samples.
-    Differentiation amplifies noise: smooth when x or p1 are noisy.
+    Differentiation amplifies noise: smooth when x or p1 are noisy. `source` names the data in errors.
     """
     t, x, p1 = (np.asarray(a, float) for a in (t, x, p1))
     if not (t.shape == x.shape == p1.shape) or t.ndim != 1:
-        raise InputError(f"t, x, p1 must be 1-D of equal length, got {t.shape}, {x.shape}, {p1.shape}")
-    dt = _check_time(t, "<data>")
+        raise InputError(f"t, x, p1 must be 1-D of equal length, got {t.shape}, {x.shape}, {p1.shape}", where=source)
+    dt = _check_time(t, source)
     if sg_window is None:
         dx, dp1 = np.gradient(x, dt), np.gradient(p1, dt)
     else:
@@ -207,12 +208,16 @@ def flow_from_displacement(t, x, p1, Ap: float, C1: float, *, sg_window: int | N
     return Ap * dx - C1 * dp1
 
 
-def resample_uniform(t, *signals, dt: float | None = None):
-    """Linear interpolation onto t0 + k dt (dt default: median step). Returns (t_uniform, *signals)."""
+def resample_uniform(t, *signals, dt: float | None = None, source: str = "<data>"):
+    """Linear interpolation onto t0 + k dt (dt default: median step). Returns (t_uniform, *signals).
+    `source` names the data in errors."""
     t = np.asarray(t, float)
     d = np.diff(t)
     if t.ndim != 1 or t.size < 2 or not np.all(d > 0):
-        raise InputError("time must increase strictly to be resampled")
+        bad = np.flatnonzero(d <= 0)
+        at = f" (sample {int(bad[0]) + 1}: t = {t[bad[0] + 1]!r} s after {t[bad[0]]!r} s)" if bad.size else ""
+        raise InputError(f"time must increase strictly to be resampled{at}", where=source,
+                         hint="sort the file or drop repeated rows")
     dt = float(np.median(d)) if dt is None else float(dt)
     n = int(math.floor((t[-1] - t[0]) / dt + 1e-9)) + 1
     tu = t[0] + dt * np.arange(n)
