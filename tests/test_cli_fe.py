@@ -5,6 +5,7 @@ exits 3 (Newton failure 4) naming the file or key and leaving --out untouched.
 
 Coarse meshes and few load steps keep this file fast (about 15 s)."""
 
+import os
 import subprocess
 import sys
 
@@ -159,7 +160,8 @@ def test_pipeline_runs_fe_steps(run, tmp_path):
     pset = load_params(out / "mount.yaml")
     assert pset.value("rubber.Ks") == pytest.approx(REF["Ks"], rel=0.02)
     assert pset.value("chamber.Ap") == pytest.approx(REF["Ap"], rel=0.02)
-    assert _record(pset, "rubber.Ks")["command"].startswith(f"hem fe stiffness {GEOMETRY}")
+    # the config's geometry is the positional argument, as a path relative to the working directory
+    assert _record(pset, "rubber.Ks")["command"].startswith(f"hem fe stiffness {os.path.relpath(GEOMETRY)} --stroke 4mm")
     conv = _record(pset, "chamber.C1")["quality"]["convergence"]
     assert set(conv) == {"C1", "Ap"} and len(conv["C1"]["values"]) == 2
     for name in ("01-fe-stiffness.png", "01-fe-stiffness-curves.png", "02-fe-chamber.png", "02-fe-chamber-curves.png",
