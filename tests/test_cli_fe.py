@@ -161,7 +161,7 @@ def test_pipeline_runs_fe_steps(run, tmp_path):
     assert pset.value("rubber.Ks") == pytest.approx(REF["Ks"], rel=0.02)
     assert pset.value("chamber.Ap") == pytest.approx(REF["Ap"], rel=0.02)
     # the config's geometry is the positional argument, as a path relative to the working directory
-    assert _record(pset, "rubber.Ks")["command"].startswith(f"hem fe stiffness {os.path.relpath(GEOMETRY)} --stroke 4mm")
+    assert _record(pset, "rubber.Ks")["command"].startswith(f"hem fe stiffness {os.path.relpath(GEOMETRY)} --steps 2 --mesh coarse")
     conv = _record(pset, "chamber.C1")["quality"]["convergence"]
     assert set(conv) == {"C1", "Ap"} and len(conv["C1"]["values"]) == 2
     for name in ("01-fe-stiffness.png", "01-fe-stiffness-curves.png", "02-fe-chamber.png", "02-fe-chamber-curves.png",
