@@ -141,6 +141,14 @@ def load_params(path: str | Path) -> ParameterSet:
 
 
 def parse_params_text(text: str, *, source: str = "<stdin>") -> ParameterSet:
+    data, lines = read_yaml(text, source)
+    if data is None:
+        return ParameterSet()
+    return parse_params(data, source=source, lines=lines)
+
+
+def read_yaml(text: str, source: str) -> tuple[Any, dict[str, int]]:
+    """Parsed YAML and the line of each dotted key; syntax errors name the file and line."""
     import yaml
 
     try:
@@ -155,10 +163,7 @@ def parse_params_text(text: str, *, source: str = "<stdin>") -> ParameterSet:
     except (ValueError, TypeError, OverflowError, RecursionError) as exc:
         # PyYAML's constructors raise these on some malformed scalars (dates, huge ints)
         raise InputError(f"YAML value error: {exc}", where=source) from None
-    if data is None:
-        return ParameterSet()
-    lines = key_lines(root)
-    return parse_params(data, source=source, lines=lines)
+    return data, (key_lines(root) if root is not None else {})
 
 
 def key_lines(node, prefix: str = "") -> dict[str, int]:

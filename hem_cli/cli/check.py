@@ -27,18 +27,9 @@ def register(app: typer.Typer) -> None:
 
 def load_spec_text(text: str, source: str):
     """Targets from spec YAML text: {spec: hem.spec/1, targets: {name: {...}}}."""
-    import yaml
+    from hem_cli.params import read_yaml
 
-    from hem_cli.params import key_lines
-
-    try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise InputError(f"YAML syntax error: {getattr(exc, 'problem', exc)}",
-                         where=f"{source}:{mark.line + 1}" if mark else source) from None
-    lines = key_lines(root) if root is not None else {}
+    data, lines = read_yaml(text, source)
     return parse_spec(data, source, lines)
 
 

@@ -84,22 +84,13 @@ def _relative(base_dir: Path, value) -> str:
 
 
 def load_plan(config: str) -> Plan:
-    import yaml
-
-    from hem_cli.params import key_lines
+    from hem_cli.params import read_yaml
 
     try:
         text = Path(config).read_text(encoding="utf-8")
     except (FileNotFoundError, IsADirectoryError):
         raise InputError("pipeline config not found", where=config) from None
-    try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise InputError(f"YAML syntax error: {getattr(exc, 'problem', exc)}",
-                         where=f"{config}:{mark.line + 1}" if mark else config) from None
-    lines = key_lines(root) if root is not None else {}
+    data, lines = read_yaml(text, config)
 
     def where(key: str) -> str:
         return f"{config}:{lines[key]}" if key in lines else config
