@@ -6,19 +6,23 @@ units are pint's and never guessed: a dimensional column without a unit is an er
 caller passes the unit (the CLI's `--unit NAME=UNIT`). Lines starting with `#` are comments.
 Errors name the file and the line, counted from 1 as an editor does.
 
-Reading uses pandas with the pyarrow engine where it is installed (fast on 10^7 rows) and falls
-back to the C engine for files with comment lines inside the data.
+Reading uses pyarrow's CSV reader where it is installed (fast on 10^7 rows): an all-numeric file
+stays an arrow table, and `get` converts one column with a single pass (copy and unit factor
+together) into a new float64 array, with no pandas frame in between. Anything else (text in a
+number column, duplicated headers, ragged rows) goes through pandas, with the C engine for files
+with comment lines inside the data, so the error messages are the same either way.
 """
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
 
 from hem_cli.errors import InputError
-from hem_cli.units import DIMENSIONLESS, to_si
+from hem_cli.units import DIMENSIONLESS, conversion_factor, to_si
 
 # canonical name -> (unit the caller receives, aliases)
 QUANTITIES: dict[str, tuple[str, tuple[str, ...]]] = {
@@ -76,15 +80,24 @@ class Table:
     """A CSV file read into memory; `get`/`require` return validated SI arrays."""
 
     path: str
-    frame: object  # pandas.DataFrame of the raw numbers
+    data: object  # the raw numbers: a pyarrow.Table (all-numeric file, fast path) or a pandas.DataFrame
     names: Mapping[str, str]  # canonical name -> header in the file
     units: Mapping[str, str | None]  # canonical name -> unit from the header or override
     header_line: int
     _line_cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
+    def frame(self):
+        """The raw numbers as a pandas.DataFrame (converted on first use when read by pyarrow)."""
+        if not _is_arrow(self.data):
+            return self.data
+        if "frame" not in self._line_cache:
+            self._line_cache["frame"] = self.data.to_pandas()
+        return self._line_cache["frame"]
+
+    @property
     def n_rows(self) -> int:
-        return len(self.frame)
+        return len(self.data)
 
     def has(self, name: str) -> bool:
         return name in self.names
@@ -105,7 +118,7 @@ class Table:
             if name in self.names:
                 return name, self.get(name)
         wanted = " or ".join(f"'{n} [{QUANTITIES[n][0]}]'" if QUANTITIES[n][0] != DIMENSIONLESS else f"'{n}'" for n in names)
-        found = ", ".join(repr(c) for c in self.frame.columns)
+        found = ", ".join(repr(c) for c in _column_names(self.data))
         raise InputError(
             f"no {what or names[0]} column (found {found})",
             where=f"{self.path}:{self.header_line}",
@@ -113,7 +126,10 @@ class Table:
         )
 
     def get(self, name: str):
-        """SI float64 array of the column for quantity `name`, or None if absent."""
+        """SI float64 array of the column for quantity `name`, or None if absent.
+
+        The array is new on every call (never a view of the table), so the caller may change it in place.
+        """
         import numpy as np
         import pandas as pd
 
@@ -128,7 +144,9 @@ class Table:
                 where=f"{self.path}:{self.header_line}",
                 hint=f"write e.g. '{name} [{target}]' in the header, or pass --unit {name}=UNIT",
             )
-        col = self.frame[header]
+        if _is_arrow(self.data):
+            return self._get_arrow(header, unit, target)
+        col = self.data[header]
         if not pd.api.types.is_numeric_dtype(col) or pd.api.types.is_bool_dtype(col):
             coerced = pd.to_numeric(col, errors="coerce")
             bad = coerced.isna() & col.notna()
@@ -143,9 +161,40 @@ class Table:
             shown = "NaN or an empty cell" if np.isnan(values[row]) else f"{values[row]}"
             raise InputError(f"column '{header}' holds {shown}", where=f"{self.path}:{self.line_of(row)}")
         try:
-            return to_si(values, unit or DIMENSIONLESS, target)
+            out = to_si(values, unit or DIMENSIONLESS, target)
         except InputError as exc:
             raise InputError(f"column '{header}': {exc.what}", where=f"{self.path}:{self.header_line}", hint=exc.hint) from None
+        return out.copy() if out is values else out  # factor 1: values may be a view of the frame
+
+    def _get_arrow(self, header: str, unit: str | None, target: str):
+        """`get` for a numeric arrow column: nulls (empty cells, 'nan') and non-finite values are
+        errors naming the line; copy and unit factor in one pass, chunk by chunk (in cache)."""
+        import numpy as np
+
+        column = self.data.column(header)
+        if column.null_count:
+            row = int(np.flatnonzero(column.is_null().to_numpy(zero_copy_only=False))[0])
+            raise InputError(f"column '{header}' holds NaN or an empty cell", where=f"{self.path}:{self.line_of(row)}")
+        try:
+            factor = conversion_factor(unit or DIMENSIONLESS, target)
+        except InputError as exc:
+            raise InputError(f"column '{header}': {exc.what}", where=f"{self.path}:{self.header_line}", hint=exc.hint) from None
+        out = np.empty(len(column))
+        i = 0
+        for chunk in column.chunks:
+            raw = chunk.to_numpy(zero_copy_only=False)
+            part = out[i:i + raw.size]
+            if factor == 1.0:
+                part[...] = raw
+            else:
+                np.multiply(raw, factor, out=part)
+            # a finite sum means every value is finite (an overflowing sum only costs the exact check)
+            if not math.isfinite(float(part.sum())) and not np.isfinite(part).all():
+                row = i + int(np.flatnonzero(~np.isfinite(part))[0])
+                shown = f"{raw[row - i]}"
+                raise InputError(f"column '{header}' holds {shown}", where=f"{self.path}:{self.line_of(row)}")
+            i += raw.size
+        return out
 
 
 def read_table(path: str | Path, *, units: Mapping[str, str] | None = None) -> Table:
@@ -181,7 +230,7 @@ def read_table(path: str | Path, *, units: Mapping[str, str] | None = None) -> T
 
     names: dict[str, str] = {}
     found_units: dict[str, str | None] = {}
-    for col in frame.columns:
+    for col in _column_names(frame):
         name, unit = parse_header(str(col))
         if name is None:
             continue
@@ -202,10 +251,42 @@ def read_table(path: str | Path, *, units: Mapping[str, str] | None = None) -> T
     return Table(path, frame, names, found_units, header_line)
 
 
+def _is_arrow(data) -> bool:
+    return type(data).__module__.startswith("pyarrow")
+
+
+def _column_names(data) -> list:
+    return list(data.column_names) if _is_arrow(data) else list(data.columns)
+
+
+def _read_arrow(path: str, n_comment: int):
+    """An all-numeric file as a pyarrow.Table (the null markers pandas uses), else None."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    from pandas._libs.parsers import STR_NA_VALUES
+
+    try:
+        table = pacsv.read_csv(path, read_options=pacsv.ReadOptions(skip_rows=n_comment),
+                               convert_options=pacsv.ConvertOptions(null_values=sorted(STR_NA_VALUES),
+                                                                    strings_can_be_null=True))
+    except Exception:  # comment lines inside the data, ragged rows, ...: pandas decides below
+        return None
+    finally:
+        pa.default_memory_pool().release_unused()  # the parse buffers (about 2x the file) back to the OS
+    names = table.column_names
+    numeric = all(pa.types.is_floating(t) or pa.types.is_integer(t) for t in table.schema.types)
+    if not numeric or len(set(names)) != len(names) or any(not str(n).strip() for n in names):
+        return None
+    return table
+
+
 def _read_frame(path: str, n_comment: int):
     import pandas as pd
 
     if _have_pyarrow():
+        table = _read_arrow(path, n_comment)
+        if table is not None and table.num_rows:
+            return table
         try:
             frame = pd.read_csv(path, skiprows=n_comment, engine="pyarrow")
         except Exception:  # comment lines inside the data, ragged rows: let the C engine say what

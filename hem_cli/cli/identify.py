@@ -8,8 +8,7 @@ from typing import List, Optional
 import typer
 
 from hem_cli.cli.common import (FormatOption, HemGroup, OutOption, ParamsOption, PlotOption, UnitOption,
-                                command_line, emit_set, gate, inputs_of, parse_units_option, read_input_set,
-                                stderr_console, warn)
+                                command_line, emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
 from hem_cli.errors import InputError
 
 app = typer.Typer(cls=HemGroup, no_args_is_help=True,
@@ -45,7 +44,8 @@ def read_record(path: str, units: dict, *, flow_from: str | None, pset, resample
     if table.has("dp"):
         dp = table.get("dp")
     elif table.has("p1") and table.has("p2"):
-        dp = table.get("p1") - table.get("p2")
+        dp = table.get("p1")  # a new array: subtract in place, no third 10^7-row temporary
+        dp -= table.get("p2")
     else:
         raise InputError("needs a dp column, or p1 and p2", where=f"{path}:{table.header_line}",
                          hint="headers like 'dp [kPa]' or 'p1 [kPa],p2 [kPa]'")

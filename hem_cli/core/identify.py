@@ -70,6 +70,7 @@ REL_SE_LIMIT = 0.5
 CORR_LIMIT = 0.99
 DIVERSITY_LIMIT = 0.25
 UNIFORM_TOL = 0.01
+CHUNK = 1 << 15  # samples per chunk: the passes over 10^7-row records run in cache
 MIN_WINDOW = 10  # samples; shorter integral windows weight the band where w dt is not small  # relative spread of the time step still called uniform
 
 
@@ -224,16 +225,26 @@ def resample_uniform(t, *signals, dt: float | None = None, source: str = "<data>
     return (tu, *(np.interp(tu, t, np.asarray(s, float)) for s in signals))
 
 
+def _diff_min_max(t: np.ndarray) -> tuple[float, float]:
+    """min and max of np.diff(t), chunk by chunk (no full-length temporary)."""
+    lo, hi = math.inf, -math.inf
+    buf = np.empty(CHUNK)
+    for i0 in range(0, t.size - 1, CHUNK):
+        i1 = min(i0 + CHUNK, t.size - 1)
+        d = np.subtract(t[i0 + 1:i1 + 1], t[i0:i1], out=buf[:i1 - i0])
+        lo, hi = min(lo, float(d.min())), max(hi, float(d.max()))
+    return lo, hi
+
+
 def _check_time(t: np.ndarray, source: str) -> float:
-    d = np.diff(t)
-    bad = np.flatnonzero(d <= 0)
-    if bad.size:
-        i = int(bad[0]) + 1
-        what = "is duplicated" if d[bad[0]] == 0 else "decreases"
+    lo, hi = _diff_min_max(t)
+    if not lo > 0:
+        d = np.diff(t)
+        i = int(np.flatnonzero(d <= 0)[0]) + 1
+        what = "is duplicated" if d[i - 1] == 0 else "decreases"
         raise InputError(f"time {what} at sample {i} (t = {t[i]!r} s after {t[i - 1]!r} s)", where=source,
                          hint="time must increase strictly; sort the file or drop repeated rows")
     dt = (t[-1] - t[0]) / (t.size - 1)
-    lo, hi = float(d.min()), float(d.max())
     if hi - lo > UNIFORM_TOL * dt:
         raise InputError(f"sampling is not uniform: the time step varies from {lo:.6g} to {hi:.6g} s",
                          where=source, hint="resample onto a uniform grid (resample_uniform; CLI --resample)")
@@ -248,7 +259,8 @@ def _validate(rec: Record, min_frequency: float):
     if t.size < 8:
         raise InputError(f"record holds {t.size} samples; need many more", where=src)
     for name, a in (("time", t), ("dp", dp), ("q", q)):
-        if not np.all(np.isfinite(a)):
+        # a finite sum means all values are finite (an overflowing sum only costs the exact check)
+        if not math.isfinite(float(a.sum())) and not np.all(np.isfinite(a)):
             i = int(np.flatnonzero(~np.isfinite(a))[0])
             raise InputError(f"{name} is not finite at sample {i}", where=src)
     dt = _check_time(t, src)
@@ -257,19 +269,38 @@ def _validate(rec: Record, min_frequency: float):
         raise InputError(f"record is {duration:.4g} s long, shorter than {MIN_PERIODS} periods of the lowest band "
                          f"frequency {min_frequency:g} Hz ({MIN_PERIODS / min_frequency:.4g} s)", where=src,
                          hint="use a longer record, or pass a higher min_frequency if the excitation starts higher")
-    if not np.any(q):
-        raise InputError("flow q is zero throughout: nothing to identify", where=src)
-    if np.ptp(q) == 0:
+    if q.min() == q.max():
+        if not np.any(q):
+            raise InputError("flow q is zero throughout: nothing to identify", where=src)
         raise InputError("flow q is constant: inertia and resistances cannot be separated", where=src)
-    if np.ptp(dp) == 0:
+    if dp.min() == dp.max():
         raise InputError("pressure difference dp is constant", where=src)
     return t, dp, q, dt
 
 
 def _f_rms(x: np.ndarray, dt: float) -> float:
-    d = np.diff(x)
-    var = float(np.dot(x, x)) / x.size - float(x.mean()) ** 2
-    return math.sqrt(float(np.dot(d, d)) / d.size / var) / (2 * math.pi * dt)
+    """RMS frequency [Hz] of x: sqrt(mean(diff(x)^2 / dt^2) / var(x)) / (2 pi)."""
+    var = _central_moments(x)[0] / x.size
+    dd = 0.0
+    buf = np.empty(CHUNK)
+    for i0 in range(0, x.size - 1, CHUNK):  # chunked: no full-length temporary
+        i1 = min(i0 + CHUNK, x.size - 1)
+        d = np.subtract(x[i0 + 1:i1 + 1], x[i0:i1], out=buf[:i1 - i0])
+        dd += float(np.dot(d, d))
+    return math.sqrt(dd / (x.size - 1) / var) / (2 * math.pi * dt)
+
+
+def _central_moments(q: np.ndarray) -> tuple[float, float]:
+    """sum((q - mean)^2), sum((q - mean)^4), chunk by chunk."""
+    mean = float(q.mean())
+    m2 = m4 = 0.0
+    buf = np.empty(CHUNK)
+    for i0 in range(0, q.size, CHUNK):
+        c = np.subtract(q[i0:i0 + CHUNK], mean, out=buf[:min(CHUNK, q.size - i0)])
+        c *= c
+        m2 += float(c.sum())
+        m4 += float(np.dot(c, c))
+    return m2, m4
 
 
 def _box_mean(f: np.ndarray, m: int) -> np.ndarray:
@@ -284,8 +315,6 @@ def _box_mean(f: np.ndarray, m: int) -> np.ndarray:
     out *= 1.0 / m
     return out
 
-
-CHUNK = 1 << 15  # samples per chunk: the box means run in cache
 
 
 def _integral_rows(dp, q, m, tw, out):
@@ -449,10 +478,9 @@ def identify(records: Sequence[Record], kind: str = "inertia-track", method: str
         designs.append(a)
         times.append(tm)
         n_rows += rows
-        qc = q - q.mean()
-        qc *= qc
-        q_m2 += float(qc.sum())
-        q_m4 += float(np.dot(qc, qc))
+        m2, m4 = _central_moments(q)
+        q_m2 += m2
+        q_m4 += m4
         q_n += q.size
     gblocks = np.concatenate(grams)
     block_rec = np.concatenate(block_rec)
@@ -526,16 +554,20 @@ def identify(records: Sequence[Record], kind: str = "inertia-track", method: str
     predicted, measured = [], []
     ss_res = ss_tot = 0.0
     ymean = sum(float(a[3].sum()) for a in designs) / n_rows
+    buf = np.empty(CHUNK)
     for r, a in enumerate(designs):
-        pr = full[0] * a[0]
-        pr += full[1] * a[1]
-        pr += full[2] * a[2]
-        pr += offsets[r]
-        res = a[3] - pr
-        ss_res += float(res @ res)
-        res = a[3] - ymean
-        ss_tot += float(res @ res)
-        del res
+        pr = np.empty(a.shape[1])
+        for i0 in range(0, a.shape[1], CHUNK):  # chunked: in cache, no full-length temporaries
+            i1 = min(i0 + CHUNK, a.shape[1])
+            p_, e = pr[i0:i1], buf[:i1 - i0]
+            np.multiply(a[0, i0:i1], full[0], out=p_)
+            p_ += np.multiply(a[1, i0:i1], full[1], out=e)
+            p_ += np.multiply(a[2, i0:i1], full[2], out=e)
+            p_ += offsets[r]
+            np.subtract(a[3, i0:i1], p_, out=e)
+            ss_res += float(np.dot(e, e))
+            np.subtract(a[3, i0:i1], ymean, out=e)
+            ss_tot += float(np.dot(e, e))
         predicted.append(pr)
         measured.append(a[3])
     r2 = 1.0 - ss_res / ss_tot
