@@ -259,27 +259,15 @@ def fe_stiffness_command(
 
       hem fe stiffness configs/example-spring.yaml --params mount.yaml --stroke 5mm -o mount.yaml
     """
-    import math
-
-    from hem_cli.cli.stiffness import _DYNAMICS_OPTIONS, method_of, quality_of, summary_table
-    from hem_cli.core.stiffness import rubber_dynamics, static_stiffness
-    from hem_cli.params import entry, merge, provenance_record
-    from hem_cli.units import parse_quantity, parse_range
+    from hem_cli.cli.stiffness import dynamics, method_of, parse_options, quality_of, summary_table, updates_of
+    from hem_cli.core.stiffness import static_stiffness
+    from hem_cli.params import merge, provenance_record
 
     x_max = _positive_load(stroke, "m", "--stroke")
     mesh_spec = parse_mesh(mesh)
     _steps(steps, "--steps")
     kwargs = _fe_kwargs(bulk, max_cutbacks, order)
-    if at is not None and at_force is not None:
-        raise InputError("give the operating point as --at or --at-force, not both", where="--at/--at-force")
-    if damping is not None and loss_angle is not None:
-        raise InputError("give --damping or --loss-angle (with --at-frequency), not both", where="--damping/--loss-angle")
-    win = parse_range(window, "m", where="--range") if window is not None else None
-    at_m = parse_quantity(at, "m", where="--at") if at is not None else None
-    at_n = parse_quantity(at_force, "N", where="--at-force") if at_force is not None else None
-    phi = math.radians(parse_quantity(loss_angle, "deg", where="--loss-angle")) if loss_angle is not None else None
-    freq = parse_quantity(at_frequency, "Hz", where="--at-frequency") if at_frequency is not None else None
-    br = parse_quantity(damping, "N*s/m", where="--damping") if damping is not None else None
+    opts = parse_options(window, at, at_force, loss_angle, at_frequency, damping)
     geom, mu, alpha, pset = _start(geometry, params, needs_cavity=False)
     from hem_cli.fe.model import fe_stiffness
 
@@ -290,37 +278,17 @@ def fe_stiffness_command(
     for m in meshes:
         run = fe_stiffness(geom, mu, alpha, x_max, mesh=m, steps=steps, **kwargs)
         runs.append(run)
-        fits.append(static_stiffness(run.displacement, run.force, window=win, at=at_m, at_force=at_n, source=source))
+        fits.append(static_stiffness(run.displacement, run.force, window=opts["window"], at=opts["at"],
+                                     at_force=opts["at_force"], source=source))
     run, ks = runs[-1], fits[-1]
-    try:
-        dyn = rubber_dynamics(ks.Ks, factor=factor, loss_angle=phi, at_frequency=freq, damping=br, loss_factor=loss_factor)
-    except InputError as exc:
-        if exc.where:
-            raise
-        option = next((o for frag, o in _DYNAMICS_OPTIONS if frag in exc.what), "fe stiffness")
-        raise InputError(exc.what, where=option, hint=exc.hint) from None
+    dyn = dynamics(ks, opts, factor, loss_factor, "fe stiffness")
 
     study = {"Ks": convergence_quality([k.Ks for k in fits], runs)} if convergence else None
     warnings = list(run.warnings) + list(ks.warnings) + list(dyn.warnings)
     warnings += convergence_warnings(study) if study else []
-    updates = {
-        "rubber.Ks": entry(ks.Ks, "rubber.Ks", stderr=ks.Ks_stderr),
-        "rubber.dynamic_factor": entry(dyn.dynamic_factor, "rubber.dynamic_factor"),
-        "rubber.Kr": entry(dyn.Kr, "rubber.Kr"),
-    }
-    uncertainty = {
-        "rubber.Ks": ("the stderr is the least-squares slope's over the FE curve (its nonlinearity), not the "
-                      "discretisation error" + ("; see quality.convergence" if study else "; run with --convergence")),
-        "rubber.dynamic_factor": "given by --factor, no uncertainty",
-        "rubber.Kr": "Kr = --factor x Ks; the factor has no uncertainty, so neither has Kr",
-    }
-    if dyn.Br is not None:
-        updates["rubber.Br"] = entry(dyn.Br, "rubber.Br")
-        uncertainty["rubber.Br"] = ("Br = Kr tan(--loss-angle) / (2 pi --at-frequency), no uncertainty"
-                                    if phi is not None else "given by --damping, no uncertainty")
-    if dyn.loss_factor is not None:
-        updates["rubber.loss_factor"] = entry(dyn.loss_factor, "rubber.loss_factor")
-        uncertainty["rubber.loss_factor"] = "given by --loss-factor, no uncertainty"
+    updates, uncertainty = updates_of(ks, dyn, opts)
+    uncertainty["rubber.Ks"] = ("the stderr is the least-squares slope's over the FE curve (its nonlinearity), not the "
+                                "discretisation error" + ("; see quality.convergence" if study else "; run with --convergence"))
     quality = {**quality_of(ks, dyn), "fe": fe_quality(run)}
     if study:
         quality["convergence"] = study

@@ -134,7 +134,7 @@ def abaqus_block(fit) -> str:
         values += [f"{mu_i:.6g}", f"{a:.6g}"]
     values += ["0."] * fit.n_terms
     lines = [", ".join(values[i:i + 8]) for i in range(0, len(values), 8)]
-    return "\n".join([f"** Ogden constants, Abaqus convention W = sum 2 mu_i/alpha_i^2 (...), mu_i [Pa]",
+    return "\n".join(["** Ogden constants, Abaqus convention W = sum 2 mu_i/alpha_i^2 (...), mu_i [Pa]",
                       f"*HYPERELASTIC, OGDEN, N={fit.n_terms}", *lines])
 
 

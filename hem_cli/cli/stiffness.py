@@ -67,56 +67,24 @@ def stiffness(
 
       hem stiffness data/spring_fd.csv --range 0:8mm --loss-angle 4deg --at-frequency 10Hz -o mount.yaml
     """
-    from hem_cli.core.stiffness import rubber_dynamics, static_stiffness
-    from hem_cli.params import entry, merge, provenance_record
+    from hem_cli.core.stiffness import static_stiffness
+    from hem_cli.params import merge, provenance_record
     from hem_cli.tables import read_table
-    from hem_cli.units import parse_quantity, parse_range
 
-    if at is not None and at_force is not None:
-        raise InputError("give the operating point as --at or --at-force, not both", where="--at/--at-force")
-    if damping is not None and loss_angle is not None:
-        raise InputError("give --damping or --loss-angle (with --at-frequency), not both", where="--damping/--loss-angle")
-    win = parse_range(window, "m", where="--range") if window is not None else None
-    at_m = parse_quantity(at, "m", where="--at") if at is not None else None
-    at_n = parse_quantity(at_force, "N", where="--at-force") if at_force is not None else None
-    phi = math.radians(parse_quantity(loss_angle, "deg", where="--loss-angle")) if loss_angle is not None else None
-    freq = parse_quantity(at_frequency, "Hz", where="--at-frequency") if at_frequency is not None else None
-    br = parse_quantity(damping, "N*s/m", where="--damping") if damping is not None else None
+    opts = parse_options(window, at, at_force, loss_angle, at_frequency, damping)
     units = parse_units_option(unit)
     pset = read_input_set(params)
 
     table = read_table(fd, units=units)
     _, x = table.require("displacement")
     _, f = table.require("force")
-    ks = static_stiffness(x, f, window=win, at=at_m, at_force=at_n, branch=branch.value, source=fd)
-    try:
-        dyn = rubber_dynamics(ks.Ks, factor=factor, loss_angle=phi, at_frequency=freq, damping=br, loss_factor=loss_factor)
-    except InputError as exc:
-        if exc.where:
-            raise
-        option = next((o for frag, o in _DYNAMICS_OPTIONS if frag in exc.what), "stiffness")
-        raise InputError(exc.what, where=option, hint=exc.hint) from None
-
+    ks = static_stiffness(x, f, window=opts["window"], at=opts["at"], at_force=opts["at_force"], branch=branch.value, source=fd)
+    dyn = dynamics(ks, opts, factor, loss_factor, "stiffness")
     warnings = list(ks.warnings) + list(dyn.warnings)
     failures = []
     if min_r2 is not None and ks.r2 < min_r2:
         failures.append(f"R^2 of the line {ks.r2:.4f} < --min-r2 {min_r2}")
-    updates = {
-        "rubber.Ks": entry(ks.Ks, "rubber.Ks", stderr=ks.Ks_stderr),
-        "rubber.dynamic_factor": entry(dyn.dynamic_factor, "rubber.dynamic_factor"),
-        "rubber.Kr": entry(dyn.Kr, "rubber.Kr"),
-    }
-    uncertainty = {
-        "rubber.dynamic_factor": "given by --factor, no uncertainty",
-        "rubber.Kr": "Kr = --factor x Ks; the factor has no uncertainty, so neither has Kr",
-    }
-    if dyn.Br is not None:
-        updates["rubber.Br"] = entry(dyn.Br, "rubber.Br")
-        uncertainty["rubber.Br"] = ("Br = Kr tan(--loss-angle) / (2 pi --at-frequency), no uncertainty"
-                                    if phi is not None else "given by --damping, no uncertainty")
-    if dyn.loss_factor is not None:
-        updates["rubber.loss_factor"] = entry(dyn.loss_factor, "rubber.loss_factor")
-        uncertainty["rubber.loss_factor"] = "given by --loss-factor, no uncertainty"
+    updates, uncertainty = updates_of(ks, dyn, opts)
     record = provenance_record(
         command_line(ctx),
         inputs=inputs_of(fd),
@@ -134,6 +102,62 @@ def stiffness(
         plot_stiffness(ks, x, f, plot)
     emit_set(result, out=out, fmt=fmt, summary=lambda console: console.print(summary_table(ks, dyn)))
     gate(failures, "stiffness")
+
+
+def parse_options(window, at, at_force, loss_angle, at_frequency, damping) -> dict:
+    """The stiffness options in SI (window, at [m], at_force [N], phi [rad], freq [Hz], damping [N s/m])."""
+    from hem_cli.units import parse_quantity, parse_range
+
+    if at is not None and at_force is not None:
+        raise InputError("give the operating point as --at or --at-force, not both", where="--at/--at-force")
+    if damping is not None and loss_angle is not None:
+        raise InputError("give --damping or --loss-angle (with --at-frequency), not both", where="--damping/--loss-angle")
+
+    def q(text, unit, option):
+        return parse_quantity(text, unit, where=option) if text is not None else None
+
+    deg = q(loss_angle, "deg", "--loss-angle")
+    return {"window": parse_range(window, "m", where="--range") if window is not None else None,
+            "at": q(at, "m", "--at"), "at_force": q(at_force, "N", "--at-force"),
+            "phi": math.radians(deg) if deg is not None else None, "freq": q(at_frequency, "Hz", "--at-frequency"),
+            "damping": q(damping, "N*s/m", "--damping")}
+
+
+def dynamics(ks, opts: dict, factor: float, loss_factor, command: str):
+    """Kr, Br from Ks (core.rubber_dynamics), its errors relabelled with the option at fault."""
+    from hem_cli.core.stiffness import rubber_dynamics
+
+    try:
+        return rubber_dynamics(ks.Ks, factor=factor, loss_angle=opts["phi"], at_frequency=opts["freq"],
+                               damping=opts["damping"], loss_factor=loss_factor)
+    except InputError as exc:
+        if exc.where:
+            raise
+        option = next((o for frag, o in _DYNAMICS_OPTIONS if frag in exc.what), command)
+        raise InputError(exc.what, where=option, hint=exc.hint) from None
+
+
+def updates_of(ks, dyn, opts: dict) -> tuple[dict, dict]:
+    """Parameter-set updates (rubber.*) and why each value without a standard error has none."""
+    from hem_cli.params import entry
+
+    updates = {
+        "rubber.Ks": entry(ks.Ks, "rubber.Ks", stderr=ks.Ks_stderr),
+        "rubber.dynamic_factor": entry(dyn.dynamic_factor, "rubber.dynamic_factor"),
+        "rubber.Kr": entry(dyn.Kr, "rubber.Kr"),
+    }
+    uncertainty = {
+        "rubber.dynamic_factor": "given by --factor, no uncertainty",
+        "rubber.Kr": "Kr = --factor x Ks; the factor has no uncertainty, so neither has Kr",
+    }
+    if dyn.Br is not None:
+        updates["rubber.Br"] = entry(dyn.Br, "rubber.Br")
+        uncertainty["rubber.Br"] = ("Br = Kr tan(--loss-angle) / (2 pi --at-frequency), no uncertainty"
+                                    if opts["phi"] is not None else "given by --damping, no uncertainty")
+    if dyn.loss_factor is not None:
+        updates["rubber.loss_factor"] = entry(dyn.loss_factor, "rubber.loss_factor")
+        uncertainty["rubber.loss_factor"] = "given by --loss-factor, no uncertainty"
+    return updates, uncertainty
 
 
 def _mm(lo: float, hi: float) -> str:

@@ -179,8 +179,6 @@ def sweep_command(
 
     Example: hem sweep mount.yaml --freq 1:50 --points 60 --amplitude 1mm --amplitude 0.1mm -o sweep.csv --plot sweep.png
     """
-    import numpy as np
-
     from hem_cli.core.sweep import sweep
 
     freqs = parse_frequencies(freq, points, spacing)

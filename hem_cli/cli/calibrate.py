@@ -1,0 +1,191 @@
+"""`hem calibrate`: tune LP parameters so the model matches measured dynamic-stiffness sweeps."""
+
+from __future__ import annotations
+
+from typing import List, Optional
+
+import typer
+
+from hem_cli.cli.common import (FormatOption, OutOption, PlotOption, UnitOption, command_line, emit_set,
+                                existing_file, inputs_of, parse_units_option, stderr_console, warn)
+from hem_cli.errors import InputError, NotTrustworthy
+
+
+def register(app: typer.Typer) -> None:
+    app.command("calibrate")(calibrate_command)
+
+
+def split_list(values: List[str] | None) -> list[str]:
+    """Repeatable options that also take comma-separated lists -> flat list of stripped items."""
+    return [item.strip() for v in values or [] for item in str(v).split(",") if item.strip()]
+
+
+def parse_bounds(values: List[str] | None, contact: str = "resistance") -> dict[str, tuple[float, float]]:
+    """--bounds NAME=LO:HI (units allowed on either end; either end may be empty) -> {short name: (lo, hi)} SI."""
+    import math
+
+    from hem_cli.core.calibrate import FREE_KEYS, _name_of
+    from hem_cli.params import E_UNIT, QUANTITY_KEYS
+    from hem_cli.units import parse_quantity, parse_range
+
+    out: dict[str, tuple[float, float]] = {}
+    for item in split_list(values):
+        name, sep, rng = item.partition("=")
+        if not sep or ":" not in rng:
+            raise InputError(f"'{item}' is not NAME=LO:HI", where="--bounds", hint="e.g. --bounds Ap=10cm^2:90cm^2")
+        try:
+            short = _name_of(name)
+        except InputError as exc:
+            raise InputError(exc.what, where="--bounds", hint=exc.hint) from None
+        key = FREE_KEYS[short]
+        unit = E_UNIT[contact] if key == "decoupler.E" else QUANTITY_KEYS[key]
+        lo_s, hi_s = (s.strip() for s in rng.split(":", 1))
+        where = f"--bounds {short}"
+        if lo_s and hi_s:
+            lo, hi = parse_range(rng, unit, where=where)
+        else:
+            lo = parse_quantity(lo_s, unit, where=where) if lo_s else 0.0
+            hi = parse_quantity(hi_s, unit, where=where) if hi_s else math.inf
+            if not lo < hi:
+                raise InputError(f"range '{rng}' is empty: lo must be below hi", where=where)
+        out[short] = (lo, hi)
+    return out
+
+
+def calibrate_command(
+    ctx: typer.Context,
+    params: str = typer.Argument(..., help="Parameter set to start from and merge into (FILE, or - for stdin)."),
+    measured: List[str] = typer.Option(..., "--measured", help="Measured sweep CSV (repeatable): frequency, amplitude, and K_dyn with loss_angle or K_storage with K_loss."),
+    free: List[str] = typer.Option(..., "--free", help="Parameters to fit, comma-separated or repeated: Kr Br loss_factor C1 C2 Ap Ii Ri1 Ri2 Id Rd1 Rd2 Ad gap E gamma."),
+    bounds: Optional[List[str]] = typer.Option(None, "--bounds", help="NAME=LO:HI with units, e.g. Ap=10cm^2:90cm^2 (repeatable or comma-separated); physics bounds always apply."),
+    linear: bool = typer.Option(False, "--linear", help="Calibrate the linearised model (closed form) instead of the nonlinear sweep."),
+    max_nfev: Optional[int] = typer.Option(None, "--max-nfev", help="Cap on least-squares function evaluations (default 100 per free parameter)."),
+    unit: Optional[List[str]] = UnitOption,
+    out: Optional[str] = OutOption,
+    fmt=FormatOption,
+    plot: Optional[str] = PlotOption,
+) -> None:
+    """Fit the freed LP parameters to measured Kd / loss-angle sweeps (several amplitudes at once).
+
+    Weighted nonlinear least squares on the complex stiffness, residuals (K_model - K_meas)/|K_meas|
+    (real and imaginary parts), parameters log-scaled within physical bounds, starting from the
+    values in the set. Reports the parameters before and after with standard errors and
+    correlations, the parameters the data cannot determine (held at their start values, not
+    written), residuals per amplitude and the error table before and after (on stderr). Measured
+    frequencies must lie in 0.1 Hz .. 1 kHz. Exit 4 when the fit does not converge: nothing is
+    written then unless --out is given.
+
+    Example: hem calibrate mount.yaml --measured data/measured_sweep.csv --free Ii,Ri1,Ri2,Ap -o mount.yaml --plot cal.png
+    """
+    from hem_cli.cli.sweep import load_model, read_measured
+    from hem_cli.core.calibrate import FREE_KEYS, _name_of, calibrate, combine
+    from hem_cli.params import entry, merge, provenance_record
+
+    names = split_list(free)
+    for n in names:
+        _name_of(n)
+    if max_nfev is not None and max_nfev < 1:
+        raise InputError(f"{max_nfev}: must be at least 1", where="--max-nfev")
+    units = parse_units_option(unit)
+    for path in measured:
+        existing_file(path, "--measured")
+    sweeps = [read_measured(path, units) for path in measured]
+    pset, model = load_model(params)
+    contact = model.decoupler.contact if model.decoupler is not None else "resistance"
+    given_bounds = parse_bounds(bounds, contact)
+
+    result = calibrate(model, combine(sweeps), names, bounds=given_bounds, linear=linear, max_nfev=max_nfev)
+
+    for w in result.warnings:
+        warn(w)
+    console = stderr_console()
+    render_report(result, console, measured)
+    if plot:
+        from hem_cli.plots.calibrate import plot_calibration
+
+        plot_calibration(result, combine(sweeps), plot)
+
+    failure = None
+    if not result.converged:
+        stopped = ", ".join(f"{e.name}={e.value:.6g}" for e in result.estimates if e.determined)
+        failure = (f"the calibration did not converge ({result.message}); stopped after {result.nfev} model "
+                   f"evaluations at {stopped}, rms relative residual {100 * result.rms_rel:.3g} %")
+    record = provenance_record(
+        command_line(ctx), inputs=inputs_of(*measured), method=result.method, quality=quality_of(result),
+        warnings=result.warnings + ((failure,) if failure else ()),
+        freed=[e.name for e in result.estimates],
+        undetermined={e.name: e.reason for e in result.undetermined},
+    )
+    updates = {FREE_KEYS[e.name]: entry(e.value, FREE_KEYS[e.name], stderr=e.stderr)
+               for e in result.estimates if e.determined}
+    merged = merge(pset, updates, record=record, record_prefix="calibrate") if updates else pset
+    if failure and not out:
+        raise NotTrustworthy(failure, where="calibrate", hint="nothing written; give --out to keep where it stopped, "
+                                                              "or raise --max-nfev / free fewer parameters")
+    emit_set(merged, out=out, fmt=fmt)
+    if failure:
+        raise NotTrustworthy(failure, where="calibrate", hint="written with the reason in provenance")
+
+
+def quality_of(result) -> dict:
+    def errs(errors):
+        return {f"{e.amplitude * 1e3:g} mm": {"n": e.n, "kd_rel_mean": e.kd_rel_mean, "kd_rel_max": e.kd_rel_max,
+                                             "phase_abs_mean_deg": e.phase_abs_mean, "phase_abs_max_deg": e.phase_abs_max}
+                for e in errors}
+
+    corr = [[None if x != x else round(float(x), 6) for x in row] for row in result.correlation]
+    return {
+        "n": result.n_points,
+        "rms_rel_before": result.residuals and float(sum(r.rms_before ** 2 * r.n for r in result.residuals)
+                                                     / result.n_points) ** 0.5,
+        "rms_rel": result.rms_rel,
+        "noise": result.noise,
+        "cost_start": result.cost_start,
+        "cost": result.cost,
+        "nfev": result.nfev,
+        "converged": result.converged,
+        "message": result.message,
+        "errors_before": errs(result.errors_before),
+        "errors_after": errs(result.errors_after),
+        "correlation": {"names": list(result.correlation_names), "matrix": corr},
+    }
+
+
+def render_report(result, console, measured_paths) -> None:
+    from rich.table import Table
+
+    from hem_cli.cli.sweep import errors_table
+
+    table = Table(title=f"calibration against {', '.join(measured_paths)}: {result.n_points} points, "
+                        f"rms residual {100 * result.residuals_rms_before():.3g} % -> {100 * result.rms_rel:.3g} %"
+                  if hasattr(result, "residuals_rms_before") else
+                  f"calibration against {', '.join(measured_paths)}: {result.n_points} points, "
+                  f"cost {result.cost_start:.4g} -> {result.cost:.4g}, {result.nfev} model evaluations",
+                  title_justify="left")
+    for column in ("parameter", "key", "start", "calibrated", "stderr", "rel. stderr", "status"):
+        table.add_column(column, justify="right")
+    for e in result.estimates:
+        status = "determined" + (" (at bound)" if e.at_bound else "") if e.determined else "NOT DETERMINED: held at start"
+        se = "-" if e.stderr != e.stderr else f"{e.stderr:.3g}"
+        rel = "-" if e.stderr != e.stderr else f"{100 * e.rel_stderr:.3g} %"
+        table.add_row(e.name, e.key, f"{e.start:.6g}", f"{e.value:.6g}", se, rel, status)
+    console.print(table)
+    for e in result.undetermined:
+        console.print(f"{e.name} cannot be determined: {e.reason}")
+    if len(result.correlation_names) > 1:
+        corr = Table(title="correlation of the determined parameters", title_justify="left")
+        corr.add_column("")
+        for n in result.correlation_names:
+            corr.add_column(n, justify="right")
+        for n, row in zip(result.correlation_names, result.correlation):
+            corr.add_row(n, *[f"{x:+.3f}" for x in row])
+        console.print(corr)
+    res = Table(title="residuals |K_model - K_meas| / |K_meas| per amplitude", title_justify="left")
+    for column in ("amplitude [mm]", "n", "rms before", "rms after", "max after"):
+        res.add_column(column, justify="right")
+    for r in result.residuals:
+        res.add_row(f"{r.amplitude * 1e3:g}", str(r.n), f"{100 * r.rms_before:.3g} %", f"{100 * r.rms_after:.3g} %",
+                    f"{100 * r.max_after:.3g} %")
+    console.print(res)
+    console.print(errors_table(result.errors_before, "errors before calibration"))
+    console.print(errors_table(result.errors_after, "errors after calibration"))
