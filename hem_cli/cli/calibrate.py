@@ -136,8 +136,7 @@ def quality_of(result) -> dict:
     corr = [[None if x != x else round(float(x), 6) for x in row] for row in result.correlation]
     return {
         "n": result.n_points,
-        "rms_rel_before": result.residuals and float(sum(r.rms_before ** 2 * r.n for r in result.residuals)
-                                                     / result.n_points) ** 0.5,
+        "rms_rel_start": result.rms_rel_start,
         "rms_rel": result.rms_rel,
         "noise": result.noise,
         "cost_start": result.cost_start,
@@ -156,19 +155,16 @@ def render_report(result, console, measured_paths) -> None:
 
     from hem_cli.cli.sweep import errors_table
 
-    table = Table(title=f"calibration against {', '.join(measured_paths)}: {result.n_points} points, "
-                        f"rms residual {100 * result.residuals_rms_before():.3g} % -> {100 * result.rms_rel:.3g} %"
-                  if hasattr(result, "residuals_rms_before") else
-                  f"calibration against {', '.join(measured_paths)}: {result.n_points} points, "
-                  f"cost {result.cost_start:.4g} -> {result.cost:.4g}, {result.nfev} model evaluations",
+    table = Table(title=f"calibration against {', '.join(measured_paths)}: {result.n_points} points, rms residual "
+                        f"{100 * result.rms_rel_start:.3g} % -> {100 * result.rms_rel:.3g} %, {result.nfev} model evaluations",
                   title_justify="left")
-    for column in ("parameter", "key", "start", "calibrated", "stderr", "rel. stderr", "status"):
+    for column in ("parameter", "start", "calibrated", "stderr", "rel.", "status"):
         table.add_column(column, justify="right")
     for e in result.estimates:
-        status = "determined" + (" (at bound)" if e.at_bound else "") if e.determined else "NOT DETERMINED: held at start"
+        status = ("ok" + (" (at bound)" if e.at_bound else "")) if e.determined else "undetermined: held"
         se = "-" if e.stderr != e.stderr else f"{e.stderr:.3g}"
         rel = "-" if e.stderr != e.stderr else f"{100 * e.rel_stderr:.3g} %"
-        table.add_row(e.name, e.key, f"{e.start:.6g}", f"{e.value:.6g}", se, rel, status)
+        table.add_row(e.name, f"{e.start:.6g}", f"{e.value:.6g}", se, rel, status)
     console.print(table)
     for e in result.undetermined:
         console.print(f"{e.name} cannot be determined: {e.reason}")

@@ -1,0 +1,597 @@
+"""Calibration: LP parameters tuned so the model matches a measured dynamic-stiffness sweep.
+
+Problem (weighted nonlinear least squares on the complex stiffness K* = K' + j K'' [N/m]): with the
+free parameters p_k, the measured points i (frequency f_i, peak amplitude X_i, K*_i) and the model
+K(p; f_i, X_i) (the nonlinear periodic-steady-state sweep by default, or the linear closed form),
+
+    minimise  0.5 sum_i (Re r_i^2 + Im r_i^2),   r_i = (K(p; f_i, X_i) - K*_i) / |K*_i|
+
+so every point counts by its relative error (1 Hz and 200 Hz alike). Parameters are scaled: a
+parameter with a positive start value p0 is fitted as u = ln(p / p0) (positive by construction,
+its bounds ln(lo/p0)..ln(hi/p0)); one that starts at zero (a non-negative resistance, say) as
+u = p / s with s the finite upper bound, which must then be given. Solver: scipy's
+`least_squares(method="trf")` with those bounds, x_scale 1 (the u are of order one), and a
+forward-difference Jacobian in u (step `diff_step`, backwards at an upper bound).
+
+Uncertainty: s^2 = 2 cost / (2N - n) (N points, n free parameters), covariance of u
+s^2 (J^T J)^-1 (by SVD; directions with singular value below 1e-10 of the largest have infinite
+variance), mapped back by the delta method: stderr(p) = p stderr(u) (log), s stderr(u) (linear).
+
+Parameters the data cannot determine, decided at the solution from the Jacobian: a column of J
+that is near zero (||J_k|| <= 1e-6 max_j ||J_j||: the curve does not depend on it), a relative
+standard error above 50 %, or |correlation| > 0.99 with another free parameter (only the
+combination is determined). Such a parameter is not returned with an error bar: it is put back to
+its start value and held there, the rest is refitted, and the check repeats (a correlated pair
+loses the member with the larger relative error). Its estimate says `determined = False` and why.
+
+Validity range: measured frequencies must lie in [F_MIN_HZ, F_MAX_HZ] = [0.1 Hz, 1 kHz]. Below
+0.1 Hz a test is quasi-static (the fluid does nothing an LP model could be calibrated on, and one
+period of the sweep takes over 10 s of model time); above 1 kHz the rubber and the fluid have
+standing waves (the chambers are no longer lumped) that the LP model does not have.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from hem_cli.core.compare import AmplitudeErrors, MeasuredSweep, amplitude_groups, sweep_errors
+from hem_cli.core.lp_model import LPParams, validate_params
+from hem_cli.errors import InputError
+
+__all__ = [
+    "FREE_KEYS",
+    "F_MIN_HZ",
+    "F_MAX_HZ",
+    "ParameterEstimate",
+    "AmplitudeResiduals",
+    "CalibrationResult",
+    "SweepModel",
+    "combine",
+    "get_value",
+    "with_values",
+    "default_bounds",
+    "calibrate",
+]
+
+F_MIN_HZ = 0.1
+F_MAX_HZ = 1000.0
+
+# Short name -> parameter-set key (DESIGN 2).
+FREE_KEYS: dict[str, str] = {
+    "Kr": "rubber.Kr", "Br": "rubber.Br", "loss_factor": "rubber.loss_factor",
+    "C1": "chamber.C1", "C2": "chamber.C2", "Ap": "chamber.Ap",
+    "Ii": "inertia_track.Ii", "Ri1": "inertia_track.Ri1", "Ri2": "inertia_track.Ri2",
+    "Id": "decoupler.Id", "Rd1": "decoupler.Rd1", "Rd2": "decoupler.Rd2", "Ad": "decoupler.Ad",
+    "gap": "decoupler.gap", "E": "decoupler.E", "gamma": "decoupler.gamma",
+}
+_DECOUPLER = ("Id", "Rd1", "Rd2", "Ad", "gap", "E", "gamma")
+_POSITIVE = ("Kr", "C1", "C2", "Ap", "Ii", "Id", "Ad", "gap")  # the rest are non-negative
+_NONLINEAR_ONLY = ("Ri2", "Rd2", "E", "gamma", "gap")  # no effect on the linearised model
+SENSITIVITY_FLOOR = 1e-6
+MAX_REL_STDERR = 0.5
+MAX_CORRELATION = 0.99
+
+
+@dataclass(frozen=True)
+class ParameterEstimate:
+    """One free parameter. value, start, stderr, lower, upper in the parameter's SI unit.
+
+    determined : False when the data cannot fix it; then value == start (held) and `reason` says
+    why. stderr : standard error (nan when held; inf when J^T J is singular along it).
+    sensitivity : rms over the stacked residuals of dr/du for u its scaled variable [-]
+    (u = ln p: the rms relative change of K* per unit change of ln p).
+    at_bound : the fitted value sits on one of its bounds (its stderr then means little).
+    """
+
+    name: str
+    key: str
+    start: float
+    value: float
+    stderr: float
+    lower: float
+    upper: float
+    scaling: str  # "log" or "linear"
+    determined: bool = True
+    reason: str | None = None
+    sensitivity: float = float("nan")
+    at_bound: bool = False
+
+    @property
+    def rel_stderr(self) -> float:
+        return abs(self.stderr / self.value) if self.value else float("inf")
+
+
+@dataclass(frozen=True)
+class AmplitudeResiduals:
+    """rms and max of |K_model - K_meas| / |K_meas| over one amplitude's points, before and after."""
+
+    amplitude: float  # [m]
+    n: int
+    rms_before: float
+    rms_after: float
+    max_after: float
+
+
+@dataclass(frozen=True)
+class CalibrationResult:
+    """The calibration (see module docstring).
+
+    params, start : calibrated and starting LPParams. estimates : one per freed parameter, in the
+    order given. correlation : matrix over `correlation_names` (the determined parameters of the
+    final fit). K_start, K_final : model K* [N/m] at the measured points. cost_start, cost :
+    0.5 sum r^2. rms_rel_start, rms_rel : sqrt(mean |r_i|^2) before and after. noise : s, the rms residual per real
+    component with the dof correction [-]. nfev : model evaluations (including the Jacobian's).
+    converged, status, message : from least_squares (status > 0 converged) of the final fit.
+    """
+
+    params: LPParams
+    start: LPParams
+    estimates: tuple[ParameterEstimate, ...]
+    correlation: np.ndarray
+    correlation_names: tuple[str, ...]
+    K_start: np.ndarray
+    K_final: np.ndarray
+    residuals: tuple[AmplitudeResiduals, ...]
+    errors_before: tuple[AmplitudeErrors, ...]
+    errors_after: tuple[AmplitudeErrors, ...]
+    cost_start: float
+    cost: float
+    rms_rel_start: float
+    rms_rel: float
+    noise: float
+    n_points: int
+    nfev: int
+    converged: bool
+    status: int
+    message: str
+    method: str
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def undetermined(self) -> tuple[ParameterEstimate, ...]:
+        return tuple(e for e in self.estimates if not e.determined)
+
+
+# ------------------------------------------------------------------ parameters by name
+
+
+def _name_of(name: str) -> str:
+    name = str(name).strip()
+    if name in FREE_KEYS:
+        return name
+    for short, key in FREE_KEYS.items():
+        if name == key:
+            return short
+    import difflib
+
+    close = difflib.get_close_matches(name, list(FREE_KEYS) + list(FREE_KEYS.values()), n=1, cutoff=0.5)
+    hint = f"did you mean '{close[0]}'? " if close else ""
+    raise InputError(f"'{name}' is not a parameter that can be freed", where="--free",
+                     hint=f"{hint}one of: {', '.join(FREE_KEYS)}")
+
+
+def get_value(params: LPParams, name: str) -> float | None:
+    """The value of parameter `name` (short name or set key); None if absent (no decoupler, no eta)."""
+    name = _name_of(name)
+    if name in _DECOUPLER:
+        return None if params.decoupler is None else float(getattr(params.decoupler, name))
+    v = getattr(params, name)
+    return None if v is None else float(v)
+
+
+def with_values(params: LPParams, values: Mapping[str, float]) -> LPParams:
+    """A copy of `params` with the named parameters replaced."""
+    top = {k: float(v) for k, v in values.items() if _name_of(k) not in _DECOUPLER}
+    dec = {k: float(v) for k, v in values.items() if _name_of(k) in _DECOUPLER}
+    out = replace(params, **{_name_of(k): v for k, v in top.items()})
+    if dec:
+        out = replace(out, decoupler=replace(out.decoupler, **{_name_of(k): v for k, v in dec.items()}))
+    return out
+
+
+def default_bounds(params: LPParams, name: str, free: Sequence[str] = ()) -> tuple[float, float]:
+    """Physical bounds of `name`: (0, inf) for every parameter, plus Ad < Ap (the plate fits).
+
+    Ap > Ad and Ad < Ap use the other's start value (so both may be freed together). The set holds
+    no housing area: give the upper limit of Ap with `bounds` (--bounds Ap=:90cm^2).
+    """
+    name = _name_of(name)
+    lo, hi = 0.0, math.inf
+    d = params.decoupler
+    if name == "Ap" and d is not None:
+        lo = d.Ad
+    if name == "Ad":
+        hi = params.Ap
+    return lo, hi
+
+
+def combine(sweeps: Sequence[MeasuredSweep]) -> MeasuredSweep:
+    """Several measured sweeps as one (rows concatenated; source names joined by ', ')."""
+    if not sweeps:
+        raise InputError("no measured sweep given", where="--measured")
+    if len(sweeps) == 1:
+        return sweeps[0]
+    return MeasuredSweep(np.concatenate([m.frequency for m in sweeps]), np.concatenate([m.amplitude for m in sweeps]),
+                         np.concatenate([m.K for m in sweeps]), ", ".join(m.source for m in sweeps))
+
+
+# ------------------------------------------------------------------ model at the measured points
+
+
+class SweepModel:
+    """K*(params) [N/m] at the measured points by `core.sweep.sweep`, one call per amplitude.
+
+    linear=False: the nonlinear periodic steady state; `converged` holds the per-point flags of
+    the last call. linear=True: the closed form of the linearised model.
+    """
+
+    def __init__(self, measured: MeasuredSweep, *, linear: bool = False):
+        self.measured = measured
+        self.linear = linear
+        self.groups = amplitude_groups(np.asarray(measured.amplitude, float))
+        self.converged = np.ones(len(measured.frequency), bool)
+        self.calls = 0
+
+    def __call__(self, params: LPParams) -> np.ndarray:
+        from hem_cli.core.sweep import sweep
+
+        m = self.measured
+        K = np.empty(len(m.frequency), complex)
+        ok = np.ones(len(m.frequency), bool)
+        for rows in self.groups:
+            r = sweep(params, m.frequency[rows], np.array([m.amplitude[rows[0]]]), linear=self.linear)
+            K[rows] = r.K_storage + 1j * r.K_loss
+            ok[rows] = r.converged
+        self.converged = ok
+        self.calls += 1
+        return K
+
+
+# ------------------------------------------------------------------ the fit
+
+
+@dataclass
+class _Var:
+    name: str
+    start: float
+    lo: float
+    hi: float
+    log: bool
+    scale: float  # linear scaling: p = scale * u; log: p = start * exp(u)
+
+    def p(self, u: float) -> float:
+        return self.start * math.exp(u) if self.log else self.scale * u
+
+    def u(self, p: float) -> float:
+        return math.log(p / self.start) if self.log else p / self.scale
+
+    def ubounds(self) -> tuple[float, float]:
+        if self.log:
+            lo = math.log(self.lo / self.start) if self.lo > 0 else -math.inf
+            hi = math.log(self.hi / self.start) if math.isfinite(self.hi) else math.inf
+            return lo, hi
+        return self.lo / self.scale, (self.hi / self.scale if math.isfinite(self.hi) else math.inf)
+
+
+def _check_measured(measured: MeasuredSweep, source: str) -> None:
+    f = np.asarray(measured.frequency, float)
+    K = np.asarray(measured.K, complex)
+    if f.size == 0:
+        raise InputError("the measured sweep has no points", where=source)
+    if not (np.all(np.isfinite(f)) and np.all(np.isfinite(K)) and np.all(np.isfinite(measured.amplitude))):
+        raise InputError("the measured sweep has non-finite values", where=source)
+    if np.any(np.abs(K) == 0):
+        raise InputError("a measured stiffness is zero (relative errors need |K*| > 0)", where=source)
+    out = (f < F_MIN_HZ) | (f > F_MAX_HZ)
+    if np.any(out):
+        bad = f[out]
+        raise InputError(f"{bad.size} measured points lie outside the model's range {F_MIN_HZ:g} Hz..{F_MAX_HZ:g} Hz "
+                         f"(e.g. {bad[0]:g} Hz)", where=source,
+                         hint="below 0.1 Hz a test is quasi-static, above 1 kHz the mount has standing waves "
+                              "the LP model lacks; drop those rows")
+
+
+def _make_vars(params: LPParams, free: Sequence[str], bounds: Mapping[str, tuple[float, float]], linear: bool,
+               source: str) -> list[_Var]:
+    names = [_name_of(n) for n in free]
+    if not names:
+        raise InputError("no parameter to free", where="--free", hint="e.g. --free Ii,Ri1,C1,Ap")
+    dup = [n for n in names if names.count(n) > 1]
+    if dup:
+        raise InputError(f"'{dup[0]}' is freed twice", where="--free")
+    for b in bounds:
+        if _name_of(b) not in names:
+            raise InputError(f"bounds given for '{b}', which is not freed", where="--bounds",
+                             hint=f"add it to --free ({','.join(names)})")
+    out = []
+    for n in names:
+        start = get_value(params, n)
+        if start is None:
+            what = "the set has no decoupler" if n in _DECOUPLER else "rubber.loss_factor is not in the set"
+            raise InputError(f"cannot free {n}: {what}", where="--free", hint=f"give {FREE_KEYS[n]} a start value")
+        if n == "Br" and params.loss_factor is not None:
+            raise InputError("cannot free Br: the rubber uses rubber.loss_factor, so Br has no effect",
+                             where="--free", hint="free loss_factor instead")
+        if n == "gamma" and params.decoupler is not None and params.decoupler.contact == "spring":
+            raise InputError("cannot free gamma with the spring contact: it must stay an odd integer",
+                             where="--free")
+        if linear and n in _NONLINEAR_ONLY:
+            raise InputError(f"cannot free {n} with --linear: the linearised model does not depend on it",
+                             where="--free", hint="drop --linear to calibrate the nonlinear model")
+        lo, hi = default_bounds(params, n, names)
+        given = bounds.get(n) or next((v for k, v in bounds.items() if _name_of(k) == n), None)
+        if given is not None:
+            glo, ghi = float(given[0]), float(given[1])
+            if not glo < ghi:
+                raise InputError(f"{n}: bounds {glo:g}..{ghi:g} are empty", where="--bounds")
+            if glo < lo or ghi > hi:
+                kind = "positive" if n in _POSITIVE else "non-negative"
+                raise InputError(f"{n}: bounds {glo:g}..{ghi:g} leave the physical range {lo:g}..{hi:g}",
+                                 where="--bounds", hint=f"{n} must be {kind}" + (
+                                     " and Ad < Ap" if n in ("Ap", "Ad") else ""))
+            lo, hi = max(lo, glo), min(hi, ghi)
+        if not (lo <= start <= hi) or (start == lo and n in _POSITIVE):
+            raise InputError(f"{n}: the start value {start:g} lies outside the bounds {lo:g}..{hi:g}",
+                             where="--bounds", hint="widen the bounds or change the start value in the set")
+        if start > 0:
+            out.append(_Var(n, start, lo, hi, True, start))
+        else:
+            if not math.isfinite(hi):
+                raise InputError(f"{n} starts at 0, so its scale is unknown", where="--bounds",
+                                 hint=f"give an upper bound, e.g. --bounds {n}=0:1e9, or a positive start value")
+            out.append(_Var(n, start, lo, hi, False, hi))
+    return out
+
+
+def _residuals(K: np.ndarray, Km: np.ndarray) -> np.ndarray:
+    r = (K - Km) / np.abs(Km)
+    return np.concatenate([r.real, r.imag])
+
+
+def _covariance(J: np.ndarray, s2: float) -> np.ndarray:
+    """s^2 (J^T J)^-1 by SVD; infinite variance along directions with singular value < 1e-10 max."""
+    _, S, Vt = np.linalg.svd(J, full_matrices=False)
+    good = S > 1e-10 * S[0] if S.size and S[0] > 0 else np.zeros(S.size, bool)
+    cov = (Vt[good].T / S[good] ** 2) @ Vt[good] * s2
+    if np.any(~good):
+        null = np.abs(Vt[~good]).max(axis=0) > 1e-6
+        cov[null, :] = np.inf
+        cov[:, null] = np.inf
+    return cov
+
+
+def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
+              bounds: Mapping[str, tuple[float, float]] | None = None, linear: bool = False,
+              model: Callable[[LPParams], np.ndarray] | None = None, max_nfev: int | None = None,
+              diff_step: float = 1e-5, tol: float = 1e-8, source: str | None = None) -> CalibrationResult:
+    """Fit the freed parameters of `params` to `measured` (see module docstring for the method).
+
+    params : LPParams, the start (every value not freed stays as it is).
+    measured : MeasuredSweep, frequency [Hz] in [0.1, 1000], amplitude [m] (peak), K* [N/m].
+    free : short names (FREE_KEYS) or set keys of the parameters to fit.
+    bounds : {name: (lo, hi)} in SI, intersected with the physical bounds (default_bounds).
+    linear : with the default model, calibrate the linearised model (closed form) instead of
+        the nonlinear sweep.
+    model : callable params -> complex K* [N/m] at the measured points (default SweepModel).
+    max_nfev : cap on least_squares' function evaluations per fit (default 100 n_free).
+    diff_step : forward-difference step in the scaled variables u.
+    Raises InputError for bad input; a fit that stops without converging returns
+    converged = False (the caller decides what to do with it).
+    """
+    from scipy.optimize import least_squares
+
+    source = source or measured.source
+    validate_params(params, source="start parameters")
+    _check_measured(measured, source)
+    bounds = dict(bounds or {})
+    if model is None:
+        model = SweepModel(measured, linear=linear)
+    variables = _make_vars(params, free, bounds, linear, source)
+    Km = np.asarray(measured.K, complex)
+    N = Km.size
+    if 2 * N <= len(variables):
+        raise InputError(f"{N} measured points (2 N = {2 * N} residuals) cannot fix {len(variables)} parameters",
+                         where=source)
+
+    warnings: list[str] = []
+    nfev = [0]
+
+    def evaluate(P: LPParams) -> np.ndarray:
+        nfev[0] += 1
+        K = np.asarray(model(P), complex)
+        if K.shape != Km.shape:
+            raise InputError(f"the model returned {K.shape} values for {Km.shape} points")
+        return K
+
+    K_start = evaluate(params)
+    r_start = _residuals(K_start, Km)
+    if not np.all(np.isfinite(r_start)):
+        raise InputError("the model is not finite at the start parameters", where="start parameters")
+    cost_start = 0.5 * float(r_start @ r_start)
+
+    held: dict[str, str] = {}  # name -> reason, parameters put back to their start and held
+    held_stats: dict[str, tuple[float, float]] = {}  # name -> (stderr, sensitivity) when held
+    current = {v.name: v.start for v in variables}
+    fit = None
+    for _round in range(len(variables)):
+        active = [v for v in variables if v.name not in held]
+        if not active:
+            break
+        fit = _fit(params, active, current, held_values={n: get_value(params, n) for n in held},
+                   evaluate=evaluate, Km=Km, max_nfev=max_nfev or 100 * len(active), diff_step=diff_step,
+                   tol=tol, least_squares=least_squares)
+        current.update(fit["values"])
+        flagged = _diagnose(active, fit, N)
+        if not flagged:
+            break
+        zero = [n for n, (kind, _) in flagged.items() if kind == "zero"]
+        if zero:
+            drop = zero
+        else:
+            drop = [max(flagged, key=lambda n: (flagged[n][0] != "corr", fit["rel"][n]))]
+        for n in drop:
+            held[n] = flagged[n][1]
+            held_stats[n] = (fit["stderr"][n], fit["sens"][n])
+            current[n] = next(v.start for v in variables if v.name == n)
+        if len(held) == len(variables):
+            fit = None
+    if fit is None:  # every parameter held: the start is the answer
+        final = with_values(params, {v.name: v.start for v in variables})
+        K_final = K_start
+        conv, status, message = True, 1, "no parameter could be determined; all held at their start values"
+        names: tuple[str, ...] = ()
+        corr = np.zeros((0, 0))
+        stderr, sens, atb = {}, {}, {}
+    else:
+        final = fit["params"]
+        K_final = fit["K"]
+        conv, status, message = fit["converged"], fit["status"], fit["message"]
+        names = tuple(fit["names"])
+        corr = fit["corr"]
+        stderr, sens, atb = fit["stderr"], fit["sens"], fit["at_bound"]
+        if not conv:
+            warnings.append(f"least squares stopped without converging after {nfev[0]} model evaluations: {message}")
+
+    estimates = []
+    for v in variables:
+        if v.name in held:
+            se, sn = held_stats[v.name]
+            estimates.append(ParameterEstimate(v.name, FREE_KEYS[v.name], v.start, v.start, float("nan"), v.lo, v.hi,
+                                               "log" if v.log else "linear", False, held[v.name], sn, False))
+            warnings.append(f"{v.name} cannot be determined from the data ({held[v.name]}); kept at its start value "
+                            f"{v.start:.6g}")
+        else:
+            val = current[v.name]
+            estimates.append(ParameterEstimate(v.name, FREE_KEYS[v.name], v.start, val, stderr[v.name], v.lo, v.hi,
+                                               "log" if v.log else "linear", True, None, sens[v.name], atb[v.name]))
+            if atb[v.name]:
+                warnings.append(f"{v.name} = {val:.6g} sits on its bound; its standard error is not meaningful")
+    r = _residuals(K_final, Km)
+    cost = 0.5 * float(r @ r)
+    dof = max(2 * N - len(names), 1)
+    noise = math.sqrt(2 * cost / dof)
+    rel = np.abs((K_final - Km) / Km)
+    rel0 = np.abs((K_start - Km) / Km)
+    per_amp = tuple(AmplitudeResiduals(float(measured.amplitude[g[0]]), len(g), float(np.sqrt(np.mean(rel0[g] ** 2))),
+                                       float(np.sqrt(np.mean(rel[g] ** 2))), float(rel[g].max()))
+                    for g in amplitude_groups(np.asarray(measured.amplitude, float)))
+    if isinstance(model, SweepModel) and not model.linear:
+        model(final)  # make sure the flags belong to the final parameters
+        bad = np.flatnonzero(~model.converged)
+        if bad.size:
+            warnings.append(f"the sweep did not converge at {bad.size} measured points of the final model "
+                            f"(e.g. {measured.frequency[bad[0]]:g} Hz, {measured.amplitude[bad[0]] * 1e3:g} mm)")
+    kind = ("the linearised model (closed form)" if (isinstance(model, SweepModel) and model.linear) else
+            "the nonlinear periodic-steady-state sweep" if isinstance(model, SweepModel) else "a given model")
+    method = (f"weighted nonlinear least squares (scipy least_squares, trf) on the complex stiffness of {kind}: "
+              f"stacked Re/Im of (K_model - K_meas)/|K_meas|, {N} points; log-scaled parameters within physical "
+              f"bounds; covariance s^2 (J^T J)^-1 mapped back by the delta method; undetermined parameters "
+              f"(|J col| < {SENSITIVITY_FLOOR:g} max, rel. stderr > {MAX_REL_STDERR:.0%}, "
+              f"|corr| > {MAX_CORRELATION}) held at their start values")
+    return CalibrationResult(final, params, tuple(estimates), corr, names, K_start, K_final, per_amp,
+                             sweep_errors(K_start, measured), sweep_errors(K_final, measured), cost_start, cost,
+                             float(np.sqrt(np.mean(rel0 ** 2))), float(np.sqrt(np.mean(rel ** 2))), noise, N, nfev[0], bool(conv), int(status),
+                             str(message), method, tuple(warnings))
+
+
+def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_step, tol, least_squares):
+    """One least-squares fit over the `active` variables, the rest of `params` fixed."""
+    base = with_values(params, held_values) if held_values else params
+    lo = np.array([v.ubounds()[0] for v in active])
+    hi = np.array([v.ubounds()[1] for v in active])
+    u0 = np.clip(np.array([v.u(current[v.name]) for v in active]), lo, hi)
+    cache: dict[bytes, np.ndarray] = {}
+
+    def params_at(u):
+        return with_values(base, {v.name: v.p(float(x)) for v, x in zip(active, u)})
+
+    def fun(u):
+        key = np.asarray(u, float).tobytes()
+        if key not in cache:
+            try:
+                P = params_at(u)
+                validate_params(P)
+                cache[key] = _residuals(evaluate(P), Km)
+            except InputError:
+                return np.full(2 * Km.size, np.inf)
+        return cache[key]
+
+    def jac(u):
+        u = np.asarray(u, float)
+        f0 = fun(u)
+        J = np.empty((f0.size, u.size))
+        for k in range(u.size):
+            h = diff_step * max(1.0, abs(u[k]))
+            if u[k] + h > hi[k]:
+                h = -h
+            uk = u.copy()
+            uk[k] += h
+            J[:, k] = (fun(uk) - f0) / h
+        return J
+
+    sol = least_squares(fun, u0, jac=jac, bounds=(lo, hi), method="trf", x_scale=np.ones(u0.size),
+                        max_nfev=max_nfev, xtol=tol, ftol=tol, gtol=tol)
+    u = sol.x
+    P = params_at(u)
+    r = fun(u)
+    J = jac(u)
+    m, n = J.shape
+    s2 = float(r @ r) / max(m - n, 1)
+    cov = _covariance(J, s2)
+    sd_u = np.sqrt(np.clip(np.diag(cov), 0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(sd_u, sd_u)
+    corr[~np.isfinite(corr)] = np.nan
+    np.fill_diagonal(corr, 1.0)
+    colnorm = np.linalg.norm(J, axis=0)
+    values = {v.name: v.p(float(x)) for v, x in zip(active, u)}
+    stderr, rel, sens, at_bound = {}, {}, {}, {}
+    for k, v in enumerate(active):
+        dp = values[v.name] if v.log else v.scale  # dp/du
+        stderr[v.name] = float(abs(dp) * sd_u[k])
+        rel[v.name] = float(sd_u[k]) if v.log else (stderr[v.name] / abs(values[v.name]) if values[v.name] else math.inf)
+        sens[v.name] = float(colnorm[k] / math.sqrt(m))
+        at_bound[v.name] = bool(np.isclose(u[k], lo[k], rtol=0, atol=1e-6) or np.isclose(u[k], hi[k], rtol=0, atol=1e-6))
+    K = np.asarray(Km + (r[:Km.size] + 1j * r[Km.size:]) * np.abs(Km))
+    return {"values": values, "params": P, "K": K, "J": J, "corr": corr, "names": [v.name for v in active],
+            "stderr": stderr, "rel": rel, "sens": sens, "at_bound": at_bound, "colnorm": colnorm,
+            "converged": sol.status > 0, "status": sol.status, "message": sol.message, "noise": math.sqrt(s2)}
+
+
+def _diagnose(active, fit, N) -> dict[str, tuple[str, str]]:
+    """{name: (kind, reason)} of the parameters the data cannot determine (kind zero|stderr|corr)."""
+    colnorm = fit["colnorm"]
+    top = colnorm.max() if colnorm.size else 0.0
+    out: dict[str, tuple[str, str]] = {}
+    names = [v.name for v in active]
+    Jn = fit["J"] / np.where(colnorm > 0, colnorm, 1.0)
+    weak = np.linalg.svd(Jn, full_matrices=False)[2][-1]  # the least determined direction
+    for k, v in enumerate(active):
+        n = v.name
+        pct = 100 * 0.1 * fit["sens"][n]  # rms relative change of K* for a 10 % change (log scaling)
+        if top == 0 or colnorm[k] <= SENSITIVITY_FLOOR * top:
+            out[n] = ("zero", f"the curve does not depend on it: a 10 % change moves K* by {pct:.2g} % rms")
+            continue
+        if fit["at_bound"][n]:
+            continue
+        rel = fit["rel"][n]
+        if not rel <= MAX_REL_STDERR:
+            alone = fit["noise"] / colnorm[k]  # its stderr if it were the only free parameter (in u)
+            partners = [names[j] for j in np.flatnonzero(np.abs(weak) > 0.1) if j != k]
+            if alone < 0.25 * rel and partners:
+                why = (f"its effect on K* ({pct:.2g} % rms per 10 % change) is nearly matched by "
+                       f"{', '.join(partners)}: only a combination is determined")
+            else:
+                why = f"a 10 % change moves K* by only {pct:.2g} % rms against {100 * fit['noise']:.2g} % noise"
+            out[n] = ("stderr", f"relative standard error {100 * rel:.3g} % > {100 * MAX_REL_STDERR:.0f} %: {why}")
+    corr = fit["corr"]
+    for i in range(len(names)):
+        for j in range(len(names)):
+            if i != j and names[i] not in out and np.isfinite(corr[i, j]) and abs(corr[i, j]) > MAX_CORRELATION:
+                out[names[i]] = ("corr", f"|correlation| with {names[j]} is {abs(corr[i, j]):.4f} > "
+                                         f"{MAX_CORRELATION}: only their combination is determined")
+    return out

@@ -1,0 +1,40 @@
+"""Plot of a calibration: measured, initial and calibrated Kd and loss angle (Agg, lazy import)."""
+
+import numpy as np
+
+
+def plot_calibration(result, measured, path):
+    """Kd [N/mm] and loss angle [deg] vs frequency (log axis) at the measured points, per amplitude:
+    measured (markers), model at the start parameters (dashed), calibrated model (solid).
+
+    result : core.calibrate.CalibrationResult   measured : core.compare.MeasuredSweep (same rows).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hem_cli.core.compare import amplitude_groups
+
+    fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+    for k, rows in enumerate(amplitude_groups(np.asarray(measured.amplitude, float))):
+        rows = rows[np.argsort(measured.frequency[rows])]
+        f = measured.frequency[rows]
+        color = f"C{k % 10}"
+        lab = f"{measured.amplitude[rows[0]] * 1e3:g} mm"
+        for K, style, what in ((measured.K[rows], "o", "measured"), (result.K_start[rows], "--", "initial"),
+                               (result.K_final[rows], "-", "calibrated")):
+            kw = {"mfc": "none", "ms": 4} if style == "o" else {}
+            a1.plot(f, np.abs(K) / 1e3, style, color=color, label=f"{lab} {what}", **kw)
+            a2.plot(f, np.degrees(np.angle(K)), style, color=color, **kw)
+    a1.set_xscale("log")
+    a1.set_ylabel("Kd [N/mm]")
+    a2.set_ylabel("loss angle [deg]")
+    a2.set_xlabel("frequency [Hz]")
+    a1.set_title(f"calibration: rms residual {100 * result.rms_rel_start:.3g} % -> {100 * result.rms_rel:.3g} %")
+    a1.legend(fontsize=7)
+    a1.grid(True, which="both", alpha=0.3)
+    a2.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
