@@ -504,6 +504,11 @@ def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_s
     lo = np.array([v.ubounds()[0] for v in active])
     hi = np.array([v.ubounds()[1] for v in active])
     u0 = np.clip(np.array([v.u(current[v.name]) for v in active]), lo, hi)
+    # trf's steps shrink with the distance to a bound: a start on its bound (a zero resistance) never
+    # leaves it, so such a start is moved 1 % of the range inside
+    for k, v in enumerate(active):
+        if not v.log and math.isfinite(hi[k]):
+            u0[k] = min(max(u0[k], lo[k] + 0.01 * (hi[k] - lo[k])), hi[k] - 0.01 * (hi[k] - lo[k]))
     cache: dict[bytes, np.ndarray] = {}
 
     def params_at(u):
