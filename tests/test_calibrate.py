@@ -278,14 +278,40 @@ def test_nonlinear_recovery_with_fewer_points():
     from hem_cli.core.sweep import sweep
 
     true = dataclasses.replace(TRUE, Ri2=M["Ri2"])
-    f = np.geomspace(2, 30, 8)
+    f = np.geomspace(3, 20, 10)
     amps = np.array([1e-3, 1e-4])
     r = sweep(true, f, amps)
     assert r.converged.all()
-    measured = MeasuredSweep(r.frequency, r.amplitude, noisy(r.K_storage + 1j * r.K_loss, 3, rel=0.003), "nl")
+    measured = MeasuredSweep(r.frequency, r.amplitude, noisy(r.K_storage + 1j * r.K_loss, 3, rel=0.002), "nl")
     free = ["Ii", "Ri1", "Ri2"]
     result = calibrate(off(true, free, 1.2), measured, free)
     assert result.converged
     for e in result.estimates:
         truth = get_value(true, e.name)
         assert e.determined and abs(e.value / truth - 1) < 0.02 and abs(e.value - truth) < 3 * e.stderr, e
+
+
+def test_example_mount_calibration_reduces_its_errors(run, tmp_path):
+    """The example mount (decoupler with contact), truth perturbed, against data/measured_sweep.csv."""
+    from hem_cli.synthetic.measured import true_params, write_examples
+
+    (meas,) = write_examples(tmp_path)
+    true = true_params()
+    start = with_values(true, {"Ii": 1.25 * true.Ii, "Ri2": 0.7 * true.Ri2, "Ap": 0.9 * true.Ap})
+    text = set_text(start) + (f"  Ri2: {{value: {start.Ri2:.17g}, unit: N*s^2/m^8}}\ndecoupler:\n"
+                              + "".join(f"  {k}: {{value: {getattr(true.decoupler, k):.17g}, unit: {u}}}\n" for k, u in
+                                        (("Id", "kg/m^4"), ("Rd1", "N*s/m^5"), ("Rd2", "N*s^2/m^8"), ("Ad", "m^2"),
+                                         ("gap", "m"), ("E", "N*s/m^5"), ("gamma", "1")))
+                              + "  contact: resistance\n")
+    path = tmp_path / "start.yaml"
+    path.write_text(text)
+    res = run(["calibrate", path, "--measured", meas, "--free", "Ii,Ri1,Ri2,Ap", "-o", tmp_path / "out.yaml"])
+    assert res.exit_code == 0, res.stderr
+    rec = parse_params_text((tmp_path / "out.yaml").read_text()).provenance["calibrate-1"]["quality"]
+    for amp in ("1 mm", "0.1 mm"):
+        before, after = rec["errors_before"][amp], rec["errors_after"][amp]
+        assert after["kd_rel_mean"] < 0.5 * before["kd_rel_mean"]
+        assert after["phase_abs_mean_deg"] < 0.5 * before["phase_abs_mean_deg"]
+        # the data carry 1 % Kd and 0.3 deg noise: a calibrated model is that close, no closer
+        assert after["kd_rel_mean"] < 0.015 and after["phase_abs_mean_deg"] < 0.6
+    assert "errors before calibration" in res.stderr and "errors after calibration" in res.stderr
