@@ -9,7 +9,8 @@ a fresh child process (as every `hem` run is):
             with the pyarrow engine; the file has one leading comment line)
   full      exactly what `hem identify inertia-track big.csv` does in-process: the CLI's
             `read_record` (hem_cli.tables.read_table -> get -> SI, dp = p1 - p2) + core `identify`
-Imports are done before the clock starts in both children. Prints the medians, the ratio
+Imports are done before the clock starts in both children. For reference, pyarrow.csv.read_csv
+alone (what hem_cli.tables uses for an all-numeric file, without pandas' frame conversion) is timed too. Prints the medians, the ratio
 full/baseline (target <= 1.5), the breakdown of the full run (read, columns, identify), and the peak
 RSS of the full child (target < 2 GB).
 
@@ -75,6 +76,15 @@ def child_baseline(path: str) -> dict:
     return {"read": time.perf_counter() - t0}
 
 
+def child_arrow(path: str) -> dict:
+    """Reference only: pyarrow's own CSV reader, without the conversion to a pandas frame."""
+    import pyarrow.csv as pacsv
+
+    t0 = time.perf_counter()
+    pacsv.read_csv(path, read_options=pacsv.ReadOptions(skip_rows=1))
+    return {"read": time.perf_counter() - t0}
+
+
 def child_full(path: str) -> dict:
     import numpy as np  # noqa: F401
     import pandas as pd  # noqa: F401
@@ -126,10 +136,11 @@ def main() -> None:
         subprocess.run([sys.executable, __file__, "--generate", path, str(n)], check=True)
         print(f"wrote {n} rows, {Path(path).stat().st_size / 1e6:.0f} MB in {time.perf_counter() - t0:.1f} s "
               f"(separate process)")
-        base, full = [], []
+        base, full, arrow = [], [], []
         for _ in range(repeats):  # interleaved, so drifts in machine load hit both alike
             base.append(_child("--baseline", path))
             full.append(_child("--full", path))
+            arrow.append(_child("--arrow", path))
     med = lambda rows, key: statistics.median(r[key] for r in rows)  # noqa: E731
     b, f = med(base, "read"), med(full, "full")
     est = full[-1]["estimates"]
@@ -139,6 +150,9 @@ def main() -> None:
           f"(runs {[round(r['full'], 3) for r in full]})")
     print(f"  breakdown (medians): read_table {med(full, 'read_table'):.3f} s, columns to SI + dp "
           f"{med(full, 'columns'):.3f} s, identify {med(full, 'identify'):.3f} s")
+    a = med(arrow, "read")
+    print(f"reference pyarrow.csv.read_csv (no pandas frame; hem reads this way): median {a:.3f} s; "
+          f"full/pyarrow-read = {f / a:.2f}")
     peak = max(r["peak_rss_gb"] for r in full)
     print(f"ratio full/read = {f / b:.2f} (target <= 1.5); peak RSS of the full child {peak:.2f} GB (target < 2)")
 
@@ -146,7 +160,8 @@ def main() -> None:
 if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "--generate":
         write_csv(sys.argv[2], int(sys.argv[3]))
-    elif len(sys.argv) > 1 and sys.argv[1] in ("--baseline", "--full"):
-        print(json.dumps((child_baseline if sys.argv[1] == "--baseline" else child_full)(sys.argv[2])))
+    elif len(sys.argv) > 1 and sys.argv[1] in ("--baseline", "--full", "--arrow"):
+        child = {"--baseline": child_baseline, "--full": child_full, "--arrow": child_arrow}[sys.argv[1]]
+        print(json.dumps(child(sys.argv[2])))
     else:
         main()

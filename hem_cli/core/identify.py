@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -71,6 +72,9 @@ CORR_LIMIT = 0.99
 DIVERSITY_LIMIT = 0.25
 UNIFORM_TOL = 0.01
 CHUNK = 1 << 15  # samples per chunk: the passes over 10^7-row records run in cache
+# Inside chunk loops, squares are summed with `x *= x; x.sum()`, not np.dot: a BLAS call per chunk
+# wakes OpenBLAS's worker threads, which then spin against the main thread (10x slower on 2 busy cores).
+THREADS = min(2, os.cpu_count() or 1)  # for the design of long records
 MIN_WINDOW = 10  # samples; shorter integral windows weight the band where w dt is not small  # relative spread of the time step still called uniform
 
 
@@ -286,7 +290,8 @@ def _f_rms(x: np.ndarray, dt: float) -> float:
     for i0 in range(0, x.size - 1, CHUNK):  # chunked: no full-length temporary
         i1 = min(i0 + CHUNK, x.size - 1)
         d = np.subtract(x[i0 + 1:i1 + 1], x[i0:i1], out=buf[:i1 - i0])
-        dd += float(np.dot(d, d))
+        d *= d
+        dd += float(d.sum())
     return math.sqrt(dd / (x.size - 1) / var) / (2 * math.pi * dt)
 
 
@@ -299,7 +304,8 @@ def _central_moments(q: np.ndarray) -> tuple[float, float]:
         c = np.subtract(q[i0:i0 + CHUNK], mean, out=buf[:min(CHUNK, q.size - i0)])
         c *= c
         m2 += float(c.sum())
-        m4 += float(np.dot(c, c))
+        c *= c
+        m4 += float(c.sum())
     return m2, m4
 
 
@@ -318,9 +324,25 @@ def _box_mean(f: np.ndarray, m: int) -> np.ndarray:
 
 
 def _integral_rows(dp, q, m, tw, out):
-    """Fill out (4, n - 2m - 4) with [x_I, x_R1, x_R2, y], chunk by chunk (each chunk independent)."""
+    """Fill out (4, n - 2m - 4) with [x_I, x_R1, x_R2, y], chunk by chunk. The chunks are
+    independent, so long records are split among THREADS threads (numpy releases the GIL); the
+    result is bit-for-bit the same as with one thread."""
     rows = out.shape[1]
-    for i0 in range(0, rows, CHUNK):
+    starts = list(range(0, rows, CHUNK))
+    if THREADS < 2 or len(starts) < 16:
+        _integral_chunks(dp, q, m, tw, out, starts)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    k = -(-len(starts) // THREADS)
+    with ThreadPoolExecutor(THREADS) as pool:
+        for f in [pool.submit(_integral_chunks, dp, q, m, tw, out, starts[i:i + k]) for i in range(0, len(starts), k)]:
+            f.result()
+
+
+def _integral_chunks(dp, q, m, tw, out, starts):
+    rows = out.shape[1]
+    for i0 in starts:
         i1 = min(i0 + CHUNK, rows)
         qc = q[i0:i1 + 2 * m + 4]
         w1 = _box_mean(qc, m)
@@ -565,9 +587,11 @@ def identify(records: Sequence[Record], kind: str = "inertia-track", method: str
             p_ += np.multiply(a[2, i0:i1], full[2], out=e)
             p_ += offsets[r]
             np.subtract(a[3, i0:i1], p_, out=e)
-            ss_res += float(np.dot(e, e))
+            e *= e
+            ss_res += float(e.sum())
             np.subtract(a[3, i0:i1], ymean, out=e)
-            ss_tot += float(np.dot(e, e))
+            e *= e
+            ss_tot += float(e.sum())
         predicted.append(pr)
         measured.append(a[3])
     r2 = 1.0 - ss_res / ss_tot
