@@ -110,6 +110,9 @@ def calibrate_command(
         stopped = ", ".join(f"{e.name}={e.value:.6g}" for e in result.estimates if e.determined)
         failure = (f"the calibration did not converge ({result.message}); stopped after {result.nfev} model "
                    f"evaluations at {stopped}, rms relative residual {100 * result.rms_rel:.3g} %")
+    if not any(e.determined for e in result.estimates):
+        failure = "none of the freed parameters can be determined from the data: " + "; ".join(
+            f"{e.name}: {e.reason}" for e in result.estimates)
     record = provenance_record(
         command_line(ctx), inputs=inputs_of(*measured), method=result.method, quality=quality_of(result),
         warnings=result.warnings + ((failure,) if failure else ()),
@@ -118,7 +121,7 @@ def calibrate_command(
     )
     updates = {FREE_KEYS[e.name]: entry(e.value, FREE_KEYS[e.name], stderr=e.stderr)
                for e in result.estimates if e.determined}
-    merged = merge(pset, updates, record=record, record_prefix="calibrate") if updates else pset
+    merged = merge(pset, updates, record=record, record_prefix="calibrate")
     if failure and not out:
         raise NotTrustworthy(failure, where="calibrate", hint="nothing written; give --out to keep where it stopped, "
                                                               "or raise --max-nfev / free fewer parameters")

@@ -417,9 +417,10 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     held_stats: dict[str, tuple[float, float]] = {}  # name -> (stderr, sensitivity) when held
     current = {v.name: v.start for v in variables}
     fit = None
-    for _round in range(len(variables)):
+    while True:  # each pass holds at least one more parameter, so this ends
         active = [v for v in variables if v.name not in held]
         if not active:
+            fit = None
             break
         fit = _fit(params, active, current, held_values={n: get_value(params, n) for n in held},
                    evaluate=evaluate, Km=Km, max_nfev=max_nfev or 100 * len(active), diff_step=diff_step,
@@ -431,14 +432,12 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
         zero = [n for n, (kind, _) in flagged.items() if kind == "zero"]
         if zero:
             drop = zero
-        else:
+        else:  # one at a time: of a correlated pair only the worse member goes
             drop = [max(flagged, key=lambda n: (flagged[n][0] != "corr", fit["rel"][n]))]
         for n in drop:
             held[n] = flagged[n][1]
             held_stats[n] = (fit["stderr"][n], fit["sens"][n])
             current[n] = next(v.start for v in variables if v.name == n)
-        if len(held) == len(variables):
-            fit = None
     if fit is None:  # every parameter held: the start is the answer
         final = with_values(params, {v.name: v.start for v in variables})
         K_final = K_start
