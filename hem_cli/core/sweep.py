@@ -44,11 +44,11 @@ from hem_cli.core.lp_model import (
     closed_form_stiffness,
     validate_params,
 )
+from hem_cli.core import _lp_kernels as _k
 from hem_cli.errors import InputError
 
 __all__ = ["SweepResult", "History", "sweep", "simulate", "periodic_orbit"]
 
-_G = 1.0 - np.sqrt(0.5)  # SDIRK2 gamma
 
 
 @dataclass(frozen=True)
@@ -79,6 +79,8 @@ class SweepResult:
     method: str
     warnings: tuple[str, ...] = ()
     floquet_max: np.ndarray | None = None  # largest |multiplier| of the reported orbit
+    steps: np.ndarray | None = None  # steps per period of the reported orbit's grid
+    k_change: np.ndarray | None = None  # |K*(2N) - K*(N)| / |K*(2N)| at the last doubling
 
 
 @dataclass(frozen=True)
@@ -107,166 +109,6 @@ class History:
     warnings: tuple[str, ...] = field(default=())
 
 
-class _Points:
-    """Vectorised model over n points: the state is a tuple of (n,) arrays; see module docstring."""
-
-    def __init__(self, params: LPParams, freq: np.ndarray, amp: np.ndarray, N: int):
-        p = params
-        self.p = p
-        self.d = p.decoupler
-        self.ns = 2 if self.d is None else 4
-        self.f = freq
-        self.X = amp
-        self.w = 2 * np.pi * freq
-        self.T = 1.0 / freq
-        self.N = N
-        self.h = self.T / N
-        self.Br = p.Br if p.loss_factor is None else p.loss_factor * p.Kr / self.w
-        self.a = 1.0 + p.C1 / p.C2
-        if self.d is not None:
-            d = self.d
-            self.spring = d.contact == "spring"
-            self.gam = float(d.gamma)
-            self.has_contact = d.E > 0
-        # linearised phasors (per unit X) give the initial guess and the component scales
-        K, ph = _linear_phasors(p, self.w)
-        self.phasor = [ph[i] * amp for i in range(self.ns)]
-        scale = [np.abs(z) for z in self.phasor]
-        if self.d is not None:
-            scale[3] = np.minimum(scale[3], self.d.gap)
-            scale[2] = np.maximum(scale[2], 1e-3 * scale[1])
-        self.scale = np.array(scale)
-
-    def take(self, idx):
-        """Sub-problem on the points idx (same N)."""
-        sub = object.__new__(_Points)
-        sub.__dict__.update(self.__dict__)
-        for k in ("f", "X", "w", "T", "h"):
-            sub.__dict__[k] = self.__dict__[k][idx]
-        if np.ndim(self.Br):
-            sub.Br = self.Br[idx]
-        sub.phasor = [z[idx] for z in self.phasor]
-        sub.scale = self.scale[:, idx]
-        return sub
-
-    # --- right-hand side and its Jacobian ------------------------------------------------------
-    def rhs_jac(self, t, Y, jac=True):
-        p = self.p
-        x = self.X * np.sin(self.w * t)
-        xdot = self.X * self.w * np.cos(self.w * t)
-        P1, Qi = Y[0], Y[1]
-        dP = self.a * P1 - p.Ap * x / p.C2
-        aQi = np.abs(Qi)
-        if self.d is None:
-            f = (
-                (p.Ap * xdot - Qi) / p.C1,
-                (dP - (p.Ri1 + p.Ri2 * aQi) * Qi) / p.Ii,
-            )
-            J = ((p.Ri1 + 2 * p.Ri2 * aQi) / p.Ii,) if jac else None
-            return f, J
-        d = self.d
-        Qd, xd = Y[2], Y[3]
-        aQd = np.abs(Qd)
-        if self.has_contact:
-            u = np.abs(xd) / d.gap
-            ug1 = u ** (self.gam - 1.0)
-            if self.spring:
-                Pc = d.E * ug1 * (xd / d.gap)
-                Rinf = 0.0
-                dc = d.E * self.gam * ug1 / d.gap  # dPc/dxd
-            else:
-                Rinf = d.E * ug1 * u
-                Pc = 0.0
-                dc = d.E * self.gam * ug1 * np.sign(xd) / d.gap * Qd  # d(Rinf Qd)/dxd
-        else:
-            Rinf = Pc = dc = 0.0
-        f = (
-            (p.Ap * xdot - Qi - Qd) / p.C1,
-            (dP - (p.Ri1 + p.Ri2 * aQi) * Qi) / p.Ii,
-            (dP - (d.Rd1 + d.Rd2 * aQd + Rinf) * Qd - Pc) / d.Id,
-            Qd / d.Ad,
-        )
-        if not jac:
-            return f, None
-        J = (
-            (p.Ri1 + 2 * p.Ri2 * aQi) / p.Ii,
-            (d.Rd1 + 2 * d.Rd2 * aQd + Rinf) / d.Id,
-            dc / d.Id + 0.0 * xd,
-        )
-        return f, J
-
-    def solve(self, c, J, r):
-        """Solve (I - c Jac) d = r exactly (the Jacobian's sparsity eliminated by hand)."""
-        p = self.p
-        ca = c * self.a
-        if self.d is None:
-            g2 = J[0]
-            D2 = 1.0 + c * g2
-            d0 = (r[0] - (c / p.C1) * r[1] / D2) / (1.0 + (c / p.C1) * (ca / p.Ii) / D2)
-            d1 = (r[1] + (ca / p.Ii) * d0) / D2
-            return (d0, d1)
-        d = self.d
-        g2, g3, g4 = J
-        D2 = 1.0 + c * g2
-        D3 = 1.0 + c * g3 + c * c * g4 / d.Ad
-        r2p = r[2] - c * g4 * r[3]
-        cC = c / p.C1
-        d0 = (r[0] - cC * (r[1] / D2 + r2p / D3)) / (
-            1.0 + cC * (ca / p.Ii / D2 + ca / d.Id / D3)
-        )
-        d1 = (r[1] + (ca / p.Ii) * d0) / D2
-        d2 = (r2p + (ca / d.Id) * d0) / D3
-        d3 = r[3] + (c / d.Ad) * d2
-        return (d0, d1, d2, d3)
-
-    def stage(self, t, B, c, Y, tol=1e-11, maxit=20):
-        """Newton solve of Y = B + c f(t, Y); returns Y, f(Y), Jacobian at Y, ok-mask."""
-        sc = self.scale
-        for _ in range(maxit):
-            f, J = self.rhs_jac(t, Y)
-            r = tuple(B[i] + c * f[i] - Y[i] for i in range(self.ns))
-            dY = self.solve(c, J, r)
-            Y = tuple(Y[i] + dY[i] for i in range(self.ns))
-            f = tuple(f[i] + (dY[i] - r[i]) / c for i in range(self.ns))  # linearised f(Y)
-            err = max(np.max(np.abs(dY[i]) / sc[i]) for i in range(self.ns))
-            if not err > tol:  # also stops on nan
-                break
-        ok = np.ones(Y[0].shape, bool)
-        for i in range(self.ns):
-            ok &= np.abs(dY[i]) <= 1e3 * tol * sc[i]
-        return Y, f, J, ok
-
-    def march(self, y0, t0, nsteps, sens=True, record=False):
-        """SDIRK2 march of nsteps steps of h from t0 (arrays). Returns y, S (ns, ns, n), rec, ok."""
-        ns = self.ns
-        h = self.h
-        c = _G * h
-        y = tuple(y0[i] for i in range(ns))
-        n = y[0].shape[0]
-        S = np.broadcast_to(np.eye(ns)[:, :, None], (ns, ns, n)).copy() if sens else None
-        rec = np.empty((nsteps + 1, ns, n)) if record else None
-        if record:
-            rec[0] = y
-        fy, _ = self.rhs_jac(t0, y, jac=False)
-        ok = np.ones(n, bool)
-        k = (1.0 - _G) / _G
-        for step in range(nsteps):
-            t = t0 + step * h
-            Y1g = tuple(y[i] + c * fy[i] for i in range(ns))
-            Y1, f1, J1, ok1 = self.stage(t + c, y, c, Y1g)
-            B2 = tuple(y[i] + k * (Y1[i] - y[i]) for i in range(ns))
-            Y2g = tuple(y[i] + (Y1[i] - y[i]) / _G for i in range(ns))
-            Y2, f2, J2, ok2 = self.stage(t + h, B2, c, Y2g)
-            ok &= ok1 & ok2
-            if sens:
-                S1 = np.array(self.solve(c, J1, S))
-                S = np.array(self.solve(c, J2, S + k * (S1 - S)))
-            y, fy = Y2, f2
-            if record:
-                rec[step + 1] = y
-        return y, S, rec, ok
-
-
 def _linear_phasors(p: LPParams, w):
     """Linearised model (Ri2, Rd2, contact dropped, plate free): K* and state phasors per unit X.
 
@@ -289,276 +131,385 @@ def _linear_phasors(p: LPParams, w):
     return None, ph
 
 
-def _bsolve(A, b):
-    """Batched solve: A (ns, ns, n), b (ns, n) -> (ns, n)."""
-    A = np.moveaxis(A, 2, 0)
-    return np.linalg.solve(A, np.moveaxis(b, 1, 0)[..., None])[..., 0].T
+_UNSTABLE = 1.0 + 1e-6  # Floquet multiplier modulus above which an orbit counts as unstable
+_NHARM = 20
+_STAGE_TOL = 1e-12
 
 
-def _centred(pts: _Points, y0, tol=1e-9, maxit=25):
-    """Half-period Newton shooting for the symmetric orbit y(t + T/2) = -y(t).
+class _Model:
+    """The points (f_i, X_i) of one parameter set, in the packed form the kernels take."""
 
-    Returns y0 (ns, n), J = S_{T/2} (ns, ns, n), residual (n,), converged (n,), iterations.
-    Points are dropped from the iteration as they converge.
+    def __init__(self, params: LPParams, freq: np.ndarray, amp: np.ndarray):
+        p = params
+        d = p.decoupler
+        self.p, self.d = p, d
+        self.ns = 2 if d is None else 4
+        self.f = np.ascontiguousarray(freq, dtype=float)
+        self.X = np.ascontiguousarray(amp, dtype=float)
+        self.w = 2 * np.pi * self.f
+        self.T = 1.0 / self.f
+        Br = p.Br if p.loss_factor is None else p.loss_factor * p.Kr / self.w
+        self.Br = np.ascontiguousarray(np.broadcast_to(Br, self.f.shape), dtype=float)
+        if d is None:
+            dec = [1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0, 0.0, 0.0]
+        else:
+            dec = [d.Id, d.Rd1, d.Rd2, d.Ad, d.gap, d.E, d.gamma,
+                   1.0 if d.contact == "spring" else 0.0, 1.0]
+        self.par = np.array([p.Kr, p.Ap, p.C1, p.C2, p.Ii, p.Ri1, p.Ri2] + dec, dtype=float)
+        _, ph = _linear_phasors(p, self.w)
+        n = self.f.size
+        self.guess = np.zeros((n, 4))
+        sc = np.ones((n, 4))
+        for i, z in enumerate(ph):
+            self.guess[:, i] = (z * self.X).imag
+            sc[:, i] = np.abs(z * self.X)
+        if d is not None:
+            sc[:, 3] = np.minimum(sc[:, 3], d.gap)
+            sc[:, 2] = np.maximum(sc[:, 2], 1e-3 * sc[:, 1])
+            self.guess[:, 3] = np.clip(self.guess[:, 3], -0.9 * d.gap, 0.9 * d.gap)
+        self.sc = np.ascontiguousarray(sc)
+
+    def run(self, idx, Y0, TG, NS, sens=True, spec=False):
+        """March the points idx over their grids (TG, NS rows for idx): yT, S, Fk, ok."""
+        yT, S, Fk, its = _k.march(self.par, self.X[idx], self.w[idx], self.Br[idx],
+                                  np.ascontiguousarray(Y0), self.sc[idx],
+                                  np.ascontiguousarray(TG), np.ascontiguousarray(NS, dtype=np.int64),
+                                  sens, spec, _NHARM, _STAGE_TOL)
+        ok = (its >= 0) & np.all(np.isfinite(yT), axis=1)
+        return yT, S, Fk, ok
+
+
+def _uniform(T, M, L=None):
+    """Uniform grids of M steps over [0, T_i] per point: TG (n, L), NS (n,)."""
+    L = M + 1 if L is None else L
+    TG = np.zeros((T.size, L))
+    TG[:, :M + 1] = T[:, None] * (np.arange(M + 1) / M)[None, :]
+    return TG, np.full(T.size, M, dtype=np.int64)
+
+
+def _refine(TG, NS):
+    """Bisect every step: twice the steps on the same density."""
+    n = NS.size
+    L = 2 * int(NS.max()) + 1
+    out = np.zeros((n, L))
+    for i in range(n):
+        t = TG[i, :NS[i] + 1]
+        out[i, 0:2 * NS[i] + 1:2] = t
+        out[i, 1:2 * NS[i]:2] = 0.5 * (t[1:] + t[:-1])
+    return out, 2 * NS
+
+
+def _full_grid(TG, NS, T):
+    """Half-period grids -> full-period grids (the second half shifted by T/2)."""
+    n = NS.size
+    L = 2 * int(NS.max()) + 1
+    out = np.zeros((n, L))
+    for i in range(n):
+        m = NS[i]
+        out[i, :m + 1] = TG[i, :m + 1]
+        out[i, m + 1:2 * m + 1] = TG[i, 1:m + 1] + 0.5 * T[i]
+    return out, 2 * NS
+
+
+def _adapt(mod: _Model, idx, Y0, TG, NS):
+    """New grids, same step counts, equidistributing the scaled arclength of the orbit from Y0.
+
+    Density per step: sqrt((w h)^2 + sum_i (dy_i / scale_i)^2) / h, floored at half its mean so
+    that at least a third of the steps stay spread evenly; sharp events (the plate meeting its
+    cage, the pressure jump that follows) get the rest.
     """
-    ns, n = pts.ns, pts.X.shape[0]
-    y0 = np.array(y0, dtype=float)
-    J = np.zeros((ns, ns, n))
-    res = np.full(n, np.inf)
-    conv = np.zeros(n, bool)
-    active = np.arange(n)
-    I = np.eye(ns)[:, :, None]
-    sc = pts.scale
-    it = 0
-    for it in range(1, maxit + 1):
-        sub = pts.take(active)
-        yT, S, _, ok = sub.march(y0[:, active], 0.0 * sub.X, pts.N // 2)
-        G = np.array(yT) + y0[:, active]
-        r = np.max(np.abs(G) / sc[:, active], axis=0)
-        r[~ok] = np.inf
-        res[active] = r
-        J[:, :, active] = S
-        done = r < tol
-        conv[active[done]] = True
-        step = _bsolve(S + I, -G)
-        # damp: limit the plate step to half a gap (the contact law is steep)
-        if pts.d is not None:
-            lim = 0.5 * pts.d.gap
-            fac = np.minimum(1.0, lim / np.maximum(np.abs(step[3]), 1e-300))
-            step = step * fac
-        keep = ~done & np.all(np.isfinite(step), axis=0)
-        y0[:, active[keep]] += step[:, keep]
-        active = active[keep]
-        if active.size == 0:
-            break
-    return y0, J, res, conv, it
+    REC, _, its = _k.record(mod.par, mod.X[idx], mod.w[idx], mod.Br[idx], np.ascontiguousarray(Y0),
+                            mod.sc[idx], np.ascontiguousarray(TG), NS, _STAGE_TOL)
+    out = TG.copy()
+    for j in range(idx.size):
+        if its[j] < 0:
+            continue
+        m = NS[j]
+        t = TG[j, :m + 1]
+        h = np.diff(t)
+        dy = np.diff(REC[j, :m + 1, :mod.ns], axis=0) / mod.sc[idx[j], :mod.ns]
+        arc = np.sqrt((mod.w[idx[j]] * h) ** 2 + np.sum(dy ** 2, axis=1))
+        rho = arc / h
+        rho = np.maximum(rho, 0.5 * np.sum(arc) / (t[-1] - t[0]))
+        s = np.concatenate(([0.0], np.cumsum(rho * h)))
+        if not np.all(np.isfinite(s)):
+            continue
+        out[j, :m + 1] = np.interp(np.linspace(0, s[-1], m + 1), s, t)
+        out[j, 0], out[j, m] = t[0], t[-1]
+    return out
 
 
-def _full(pts: _Points, y0, tol=1e-9, maxit=25, fix_xd=False):
-    """Full-period Newton shooting Phi_T(y0) = y0.
+def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30):
+    """Newton shooting on the points idx over their grids.
 
-    fix_xd: the plate's initial position y0[3] is held and only (P1, Qi, Qd) are made periodic;
-    then `drift` = xd(T) - xd(0) [m] is returned too (else the xd residual).
-    Returns y0, M (monodromy), residual, converged, drift.
+    mode "half": G = y(T/2) + y0 (centred symmetric orbit), Jacobian S + I;
+    "full": G = y(T) - y0, S - I;  "fixxd": the plate's xd0 held, (P1, Qi, Qd) periodic,
+    drift = xd(T) - xd0 returned.  Returns y0, S, residual, converged, drift.
     """
-    ns, n = pts.ns, pts.X.shape[0]
-    m = ns - 1 if fix_xd else ns
-    y0 = np.array(y0, dtype=float)
-    Mon = np.zeros((ns, ns, n))
+    ns = mod.ns
+    m = 3 if mode == "fixxd" else ns
+    n = idx.size
+    Y0 = np.array(Y0, dtype=float)
+    S_out = np.zeros((n, 4, 4))
     res = np.full(n, np.inf)
     drift = np.full(n, np.nan)
     conv = np.zeros(n, bool)
-    active = np.arange(n)
-    I = np.eye(m)[:, :, None]
-    sc = pts.scale
-    for it in range(1, maxit + 1):
-        sub = pts.take(active)
-        yT, S, _, ok = sub.march(y0[:, active], 0.0 * sub.X, pts.N)
-        G = np.array(yT) - y0[:, active]
-        r = np.max(np.abs(G[:m]) / sc[:m, active], axis=0)
+    act = np.arange(n)
+    sgn = 1.0 if mode == "half" else -1.0
+    I = np.eye(m)
+    sc = mod.sc[idx]
+    gap = mod.d.gap if mod.d is not None else 1.0
+    prev = np.full(n, np.inf)
+    for _ in range(maxit):
+        yT, S, _, ok = mod.run(idx[act], Y0[act], TG[act], NS[act])
+        G = yT + sgn * Y0[act]
+        r = np.max(np.abs(G[:, :m]) / sc[act, :m], axis=1)
         r[~ok] = np.inf
-        res[active] = r
-        Mon[:, :, active] = S
-        drift[active] = G[ns - 1]
+        res[act], S_out[act], drift[act] = r, S, G[:, 3]
         done = r < tol
-        conv[active[done]] = True
-        step = _bsolve(S[:m, :m] - I, -G[:m])
-        if pts.d is not None and not fix_xd:
-            lim = 0.25 * pts.d.gap
-            fac = np.minimum(1.0, lim / np.maximum(np.abs(step[3]), 1e-300))
-            step = step * fac
-        keep = ~done & np.all(np.isfinite(step), axis=0)
-        y0[:m, active[keep]] += step[:, keep]
-        active = active[keep]
-        if active.size == 0:
+        conv[act[done]] = True
+        A = S[:, :m, :m] + sgn * I
+        good = ok & ~done & np.all(np.isfinite(A), axis=(1, 2))
+        step = np.zeros((act.size, m))
+        if good.any():
+            try:
+                step[good] = np.linalg.solve(A[good], -G[good, :m, None])[..., 0]
+            except np.linalg.LinAlgError:
+                for j in np.flatnonzero(good):
+                    try:
+                        step[j] = np.linalg.solve(A[j], -G[j, :m])
+                    except np.linalg.LinAlgError:
+                        good[j] = False
+        good &= np.all(np.isfinite(step), axis=1)
+        if ns == 4 and m == 4:
+            lim = 0.25 * gap
+            step *= np.minimum(1.0, lim / np.maximum(np.abs(step[:, 3]), 1e-300))[:, None]
+        # a point whose residual grows tenfold twice in a row is given up (reported)
+        worse = r > 10 * prev[act]
+        prev[act] = np.where(worse & np.isfinite(prev[act]), np.inf, r)
+        Y0[act[good], :m] += step[good]
+        act = act[good]
+        if act.size == 0:
             break
-    return y0, Mon, res, conv, drift
+    return Y0, S_out, res, conv, drift
 
 
-_UNSTABLE = 1.0 + 1e-6  # Floquet multiplier modulus above which an orbit counts as unstable
+def _floquet(S, half, ns):
+    """Largest |Floquet multiplier|: monodromy S^2 for the half-period map of a centred orbit."""
+    M = S[:, :ns, :ns]
+    if half:
+        M = M @ M
+    out = np.full(S.shape[0], np.inf)
+    fin = np.all(np.isfinite(M), axis=(1, 2))
+    if fin.any():
+        out[fin] = np.abs(np.linalg.eigvals(M[fin])).max(axis=1)
+    return out
 
 
-def _drifted(pts: _Points, yc, tol):
-    """Drifted stable orbit: bracket and locate on a coarse grid (N/4 steps), polish on pts."""
-    N = pts.N
-    Nc = max(64, (N // 4) // 2 * 2)
-    if Nc >= N:
-        return _drifted_at(pts, yc, tol)
-    coarse = object.__new__(_Points)
-    coarse.__dict__.update(pts.__dict__)
-    coarse.N, coarse.h = Nc, pts.T / Nc
-    ycc, _, _, _, _ = _centred(coarse, yc, tol=tol)
-    y1, M1, r1, c1, note = _drifted_at(coarse, ycc, 1e-7)
-    ns, n = pts.ns, pts.X.shape[0]
-    yout = np.array(yc, float)
-    Mon = np.zeros((ns, ns, n))
-    res = np.full(n, np.inf)
-    conv = np.zeros(n, bool)
-    idx = np.flatnonzero(c1)
-    if idx.size:
-        sub = pts.take(idx)
-        y, M, r, c, _ = _full(sub, y1[:, idx], tol=tol, maxit=12)
-        moved = np.abs(y[3] - y1[3, idx]) / pts.d.gap
-        good = c & (moved < 0.1)
-        gi = idx[good]
-        yout[:, gi], Mon[:, :, gi], res[gi], conv[gi] = y[:, good], M[:, :, good], r[good], True
-    rest = np.flatnonzero(~conv)
-    if rest.size:  # fall back to the bracket search on the fine grid
-        y2, M2, r2, c2, n2 = _drifted_at(pts.take(rest), yc[:, rest], tol)
-        yout[:, rest], Mon[:, :, rest], res[rest], conv[rest] = y2, M2, r2, c2
-        note[rest] = n2
-    return yout, Mon, res, conv, note
+def _spectrum(mod: _Model, idx, Y0, TGf, NSf):
+    """K* = F1/X1, distortion, mean xd over the full-period grids; ok."""
+    _, _, Fk, ok = mod.run(idx, Y0, TGf, NSf, sens=False, spec=True)
+    Fc = Fk[:, 0, :] + 1j * Fk[:, 1, :]
+    F1 = Fc[:, 1]
+    # x = X sin(wt): X1 by the same quadrature as F1 (its error cancels in the ratio)
+    X1 = np.empty(idx.size, complex)
+    for j in range(idx.size):
+        t = TGf[j, :NSf[j] + 1]
+        g = mod.X[idx[j]] * np.sin(mod.w[idx[j]] * t) * np.exp(-1j * mod.w[idx[j]] * t)
+        X1[j] = np.sum(0.5 * np.diff(t) * (g[1:] + g[:-1])) / (t[-1] - t[0])
+    K = F1 / X1
+    dist = np.sqrt(np.sum(np.abs(Fc[:, 2:]) ** 2, axis=1)) / np.abs(F1)
+    xdm = Fk[:, 1, 0].real.copy()
+    # Fk[1, 0] holds mean xd, Fk[0, 0] mean F (Fc[:, 0] is mixed, not used)
+    return K, dist, xdm, ok
 
 
-def _drifted_at(pts: _Points, yc, tol):
-    """Stable off-centre orbit reached by the drift from the centred orbit yc (ns, n).
+def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2):
+    """Periodic orbit on adapted grids, refined (steps doubled) until K* changes by < ktol.
 
-    Scans the drift per cycle D(m) = xd(T) - xd(0) with the plate started at yc_xd + m gap
-    (fast states periodic), m = 0.1, 0.2, ..., 2.5, until D changes sign (first stable zero
-    outwards: where a long run coming from the centre stops), refines the bracket by two
-    regula-falsi steps and polishes by full-period Newton on all states.
-    Returns y0, monodromy, residual, converged, note (per point, '' when fine).
+    mode "half" (centred orbit, half-period grids) or "full". Returns dict of per-point arrays.
     """
-    ns, n = pts.ns, pts.X.shape[0]
-    gap = pts.d.gap
-    grid = np.round(np.arange(1, 26) * 0.1, 10)
-    lo = np.zeros(n)
-    Dlo = np.zeros(n)
-    hi = np.full(n, np.nan)
-    Dhi = np.full(n, np.nan)
-    ylo = np.array(yc, float)
-    yhi = np.array(yc, float)
-    note = np.array([""] * n, dtype=object)
-    active = np.arange(n)
-    for m in grid:
-        if active.size == 0:
+    n = idx.size
+    full = mode == "full"
+    Y0, S, res, conv, _ = _newton(mod, idx, Y0, TG, NS, mode, tol)
+    T = mod.T[idx]
+    for _ in range(adapt):
+        # adapt also where Newton failed: the failure is mostly an unresolved contact
+        TG = TG.copy()
+        L = TG.shape[1]
+        TG[:, :L] = _adapt(mod, idx, Y0, TG, NS)
+        start = np.where(conv[:, None], Y0, Y0)
+        y, s, r, c, _ = _newton(mod, idx, start, TG, NS, mode, tol)
+        retry = ~c & ~conv
+        if retry.any():  # from the linear guess again
+            j = np.flatnonzero(retry)
+            y2, s2, r2, c2, _ = _newton(mod, idx[j], mod.guess[idx[j]], TG[j], NS[j], mode, tol)
+            y[j], s[j], r[j], c[j] = y2, s2, r2, c2
+        Y0, S, res, conv = y, s, r, c
+    grids = lambda TG, NS, T: (TG, NS) if full else _full_grid(TG, NS, T)
+    K, dist, xdm, okk = _spectrum(mod, idx, Y0, *grids(TG, NS, T))
+    kerr = np.full(n, np.inf)
+    act = np.flatnonzero(conv & okk)
+    notes = np.array([""] * n, dtype=object)
+    while act.size:
+        TG2, NS2 = _refine(TG[act], NS[act])
+        y, s, r, c, _ = _newton(mod, idx[act], Y0[act], TG2, NS2, mode, tol, maxit=12)
+        K2, d2, x2, ok2 = _spectrum(mod, idx[act], y, *grids(TG2, NS2, T[act]))
+        e = np.abs(K2 - K[act]) / np.abs(K2)
+        c &= ok2
+        kerr[act] = np.where(c, e, np.inf)
+        Y0[act], S[act], res[act], conv[act] = y, s, r, c
+        K[act], dist[act], xdm[act] = K2, d2, x2
+        if TG.shape[1] < TG2.shape[1]:
+            TG = np.pad(TG, ((0, 0), (0, TG2.shape[1] - TG.shape[1])))
+        TG[act] = 0.0
+        TG[act, :TG2.shape[1]] = TG2
+        NS[act] = NS2
+        per = NS2 * (1 if full else 2)
+        more = c & (e > ktol) & (2 * per <= nmax)
+        act = act[more]
+    mu = _floquet(S, not full, mod.ns)
+    notes[~conv] = "Newton shooting did not converge"
+    acc = conv & (kerr <= ktol)
+    notes[conv & ~acc] = [f"K* not converged in step count (change {e:.2g} at {m} steps/period)"
+                          for e, m in zip(kerr[conv & ~acc], (NS * (1 if full else 2))[conv & ~acc])]
+    return dict(y0=Y0, S=S, res=res, conv=acc, K=K, dist=dist, xdm=xdm, mu=mu, TG=TG, NS=NS,
+                kerr=kerr, notes=notes)
+
+
+def _drifted(mod: _Model, idx, yc, TGh, NSh, tol, ktol, nmax):
+    """Stable off-centre orbit reached by the drift from the centred orbit yc (points idx).
+
+    With the plate started at xd0 = xd_c(0) + m gap and the fast states (P1, Qi, Qd) made
+    periodic, the drift per cycle D(m) = xd(T) - xd0 is positive just outside the centre (the
+    centred orbit is unstable). Scan m = 0.1, 0.2, ..., 1.5 for the first D < 0 (the first zero
+    moving outward: where a long run from the centre stops), locate it by regula falsi
+    (Illinois), then solve the full-period problem on adapted grids with the step check.
+    """
+    n = idx.size
+    gap = mod.d.gap
+    TG, NS = _full_grid(TGh, NSh, mod.T[idx])
+    lo = np.zeros(n); Dlo = np.zeros(n)
+    hi = np.full(n, np.nan); Dhi = np.full(n, np.nan)
+    ylo = np.array(yc, float); yhi = np.array(yc, float)
+    notes = np.array(["no drift reversal found up to 1.5 gap"] * n, dtype=object)
+    act = np.arange(n)
+    for m in np.round(np.arange(1, 16) * 0.1, 10):
+        if act.size == 0:
             break
-        sub = pts.take(active)
-        y = ylo[:, active].copy()
-        y[3] = yc[3, active] + m * gap
-        y, _, res, conv, D = _full(sub, y, tol=1e-7, maxit=25, fix_xd=True)
-        neg = conv & (D < 0)
-        pos = conv & (D >= 0)
-        i_neg, i_pos = active[neg], active[pos]
-        hi[i_neg], Dhi[i_neg], yhi[:, i_neg] = m, D[neg], y[:, neg]
-        lo[i_pos], Dlo[i_pos], ylo[:, i_pos] = m, D[pos], y[:, pos]
-        bad = ~conv
-        note[active[bad]] = f"fast states not periodic with the plate at +{m:g} gap"
-        active = active[pos]
-    note[active] = "no drift reversal found up to 2.5 gap"
-    ok = np.isfinite(hi)
-    idx = np.flatnonzero(ok)
-    yout = np.array(yc, float)
-    Mon = np.zeros((ns, ns, n))
-    res = np.full(n, np.inf)
-    conv = np.zeros(n, bool)
-    if idx.size == 0:
-        return yout, Mon, res, conv, note
-    sub = pts.take(idx)
-    a, b, Da, Db = lo[idx], hi[idx], Dlo[idx], Dhi[idx]
-    ya, yb = ylo[:, idx], yhi[:, idx]
-    c = np.zeros(idx.size, bool)
-    M = np.zeros((ns, ns, idx.size))
-    r = np.full(idx.size, np.inf)
-    y = ya.copy()
-    for _ in range(30):  # regula falsi (Illinois) on D(m) until the drift per cycle vanishes
-        m = (a * Db - b * Da) / (Db - Da)
-        w = (m - a) / (b - a)
-        y = ya + w * (yb - ya)
-        y[3] = yc[3, idx] + m * gap
-        y, M, r, cf, D = _full(sub, y, tol=tol, maxit=25, fix_xd=True)
-        r = np.maximum(r, np.abs(D) / sub.scale[3])
-        c = cf & (r < tol)
-        if np.all(c | ~cf):
+        y = ylo[act].copy()
+        y[:, 3] = yc[act, 3] + m * gap
+        y, _, _, c, D = _newton(mod, idx[act], y, TG[act], NS[act], "fixxd", 1e-8, maxit=20)
+        neg, pos = c & (D < 0), c & (D >= 0)
+        hi[act[neg]], Dhi[act[neg]], yhi[act[neg]] = m, D[neg], y[neg]
+        lo[act[pos]], Dlo[act[pos]], ylo[act[pos]] = m, D[pos], y[pos]
+        notes[act[~c]] = f"fast states not periodic with the plate at +{m:g} gap"
+        notes[act[neg]] = ""
+        act = act[pos]
+    sel = np.flatnonzero(np.isfinite(hi))
+    a, b, Da, Db = lo[sel], hi[sel], Dlo[sel], Dhi[sel]
+    y = ylo[sel].copy()
+    for _ in range(12):
+        if sel.size == 0:
             break
-        right = cf & (D < 0)
-        left = cf & ~right
-        b = np.where(right, m, b); Db = np.where(right, D, np.where(left, Db / 2, Db))
-        yb = np.where(right, y, yb)
-        a = np.where(left, m, a); Da = np.where(left, D, np.where(right, Da / 2, Da))
-        ya = np.where(left, y, ya)
-    good = c
-    note[idx[~c]] = "drift bracket refinement did not converge"
-    yout[:, idx] = y
-    Mon[:, :, idx] = M
-    res[idx] = r
-    conv[idx] = good
-    return yout, Mon, res, conv, note
+        den = Db - Da
+        m = np.where(den < 0, (a * Db - b * Da) / np.where(den < 0, den, -1.0), 0.5 * (a + b))
+        m = np.clip(m, a + 0.02 * (b - a), b - 0.02 * (b - a))
+        wgt = (m - a) / np.maximum(b - a, 1e-12)
+        y = ylo[sel] + wgt[:, None] * (yhi[sel] - ylo[sel])
+        y[:, 3] = yc[sel, 3] + m * gap
+        y, _, _, c, D = _newton(mod, idx[sel], y, TG[sel], NS[sel], "fixxd", 1e-8, maxit=20)
+        if np.all(~c | (np.abs(D) / mod.sc[idx[sel], 3] < 1e-6)):
+            break
+        right = c & (D < 0)
+        left = c & (D >= 0)
+        b = np.where(right, m, b); Db = np.where(right, D, np.where(left, 0.5 * Db, Db))
+        a = np.where(left, m, a); Da = np.where(left, D, np.where(right, 0.5 * Da, Da))
+        yhi[sel[right]] = y[right]; ylo[sel[left]] = y[left]
+    if sel.size == 0:
+        return notes, None, sel
+    o = _solve_points(mod, idx[sel], y, TG[sel], NS[sel], "full", tol, ktol, nmax)
+    return notes, o, sel
 
 
-def _spectrum(pts: _Points, y0, nharm=20):
-    """March one period from y0 recording; returns K*, distortion, mean xd, records, ok."""
-    N = pts.N
-    yT, _, rec, ok = pts.march(y0, 0.0 * pts.X, N, sens=False, record=True)
-    t = np.arange(N)[:, None] * pts.h
-    F, x, P1, P2 = _force_rec(pts, t, rec[:-1])
-    Fk = np.fft.rfft(F, axis=0) / N
-    Xk = np.fft.rfft(x, axis=0) / N
-    K = Fk[1] / Xk[1]
-    K = np.conj(K) if False else K
-    kmax = min(nharm, Fk.shape[0] - 1)
-    dist = np.sqrt(np.sum(np.abs(Fk[2:kmax + 1]) ** 2, axis=0)) / np.abs(Fk[1])
-    xdm = rec[:-1, 3].mean(axis=0) if pts.d is not None else np.full(pts.X.shape, np.nan)
-    return K, dist, xdm, rec, ok
-
-
-def _force_rec(pts: _Points, t, rec):
-    """F, x, P1, P2 over recorded states rec (steps, ns, n) at times t (steps, n)."""
-    p = pts.p
-    x = pts.X * np.sin(pts.w * t)
-    xdot = pts.X * pts.w * np.cos(pts.w * t)
-    P1 = rec[:, 0]
-    P2 = (p.Ap * x - p.C1 * P1) / p.C2
-    F = p.Kr * x + pts.Br * xdot + p.Ap * P1
-    d = pts.d
-    if d is not None:
-        Qd, xd = rec[:, 2], rec[:, 3]
-        Ffree = (p.Kr * x + pts.Br * xdot + (p.Ap - d.Ad) * (P1 - P2) + p.Ap * P2
-                 + d.Ad * (d.Rd1 + d.Rd2 * np.abs(Qd)) * Qd)
-        F = np.where(np.abs(xd) < d.gap, Ffree, F)
-    return F, x, P1, P2
-
-
-def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e-9):
+def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e-9, ktol=1e-3,
+                   max_steps=8192, test_cycles=1000, confirm=False):
     """Reported periodic orbit at each (freq[i], amp[i]) point (arrays of equal length).
 
-    Returns dict with y0 (ns, n) initial state at t = 0, K (complex), distortion, residual,
-    offset, centred_unstable, converged, floquet_max, notes, and the _Points object.
+    Returns a dict of per-point arrays: y0 (n, 4) state (P1, Qi, Qd, xd) at t = 0, K (complex),
+    distortion, residual, offset, centred_unstable, converged, floquet_max, kerr (relative change
+    of K* at the last step doubling), steps (steps per period), notes; and the grids TG (n, L),
+    NS (n,) of one full period, and the _Model.
     """
     N = int(steps_per_period)
-    if N < 16 or N % 2:
-        raise InputError(f"steps_per_period = {N} must be an even integer >= 16")
-    pts = _Points(params, freq, amp, N)
-    n = freq.shape[0]
-    y0 = np.array([z.imag for z in pts.phasor])
-    if pts.d is not None:
-        y0[3] = np.clip(y0[3], -0.9 * pts.d.gap, 0.9 * pts.d.gap)
-    yc, J, res, conv, _ = _centred(pts, y0, tol=rtol)
-    Mc = np.einsum("ijn,jkn->nik", J, J)
-    mu = np.abs(np.linalg.eigvals(Mc)).max(axis=1)
-    unstable = conv & (mu > _UNSTABLE)
-    notes = np.array([""] * n, dtype=object)
-    notes[~conv] = "centred orbit: half-period Newton shooting did not converge"
-    y = yc.copy()
-    floq = mu.copy()
-    if pts.d is not None and np.any(unstable):
-        idx = np.flatnonzero(unstable)
-        yd, Md, rd, cd, nd = _drifted(pts.take(idx), yc[:, idx], rtol)
-        mud = np.abs(np.linalg.eigvals(np.moveaxis(Md, 2, 0))).max(axis=1)
-        good = cd & (mud <= _UNSTABLE)
-        y[:, idx[good]] = yd[:, good]
-        res[idx[good]] = rd[good]
-        floq[idx[good]] = mud[good]
-        for j in np.flatnonzero(~good):
-            why = nd[j] or f"drifted orbit has Floquet multiplier {mud[j]:.6g}"
-            notes[idx[j]] = f"centred orbit unstable (multiplier {mu[idx[j]]:.6g}); {why}"
-        conv[idx[~good]] = False
-    K, dist, xdm, rec, ok = _spectrum(pts, y)
-    conv &= ok
-    offset = xdm / pts.d.gap if pts.d is not None else xdm
-    return dict(y0=y, K=K, distortion=dist, residual=res, offset=offset,
-                centred_unstable=unstable, converged=conv, floquet_max=floq, notes=notes,
-                points=pts, record=rec)
+    if N < 16 or N % 4:
+        raise InputError(f"steps_per_period = {N} must be a multiple of 4, >= 16")
+    if not (np.isfinite(ktol) and 0 < ktol < 0.1):
+        raise InputError(f"ktol = {ktol:g} must be in (0, 0.1)")
+    mod = _Model(params, np.asarray(freq, float), np.asarray(amp, float))
+    n = mod.f.size
+    idx = np.arange(n)
+    TGh, NSh = _uniform(0.5 * mod.T, N // 2)
+    c = _solve_points(mod, idx, mod.guess.copy(), TGh, NSh, "half", rtol, ktol, max_steps)
+    Nr = N
+    while 2 * Nr <= max_steps:  # points that failed: start again on finer grids
+        bad = np.flatnonzero(~c["conv"] & ~(c["kerr"] < np.inf))
+        if bad.size == 0:
+            break
+        Nr *= 2
+        TGb, NSb = _uniform(0.5 * mod.T[bad], Nr // 2)
+        cb = _solve_points(mod, bad, mod.guess[bad], TGb, NSb, "half", rtol, ktol, max_steps)
+        L = max(c["TG"].shape[1], cb["TG"].shape[1])
+        c["TG"] = np.pad(c["TG"], ((0, 0), (0, L - c["TG"].shape[1])))
+        c["TG"][bad] = 0.0
+        c["TG"][bad, :cb["TG"].shape[1]] = cb["TG"]
+        for key in ("y0", "S", "res", "conv", "K", "dist", "xdm", "mu", "NS", "kerr", "notes"):
+            c[key][bad] = cb[key]
+    # an apparent instability is confirmed on a grid four times finer (an under-resolved contact
+    # can make the discrete map unstable where the orbit is not)
+    ui = np.flatnonzero(c["conv"] & (c["mu"] > 10.0 ** (1.0 / test_cycles)))
+    if confirm and ui.size and 4 * int(c["NS"][ui].max()) * 2 <= 2 * max_steps:
+        TG4, NS4 = _refine(*_refine(c["TG"][ui], c["NS"][ui]))
+        cb = _solve_points(mod, ui, c["y0"][ui], TG4, NS4, "half", rtol, ktol, max_steps, adapt=1)
+        L = max(c["TG"].shape[1], cb["TG"].shape[1])
+        c["TG"] = np.pad(c["TG"], ((0, 0), (0, L - c["TG"].shape[1])))
+        ok = cb["conv"]
+        c["TG"][ui[ok]] = 0.0
+        c["TG"][ui[ok], :cb["TG"].shape[1]] = cb["TG"][ok]
+        for key in ("y0", "S", "res", "conv", "K", "dist", "xdm", "mu", "NS", "kerr", "notes"):
+            c[key][ui[ok]] = cb[key][ok]
+    TG, NS = _full_grid(c["TG"], c["NS"], mod.T)
+    # unstable on the time scale of a test: a small offset grows more than tenfold in test_cycles
+    unstable = c["conv"] & (c["mu"] > 10.0 ** (1.0 / test_cycles))
+    y0, K, dist, res, xdm = c["y0"], c["K"], c["dist"], c["res"], c["xdm"]
+    conv, mu, kerr, notes = c["conv"].copy(), c["mu"].copy(), c["kerr"], c["notes"]
+    notes = np.array([("centred orbit: " + s) if s else "" for s in notes], dtype=object)
+    if mod.d is not None and unstable.any():
+        ui = np.flatnonzero(unstable)
+        scan, o, sel = _drifted(mod, ui, y0[ui], c["TG"][ui], c["NS"][ui], rtol, ktol, max_steps)
+        conv[ui] = False
+        for j, i in enumerate(ui):
+            if scan[j]:
+                notes[i] = f"centred orbit unstable (multiplier {mu[i]:.6g}); {scan[j]}"
+        if sel.size:
+            gi = ui[sel]
+            good = o["conv"] & (o["mu"] <= 10.0 ** (1.0 / test_cycles))
+            for j in np.flatnonzero(~good):
+                why = o["notes"][j] or f"drifted orbit has Floquet multiplier {o['mu'][j]:.6g}"
+                notes[gi[j]] = f"centred orbit unstable (multiplier {mu[gi[j]]:.6g}); {why}"
+            g = gi[good]
+            y0[g], K[g], dist[g], res[g], xdm[g] = (o["y0"][good], o["K"][good], o["dist"][good],
+                                                    o["res"][good], o["xdm"][good])
+            mu[g], kerr[g], conv[g] = o["mu"][good], o["kerr"][good], True
+            L = max(TG.shape[1], o["TG"].shape[1])
+            TG = np.pad(TG, ((0, 0), (0, L - TG.shape[1])))
+            TG[g] = 0.0
+            TG[g, :o["TG"].shape[1]] = o["TG"][good]
+            NS[g] = o["NS"][good]
+    offset = xdm / mod.d.gap if mod.d is not None else np.full(n, np.nan)
+    return dict(y0=y0, K=K, distortion=dist, residual=res, offset=offset,
+                centred_unstable=unstable, converged=conv, floquet_max=mu, kerr=kerr,
+                steps=NS.copy(), notes=notes, TG=TG, NS=NS, model=mod)
 
 
 def _check_amplitude(amplitudes_m) -> np.ndarray:
@@ -572,17 +523,19 @@ def _check_amplitude(amplitudes_m) -> np.ndarray:
 
 
 def sweep(params: LPParams, frequencies_hz, amplitudes_m, *, linear: bool = False,
-          rtol: float = 1e-9, steps_per_period: int = 512) -> SweepResult:
+          rtol: float = 1e-9, steps_per_period: int = 512, ktol: float = 1e-3,
+          max_steps: int = 8192, test_cycles: float = 1000.0) -> SweepResult:
     """Dynamic stiffness of the LP model over frequencies x amplitudes (x = X sin(wt), X peak).
 
-    linear=False: the nonlinear periodic steady state (see module docstring), the state a long
-    test settles to: the centred orbit if it is Floquet-stable, else the drifted stable one.
+    linear=False: the nonlinear periodic steady state a long test settles to (module docstring):
+    the centred orbit if it is Floquet-stable, else the drifted stable one.
     linear=True: the linearised model (Ri2, Rd2 and the contact dropped, plate free) by its
     closed form (`closed_form_stiffness(force_linear=True)`).
     rtol : periodicity tolerance, max over states of |y(T) - y(0)| / scale (scale = the state's
-    linearised amplitude, the plate's capped at gap). steps_per_period : SDIRK2 steps per period
-    (512 gives < 0.1 % in Kd on the example mount; see tests and benchmark).
-    Results are flat arrays in amplitude-major order.
+    linearised amplitude, the plate's capped at gap). steps_per_period : initial SDIRK2 steps per
+    period (doubled per point until K* changes by less than ktol, relative, up to max_steps).
+    Results are flat arrays in amplitude-major order; points that fail are reported with
+    converged False and a warning naming them (their numbers are the last iterate's, or nan).
     """
     validate_params(params)
     f = _check_frequency(frequencies_hz)
@@ -599,23 +552,33 @@ def sweep(params: LPParams, frequencies_hz, amplitudes_m, *, linear: bool = Fals
                            nanv if params.decoupler is None else np.zeros(F.size),
                            np.zeros(F.size, bool), np.ones(F.size, bool),
                            method="closed form of the linearised model (Ri2, Rd2, contact dropped)")
-    o = periodic_orbit(params, F, A, steps_per_period=steps_per_period, rtol=rtol)
+    if int(max_steps) < int(steps_per_period):
+        raise InputError(f"max_steps = {max_steps} must be >= steps_per_period = {steps_per_period}")
+    o = periodic_orbit(params, F, A, steps_per_period=steps_per_period, rtol=rtol, ktol=ktol,
+                       max_steps=max_steps, test_cycles=test_cycles)
     K = o["K"]
     warns = []
     for i in np.flatnonzero(~o["converged"]):
-        warns.append(f"not converged at {F[i]:g} Hz, {A[i] * 1e3:g} mm: {o['notes'][i] or 'periodicity residual ' + format(o['residual'][i], '.3g')}")
+        why = o["notes"][i] or f"periodicity residual {o['residual'][i]:.3g}"
+        warns.append(f"not converged at {F[i]:g} Hz, {A[i] * 1e3:g} mm: {why}")
     method = (f"periodic steady state by Newton shooting (centred: half period; drifted: "
-              f"bracketed drift zero + full period), SDIRK2 L-stable, {steps_per_period} steps/period, "
+              f"bracketed drift zero + full period), SDIRK2 L-stable on arclength-adapted grids, "
+              f"{steps_per_period}..{max_steps} steps/period (doubled until K* changes < {ktol:g}), "
               f"rtol {rtol:g}")
     return SweepResult(F, A, K.real, K.imag, np.abs(K), np.degrees(np.arctan2(K.imag, K.real)),
                        o["distortion"], o["residual"], o["offset"], o["centred_unstable"],
                        o["converged"], method=method, warnings=tuple(warns),
-                       floquet_max=o["floquet_max"])
+                       floquet_max=o["floquet_max"], steps=o["steps"], k_change=o["kerr"])
 
 
 def simulate(params: LPParams, frequency_hz: float, amplitude_m: float, cycles: int = 3,
              points_per_cycle: int = 512) -> History:
-    """Time histories of the periodic steady state (the one `sweep` reports) over `cycles` periods."""
+    """Time histories of the periodic steady state `sweep` reports, over `cycles` periods.
+
+    The samples are the integrator's grid points: `points_per_cycle` is the initial step count
+    (refined as in `sweep`), and the grid is adapted to the orbit, so t is not evenly spaced
+    where the plate meets its cage.
+    """
     validate_params(params)
     f = _check_frequency(frequency_hz)
     a = _check_amplitude(amplitude_m)
@@ -624,17 +587,24 @@ def simulate(params: LPParams, frequency_hz: float, amplitude_m: float, cycles: 
     if int(cycles) != cycles or cycles < 1:
         raise InputError(f"cycles = {cycles} must be a positive integer")
     o = periodic_orbit(params, f, a, steps_per_period=points_per_cycle)
-    pts = o["points"]
-    N = pts.N * int(cycles)
-    _, _, rec, _ = pts.march(o["y0"], 0.0 * pts.X, N, sens=False, record=True)
-    t = np.arange(N + 1)[:, None] * pts.h
-    Fv, x, P1, P2 = _force_rec(pts, t, rec)
-    z = np.zeros(N + 1)
-    Qd = rec[:, 2, 0] if pts.d is not None else z
-    xd = rec[:, 3, 0] if pts.d is not None else z
-    warns = tuple(f"not converged: {o['notes'][0]}" for _ in [0] if not o["converged"][0])
-    return History(t[:, 0], x[:, 0], Fv[:, 0], P1[:, 0], P2[:, 0], rec[:, 1, 0], Qd, xd,
+    mod = o["model"]
+    m = int(o["NS"][0])
+    T = mod.T[0]
+    t1 = o["TG"][0, :m + 1]
+    t = np.concatenate([t1[:-1] + k * T for k in range(int(cycles))] + [[cycles * T]])
+    TGc = np.ascontiguousarray(t[None, :])
+    REC, Fv, its = _k.record(mod.par, mod.X, mod.w, mod.Br, np.ascontiguousarray(o["y0"]),
+                             mod.sc, TGc, np.array([t.size - 1], dtype=np.int64), _STAGE_TOL)
+    rec, Fv = REC[0], Fv[0]
+    p = params
+    x = a[0] * np.sin(mod.w[0] * t)
+    P1 = rec[:, 0]
+    P2 = (p.Ap * x - p.C1 * P1) / p.C2
+    conv = bool(o["converged"][0]) and its[0] >= 0
+    warns = () if conv else (f"not converged at {f[0]:g} Hz, {a[0] * 1e3:g} mm: "
+                             f"{o['notes'][0] or 'periodicity residual %.3g' % o['residual'][0]}",)
+    return History(t, x, Fv, P1, P2, rec[:, 1], rec[:, 2], rec[:, 3],
                    float(f[0]), float(a[0]), K=complex(o["K"][0]), residual=float(o["residual"][0]),
                    decoupler_offset=float(o["offset"][0]),
                    centred_unstable=bool(o["centred_unstable"][0]),
-                   converged=bool(o["converged"][0]), warnings=warns)
+                   converged=conv, warnings=warns)

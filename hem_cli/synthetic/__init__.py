@@ -27,8 +27,8 @@ EXAMPLE_MOUNT = {
     "Rd2": 5.0e9,  # N*s^2/m^8
     "Ad": 1.0e-3,  # m^2
     "gap": 1.0e-3,  # m, half free travel
-    "E": 1.0e10,  # N*s/m^5, contact: resistance
-    "gamma": 10.0,
+    "E": 1.0e8,  # N*s/m^5, contact: resistance; Rinf << Rd1 below 0.8 gap, >> Ri1 above 1.2 gap
+    "gamma": 30.0,
     "fluid_density": 1070.0,  # kg/m^3, water-glycol
     "fluid_viscosity": 0.005,  # Pa*s
 }

@@ -1,0 +1,274 @@
+"""Compiled (numba) time stepping of the LP model, one excitation point per call, prange over points.
+
+Used by `hem_cli.core.sweep`; see its docstring for the method. The kernels are scalar and
+monomorphic (float64 arrays, int64 counts), compiled once per install (`cache=True`). Every point
+is computed independently of the others, so results do not depend on the number of threads.
+
+Packed parameters `par` (float64[16]):
+    0 Kr, 1 Ap, 2 C1, 3 C2, 4 Ii, 5 Ri1, 6 Ri2, 7 Id, 8 Rd1, 9 Rd2, 10 Ad, 11 gap, 12 E, 13 gamma,
+    14 spring (1.0: contact "spring", 0.0: "resistance"), 15 has_decoupler (1.0 / 0.0)
+State y = (P1, Qi, Qd, xd); P2 = (Ap x - C1 P1) / C2 (the invariant C1 P1 + C2 P2 - Ap x = 0).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+GAMMA = 1.0 - math.sqrt(0.5)  # SDIRK2 (Alexander 1977), L-stable, stiffly accurate
+NPAR = 16
+
+
+@njit(cache=True)
+def _rhs(par, X, w, t, y, f, g):
+    """f = dy/dt at (t, y); g = (g2, g3, g4) the non-constant Jacobian entries (see _solve)."""
+    Ap, C1, C2, Ii = par[1], par[2], par[3], par[4]
+    s = math.sin(w * t)
+    x = X * s
+    xdot = X * w * math.cos(w * t)
+    a = 1.0 + C1 / C2
+    dP = a * y[0] - Ap * x / C2
+    Qi = y[1]
+    aQi = abs(Qi)
+    f[1] = (dP - (par[5] + par[6] * aQi) * Qi) / Ii
+    g[0] = (par[5] + 2.0 * par[6] * aQi) / Ii
+    if par[15] == 0.0:
+        f[0] = (Ap * xdot - Qi) / C1
+        f[2] = 0.0
+        f[3] = 0.0
+        g[1] = 0.0
+        g[2] = 0.0
+        return
+    Id, Rd1, Rd2, Ad, gap, E, gam = par[7], par[8], par[9], par[10], par[11], par[12], par[13]
+    Qd = y[2]
+    xd = y[3]
+    aQd = abs(Qd)
+    Rinf = 0.0
+    Pc = 0.0
+    dc = 0.0
+    if E > 0.0:
+        u = abs(xd) / gap
+        ug1 = u ** (gam - 1.0) if u > 0.0 else (1.0 if gam == 1.0 else 0.0)
+        if par[14] != 0.0:
+            Pc = E * ug1 * (xd / gap)
+            dc = E * gam * ug1 / gap
+        else:
+            Rinf = E * ug1 * u
+            sg = 1.0 if xd > 0.0 else (-1.0 if xd < 0.0 else 0.0)
+            dc = E * gam * ug1 * sg / gap * Qd
+    f[0] = (Ap * xdot - Qi - Qd) / C1
+    f[2] = (dP - (Rd1 + Rd2 * aQd + Rinf) * Qd - Pc) / Id
+    f[3] = Qd / Ad
+    g[1] = (Rd1 + 2.0 * Rd2 * aQd + Rinf) / Id
+    g[2] = dc / Id
+
+
+@njit(cache=True)
+def _solve(par, c, g, r, d):
+    """Solve (I - c Jf) d = r, with Jf the Jacobian of f (sparsity eliminated by hand):
+
+    Jf = [[0, -1/C1, -1/C1, 0], [a/Ii, -g2, 0, 0], [a/Id, 0, -g3, -g4], [0, 0, 1/Ad, 0]].
+    """
+    C1, Ii = par[2], par[4]
+    a = 1.0 + C1 / par[3]
+    ca = c * a
+    cC = c / C1
+    D2 = 1.0 + c * g[0]
+    if par[15] == 0.0:
+        d0 = (r[0] - cC * r[1] / D2) / (1.0 + cC * (ca / Ii) / D2)
+        d[0] = d0
+        d[1] = (r[1] + (ca / Ii) * d0) / D2
+        d[2] = r[2]
+        d[3] = r[3]
+        return
+    Id, Ad = par[7], par[10]
+    D3 = 1.0 + c * g[1] + c * c * g[2] / Ad
+    r2p = r[2] - c * g[2] * r[3]
+    d0 = (r[0] - cC * (r[1] / D2 + r2p / D3)) / (1.0 + cC * (ca / Ii / D2 + ca / Id / D3))
+    d2 = (r2p + (ca / Id) * d0) / D3
+    d[0] = d0
+    d[1] = (r[1] + (ca / Ii) * d0) / D2
+    d[2] = d2
+    d[3] = r[3] + (c / Ad) * d2
+
+
+@njit(cache=True)
+def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit):
+    """Newton on Y = B + c f(t, Y) in place (Y holds the guess). Returns the iterations used,
+    or -1 if it did not converge. The plate's step is limited to 0.1 gap per iteration."""
+    gap = par[11]
+    for it in range(maxit):
+        _rhs(par, X, w, t, Y, f, g)
+        for i in range(4):
+            r[i] = B[i] + c * f[i] - Y[i]
+        _solve(par, c, g, r, d)
+        fac = 1.0
+        if par[15] != 0.0 and abs(d[3]) > 0.1 * gap:
+            fac = 0.1 * gap / abs(d[3])
+        err = 0.0
+        for i in range(4):
+            Y[i] += fac * d[i]
+            e = abs(d[i]) / sc[i]
+            if e > err:
+                err = e
+        if not (err < 1e300):
+            return -1
+        if err < tol and fac == 1.0:
+            _rhs(par, X, w, t, Y, f, g)  # Jacobian at the solution (for the sensitivities)
+            return it + 1
+    return -1
+
+
+@njit(cache=True)
+def _force(par, Kr, Br, X, w, t, y):
+    """Transmitted force F [N] (DESIGN 4.2) at time t and state y."""
+    Ap, C1, C2 = par[1], par[2], par[3]
+    x = X * math.sin(w * t)
+    xdot = X * w * math.cos(w * t)
+    P1 = y[0]
+    base = Kr * x + Br * xdot
+    if par[15] == 0.0 or abs(y[3]) >= par[11]:
+        return base + Ap * P1
+    Ad = par[10]
+    P2 = (Ap * x - C1 * P1) / C2
+    Qd = y[2]
+    return base + (Ap - Ad) * (P1 - P2) + Ap * P2 + Ad * (par[8] + par[9] * abs(Qd)) * Qd
+
+
+@njit(cache=True)
+def _harm(par, Kr, Br, X, w, t, y, wt, Fk):
+    """Add wt * F(t) e^{-j m w t} (m = 0..K) to Fk (2, K+1) and wt * xd to Fk[1, 0]."""
+    F = _force(par, Kr, Br, X, w, t, y)
+    cr = math.cos(w * t)
+    ci = -math.sin(w * t)
+    er, ei = 1.0, 0.0
+    Fk[0, 0] += wt * F
+    Fk[1, 0] += wt * y[3]
+    for m in range(1, Fk.shape[1]):
+        er, ei = er * cr - ei * ci, er * ci + ei * cr
+        Fk[0, m] += wt * F * er
+        Fk[1, m] += wt * F * ei
+
+
+@njit(cache=True)
+def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, tol):
+    """March nsteps SDIRK2 steps over the time grid tg[0..nsteps] from y0. Writes yT, S (the
+    sensitivity dy/dy0, if sens), and, if spec, Fk (2, K+1): the trapezoidal-rule means over
+    [tg[0], tg[nsteps]] of F e^{-j m w t} (real, imaginary parts), with Fk[1, 0] = mean xd;
+    rec (nsteps + 1, 4) the states when rec.shape[0] > 1. Returns max Newton iterations per
+    stage, or -1 when a stage did not converge."""
+    Kr = par[0]
+    k = (1.0 - GAMMA) / GAMMA
+    y = np.empty(4)
+    Y1 = np.empty(4)
+    Y2 = np.empty(4)
+    B2 = np.empty(4)
+    f = np.empty(4)
+    fp = np.empty(4)
+    g = np.empty(3)
+    r = np.empty(4)
+    d = np.empty(4)
+    col = np.empty(4)
+    sol = np.empty(4)
+    S1 = np.empty((4, 4))
+    for i in range(4):
+        y[i] = y0[i]
+    if sens:
+        for i in range(4):
+            for j in range(4):
+                S[i, j] = 1.0 if i == j else 0.0
+    if spec:
+        for m in range(Fk.shape[1]):
+            Fk[0, m] = 0.0
+            Fk[1, m] = 0.0
+    record = rec.shape[0] > 1
+    if record:
+        for i in range(4):
+            rec[0, i] = y[i]
+    _rhs(par, X, w, tg[0], y, fp, g)
+    worst = 0
+    for step in range(nsteps):
+        t = tg[step]
+        h = tg[step + 1] - t
+        c = GAMMA * h
+        if spec:
+            _harm(par, Kr, Br, X, w, t, y, 0.5 * h, Fk)
+        for i in range(4):
+            Y1[i] = y[i] + c * fp[i]
+        it1 = _stage(par, X, w, t + c, y, c, Y1, sc, f, g, r, d, tol, 30)
+        if it1 < 0:
+            return -1
+        if sens:
+            for j in range(4):
+                for i in range(4):
+                    col[i] = S[i, j]
+                _solve(par, c, g, col, sol)
+                for i in range(4):
+                    S1[i, j] = sol[i]
+        for i in range(4):
+            B2[i] = y[i] + k * (Y1[i] - y[i])
+            Y2[i] = y[i] + (Y1[i] - y[i]) / GAMMA
+        it2 = _stage(par, X, w, t + h, B2, c, Y2, sc, f, g, r, d, tol, 30)
+        if it2 < 0:
+            return -1
+        if sens:
+            for j in range(4):
+                for i in range(4):
+                    col[i] = S[i, j] + k * (S1[i, j] - S[i, j])
+                _solve(par, c, g, col, sol)
+                for i in range(4):
+                    S[i, j] = sol[i]
+        for i in range(4):
+            fp[i] = (Y2[i] - B2[i]) / c
+            y[i] = Y2[i]
+        if spec:
+            _harm(par, Kr, Br, X, w, t + h, y, 0.5 * h, Fk)
+        if record:
+            for i in range(4):
+                rec[step + 1, i] = y[i]
+        worst = max(worst, it1, it2)
+    for i in range(4):
+        yT[i] = y[i]
+    if spec:
+        span = tg[nsteps] - tg[0]
+        for m in range(Fk.shape[1]):
+            Fk[0, m] /= span
+            Fk[1, m] /= span
+    return worst
+
+
+@njit(cache=True, parallel=True)
+def march(par, X, w, Br, Y0, SC, TG, NS, sens, spec, nharm, tol):
+    """March every point i from Y0[i] over its time grid TG[i, 0..NS[i]]. Returns yT (n, 4),
+    S (n, 4, 4), Fk (n, 2, nharm+1), its (n,) (max Newton iterations per stage, -1 = failed)."""
+    n = X.shape[0]
+    yT = np.zeros((n, 4))
+    S = np.zeros((n, 4, 4))
+    Fk = np.zeros((n, 2, nharm + 1))
+    its = np.zeros(n, dtype=np.int64)
+    dummy = np.zeros((1, 4))
+    for i in prange(n):
+        its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], sens, spec,
+                            dummy, yT[i], S[i], Fk[i], tol)
+    return yT, S, Fk, its
+
+
+@njit(cache=True, parallel=True)
+def record(par, X, w, Br, Y0, SC, TG, NS, tol):
+    """States REC (n, L, 4) and forces F (n, L) at the grid times TG[i, k], k = 0..NS[i]
+    (L = TG.shape[1]; entries past NS[i] are zero), and its (n,) as in `march`."""
+    n, L = TG.shape
+    REC = np.zeros((n, L, 4))
+    F = np.zeros((n, L))
+    its = np.zeros(n, dtype=np.int64)
+    for i in prange(n):
+        yT = np.zeros(4)
+        S = np.zeros((4, 4))
+        Fk = np.zeros((2, 1))
+        its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], False, False,
+                            REC[i], yT, S, Fk, tol)
+        for k in range(NS[i] + 1):
+            F[i, k] = _force(par, par[0], Br[i], X[i], w[i], TG[i, k], REC[i, k])
+    return REC, F, its
