@@ -11,6 +11,6 @@ fluid:
 decoupler:
   Ad: {value: 1000, unit: mm^2, note: "design value (drawing)"}
   gap: {value: 1.0, unit: mm, note: "design value (half free travel)"}
-  E: {value: 1.0e10, unit: N*s/m^5, note: "contact law (DESIGN 4.2)"}
-  gamma: {value: 10, unit: "1", note: "contact law (DESIGN 4.2)"}
+  E: {value: 1.0e8, unit: N*s/m^5, note: "contact law (DESIGN 4.2)"}
+  gamma: {value: 30, unit: "1", note: "contact law (DESIGN 4.2)"}
   contact: resistance
