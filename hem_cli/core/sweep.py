@@ -240,55 +240,61 @@ def _adapt(mod: _Model, idx, Y0, TG, NS):
 
 
 def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30):
-    """Newton shooting on the points idx over their grids.
+    """Newton shooting on the points idx over their grids, with a backtracking line search.
 
     mode "half": G = y(T/2) + y0 (centred symmetric orbit), Jacobian S + I;
-    "full": G = y(T) - y0, S - I;  "fixxd": the plate's xd0 held, (P1, Qi, Qd) periodic,
-    drift = xd(T) - xd0 returned.  Returns y0, S, residual, converged, drift.
+    "full": G = y(T) - y0, Jacobian S - I. Converged: max_i |G_i| / scale_i < tol. The step is
+    the least-squares one in scaled variables (see below), the plate's part capped at 0.25 gap;
+    a step that does not reduce the residual is halved, up to four times.
+    Returns y0, S, residual, converged, G[:, 3].
     """
     ns = mod.ns
-    m = 3 if mode == "fixxd" else ns
     n = idx.size
     Y0 = np.array(Y0, dtype=float)
     S_out = np.zeros((n, 4, 4))
     res = np.full(n, np.inf)
     drift = np.full(n, np.nan)
     conv = np.zeros(n, bool)
-    act = np.arange(n)
     sgn = 1.0 if mode == "half" else -1.0
-    I = np.eye(m)
+    I = np.eye(ns)
     sc = mod.sc[idx]
     gap = mod.d.gap if mod.d is not None else 1.0
-    prev = np.full(n, np.inf)
+    ybase = Y0.copy()
+    rbase = np.full(n, np.inf)
+    dstep = np.zeros((n, 4))
+    lam = np.ones(n)
+    act = np.arange(n)
     for _ in range(maxit):
         yT, S, _, ok = mod.run(idx[act], Y0[act], TG[act], NS[act])
         G = yT + sgn * Y0[act]
-        r = np.max(np.abs(G[:, :m]) / sc[act, :m], axis=1)
-        r[~ok] = np.inf
-        res[act], S_out[act], drift[act] = r, S, G[:, 3]
-        done = r < tol
+        r = np.max(np.abs(G[:, :ns]) / sc[act, :ns], axis=1)
+        r[~(ok & np.isfinite(r))] = np.inf
+        back = (r >= rbase[act]) & (lam[act] > 1.0 / 16) & np.isfinite(rbase[act])
+        jb = act[back]
+        lam[jb] *= 0.5
+        Y0[jb] = ybase[jb] + lam[jb, None] * dstep[jb]
+        acc = ~back
+        ja = act[acc]
+        res[ja], S_out[ja], drift[ja] = r[acc], S[acc], G[acc, 3]
+        done = acc & (r < tol)
         conv[act[done]] = True
-        A = S[:, :m, :m] + sgn * I
-        good = ok & ~done & np.all(np.isfinite(A), axis=(1, 2))
-        step = np.zeros((act.size, m))
+        A = S[:, :ns, :ns] + sgn * I
+        good = acc & np.isfinite(r) & ~done & np.all(np.isfinite(A), axis=(1, 2))
+        step = np.zeros((act.size, 4))
         if good.any():
-            try:
-                step[good] = np.linalg.solve(A[good], -G[good, :m, None])[..., 0]
-            except np.linalg.LinAlgError:
-                for j in np.flatnonzero(good):
-                    try:
-                        step[j] = np.linalg.solve(A[j], -G[j, :m])
-                    except np.linalg.LinAlgError:
-                        good[j] = False
+            # least-squares (pseudo-inverse) step in scaled variables: a plate held in its cage
+            # is a neutral direction (multiplier 1, M - I singular) that plain solve amplifies
+            D = sc[act[good], :ns]
+            As = A[good] * D[:, None, :] / D[:, :, None]
+            step[good, :ns] = D * (np.linalg.pinv(As, rcond=1e-10)
+                                   @ (-G[good, :ns] / D)[..., None])[..., 0]
         good &= np.all(np.isfinite(step), axis=1)
-        if ns == 4 and m == 4:
-            lim = 0.25 * gap
-            step *= np.minimum(1.0, lim / np.maximum(np.abs(step[:, 3]), 1e-300))[:, None]
-        # a point whose residual grows tenfold twice in a row is given up (reported)
-        worse = r > 10 * prev[act]
-        prev[act] = np.where(worse & np.isfinite(prev[act]), np.inf, r)
-        Y0[act[good], :m] += step[good]
-        act = act[good]
+        if ns == 4:
+            step *= np.minimum(1.0, 0.25 * gap / np.maximum(np.abs(step[:, 3]), 1e-300))[:, None]
+        jg = act[good]
+        ybase[jg], rbase[jg], dstep[jg], lam[jg] = Y0[jg], r[good], step[good], 1.0
+        Y0[jg] += step[good]
+        act = act[good | back]
         if act.size == 0:
             break
     return Y0, S_out, res, conv, drift
@@ -377,59 +383,96 @@ def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2):
                 kerr=kerr, notes=notes)
 
 
-def _drifted(mod: _Model, idx, yc, TGh, NSh, tol, ktol, nmax):
-    """Stable off-centre orbit reached by the drift from the centred orbit yc (points idx).
+def _confirm(mod: _Model, c, tol, ktol, thr, cap):
+    """Decide the centred orbits' stability on resolved grids (c updated in place).
 
-    With the plate started at xd0 = xd_c(0) + m gap and the fast states (P1, Qi, Qd) made
-    periodic, the drift per cycle D(m) = xd(T) - xd0 is positive just outside the centre (the
-    centred orbit is unstable). Scan m = 0.1, 0.2, ..., 1.5 for the first D < 0 (the first zero
-    moving outward: where a long run from the centre stops), locate it by regula falsi
-    (Illinois), then solve the full-period problem on adapted grids with the step check.
+    An under-resolved contact makes the discrete map unstable where the orbit is not (multipliers
+    of 1e3..1e4 that fall to ~0.95 on finer grids), and adapted grids can overstate a weak
+    instability (1.075 for 1.0045). Every point whose multiplier exceeds thr is re-solved on
+    doubled grids until its largest multiplier has settled, |mu(2N) - mu(N)| < |mu(2N) - thr| / 2
+    (the verdict cannot flip at the next doubling), or the full period reaches cap steps. The
+    finest grid's orbit, K* and multiplier are kept.
+    """
+    ui = np.flatnonzero(c["conv"] & (c["mu"] > thr))
+    prev = c["mu"][ui].copy()
+    while ui.size:
+        keep = 4 * c["NS"][ui] <= cap
+        ui, prev = ui[keep], prev[keep]
+        if ui.size == 0:
+            break
+        TG2, NS2 = _refine(c["TG"][ui], c["NS"][ui])
+        y, S, r, cv, _ = _newton(mod, ui, c["y0"][ui], TG2, NS2, "half", tol, maxit=12)
+        K2, d2, x2, ok = _spectrum(mod, ui, y, *_full_grid(TG2, NS2, mod.T[ui]))
+        cv &= ok
+        mu2 = _floquet(S, True, mod.ns)
+        j = np.flatnonzero(cv)
+        g = ui[j]
+        if TG2.shape[1] > c["TG"].shape[1]:
+            c["TG"] = np.pad(c["TG"], ((0, 0), (0, TG2.shape[1] - c["TG"].shape[1])))
+        c["TG"][g] = 0.0
+        c["TG"][g, :TG2.shape[1]] = TG2[j]
+        c["kerr"][g] = np.abs(K2[j] - c["K"][g]) / np.abs(K2[j])
+        c["y0"][g], c["S"][g], c["res"][g], c["K"][g] = y[j], S[j], r[j], K2[j]
+        c["dist"][g], c["xdm"][g], c["mu"][g], c["NS"][g] = d2[j], x2[j], mu2[j], NS2[j]
+        settled = np.abs(mu2 - prev) < 0.5 * np.abs(mu2 - thr)
+        more = cv & ~settled
+        ui, prev = ui[more], mu2[more]
+
+
+def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
+    """Stable off-centre orbit that the drift from the unstable centred orbit yc reaches.
+
+    Full-period Newton shooting (4 states) from y0 = yc + s gap e_xd for s = 0.1, 0.3, 0.6, 0.9,
+    1.2 in turn; the first start (smallest s) that converges to a Floquet-stable orbit
+    (max |mu| <= thr) with mean offset > 0.02 gap wins (a drift outward from the centre stops at
+    the first stable orbit it meets). Fallback: march 100 cycles from yc + 0.05 gap, then Newton.
+    The winner is re-solved on adapted, doubled grids (_solve_points "full") and must stay stable
+    and off centre. Returns (the _solve_points dict for the points idx, notes).
     """
     n = idx.size
     gap = mod.d.gap
-    TG, NS = _full_grid(TGh, NSh, mod.T[idx])
-    lo = np.zeros(n); Dlo = np.zeros(n)
-    hi = np.full(n, np.nan); Dhi = np.full(n, np.nan)
-    ylo = np.array(yc, float); yhi = np.array(yc, float)
-    notes = np.array(["no drift reversal found up to 1.5 gap"] * n, dtype=object)
-    act = np.arange(n)
-    for m in np.round(np.arange(1, 16) * 0.1, 10):
-        if act.size == 0:
-            break
-        y = ylo[act].copy()
-        y[:, 3] = yc[act, 3] + m * gap
-        y, _, _, c, D = _newton(mod, idx[act], y, TG[act], NS[act], "fixxd", 1e-8, maxit=20)
-        neg, pos = c & (D < 0), c & (D >= 0)
-        hi[act[neg]], Dhi[act[neg]], yhi[act[neg]] = m, D[neg], y[neg]
-        lo[act[pos]], Dlo[act[pos]], ylo[act[pos]] = m, D[pos], y[pos]
-        notes[act[~c]] = f"fast states not periodic with the plate at +{m:g} gap"
-        notes[act[neg]] = ""
-        act = act[pos]
-    sel = np.flatnonzero(np.isfinite(hi))
-    a, b, Da, Db = lo[sel], hi[sel], Dlo[sel], Dhi[sel]
-    y = ylo[sel].copy()
-    for _ in range(12):
+    T = mod.T[idx]
+    M0 = int(np.clip(NSc.max(), 1024, 4096))
+    TG, NS = _uniform(T, M0)
+    found = np.zeros(n, bool)
+    ystart = np.array(yc, float)
+    why = np.array(["no stable off-centre orbit found by shooting from +0.1..1.2 gap or after "
+                    "100 cycles of drift"] * n, dtype=object)
+
+    def attempt(sel, Y):
+        y, S, r, cv, _ = _newton(mod, idx[sel], Y, TG[sel], NS[sel], "full", tol, maxit=25)
+        mu = _floquet(S, False, mod.ns)
+        _, _, xdm, ok = _spectrum(mod, idx[sel], y, TG[sel], NS[sel])
+        win = cv & ok & (mu <= thr) & (xdm > 0.02 * gap)
+        found[sel[win]] = True
+        ystart[sel[win]] = y[win]
+
+    for s in (0.1, 0.3, 0.6, 0.9, 1.2):
+        sel = np.flatnonzero(~found)
         if sel.size == 0:
             break
-        den = Db - Da
-        m = np.where(den < 0, (a * Db - b * Da) / np.where(den < 0, den, -1.0), 0.5 * (a + b))
-        m = np.clip(m, a + 0.02 * (b - a), b - 0.02 * (b - a))
-        wgt = (m - a) / np.maximum(b - a, 1e-12)
-        y = ylo[sel] + wgt[:, None] * (yhi[sel] - ylo[sel])
-        y[:, 3] = yc[sel, 3] + m * gap
-        y, _, _, c, D = _newton(mod, idx[sel], y, TG[sel], NS[sel], "fixxd", 1e-8, maxit=20)
-        if np.all(~c | (np.abs(D) / mod.sc[idx[sel], 3] < 1e-6)):
-            break
-        right = c & (D < 0)
-        left = c & (D >= 0)
-        b = np.where(right, m, b); Db = np.where(right, D, np.where(left, 0.5 * Db, Db))
-        a = np.where(left, m, a); Da = np.where(left, D, np.where(right, 0.5 * Da, Da))
-        yhi[sel[right]] = y[right]; ylo[sel[left]] = y[left]
-    if sel.size == 0:
-        return notes, None, sel
-    o = _solve_points(mod, idx[sel], y, TG[sel], NS[sel], "full", tol, ktol, nmax)
-    return notes, o, sel
+        Y = np.array(yc[sel], float)
+        Y[:, 3] += s * gap
+        attempt(sel, Y)
+    sel = np.flatnonzero(~found)
+    if sel.size:
+        Y = np.array(yc[sel], float)
+        Y[:, 3] += 0.05 * gap
+        for _ in range(100):
+            Y, _, _, ok = mod.run(idx[sel], Y, TG[sel], NS[sel], sens=False)
+            Y[~ok] = np.nan
+        fin = np.all(np.isfinite(Y), axis=1)
+        if fin.any():
+            attempt(sel[fin], Y[fin])
+    o = _solve_points(mod, idx, ystart, TG, NS, "full", tol, ktol, nmax)
+    off = o["xdm"] / gap
+    bad = ~found | ~o["conv"] | (o["mu"] > thr) | (off <= 0.02)
+    for j in np.flatnonzero(found & bad):
+        why[j] = (o["notes"][j] if not o["conv"][j] else
+                  f"drifted orbit at offset {off[j]:.3g} has Floquet multiplier {o['mu'][j]:.6g} "
+                  f"on the refined grid")
+    o["conv"] = o["conv"] & ~bad
+    return o, why
 
 
 def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e-9, ktol=1e-3,
@@ -465,47 +508,31 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
         c["TG"][bad, :cb["TG"].shape[1]] = cb["TG"]
         for key in ("y0", "S", "res", "conv", "K", "dist", "xdm", "mu", "NS", "kerr", "notes"):
             c[key][bad] = cb[key]
-    # an apparent instability is confirmed on a grid four times finer (an under-resolved contact
-    # can make the discrete map unstable where the orbit is not)
-    ui = np.flatnonzero(c["conv"] & (c["mu"] > 10.0 ** (1.0 / test_cycles)))
-    if confirm and ui.size and 4 * int(c["NS"][ui].max()) * 2 <= 2 * max_steps:
-        TG4, NS4 = _refine(*_refine(c["TG"][ui], c["NS"][ui]))
-        cb = _solve_points(mod, ui, c["y0"][ui], TG4, NS4, "half", rtol, ktol, max_steps, adapt=1)
-        L = max(c["TG"].shape[1], cb["TG"].shape[1])
-        c["TG"] = np.pad(c["TG"], ((0, 0), (0, L - c["TG"].shape[1])))
-        ok = cb["conv"]
-        c["TG"][ui[ok]] = 0.0
-        c["TG"][ui[ok], :cb["TG"].shape[1]] = cb["TG"][ok]
-        for key in ("y0", "S", "res", "conv", "K", "dist", "xdm", "mu", "NS", "kerr", "notes"):
-            c[key][ui[ok]] = cb[key][ok]
+    thr = 10.0 ** (1.0 / test_cycles)
+    if mod.d is not None:
+        _confirm(mod, c, rtol, ktol, thr, 2 * max_steps)
     TG, NS = _full_grid(c["TG"], c["NS"], mod.T)
     # unstable on the time scale of a test: a small offset grows more than tenfold in test_cycles
-    unstable = c["conv"] & (c["mu"] > 10.0 ** (1.0 / test_cycles))
+    unstable = c["conv"] & (c["mu"] > thr)
     y0, K, dist, res, xdm = c["y0"], c["K"], c["dist"], c["res"], c["xdm"]
     conv, mu, kerr, notes = c["conv"].copy(), c["mu"].copy(), c["kerr"], c["notes"]
     notes = np.array([("centred orbit: " + s) if s else "" for s in notes], dtype=object)
     if mod.d is not None and unstable.any():
         ui = np.flatnonzero(unstable)
-        scan, o, sel = _drifted(mod, ui, y0[ui], c["TG"][ui], c["NS"][ui], rtol, ktol, max_steps)
+        o, why = _drifted(mod, ui, y0[ui], TG[ui], NS[ui], rtol, ktol, max_steps, thr)
         conv[ui] = False
-        for j, i in enumerate(ui):
-            if scan[j]:
-                notes[i] = f"centred orbit unstable (multiplier {mu[i]:.6g}); {scan[j]}"
-        if sel.size:
-            gi = ui[sel]
-            good = o["conv"] & (o["mu"] <= 10.0 ** (1.0 / test_cycles))
-            for j in np.flatnonzero(~good):
-                why = o["notes"][j] or f"drifted orbit has Floquet multiplier {o['mu'][j]:.6g}"
-                notes[gi[j]] = f"centred orbit unstable (multiplier {mu[gi[j]]:.6g}); {why}"
-            g = gi[good]
-            y0[g], K[g], dist[g], res[g], xdm[g] = (o["y0"][good], o["K"][good], o["dist"][good],
-                                                    o["res"][good], o["xdm"][good])
-            mu[g], kerr[g], conv[g] = o["mu"][good], o["kerr"][good], True
-            L = max(TG.shape[1], o["TG"].shape[1])
-            TG = np.pad(TG, ((0, 0), (0, L - TG.shape[1])))
-            TG[g] = 0.0
-            TG[g, :o["TG"].shape[1]] = o["TG"][good]
-            NS[g] = o["NS"][good]
+        good = o["conv"]
+        for j in np.flatnonzero(~good):
+            notes[ui[j]] = f"centred orbit unstable (multiplier {mu[ui[j]]:.6g}); {why[j]}"
+        g = ui[good]
+        y0[g], K[g], dist[g], res[g], xdm[g] = (o["y0"][good], o["K"][good], o["dist"][good],
+                                                o["res"][good], o["xdm"][good])
+        mu[g], kerr[g], conv[g] = o["mu"][good], o["kerr"][good], True
+        L = max(TG.shape[1], o["TG"].shape[1])
+        TG = np.pad(TG, ((0, 0), (0, L - TG.shape[1])))
+        TG[g] = 0.0
+        TG[g, :o["TG"].shape[1]] = o["TG"][good]
+        NS[g] = o["NS"][good]
     offset = xdm / mod.d.gap if mod.d is not None else np.full(n, np.nan)
     return dict(y0=y0, K=K, distortion=dist, residual=res, offset=offset,
                 centred_unstable=unstable, converged=conv, floquet_max=mu, kerr=kerr,
