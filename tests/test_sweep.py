@@ -88,12 +88,81 @@ def test_no_decoupler_nonlinear_against_radau():
     check_against_reference(mount(decoupler=False), [(3.0, 1e-3), (150.0, 1e-3)], cycles=2)
 
 
-def test_unresolved_point_is_reported_not_crashed():
-    # 49.6 Hz, 0.1 mm: the centred orbit drifts (multiplier ~1.008; a Radau run from 0.02 gap
-    # reaches offset 0.6 in 400 cycles); the drifted orbit is not yet found: it must be reported
-    r = sweep(mount(), [49.6016], [1e-4])
-    assert r.centred_unstable[0] and r.floquet_max[0] > 1.005
-    assert not r.converged[0] and "49.6016 Hz" in r.warnings[0]
+def radau_offsets(p, f, X, state, cycles):
+    """Radau rtol 1e-8 from a 5-state start; mean xd / gap over each cycle and K* of the last."""
+    w = 2 * np.pi * f
+    T = 1 / f
+    sol = solve_ivp(lambda t, y: rhs(p, t, y, X, w), (0, cycles * T), state, method="Radau",
+                    rtol=1e-8, atol=1e-16, dense_output=True)
+    assert sol.success
+    t = np.arange(cycles * 400) * T / 400
+    xd = sol.sol(t)[4].reshape(cycles, 400).mean(axis=1) / p.decoupler.gap
+    return xd
+
+
+def five(p, y0):
+    return [y0[0], -p.C1 * y0[0] / p.C2, y0[1], y0[2], y0[3]]
+
+
+def test_drifted_orbit_attracts_and_centred_one_repels():
+    # 51.19 Hz, 0.1 mm: centred multiplier 1.008 (a test of 1000 cycles drifts); the reported
+    # orbit sits at offset 0.63 with multiplier 0.975
+    p, f, X = mount(), 51.190958453990724, 1e-4
+    o = periodic_orbit(p, [f], [X])
+    assert o["converged"][0] and o["centred_unstable"][0]
+    assert 0.55 < o["offset"][0] < 0.7 and o["floquet_max"][0] < 0.99
+    # the reported orbit is periodic for Radau, and K* agrees
+    check_against_reference(p, [(f, X)], cycles=3)
+    # started 0.1 gap nearer the centre, Radau returns toward the reported offset
+    y = o["y0"][0].copy()
+    y[3] -= 0.1 * p.decoupler.gap
+    off = radau_offsets(p, f, X, five(p, y), 40)
+    assert o["offset"][0] - 0.06 < off[-1] < o["offset"][0] - 0.01
+    assert off[-1] > off[5]
+    # the centred orbit, perturbed by 0.05 gap, drifts away from the centre
+    c = periodic_orbit(p, [f], [X], test_cycles=1.0)  # threshold 10: the centred orbit counts as stable
+    assert abs(c["offset"][0]) < 1e-6
+    y = c["y0"][0].copy()
+    y[3] += 0.05 * p.decoupler.gap
+    off = radau_offsets(p, f, X, five(p, y), 40)
+    assert off[-1] > off[3] * 1.1
+
+
+def test_low_frequency_plate_held_in_cage():
+    # 1.5 Hz, 1 mm: the centred orbit drifts (multiplier ~1.006 on resolved grids); the reported
+    # orbit holds the plate beyond the gap (neutral multiplier 1 or just below); Radau keeps it
+    p = mount()
+    o = check_against_reference(p, [(1.4906108776881208, 1e-3)], cycles=3)
+    assert o["centred_unstable"][0] and o["offset"][0] > 1.0
+
+
+def test_example_pipeline_sweeps_converge_everywhere():
+    from hem_cli.synthetic.measured import true_params
+    p = true_params()
+    r1 = sweep(p, np.geomspace(1, 50, 50), [1e-3])
+    r2 = sweep(p, np.geomspace(20, 200, 50), [1e-4])
+    for r in (r1, r2):
+        assert r.converged.all(), r.warnings
+        assert np.all(r.residual < 1e-8) and np.all(r.k_change < 1e-3)
+        assert np.all(np.isfinite(r.K_dyn)) and np.all(r.K_dyn > 0)
+    # the drift region at 0.1 mm: offsets vary smoothly with frequency
+    off = r2.decoupler_offset[r2.centred_unstable]
+    assert off.size >= 5 and np.all(np.abs(np.diff(off)) < 0.1)
+
+
+def test_simulate_returns_the_swept_state():
+    p, f, X = mount(), 51.190958453990724, 1e-4
+    r = sweep(p, [f], [X])
+    h = simulate(p, f, X, cycles=2)
+    assert h.converged and r.converged[0]
+    assert abs(h.K - (r.K_storage[0] + 1j * r.K_loss[0])) < 1e-9 * abs(h.K)
+    assert h.decoupler_offset == pytest.approx(r.decoupler_offset[0], abs=1e-9)
+    # the history is periodic and its mean plate position is the reported offset
+    n = (h.t.size - 1) // 2
+    np.testing.assert_allclose(h.xd[n:], h.xd[:n + 1], atol=1e-6 * p.decoupler.gap)
+    t = h.t[:n + 1]
+    assert np.trapezoid(h.xd[:n + 1], t) / (t[-1] - t[0]) / p.decoupler.gap == pytest.approx(
+        r.decoupler_offset[0], abs=1e-3)
 
 
 @pytest.mark.parametrize("f, a, word", [([0.0], [1e-3], "frequency"), ([10.0], [-1e-3], "amplitude"),
