@@ -402,6 +402,18 @@ def _confirm(mod: _Model, c, tol, ktol, thr, cap):
             break
         TG2, NS2 = _refine(c["TG"][ui], c["NS"][ui])
         y, S, r, cv, _ = _newton(mod, ui, c["y0"][ui], TG2, NS2, "half", tol, maxit=12)
+        if not cv.all():  # from the linear guess on a uniform grid of the same step count
+            j = np.flatnonzero(~cv)
+            TGu, NSu = _uniform(0.5 * mod.T[ui[j]], int(NS2[j].max()))
+            NSu = NS2[j]
+            for q in range(j.size):
+                TGu[q, :NSu[q] + 1] = 0.5 * mod.T[ui[j[q]]] * np.arange(NSu[q] + 1) / NSu[q]
+                TGu[q, NSu[q] + 1:] = 0.0
+            y2, s2, r2, c2, _ = _newton(mod, ui[j], mod.guess[ui[j]], TGu, NSu, "half", tol)
+            y[j], S[j], r[j], cv[j] = y2, s2, r2, c2
+            TG2 = np.array(TG2)
+            TG2[j] = 0.0
+            TG2[j, :TGu.shape[1]] = TGu
         K2, d2, x2, ok = _spectrum(mod, ui, y, *_full_grid(TG2, NS2, mod.T[ui]))
         cv &= ok
         mu2 = _floquet(S, True, mod.ns)
@@ -435,6 +447,8 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
     M0 = int(np.clip(NSc.max(), 1024, 4096))
     TG, NS = _uniform(T, M0)
     found = np.zeros(n, bool)
+    centred = np.zeros(n, bool)
+    mu_c = np.full(n, np.nan)
     ystart = np.array(yc, float)
     why = np.array(["no stable off-centre orbit found by shooting from +0.1..1.2 gap or after "
                     "100 cycles of drift"] * n, dtype=object)
@@ -445,6 +459,9 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
         _, _, xdm, ok = _spectrum(mod, idx[sel], y, TG[sel], NS[sel])
         win = cv & ok & (mu <= thr) & (xdm > 0.02 * gap)
         found[sel[win]] = True
+        back = cv & ok & (mu <= thr) & (np.abs(xdm) < 1e-3 * gap)
+        centred[sel[back]] = True
+        mu_c[sel[back]] = mu[back]
         ystart[sel[win]] = y[win]
 
     for s in (0.1, 0.3, 0.6, 0.9, 1.2):
@@ -472,6 +489,8 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
                   f"drifted orbit at offset {off[j]:.3g} has Floquet multiplier {o['mu'][j]:.6g} "
                   f"on the refined grid")
     o["conv"] = o["conv"] & ~bad
+    o["centred"] = centred & ~o["conv"]
+    o["mu_c"] = mu_c
     return o, why
 
 
@@ -524,6 +543,13 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
         good = o["conv"]
         for j in np.flatnonzero(~good):
             notes[ui[j]] = f"centred orbit unstable (multiplier {mu[ui[j]]:.6g}); {why[j]}"
+        # no stable off-centre orbit, and the full-period shooting on a uniform grid returned to
+        # the centred orbit and found it stable: its instability was a grid artifact
+        back = ~good & o["centred"]
+        unstable[ui[back]] = False
+        conv[ui[back]] = True
+        mu[ui[back]] = o["mu_c"][back]
+        notes[ui[back]] = ""
         g = ui[good]
         y0[g], K[g], dist[g], res[g], xdm[g] = (o["y0"][good], o["K"][good], o["dist"][good],
                                                 o["res"][good], o["xdm"][good])
