@@ -8,7 +8,10 @@ cycles), so the baseline is flattered. Prints medians; tracemalloc peak memory o
 Run: python benchmarks/bench_sweep.py [repeats]
 """
 
+import os
+import subprocess
 import sys
+import tempfile
 import time
 import tracemalloc
 
@@ -51,3 +54,21 @@ print(f"per-point solve_ivp Radau rtol 1e-8 (transient only): {np.round(base, 2)
       f"scaled to the sweep {base_sweep:.0f} s")
 print(f"speed ratio {base_sweep / med:.0f}x")
 print(f"tracemalloc peak (20 f x 2 amplitudes): {peak / 1e6:.1f} MB")
+
+# one-time kernel compile on a cold cache: a fresh interpreter with an empty NUMBA_CACHE_DIR
+with tempfile.TemporaryDirectory() as tmp:
+    code = ("import time, resource; t = time.perf_counter(); from hem_cli.core import _lp_kernels; "
+            "from hem_cli.core.sweep import sweep; from benchmarks_probe import p; sweep(p, [10.0], [1e-3]); "
+            "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+    probe = os.path.join(tmp, "benchmarks_probe.py")
+    with open(probe, "w") as fh:
+        fh.write("from hem_cli.core.lp_model import Decoupler, LPParams\n"
+                 "from hem_cli.synthetic import EXAMPLE_MOUNT as M\n"
+                 "d = Decoupler(M['Id'], M['Rd1'], M['Rd2'], M['Ad'], M['gap'], M['E'], M['gamma'])\n"
+                 "p = LPParams(M['Kr'], M['Br'], M['Ap'], M['C1'], M['C2'], M['Ii'], M['Ri1'], M['Ri2'], "
+                 "decoupler=d)\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "cache"), PYTHONPATH=tmp)
+    for label in ("cold cache (compile)", "warm cache"):
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                             check=True).stdout.split()
+        print(f"fresh process, one point, {label}: {float(out[0]):.2f} s, peak RSS {int(out[1]) / 1e3:.0f} MB")
