@@ -16,16 +16,22 @@ Method (all points marched together as numpy arrays, one row per point):
   G(y0) = Phi_{T/2}(y0) + y0 = 0, Jacobian S_{T/2} + I. This equation fixes xd's level (mean zero)
   even when nothing else does (E = 0).
 * Stability: the full-period monodromy of the centred orbit is M = S_{T/2}^2 (by the symmetry);
-  its eigenvalues are the Floquet multipliers. Multipliers above 1 + 1e-6 in modulus: the centred
-  orbit is unstable (the plate drifts to one side over many cycles).
-* Stable orbit when the centred one is unstable: the drift is a slow motion of xd's mean along the
-  near-neutral direction. With the plate's initial position xd0 held fixed, the fast states
-  (P1, Qi, Qd) are made periodic by Newton; the remaining drift per cycle D(xd0) = xd(T) - xd0 is a
-  1-D function whose sign change (from the centred orbit outwards along the unstable direction) is
-  bracketed on a grid of offsets and then located by full-period Newton on all four states,
-  Phi_T(y0) - y0 = 0. The result is checked to be a stable orbit (all multipliers < 1) that is not
-  the centred one. By the symmetry, the two sides give the same K*; the positive-offset side is
-  reported.
+  its eigenvalues are the Floquet multipliers mu. An under-resolved contact gives spurious huge
+  multipliers, so a multiplier above the threshold is only believed once it has settled under
+  step doubling (|mu(2N) - mu(N)| < |mu(2N) - thr| / 2), see `_confirm`.
+* The state a long test settles to (what `sweep` reports). A test runs `test_cycles` (default
+  1000) cycles from an arbitrary small asymmetry. The centred orbit is reported when its largest
+  |mu| <= thr = 10^(1/test_cycles), i.e. a small offset grows less than tenfold over the test.
+  Otherwise the plate drifts, and the reported orbit is the first Floquet-stable (max |mu| <= thr)
+  orbit with mean offset > 0.02 gap met moving outward from the centre: full-period Newton
+  shooting on all four states, Phi_T(y0) - y0 = 0, started from y_c + s gap e_xd for
+  s = 0.1, 0.3, 0.6, 0.9, 1.2 in turn (smallest s wins), fallback 100 marched cycles from
+  y_c + 0.05 gap; then re-solved on adapted, doubled grids and required to stay stable. If
+  instead the shooting returns to the centred orbit and finds it stable on its uniform grid, the
+  instability was a grid artifact and the centred orbit is reported. By symmetry both sides give
+  the same K*; the positive side is reported. A plate pushed beyond its gap by a resistance
+  contact is held there (a multiplier of exactly 1: any held position is periodic); Newton then
+  takes least-squares steps and the offset reported is where the shooting from the centre lands.
 * K* = F1 / X1 from the first Fourier coefficients over the whole steady period (rectangle rule
   on the equispaced periodic samples = trapezoidal rule); Kd = |K*|, loss angle = atan2(Im, Re)
   [deg]; distortion = sqrt(sum_{k=2}^{K} |F_k|^2) / |F_1| with K up to 20 harmonics (or fewer when
@@ -615,7 +621,7 @@ def sweep(params: LPParams, frequencies_hz, amplitudes_m, *, linear: bool = Fals
         why = o["notes"][i] or f"periodicity residual {o['residual'][i]:.3g}"
         warns.append(f"not converged at {F[i]:g} Hz, {A[i] * 1e3:g} mm: {why}")
     method = (f"periodic steady state by Newton shooting (centred: half period; drifted: "
-              f"bracketed drift zero + full period), SDIRK2 L-stable on arclength-adapted grids, "
+              f"multi-start full period), SDIRK2 L-stable on arclength-adapted grids, "
               f"{steps_per_period}..{max_steps} steps/period (doubled until K* changes < {ktol:g}), "
               f"rtol {rtol:g}")
     return SweepResult(F, A, K.real, K.imag, np.abs(K), np.degrees(np.arctan2(K.imag, K.real)),
