@@ -37,6 +37,8 @@ def generate(seed: int = SEED, kd_noise: float = 0.01, phase_noise_deg: float = 
     for lo, hi, amp in REGIMES:
         f = np.geomspace(lo, hi, POINTS)
         r = sweep(true_params(), f, np.array([amp]))
+        if not r.converged.all():
+            raise RuntimeError(f"the true model did not converge at {f[~r.converged]} Hz, {amp * 1e3:g} mm")
         kd = r.K_dyn * (1.0 + kd_noise * rng.standard_normal(f.size))
         phi = r.loss_angle + phase_noise_deg * rng.standard_normal(f.size)
         rows.append(np.column_stack([f, np.full(f.size, amp), kd, phi]))
