@@ -6,12 +6,12 @@ targets:
     statistic: max
     band: "4:15Hz"
     amplitude: 1mm
-    min: 30deg
+    min: 25deg
   kd-100hz-0.1mm:
     quantity: K_dyn
     at: 100Hz
     amplitude: 0.1mm
-    max: 600 N/mm
+    max: 1100 N/mm
   kd-1hz-1mm:
     quantity: K_dyn
     at: 1Hz
