@@ -178,7 +178,7 @@ def check_command(
     else:
         from rich.console import Console
 
-        Console(highlight=False, width=max(100, Console().width)).print(results_table(results))
+        Console(highlight=False, width=None if sys.stdout.isatty() else 160).print(results_table(results))
     failed = [r.target.name for r in results if not r.passed]
     if failed:
         raise NotTrustworthy(f"{len(failed)} of {len(results)} targets missed: {', '.join(failed)}", where=spec)
