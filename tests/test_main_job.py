@@ -45,14 +45,16 @@ def test_main_job_succeeds_and_writes_every_output(main_job):
 
 
 def test_example_mount_looks_like_a_hydraulic_mount(main_job):
-    """Loss-angle peak in 5-15 Hz at 1 mm; at 0.1 mm the free decoupler keeps the loss angle low."""
+    """Loss-angle peak in 5-15 Hz at 1 mm; at 0.1 mm the free decoupler bypasses the track, so at
+    20 Hz (above the track resonance) Kd stays near Kr where the 1 mm test is much stiffer."""
     _, out = main_job
     large = read_table(out / "sweep-1.csv")
     f, phi = large.get("frequency"), large.get("loss_angle")
     assert 5.0 <= f[np.argmax(phi)] <= 15.0
     assert phi.max() > 20.0
     small = read_table(out / "sweep-2.csv")
-    f2, phi2 = small.get("frequency"), small.get("loss_angle")
-    assert phi2[f2 <= 50].max() < phi.max()
+    kd_small_20 = small.get("K_dyn")[np.argmin(abs(small.get("frequency") - 20.0))]
+    kd_large_20 = np.interp(20.0, f, large.get("K_dyn"))
+    assert kd_small_20 < 0.6 * kd_large_20
     for table in (large, small):
         assert np.all(table.get("residual") < 1e-3)
