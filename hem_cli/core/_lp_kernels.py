@@ -22,12 +22,26 @@ NPAR = 16
 
 
 @njit(cache=True)
-def _rhs(par, X, w, t, y, f, g):
-    """f = dy/dt at (t, y); g = (g2, g3, g4) the non-constant Jacobian entries (see _solve)."""
+def _upow(u, gam):
+    """u ** gam for u >= 0; integer gam (all our contact laws) by repeated squaring."""
+    n = int(gam)
+    if n == gam and 0 <= n <= 128:
+        out = 1.0
+        b = u
+        while n > 0:
+            if n & 1:
+                out *= b
+            b *= b
+            n >>= 1
+        return out
+    return u ** gam
+
+
+@njit(cache=True)
+def _rhs(par, x, xdot, y, f, g):
+    """f = dy/dt at excitation x, dx/dt and state y; g = (g2, g3, g4) the non-constant Jacobian
+    entries (see _solve)."""
     Ap, C1, C2, Ii = par[1], par[2], par[3], par[4]
-    s = math.sin(w * t)
-    x = X * s
-    xdot = X * w * math.cos(w * t)
     a = 1.0 + C1 / C2
     dP = a * y[0] - Ap * x / C2
     Qi = y[1]
@@ -50,7 +64,7 @@ def _rhs(par, X, w, t, y, f, g):
     dc = 0.0
     if E > 0.0:
         u = abs(xd) / gap
-        ug1 = u ** (gam - 1.0) if u > 0.0 else (1.0 if gam == 1.0 else 0.0)
+        ug1 = _upow(u, gam - 1.0) if u > 0.0 else (1.0 if gam == 1.0 else 0.0)
         if par[14] != 0.0:
             Pc = E * ug1 * (xd / gap)
             dc = E * gam * ug1 / gap
@@ -99,8 +113,10 @@ def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit):
     """Newton on Y = B + c f(t, Y) in place (Y holds the guess). Returns the iterations used,
     or -1 if it did not converge. The plate's step is limited to 0.1 gap per iteration."""
     gap = par[11]
+    x = X * math.sin(w * t)
+    xdot = X * w * math.cos(w * t)
     for it in range(maxit):
-        _rhs(par, X, w, t, Y, f, g)
+        _rhs(par, x, xdot, Y, f, g)
         for i in range(4):
             r[i] = B[i] + c * f[i] - Y[i]
         _solve(par, c, g, r, d)
@@ -116,7 +132,7 @@ def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit):
         if not (err < 1e300):
             return -1
         if err < tol and fac == 1.0:
-            _rhs(par, X, w, t, Y, f, g)  # Jacobian at the solution (for the sensitivities)
+            _rhs(par, x, xdot, Y, f, g)  # Jacobian at the solution (for the sensitivities)
             return it + 1
     return -1
 
@@ -187,7 +203,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     if record:
         for i in range(4):
             rec[0, i] = y[i]
-    _rhs(par, X, w, tg[0], y, fp, g)
+    _rhs(par, X * math.sin(w * tg[0]), X * w * math.cos(w * tg[0]), y, fp, g)
     worst = 0
     for step in range(nsteps):
         t = tg[step]

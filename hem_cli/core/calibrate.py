@@ -223,10 +223,20 @@ def combine(sweeps: Sequence[MeasuredSweep]) -> MeasuredSweep:
 
 
 class SweepModel:
-    """K*(params) [N/m] at the measured points by `core.sweep.sweep`, one call per amplitude.
+    """K*(params) [N/m] at the measured points by `core.sweep`, one call per amplitude.
 
     linear=False: the nonlinear periodic steady state; `converged` holds the per-point flags of
     the last call. linear=True: the closed form of the linearised model.
+
+    Held grids (nonlinear, `hold`): the default sweep adapts its grid per point (arclength
+    re-gridding, step doubling until K* changes by < ktol, refinement until a Floquet verdict has
+    settled, the choice of centred or drifted orbit), so K*(p) is smooth only to about ktol
+    (1e-3) and jumps where a decision flips; a finite-difference Jacobian sees that noise.
+    `hold(params)` runs the default sweep at `params` (returned: the adaptive K*) and records per
+    point its time grid, step count, orbit (centred: half-period shooting; drifted: full
+    period) and state; until `release()`, a call then solves the periodic orbit by Newton
+    shooting on those fixed grids from the recorded state (same branch, no decision taken), which
+    is smooth in the parameters to the shooting tolerance (rtol 1e-9) and 20-50 times cheaper.
     """
 
     def __init__(self, measured: MeasuredSweep, *, linear: bool = False):
@@ -235,8 +245,65 @@ class SweepModel:
         self.groups = amplitude_groups(np.asarray(measured.amplitude, float))
         self.converged = np.ones(len(measured.frequency), bool)
         self.calls = 0
+        self._plan: list | None = None
+
+    @property
+    def held(self) -> bool:
+        return self._plan is not None
+
+    def hold(self, params: LPParams) -> np.ndarray:
+        """The default (adaptive) sweep at `params`; later calls reuse its grids (see class doc)."""
+        from hem_cli.core.sweep import periodic_orbit
+
+        m = self.measured
+        K = np.empty(len(m.frequency), complex)
+        ok = np.ones(len(m.frequency), bool)
+        plan = []
+        for rows in self.groups:
+            o = periodic_orbit(params, m.frequency[rows], np.full(rows.size, m.amplitude[rows[0]]))
+            K[rows] = o["K"]
+            ok[rows] = o["converged"]
+            plan.append({k: np.array(o[k]) for k in ("TG", "NS", "y0", "centred_unstable")})
+        self._plan = plan
+        self.converged = ok
+        self.calls += 1
+        return K
+
+    def release(self) -> None:
+        self._plan = None
+
+    def _held(self, params: LPParams) -> np.ndarray:
+        from hem_cli.core import sweep as _s
+
+        m = self.measured
+        K = np.full(len(m.frequency), np.nan + 0j)
+        ok = np.zeros(len(m.frequency), bool)
+        for rows, pl in zip(self.groups, self._plan):
+            mod = _s._Model(params, m.frequency[rows], m.amplitude[rows])
+            drifted = pl["centred_unstable"]
+            for mode, idx in (("half", np.flatnonzero(~drifted)), ("full", np.flatnonzero(drifted))):
+                if idx.size == 0:
+                    continue
+                TG, NS = pl["TG"][idx], pl["NS"][idx]
+                if mode == "half":  # the full-period grid is the half-period one twice
+                    TGs, NSs = np.ascontiguousarray(TG[:, :int(NS.max()) // 2 + 1]), NS // 2
+                else:
+                    TGs, NSs = TG, NS
+                y, _, _, conv, _ = _s._newton(mod, idx, pl["y0"][idx], TGs, NSs, mode, 1e-9)
+                if not conv.all():  # a stalled line search: once more from where it stopped
+                    j = np.flatnonzero(~conv)
+                    y2, _, _, c2, _ = _s._newton(mod, idx[j], y[j], TGs[j], NSs[j], mode, 1e-9)
+                    y[j], conv[j] = np.where(np.all(np.isfinite(y2), axis=1)[:, None], y2, y[j]), c2
+                Kk, _, _, okk = _s._spectrum(mod, idx, y, TG, NS)
+                K[rows[idx]] = Kk
+                ok[rows[idx]] = conv & okk
+        self.converged = ok
+        return K
 
     def __call__(self, params: LPParams) -> np.ndarray:
+        self.calls += 1
+        if self._plan is not None and not self.linear:
+            return self._held(params)
         from hem_cli.core.sweep import sweep
 
         m = self.measured
@@ -247,7 +314,6 @@ class SweepModel:
             K[rows] = r.K_storage + 1j * r.K_loss
             ok[rows] = r.converged
         self.converged = ok
-        self.calls += 1
         return K
 
 
@@ -367,7 +433,7 @@ def _covariance(J: np.ndarray, s2: float) -> np.ndarray:
 def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
               bounds: Mapping[str, tuple[float, float]] | None = None, linear: bool = False,
               model: Callable[[LPParams], np.ndarray] | None = None, max_nfev: int | None = None,
-              diff_step: float = 1e-5, tol: float = 1e-8, source: str | None = None) -> CalibrationResult:
+              diff_step: float | None = None, tol: float = 1e-8, source: str | None = None) -> CalibrationResult:
     """Fit the freed parameters of `params` to `measured` (see module docstring for the method).
 
     params : LPParams, the start (every value not freed stays as it is).
@@ -378,7 +444,13 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
         the nonlinear sweep.
     model : callable params -> complex K* [N/m] at the measured points (default SweepModel).
     max_nfev : cap on least_squares' function evaluations per fit (default 100 n_free).
-    diff_step : forward-difference step in the scaled variables u.
+    diff_step : forward-difference step in the scaled variables u (default 1e-3 with the
+        nonlinear sweep on held grids, 1e-5 otherwise).
+    With the default nonlinear model the fit runs on held grids (SweepModel.hold at the start
+    values), which makes K*(p) smooth; at the solution the default adaptive sweep is run again
+    (it gives K_final and the errors reported) and, when it differs from the held-grid model by
+    more than a quarter of the noise (rms), the grids are re-taken there and the fit repeated
+    (at most twice).
     Raises InputError for bad input; a fit that stops without converging returns
     converged = False (the caller decides what to do with it).
     """
@@ -390,6 +462,9 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     bounds = dict(bounds or {})
     if model is None:
         model = SweepModel(measured, linear=linear)
+    hold = isinstance(model, SweepModel) and not model.linear
+    if diff_step is None:
+        diff_step = 1e-3 if hold else 1e-5
     variables = _make_vars(params, free, bounds, linear, source)
     Km = np.asarray(measured.K, complex)
     N = Km.size
@@ -407,7 +482,11 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
             raise InputError(f"the model returned {K.shape} values for {Km.shape} points")
         return K
 
-    K_start = evaluate(params)
+    if hold:
+        nfev[0] += 1
+        K_start = model.hold(params)
+    else:
+        K_start = evaluate(params)
     r_start = _residuals(K_start, Km)
     if not np.all(np.isfinite(r_start)):
         raise InputError("the model is not finite at the start parameters", where="start parameters")
@@ -417,7 +496,8 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     held_stats: dict[str, tuple[float, float]] = {}  # name -> (stderr, sensitivity) when held
     current = {v.name: v.start for v in variables}
     fit = None
-    while True:  # each pass holds at least one more parameter, so this ends
+    replans = 0
+    while True:  # each pass holds at least one more parameter (or re-takes the grids, twice at most)
         active = [v for v in variables if v.name not in held]
         if not active:
             fit = None
@@ -427,6 +507,14 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
                    tol=tol, least_squares=least_squares)
         current.update(fit["values"])
         flagged = _diagnose(active, fit, N)
+        if hold and not flagged:  # the adaptive sweep at the fitted values, and grids re-taken there
+            nfev[0] += 1
+            K_adapt = model.hold(fit["params"])
+            gap = math.sqrt(np.mean(np.abs((K_adapt - fit["K"]) / Km) ** 2))
+            fit["K_adaptive"] = K_adapt
+            if gap > 0.25 * fit["noise"] and replans < 2:
+                replans += 1
+                continue
         if not flagged:
             break
         zero = [n for n, (kind, _) in flagged.items() if kind == "zero"]
@@ -447,7 +535,7 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
         stderr, sens, atb = {}, {}, {}
     else:
         final = fit["params"]
-        K_final = fit["K"]
+        K_final = fit.get("K_adaptive", fit["K"])
         conv, status, message = fit["converged"], fit["status"], fit["message"]
         names = tuple(fit["names"])
         corr = fit["corr"]
@@ -478,8 +566,11 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     per_amp = tuple(AmplitudeResiduals(float(measured.amplitude[g[0]]), len(g), float(np.sqrt(np.mean(rel0[g] ** 2))),
                                        float(np.sqrt(np.mean(rel[g] ** 2))), float(rel[g].max()))
                     for g in amplitude_groups(np.asarray(measured.amplitude, float)))
+    if hold:
+        if fit is None:
+            model.hold(final)  # the flags of the final parameters
+        model.release()
     if isinstance(model, SweepModel) and not model.linear:
-        model(final)  # make sure the flags belong to the final parameters
         bad = np.flatnonzero(~model.converged)
         if bad.size:
             warnings.append(f"the sweep did not converge at {bad.size} measured points of the final model "

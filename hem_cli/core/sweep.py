@@ -18,20 +18,24 @@ Method (all points marched together as numpy arrays, one row per point):
 * Stability: the full-period monodromy of the centred orbit is M = S_{T/2}^2 (by the symmetry);
   its eigenvalues are the Floquet multipliers mu. An under-resolved contact gives spurious huge
   multipliers, so a multiplier above the threshold is only believed once it has settled under
-  step doubling (|mu(2N) - mu(N)| < |mu(2N) - thr| / 2), see `_confirm`.
+  step doubling (|mu(2N) - mu(N)| < min(|mu(2N) - thr| / 2, 0.05 mu(2N))), see `_confirm`.
 * The state a long test settles to (what `sweep` reports). A test runs `test_cycles` (default
   1000) cycles from an arbitrary small asymmetry. The centred orbit is reported when its largest
   |mu| <= thr = 10^(1/test_cycles), i.e. a small offset grows less than tenfold over the test.
-  Otherwise the plate drifts, and the reported orbit is the first Floquet-stable (max |mu| <= thr)
-  orbit with mean offset > 0.02 gap met moving outward from the centre: full-period Newton
-  shooting on all four states, Phi_T(y0) - y0 = 0, started from y_c + s gap e_xd for
+  Otherwise the plate drifts, and the reported orbit is a Floquet-stable (max |mu| <= thr)
+  orbit with mean offset > 0.02 gap: full-period Newton shooting on all four states,
+  Phi_T(y0) - y0 = 0. Along a sweep the drifted branch is continued in frequency: started from
+  the orbit found at the neighbouring lower frequency of the same amplitude when that one also
+  drifts; otherwise (the lowest drifting frequency of a run, or when continuation fails) the first
+  stable orbit met moving outward from the centre, started from y_c + s gap e_xd for
   s = 0.1, 0.3, 0.6, 0.9, 1.2 in turn (smallest s wins), fallback 100 marched cycles from
   y_c + 0.05 gap; then re-solved on adapted, doubled grids and required to stay stable. If
   instead the shooting returns to the centred orbit and finds it stable on its uniform grid, the
   instability was a grid artifact and the centred orbit is reported. By symmetry both sides give
   the same K*; the positive side is reported. A plate pushed beyond its gap by a resistance
   contact is held there (a multiplier of exactly 1: any held position is periodic); Newton then
-  takes least-squares steps and the offset reported is where the shooting from the centre lands.
+  takes least-squares steps and the offset reported is where the shooting lands (from the
+  neighbour's orbit along a sweep, so it varies slowly with frequency).
 * K* = F1 / X1 from the first Fourier coefficients over the whole steady period (rectangle rule
   on the equispaced periodic samples = trapezoidal rule); Kd = |K*|, loss angle = atan2(Im, Re)
   [deg]; distortion = sqrt(sum_{k=2}^{K} |F_k|^2) / |F_1| with K up to 20 harmonics (or fewer when
@@ -401,25 +405,23 @@ def _confirm(mod: _Model, c, tol, ktol, thr, cap):
     """
     ui = np.flatnonzero(c["conv"] & (c["mu"] > thr))
     prev = c["mu"][ui].copy()
+    TGt, NSt = c["TG"][ui], c["NS"][ui]  # trial grids: doubled each round, kept on failure
     while ui.size:
-        keep = 4 * c["NS"][ui] <= cap
-        ui, prev = ui[keep], prev[keep]
+        keep = 4 * NSt <= cap
+        ui, prev, TGt, NSt = ui[keep], prev[keep], TGt[keep], NSt[keep]
         if ui.size == 0:
             break
-        TG2, NS2 = _refine(c["TG"][ui], c["NS"][ui])
+        TG2, NS2 = _refine(TGt, NSt)
         y, S, r, cv, _ = _newton(mod, ui, c["y0"][ui], TG2, NS2, "half", tol, maxit=12)
         if not cv.all():  # from the linear guess on a uniform grid of the same step count
             j = np.flatnonzero(~cv)
-            TGu, NSu = _uniform(0.5 * mod.T[ui[j]], int(NS2[j].max()))
-            NSu = NS2[j]
+            TGu = np.zeros((j.size, TG2.shape[1]))
             for q in range(j.size):
-                TGu[q, :NSu[q] + 1] = 0.5 * mod.T[ui[j[q]]] * np.arange(NSu[q] + 1) / NSu[q]
-                TGu[q, NSu[q] + 1:] = 0.0
-            y2, s2, r2, c2, _ = _newton(mod, ui[j], mod.guess[ui[j]], TGu, NSu, "half", tol)
+                m = NS2[j[q]]
+                TGu[q, :m + 1] = 0.5 * mod.T[ui[j[q]]] * np.arange(m + 1) / m
+            y2, s2, r2, c2, _ = _newton(mod, ui[j], mod.guess[ui[j]], TGu, NS2[j], "half", tol)
             y[j], S[j], r[j], cv[j] = y2, s2, r2, c2
-            TG2 = np.array(TG2)
-            TG2[j] = 0.0
-            TG2[j, :TGu.shape[1]] = TGu
+            TG2[j] = TGu
         K2, d2, x2, ok = _spectrum(mod, ui, y, *_full_grid(TG2, NS2, mod.T[ui]))
         cv &= ok
         mu2 = _floquet(S, True, mod.ns)
@@ -432,26 +434,37 @@ def _confirm(mod: _Model, c, tol, ktol, thr, cap):
         c["kerr"][g] = np.abs(K2[j] - c["K"][g]) / np.abs(K2[j])
         c["y0"][g], c["S"][g], c["res"][g], c["K"][g] = y[j], S[j], r[j], K2[j]
         c["dist"][g], c["xdm"][g], c["mu"][g], c["NS"][g] = d2[j], x2[j], mu2[j], NS2[j]
-        settled = np.abs(mu2 - prev) < 0.5 * np.abs(mu2 - thr)
-        more = cv & ~settled
-        ui, prev = ui[more], mu2[more]
+        # and within 5 %: spurious multipliers of an unresolved contact fall slowly (320 -> 237)
+        dmu = np.abs(mu2 - prev)
+        settled = cv & (dmu < 0.5 * np.abs(mu2 - thr)) & (dmu < 0.05 * mu2)
+        # not settled, or the refined grid failed (an unresolved contact): double again
+        more = ~settled
+        ui, prev, TGt, NSt = ui[more], np.where(cv, mu2, prev)[more], TG2[more], NS2[more]
 
 
 def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
     """Stable off-centre orbit that the drift from the unstable centred orbit yc reaches.
 
-    Full-period Newton shooting (4 states) from y0 = yc + s gap e_xd for s = 0.1, 0.3, 0.6, 0.9,
-    1.2 in turn; the first start (smallest s) that converges to a Floquet-stable orbit
-    (max |mu| <= thr) with mean offset > 0.02 gap wins (a drift outward from the centre stops at
-    the first stable orbit it meets). Fallback: march 100 cycles from yc + 0.05 gap, then Newton.
+    Continuation in frequency: the unstable points of one amplitude, sorted by frequency, form
+    chains of sweep neighbours. A point whose lower neighbour found its orbit starts full-period
+    Newton shooting (4 states) from that orbit's y0 (a consistent branch along the sweep, and in
+    a neutral set, plate held in its cage, a held position that varies smoothly); it wins if it
+    converges to a Floquet-stable orbit (max |mu| <= thr) with mean offset > 0.02 gap. A chain's
+    head, or a point whose continuation fails, shoots from y0 = yc + s gap e_xd for s = 0.1, 0.3,
+    0.6, 0.9, 1.2 in turn; the first start (smallest s) that wins is taken (a drift outward from
+    the centre stops at the first stable orbit it meets). Fallback: march 100 cycles from
+    yc + 0.05 gap, then Newton.
     The winner is re-solved on adapted, doubled grids (_solve_points "full") and must stay stable
     and off centre. Returns (the _solve_points dict for the points idx, notes).
     """
     n = idx.size
     gap = mod.d.gap
     T = mod.T[idx]
-    M0 = int(np.clip(NSc.max(), 1024, 4096))
-    TG, NS = _uniform(T, M0)
+    M0 = np.clip(NSc, 1024, 4096).astype(np.int64)
+    TG = np.zeros((n, int(M0.max()) + 1))
+    for j in range(n):
+        TG[j, :M0[j] + 1] = T[j] * np.arange(M0[j] + 1) / M0[j]
+    NS = M0
     found = np.zeros(n, bool)
     centred = np.zeros(n, bool)
     mu_c = np.full(n, np.nan)
@@ -459,8 +472,8 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
     why = np.array(["no stable off-centre orbit found by shooting from +0.1..1.2 gap or after "
                     "100 cycles of drift"] * n, dtype=object)
 
-    def attempt(sel, Y):
-        y, S, r, cv, _ = _newton(mod, idx[sel], Y, TG[sel], NS[sel], "full", tol, maxit=25)
+    def attempt(sel, Y, maxit=25):
+        y, S, r, cv, _ = _newton(mod, idx[sel], Y, TG[sel], NS[sel], "full", tol, maxit=maxit)
         mu = _floquet(S, False, mod.ns)
         _, _, xdm, ok = _spectrum(mod, idx[sel], y, TG[sel], NS[sel])
         win = cv & ok & (mu <= thr) & (xdm > 0.02 * gap)
@@ -469,14 +482,45 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
         centred[sel[back]] = True
         mu_c[sel[back]] = mu[back]
         ystart[sel[win]] = y[win]
+        return win
 
-    for s in (0.1, 0.3, 0.6, 0.9, 1.2):
-        sel = np.flatnonzero(~found)
-        if sel.size == 0:
-            break
-        Y = np.array(yc[sel], float)
-        Y[:, 3] += s * gap
-        attempt(sel, Y)
+    def multistart(sel):
+        for s in (0.1, 0.3, 0.6, 0.9, 1.2):
+            sel = sel[~found[sel]]
+            if sel.size == 0:
+                break
+            Y = np.array(yc[sel], float)
+            Y[:, 3] += s * gap
+            attempt(sel, Y)
+
+    # continuation in frequency: chains of unstable points adjacent in the sorted frequencies of
+    # one amplitude; a chain's head by multi-start, each next point from its neighbour's orbit
+    pred = np.full(n, -1)
+    for X in np.unique(mod.X[idx]):
+        allf = np.flatnonzero(mod.X == X)
+        allf = allf[np.argsort(mod.f[allf], kind="stable")]
+        rank = np.empty(mod.f.size, np.int64)
+        rank[allf] = np.arange(allf.size)
+        mine = np.flatnonzero(mod.X[idx] == X)
+        mine = mine[np.argsort(rank[idx[mine]], kind="stable")]
+        for q in range(1, mine.size):
+            if rank[idx[mine[q]]] == rank[idx[mine[q - 1]]] + 1:
+                pred[mine[q]] = mine[q - 1]
+    heads = np.flatnonzero(pred < 0)
+    multistart(heads)
+    done = np.zeros(n, bool)
+    done[heads] = True
+    while not done.all():
+        nxt = np.flatnonzero(~done & (pred >= 0) & done[np.maximum(pred, 0)])
+        cont = nxt[found[pred[nxt]]]
+        if cont.size:
+            win = attempt(cont, ystart[pred[cont]], maxit=15)
+            nxt_fail = np.concatenate([nxt[~found[pred[nxt]]], cont[~win]])
+        else:
+            nxt_fail = nxt
+        if nxt_fail.size:
+            multistart(nxt_fail)
+        done[nxt] = True
     sel = np.flatnonzero(~found)
     if sel.size:
         Y = np.array(yc[sel], float)
