@@ -44,12 +44,17 @@ def sweep_summary(csv: Path) -> list[str]:
     from hem_cli.tables import read_table
 
     table = read_table(csv)
-    f, a, kd, phi = (table.get(n) for n in ("frequency", "amplitude", "K_dyn", "loss_angle"))
-    rows = ["| amplitude | frequencies | Kd min..max | peak loss angle | at |", "|---|---|---|---:|---:|"]
+    f, a, kd, phi, offset = (table.get(n) for n in ("frequency", "amplitude", "K_dyn", "loss_angle", "decoupler_offset"))
+    unstable = table.frame["centred_unstable"].astype(str).str.lower().eq("true").to_numpy()
+    rows = ["| amplitude | frequencies | Kd min..max | peak loss angle | at | plate off centre |",
+            "|---|---|---|---:|---:|---|"]
     for idx in amplitude_groups(a):
         i = idx[int(np.argmax(phi[idx]))]
+        drifted = idx[unstable[idx]]
+        off = (f"{drifted.size} points, {f[drifted].min():.3g}..{f[drifted].max():.3g} Hz, mean offset up to "
+               f"{np.nanmax(np.abs(offset[drifted])):.2f} gap" if drifted.size else "none")
         rows.append(f"| {a[idx[0]] * 1e3:g} mm | {f[idx].min():.4g}..{f[idx].max():.4g} Hz | "
-                    f"{kd[idx].min() / 1e3:.4g}..{kd[idx].max() / 1e3:.4g} N/mm | {phi[i]:.3g} deg | {f[i]:.3g} Hz |")
+                    f"{kd[idx].min() / 1e3:.4g}..{kd[idx].max() / 1e3:.4g} N/mm | {phi[i]:.3g} deg | {f[i]:.3g} Hz | {off} |")
     return rows
 
 
