@@ -44,8 +44,10 @@ def sweep_summary(csv: Path) -> list[str]:
     from hem_cli.tables import read_table
 
     table = read_table(csv)
-    f, a, kd, phi, offset = (table.get(n) for n in ("frequency", "amplitude", "K_dyn", "loss_angle", "decoupler_offset"))
-    unstable = table.frame["centred_unstable"].astype(str).str.lower().eq("true").to_numpy()
+    f, a, kd, phi = (table.get(n) for n in ("frequency", "amplitude", "K_dyn", "loss_angle"))
+    frame = table.frame  # nan offsets (no decoupler) and the true/false column are not numbers for get()
+    offset = frame[table.names["decoupler_offset"]].to_numpy(dtype=float)
+    unstable = frame["centred_unstable"].astype(str).str.lower().eq("true").to_numpy()
     rows = ["| amplitude | frequencies | Kd min..max | peak loss angle | at | plate off centre |",
             "|---|---|---|---:|---:|---|"]
     for idx in amplitude_groups(a):
