@@ -136,11 +136,15 @@ def test_low_frequency_plate_held_in_cage():
     assert o["centred_unstable"][0] and o["offset"][0] > 1.0
 
 
-def test_example_pipeline_sweeps_converge_everywhere():
+@pytest.fixture(scope="module")
+def example_sweeps():
     from hem_cli.synthetic.measured import true_params
     p = true_params()
-    r1 = sweep(p, np.geomspace(1, 50, 50), [1e-3])
-    r2 = sweep(p, np.geomspace(20, 200, 50), [1e-4])
+    return sweep(p, np.geomspace(1, 50, 50), [1e-3]), sweep(p, np.geomspace(20, 200, 50), [1e-4])
+
+
+def test_example_pipeline_sweeps_converge_everywhere(example_sweeps):
+    r1, r2 = example_sweeps
     for r in (r1, r2):
         assert r.converged.all(), r.warnings
         assert np.all(r.residual < 1e-8) and np.all(r.k_change < 1e-3)
@@ -148,6 +152,23 @@ def test_example_pipeline_sweeps_converge_everywhere():
     # the drift region at 0.1 mm: offsets vary smoothly with frequency
     off = r2.decoupler_offset[r2.centred_unstable]
     assert off.size >= 5 and np.all(np.abs(np.diff(off)) < 0.1)
+
+
+def test_example_sweeps_smooth_except_at_the_drift_boundary(example_sweeps):
+    # 1 mm: the plate is held beyond its gap (a neutral set) up to ~3 Hz. Each drift region is
+    # one run of frequencies (the state changes once, where the centred multiplier crosses the
+    # test-length threshold; no isolated centred points inside it), the held offset varies
+    # slowly, and Kd and the loss angle have no zig-zag (second differences of neighbours in one
+    # state) -- it was 2.9..5.9 deg at 2.2..3.1 Hz when each point's shooting chose its offset.
+    for r, n_runs in zip(example_sweeps, (1, 2)):
+        u = r.centred_unstable
+        assert np.count_nonzero(np.diff(u.astype(int))) == n_runs, u.astype(int)
+        same = (u[2:] == u[1:-1]) & (u[1:-1] == u[:-2])
+        d2 = np.abs(np.diff(r.loss_angle, 2))[same]
+        k2 = np.abs(np.diff(np.log(r.K_dyn), 2))[same]
+        assert d2.max() < 1.0 and k2.max() < 0.02, (d2.max(), k2.max())
+    off = example_sweeps[0].decoupler_offset[example_sweeps[0].centred_unstable]
+    assert off.size >= 10 and np.all(off > 1.0) and np.all(np.abs(np.diff(off)) < 0.01)
 
 
 def test_simulate_returns_the_swept_state():

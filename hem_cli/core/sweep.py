@@ -442,6 +442,69 @@ def _confirm(mod: _Model, c, tol, ktol, thr, cap):
         ui, prev, TGt, NSt = ui[more], np.where(cv, mu2, prev)[more], TG2[more], NS2[more]
 
 
+def _neighbours(mod: _Model):
+    """(lower, upper) sweep neighbour of each point: same amplitude, adjacent sorted frequency
+    (-1 where none)."""
+    lo = np.full(mod.f.size, -1)
+    hi = np.full(mod.f.size, -1)
+    for X in np.unique(mod.X):
+        j = np.flatnonzero(mod.X == X)
+        j = j[np.argsort(mod.f[j], kind="stable")]
+        lo[j[1:]] = j[:-1]
+        hi[j[:-1]] = j[1:]
+    return lo, hi
+
+
+def _recheck_boundary(mod: _Model, c, tol, thr, cap):
+    """Re-decide, on uniform grids, the stability of centred orbits next to unstable ones.
+
+    Multipliers from arclength-adapted grids are unreliable where the plate meets its cage (0.33
+    or 0.73 where resolved uniform grids give 1.0057, varying smoothly with frequency), which
+    put stable points inside a drift region. Each stable sweep neighbour of an unstable point is
+    re-solved on uniform half-period grids of 2048, 4096, ... steps (Newton from its orbit) until
+    the multiplier has settled as in `_confirm`; the finest orbit replaces the old one. Repeated
+    while the verdicts change (c updated in place).
+    """
+    lo, hi = _neighbours(mod)
+    checked = np.zeros(mod.f.size, bool)
+    while True:
+        uns = c["conv"] & (c["mu"] > thr)
+        near = np.zeros(mod.f.size, bool)
+        near[lo[uns & (lo >= 0)]] = True
+        near[hi[uns & (hi >= 0)]] = True
+        ui = np.flatnonzero(near & c["conv"] & ~uns & ~checked)
+        if ui.size == 0:
+            return
+        checked[ui] = True
+        prev = np.full(ui.size, np.nan)
+        m = np.maximum(2048, c["NS"][ui])
+        while ui.size:
+            keep = 2 * m <= cap
+            ui, prev, m = ui[keep], prev[keep], m[keep]
+            if ui.size == 0:
+                break
+            TG = np.zeros((ui.size, int(m.max()) + 1))
+            for q in range(ui.size):
+                TG[q, :m[q] + 1] = 0.5 * mod.T[ui[q]] * np.arange(m[q] + 1) / m[q]
+            y, S, r, cv, _ = _newton(mod, ui, c["y0"][ui], TG, m, "half", tol, maxit=12)
+            K2, d2, x2, ok = _spectrum(mod, ui, y, *_full_grid(TG, m, mod.T[ui]))
+            cv &= ok
+            mu2 = _floquet(S, True, mod.ns)
+            dmu = np.abs(mu2 - prev)
+            settled = cv & (dmu < 0.5 * np.abs(mu2 - thr)) & (dmu < 0.05 * mu2)
+            g, j = ui[settled], np.flatnonzero(settled)
+            if g.size:
+                if TG.shape[1] > c["TG"].shape[1]:
+                    c["TG"] = np.pad(c["TG"], ((0, 0), (0, TG.shape[1] - c["TG"].shape[1])))
+                c["TG"][g] = 0.0
+                c["TG"][g, :TG.shape[1]] = TG[j]
+                c["kerr"][g] = np.abs(K2[j] - c["K"][g]) / np.abs(K2[j])
+                c["y0"][g], c["S"][g], c["res"][g], c["K"][g] = y[j], S[j], r[j], K2[j]
+                c["dist"][g], c["xdm"][g], c["mu"][g], c["NS"][g] = d2[j], x2[j], mu2[j], m[j]
+            more = ~settled
+            ui, prev, m = ui[more], np.where(cv, mu2, np.nan)[more], 2 * m[more]
+
+
 def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
     """Stable off-centre orbit that the drift from the unstable centred orbit yc reaches.
 
@@ -580,6 +643,7 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     thr = 10.0 ** (1.0 / test_cycles)
     if mod.d is not None:
         _confirm(mod, c, rtol, ktol, thr, 2 * max_steps)
+        _recheck_boundary(mod, c, rtol, thr, 2 * max_steps)
     TG, NS = _full_grid(c["TG"], c["NS"], mod.T)
     # unstable on the time scale of a test: a small offset grows more than tenfold in test_cycles
     unstable = c["conv"] & (c["mu"] > thr)
