@@ -256,14 +256,15 @@ def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30):
     "full": G = y(T) - y0, Jacobian S - I. Converged: max_i |G_i| / scale_i < tol. The step is
     the least-squares one in scaled variables (see below), the plate's part capped at 0.25 gap;
     a step that does not reduce the residual is halved, up to four times.
-    Returns y0, S, residual, converged, G[:, 3].
+    Returns y0, S, residual, converged, (K*, distortion, mean xd) of the returned y0 (`_kstar`,
+    from the same march as its residual).
     """
     ns = mod.ns
     n = idx.size
     Y0 = np.array(Y0, dtype=float)
     S_out = np.zeros((n, 4, 4))
     res = np.full(n, np.inf)
-    drift = np.full(n, np.nan)
+    Fk_out = np.full((n, 2, _NHARM + 1), np.nan)
     conv = np.zeros(n, bool)
     sgn = 1.0 if mode == "half" else -1.0
     I = np.eye(ns)
@@ -275,7 +276,7 @@ def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30):
     lam = np.ones(n)
     act = np.arange(n)
     for _ in range(maxit):
-        yT, S, _, ok = mod.run(idx[act], Y0[act], TG[act], NS[act])
+        yT, S, Fk, ok = mod.run(idx[act], Y0[act], TG[act], NS[act], spec=True)
         G = yT + sgn * Y0[act]
         r = np.max(np.abs(G[:, :ns]) / sc[act, :ns], axis=1)
         r[~(ok & np.isfinite(r))] = np.inf
@@ -285,7 +286,7 @@ def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30):
         Y0[jb] = ybase[jb] + lam[jb, None] * dstep[jb]
         acc = ~back
         ja = act[acc]
-        res[ja], S_out[ja], drift[ja] = r[acc], S[acc], G[acc, 3]
+        res[ja], S_out[ja], Fk_out[ja] = r[acc], S[acc], Fk[acc]
         done = acc & (r < tol)
         conv[act[done]] = True
         A = S[:, :ns, :ns] + sgn * I
@@ -307,7 +308,7 @@ def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30):
         act = act[good | back]
         if act.size == 0:
             break
-    return Y0, S_out, res, conv, drift
+    return Y0, S_out, res, conv, _kstar(mod, idx, Fk_out, TG, NS, mode == "half")
 
 
 def _floquet(S, half, ns):
@@ -322,22 +323,26 @@ def _floquet(S, half, ns):
     return out
 
 
-def _spectrum(mod: _Model, idx, Y0, TGf, NSf):
-    """K* = F1/X1, distortion, mean xd over the full-period grids; ok."""
-    _, _, Fk, ok = mod.run(idx, Y0, TGf, NSf, sens=False, spec=True)
+def _kstar(mod: _Model, idx, Fk, TG, NS, half):
+    """K* = F1/X1, distortion, mean xd from the kernel's grid means Fk over TG (one period, or
+    half of one for a centred orbit: F(t + T/2) = -F(t) makes the half-period mean of
+    F e^{-jkwt} equal the full-period one for odd k, and the even harmonics and mean xd zero)."""
     Fc = Fk[:, 0, :] + 1j * Fk[:, 1, :]
+    if half:
+        Fc[:, 2::2] = 0.0
     F1 = Fc[:, 1]
     # x = X sin(wt): X1 by the same quadrature as F1 (its error cancels in the ratio)
     X1 = np.empty(idx.size, complex)
     for j in range(idx.size):
-        t = TGf[j, :NSf[j] + 1]
+        t = TG[j, :NS[j] + 1]
         g = mod.X[idx[j]] * np.sin(mod.w[idx[j]] * t) * np.exp(-1j * mod.w[idx[j]] * t)
         X1[j] = np.sum(0.5 * np.diff(t) * (g[1:] + g[:-1])) / (t[-1] - t[0])
-    K = F1 / X1
-    dist = np.sqrt(np.sum(np.abs(Fc[:, 2:]) ** 2, axis=1)) / np.abs(F1)
-    xdm = Fk[:, 1, 0].real.copy()
+    with np.errstate(invalid="ignore", divide="ignore"):
+        K = F1 / X1
+        dist = np.sqrt(np.sum(np.abs(Fc[:, 2:]) ** 2, axis=1)) / np.abs(F1)
+    xdm = np.zeros(idx.size) if half else Fk[:, 1, 0].copy()
     # Fk[1, 0] holds mean xd, Fk[0, 0] mean F (Fc[:, 0] is mixed, not used)
-    return K, dist, xdm, ok
+    return K, dist, xdm
 
 
 def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2):
@@ -347,32 +352,30 @@ def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2):
     """
     n = idx.size
     full = mode == "full"
-    Y0, S, res, conv, _ = _newton(mod, idx, Y0, TG, NS, mode, tol)
+    Y0, S, res, conv, spec = _newton(mod, idx, Y0, TG, NS, mode, tol)
     T = mod.T[idx]
     for _ in range(adapt):
         # adapt also where Newton failed: the failure is mostly an unresolved contact
         TG = TG.copy()
         L = TG.shape[1]
         TG[:, :L] = _adapt(mod, idx, Y0, TG, NS)
-        start = np.where(conv[:, None], Y0, Y0)
-        y, s, r, c, _ = _newton(mod, idx, start, TG, NS, mode, tol)
+        y, s, r, c, spec = _newton(mod, idx, Y0, TG, NS, mode, tol)
         retry = ~c & ~conv
         if retry.any():  # from the linear guess again
             j = np.flatnonzero(retry)
-            y2, s2, r2, c2, _ = _newton(mod, idx[j], mod.guess[idx[j]], TG[j], NS[j], mode, tol)
+            y2, s2, r2, c2, sp2 = _newton(mod, idx[j], mod.guess[idx[j]], TG[j], NS[j], mode, tol)
             y[j], s[j], r[j], c[j] = y2, s2, r2, c2
+            for a, b in zip(spec, sp2):
+                a[j] = b
         Y0, S, res, conv = y, s, r, c
-    grids = lambda TG, NS, T: (TG, NS) if full else _full_grid(TG, NS, T)
-    K, dist, xdm, okk = _spectrum(mod, idx, Y0, *grids(TG, NS, T))
+    K, dist, xdm = spec
     kerr = np.full(n, np.inf)
-    act = np.flatnonzero(conv & okk)
+    act = np.flatnonzero(conv)
     notes = np.array([""] * n, dtype=object)
     while act.size:
         TG2, NS2 = _refine(TG[act], NS[act])
-        y, s, r, c, _ = _newton(mod, idx[act], Y0[act], TG2, NS2, mode, tol, maxit=12)
-        K2, d2, x2, ok2 = _spectrum(mod, idx[act], y, *grids(TG2, NS2, T[act]))
+        y, s, r, c, (K2, d2, x2) = _newton(mod, idx[act], Y0[act], TG2, NS2, mode, tol, maxit=12)
         e = np.abs(K2 - K[act]) / np.abs(K2)
-        c &= ok2
         kerr[act] = np.where(c, e, np.inf)
         Y0[act], S[act], res[act], conv[act] = y, s, r, c
         K[act], dist[act], xdm[act] = K2, d2, x2
@@ -412,18 +415,17 @@ def _confirm(mod: _Model, c, tol, ktol, thr, cap):
         if ui.size == 0:
             break
         TG2, NS2 = _refine(TGt, NSt)
-        y, S, r, cv, _ = _newton(mod, ui, c["y0"][ui], TG2, NS2, "half", tol, maxit=12)
+        y, S, r, cv, (K2, d2, x2) = _newton(mod, ui, c["y0"][ui], TG2, NS2, "half", tol, maxit=12)
         if not cv.all():  # from the linear guess on a uniform grid of the same step count
             j = np.flatnonzero(~cv)
             TGu = np.zeros((j.size, TG2.shape[1]))
             for q in range(j.size):
                 m = NS2[j[q]]
                 TGu[q, :m + 1] = 0.5 * mod.T[ui[j[q]]] * np.arange(m + 1) / m
-            y2, s2, r2, c2, _ = _newton(mod, ui[j], mod.guess[ui[j]], TGu, NS2[j], "half", tol)
-            y[j], S[j], r[j], cv[j] = y2, s2, r2, c2
+            y2, s2, r2, c2, (k2, e2, z2) = _newton(mod, ui[j], mod.guess[ui[j]], TGu, NS2[j],
+                                                    "half", tol)
+            y[j], S[j], r[j], cv[j], K2[j], d2[j], x2[j] = y2, s2, r2, c2, k2, e2, z2
             TG2[j] = TGu
-        K2, d2, x2, ok = _spectrum(mod, ui, y, *_full_grid(TG2, NS2, mod.T[ui]))
-        cv &= ok
         mu2 = _floquet(S, True, mod.ns)
         j = np.flatnonzero(cv)
         g = ui[j]
@@ -486,9 +488,7 @@ def _recheck_boundary(mod: _Model, c, tol, thr, cap):
             TG = np.zeros((ui.size, int(m.max()) + 1))
             for q in range(ui.size):
                 TG[q, :m[q] + 1] = 0.5 * mod.T[ui[q]] * np.arange(m[q] + 1) / m[q]
-            y, S, r, cv, _ = _newton(mod, ui, c["y0"][ui], TG, m, "half", tol, maxit=12)
-            K2, d2, x2, ok = _spectrum(mod, ui, y, *_full_grid(TG, m, mod.T[ui]))
-            cv &= ok
+            y, S, r, cv, (K2, d2, x2) = _newton(mod, ui, c["y0"][ui], TG, m, "half", tol, maxit=12)
             mu2 = _floquet(S, True, mod.ns)
             dmu = np.abs(mu2 - prev)
             settled = cv & (dmu < 0.5 * np.abs(mu2 - thr)) & (dmu < 0.05 * mu2)
@@ -536,9 +536,10 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
                     "100 cycles of drift"] * n, dtype=object)
 
     def attempt(sel, Y, maxit=25):
-        y, S, r, cv, _ = _newton(mod, idx[sel], Y, TG[sel], NS[sel], "full", tol, maxit=maxit)
+        y, S, r, cv, (_, _, xdm) = _newton(mod, idx[sel], Y, TG[sel], NS[sel], "full", tol,
+                                           maxit=maxit)
         mu = _floquet(S, False, mod.ns)
-        _, _, xdm, ok = _spectrum(mod, idx[sel], y, TG[sel], NS[sel])
+        ok = np.isfinite(xdm)
         win = cv & ok & (mu <= thr) & (xdm > 0.02 * gap)
         found[sel[win]] = True
         back = cv & ok & (mu <= thr) & (np.abs(xdm) < 1e-3 * gap)
