@@ -28,7 +28,8 @@ Method (all points marched together as numpy arrays, one row per point):
   the orbit found at the neighbouring lower frequency of the same amplitude when that one also
   drifts; otherwise (the lowest drifting frequency of a run, or when continuation fails) the first
   stable orbit met moving outward from the centre, started from y_c + s gap e_xd for
-  s = 0.1, 0.3, 0.6, 0.9, 1.2 in turn (smallest s wins), fallback 100 marched cycles from
+  s = 0.1, 0.3, 0.6, 0.9, 1.2 in turn (smallest s wins), then continued downward from the upper
+  neighbour's orbit where that found nothing, fallback 100 marched cycles from
   y_c + 0.05 gap; then re-solved on adapted, doubled grids and required to stay stable. If
   instead the shooting returns to the centred orbit and finds it stable on its uniform grid, the
   instability was a grid artifact and the centred orbit is reported. By symmetry both sides give
@@ -515,7 +516,8 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
     converges to a Floquet-stable orbit (max |mu| <= thr) with mean offset > 0.02 gap. A chain's
     head, or a point whose continuation fails, shoots from y0 = yc + s gap e_xd for s = 0.1, 0.3,
     0.6, 0.9, 1.2 in turn; the first start (smallest s) that wins is taken (a drift outward from
-    the centre stops at the first stable orbit it meets). Fallback: march 100 cycles from
+    the centre stops at the first stable orbit it meets). Points still without an orbit then
+    start from their upper neighbour's, downward along the run. Fallback: march 100 cycles from
     yc + 0.05 gap, then Newton.
     The winner is re-solved on adapted, doubled grids (_solve_points "full") and must stay stable
     and off centre. Returns (the _solve_points dict for the points idx, notes).
@@ -585,6 +587,17 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
         if nxt_fail.size:
             multistart(nxt_fail)
         done[nxt] = True
+    # then downward: a run whose lowest points found nothing continues from above
+    succ = np.full(n, -1)
+    succ[pred[pred >= 0]] = np.flatnonzero(pred >= 0)
+    tried = found.copy()
+    while True:
+        cand = np.flatnonzero(~tried & (succ >= 0))
+        cand = cand[found[succ[cand]]]
+        if cand.size == 0:
+            break
+        tried[cand] = True
+        attempt(cand, ystart[succ[cand]], maxit=15)
     sel = np.flatnonzero(~found)
     if sel.size:
         Y = np.array(yc[sel], float)
