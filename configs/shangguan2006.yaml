@@ -25,6 +25,6 @@ decoupler:
   Rd2: {value: 47.4, unit: N*s^2/m^8, note: "as printed; too small to matter"}
   Ad: {value: 1.0e-3, unit: m^2, note: "assumed: not printed"}
   gap: {value: 1.0, unit: mm, note: "assumed: not printed (half free travel)"}
-  E: {value: 1.0e10, unit: N*s/m^5, note: "assumed: not printed"}
-  gamma: {value: 10, unit: "1", note: "assumed: not printed"}
+  E: {value: 1.0e8, unit: N*s/m^5, note: "assumed: not printed (as the example mount)"}
+  gamma: {value: 30, unit: "1", note: "assumed: not printed (as the example mount)"}
   contact: resistance

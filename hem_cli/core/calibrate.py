@@ -289,12 +289,13 @@ class SweepModel:
                     TGs, NSs = np.ascontiguousarray(TG[:, :int(NS.max()) // 2 + 1]), NS // 2
                 else:
                     TGs, NSs = TG, NS
-                y, _, _, conv, _ = _s._newton(mod, idx, pl["y0"][idx], TGs, NSs, mode, 1e-9)
+                y, _, _, conv, (Kk, _, _) = _s._newton(mod, idx, pl["y0"][idx], TGs, NSs, mode, 1e-9)
                 if not conv.all():  # a stalled line search: once more from where it stopped
                     j = np.flatnonzero(~conv)
-                    y2, _, _, c2, _ = _s._newton(mod, idx[j], y[j], TGs[j], NSs[j], mode, 1e-9)
-                    y[j], conv[j] = np.where(np.all(np.isfinite(y2), axis=1)[:, None], y2, y[j]), c2
-                Kk, _, _, okk = _s._spectrum(mod, idx, y, TG, NS)
+                    _, _, _, c2, (K2, _, _) = _s._newton(mod, idx[j], y[j], TGs[j], NSs[j], mode, 1e-9)
+                    Kk, conv = Kk.copy(), conv.copy()
+                    Kk[j], conv[j] = np.where(c2, K2, Kk[j]), c2
+                okk = np.isfinite(Kk)
                 K[rows[idx]] = Kk
                 ok[rows[idx]] = conv & okk
         self.converged = ok
