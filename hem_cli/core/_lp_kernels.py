@@ -1,4 +1,5 @@
-"""Compiled (numba) time stepping of the LP model, one excitation point per call, prange over points.
+"""Compiled (numba) time stepping of the LP model, one excitation point per call;
+points shared out over a few Python threads (the kernels release the GIL).
 
 Used by `hem_cli.core.sweep`; see its docstring for the method. The kernels are scalar and
 monomorphic (float64 arrays, int64 counts), compiled once per install (`cache=True`). Every point
@@ -13,9 +14,10 @@ State y = (P1, Qi, Qd, xd); P2 = (Ap x - C1 P1) / C2 (the invariant C1 P1 + C2 P
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 GAMMA = 1.0 - math.sqrt(0.5)  # SDIRK2 (Alexander 1977), L-stable, stiffly accurate
 NPAR = 16
@@ -255,7 +257,72 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     return worst
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
+def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk, its):
+    """`march` for the points rows, serially, into the preallocated outputs (no GIL held)."""
+    dummy = np.zeros((1, 4))
+    for q in range(rows.shape[0]):
+        i = rows[q]
+        its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], sens, spec,
+                            dummy, yT[i], S[i], Fk[i], tol)
+
+
+@njit(cache=True, nogil=True)
+def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
+    """`record` for the points rows, serially, into the preallocated outputs (no GIL held)."""
+    yT = np.zeros(4)
+    S = np.zeros((4, 4))
+    Fk = np.zeros((2, 1))
+    for q in range(rows.shape[0]):
+        i = rows[q]
+        its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], False, False,
+                            REC[i], yT, S, Fk, tol)
+        for k in range(NS[i] + 1):
+            F[i, k] = _force(par, par[0], Br[i], X[i], w[i], TG[i, k], REC[i, k])
+
+
+# Points are shared out over a small pool of Python threads running the nogil kernels above,
+# rather than numba's parallel runtime: a numba parallel launch cost ~48 ms per call on a loaded
+# 2-core machine (OpenMP layer), and the sweep makes hundreds of calls on a few points each.
+_POOL = None
+_SERIAL_STEPS = 40_000  # below this much work per call, one thread (no hand-off)
+
+
+def _threads():
+    try:
+        import numba
+        n = int(numba.config.NUMBA_NUM_THREADS)
+    except Exception:  # pragma: no cover
+        n = os.cpu_count() or 1
+    return max(1, n)
+
+
+def _run_split(fn, NS, args):
+    """fn(*args, rows, ...) over all points, split by work (sum of steps) over the threads."""
+    global _POOL
+    n = NS.shape[0]
+    nt = min(_threads(), n)
+    if nt <= 1 or int(NS.sum()) < _SERIAL_STEPS:
+        fn(*args(np.arange(n, dtype=np.int64)))
+        return
+    # greedy longest-first assignment: balanced within one point's work
+    order = np.argsort(-NS, kind="stable")
+    load = np.zeros(nt)
+    part = [[] for _ in range(nt)]
+    for i in order:
+        k = int(np.argmin(load))
+        part[k].append(i)
+        load[k] += NS[i] + 16
+    if _POOL is None:
+        from concurrent.futures import ThreadPoolExecutor
+        _POOL = ThreadPoolExecutor(max_workers=max(1, _threads() - 1))
+    chunks = [np.sort(np.array(pt, dtype=np.int64)) for pt in part if pt]
+    futs = [_POOL.submit(fn, *args(ch)) for ch in chunks[1:]]
+    fn(*args(chunks[0]))
+    for fu in futs:
+        fu.result()
+
+
 def march(par, X, w, Br, Y0, SC, TG, NS, sens, spec, nharm, tol):
     """March every point i from Y0[i] over its time grid TG[i, 0..NS[i]]. Returns yT (n, 4),
     S (n, 4, 4), Fk (n, 2, nharm+1), its (n,) (max Newton iterations per stage, -1 = failed)."""
@@ -264,14 +331,11 @@ def march(par, X, w, Br, Y0, SC, TG, NS, sens, spec, nharm, tol):
     S = np.zeros((n, 4, 4))
     Fk = np.zeros((n, 2, nharm + 1))
     its = np.zeros(n, dtype=np.int64)
-    dummy = np.zeros((1, 4))
-    for i in prange(n):
-        its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], sens, spec,
-                            dummy, yT[i], S[i], Fk[i], tol)
+    _run_split(_march_rows, NS, lambda rows: (par, X, w, Br, Y0, SC, TG, NS, bool(sens),
+                                              bool(spec), float(tol), rows, yT, S, Fk, its))
     return yT, S, Fk, its
 
 
-@njit(cache=True, parallel=True)
 def record(par, X, w, Br, Y0, SC, TG, NS, tol):
     """States REC (n, L, 4) and forces F (n, L) at the grid times TG[i, k], k = 0..NS[i]
     (L = TG.shape[1]; entries past NS[i] are zero), and its (n,) as in `march`."""
@@ -279,12 +343,6 @@ def record(par, X, w, Br, Y0, SC, TG, NS, tol):
     REC = np.zeros((n, L, 4))
     F = np.zeros((n, L))
     its = np.zeros(n, dtype=np.int64)
-    for i in prange(n):
-        yT = np.zeros(4)
-        S = np.zeros((4, 4))
-        Fk = np.zeros((2, 1))
-        its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], False, False,
-                            REC[i], yT, S, Fk, tol)
-        for k in range(NS[i] + 1):
-            F[i, k] = _force(par, par[0], Br[i], X[i], w[i], TG[i, k], REC[i, k])
+    _run_split(_record_rows, NS, lambda rows: (par, X, w, Br, Y0, SC, TG, NS, float(tol), rows,
+                                               REC, F, its))
     return REC, F, its
