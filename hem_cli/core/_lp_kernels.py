@@ -112,34 +112,37 @@ def _solve(par, c, g, r, d):
 
 @njit(cache=True)
 def _solve_cols(par, c, g, A, out):
-    """out[:, j] = (I - c Jf)^-1 A[:, j] for the 4 columns (as `_solve`, shared pivots)."""
+    """out[:, j] = (I - c Jf)^-1 A[:, j] for the 4 columns (as `_solve`, shared pivots,
+    reciprocals instead of 24 divisions per step)."""
     C1, Ii = par[2], par[4]
     a = 1.0 + C1 / par[3]
     ca = c * a
     cC = c / C1
     D2 = 1.0 + c * g[0]
+    iD2 = 1.0 / D2
     if par[15] == 0.0:
-        den = 1.0 + cC * (ca / Ii) / D2
+        iden = 1.0 / (1.0 + cC * (ca / Ii) * iD2)
         for j in range(4):
-            d0 = (A[0, j] - cC * A[1, j] / D2) / den
+            d0 = (A[0, j] - cC * A[1, j] * iD2) * iden
             out[0, j] = d0
-            out[1, j] = (A[1, j] + (ca / Ii) * d0) / D2
+            out[1, j] = (A[1, j] + (ca / Ii) * d0) * iD2
             out[2, j] = A[2, j]
             out[3, j] = A[3, j]
         return
     Id, Ad = par[7], par[10]
     D3 = 1.0 + c * g[1] + c * c * g[2] / Ad
     cg = c * g[2]
-    den = 1.0 + cC * (ca / Ii / D2 + ca / Id / D3)
+    iD3 = 1.0 / D3
+    iden = 1.0 / (1.0 + cC * (ca / Ii * iD2 + ca / Id * iD3))
     cai = ca / Ii
     cad = ca / Id
     cA = c / Ad
     for j in range(4):
         r2p = A[2, j] - cg * A[3, j]
-        d0 = (A[0, j] - cC * (A[1, j] / D2 + r2p / D3)) / den
-        d2 = (r2p + cad * d0) / D3
+        d0 = (A[0, j] - cC * (A[1, j] * iD2 + r2p * iD3)) * iden
+        d2 = (r2p + cad * d0) * iD3
         out[0, j] = d0
-        out[1, j] = (A[1, j] + cai * d0) / D2
+        out[1, j] = (A[1, j] + cai * d0) * iD2
         out[2, j] = d2
         out[3, j] = A[3, j] + cA * d2
 
