@@ -8,6 +8,7 @@ is computed independently of the others, so results do not depend on the number 
 Packed parameters `par` (float64[16]):
     0 Kr, 1 Ap, 2 C1, 3 C2, 4 Ii, 5 Ri1, 6 Ri2, 7 Id, 8 Rd1, 9 Rd2, 10 Ad, 11 gap, 12 E, 13 gamma,
     14 spring (1.0: contact "spring", 0.0: "resistance"), 15 has_decoupler (1.0 / 0.0)
+The row kernels extend it with reciprocals (`_extend`) before the inner loops.
 State y = (P1, Qi, Qd, xd); P2 = (Ap x - C1 P1) / C2 (the invariant C1 P1 + C2 P2 - Ap x = 0).
 """
 
@@ -43,21 +44,20 @@ def _upow(u, gam):
 def _rhs(par, x, xdot, y, f, g):
     """f = dy/dt at excitation x, dx/dt and state y; g = (g2, g3, g4) the non-constant Jacobian
     entries (see _solve)."""
-    Ap, C1, C2, Ii = par[1], par[2], par[3], par[4]
-    a = 1.0 + C1 / C2
-    dP = a * y[0] - Ap * x / C2
+    Ap, iC1, iIi = par[1], par[17], par[16]
+    dP = par[22] * y[0] - Ap * x * par[18]
     Qi = y[1]
     aQi = abs(Qi)
-    f[1] = (dP - (par[5] + par[6] * aQi) * Qi) / Ii
-    g[0] = (par[5] + 2.0 * par[6] * aQi) / Ii
+    f[1] = (dP - (par[5] + par[6] * aQi) * Qi) * iIi
+    g[0] = (par[5] + 2.0 * par[6] * aQi) * iIi
     if par[15] == 0.0:
-        f[0] = (Ap * xdot - Qi) / C1
+        f[0] = (Ap * xdot - Qi) * iC1
         f[2] = 0.0
         f[3] = 0.0
         g[1] = 0.0
         g[2] = 0.0
         return
-    Id, Rd1, Rd2, Ad, gap, E, gam = par[7], par[8], par[9], par[10], par[11], par[12], par[13]
+    iId, Rd1, Rd2, iAd, igap, E, gam = par[19], par[8], par[9], par[20], par[21], par[12], par[13]
     Qd = y[2]
     xd = y[3]
     aQd = abs(Qd)
@@ -65,20 +65,20 @@ def _rhs(par, x, xdot, y, f, g):
     Pc = 0.0
     dc = 0.0
     if E > 0.0:
-        u = abs(xd) / gap
+        u = abs(xd) * igap
         ug1 = _upow(u, gam - 1.0) if u > 0.0 else (1.0 if gam == 1.0 else 0.0)
         if par[14] != 0.0:
-            Pc = E * ug1 * (xd / gap)
-            dc = E * gam * ug1 / gap
+            Pc = E * ug1 * (xd * igap)
+            dc = E * gam * ug1 * igap
         else:
             Rinf = E * ug1 * u
             sg = 1.0 if xd > 0.0 else (-1.0 if xd < 0.0 else 0.0)
-            dc = E * gam * ug1 * sg / gap * Qd
-    f[0] = (Ap * xdot - Qi - Qd) / C1
-    f[2] = (dP - (Rd1 + Rd2 * aQd + Rinf) * Qd - Pc) / Id
-    f[3] = Qd / Ad
-    g[1] = (Rd1 + 2.0 * Rd2 * aQd + Rinf) / Id
-    g[2] = dc / Id
+            dc = E * gam * ug1 * sg * igap * Qd
+    f[0] = (Ap * xdot - Qi - Qd) * iC1
+    f[2] = (dP - (Rd1 + Rd2 * aQd + Rinf) * Qd - Pc) * iId
+    f[3] = Qd * iAd
+    g[1] = (Rd1 + 2.0 * Rd2 * aQd + Rinf) * iId
+    g[2] = dc * iId
 
 
 @njit(cache=True)
@@ -86,57 +86,53 @@ def _solve(par, c, g, r, d):
     """Solve (I - c Jf) d = r, with Jf the Jacobian of f (sparsity eliminated by hand):
 
     Jf = [[0, -1/C1, -1/C1, 0], [a/Ii, -g2, 0, 0], [a/Id, 0, -g3, -g4], [0, 0, 1/Ad, 0]].
+    par is the extended array of `_extend` (reciprocals precomputed).
     """
-    C1, Ii = par[2], par[4]
-    a = 1.0 + C1 / par[3]
-    ca = c * a
-    cC = c / C1
-    D2 = 1.0 + c * g[0]
+    ca = c * par[22]
+    cC = c * par[17]
+    cai = ca * par[16]
+    iD2 = 1.0 / (1.0 + c * g[0])
     if par[15] == 0.0:
-        d0 = (r[0] - cC * r[1] / D2) / (1.0 + cC * (ca / Ii) / D2)
+        d0 = (r[0] - cC * r[1] * iD2) / (1.0 + cC * cai * iD2)
         d[0] = d0
-        d[1] = (r[1] + (ca / Ii) * d0) / D2
+        d[1] = (r[1] + cai * d0) * iD2
         d[2] = r[2]
         d[3] = r[3]
         return
-    Id, Ad = par[7], par[10]
-    D3 = 1.0 + c * g[1] + c * c * g[2] / Ad
+    iAd = par[20]
+    cad = ca * par[19]
+    iD3 = 1.0 / (1.0 + c * g[1] + c * c * g[2] * iAd)
     r2p = r[2] - c * g[2] * r[3]
-    d0 = (r[0] - cC * (r[1] / D2 + r2p / D3)) / (1.0 + cC * (ca / Ii / D2 + ca / Id / D3))
-    d2 = (r2p + (ca / Id) * d0) / D3
+    d0 = (r[0] - cC * (r[1] * iD2 + r2p * iD3)) / (1.0 + cC * (cai * iD2 + cad * iD3))
+    d2 = (r2p + cad * d0) * iD3
     d[0] = d0
-    d[1] = (r[1] + (ca / Ii) * d0) / D2
+    d[1] = (r[1] + cai * d0) * iD2
     d[2] = d2
-    d[3] = r[3] + (c / Ad) * d2
+    d[3] = r[3] + (c * iAd) * d2
 
 
 @njit(cache=True)
 def _solve_cols(par, c, g, A, out):
-    """out[:, j] = (I - c Jf)^-1 A[:, j] for the 4 columns (as `_solve`, shared pivots,
-    reciprocals instead of 24 divisions per step)."""
-    C1, Ii = par[2], par[4]
-    a = 1.0 + C1 / par[3]
-    ca = c * a
-    cC = c / C1
-    D2 = 1.0 + c * g[0]
-    iD2 = 1.0 / D2
+    """out[:, j] = (I - c Jf)^-1 A[:, j] for the 4 columns (as `_solve`, shared pivots)."""
+    ca = c * par[22]
+    cC = c * par[17]
+    cai = ca * par[16]
+    iD2 = 1.0 / (1.0 + c * g[0])
     if par[15] == 0.0:
-        iden = 1.0 / (1.0 + cC * (ca / Ii) * iD2)
+        iden = 1.0 / (1.0 + cC * cai * iD2)
         for j in range(4):
             d0 = (A[0, j] - cC * A[1, j] * iD2) * iden
             out[0, j] = d0
-            out[1, j] = (A[1, j] + (ca / Ii) * d0) * iD2
+            out[1, j] = (A[1, j] + cai * d0) * iD2
             out[2, j] = A[2, j]
             out[3, j] = A[3, j]
         return
-    Id, Ad = par[7], par[10]
-    D3 = 1.0 + c * g[1] + c * c * g[2] / Ad
+    iAd = par[20]
+    cad = ca * par[19]
+    iD3 = 1.0 / (1.0 + c * g[1] + c * c * g[2] * iAd)
     cg = c * g[2]
-    iD3 = 1.0 / D3
-    iden = 1.0 / (1.0 + cC * (ca / Ii * iD2 + ca / Id * iD3))
-    cai = ca / Ii
-    cad = ca / Id
-    cA = c / Ad
+    iden = 1.0 / (1.0 + cC * (cai * iD2 + cad * iD3))
+    cA = c * iAd
     for j in range(4):
         r2p = A[2, j] - cg * A[3, j]
         d0 = (A[0, j] - cC * (A[1, j] * iD2 + r2p * iD3)) * iden
@@ -286,9 +282,27 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     return worst
 
 
+@njit(cache=True)
+def _extend(par):
+    """par (16,) -> (24,): the same, then 16 1/Ii, 17 1/C1, 18 1/C2, 19 1/Id, 20 1/Ad, 21 1/gap,
+    22 a = 1 + C1/C2 (multiplications instead of divisions in the inner loops)."""
+    q = np.zeros(24)
+    for i in range(NPAR):
+        q[i] = par[i]
+    q[16] = 1.0 / par[4]
+    q[17] = 1.0 / par[2]
+    q[18] = 1.0 / par[3]
+    q[19] = 1.0 / par[7]
+    q[20] = 1.0 / par[10]
+    q[21] = 1.0 / par[11]
+    q[22] = 1.0 + par[2] / par[3]
+    return q
+
+
 @njit(cache=True, nogil=True)
 def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk, its):
     """`march` for the points rows, serially, into the preallocated outputs (no GIL held)."""
+    par = _extend(par)
     dummy = np.zeros((1, 4))
     for q in range(rows.shape[0]):
         i = rows[q]
@@ -299,6 +313,7 @@ def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk,
 @njit(cache=True, nogil=True)
 def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
     """`record` for the points rows, serially, into the preallocated outputs (no GIL held)."""
+    par = _extend(par)
     yT = np.zeros(4)
     S = np.zeros((4, 4))
     Fk = np.zeros((2, 1))
