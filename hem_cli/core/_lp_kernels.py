@@ -144,9 +144,10 @@ def _solve_cols(par, c, g, A, out):
 
 
 @njit(cache=True)
-def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit):
+def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit, jac):
     """Newton on Y = B + c f(t, Y) in place (Y holds the guess). Returns the iterations used,
-    or -1 if it did not converge. The plate's step is limited to 0.1 gap per iteration."""
+    or -1 if it did not converge. The plate's step is limited to 0.1 gap per iteration.
+    jac: re-evaluate the Jacobian g at the solution (for the sensitivities)."""
     gap = par[11]
     x = X * math.sin(w * t)
     xdot = X * w * math.cos(w * t)
@@ -167,7 +168,8 @@ def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit):
         if not (err < 1e300):
             return -1
         if err < tol and fac == 1.0:
-            _rhs(par, x, xdot, Y, f, g)  # Jacobian at the solution (for the sensitivities)
+            if jac:
+                _rhs(par, x, xdot, Y, f, g)
             return it + 1
     return -1
 
@@ -247,7 +249,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
             _harm(par, Kr, Br, X, w, t, y, 0.5 * h, Fk)
         for i in range(4):
             Y1[i] = y[i] + c * fp[i]
-        it1 = _stage(par, X, w, t + c, y, c, Y1, sc, f, g, r, d, tol, 30)
+        it1 = _stage(par, X, w, t + c, y, c, Y1, sc, f, g, r, d, tol, 30, sens)
         if it1 < 0:
             return -1
         if sens:
@@ -255,7 +257,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
         for i in range(4):
             B2[i] = y[i] + k * (Y1[i] - y[i])
             Y2[i] = y[i] + (Y1[i] - y[i]) / GAMMA
-        it2 = _stage(par, X, w, t + h, B2, c, Y2, sc, f, g, r, d, tol, 30)
+        it2 = _stage(par, X, w, t + h, B2, c, Y2, sc, f, g, r, d, tol, 30, sens)
         if it2 < 0:
             return -1
         if sens:
