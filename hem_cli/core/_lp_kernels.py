@@ -331,7 +331,7 @@ def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
 # rather than numba's parallel runtime: a numba parallel launch cost ~48 ms per call on a loaded
 # 2-core machine (OpenMP layer), and the sweep makes hundreds of calls on a few points each.
 _POOL = None
-_SERIAL_STEPS = 40_000  # below this much work per call, one thread (no hand-off)
+_SERIAL_STEPS = 4_000  # below this much work per call (~1 ms), one thread (no hand-off)
 
 
 def _threads():
