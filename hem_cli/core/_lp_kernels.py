@@ -241,12 +241,14 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
             rec[0, i] = y[i]
     _rhs(par, X * math.sin(w * tg[0]), X * w * math.cos(w * tg[0]), y, fp, g)
     worst = 0
+    hprev = 0.0
     for step in range(nsteps):
         t = tg[step]
         h = tg[step + 1] - t
         c = GAMMA * h
-        if spec:
-            _harm(par, Kr, Br, X, w, t, y, 0.5 * h, Fk)
+        if spec:  # trapezoidal weights: each grid point once, (h_prev + h) / 2
+            _harm(par, Kr, Br, X, w, t, y, 0.5 * (hprev + h), Fk)
+        hprev = h
         for i in range(4):
             Y1[i] = y[i] + c * fp[i]
         it1 = _stage(par, X, w, t + c, y, c, Y1, sc, f, g, r, d, tol, 30, sens)
@@ -268,8 +270,6 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
         for i in range(4):
             fp[i] = (Y2[i] - B2[i]) / c
             y[i] = Y2[i]
-        if spec:
-            _harm(par, Kr, Br, X, w, t + h, y, 0.5 * h, Fk)
         if record:
             for i in range(4):
                 rec[step + 1, i] = y[i]
@@ -277,6 +277,8 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     for i in range(4):
         yT[i] = y[i]
     if spec:
+        if nsteps > 0:
+            _harm(par, Kr, Br, X, w, tg[nsteps], y, 0.5 * hprev, Fk)
         span = tg[nsteps] - tg[0]
         for m in range(Fk.shape[1]):
             Fk[0, m] /= span
