@@ -175,11 +175,9 @@ def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit, jac):
 
 
 @njit(cache=True)
-def _force(par, Kr, Br, X, w, t, y):
-    """Transmitted force F [N] (DESIGN 4.2) at time t and state y."""
+def _force_at(par, Kr, Br, x, xdot, y):
+    """Transmitted force F [N] (DESIGN 4.2) at excitation x, dx/dt and state y."""
     Ap, C1, C2 = par[1], par[2], par[3]
-    x = X * math.sin(w * t)
-    xdot = X * w * math.cos(w * t)
     P1 = y[0]
     base = Kr * x + Br * xdot
     if par[15] == 0.0 or abs(y[3]) >= par[11]:
@@ -191,18 +189,25 @@ def _force(par, Kr, Br, X, w, t, y):
 
 
 @njit(cache=True)
+def _force(par, Kr, Br, X, w, t, y):
+    """Transmitted force F [N] (DESIGN 4.2) at time t and state y."""
+    return _force_at(par, Kr, Br, X * math.sin(w * t), X * w * math.cos(w * t), y)
+
+
+@njit(cache=True)
 def _harm(par, Kr, Br, X, w, t, y, wt, Fk):
     """Add wt * F(t) e^{-j m w t} (m = 0..K) to Fk (2, K+1) and wt * xd to Fk[1, 0]."""
-    F = _force(par, Kr, Br, X, w, t, y)
+    sn = math.sin(w * t)
     cr = math.cos(w * t)
-    ci = -math.sin(w * t)
+    wF = wt * _force_at(par, Kr, Br, X * sn, X * w * cr, y)
+    ci = -sn
     er, ei = 1.0, 0.0
-    Fk[0, 0] += wt * F
+    Fk[0, 0] += wF
     Fk[1, 0] += wt * y[3]
     for m in range(1, Fk.shape[1]):
         er, ei = er * cr - ei * ci, er * ci + ei * cr
-        Fk[0, m] += wt * F * er
-        Fk[1, m] += wt * F * ei
+        Fk[0, m] += wF * er
+        Fk[1, m] += wF * ei
 
 
 @njit(cache=True)
