@@ -8,7 +8,6 @@ is computed independently of the others, so results do not depend on the number 
 Packed parameters `par` (float64[16]):
     0 Kr, 1 Ap, 2 C1, 3 C2, 4 Ii, 5 Ri1, 6 Ri2, 7 Id, 8 Rd1, 9 Rd2, 10 Ad, 11 gap, 12 E, 13 gamma,
     14 spring (1.0: contact "spring", 0.0: "resistance"), 15 has_decoupler (1.0 / 0.0)
-The row kernels extend it with reciprocals (`_extend`) before the inner loops.
 State y = (P1, Qi, Qd, xd); P2 = (Ap x - C1 P1) / C2 (the invariant C1 P1 + C2 P2 - Ap x = 0).
 """
 
@@ -44,20 +43,21 @@ def _upow(u, gam):
 def _rhs(par, x, xdot, y, f, g):
     """f = dy/dt at excitation x, dx/dt and state y; g = (g2, g3, g4) the non-constant Jacobian
     entries (see _solve)."""
-    Ap, iC1, iIi = par[1], par[17], par[16]
-    dP = par[22] * y[0] - Ap * x * par[18]
+    Ap, C1, C2, Ii = par[1], par[2], par[3], par[4]
+    a = 1.0 + C1 / C2
+    dP = a * y[0] - Ap * x / C2
     Qi = y[1]
     aQi = abs(Qi)
-    f[1] = (dP - (par[5] + par[6] * aQi) * Qi) * iIi
-    g[0] = (par[5] + 2.0 * par[6] * aQi) * iIi
+    f[1] = (dP - (par[5] + par[6] * aQi) * Qi) / Ii
+    g[0] = (par[5] + 2.0 * par[6] * aQi) / Ii
     if par[15] == 0.0:
-        f[0] = (Ap * xdot - Qi) * iC1
+        f[0] = (Ap * xdot - Qi) / C1
         f[2] = 0.0
         f[3] = 0.0
         g[1] = 0.0
         g[2] = 0.0
         return
-    iId, Rd1, Rd2, iAd, igap, E, gam = par[19], par[8], par[9], par[20], par[21], par[12], par[13]
+    Id, Rd1, Rd2, Ad, gap, E, gam = par[7], par[8], par[9], par[10], par[11], par[12], par[13]
     Qd = y[2]
     xd = y[3]
     aQd = abs(Qd)
@@ -65,20 +65,20 @@ def _rhs(par, x, xdot, y, f, g):
     Pc = 0.0
     dc = 0.0
     if E > 0.0:
-        u = abs(xd) * igap
+        u = abs(xd) / gap
         ug1 = _upow(u, gam - 1.0) if u > 0.0 else (1.0 if gam == 1.0 else 0.0)
         if par[14] != 0.0:
-            Pc = E * ug1 * (xd * igap)
-            dc = E * gam * ug1 * igap
+            Pc = E * ug1 * (xd / gap)
+            dc = E * gam * ug1 / gap
         else:
             Rinf = E * ug1 * u
             sg = 1.0 if xd > 0.0 else (-1.0 if xd < 0.0 else 0.0)
-            dc = E * gam * ug1 * sg * igap * Qd
-    f[0] = (Ap * xdot - Qi - Qd) * iC1
-    f[2] = (dP - (Rd1 + Rd2 * aQd + Rinf) * Qd - Pc) * iId
-    f[3] = Qd * iAd
-    g[1] = (Rd1 + 2.0 * Rd2 * aQd + Rinf) * iId
-    g[2] = dc * iId
+            dc = E * gam * ug1 * sg / gap * Qd
+    f[0] = (Ap * xdot - Qi - Qd) / C1
+    f[2] = (dP - (Rd1 + Rd2 * aQd + Rinf) * Qd - Pc) / Id
+    f[3] = Qd / Ad
+    g[1] = (Rd1 + 2.0 * Rd2 * aQd + Rinf) / Id
+    g[2] = dc / Id
 
 
 @njit(cache=True)
@@ -86,68 +86,34 @@ def _solve(par, c, g, r, d):
     """Solve (I - c Jf) d = r, with Jf the Jacobian of f (sparsity eliminated by hand):
 
     Jf = [[0, -1/C1, -1/C1, 0], [a/Ii, -g2, 0, 0], [a/Id, 0, -g3, -g4], [0, 0, 1/Ad, 0]].
-    par is the extended array of `_extend` (reciprocals precomputed).
     """
-    ca = c * par[22]
-    cC = c * par[17]
-    cai = ca * par[16]
-    iD2 = 1.0 / (1.0 + c * g[0])
+    C1, Ii = par[2], par[4]
+    a = 1.0 + C1 / par[3]
+    ca = c * a
+    cC = c / C1
+    D2 = 1.0 + c * g[0]
     if par[15] == 0.0:
-        d0 = (r[0] - cC * r[1] * iD2) / (1.0 + cC * cai * iD2)
+        d0 = (r[0] - cC * r[1] / D2) / (1.0 + cC * (ca / Ii) / D2)
         d[0] = d0
-        d[1] = (r[1] + cai * d0) * iD2
+        d[1] = (r[1] + (ca / Ii) * d0) / D2
         d[2] = r[2]
         d[3] = r[3]
         return
-    iAd = par[20]
-    cad = ca * par[19]
-    iD3 = 1.0 / (1.0 + c * g[1] + c * c * g[2] * iAd)
+    Id, Ad = par[7], par[10]
+    D3 = 1.0 + c * g[1] + c * c * g[2] / Ad
     r2p = r[2] - c * g[2] * r[3]
-    d0 = (r[0] - cC * (r[1] * iD2 + r2p * iD3)) / (1.0 + cC * (cai * iD2 + cad * iD3))
-    d2 = (r2p + cad * d0) * iD3
+    d0 = (r[0] - cC * (r[1] / D2 + r2p / D3)) / (1.0 + cC * (ca / Ii / D2 + ca / Id / D3))
+    d2 = (r2p + (ca / Id) * d0) / D3
     d[0] = d0
-    d[1] = (r[1] + cai * d0) * iD2
+    d[1] = (r[1] + (ca / Ii) * d0) / D2
     d[2] = d2
-    d[3] = r[3] + (c * iAd) * d2
+    d[3] = r[3] + (c / Ad) * d2
 
 
 @njit(cache=True)
-def _solve_cols(par, c, g, A, out):
-    """out[:, j] = (I - c Jf)^-1 A[:, j] for the 4 columns (as `_solve`, shared pivots)."""
-    ca = c * par[22]
-    cC = c * par[17]
-    cai = ca * par[16]
-    iD2 = 1.0 / (1.0 + c * g[0])
-    if par[15] == 0.0:
-        iden = 1.0 / (1.0 + cC * cai * iD2)
-        for j in range(4):
-            d0 = (A[0, j] - cC * A[1, j] * iD2) * iden
-            out[0, j] = d0
-            out[1, j] = (A[1, j] + cai * d0) * iD2
-            out[2, j] = A[2, j]
-            out[3, j] = A[3, j]
-        return
-    iAd = par[20]
-    cad = ca * par[19]
-    iD3 = 1.0 / (1.0 + c * g[1] + c * c * g[2] * iAd)
-    cg = c * g[2]
-    iden = 1.0 / (1.0 + cC * (cai * iD2 + cad * iD3))
-    cA = c * iAd
-    for j in range(4):
-        r2p = A[2, j] - cg * A[3, j]
-        d0 = (A[0, j] - cC * (A[1, j] * iD2 + r2p * iD3)) * iden
-        d2 = (r2p + cad * d0) * iD3
-        out[0, j] = d0
-        out[1, j] = (A[1, j] + cai * d0) * iD2
-        out[2, j] = d2
-        out[3, j] = A[3, j] + cA * d2
-
-
-@njit(cache=True)
-def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit, jac):
+def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit):
     """Newton on Y = B + c f(t, Y) in place (Y holds the guess). Returns the iterations used,
-    or -1 if it did not converge. The plate's step is limited to 0.1 gap per iteration.
-    jac: re-evaluate the Jacobian g at the solution (for the sensitivities)."""
+    or -1 if it did not converge. The plate's step is limited to 0.1 gap per iteration."""
     gap = par[11]
     x = X * math.sin(w * t)
     xdot = X * w * math.cos(w * t)
@@ -168,16 +134,17 @@ def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit, jac):
         if not (err < 1e300):
             return -1
         if err < tol and fac == 1.0:
-            if jac:
-                _rhs(par, x, xdot, Y, f, g)
+            _rhs(par, x, xdot, Y, f, g)  # Jacobian at the solution (for the sensitivities)
             return it + 1
     return -1
 
 
 @njit(cache=True)
-def _force_at(par, Kr, Br, x, xdot, y):
-    """Transmitted force F [N] (DESIGN 4.2) at excitation x, dx/dt and state y."""
+def _force(par, Kr, Br, X, w, t, y):
+    """Transmitted force F [N] (DESIGN 4.2) at time t and state y."""
     Ap, C1, C2 = par[1], par[2], par[3]
+    x = X * math.sin(w * t)
+    xdot = X * w * math.cos(w * t)
     P1 = y[0]
     base = Kr * x + Br * xdot
     if par[15] == 0.0 or abs(y[3]) >= par[11]:
@@ -189,25 +156,18 @@ def _force_at(par, Kr, Br, x, xdot, y):
 
 
 @njit(cache=True)
-def _force(par, Kr, Br, X, w, t, y):
-    """Transmitted force F [N] (DESIGN 4.2) at time t and state y."""
-    return _force_at(par, Kr, Br, X * math.sin(w * t), X * w * math.cos(w * t), y)
-
-
-@njit(cache=True)
 def _harm(par, Kr, Br, X, w, t, y, wt, Fk):
     """Add wt * F(t) e^{-j m w t} (m = 0..K) to Fk (2, K+1) and wt * xd to Fk[1, 0]."""
-    sn = math.sin(w * t)
+    F = _force(par, Kr, Br, X, w, t, y)
     cr = math.cos(w * t)
-    wF = wt * _force_at(par, Kr, Br, X * sn, X * w * cr, y)
-    ci = -sn
+    ci = -math.sin(w * t)
     er, ei = 1.0, 0.0
-    Fk[0, 0] += wF
+    Fk[0, 0] += wt * F
     Fk[1, 0] += wt * y[3]
     for m in range(1, Fk.shape[1]):
         er, ei = er * cr - ei * ci, er * ci + ei * cr
-        Fk[0, m] += wF * er
-        Fk[1, m] += wF * ei
+        Fk[0, m] += wt * F * er
+        Fk[1, m] += wt * F * ei
 
 
 @njit(cache=True)
@@ -228,8 +188,9 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     g = np.empty(3)
     r = np.empty(4)
     d = np.empty(4)
+    col = np.empty(4)
+    sol = np.empty(4)
     S1 = np.empty((4, 4))
-    S2 = np.empty((4, 4))
     for i in range(4):
         y[i] = y0[i]
     if sens:
@@ -246,35 +207,42 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
             rec[0, i] = y[i]
     _rhs(par, X * math.sin(w * tg[0]), X * w * math.cos(w * tg[0]), y, fp, g)
     worst = 0
-    hprev = 0.0
     for step in range(nsteps):
         t = tg[step]
         h = tg[step + 1] - t
         c = GAMMA * h
-        if spec:  # trapezoidal weights: each grid point once, (h_prev + h) / 2
-            _harm(par, Kr, Br, X, w, t, y, 0.5 * (hprev + h), Fk)
-        hprev = h
+        if spec:
+            _harm(par, Kr, Br, X, w, t, y, 0.5 * h, Fk)
         for i in range(4):
             Y1[i] = y[i] + c * fp[i]
-        it1 = _stage(par, X, w, t + c, y, c, Y1, sc, f, g, r, d, tol, 30, sens)
+        it1 = _stage(par, X, w, t + c, y, c, Y1, sc, f, g, r, d, tol, 30)
         if it1 < 0:
             return -1
         if sens:
-            _solve_cols(par, c, g, S, S1)
+            for j in range(4):
+                for i in range(4):
+                    col[i] = S[i, j]
+                _solve(par, c, g, col, sol)
+                for i in range(4):
+                    S1[i, j] = sol[i]
         for i in range(4):
             B2[i] = y[i] + k * (Y1[i] - y[i])
             Y2[i] = y[i] + (Y1[i] - y[i]) / GAMMA
-        it2 = _stage(par, X, w, t + h, B2, c, Y2, sc, f, g, r, d, tol, 30, sens)
+        it2 = _stage(par, X, w, t + h, B2, c, Y2, sc, f, g, r, d, tol, 30)
         if it2 < 0:
             return -1
         if sens:
-            for i in range(4):
-                for j in range(4):
-                    S2[i, j] = S[i, j] + k * (S1[i, j] - S[i, j])
-            _solve_cols(par, c, g, S2, S)
+            for j in range(4):
+                for i in range(4):
+                    col[i] = S[i, j] + k * (S1[i, j] - S[i, j])
+                _solve(par, c, g, col, sol)
+                for i in range(4):
+                    S[i, j] = sol[i]
         for i in range(4):
             fp[i] = (Y2[i] - B2[i]) / c
             y[i] = Y2[i]
+        if spec:
+            _harm(par, Kr, Br, X, w, t + h, y, 0.5 * h, Fk)
         if record:
             for i in range(4):
                 rec[step + 1, i] = y[i]
@@ -282,8 +250,6 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     for i in range(4):
         yT[i] = y[i]
     if spec:
-        if nsteps > 0:
-            _harm(par, Kr, Br, X, w, tg[nsteps], y, 0.5 * hprev, Fk)
         span = tg[nsteps] - tg[0]
         for m in range(Fk.shape[1]):
             Fk[0, m] /= span
@@ -291,27 +257,9 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     return worst
 
 
-@njit(cache=True)
-def _extend(par):
-    """par (16,) -> (24,): the same, then 16 1/Ii, 17 1/C1, 18 1/C2, 19 1/Id, 20 1/Ad, 21 1/gap,
-    22 a = 1 + C1/C2 (multiplications instead of divisions in the inner loops)."""
-    q = np.zeros(24)
-    for i in range(NPAR):
-        q[i] = par[i]
-    q[16] = 1.0 / par[4]
-    q[17] = 1.0 / par[2]
-    q[18] = 1.0 / par[3]
-    q[19] = 1.0 / par[7]
-    q[20] = 1.0 / par[10]
-    q[21] = 1.0 / par[11]
-    q[22] = 1.0 + par[2] / par[3]
-    return q
-
-
 @njit(cache=True, nogil=True)
 def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk, its):
     """`march` for the points rows, serially, into the preallocated outputs (no GIL held)."""
-    par = _extend(par)
     dummy = np.zeros((1, 4))
     for q in range(rows.shape[0]):
         i = rows[q]
@@ -322,7 +270,6 @@ def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk,
 @njit(cache=True, nogil=True)
 def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
     """`record` for the points rows, serially, into the preallocated outputs (no GIL held)."""
-    par = _extend(par)
     yT = np.zeros(4)
     S = np.zeros((4, 4))
     Fk = np.zeros((2, 1))
@@ -338,7 +285,7 @@ def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
 # rather than numba's parallel runtime: a numba parallel launch cost ~48 ms per call on a loaded
 # 2-core machine (OpenMP layer), and the sweep makes hundreds of calls on a few points each.
 _POOL = None
-_SERIAL_STEPS = 4_000  # below this much work per call (~1 ms), one thread (no hand-off)
+_SERIAL_STEPS = 40_000  # below this much work per call, one thread (no hand-off)
 
 
 def _threads():

@@ -639,8 +639,6 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     n = mod.f.size
     idx = np.arange(n)
     TGh, NSh = _uniform(0.5 * mod.T, N // 2)
-    if mod.d is not None:
-        TGh = _adapt(mod, idx, mod.guess, TGh, NSh)
     c = _solve_points(mod, idx, mod.guess.copy(), TGh, NSh, "half", rtol, ktol, max_steps)
     Nr = N
     while 2 * Nr <= max_steps:  # points that failed: start again on finer grids
