@@ -165,14 +165,19 @@ def is_linear(params: LPParams) -> bool:
     return params.Ri2 == 0 and (d is None or (d.Rd2 == 0 and d.E == 0))
 
 
+def _check_positive(values, what: str, unit: str) -> np.ndarray:
+    """A non-empty 1-D float array of positive, finite values; InputError naming the first bad one."""
+    v = np.atleast_1d(np.asarray(values, dtype=float))
+    if v.ndim != 1 or v.size == 0:
+        raise InputError(f"{what}: need a non-empty 1-D array of {what}s [{unit}]")
+    if not np.all(np.isfinite(v)) or np.any(v <= 0):
+        bad = v[~(np.isfinite(v) & (v > 0))][0]
+        raise InputError(f"{what} {bad:g} {unit} must be positive and finite")
+    return v
+
+
 def _check_frequency(frequency_hz) -> np.ndarray:
-    f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
-    if f.ndim != 1 or f.size == 0:
-        raise InputError("frequency: need a non-empty 1-D array of frequencies [Hz]")
-    if not np.all(np.isfinite(f)) or np.any(f <= 0):
-        bad = f[~(np.isfinite(f) & (f > 0))][0]
-        raise InputError(f"frequency {bad:g} Hz must be positive and finite")
-    return f
+    return _check_positive(frequency_hz, "frequency", "Hz")
 
 
 def rubber_damping(params: LPParams, omega):

@@ -52,6 +52,7 @@ import numpy as np
 from hem_cli.core.lp_model import (
     LPParams,
     _check_frequency,
+    _check_positive,
     closed_form_stiffness,
     validate_params,
 )
@@ -694,13 +695,7 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
 
 
 def _check_amplitude(amplitudes_m) -> np.ndarray:
-    a = np.atleast_1d(np.asarray(amplitudes_m, dtype=float))
-    if a.ndim != 1 or a.size == 0:
-        raise InputError("amplitude: need a non-empty 1-D array of amplitudes [m] (peak)")
-    if not np.all(np.isfinite(a)) or np.any(a <= 0):
-        bad = a[~(np.isfinite(a) & (a > 0))][0]
-        raise InputError(f"amplitude {bad:g} m must be positive and finite (peak of x)")
-    return a
+    return _check_positive(amplitudes_m, "amplitude", "m (peak of x)")
 
 
 def sweep(params: LPParams, frequencies_hz, amplitudes_m, *, linear: bool = False,
