@@ -198,3 +198,59 @@ def test_bad_params_named():
     bad = LPParams(p.Kr, p.Br, p.Ap, -p.C1, p.C2, p.Ii, p.Ri1)
     with pytest.raises(InputError, match="C1"):
         sweep(bad, [10.0], [1e-3])
+
+
+# ------------------------------------------------------------------ held orbits (calibration's model)
+
+HELD_F = np.array([1.5, 2.5, 4.0, 6.0, 9.0, 15.0, 30.0])  # 1 mm: plate held, drifting, hitting its cage
+
+
+def test_held_orbits_follow_the_adaptive_sweep():
+    """resolve_orbits at parameters 1-2 % away from the plan's agrees with a fresh adaptive
+    solution there (same branch), and its finite-difference mode agrees with the full solve to
+    second order in the step."""
+    import dataclasses
+
+    from hem_cli.core.sweep import plan_orbits, resolve_orbits
+
+    p = mount()
+    X = np.full(HELD_F.size, 1e-3)
+    o, plan = plan_orbits(p, HELD_F, X)
+    assert o["converged"].all() and (~plan.half).any() and plan.half.any()
+    K0, c0, _ = resolve_orbits(p, plan)  # at the plan's own parameters: its K*
+    assert c0.all()
+    np.testing.assert_allclose(K0, o["K"], rtol=1e-7)
+    q = dataclasses.replace(p, Ii=1.02 * p.Ii, Ap=0.99 * p.Ap)
+    K1, c1, new = resolve_orbits(q, plan)
+    fresh = periodic_orbit(q, HELD_F, X)
+    assert c1.all() and np.array_equal(fresh["centred_unstable"], ~plan.half)
+    # centred: grid-level (ktol) agreement; a plate held in its cage sits where the shooting left it
+    # (a neutral family of orbits), which moves K* a little more
+    err = np.abs(K1 / fresh["K"] - 1)
+    np.testing.assert_array_less(err[plan.half], 2e-3)
+    np.testing.assert_array_less(err, 5e-3)
+    assert np.abs(K1 / K0 - 1).max() > 1e-2  # and it did move
+    h = 1e-3
+    r = dataclasses.replace(q, Ii=(1 + h) * q.Ii)
+    Kfull, _, _ = resolve_orbits(r, new, rtol=1e-12, maxit=40)
+    Knear, cn, _ = resolve_orbits(r, new, near=True)
+    assert cn.all()
+    np.testing.assert_array_less(np.abs((Knear - K1) / (Kfull - K1) - 1), 0.02)
+
+
+def test_held_stiffness_is_smooth_across_the_gap_crossings():
+    """On a fixed grid K* must be a smooth function of the parameters, also where the plate
+    crosses its gap and the force switches form: equal parameter steps give equal changes."""
+    import dataclasses
+
+    from hem_cli.core.sweep import plan_orbits, resolve_orbits
+
+    p = mount()
+    f = np.array([4.0, 6.0, 9.0, 15.0])
+    _, plan = plan_orbits(p, f, np.full(f.size, 1e-3))
+    Ks = [resolve_orbits(dataclasses.replace(p, Ap=p.Ap * (1 + k * 1e-4)), plan, rtol=1e-12,
+                         maxit=40)[0] for k in range(12)]
+    dK = np.diff(np.array(Ks), axis=0)
+    spread = np.abs(dK - dK.mean(axis=0)).max(axis=0) / np.abs(dK.mean(axis=0))
+    # split trapezoids at the crossings: < 0.1 % (curvature); one trapezoid across: 14-50 %
+    np.testing.assert_array_less(spread, 0.02)

@@ -111,9 +111,10 @@ def _solve(par, c, g, r, d):
 
 
 @njit(cache=True)
-def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit):
+def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit, jac):
     """Newton on Y = B + c f(t, Y) in place (Y holds the guess). Returns the iterations used,
-    or -1 if it did not converge. The plate's step is limited to 0.1 gap per iteration."""
+    or -1 if it did not converge. The plate's step is limited to 0.1 gap per iteration.
+    jac: re-evaluate the Jacobian g at the solution (for the sensitivities)."""
     gap = par[11]
     x = X * math.sin(w * t)
     xdot = X * w * math.cos(w * t)
@@ -134,20 +135,28 @@ def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit):
         if not (err < 1e300):
             return -1
         if err < tol and fac == 1.0:
-            _rhs(par, x, xdot, Y, f, g)  # Jacobian at the solution (for the sensitivities)
+            if jac:
+                _rhs(par, x, xdot, Y, f, g)
             return it + 1
     return -1
 
 
 @njit(cache=True)
-def _force(par, Kr, Br, X, w, t, y):
-    """Transmitted force F [N] (DESIGN 4.2) at time t and state y."""
+def _outside(par, y):
+    """The plate at or beyond its gap (the force's first form, DESIGN 4.2)."""
+    return par[15] == 0.0 or abs(y[3]) >= par[11]
+
+
+@njit(cache=True)
+def _force_as(par, Kr, Br, X, w, t, y, outside):
+    """Transmitted force F [N] (DESIGN 4.2) at time t and state y, in the form for a plate
+    outside (True) or inside (False) its gap."""
     Ap, C1, C2 = par[1], par[2], par[3]
     x = X * math.sin(w * t)
     xdot = X * w * math.cos(w * t)
     P1 = y[0]
     base = Kr * x + Br * xdot
-    if par[15] == 0.0 or abs(y[3]) >= par[11]:
+    if outside:
         return base + Ap * P1
     Ad = par[10]
     P2 = (Ap * x - C1 * P1) / C2
@@ -156,14 +165,18 @@ def _force(par, Kr, Br, X, w, t, y):
 
 
 @njit(cache=True)
-def _harm(par, Kr, Br, X, w, t, y, wt, Fk):
-    """Add wt * F(t) e^{-j m w t} (m = 0..K) to Fk (2, K+1) and wt * xd to Fk[1, 0]."""
-    F = _force(par, Kr, Br, X, w, t, y)
+def _force(par, Kr, Br, X, w, t, y):
+    """Transmitted force F [N] (DESIGN 4.2) at time t and state y."""
+    return _force_as(par, Kr, Br, X, w, t, y, _outside(par, y))
+
+
+@njit(cache=True)
+def _add_harm(Fk, wt, F, w, t):
+    """Add wt * F e^{-j m w t} (m = 0..K) to Fk[:, m] (real, imaginary parts; m = 0: Fk[0, 0])."""
     cr = math.cos(w * t)
     ci = -math.sin(w * t)
     er, ei = 1.0, 0.0
     Fk[0, 0] += wt * F
-    Fk[1, 0] += wt * y[3]
     for m in range(1, Fk.shape[1]):
         er, ei = er * cr - ei * ci, er * ci + ei * cr
         Fk[0, m] += wt * F * er
@@ -171,12 +184,42 @@ def _harm(par, Kr, Br, X, w, t, y, wt, Fk):
 
 
 @njit(cache=True)
+def _harm_step(par, Kr, Br, X, w, ta, ya, tb, yb, Fk, yc):
+    """Trapezoidal-rule contribution of the step [ta, tb] to the means Fk (see _march_one).
+
+    F has two forms, switching where |xd| crosses the gap (DESIGN 4.2), and jumps there; a
+    trapezoid across the switch would make the quadrature first order and K* a step function of
+    the parameters on a fixed grid. So a step whose ends lie on different sides is split at the
+    crossing (xd interpolated linearly), each part integrated with its own form.
+    """
+    h = tb - ta
+    oa = _outside(par, ya)
+    ob = _outside(par, yb)
+    Fk[1, 0] += 0.5 * h * (ya[3] + yb[3])
+    if oa == ob:
+        _add_harm(Fk, 0.5 * h, _force_as(par, Kr, Br, X, w, ta, ya, oa), w, ta)
+        _add_harm(Fk, 0.5 * h, _force_as(par, Kr, Br, X, w, tb, yb, ob), w, tb)
+        return
+    gap = par[11]
+    da = abs(ya[3]) - gap
+    db = abs(yb[3]) - gap
+    th = da / (da - db) if da != db else 0.5
+    th = min(max(th, 0.0), 1.0)
+    for i in range(4):
+        yc[i] = ya[i] + th * (yb[i] - ya[i])
+    tc = ta + th * h
+    _add_harm(Fk, 0.5 * th * h, _force_as(par, Kr, Br, X, w, ta, ya, oa), w, ta)
+    _add_harm(Fk, 0.5 * th * h, _force_as(par, Kr, Br, X, w, tc, yc, oa), w, tc)
+    _add_harm(Fk, 0.5 * (1.0 - th) * h, _force_as(par, Kr, Br, X, w, tc, yc, ob), w, tc)
+    _add_harm(Fk, 0.5 * (1.0 - th) * h, _force_as(par, Kr, Br, X, w, tb, yb, ob), w, tb)
+
+
+@njit(cache=True)
 def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, tol):
     """March nsteps SDIRK2 steps over the time grid tg[0..nsteps] from y0. Writes yT, S (the
     sensitivity dy/dy0, if sens), and, if spec, Fk (2, K+1): the trapezoidal-rule means over
     [tg[0], tg[nsteps]] of F e^{-j m w t} (real, imaginary parts), with Fk[1, 0] = mean xd;
-    rec (nsteps + 1, 4) the states when rec.shape[0] > 1. Returns max Newton iterations per
-    stage, or -1 when a stage did not converge."""
+    rec (nsteps + 1, 4) the states when rec.shape[0] > 1. Returns max Newton iterations per stage, or -1 when a stage did not converge."""
     Kr = par[0]
     k = (1.0 - GAMMA) / GAMMA
     y = np.empty(4)
@@ -191,6 +234,8 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     col = np.empty(4)
     sol = np.empty(4)
     S1 = np.empty((4, 4))
+    ya = np.empty(4)
+    yc = np.empty(4)
     for i in range(4):
         y[i] = y0[i]
     if sens:
@@ -212,10 +257,11 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
         h = tg[step + 1] - t
         c = GAMMA * h
         if spec:
-            _harm(par, Kr, Br, X, w, t, y, 0.5 * h, Fk)
+            for i in range(4):
+                ya[i] = y[i]
         for i in range(4):
             Y1[i] = y[i] + c * fp[i]
-        it1 = _stage(par, X, w, t + c, y, c, Y1, sc, f, g, r, d, tol, 30)
+        it1 = _stage(par, X, w, t + c, y, c, Y1, sc, f, g, r, d, tol, 30, sens)
         if it1 < 0:
             return -1
         if sens:
@@ -228,7 +274,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
         for i in range(4):
             B2[i] = y[i] + k * (Y1[i] - y[i])
             Y2[i] = y[i] + (Y1[i] - y[i]) / GAMMA
-        it2 = _stage(par, X, w, t + h, B2, c, Y2, sc, f, g, r, d, tol, 30)
+        it2 = _stage(par, X, w, t + h, B2, c, Y2, sc, f, g, r, d, tol, 30, sens)
         if it2 < 0:
             return -1
         if sens:
@@ -242,7 +288,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
             fp[i] = (Y2[i] - B2[i]) / c
             y[i] = Y2[i]
         if spec:
-            _harm(par, Kr, Br, X, w, t + h, y, 0.5 * h, Fk)
+            _harm_step(par, Kr, Br, X, w, t, ya, t + h, y, Fk, yc)
         if record:
             for i in range(4):
                 rec[step + 1, i] = y[i]
@@ -285,7 +331,7 @@ def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
 # rather than numba's parallel runtime: a numba parallel launch cost ~48 ms per call on a loaded
 # 2-core machine (OpenMP layer), and the sweep makes hundreds of calls on a few points each.
 _POOL = None
-_SERIAL_STEPS = 40_000  # below this much work per call, one thread (no hand-off)
+_SERIAL_STEPS = 4_000  # below this much work per call (~1 ms), one thread (no hand-off)
 
 
 def _threads():

@@ -74,6 +74,13 @@ _NONLINEAR_ONLY = ("Ri2", "Rd2", "E", "gamma", "gap")  # no effect on the linear
 SENSITIVITY_FLOOR = 1e-6
 MAX_REL_STDERR = 0.5
 MAX_CORRELATION = 0.99
+MAX_REPLANS = 4
+ROBUST_SCALE = 0.03  # soft-L1 scale of the first nonlinear pass: 3 % relative
+# least_squares' step tolerance on held grids: 1e-4 in ln p, far below any standard error; the held
+# model is smooth only to its shooting tolerance, so a tighter one ends in a run of rejected steps
+HELD_XTOL = 1e-4
+SHORT_PASS = 6  # function evaluations of a pass whose held decisions may still change
+HELD_FTOL = 1e-6  # and relative cost change: 1e-6 of a cost that is at the noise level
 
 
 @dataclass(frozen=True)
@@ -234,9 +241,10 @@ class SweepModel:
     (1e-3) and jumps where a decision flips; a finite-difference Jacobian sees that noise.
     `hold(params)` runs the default sweep at `params` (returned: the adaptive K*) and records per
     point its time grid, step count, orbit (centred: half-period shooting; drifted: full
-    period) and state; until `release()`, a call then solves the periodic orbit by Newton
-    shooting on those fixed grids from the recorded state (same branch, no decision taken), which
-    is smooth in the parameters to the shooting tolerance (rtol 1e-9) and 20-50 times cheaper.
+    period), state and shooting Jacobian (`sweep.plan_orbits`); until `release()`, a call then
+    solves the periodic orbits on those fixed grids (`sweep.resolve_orbits`: chord Newton from the
+    states of the previous call, same branch, no decision taken), which is smooth in the
+    parameters to the shooting tolerance (rtol 1e-9) and many times cheaper.
     """
 
     def __init__(self, measured: MeasuredSweep, *, linear: bool = False):
@@ -253,18 +261,20 @@ class SweepModel:
 
     def hold(self, params: LPParams) -> np.ndarray:
         """The default (adaptive) sweep at `params`; later calls reuse its grids (see class doc)."""
-        from hem_cli.core.sweep import periodic_orbit
+        from hem_cli.core.sweep import plan_orbits
 
         m = self.measured
         K = np.empty(len(m.frequency), complex)
         ok = np.ones(len(m.frequency), bool)
-        plan = []
-        for rows in self.groups:
-            o = periodic_orbit(params, m.frequency[rows], np.full(rows.size, m.amplitude[rows[0]]))
+        plans = []
+        for g, rows in enumerate(self.groups):
+            # warm start from the last held states: the fit has moved them here
+            o, plan = plan_orbits(params, m.frequency[rows], np.full(rows.size, m.amplitude[rows[0]]),
+                                  start=None if self._plan is None else self._plan[g])
             K[rows] = o["K"]
             ok[rows] = o["converged"]
-            plan.append({k: np.array(o[k]) for k in ("TG", "NS", "y0", "centred_unstable")})
-        self._plan = plan
+            plans.append(plan)
+        self._plan = plans
         self.converged = ok
         self.calls += 1
         return K
@@ -272,39 +282,26 @@ class SweepModel:
     def release(self) -> None:
         self._plan = None
 
-    def _held(self, params: LPParams) -> np.ndarray:
-        from hem_cli.core import sweep as _s
+    def _held(self, params: LPParams, near: bool) -> np.ndarray:
+        from hem_cli.core.sweep import resolve_orbits
 
         m = self.measured
         K = np.full(len(m.frequency), np.nan + 0j)
         ok = np.zeros(len(m.frequency), bool)
-        for rows, pl in zip(self.groups, self._plan):
-            mod = _s._Model(params, m.frequency[rows], m.amplitude[rows])
-            drifted = pl["centred_unstable"]
-            for mode, idx in (("half", np.flatnonzero(~drifted)), ("full", np.flatnonzero(drifted))):
-                if idx.size == 0:
-                    continue
-                TG, NS = pl["TG"][idx], pl["NS"][idx]
-                if mode == "half":  # the full-period grid is the half-period one twice
-                    TGs, NSs = np.ascontiguousarray(TG[:, :int(NS.max()) // 2 + 1]), NS // 2
-                else:
-                    TGs, NSs = TG, NS
-                y, _, _, conv, (Kk, _, _) = _s._newton(mod, idx, pl["y0"][idx], TGs, NSs, mode, 1e-9)
-                if not conv.all():  # a stalled line search: once more from where it stopped
-                    j = np.flatnonzero(~conv)
-                    _, _, _, c2, (K2, _, _) = _s._newton(mod, idx[j], y[j], TGs[j], NSs[j], mode, 1e-9)
-                    Kk, conv = Kk.copy(), conv.copy()
-                    Kk[j], conv[j] = np.where(c2, K2, Kk[j]), c2
-                okk = np.isfinite(Kk)
-                K[rows[idx]] = Kk
-                ok[rows[idx]] = conv & okk
+        for g, (rows, plan) in enumerate(zip(self.groups, self._plan)):
+            K[rows], ok[rows], new = resolve_orbits(params, plan, near=near)
+            # the next call starts from these states: a fit moves in small steps, and a warm start
+            # changes K* only at the shooting tolerance
+            self._plan[g] = new
         self.converged = ok
         return K
 
-    def __call__(self, params: LPParams) -> np.ndarray:
+    def __call__(self, params: LPParams, near: bool = False) -> np.ndarray:
+        """K* at params; near=True (held grids): params a finite-difference step from the last
+        call's, solved to second order in that step (`sweep.resolve_orbits(near=True)`)."""
         self.calls += 1
         if self._plan is not None and not self.linear:
-            return self._held(params)
+            return self._held(params, near)
         from hem_cli.core.sweep import sweep
 
         m = self.measured
@@ -451,7 +448,12 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     values), which makes K*(p) smooth; at the solution the default adaptive sweep is run again
     (it gives K_final and the errors reported) and, when it differs from the held-grid model by
     more than a quarter of the noise (rms), the grids are re-taken there and the fit repeated
-    (at most twice).
+    (at most MAX_REPLANS = 4 times) before the undetermined parameters are judged. The first of
+    these passes uses a robust loss (soft L1, scale ROBUST_SCALE = 3 %): held decisions taken at
+    the start can be wrong for the data (a point where the data show the plate drifted off centre
+    while the start's centred orbit is stable: K* 20-40 % apart), and such points must not pull
+    the first fit away from the rest; the grids and decisions are then re-taken at its result and
+    the fit repeated with the plain loss, which gives the estimates and their errors.
     Raises InputError for bad input; a fit that stops without converging returns
     converged = False (the caller decides what to do with it).
     """
@@ -476,9 +478,9 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     warnings: list[str] = []
     nfev = [0]
 
-    def evaluate(P: LPParams) -> np.ndarray:
+    def evaluate(P: LPParams, near: bool = False) -> np.ndarray:
         nfev[0] += 1
-        K = np.asarray(model(P), complex)
+        K = np.asarray(model(P, near=True) if (near and hold) else model(P), complex)
         if K.shape != Km.shape:
             raise InputError(f"the model returned {K.shape} values for {Km.shape} points")
         return K
@@ -496,26 +498,54 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     held: dict[str, str] = {}  # name -> reason, parameters put back to their start and held
     held_stats: dict[str, tuple[float, float]] = {}  # name -> (stderr, sensitivity) when held
     current = {v.name: v.start for v in variables}
-    fit = None
+    fit = prev = None
     replans = 0
-    while True:  # each pass holds at least one more parameter (or re-takes the grids, twice at most)
+    robust = hold  # first pass (nonlinear): robust loss, see the docstring
+    short = hold  # passes on decisions still changing: a few iterations, then re-take them
+    while True:  # each pass holds at least one more parameter (or re-takes the grids)
         active = [v for v in variables if v.name not in held]
         if not active:
             fit = None
             break
+        cap = max_nfev or 100 * len(active)
         fit = _fit(params, active, current, held_values={n: get_value(params, n) for n in held},
-                   evaluate=evaluate, Km=Km, max_nfev=max_nfev or 100 * len(active), diff_step=diff_step,
-                   tol=tol, least_squares=least_squares)
+                   evaluate=evaluate, Km=Km, max_nfev=min(cap, SHORT_PASS) if short else cap,
+                   diff_step=diff_step, tol=max(tol, HELD_FTOL) if hold else tol,
+                   xtol=max(tol, HELD_XTOL) if hold else tol, least_squares=least_squares, robust=robust,
+                   broyden=hold)
         current.update(fit["values"])
-        flagged = _diagnose(active, fit, N)
-        if hold and not flagged:  # the adaptive sweep at the fitted values, and grids re-taken there
+        if hold:  # the adaptive sweep at the fitted values, and grids re-taken there
             nfev[0] += 1
             K_adapt = model.hold(fit["params"])
+            r_adapt = _residuals(K_adapt, Km)
+            fit.update(K_adaptive=K_adapt, points_ok=model.converged.copy(),
+                       cost_adaptive=0.5 * float(r_adapt @ r_adapt))
             gap = math.sqrt(np.mean(np.abs((K_adapt - fit["K"]) / Km) ** 2))
-            fit["K_adaptive"] = K_adapt
-            if gap > 0.25 * fit["noise"] and replans < 2:
-                replans += 1
+            if robust:
+                robust = False
                 continue
+            if prev is not None and fit["cost_adaptive"] >= prev["cost_adaptive"]:
+                # re-taken decisions made it no better (points at a drift boundary flip between
+                # branches): the previous pass stands, and the search is over
+                flips = int(np.sum(np.abs(K_adapt / prev["K_adaptive"] - 1) > 0.05))
+                fit = dict(prev, converged=True, status=1,
+                           message="re-taking the held orbit decisions no longer lowers the cost; the best "
+                                   "pass is kept")
+                current.update(fit["values"])
+                warnings.append(f"the fitted parameters sit where {flips} measured points change between the "
+                                f"centred and the drifted orbit; of the passes, the one with the lowest cost "
+                                f"of the adaptive sweep is reported")
+            elif gap > 0.25 * fit["noise"] and replans < MAX_REPLANS:
+                # held decisions (centred or drifted orbit, grids) taken far from here: fit again
+                # on the new ones before judging which parameters the data determine
+                replans += 1
+                prev = fit
+                continue
+            elif short:  # the decisions have settled: fit to convergence on them
+                short = False
+                prev = fit
+                continue
+        flagged = _diagnose(active, fit, N)
         if not flagged:
             break
         zero = [n for n, (kind, _) in flagged.items() if kind == "zero"]
@@ -523,6 +553,7 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
             drop = zero
         else:  # one at a time: of a correlated pair only the worse member goes
             drop = [max(flagged, key=lambda n: (flagged[n][0] != "corr", fit["rel"][n]))]
+        prev = None
         for n in drop:
             held[n] = flagged[n][1]
             held_stats[n] = (fit["stderr"][n], fit["sens"][n])
@@ -570,6 +601,8 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     if hold:
         if fit is None:
             model.hold(final)  # the flags of the final parameters
+        else:
+            model.converged = fit["points_ok"]
         model.release()
     if isinstance(model, SweepModel) and not model.linear:
         bad = np.flatnonzero(~model.converged)
@@ -589,7 +622,8 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
                              str(message), method, tuple(warnings))
 
 
-def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_step, tol, least_squares):
+def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_step, tol, least_squares,
+         xtol=None, robust=False, broyden=False):
     """One least-squares fit over the `active` variables, the rest of `params` fixed."""
     base = with_values(params, held_values) if held_values else params
     lo = np.array([v.ubounds()[0] for v in active])
@@ -605,19 +639,37 @@ def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_s
     def params_at(u):
         return with_values(base, {v.name: v.p(float(x)) for v, x in zip(active, u)})
 
-    def fun(u):
+    last = [None]  # the point of the model's last full evaluation (its state is held there)
+
+    def fun(u, near=False):
         key = np.asarray(u, float).tobytes()
         if key not in cache:
             try:
                 P = params_at(u)
                 validate_params(P)
-                cache[key] = _residuals(evaluate(P), Km)
+                r = _residuals(evaluate(P, near), Km)
             except InputError:
                 return np.full(2 * Km.size, np.inf)
+            if near:
+                return r
+            cache[key], last[0] = r, key
         return cache[key]
 
-    def jac(u):
+    prior: list = []  # (u, f, J) where the Jacobian was last taken, for Broyden's update
+
+    def jac(u, fresh=False):
         u = np.asarray(u, float)
+        if prior and broyden and not fresh:
+            # Broyden's rank-one update from the step to here (one model evaluation per
+            # iteration instead of n + 1); finite differences start each pass and give the final J
+            u1, f1, J1 = prior[0]
+            f0, du = fun(u), u - u1
+            if du @ du > 0 and np.all(np.isfinite(f0)):
+                J = J1 + np.outer(f0 - f1 - J1 @ du, du) / (du @ du)
+                prior[:] = [(u, f0, J)]
+                return J
+        if last[0] != u.tobytes():  # the columns step from the model's state at u
+            cache.pop(u.tobytes(), None)
         f0 = fun(u)
         J = np.empty((f0.size, u.size))
         for k in range(u.size):
@@ -626,15 +678,22 @@ def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_s
                 h = -h
             uk = u.copy()
             uk[k] += h
-            J[:, k] = (fun(uk) - f0) / h
+            J[:, k] = (fun(uk, near=True) - f0) / h
+        prior[:] = [(u, f0, J)]
         return J
 
+    xtol = tol if xtol is None else xtol
+    if robust:  # only to reach the right basin: loose, and a few iterations at most
+        loss = dict(loss="soft_l1", f_scale=ROBUST_SCALE)
+        tol, xtol, max_nfev = max(tol, 1e-3), max(xtol, 1e-3), min(max_nfev, 10)
+    else:
+        loss = {}
     sol = least_squares(fun, u0, jac=jac, bounds=(lo, hi), method="trf", x_scale=np.ones(u0.size),
-                        max_nfev=max_nfev, xtol=tol, ftol=tol, gtol=tol)
+                        max_nfev=max_nfev, xtol=xtol, ftol=tol, gtol=tol, **loss)
     u = sol.x
     P = params_at(u)
     r = fun(u)
-    J = jac(u)
+    J = jac(u, fresh=True)
     m, n = J.shape
     s2 = float(r @ r) / max(m - n, 1)
     cov = _covariance(J, s2)

@@ -59,8 +59,8 @@ from hem_cli.core.lp_model import (
 from hem_cli.core import _lp_kernels as _k
 from hem_cli.errors import InputError
 
-__all__ = ["SweepResult", "History", "sweep", "simulate", "periodic_orbit"]
-
+__all__ = ["SweepResult", "History", "OrbitPlan", "sweep", "simulate", "periodic_orbit", "plan_orbits",
+           "resolve_orbits"]
 
 
 @dataclass(frozen=True)
@@ -325,6 +325,17 @@ def _floquet(S, half, ns):
     return out
 
 
+def _x1(mod: _Model, idx, TG, NS):
+    """First Fourier coefficient of x = X sin(wt) by the kernels' quadrature over TG (its error
+    cancels in K* = F1 / X1)."""
+    X1 = np.empty(idx.size, complex)
+    for j in range(idx.size):
+        t = TG[j, :NS[j] + 1]
+        g = mod.X[idx[j]] * np.sin(mod.w[idx[j]] * t) * np.exp(-1j * mod.w[idx[j]] * t)
+        X1[j] = np.sum(0.5 * np.diff(t) * (g[1:] + g[:-1])) / (t[-1] - t[0])
+    return X1
+
+
 def _kstar(mod: _Model, idx, Fk, TG, NS, half):
     """K* = F1/X1, distortion, mean xd from the kernel's grid means Fk over TG (one period, or
     half of one for a centred orbit: F(t + T/2) = -F(t) makes the half-period mean of
@@ -333,12 +344,7 @@ def _kstar(mod: _Model, idx, Fk, TG, NS, half):
     if half:
         Fc[:, 2::2] = 0.0
     F1 = Fc[:, 1]
-    # x = X sin(wt): X1 by the same quadrature as F1 (its error cancels in the ratio)
-    X1 = np.empty(idx.size, complex)
-    for j in range(idx.size):
-        t = TG[j, :NS[j] + 1]
-        g = mod.X[idx[j]] * np.sin(mod.w[idx[j]] * t) * np.exp(-1j * mod.w[idx[j]] * t)
-        X1[j] = np.sum(0.5 * np.diff(t) * (g[1:] + g[:-1])) / (t[-1] - t[0])
+    X1 = _x1(mod, idx, TG, NS)
     with np.errstate(invalid="ignore", divide="ignore"):
         K = F1 / X1
         dist = np.sqrt(np.sum(np.abs(Fc[:, 2:]) ** 2, axis=1)) / np.abs(F1)
@@ -507,7 +513,7 @@ def _recheck_boundary(mod: _Model, c, tol, thr, cap):
             ui, prev, m = ui[more], np.where(cv, mu2, np.nan)[more], 2 * m[more]
 
 
-def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
+def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr, warm=None):
     """Stable off-centre orbit that the drift from the unstable centred orbit yc reaches.
 
     Continuation in frequency: the unstable points of one amplitude, sorted by frequency, form
@@ -519,7 +525,8 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
     0.6, 0.9, 1.2 in turn; the first start (smallest s) that wins is taken (a drift outward from
     the centre stops at the first stable orbit it meets). Points still without an orbit then
     start from their upper neighbour's, downward along the run. Fallback: march 100 cycles from
-    yc + 0.05 gap, then Newton.
+    yc + 0.05 gap, then Newton. warm (n, 4), rows of nan where none: states of drifted orbits
+    of a nearby solution, tried first (a winner there skips the search).
     The winner is re-solved on adapted, doubled grids (_solve_points "full") and must stay stable
     and off centre. Returns (the _solve_points dict for the points idx, notes).
     """
@@ -573,18 +580,23 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
         for q in range(1, mine.size):
             if rank[idx[mine[q]]] == rank[idx[mine[q - 1]]] + 1:
                 pred[mine[q]] = mine[q - 1]
+    if warm is not None:
+        w = np.flatnonzero(np.all(np.isfinite(warm), axis=1))
+        if w.size:
+            attempt(w, warm[w], maxit=15)
     heads = np.flatnonzero(pred < 0)
     multistart(heads)
     done = np.zeros(n, bool)
     done[heads] = True
     while not done.all():
         nxt = np.flatnonzero(~done & (pred >= 0) & done[np.maximum(pred, 0)])
-        cont = nxt[found[pred[nxt]]]
+        todo = nxt[~found[nxt]]
+        cont = todo[found[pred[todo]]]
         if cont.size:
             win = attempt(cont, ystart[pred[cont]], maxit=15)
-            nxt_fail = np.concatenate([nxt[~found[pred[nxt]]], cont[~win]])
+            nxt_fail = np.concatenate([todo[~found[pred[todo]]], cont[~win]])
         else:
-            nxt_fail = nxt
+            nxt_fail = todo
         if nxt_fail.size:
             multistart(nxt_fail)
         done[nxt] = True
@@ -623,13 +635,18 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr):
 
 
 def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e-9, ktol=1e-3,
-                   max_steps=8192, test_cycles=1000, confirm=False):
+                   max_steps=8192, test_cycles=1000, confirm=False, start=None):
     """Reported periodic orbit at each (freq[i], amp[i]) point (arrays of equal length).
 
     Returns a dict of per-point arrays: y0 (n, 4) state (P1, Qi, Qd, xd) at t = 0, K (complex),
     distortion, residual, offset, centred_unstable, converged, floquet_max, kerr (relative change
     of K* at the last step doubling), steps (steps per period), notes; and the grids TG (n, L),
     NS (n,) of one full period, and the _Model.
+    start : an OrbitPlan of the same points at nearby parameters (a calibration's previous
+    step), or None: its centred states start the centred shooting (instead of the linearised
+    solution) and its drifted states are tried first for the drifted orbits. The decisions are
+    taken afresh; the result agrees with a cold start to the tolerances (a plate held in its
+    cage may settle at another held position).
     """
     N = int(steps_per_period)
     if N < 16 or N % 4:
@@ -640,7 +657,12 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     n = mod.f.size
     idx = np.arange(n)
     TGh, NSh = _uniform(0.5 * mod.T, N // 2)
-    c = _solve_points(mod, idx, mod.guess.copy(), TGh, NSh, "half", rtol, ktol, max_steps)
+    guess = mod.guess.copy()
+    warm = None
+    if start is not None:  # warm start from a nearby solution of the same points (an OrbitPlan)
+        guess[start.half] = start.y0[start.half]
+        warm = np.where(start.half[:, None], np.nan, start.y0)
+    c = _solve_points(mod, idx, guess, TGh, NSh, "half", rtol, ktol, max_steps)
     Nr = N
     while 2 * Nr <= max_steps:  # points that failed: start again on finer grids
         bad = np.flatnonzero(~c["conv"] & ~(c["kerr"] < np.inf))
@@ -667,7 +689,8 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     notes = np.array([("centred orbit: " + s) if s else "" for s in notes], dtype=object)
     if mod.d is not None and unstable.any():
         ui = np.flatnonzero(unstable)
-        o, why = _drifted(mod, ui, y0[ui], TG[ui], NS[ui], rtol, ktol, max_steps, thr)
+        o, why = _drifted(mod, ui, y0[ui], TG[ui], NS[ui], rtol, ktol, max_steps, thr,
+                          None if warm is None else warm[ui])
         conv[ui] = False
         good = o["conv"]
         for j in np.flatnonzero(~good):
@@ -692,6 +715,151 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     return dict(y0=y0, K=K, distortion=dist, residual=res, offset=offset,
                 centred_unstable=unstable, converged=conv, floquet_max=mu, kerr=kerr,
                 steps=NS.copy(), notes=notes, TG=TG, NS=NS, model=mod)
+
+
+@dataclass(frozen=True)
+class OrbitPlan:
+    """The periodic orbits of `periodic_orbit` at some parameters, held for re-solving nearby.
+
+    Per point: frequency [Hz], amplitude [m], half (True: centred orbit, half-period shooting;
+    False: drifted orbit, full period), TG (n, L) and NS (n,) the time grid of the shot span
+    (half or full period), y0 (n, 4) the orbit's state at t = 0, and P (n, 4, 4) the
+    pseudo-inverse of the scaled shooting Jacobian there (see `resolve_orbits`).
+    """
+
+    frequency: np.ndarray
+    amplitude: np.ndarray
+    half: np.ndarray
+    TG: np.ndarray
+    NS: np.ndarray
+    y0: np.ndarray
+    P: np.ndarray
+
+
+def _pinv_scaled(S, sc, sgn):
+    """pinv of the scaled shooting Jacobian D^-1 (S + sgn I) D, D = diag(sc), per point."""
+    ns = sc.shape[1]
+    A = S[:, :ns, :ns] + sgn * np.eye(ns)
+    out = np.zeros((S.shape[0], 4, 4))
+    fin = np.all(np.isfinite(A), axis=(1, 2))
+    if fin.any():
+        D = sc[fin]
+        out[fin, :ns, :ns] = np.linalg.pinv(A[fin] * D[:, None, :] / D[:, :, None], rcond=1e-10)
+    return out
+
+
+def plan_orbits(params: LPParams, freq, amp, **kw) -> tuple[dict, OrbitPlan]:
+    """`periodic_orbit(params, freq, amp, **kw)` and the OrbitPlan of its reported orbits."""
+    o = periodic_orbit(params, freq, amp, **kw)
+    mod = o["model"]
+    half = ~o["centred_unstable"]
+    TG, NS = o["TG"].copy(), o["NS"].copy()
+    NS[half] //= 2  # the full-period grid of a centred orbit is its half-period grid twice
+    TG[half, :] = np.where(np.arange(TG.shape[1]) <= NS[half, None], TG[half, :], 0.0)
+    P = np.zeros((mod.f.size, 4, 4))
+    for h in (True, False):
+        sel = np.flatnonzero(half == h)
+        if sel.size:
+            _, S, _, _ = mod.run(sel, o["y0"][sel], TG[sel], NS[sel])
+            P[sel] = _pinv_scaled(S, mod.sc[sel, :mod.ns], 1.0 if h else -1.0)
+    return o, OrbitPlan(mod.f.copy(), mod.X.copy(), half, TG, NS, o["y0"].copy(), P)
+
+
+def resolve_orbits(params: LPParams, plan: OrbitPlan, *, rtol: float = 1e-9, maxit: int = 12,
+                   near: bool = False) -> tuple[np.ndarray, np.ndarray, OrbitPlan]:
+    """K* [N/m] of the held orbits of `plan` at nearby `params`: no decision is re-taken.
+
+    Each point is solved by Newton shooting on its held grid and branch (centred or drifted),
+    from the held state, as a chord method: the steps use the held Jacobian P (marches without
+    sensitivities, about half the cost), and a point whose residual does not fall at least
+    tenfold per step is marched once more with sensitivities to refresh its P. Converged: scaled
+    residual < rtol, as in `sweep`. The result is smooth in the parameters to that tolerance.
+    Points the chord does not bring to tolerance in `maxit` marches get the damped Newton of
+    `sweep` from their held state.
+    near=True (parameters a finite-difference step away): one march from the held state, one
+    chord step, and K* from a march at the stepped state, whose error is of second order in the
+    parameter step (the plan is returned unchanged); a point whose step is not small (> 0.05
+    scaled) or whose march fails is solved as above. Returns (K, converged, the plan at params: solved states and
+    refreshed P; unconverged points keep their held state and report the K* of their last
+    iterate, nan if that march failed).
+    """
+    mod = _Model(params, plan.frequency, plan.amplitude)
+    n, ns = mod.f.size, mod.ns
+    K = np.full(n, np.nan + 0j)
+    conv = np.zeros(n, bool)
+    y0, P = plan.y0.copy(), plan.P.copy()
+    sc = mod.sc[:, :ns]
+    sgn = np.where(plan.half, 1.0, -1.0)
+    gap = mod.d.gap if mod.d is not None else np.inf
+    if near:
+        every = np.arange(n)
+        y, _, _, ok = mod.run(every, y0, plan.TG, plan.NS, sens=False)
+        G = y + sgn[:, None] * y0
+        d = sc * np.einsum("nij,nj->ni", P[:, :ns, :ns], -G[:, :ns] / sc)
+        small = ok & np.all(np.isfinite(d), axis=1) & (np.max(np.abs(d) / sc, axis=1) < 0.05)
+        y1 = y0.copy()
+        y1[small, :ns] += d[small]
+        _, _, Fk, ok = mod.run(every, y1, plan.TG, plan.NS, sens=False, spec=True)
+        small &= ok
+        for half in (True, False):
+            j = np.flatnonzero(small & (plan.half == half))
+            if j.size:
+                K[j] = _kstar(mod, j, Fk[j], plan.TG[j], plan.NS[j], half)[0]
+        rest = np.flatnonzero(~small)
+        if rest.size:
+            sub = OrbitPlan(*(getattr(plan, k)[rest] for k in ("frequency", "amplitude", "half",
+                                                                "TG", "NS", "y0", "P")))
+            K[rest], small[rest], _ = resolve_orbits(params, sub, rtol=rtol, maxit=maxit)
+        return K, small, plan
+    for half in (True, False):
+        act = np.flatnonzero(plan.half == half)
+        Y = y0[act].copy()
+        rprev = np.full(act.size, np.inf)
+        fresh = np.zeros(act.size, bool)  # march with sensitivities (refresh P) next time
+        for _ in range(maxit):
+            if act.size == 0:
+                break
+            G = np.empty((act.size, 4))
+            Fk = np.empty((act.size, 2, _NHARM + 1))
+            ok = np.empty(act.size, bool)
+            for sens in (False, True):
+                j = np.flatnonzero(fresh == sens)
+                if j.size:
+                    g = act[j]
+                    yT, S, Fk[j], ok[j] = mod.run(g, Y[j], plan.TG[g], plan.NS[g], sens=sens,
+                                                  spec=True)
+                    G[j] = yT + sgn[g, None] * Y[j]
+                    if sens:
+                        P[g] = _pinv_scaled(S, sc[g], 1.0 if half else -1.0)
+            r = np.max(np.abs(G[:, :ns]) / sc[act], axis=1)
+            r[~(ok & np.isfinite(r))] = np.inf
+            done = r < rtol
+            if done.any():
+                g = act[done]
+                K[g] = _kstar(mod, g, Fk[done], plan.TG[g], plan.NS[g], half)[0]
+                conv[g], y0[g] = True, Y[done]
+            slow = ~done & ~fresh & ~(r < 0.1 * rprev)  # chord too slow: refresh P at this state
+            step = ~done & ~slow & np.isfinite(r)
+            d = np.zeros((act.size, 4))
+            if step.any():
+                D = sc[act[step]]
+                d[step, :ns] = D * np.einsum("nij,nj->ni", P[act[step], :ns, :ns],
+                                             -G[step, :ns] / D)
+                if ns == 4:
+                    d[:, :] *= np.minimum(1.0, 0.25 * gap / np.maximum(np.abs(d[:, 3]), 1e-300))[:, None]
+            keep = step | (slow & np.isfinite(r))
+            Y = (Y + d)[keep]
+            rprev = np.where(slow, np.inf, r)[keep]
+            fresh = slow[keep]
+            act = act[keep]
+        bad = np.flatnonzero((plan.half == half) & ~conv)
+        if bad.size:  # the chord stalled (a large parameter step): damped Newton from the held state
+            mode = "half" if half else "full"
+            y, S, _, c, (Kb, _, _) = _newton(mod, bad, y0[bad], plan.TG[bad], plan.NS[bad], mode, rtol)
+            K[bad], conv[bad] = Kb, c
+            y0[bad[c]] = y[c]
+            P[bad[c]] = _pinv_scaled(S[c], sc[bad[c]], 1.0 if half else -1.0)
+    return K, conv, OrbitPlan(plan.frequency, plan.amplitude, plan.half, plan.TG, plan.NS, y0, P)
 
 
 def _check_amplitude(amplitudes_m) -> np.ndarray:
