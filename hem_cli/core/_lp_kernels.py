@@ -111,6 +111,40 @@ def _solve(par, c, g, r, d):
 
 
 @njit(cache=True)
+def _solve_cols(par, c, g, A, out):
+    """out[:, j] = (I - c Jf)^-1 A[:, j] for the 4 columns (as `_solve`, shared pivots)."""
+    C1, Ii = par[2], par[4]
+    a = 1.0 + C1 / par[3]
+    ca = c * a
+    cC = c / C1
+    D2 = 1.0 + c * g[0]
+    if par[15] == 0.0:
+        den = 1.0 + cC * (ca / Ii) / D2
+        for j in range(4):
+            d0 = (A[0, j] - cC * A[1, j] / D2) / den
+            out[0, j] = d0
+            out[1, j] = (A[1, j] + (ca / Ii) * d0) / D2
+            out[2, j] = A[2, j]
+            out[3, j] = A[3, j]
+        return
+    Id, Ad = par[7], par[10]
+    D3 = 1.0 + c * g[1] + c * c * g[2] / Ad
+    cg = c * g[2]
+    den = 1.0 + cC * (ca / Ii / D2 + ca / Id / D3)
+    cai = ca / Ii
+    cad = ca / Id
+    cA = c / Ad
+    for j in range(4):
+        r2p = A[2, j] - cg * A[3, j]
+        d0 = (A[0, j] - cC * (A[1, j] / D2 + r2p / D3)) / den
+        d2 = (r2p + cad * d0) / D3
+        out[0, j] = d0
+        out[1, j] = (A[1, j] + cai * d0) / D2
+        out[2, j] = d2
+        out[3, j] = A[3, j] + cA * d2
+
+
+@njit(cache=True)
 def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit, jac):
     """Newton on Y = B + c f(t, Y) in place (Y holds the guess). Returns the iterations used,
     or -1 if it did not converge. The plate's step is limited to 0.1 gap per iteration.
@@ -231,9 +265,8 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     g = np.empty(3)
     r = np.empty(4)
     d = np.empty(4)
-    col = np.empty(4)
-    sol = np.empty(4)
     S1 = np.empty((4, 4))
+    S2 = np.empty((4, 4))
     ya = np.empty(4)
     yc = np.empty(4)
     for i in range(4):
@@ -265,12 +298,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
         if it1 < 0:
             return -1
         if sens:
-            for j in range(4):
-                for i in range(4):
-                    col[i] = S[i, j]
-                _solve(par, c, g, col, sol)
-                for i in range(4):
-                    S1[i, j] = sol[i]
+            _solve_cols(par, c, g, S, S1)
         for i in range(4):
             B2[i] = y[i] + k * (Y1[i] - y[i])
             Y2[i] = y[i] + (Y1[i] - y[i]) / GAMMA
@@ -278,12 +306,10 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
         if it2 < 0:
             return -1
         if sens:
-            for j in range(4):
-                for i in range(4):
-                    col[i] = S[i, j] + k * (S1[i, j] - S[i, j])
-                _solve(par, c, g, col, sol)
-                for i in range(4):
-                    S[i, j] = sol[i]
+            for i in range(4):
+                for j in range(4):
+                    S2[i, j] = S[i, j] + k * (S1[i, j] - S[i, j])
+            _solve_cols(par, c, g, S2, S)
         for i in range(4):
             fp[i] = (Y2[i] - B2[i]) / c
             y[i] = Y2[i]
