@@ -145,13 +145,12 @@ def _solve_cols(par, c, g, A, out):
 
 
 @njit(cache=True)
-def _stage(par, X, w, t, B, c, Y, sc, f, g, r, d, tol, maxit, jac):
-    """Newton on Y = B + c f(t, Y) in place (Y holds the guess). Returns the iterations used,
-    or -1 if it did not converge. The plate's step is limited to 0.1 gap per iteration.
-    jac: re-evaluate the Jacobian g at the solution (for the sensitivities)."""
+def _stage(par, x, xdot, B, c, Y, sc, f, g, r, d, tol, maxit, jac):
+    """Newton on Y = B + c f(t, Y) in place (Y holds the guess), x and dx/dt those at the stage
+    time t. Returns the iterations used, or -1 if it did not converge. The plate's step is
+    limited to 0.1 gap per iteration. jac: re-evaluate the Jacobian g at the solution (for the
+    sensitivities)."""
     gap = par[11]
-    x = X * math.sin(w * t)
-    xdot = X * w * math.cos(w * t)
     for it in range(maxit):
         _rhs(par, x, xdot, Y, f, g)
         for i in range(4):
@@ -182,12 +181,10 @@ def _outside(par, y):
 
 
 @njit(cache=True)
-def _force_as(par, Kr, Br, X, w, t, y, outside):
-    """Transmitted force F [N] (DESIGN 4.2) at time t and state y, in the form for a plate
-    outside (True) or inside (False) its gap."""
+def _force_as(par, Kr, Br, x, xdot, y, outside):
+    """Transmitted force F [N] (DESIGN 4.2) at excitation x, dx/dt and state y, in the form for
+    a plate outside (True) or inside (False) its gap."""
     Ap, C1, C2 = par[1], par[2], par[3]
-    x = X * math.sin(w * t)
-    xdot = X * w * math.cos(w * t)
     P1 = y[0]
     base = Kr * x + Br * xdot
     if outside:
@@ -201,14 +198,16 @@ def _force_as(par, Kr, Br, X, w, t, y, outside):
 @njit(cache=True)
 def _force(par, Kr, Br, X, w, t, y):
     """Transmitted force F [N] (DESIGN 4.2) at time t and state y."""
-    return _force_as(par, Kr, Br, X, w, t, y, _outside(par, y))
+    return _force_as(par, Kr, Br, X * math.sin(w * t), X * w * math.cos(w * t), y,
+                     _outside(par, y))
 
 
 @njit(cache=True)
-def _add_harm(Fk, wt, F, w, t):
-    """Add wt * F e^{-j m w t} (m = 0..K) to Fk[:, m] (real, imaginary parts; m = 0: Fk[0, 0])."""
-    cr = math.cos(w * t)
-    ci = -math.sin(w * t)
+def _add_harm(Fk, wt, F, cs, sn):
+    """Add wt * F e^{-j m w t} (m = 0..K) to Fk[:, m] (real, imaginary parts; m = 0: Fk[0, 0]),
+    cs, sn = cos(w t), sin(w t)."""
+    cr = cs
+    ci = -sn
     er, ei = 1.0, 0.0
     Fk[0, 0] += wt * F
     for m in range(1, Fk.shape[1]):
@@ -218,8 +217,9 @@ def _add_harm(Fk, wt, F, w, t):
 
 
 @njit(cache=True)
-def _harm_step(par, Kr, Br, X, w, ta, ya, tb, yb, Fk, yc):
-    """Trapezoidal-rule contribution of the step [ta, tb] to the means Fk (see _march_one).
+def _harm_step(par, Kr, Br, X, w, ta, ya, sa, ca, tb, yb, sb, cb, Fk, yc):
+    """Trapezoidal-rule contribution of the step [ta, tb] to the means Fk (see _march_one);
+    sa, ca and sb, cb: sin and cos of w t at its ends.
 
     F has two forms, switching where |xd| crosses the gap (DESIGN 4.2), and jumps there; a
     trapezoid across the switch would make the quadrature first order and K* a step function of
@@ -230,9 +230,12 @@ def _harm_step(par, Kr, Br, X, w, ta, ya, tb, yb, Fk, yc):
     oa = _outside(par, ya)
     ob = _outside(par, yb)
     Fk[1, 0] += 0.5 * h * (ya[3] + yb[3])
+    Xw = X * w
+    Fa = _force_as(par, Kr, Br, X * sa, Xw * ca, ya, oa)
+    Fb = _force_as(par, Kr, Br, X * sb, Xw * cb, yb, ob)
     if oa == ob:
-        _add_harm(Fk, 0.5 * h, _force_as(par, Kr, Br, X, w, ta, ya, oa), w, ta)
-        _add_harm(Fk, 0.5 * h, _force_as(par, Kr, Br, X, w, tb, yb, ob), w, tb)
+        _add_harm(Fk, 0.5 * h, Fa, ca, sa)
+        _add_harm(Fk, 0.5 * h, Fb, cb, sb)
         return
     gap = par[11]
     da = abs(ya[3]) - gap
@@ -242,10 +245,12 @@ def _harm_step(par, Kr, Br, X, w, ta, ya, tb, yb, Fk, yc):
     for i in range(4):
         yc[i] = ya[i] + th * (yb[i] - ya[i])
     tc = ta + th * h
-    _add_harm(Fk, 0.5 * th * h, _force_as(par, Kr, Br, X, w, ta, ya, oa), w, ta)
-    _add_harm(Fk, 0.5 * th * h, _force_as(par, Kr, Br, X, w, tc, yc, oa), w, tc)
-    _add_harm(Fk, 0.5 * (1.0 - th) * h, _force_as(par, Kr, Br, X, w, tc, yc, ob), w, tc)
-    _add_harm(Fk, 0.5 * (1.0 - th) * h, _force_as(par, Kr, Br, X, w, tb, yb, ob), w, tb)
+    sc_ = math.sin(w * tc)
+    cc = math.cos(w * tc)
+    _add_harm(Fk, 0.5 * th * h, Fa, ca, sa)
+    _add_harm(Fk, 0.5 * th * h, _force_as(par, Kr, Br, X * sc_, Xw * cc, yc, oa), cc, sc_)
+    _add_harm(Fk, 0.5 * (1.0 - th) * h, _force_as(par, Kr, Br, X * sc_, Xw * cc, yc, ob), cc, sc_)
+    _add_harm(Fk, 0.5 * (1.0 - th) * h, Fb, cb, sb)
 
 
 @njit(cache=True)
@@ -283,7 +288,10 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     if record:
         for i in range(4):
             rec[0, i] = y[i]
-    _rhs(par, X * math.sin(w * tg[0]), X * w * math.cos(w * tg[0]), y, fp, g)
+    Xw = X * w
+    sa = math.sin(w * tg[0])  # sin, cos of w t at the step's start (carried from its end)
+    ca = math.cos(w * tg[0])
+    _rhs(par, X * sa, Xw * ca, y, fp, g)
     worst = 0
     for step in range(nsteps):
         t = tg[step]
@@ -294,7 +302,8 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
                 ya[i] = y[i]
         for i in range(4):
             Y1[i] = y[i] + c * fp[i]
-        it1 = _stage(par, X, w, t + c, y, c, Y1, sc, f, g, r, d, tol, 30, sens)
+        it1 = _stage(par, X * math.sin(w * (t + c)), Xw * math.cos(w * (t + c)), y, c, Y1, sc,
+                     f, g, r, d, tol, 30, sens)
         if it1 < 0:
             return -1
         if sens:
@@ -302,7 +311,9 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
         for i in range(4):
             B2[i] = y[i] + k * (Y1[i] - y[i])
             Y2[i] = y[i] + (Y1[i] - y[i]) / GAMMA
-        it2 = _stage(par, X, w, t + h, B2, c, Y2, sc, f, g, r, d, tol, 30, sens)
+        sb = math.sin(w * (t + h))
+        cb = math.cos(w * (t + h))
+        it2 = _stage(par, X * sb, Xw * cb, B2, c, Y2, sc, f, g, r, d, tol, 30, sens)
         if it2 < 0:
             return -1
         if sens:
@@ -314,7 +325,8 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
             fp[i] = (Y2[i] - B2[i]) / c
             y[i] = Y2[i]
         if spec:
-            _harm_step(par, Kr, Br, X, w, t, ya, t + h, y, Fk, yc)
+            _harm_step(par, Kr, Br, X, w, t, ya, sa, ca, t + h, y, sb, cb, Fk, yc)
+        sa, ca = sb, cb
         if record:
             for i in range(4):
                 rec[step + 1, i] = y[i]

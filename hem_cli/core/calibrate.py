@@ -252,6 +252,7 @@ class SweepModel:
         self.linear = linear
         self.groups = amplitude_groups(np.asarray(measured.amplitude, float))
         self.converged = np.ones(len(measured.frequency), bool)
+        self.usable = np.ones(len(measured.frequency), bool)  # solved by the last hold()
         self.calls = 0
         self._plan: list | None = None
 
@@ -276,6 +277,7 @@ class SweepModel:
             plans.append(plan)
         self._plan = plans
         self.converged = ok
+        self.usable = ok.copy()
         self.calls += 1
         return K
 
@@ -491,6 +493,8 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     else:
         K_start = evaluate(params)
     r_start = _residuals(K_start, Km)
+    if hold:
+        r_start[np.tile(~model.usable, 2)] = 0.0
     if not np.all(np.isfinite(r_start)):
         raise InputError("the model is not finite at the start parameters", where="start parameters")
     cost_start = 0.5 * float(r_start @ r_start)
@@ -512,7 +516,7 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
                    evaluate=evaluate, Km=Km, max_nfev=min(cap, SHORT_PASS) if short else cap,
                    diff_step=diff_step, tol=max(tol, HELD_FTOL) if hold else tol,
                    xtol=max(tol, HELD_XTOL) if hold else tol, least_squares=least_squares, robust=robust,
-                   broyden=hold)
+                   broyden=hold, excluded=(lambda: np.tile(~model.usable, 2)) if hold else None)
         current.update(fit["values"])
         if hold:  # the adaptive sweep at the fitted values, and grids re-taken there
             nfev[0] += 1
@@ -623,7 +627,7 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
 
 
 def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_step, tol, least_squares,
-         xtol=None, robust=False, broyden=False):
+         xtol=None, robust=False, broyden=False, excluded=None):
     """One least-squares fit over the `active` variables, the rest of `params` fixed."""
     base = with_values(params, held_values) if held_values else params
     lo = np.array([v.ubounds()[0] for v in active])
@@ -648,6 +652,8 @@ def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_s
                 P = params_at(u)
                 validate_params(P)
                 r = _residuals(evaluate(P, near), Km)
+                if excluded is not None:
+                    r[excluded()] = 0.0
             except InputError:
                 return np.full(2 * Km.size, np.inf)
             if near:
@@ -679,6 +685,7 @@ def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_s
             uk = u.copy()
             uk[k] += h
             J[:, k] = (fun(uk, near=True) - f0) / h
+        J[~np.isfinite(J)] = 0.0  # a point that failed at one column's step: no information
         prior[:] = [(u, f0, J)]
         return J
 

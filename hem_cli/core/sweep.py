@@ -199,6 +199,18 @@ def _uniform(T, M, L=None):
     return TG, np.full(T.size, M, dtype=np.int64)
 
 
+def _coarsen(TG, NS, floor):
+    """Every k-th node, k = 4 or less so that at least `floor` steps remain (k = 1: as is): the
+    refinement that follows can settle on fewer steps than before, or on as many."""
+    k = np.clip(NS // floor, 1, 4)
+    k = 2 ** np.floor(np.log2(k)).astype(np.int64)
+    m = NS // k
+    out = np.zeros((NS.size, int(m.max()) + 1))
+    for i in range(NS.size):
+        out[i, :m[i] + 1] = TG[i, :NS[i] + 1:k[i]]
+    return out, m
+
+
 def _refine(TG, NS):
     """Bisect every step: twice the steps on the same density."""
     n = NS.size
@@ -353,11 +365,33 @@ def _kstar(mod: _Model, idx, Fk, TG, NS, half):
     return K, dist, xdm
 
 
-def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2):
+def _merge(c, cb, sel):
+    """Put the _solve_points results cb of the points sel into c (in place)."""
+    L = max(c["TG"].shape[1], cb["TG"].shape[1])
+    c["TG"] = np.pad(c["TG"], ((0, 0), (0, L - c["TG"].shape[1])))
+    c["TG"][sel] = 0.0
+    c["TG"][sel, :cb["TG"].shape[1]] = cb["TG"]
+    for key in ("y0", "S", "res", "conv", "K", "dist", "xdm", "mu", "NS", "kerr", "notes"):
+        c[key][sel] = cb[key]
+
+
+def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2, only=None):
     """Periodic orbit on adapted grids, refined (steps doubled) until K* changes by < ktol.
 
     mode "half" (centred orbit, half-period grids) or "full". Returns dict of per-point arrays.
+    only (bool per point of idx, or None: all): solve just those; the rest come back
+    unconverged with kerr 0 (so that nothing restarts them) for the caller to fill in.
     """
+    if only is not None:
+        sel = np.flatnonzero(only)
+        out = _solve_points(mod, idx[sel], Y0[sel], TG[sel], NS[sel], mode, tol, ktol, nmax, adapt)
+        n = idx.size
+        c = dict(y0=np.array(Y0, float), S=np.zeros((n, 4, 4)), res=np.full(n, np.inf),
+                 conv=np.zeros(n, bool), K=np.full(n, np.nan + 0j), dist=np.full(n, np.nan),
+                 xdm=np.full(n, np.nan), mu=np.full(n, np.nan), TG=TG.copy(), NS=NS.copy(),
+                 kerr=np.zeros(n), notes=np.array([""] * n, dtype=object))
+        _merge(c, out, sel)
+        return c
     n = idx.size
     full = mode == "full"
     Y0, S, res, conv, spec = _newton(mod, idx, Y0, TG, NS, mode, tol)
@@ -656,13 +690,20 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     mod = _Model(params, np.asarray(freq, float), np.asarray(amp, float))
     n = mod.f.size
     idx = np.arange(n)
+    if start is not None and not (np.array_equal(start.frequency, mod.f)
+                                  and np.array_equal(start.amplitude, mod.X)):
+        raise ValueError("periodic_orbit: start must be an OrbitPlan of the same points")
     TGh, NSh = _uniform(0.5 * mod.T, N // 2)
-    guess = mod.guess.copy()
+    c = _solve_points(mod, idx, mod.guess.copy(), TGh, NSh, "half", rtol, ktol, max_steps,
+                      only=None if start is None else ~start.half)
     warm = None
     if start is not None:  # warm start from a nearby solution of the same points (an OrbitPlan)
-        guess[start.half] = start.y0[start.half]
         warm = np.where(start.half[:, None], np.nan, start.y0)
-    c = _solve_points(mod, idx, guess, TGh, NSh, "half", rtol, ktol, max_steps)
+        h = np.flatnonzero(start.half)
+        if h.size:  # its centred orbits: from its state, on its grids coarsened (no re-gridding)
+            TGw, NSw = _coarsen(start.TG[h], start.NS[h], N // 2)
+            cw = _solve_points(mod, h, start.y0[h], TGw, NSw, "half", rtol, ktol, max_steps, adapt=0)
+            _merge(c, cw, h)
     Nr = N
     while 2 * Nr <= max_steps:  # points that failed: start again on finer grids
         bad = np.flatnonzero(~c["conv"] & ~(c["kerr"] < np.inf))
@@ -670,13 +711,8 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
             break
         Nr *= 2
         TGb, NSb = _uniform(0.5 * mod.T[bad], Nr // 2)
-        cb = _solve_points(mod, bad, mod.guess[bad], TGb, NSb, "half", rtol, ktol, max_steps)
-        L = max(c["TG"].shape[1], cb["TG"].shape[1])
-        c["TG"] = np.pad(c["TG"], ((0, 0), (0, L - c["TG"].shape[1])))
-        c["TG"][bad] = 0.0
-        c["TG"][bad, :cb["TG"].shape[1]] = cb["TG"]
-        for key in ("y0", "S", "res", "conv", "K", "dist", "xdm", "mu", "NS", "kerr", "notes"):
-            c[key][bad] = cb[key]
+        _merge(c, _solve_points(mod, bad, mod.guess[bad], TGb, NSb, "half", rtol, ktol, max_steps),
+               bad)
     thr = 10.0 ** (1.0 / test_cycles)
     if mod.d is not None:
         _confirm(mod, c, rtol, ktol, thr, 2 * max_steps)
@@ -855,7 +891,8 @@ def resolve_orbits(params: LPParams, plan: OrbitPlan, *, rtol: float = 1e-9, max
         bad = np.flatnonzero((plan.half == half) & ~conv)
         if bad.size:  # the chord stalled (a large parameter step): damped Newton from the held state
             mode = "half" if half else "full"
-            y, S, _, c, (Kb, _, _) = _newton(mod, bad, y0[bad], plan.TG[bad], plan.NS[bad], mode, rtol)
+            y, S, _, c, (Kb, _, _) = _newton(mod, bad, y0[bad], plan.TG[bad], plan.NS[bad], mode, rtol,
+                                             maxit=maxit)
             K[bad], conv[bad] = Kb, c
             y0[bad[c]] = y[c]
             P[bad[c]] = _pinv_scaled(S[c], sc[bad[c]], 1.0 if half else -1.0)
