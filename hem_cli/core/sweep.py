@@ -37,8 +37,10 @@ Method (all points marched together as numpy arrays, one row per point):
   contact is held there (a multiplier of exactly 1: any held position is periodic); Newton then
   takes least-squares steps and the offset reported is where the shooting lands (from the
   neighbour's orbit along a sweep, so it varies slowly with frequency).
-* K* = F1 / X1 from the first Fourier coefficients over the whole steady period (rectangle rule
-  on the equispaced periodic samples = trapezoidal rule); Kd = |K*|, loss angle = atan2(Im, Re)
+* K* = F1 / X1 from the first Fourier coefficients over the whole steady period (trapezoidal rule
+  on the grid; a step in which |xd| crosses the gap, where F switches form and jumps, is split at
+  the crossing so that the quadrature stays second order and K* on a fixed grid is a smooth
+  function of the parameters, which calibration needs); Kd = |K*|, loss angle = atan2(Im, Re)
   [deg]; distortion = sqrt(sum_{k=2}^{K} |F_k|^2) / |F_1| with K up to 20 harmonics (or fewer when
   the grid has fewer).
 """
