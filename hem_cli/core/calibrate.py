@@ -516,7 +516,8 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
                    evaluate=evaluate, Km=Km, max_nfev=min(cap, SHORT_PASS) if short else cap,
                    diff_step=diff_step, tol=max(tol, HELD_FTOL) if hold else tol,
                    xtol=max(tol, HELD_XTOL) if hold else tol, least_squares=least_squares, robust=robust,
-                   broyden=hold, excluded=(lambda: np.tile(~model.usable, 2)) if hold else None)
+                   broyden=hold, excluded=(lambda: np.tile(~model.usable, 2)) if hold else None,
+                   exploratory=short)
         current.update(fit["values"])
         if hold:  # the adaptive sweep at the fitted values, and grids re-taken there
             nfev[0] += 1
@@ -627,7 +628,7 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
 
 
 def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_step, tol, least_squares,
-         xtol=None, robust=False, broyden=False, excluded=None):
+         xtol=None, robust=False, broyden=False, excluded=None, exploratory=False):
     """One least-squares fit over the `active` variables, the rest of `params` fixed."""
     base = with_values(params, held_values) if held_values else params
     lo = np.array([v.ubounds()[0] for v in active])
@@ -670,7 +671,9 @@ def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_s
             # iteration instead of n + 1); finite differences start each pass and give the final J
             u1, f1, J1 = prior[0]
             f0, du = fun(u), u - u1
-            if du @ du > 0 and np.all(np.isfinite(f0)):
+            if not du.any():
+                return J1
+            if np.all(np.isfinite(f0)):
                 J = J1 + np.outer(f0 - f1 - J1 @ du, du) / (du @ du)
                 prior[:] = [(u, f0, J)]
                 return J
@@ -700,7 +703,9 @@ def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_s
     u = sol.x
     P = params_at(u)
     r = fun(u)
-    J = jac(u, fresh=True)
+    # the Jacobian for the errors: by finite differences, except after a pass that is only a step
+    # towards re-taken decisions (there Broyden's is good enough for the checks made on it)
+    J = jac(u, fresh=not (robust or exploratory))
     m, n = J.shape
     s2 = float(r @ r) / max(m - n, 1)
     cov = _covariance(J, s2)
