@@ -546,10 +546,12 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
                 replans += 1
                 prev = fit
                 continue
-            elif short:  # the decisions have settled: fit to convergence on them
+            elif short and not fit["settled"]:  # the decisions have settled: fit to convergence on them
                 short = False
                 prev = fit
                 continue
+            elif short:  # and the short pass had converged in effect: its errors, by differences
+                fit = {**fit["finalize"](), **{k: fit[k] for k in ("K_adaptive", "points_ok", "cost_adaptive")}}
         flagged = _diagnose(active, fit, N)
         if not flagged:
             break
@@ -703,30 +705,47 @@ def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_s
     u = sol.x
     P = params_at(u)
     r = fun(u)
-    # the Jacobian for the errors: by finite differences, except after a pass that is only a step
-    # towards re-taken decisions (there Broyden's is good enough for the checks made on it)
-    J = jac(u, fresh=not (robust or exploratory))
-    m, n = J.shape
-    s2 = float(r @ r) / max(m - n, 1)
-    cov = _covariance(J, s2)
-    sd_u = np.sqrt(np.clip(np.diag(cov), 0, None))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(sd_u, sd_u)
-    corr[~np.isfinite(corr)] = np.nan
-    np.fill_diagonal(corr, 1.0)
-    colnorm = np.linalg.norm(J, axis=0)
-    values = {v.name: v.p(float(x)) for v, x in zip(active, u)}
-    stderr, rel, sens, at_bound = {}, {}, {}, {}
-    for k, v in enumerate(active):
-        dp = values[v.name] if v.log else v.scale  # dp/du
-        stderr[v.name] = float(abs(dp) * sd_u[k])
-        rel[v.name] = float(sd_u[k]) if v.log else (stderr[v.name] / abs(values[v.name]) if values[v.name] else math.inf)
-        sens[v.name] = float(colnorm[k] / math.sqrt(m))
-        at_bound[v.name] = bool(np.isclose(u[k], lo[k], rtol=0, atol=1e-6) or np.isclose(u[k], hi[k], rtol=0, atol=1e-6))
-    K = np.asarray(Km + (r[:Km.size] + 1j * r[Km.size:]) * np.abs(Km))
-    return {"values": values, "params": P, "K": K, "J": J, "corr": corr, "names": [v.name for v in active],
-            "stderr": stderr, "rel": rel, "sens": sens, "at_bound": at_bound, "colnorm": colnorm,
-            "converged": sol.status > 0, "status": sol.status, "message": sol.message, "noise": math.sqrt(s2)}
+
+    def summary(J, settled):
+        m, n = J.shape
+        s2 = float(r @ r) / max(m - n, 1)
+        cov = _covariance(J, s2)
+        sd_u = np.sqrt(np.clip(np.diag(cov), 0, None))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            corr = cov / np.outer(sd_u, sd_u)
+        corr[~np.isfinite(corr)] = np.nan
+        np.fill_diagonal(corr, 1.0)
+        colnorm = np.linalg.norm(J, axis=0)
+        values = {v.name: v.p(float(x)) for v, x in zip(active, u)}
+        stderr, rel, sens, at_bound = {}, {}, {}, {}
+        for k, v in enumerate(active):
+            dp = values[v.name] if v.log else v.scale  # dp/du
+            stderr[v.name] = float(abs(dp) * sd_u[k])
+            rel[v.name] = float(sd_u[k]) if v.log else (stderr[v.name] / abs(values[v.name]) if values[v.name] else math.inf)
+            sens[v.name] = float(colnorm[k] / math.sqrt(m))
+            at_bound[v.name] = bool(np.isclose(u[k], lo[k], rtol=0, atol=1e-6) or np.isclose(u[k], hi[k], rtol=0, atol=1e-6))
+        K = np.asarray(Km + (r[:Km.size] + 1j * r[Km.size:]) * np.abs(Km))
+        out = {"values": values, "params": P, "K": K, "J": J, "corr": corr, "names": [v.name for v in active],
+               "stderr": stderr, "rel": rel, "sens": sens, "at_bound": at_bound, "colnorm": colnorm,
+               "converged": sol.status > 0 or settled, "status": sol.status,
+               "message": ("converged in effect (a Gauss-Newton step would lower the cost by < 0.1 %)"
+                           if settled and sol.status <= 0 else sol.message),
+               "noise": math.sqrt(s2), "settled": settled}
+        # the errors from a finite-difference Jacobian (the summary of a pass reported in the end)
+        out["finalize"] = lambda: summary(jac(u, fresh=True), settled)
+        return out
+
+    if not (robust or exploratory):
+        return summary(jac(u, fresh=True), False)
+    # a pass that is only a step towards re-taken decisions: Broyden's Jacobian, good enough for
+    # the checks made on it; converged in effect when a Gauss-Newton step would lower the cost by
+    # less than 1e-3 of itself (parameters moving by a few hundredths of their errors)
+    J = jac(u)
+    settled = False
+    if not robust and np.all(np.isfinite(J)):
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        settled = 0.5 * float(np.sum((J @ step) ** 2)) < 1e-3 * 0.5 * float(r @ r)
+    return summary(J, settled)
 
 
 def _diagnose(active, fit, N) -> dict[str, tuple[str, str]]:
