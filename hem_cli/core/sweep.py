@@ -813,7 +813,8 @@ def resolve_orbits(params: LPParams, plan: OrbitPlan, *, rtol: float = 1e-9, max
     tenfold per step is marched once more with sensitivities to refresh its P. Converged: scaled
     residual < rtol, as in `sweep`. The result is smooth in the parameters to that tolerance.
     Points the chord does not bring to tolerance in `maxit` marches get the damped Newton of
-    `sweep` from their held state.
+    `sweep` from their held state (2 maxit / 3 iterations at most: a point that needs more is
+    usually one a least-squares trial step took too far, and its step is refused anyway).
     near=True (parameters a finite-difference step away): one march from the held state, one
     chord step, and K* from a march at the stepped state, whose error is of second order in the
     parameter step (the plan is returned unchanged); a point whose step is not small (> 0.05
@@ -894,7 +895,7 @@ def resolve_orbits(params: LPParams, plan: OrbitPlan, *, rtol: float = 1e-9, max
         if bad.size:  # the chord stalled (a large parameter step): damped Newton from the held state
             mode = "half" if half else "full"
             y, S, _, c, (Kb, _, _) = _newton(mod, bad, y0[bad], plan.TG[bad], plan.NS[bad], mode, rtol,
-                                             maxit=maxit)
+                                             maxit=(2 * maxit) // 3)
             K[bad], conv[bad] = Kb, c
             y0[bad[c]] = y[c]
             P[bad[c]] = _pinv_scaled(S[c], sc[bad[c]], 1.0 if half else -1.0)
