@@ -273,6 +273,28 @@ def test_cli_not_converged_exits_4_and_writes_only_with_out(run, files, tmp_path
 # ------------------------------------------------------------------ nonlinear model
 
 
+def test_nonlinear_four_parameters_recovered_from_30_percent_off():
+    """The issue's recovery criterion with the nonlinear sweep as the model (quadratic track loss
+    active, so the two amplitudes differ): 2 x 50 points, 1 % noise, four parameters 30 % off."""
+    from hem_cli.core.sweep import sweep
+
+    true = dataclasses.replace(TRUE, Ri2=M["Ri2"])
+    K = np.empty(FREQ.size, complex)
+    for amp in (1e-3, 1e-4):
+        rows = AMP == amp
+        r = sweep(true, FREQ[rows], [amp])
+        assert r.converged.all()
+        K[rows] = r.K_storage + 1j * r.K_loss
+    measured = MeasuredSweep(FREQ, AMP, noisy(K, 7), "nonlinear, synthetic")
+    result = calibrate(off(true, FREE4), measured, FREE4)
+    assert result.converged
+    for e in result.estimates:
+        truth = get_value(true, e.name)
+        assert e.determined and abs(e.value / truth - 1) < 0.02, (e.name, e.value, truth)
+        assert abs(e.value - truth) < 3 * e.stderr, (e.name, e.value, truth, e.stderr)
+    assert 0.008 < result.noise < 0.014
+
+
 def test_nonlinear_recovery_with_fewer_points():
     """The nonlinear sweep as the model: Ri2 (quadratic track loss) is fixed by the amplitude dependence."""
     from hem_cli.core.sweep import sweep
