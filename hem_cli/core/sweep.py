@@ -850,47 +850,48 @@ def resolve_orbits(params: LPParams, plan: OrbitPlan, *, rtol: float = 1e-9, max
                                                                 "TG", "NS", "y0", "P")))
             K[rest], small[rest], _ = resolve_orbits(params, sub, rtol=rtol, maxit=maxit)
         return K, small, plan
+    # centred and drifted points together (one kernel call per kind of march, shared by threads)
+    act = np.arange(n)
+    Y = y0.copy()
+    rprev = np.full(n, np.inf)
+    fresh = np.zeros(n, bool)  # march with sensitivities (refresh P) next time
+    for _ in range(maxit):
+        if act.size == 0:
+            break
+        G = np.empty((act.size, 4))
+        Fk = np.empty((act.size, 2, _NHARM + 1))
+        ok = np.empty(act.size, bool)
+        for sens in (False, True):
+            j = np.flatnonzero(fresh == sens)
+            if j.size:
+                g = act[j]
+                yT, S, Fk[j], ok[j] = mod.run(g, Y[j], plan.TG[g], plan.NS[g], sens=sens, spec=True)
+                G[j] = yT + sgn[g, None] * Y[j]
+                if sens:
+                    P[g] = _pinv_scaled(S, sc[g], sgn[g, None, None])
+        r = np.max(np.abs(G[:, :ns]) / sc[act], axis=1)
+        r[~(ok & np.isfinite(r))] = np.inf
+        done = r < rtol
+        for half in (True, False):
+            j = np.flatnonzero(done & (plan.half[act] == half))
+            if j.size:
+                g = act[j]
+                K[g] = _kstar(mod, g, Fk[j], plan.TG[g], plan.NS[g], half)[0]
+                conv[g], y0[g] = True, Y[j]
+        slow = ~done & ~fresh & ~(r < 0.1 * rprev)  # chord too slow: refresh P at this state
+        step = ~done & ~slow & np.isfinite(r)
+        d = np.zeros((act.size, 4))
+        if step.any():
+            D = sc[act[step]]
+            d[step, :ns] = D * np.einsum("nij,nj->ni", P[act[step], :ns, :ns], -G[step, :ns] / D)
+            if ns == 4:
+                d[:, :] *= np.minimum(1.0, 0.25 * gap / np.maximum(np.abs(d[:, 3]), 1e-300))[:, None]
+        keep = step | (slow & np.isfinite(r))
+        Y = (Y + d)[keep]
+        rprev = np.where(slow, np.inf, r)[keep]
+        fresh = slow[keep]
+        act = act[keep]
     for half in (True, False):
-        act = np.flatnonzero(plan.half == half)
-        Y = y0[act].copy()
-        rprev = np.full(act.size, np.inf)
-        fresh = np.zeros(act.size, bool)  # march with sensitivities (refresh P) next time
-        for _ in range(maxit):
-            if act.size == 0:
-                break
-            G = np.empty((act.size, 4))
-            Fk = np.empty((act.size, 2, _NHARM + 1))
-            ok = np.empty(act.size, bool)
-            for sens in (False, True):
-                j = np.flatnonzero(fresh == sens)
-                if j.size:
-                    g = act[j]
-                    yT, S, Fk[j], ok[j] = mod.run(g, Y[j], plan.TG[g], plan.NS[g], sens=sens,
-                                                  spec=True)
-                    G[j] = yT + sgn[g, None] * Y[j]
-                    if sens:
-                        P[g] = _pinv_scaled(S, sc[g], 1.0 if half else -1.0)
-            r = np.max(np.abs(G[:, :ns]) / sc[act], axis=1)
-            r[~(ok & np.isfinite(r))] = np.inf
-            done = r < rtol
-            if done.any():
-                g = act[done]
-                K[g] = _kstar(mod, g, Fk[done], plan.TG[g], plan.NS[g], half)[0]
-                conv[g], y0[g] = True, Y[done]
-            slow = ~done & ~fresh & ~(r < 0.1 * rprev)  # chord too slow: refresh P at this state
-            step = ~done & ~slow & np.isfinite(r)
-            d = np.zeros((act.size, 4))
-            if step.any():
-                D = sc[act[step]]
-                d[step, :ns] = D * np.einsum("nij,nj->ni", P[act[step], :ns, :ns],
-                                             -G[step, :ns] / D)
-                if ns == 4:
-                    d[:, :] *= np.minimum(1.0, 0.25 * gap / np.maximum(np.abs(d[:, 3]), 1e-300))[:, None]
-            keep = step | (slow & np.isfinite(r))
-            Y = (Y + d)[keep]
-            rprev = np.where(slow, np.inf, r)[keep]
-            fresh = slow[keep]
-            act = act[keep]
         bad = np.flatnonzero((plan.half == half) & ~conv)
         if bad.size:  # the chord stalled (a large parameter step): damped Newton from the held state
             mode = "half" if half else "full"
