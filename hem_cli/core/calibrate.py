@@ -504,6 +504,10 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     current = {v.name: v.start for v in variables}
     fit = prev = None
     replans = 0
+
+    def finalized(f):  # a pass's summary with the errors from a finite-difference Jacobian
+        return {**f["finalize"](), **{k: f[k] for k in ("K_adaptive", "points_ok", "cost_adaptive")}}
+
     robust = hold  # first pass (nonlinear): robust loss, see the docstring
     short = hold  # passes on decisions still changing: a few iterations, then re-take them
     while True:  # each pass holds at least one more parameter (or re-takes the grids)
@@ -533,7 +537,7 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
                 # re-taken decisions made it no better (points at a drift boundary flip between
                 # branches): the previous pass stands, and the search is over
                 flips = int(np.sum(np.abs(K_adapt / prev["K_adaptive"] - 1) > 0.05))
-                fit = dict(prev, converged=True, status=1,
+                fit = dict(finalized(prev), converged=True, status=1,
                            message="re-taking the held orbit decisions no longer lowers the cost; the best "
                                    "pass is kept")
                 current.update(fit["values"])
@@ -551,7 +555,7 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
                 prev = fit
                 continue
             elif short:  # and the short pass had converged in effect: its errors, by differences
-                fit = {**fit["finalize"](), **{k: fit[k] for k in ("K_adaptive", "points_ok", "cost_adaptive")}}
+                fit = finalized(fit)
         flagged = _diagnose(active, fit, N)
         if not flagged:
             break
