@@ -79,7 +79,7 @@ ROBUST_SCALE = 0.03  # soft-L1 scale of the first nonlinear pass: 3 % relative
 # least_squares' step tolerance on held grids: 1e-4 in ln p, far below any standard error; the held
 # model is smooth only to its shooting tolerance, so a tighter one ends in a run of rejected steps
 HELD_XTOL = 1e-4
-SHORT_PASS = 6  # function evaluations of a pass whose held decisions may still change
+SHORT_PASS = 5  # function evaluations of a pass whose held decisions may still change
 HELD_FTOL = 1e-6  # and relative cost change: 1e-6 of a cost that is at the noise level
 
 
