@@ -112,7 +112,9 @@ def _solve(par, c, g, r, d):
 
 @njit(cache=True)
 def _solve_cols(par, c, g, A, out):
-    """out[:, j] = (I - c Jf)^-1 A[:, j] for the 4 columns (as `_solve`, shared pivots)."""
+    """out[:, j] = (I - c Jf)^-1 A[:, j] for the 4 columns: the elimination of `_solve`, written
+    out once more with the pivots shared by the columns (a per-column call of a shared helper
+    measured 5-10 % slower per step with sensitivities)."""
     C1, Ii = par[2], par[4]
     a = 1.0 + C1 / par[3]
     ca = c * a

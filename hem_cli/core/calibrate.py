@@ -699,9 +699,9 @@ def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_s
         return J
 
     xtol = tol if xtol is None else xtol
-    if robust:  # only to reach the right basin: loose, and a few iterations at most
+    if robust:  # only to reach the right basin (a short pass): loose tolerances
         loss = dict(loss="soft_l1", f_scale=ROBUST_SCALE)
-        tol, xtol, max_nfev = max(tol, 1e-3), max(xtol, 1e-3), min(max_nfev, 10)
+        tol, xtol = max(tol, 1e-3), max(xtol, 1e-3)
     else:
         loss = {}
     sol = least_squares(fun, u0, jac=jac, bounds=(lo, hi), method="trf", x_scale=np.ones(u0.size),

@@ -70,12 +70,12 @@ MIN_PERIODS = 3  # a record must span this many periods of min_frequency
 REL_SE_LIMIT = 0.5
 CORR_LIMIT = 0.99
 DIVERSITY_LIMIT = 0.25
-UNIFORM_TOL = 0.01
+UNIFORM_TOL = 0.01  # relative spread of the time step still called uniform
 CHUNK = 1 << 15  # samples per chunk: the passes over 10^7-row records run in cache
 # Inside chunk loops, squares are summed with `x *= x; x.sum()`, not np.dot: a BLAS call per chunk
 # wakes OpenBLAS's worker threads, which then spin against the main thread (10x slower on 2 busy cores).
 THREADS = min(2, os.cpu_count() or 1)  # for the design of long records
-MIN_WINDOW = 10  # samples; shorter integral windows weight the band where w dt is not small  # relative spread of the time step still called uniform
+MIN_WINDOW = 10  # samples; shorter integral windows weight the band where w dt is not small
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,7 @@ Method (all points marched together as numpy arrays, one row per point):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -339,17 +339,6 @@ def _floquet(S, half, ns):
     return out
 
 
-def _x1(mod: _Model, idx, TG, NS):
-    """First Fourier coefficient of x = X sin(wt) by the kernels' quadrature over TG (its error
-    cancels in K* = F1 / X1)."""
-    X1 = np.empty(idx.size, complex)
-    for j in range(idx.size):
-        t = TG[j, :NS[j] + 1]
-        g = mod.X[idx[j]] * np.sin(mod.w[idx[j]] * t) * np.exp(-1j * mod.w[idx[j]] * t)
-        X1[j] = np.sum(0.5 * np.diff(t) * (g[1:] + g[:-1])) / (t[-1] - t[0])
-    return X1
-
-
 def _kstar(mod: _Model, idx, Fk, TG, NS, half):
     """K* = F1/X1, distortion, mean xd from the kernel's grid means Fk over TG (one period, or
     half of one for a centred orbit: F(t + T/2) = -F(t) makes the half-period mean of
@@ -358,7 +347,12 @@ def _kstar(mod: _Model, idx, Fk, TG, NS, half):
     if half:
         Fc[:, 2::2] = 0.0
     F1 = Fc[:, 1]
-    X1 = _x1(mod, idx, TG, NS)
+    # x = X sin(wt): X1 by the same quadrature as F1 (its error cancels in the ratio)
+    X1 = np.empty(idx.size, complex)
+    for j in range(idx.size):
+        t = TG[j, :NS[j] + 1]
+        g = mod.X[idx[j]] * np.sin(mod.w[idx[j]] * t) * np.exp(-1j * mod.w[idx[j]] * t)
+        X1[j] = np.sum(0.5 * np.diff(t) * (g[1:] + g[:-1])) / (t[-1] - t[0])
     with np.errstate(invalid="ignore", divide="ignore"):
         K = F1 / X1
         dist = np.sqrt(np.sum(np.abs(Fc[:, 2:]) ** 2, axis=1)) / np.abs(F1)
@@ -367,14 +361,20 @@ def _kstar(mod: _Model, idx, Fk, TG, NS, half):
     return K, dist, xdm
 
 
-def _merge(c, cb, sel):
-    """Put the _solve_points results cb of the points sel into c (in place)."""
-    L = max(c["TG"].shape[1], cb["TG"].shape[1])
+def _store(c, sel, TG, **values):
+    """Put grids TG and per-point values of the points sel into the result dict c (in place)."""
+    L = max(c["TG"].shape[1], TG.shape[1])
     c["TG"] = np.pad(c["TG"], ((0, 0), (0, L - c["TG"].shape[1])))
     c["TG"][sel] = 0.0
-    c["TG"][sel, :cb["TG"].shape[1]] = cb["TG"]
-    for key in ("y0", "S", "res", "conv", "K", "dist", "xdm", "mu", "NS", "kerr", "notes"):
-        c[key][sel] = cb[key]
+    c["TG"][sel, :TG.shape[1]] = TG
+    for key, v in values.items():
+        c[key][sel] = v
+
+
+def _merge(c, cb, sel):
+    """Put the _solve_points results cb of the points sel into c (in place)."""
+    _store(c, sel, cb["TG"], **{k: cb[k] for k in ("y0", "S", "res", "conv", "K", "dist", "xdm",
+                                                   "mu", "NS", "kerr", "notes")})
 
 
 def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2, only=None):
@@ -473,13 +473,8 @@ def _confirm(mod: _Model, c, tol, ktol, thr, cap):
         mu2 = _floquet(S, True, mod.ns)
         j = np.flatnonzero(cv)
         g = ui[j]
-        if TG2.shape[1] > c["TG"].shape[1]:
-            c["TG"] = np.pad(c["TG"], ((0, 0), (0, TG2.shape[1] - c["TG"].shape[1])))
-        c["TG"][g] = 0.0
-        c["TG"][g, :TG2.shape[1]] = TG2[j]
-        c["kerr"][g] = np.abs(K2[j] - c["K"][g]) / np.abs(K2[j])
-        c["y0"][g], c["S"][g], c["res"][g], c["K"][g] = y[j], S[j], r[j], K2[j]
-        c["dist"][g], c["xdm"][g], c["mu"][g], c["NS"][g] = d2[j], x2[j], mu2[j], NS2[j]
+        _store(c, g, TG2[j], kerr=np.abs(K2[j] - c["K"][g]) / np.abs(K2[j]), y0=y[j], S=S[j],
+               res=r[j], K=K2[j], dist=d2[j], xdm=x2[j], mu=mu2[j], NS=NS2[j])
         # and within 5 %: spurious multipliers of an unresolved contact fall slowly (320 -> 237)
         dmu = np.abs(mu2 - prev)
         settled = cv & (dmu < 0.5 * np.abs(mu2 - thr)) & (dmu < 0.05 * mu2)
@@ -538,13 +533,8 @@ def _recheck_boundary(mod: _Model, c, tol, thr, cap):
             settled = cv & (dmu < 0.5 * np.abs(mu2 - thr)) & (dmu < 0.05 * mu2)
             g, j = ui[settled], np.flatnonzero(settled)
             if g.size:
-                if TG.shape[1] > c["TG"].shape[1]:
-                    c["TG"] = np.pad(c["TG"], ((0, 0), (0, TG.shape[1] - c["TG"].shape[1])))
-                c["TG"][g] = 0.0
-                c["TG"][g, :TG.shape[1]] = TG[j]
-                c["kerr"][g] = np.abs(K2[j] - c["K"][g]) / np.abs(K2[j])
-                c["y0"][g], c["S"][g], c["res"][g], c["K"][g] = y[j], S[j], r[j], K2[j]
-                c["dist"][g], c["xdm"][g], c["mu"][g], c["NS"][g] = d2[j], x2[j], mu2[j], m[j]
+                _store(c, g, TG[j], kerr=np.abs(K2[j] - c["K"][g]) / np.abs(K2[j]), y0=y[j],
+                       S=S[j], res=r[j], K=K2[j], dist=d2[j], xdm=x2[j], mu=mu2[j], NS=m[j])
             more = ~settled
             ui, prev, m = ui[more], np.where(cv, mu2, np.nan)[more], 2 * m[more]
 
@@ -846,8 +836,7 @@ def resolve_orbits(params: LPParams, plan: OrbitPlan, *, rtol: float = 1e-9, max
                 K[j] = _kstar(mod, j, Fk[j], plan.TG[j], plan.NS[j], half)[0]
         rest = np.flatnonzero(~small)
         if rest.size:
-            sub = OrbitPlan(*(getattr(plan, k)[rest] for k in ("frequency", "amplitude", "half",
-                                                                "TG", "NS", "y0", "P")))
+            sub = OrbitPlan(**{f.name: getattr(plan, f.name)[rest] for f in fields(plan)})
             K[rest], small[rest], _ = resolve_orbits(params, sub, rtol=rtol, maxit=maxit)
         return K, small, plan
     # centred and drifted points together (one kernel call per kind of march, shared by threads)
@@ -899,7 +888,7 @@ def resolve_orbits(params: LPParams, plan: OrbitPlan, *, rtol: float = 1e-9, max
                                              maxit=(2 * maxit) // 3)
             K[bad], conv[bad] = Kb, c
             y0[bad[c]] = y[c]
-            P[bad[c]] = _pinv_scaled(S[c], sc[bad[c]], 1.0 if half else -1.0)
+            P[bad[c]] = _pinv_scaled(S[c], sc[bad[c]], sgn[bad[c], None, None])
     return K, conv, OrbitPlan(plan.frequency, plan.amplitude, plan.half, plan.TG, plan.NS, y0, P)
 
 
