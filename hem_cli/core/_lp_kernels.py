@@ -5,9 +5,12 @@ Used by `hem_cli.core.sweep`; see its docstring for the method. The kernels are 
 monomorphic (float64 arrays, int64 counts), compiled once per install (`cache=True`). Every point
 is computed independently of the others, so results do not depend on the number of threads.
 
-Packed parameters `par` (float64[16]):
+Packed parameters `par` (float64[NPAR], made by `pack`):
     0 Kr, 1 Ap, 2 C1, 3 C2, 4 Ii, 5 Ri1, 6 Ri2, 7 Id, 8 Rd1, 9 Rd2, 10 Ad, 11 gap, 12 E, 13 gamma,
-    14 spring (1.0: contact "spring", 0.0: "resistance"), 15 has_decoupler (1.0 / 0.0)
+    14 spring (1.0: contact "spring", 0.0: "resistance"), 15 has_decoupler (1.0 / 0.0), and
+    derived: 16 a = 1 + C1/C2, 17 Ap/C2, 18 1/Ii, 19 1/C1, 20 1/Id, 21 1/Ad, 22 1/gap,
+    23 E gamma/gap, 24 1/C2 (the step's inner loops multiply by reciprocals: a division's
+    latency is what they cost; with them the right-hand side takes a third of its time)
 State y = (P1, Qi, Qd, xd); P2 = (Ap x - C1 P1) / C2 (the invariant C1 P1 + C2 P2 - Ap x = 0).
 """
 
@@ -19,11 +22,23 @@ import os
 import numpy as np
 from numba import njit
 
+# The helpers below take arrays but never allocate, so they are compiled without numba's
+# reference counting (_nrt=False): a call with array arguments otherwise costs atomic increfs
+# and decrefs of each, on cache lines the threads share (par), which measured 5x the cost of
+# the right-hand side itself.
 GAMMA = 1.0 - math.sqrt(0.5)  # SDIRK2 (Alexander 1977), L-stable, stiffly accurate
-NPAR = 16
+NPAR = 25
 
 
-@njit(cache=True)
+def pack(Kr, Ap, C1, C2, Ii, Ri1, Ri2, Id, Rd1, Rd2, Ad, gap, E, gamma, spring, has_decoupler):
+    """The packed parameter array `par` of the kernels (see the module docstring)."""
+    base = [Kr, Ap, C1, C2, Ii, Ri1, Ri2, Id, Rd1, Rd2, Ad, gap, E, gamma, spring, has_decoupler]
+    derived = [1.0 + C1 / C2, Ap / C2, 1.0 / Ii, 1.0 / C1, 1.0 / Id, 1.0 / Ad, 1.0 / gap,
+               E * gamma / gap, 1.0 / C2]
+    return np.array(base + derived, dtype=float)
+
+
+@njit(cache=True, _nrt=False)
 def _upow(u, gam):
     """u ** gam for u >= 0; integer gam (all our contact laws) by repeated squaring."""
     n = int(gam)
@@ -39,25 +54,24 @@ def _upow(u, gam):
     return u ** gam
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _rhs(par, x, xdot, y, f, g):
     """f = dy/dt at excitation x, dx/dt and state y; g = (g2, g3, g4) the non-constant Jacobian
     entries (see _solve)."""
-    Ap, C1, C2, Ii = par[1], par[2], par[3], par[4]
-    a = 1.0 + C1 / C2
-    dP = a * y[0] - Ap * x / C2
+    Ap, iC1, iIi = par[1], par[19], par[18]
+    dP = par[16] * y[0] - par[17] * x
     Qi = y[1]
     aQi = abs(Qi)
-    f[1] = (dP - (par[5] + par[6] * aQi) * Qi) / Ii
-    g[0] = (par[5] + 2.0 * par[6] * aQi) / Ii
+    f[1] = (dP - (par[5] + par[6] * aQi) * Qi) * iIi
+    g[0] = (par[5] + 2.0 * par[6] * aQi) * iIi
     if par[15] == 0.0:
-        f[0] = (Ap * xdot - Qi) / C1
+        f[0] = (Ap * xdot - Qi) * iC1
         f[2] = 0.0
         f[3] = 0.0
         g[1] = 0.0
         g[2] = 0.0
         return
-    Id, Rd1, Rd2, Ad, gap, E, gam = par[7], par[8], par[9], par[10], par[11], par[12], par[13]
+    Rd1, Rd2, E, gam, igap, iId = par[8], par[9], par[12], par[13], par[22], par[20]
     Qd = y[2]
     xd = y[3]
     aQd = abs(Qd)
@@ -65,88 +79,85 @@ def _rhs(par, x, xdot, y, f, g):
     Pc = 0.0
     dc = 0.0
     if E > 0.0:
-        u = abs(xd) / gap
+        u = abs(xd) * igap
         ug1 = _upow(u, gam - 1.0) if u > 0.0 else (1.0 if gam == 1.0 else 0.0)
         if par[14] != 0.0:
-            Pc = E * ug1 * (xd / gap)
-            dc = E * gam * ug1 / gap
+            Pc = E * ug1 * (xd * igap)
+            dc = par[23] * ug1
         else:
             Rinf = E * ug1 * u
             sg = 1.0 if xd > 0.0 else (-1.0 if xd < 0.0 else 0.0)
-            dc = E * gam * ug1 * sg / gap * Qd
-    f[0] = (Ap * xdot - Qi - Qd) / C1
-    f[2] = (dP - (Rd1 + Rd2 * aQd + Rinf) * Qd - Pc) / Id
-    f[3] = Qd / Ad
-    g[1] = (Rd1 + 2.0 * Rd2 * aQd + Rinf) / Id
-    g[2] = dc / Id
+            dc = par[23] * ug1 * sg * Qd
+    f[0] = (Ap * xdot - Qi - Qd) * iC1
+    f[2] = (dP - (Rd1 + Rd2 * aQd + Rinf) * Qd - Pc) * iId
+    f[3] = Qd * par[21]
+    g[1] = (Rd1 + 2.0 * Rd2 * aQd + Rinf) * iId
+    g[2] = dc * iId
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _solve(par, c, g, r, d):
     """Solve (I - c Jf) d = r, with Jf the Jacobian of f (sparsity eliminated by hand):
 
     Jf = [[0, -1/C1, -1/C1, 0], [a/Ii, -g2, 0, 0], [a/Id, 0, -g3, -g4], [0, 0, 1/Ad, 0]].
     """
-    C1, Ii = par[2], par[4]
-    a = 1.0 + C1 / par[3]
-    ca = c * a
-    cC = c / C1
-    D2 = 1.0 + c * g[0]
+    ca = c * par[16]
+    cC = c * par[19]
+    cai = ca * par[18]
+    iD2 = 1.0 / (1.0 + c * g[0])
     if par[15] == 0.0:
-        d0 = (r[0] - cC * r[1] / D2) / (1.0 + cC * (ca / Ii) / D2)
+        d0 = (r[0] - cC * r[1] * iD2) / (1.0 + cC * cai * iD2)
         d[0] = d0
-        d[1] = (r[1] + (ca / Ii) * d0) / D2
+        d[1] = (r[1] + cai * d0) * iD2
         d[2] = r[2]
         d[3] = r[3]
         return
-    Id, Ad = par[7], par[10]
-    D3 = 1.0 + c * g[1] + c * c * g[2] / Ad
+    cA = c * par[21]
+    cad = ca * par[20]
+    iD3 = 1.0 / (1.0 + c * g[1] + c * cA * g[2])
     r2p = r[2] - c * g[2] * r[3]
-    d0 = (r[0] - cC * (r[1] / D2 + r2p / D3)) / (1.0 + cC * (ca / Ii / D2 + ca / Id / D3))
-    d2 = (r2p + (ca / Id) * d0) / D3
+    d0 = (r[0] - cC * (r[1] * iD2 + r2p * iD3)) / (1.0 + cC * (cai * iD2 + cad * iD3))
+    d2 = (r2p + cad * d0) * iD3
     d[0] = d0
-    d[1] = (r[1] + (ca / Ii) * d0) / D2
+    d[1] = (r[1] + cai * d0) * iD2
     d[2] = d2
-    d[3] = r[3] + (c / Ad) * d2
+    d[3] = r[3] + cA * d2
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _solve_cols(par, c, g, A, out):
     """out[:, j] = (I - c Jf)^-1 A[:, j] for the 4 columns: the elimination of `_solve`, written
     out once more with the pivots shared by the columns (a per-column call of a shared helper
     measured 5-10 % slower per step with sensitivities)."""
-    C1, Ii = par[2], par[4]
-    a = 1.0 + C1 / par[3]
-    ca = c * a
-    cC = c / C1
-    D2 = 1.0 + c * g[0]
+    ca = c * par[16]
+    cC = c * par[19]
+    cai = ca * par[18]
+    iD2 = 1.0 / (1.0 + c * g[0])
     if par[15] == 0.0:
-        den = 1.0 + cC * (ca / Ii) / D2
+        iden = 1.0 / (1.0 + cC * cai * iD2)
         for j in range(4):
-            d0 = (A[0, j] - cC * A[1, j] / D2) / den
+            d0 = (A[0, j] - cC * A[1, j] * iD2) * iden
             out[0, j] = d0
-            out[1, j] = (A[1, j] + (ca / Ii) * d0) / D2
+            out[1, j] = (A[1, j] + cai * d0) * iD2
             out[2, j] = A[2, j]
             out[3, j] = A[3, j]
         return
-    Id, Ad = par[7], par[10]
-    D3 = 1.0 + c * g[1] + c * c * g[2] / Ad
+    cA = c * par[21]
+    cad = ca * par[20]
+    iD3 = 1.0 / (1.0 + c * g[1] + c * cA * g[2])
     cg = c * g[2]
-    den = 1.0 + cC * (ca / Ii / D2 + ca / Id / D3)
-    cai = ca / Ii
-    cad = ca / Id
-    cA = c / Ad
+    iden = 1.0 / (1.0 + cC * (cai * iD2 + cad * iD3))
     for j in range(4):
         r2p = A[2, j] - cg * A[3, j]
-        d0 = (A[0, j] - cC * (A[1, j] / D2 + r2p / D3)) / den
-        d2 = (r2p + cad * d0) / D3
+        d0 = (A[0, j] - cC * (A[1, j] * iD2 + r2p * iD3)) * iden
+        d2 = (r2p + cad * d0) * iD3
         out[0, j] = d0
-        out[1, j] = (A[1, j] + cai * d0) / D2
+        out[1, j] = (A[1, j] + cai * d0) * iD2
         out[2, j] = d2
         out[3, j] = A[3, j] + cA * d2
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _stage(par, x, xdot, B, c, Y, sc, f, g, r, d, tol, maxit, jac):
     """Newton on Y = B + c f(t, Y) in place (Y holds the guess), x and dx/dt those at the stage
     time t. Returns the iterations used, or -1 if it did not converge. The plate's step is
@@ -176,35 +187,35 @@ def _stage(par, x, xdot, B, c, Y, sc, f, g, r, d, tol, maxit, jac):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _outside(par, y):
     """The plate at or beyond its gap (the force's first form, DESIGN 4.2)."""
     return par[15] == 0.0 or abs(y[3]) >= par[11]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _force_as(par, Kr, Br, x, xdot, y, outside):
     """Transmitted force F [N] (DESIGN 4.2) at excitation x, dx/dt and state y, in the form for
     a plate outside (True) or inside (False) its gap."""
-    Ap, C1, C2 = par[1], par[2], par[3]
+    Ap = par[1]
     P1 = y[0]
     base = Kr * x + Br * xdot
     if outside:
         return base + Ap * P1
     Ad = par[10]
-    P2 = (Ap * x - C1 * P1) / C2
+    P2 = (Ap * x - par[2] * P1) * par[24]
     Qd = y[2]
     return base + (Ap - Ad) * (P1 - P2) + Ap * P2 + Ad * (par[8] + par[9] * abs(Qd)) * Qd
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _force(par, Kr, Br, X, w, t, y):
     """Transmitted force F [N] (DESIGN 4.2) at time t and state y."""
     return _force_as(par, Kr, Br, X * math.sin(w * t), X * w * math.cos(w * t), y,
                      _outside(par, y))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _add_harm(Fk, wt, F, cs, sn):
     """Add wt * F e^{-j m w t} (m = 0..K) to Fk[:, m] (real, imaginary parts; m = 0: Fk[0, 0]),
     cs, sn = cos(w t), sin(w t)."""
@@ -218,7 +229,7 @@ def _add_harm(Fk, wt, F, cs, sn):
         Fk[1, m] += wt * F * ei
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _harm_step(par, Kr, Br, X, w, ta, ya, sa, ca, tb, yb, sb, cb, Fk, yc):
     """Trapezoidal-rule contribution of the step [ta, tb] to the means Fk (see _march_one);
     sa, ca and sb, cb: sin and cos of w t at its ends.
@@ -255,27 +266,18 @@ def _harm_step(par, Kr, Br, X, w, ta, ya, sa, ca, tb, yb, sb, cb, Fk, yc):
     _add_harm(Fk, 0.5 * (1.0 - th) * h, Fb, cb, sb)
 
 
-@njit(cache=True)
-def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, tol):
+@njit(cache=True, _nrt=False)
+def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, tol, W, SW):
     """March nsteps SDIRK2 steps over the time grid tg[0..nsteps] from y0. Writes yT, S (the
     sensitivity dy/dy0, if sens), and, if spec, Fk (2, K+1): the trapezoidal-rule means over
     [tg[0], tg[nsteps]] of F e^{-j m w t} (real, imaginary parts), with Fk[1, 0] = mean xd;
-    rec (nsteps + 1, 4) the states when rec.shape[0] > 1. Returns max Newton iterations per stage, or -1 when a stage did not converge."""
+    rec (nsteps + 1, 4) the states when rec.shape[0] > 1. W (11, 4) and SW (2, 4, 4): work
+    space. Returns max Newton iterations per stage, or -1 when a stage did not converge."""
     Kr = par[0]
     k = (1.0 - GAMMA) / GAMMA
-    y = np.empty(4)
-    Y1 = np.empty(4)
-    Y2 = np.empty(4)
-    B2 = np.empty(4)
-    f = np.empty(4)
-    fp = np.empty(4)
-    g = np.empty(3)
-    r = np.empty(4)
-    d = np.empty(4)
-    S1 = np.empty((4, 4))
-    S2 = np.empty((4, 4))
-    ya = np.empty(4)
-    yc = np.empty(4)
+    y, Y1, Y2, B2, f, fp, g, r, d, ya, yc = (W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7],
+                                             W[8], W[9], W[10])
+    S1, S2 = SW[0], SW[1]
     for i in range(4):
         y[i] = y0[i]
     if sens:
@@ -345,12 +347,20 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
 
 @njit(cache=True, nogil=True)
 def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk, its):
-    """`march` for the points rows, serially, into the preallocated outputs (no GIL held)."""
+    """`march` for the points rows, serially, into the preallocated outputs (no GIL held).
+    S and Fk, updated every step, are accumulated in this thread's own arrays and copied out
+    per point: in the shared outputs, rows of points on different threads share cache lines."""
     dummy = np.zeros((1, 4))
+    W = np.empty((11, 4))
+    SW = np.empty((2, 4, 4))
+    Sl = np.zeros((4, 4))
+    Fl = np.zeros(Fk.shape[1:])
     for q in range(rows.shape[0]):
         i = rows[q]
         its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], sens, spec,
-                            dummy, yT[i], S[i], Fk[i], tol)
+                            dummy, yT[i], Sl, Fl, tol, W, SW)
+        S[i] = Sl
+        Fk[i] = Fl
 
 
 @njit(cache=True, nogil=True)
@@ -359,10 +369,12 @@ def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
     yT = np.zeros(4)
     S = np.zeros((4, 4))
     Fk = np.zeros((2, 1))
+    W = np.empty((11, 4))
+    SW = np.empty((2, 4, 4))
     for q in range(rows.shape[0]):
         i = rows[q]
         its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], False, False,
-                            REC[i], yT, S, Fk, tol)
+                            REC[i], yT, S, Fk, tol, W, SW)
         for k in range(NS[i] + 1):
             F[i, k] = _force(par, par[0], Br[i], X[i], w[i], TG[i, k], REC[i, k])
 
