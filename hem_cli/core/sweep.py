@@ -169,7 +169,7 @@ class _Model:
         else:
             dec = [d.Id, d.Rd1, d.Rd2, d.Ad, d.gap, d.E, d.gamma,
                    1.0 if d.contact == "spring" else 0.0, 1.0]
-        self.par = np.array([p.Kr, p.Ap, p.C1, p.C2, p.Ii, p.Ri1, p.Ri2] + dec, dtype=float)
+        self.par = _k.pack(p.Kr, p.Ap, p.C1, p.C2, p.Ii, p.Ri1, p.Ri2, *dec)
         _, ph = _linear_phasors(p, self.w)
         n = self.f.size
         self.guess = np.zeros((n, 4))
