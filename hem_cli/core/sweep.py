@@ -369,10 +369,14 @@ def _kstar(mod: _Model, idx, Fk, TG, NS, half):
     return K, dist, xdm
 
 
+def _widen(TG, L):
+    """TG with at least L columns (zeros appended; TG itself when it has them: no copy)."""
+    return TG if TG.shape[1] >= L else np.pad(TG, ((0, 0), (0, L - TG.shape[1])))
+
+
 def _store(c, sel, TG, **values):
     """Put grids TG and per-point values of the points sel into the result dict c (in place)."""
-    L = max(c["TG"].shape[1], TG.shape[1])
-    c["TG"] = np.pad(c["TG"], ((0, 0), (0, L - c["TG"].shape[1])))
+    c["TG"] = _widen(c["TG"], TG.shape[1])
     c["TG"][sel] = 0.0
     c["TG"][sel, :TG.shape[1]] = TG
     for key, v in values.items():
@@ -431,8 +435,7 @@ def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2, 
         kerr[act] = np.where(c, e, np.inf)
         Y0[act], S[act], res[act], conv[act] = y, s, r, c
         K[act], dist[act], xdm[act] = K2, d2, x2
-        if TG.shape[1] < TG2.shape[1]:
-            TG = np.pad(TG, ((0, 0), (0, TG2.shape[1] - TG.shape[1])))
+        TG = _widen(TG, TG2.shape[1])
         TG[act] = 0.0
         TG[act, :TG2.shape[1]] = TG2
         NS[act] = NS2
@@ -742,8 +745,7 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
         y0[g], K[g], dist[g], res[g], xdm[g] = (o["y0"][good], o["K"][good], o["dist"][good],
                                                 o["res"][good], o["xdm"][good])
         mu[g], kerr[g], conv[g] = o["mu"][good], o["kerr"][good], True
-        L = max(TG.shape[1], o["TG"].shape[1])
-        TG = np.pad(TG, ((0, 0), (0, L - TG.shape[1])))
+        TG = _widen(TG, o["TG"].shape[1])
         TG[g] = 0.0
         TG[g, :o["TG"].shape[1]] = o["TG"][good]
         NS[g] = o["NS"][good]
