@@ -357,7 +357,7 @@ def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk,
     Fl = np.zeros(Fk.shape[1:])
     for q in range(rows.shape[0]):
         i = rows[q]
-        its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], sens, spec,
+        its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], sens, spec[i],
                             dummy, yT[i], Sl, Fl, tol, W, SW)
         S[i] = Sl
         Fk[i] = Fl
@@ -423,14 +423,16 @@ def _run_split(fn, NS, args):
 
 def march(par, X, w, Br, Y0, SC, TG, NS, sens, spec, nharm, tol):
     """March every point i from Y0[i] over its time grid TG[i, 0..NS[i]]. Returns yT (n, 4),
-    S (n, 4, 4), Fk (n, 2, nharm+1), its (n,) (max Newton iterations per stage, -1 = failed)."""
+    S (n, 4, 4), Fk (n, 2, nharm+1), its (n,) (max Newton iterations per stage, -1 = failed).
+    spec: bool, or bool per point (Fk of the others left zero)."""
     n = X.shape[0]
+    spec = np.ascontiguousarray(np.broadcast_to(np.asarray(spec, dtype=np.bool_), (n,)))
     yT = np.zeros((n, 4))
     S = np.zeros((n, 4, 4))
     Fk = np.zeros((n, 2, nharm + 1))
     its = np.zeros(n, dtype=np.int64)
     _run_split(_march_rows, NS, lambda rows: (par, X, w, Br, Y0, SC, TG, NS, bool(sens),
-                                              bool(spec), float(tol), rows, yT, S, Fk, its))
+                                              spec, float(tol), rows, yT, S, Fk, its))
     return yT, S, Fk, its
 
 

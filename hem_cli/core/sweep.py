@@ -148,6 +148,7 @@ def _linear_phasors(p: LPParams, w):
 _UNSTABLE = 1.0 + 1e-6  # Floquet multiplier modulus above which an orbit counts as unstable
 _NHARM = 20
 _STAGE_TOL = 1e-12
+_SPEC_FROM = 1e-3  # Newton computes K* on marches from a state whose residual is below this
 
 
 class _Model:
@@ -300,7 +301,10 @@ def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30):
     lam = np.ones(n)
     act = np.arange(n)
     for _ in range(maxit):
-        yT, S, Fk, ok = mod.run(idx[act], Y0[act], TG[act], NS[act], spec=True)
+        # the harmonics (a fifth of a march's cost) only where this march may converge
+        want = rbase[act] < _SPEC_FROM
+        yT, S, Fk, ok = mod.run(idx[act], Y0[act], TG[act], NS[act], spec=want)
+        Fk[~want] = np.nan
         G = yT + sgn * Y0[act]
         r = np.max(np.abs(G[:, :ns]) / sc[act, :ns], axis=1)
         r[~(ok & np.isfinite(r))] = np.inf
@@ -332,6 +336,9 @@ def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30):
         act = act[good | back]
         if act.size == 0:
             break
+    miss = np.flatnonzero(conv & np.isnan(Fk_out[:, 0, 1]))
+    if miss.size:  # converged where the harmonics were skipped: the same march once more
+        Fk_out[miss] = mod.run(idx[miss], Y0[miss], TG[miss], NS[miss], sens=False, spec=True)[2]
     return Y0, S_out, res, conv, _kstar(mod, idx, Fk_out, TG, NS, mode == "half")
 
 
@@ -658,7 +665,7 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr, warm=None):
         fin = np.all(np.isfinite(Y), axis=1)
         if fin.any():
             attempt(sel[fin], Y[fin])
-    o = _solve_points(mod, idx, ystart, TG, NS, "full", tol, ktol, nmax)
+    o = _solve_points(mod, idx, ystart, TG, NS, "full", tol, ktol, nmax, adapt=1)
     off = o["xdm"] / gap
     bad = ~found | ~o["conv"] | (o["mu"] > thr) | (off <= 0.02)
     for j in np.flatnonzero(found & bad):
