@@ -254,3 +254,20 @@ def test_held_stiffness_is_smooth_across_the_gap_crossings():
     spread = np.abs(dK - dK.mean(axis=0)).max(axis=0) / np.abs(dK.mean(axis=0))
     # split trapezoids at the crossings: < 0.1 % (curvature); one trapezoid across: 14-50 %
     np.testing.assert_array_less(spread, 0.02)
+
+
+def test_unresolved_contact_is_stepped_through_and_refined():
+    """A coarse grid that does not resolve the plate meeting its cage: the march from the
+    linearised state does not fail (its failing steps are split into substeps), and the orbit
+    refined from 64 steps per period agrees with the Radau reference as from the default 512."""
+    from hem_cli.core import sweep as S
+
+    p = mount()
+    mod = S._Model(p, np.array([2.0, 7.77]), np.array([1e-3, 1e-3]))
+    TG, NS = S._uniform(0.5 * mod.T, 64)
+    assert mod.run(np.arange(2), mod.guess, TG, NS)[3].all()
+    o = periodic_orbit(p, [7.77], [1e-3], steps_per_period=64)
+    assert o["converged"][0] and not o["centred_unstable"][0], o["notes"]
+    K, _, _ = reference(p, 7.77, 1e-3, o["y0"][0], 2)
+    assert abs(abs(o["K"][0]) / abs(K) - 1) < 2e-3
+    assert abs(np.degrees(np.angle(o["K"][0] / K))) < 0.1

@@ -267,17 +267,61 @@ def _harm_step(par, Kr, Br, X, w, ta, ya, sa, ca, tb, yb, sb, cb, Fk, yc):
 
 
 @njit(cache=True, _nrt=False)
-def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, tol, W, SW):
+def _step(par, X, w, t, h, y, fp, S, sens, sc, tol, W, SW):
+    """One SDIRK2 step from (t, y) over h: y, fp (f at the step's end; stiffly accurate, so
+    the next step's predictor) and S (if sens) updated in place, W[11, :2] = sin, cos of w (t + h).
+    Returns the larger Newton iteration count of the two stages, or -1 when a stage did not
+    converge (y, fp, S untouched)."""
+    k = (1.0 - GAMMA) / GAMMA
+    Y1, Y2, B2, f, g, r, d = W[1], W[2], W[3], W[4], W[6], W[7], W[8]
+    S1, S2 = SW[0], SW[1]
+    Xw = X * w
+    c = GAMMA * h
+    for i in range(4):
+        Y1[i] = y[i] + c * fp[i]
+    it1 = _stage(par, X * math.sin(w * (t + c)), Xw * math.cos(w * (t + c)), y, c, Y1, sc,
+                 f, g, r, d, tol, 30, sens)
+    if it1 < 0:
+        return -1
+    if sens:
+        _solve_cols(par, c, g, S, S1)
+    for i in range(4):
+        B2[i] = y[i] + k * (Y1[i] - y[i])
+        Y2[i] = y[i] + (Y1[i] - y[i]) / GAMMA
+    sb = math.sin(w * (t + h))
+    cb = math.cos(w * (t + h))
+    it2 = _stage(par, X * sb, Xw * cb, B2, c, Y2, sc, f, g, r, d, tol, 30, sens)
+    if it2 < 0:
+        return -1
+    if sens:
+        for i in range(4):
+            for j in range(4):
+                S2[i, j] = S[i, j] + k * (S1[i, j] - S[i, j])
+        _solve_cols(par, c, g, S2, S)
+    for i in range(4):
+        fp[i] = (Y2[i] - B2[i]) / c
+        y[i] = Y2[i]
+    W[11, 0] = sb
+    W[11, 1] = cb
+    return max(it1, it2)
+
+
+@njit(cache=True, _nrt=False)
+def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, tol, W, SW, FW):
     """March nsteps SDIRK2 steps over the time grid tg[0..nsteps] from y0. Writes yT, S (the
     sensitivity dy/dy0, if sens), and, if spec, Fk (2, K+1): the trapezoidal-rule means over
     [tg[0], tg[nsteps]] of F e^{-j m w t} (real, imaginary parts), with Fk[1, 0] = mean xd;
-    rec (nsteps + 1, 4) the states when rec.shape[0] > 1. W (11, 4) and SW (2, 4, 4): work
-    space. Returns max Newton iterations per stage, or -1 when a stage did not converge."""
+    rec (nsteps + 1, 4) the states when rec.shape[0] > 1. W (14, 4), SW (3, 4, 4) and FW (the
+    shape of Fk): work space.
+
+    A step whose stage Newton fails (a contact the grid does not resolve: the plate would cross
+    much of its gap within the step) is taken as 2, 4, ..., 64 equal substeps instead, the
+    quadrature over the substeps' nodes; the orbit on a coarse grid then still exists, and
+    re-gridding moves nodes to the contact. Returns max Newton iterations per stage, or -1 when
+    64 substeps did not do.
+    """
     Kr = par[0]
-    k = (1.0 - GAMMA) / GAMMA
-    y, Y1, Y2, B2, f, fp, g, r, d, ya, yc = (W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7],
-                                             W[8], W[9], W[10])
-    S1, S2 = SW[0], SW[1]
+    y, fp, ya, yc = W[0], W[5], W[9], W[10]
     for i in range(4):
         y[i] = y0[i]
     if sens:
@@ -295,46 +339,73 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     Xw = X * w
     sa = math.sin(w * tg[0])  # sin, cos of w t at the step's start (carried from its end)
     ca = math.cos(w * tg[0])
-    _rhs(par, X * sa, Xw * ca, y, fp, g)
+    _rhs(par, X * sa, Xw * ca, y, fp, W[6])
     worst = 0
     for step in range(nsteps):
         t = tg[step]
-        h = tg[step + 1] - t
-        c = GAMMA * h
+        t1 = tg[step + 1]
         if spec:
             for i in range(4):
                 ya[i] = y[i]
-        for i in range(4):
-            Y1[i] = y[i] + c * fp[i]
-        it1 = _stage(par, X * math.sin(w * (t + c)), Xw * math.cos(w * (t + c)), y, c, Y1, sc,
-                     f, g, r, d, tol, 30, sens)
-        if it1 < 0:
-            return -1
-        if sens:
-            _solve_cols(par, c, g, S, S1)
-        for i in range(4):
-            B2[i] = y[i] + k * (Y1[i] - y[i])
-            Y2[i] = y[i] + (Y1[i] - y[i]) / GAMMA
-        sb = math.sin(w * (t + h))
-        cb = math.cos(w * (t + h))
-        it2 = _stage(par, X * sb, Xw * cb, B2, c, Y2, sc, f, g, r, d, tol, 30, sens)
-        if it2 < 0:
-            return -1
-        if sens:
+        it = _step(par, X, w, t, t1 - t, y, fp, S, sens, sc, tol, W, SW)
+        if it >= 0:
+            sb, cb = W[11, 0], W[11, 1]
+            if spec:
+                _harm_step(par, Kr, Br, X, w, t, ya, sa, ca, t1, y, sb, cb, Fk, yc)
+            sa, ca = sb, cb
+        else:  # substeps, from the step's start (state, slope, sensitivity, sums saved)
+            S0, y0s, fp0 = SW[2], W[12], W[13]
             for i in range(4):
-                for j in range(4):
-                    S2[i, j] = S[i, j] + k * (S1[i, j] - S[i, j])
-            _solve_cols(par, c, g, S2, S)
-        for i in range(4):
-            fp[i] = (Y2[i] - B2[i]) / c
-            y[i] = Y2[i]
-        if spec:
-            _harm_step(par, Kr, Br, X, w, t, ya, sa, ca, t + h, y, sb, cb, Fk, yc)
-        sa, ca = sb, cb
+                y0s[i] = y[i]
+                fp0[i] = fp[i]
+            if sens:
+                for i in range(4):
+                    for j in range(4):
+                        S0[i, j] = S[i, j]
+            if spec:
+                for q in range(2):
+                    for m in range(Fk.shape[1]):
+                        FW[q, m] = Fk[q, m]
+            nsub = 2
+            while True:
+                ok = True
+                sa2, ca2 = sa, ca
+                for q in range(nsub):
+                    ta = t + (t1 - t) * q / nsub
+                    tb = t1 if q == nsub - 1 else t + (t1 - t) * (q + 1) / nsub
+                    if spec:
+                        for i in range(4):
+                            ya[i] = y[i]
+                    it = _step(par, X, w, ta, tb - ta, y, fp, S, sens, sc, tol, W, SW)
+                    if it < 0:
+                        ok = False
+                        break
+                    sb, cb = W[11, 0], W[11, 1]
+                    if spec:
+                        _harm_step(par, Kr, Br, X, w, ta, ya, sa2, ca2, tb, y, sb, cb, Fk, yc)
+                    sa2, ca2 = sb, cb
+                    worst = max(worst, it)
+                if ok:
+                    sa, ca = sa2, ca2
+                    break
+                nsub *= 2
+                if nsub > 64:
+                    return -1
+                for i in range(4):
+                    y[i] = y0s[i]
+                    fp[i] = fp0[i]
+                if sens:
+                    for i in range(4):
+                        for j in range(4):
+                            S[i, j] = S0[i, j]
+                if spec:
+                    for q in range(2):
+                        for m in range(Fk.shape[1]):
+                            Fk[q, m] = FW[q, m]
         if record:
             for i in range(4):
                 rec[step + 1, i] = y[i]
-        worst = max(worst, it1, it2)
+        worst = max(worst, it)
     for i in range(4):
         yT[i] = y[i]
     if spec:
@@ -351,14 +422,15 @@ def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk,
     S and Fk, updated every step, are accumulated in this thread's own arrays and copied out
     per point: in the shared outputs, rows of points on different threads share cache lines."""
     dummy = np.zeros((1, 4))
-    W = np.empty((11, 4))
-    SW = np.empty((2, 4, 4))
+    W = np.empty((14, 4))
+    SW = np.empty((3, 4, 4))
     Sl = np.zeros((4, 4))
     Fl = np.zeros(Fk.shape[1:])
+    FW = np.zeros(Fk.shape[1:])
     for q in range(rows.shape[0]):
         i = rows[q]
         its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], sens, spec[i],
-                            dummy, yT[i], Sl, Fl, tol, W, SW)
+                            dummy, yT[i], Sl, Fl, tol, W, SW, FW)
         S[i] = Sl
         Fk[i] = Fl
 
@@ -369,12 +441,13 @@ def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
     yT = np.zeros(4)
     S = np.zeros((4, 4))
     Fk = np.zeros((2, 1))
-    W = np.empty((11, 4))
-    SW = np.empty((2, 4, 4))
+    FW = np.zeros((2, 1))
+    W = np.empty((14, 4))
+    SW = np.empty((3, 4, 4))
     for q in range(rows.shape[0]):
         i = rows[q]
         its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], False, False,
-                            REC[i], yT, S, Fk, tol, W, SW)
+                            REC[i], yT, S, Fk, tol, W, SW, FW)
         for k in range(NS[i] + 1):
             F[i, k] = _force(par, par[0], Br[i], X[i], w[i], TG[i, k], REC[i, k])
 
