@@ -216,17 +216,20 @@ def _force(par, Kr, Br, X, w, t, y):
 
 
 @njit(cache=True, _nrt=False)
-def _add_harm(Fk, wt, F, cs, sn):
-    """Add wt * F e^{-j m w t} (m = 0..K) to Fk[:, m] (real, imaginary parts; m = 0: Fk[0, 0]),
-    cs, sn = cos(w t), sin(w t)."""
+def _add_harm(Fk, wt, F, X, cs, sn):
+    """Add wt * F e^{-j m w t} (m = 0..K) to Fk[:, m] (real, imaginary parts; m = 0: Fk[0, 0])
+    and wt * x e^{-j w t}, x = X sin(w t), to Fk[:, K + 1]; cs, sn = cos(w t), sin(w t)."""
     cr = cs
     ci = -sn
     er, ei = 1.0, 0.0
     Fk[0, 0] += wt * F
-    for m in range(1, Fk.shape[1]):
+    K1 = Fk.shape[1] - 1
+    for m in range(1, K1):
         er, ei = er * cr - ei * ci, er * ci + ei * cr
         Fk[0, m] += wt * F * er
         Fk[1, m] += wt * F * ei
+    Fk[0, K1] += wt * X * sn * cs
+    Fk[1, K1] -= wt * X * sn * sn
 
 
 @njit(cache=True, _nrt=False)
@@ -247,8 +250,8 @@ def _harm_step(par, Kr, Br, X, w, ta, ya, sa, ca, tb, yb, sb, cb, Fk, yc):
     Fa = _force_as(par, Kr, Br, X * sa, Xw * ca, ya, oa)
     Fb = _force_as(par, Kr, Br, X * sb, Xw * cb, yb, ob)
     if oa == ob:
-        _add_harm(Fk, 0.5 * h, Fa, ca, sa)
-        _add_harm(Fk, 0.5 * h, Fb, cb, sb)
+        _add_harm(Fk, 0.5 * h, Fa, X, ca, sa)
+        _add_harm(Fk, 0.5 * h, Fb, X, cb, sb)
         return
     gap = par[11]
     da = abs(ya[3]) - gap
@@ -260,10 +263,11 @@ def _harm_step(par, Kr, Br, X, w, ta, ya, sa, ca, tb, yb, sb, cb, Fk, yc):
     tc = ta + th * h
     sc_ = math.sin(w * tc)
     cc = math.cos(w * tc)
-    _add_harm(Fk, 0.5 * th * h, Fa, ca, sa)
-    _add_harm(Fk, 0.5 * th * h, _force_as(par, Kr, Br, X * sc_, Xw * cc, yc, oa), cc, sc_)
-    _add_harm(Fk, 0.5 * (1.0 - th) * h, _force_as(par, Kr, Br, X * sc_, Xw * cc, yc, ob), cc, sc_)
-    _add_harm(Fk, 0.5 * (1.0 - th) * h, Fb, cb, sb)
+    _add_harm(Fk, 0.5 * th * h, Fa, X, ca, sa)
+    _add_harm(Fk, 0.5 * th * h, _force_as(par, Kr, Br, X * sc_, Xw * cc, yc, oa), X, cc, sc_)
+    _add_harm(Fk, 0.5 * (1.0 - th) * h, _force_as(par, Kr, Br, X * sc_, Xw * cc, yc, ob), X, cc,
+              sc_)
+    _add_harm(Fk, 0.5 * (1.0 - th) * h, Fb, X, cb, sb)
 
 
 @njit(cache=True, _nrt=False)
@@ -452,6 +456,62 @@ def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
             F[i, k] = _force(par, par[0], Br[i], X[i], w[i], TG[i, k], REC[i, k])
 
 
+@njit(cache=True, nogil=True)
+def full_grids(TG, NS, T, out):
+    """Half-period grids TG -> full-period grids out (the second half shifted by T/2)."""
+    for i in range(NS.shape[0]):
+        m = NS[i]
+        for k in range(m + 1):
+            out[i, k] = TG[i, k]
+        for k in range(1, m + 1):
+            out[i, m + k] = TG[i, k] + 0.5 * T[i]
+
+
+@njit(cache=True, nogil=True)
+def error_grids(REC, TG, NS, SC, ns, ok, out):
+    """New grids (into out, rows of points with ok False left alone) of the same step counts,
+    equidistributing the local error of the recorded orbits REC; see `sweep._adapt`."""
+    for j in range(NS.shape[0]):
+        if not ok[j]:
+            continue
+        m = NS[j]
+        t = TG[j]
+        rho = np.full(m, 1e-300)
+        for q in range(m - 2):  # third divided difference over nodes q..q+3
+            s2 = 0.0
+            for i in range(ns):
+                z0, z1 = REC[j, q, i] / SC[j, i], REC[j, q + 1, i] / SC[j, i]
+                z2, z3 = REC[j, q + 2, i] / SC[j, i], REC[j, q + 3, i] / SC[j, i]
+                a1 = (z1 - z0) / (t[q + 1] - t[q])
+                b1 = (z2 - z1) / (t[q + 2] - t[q + 1])
+                c1 = (z3 - z2) / (t[q + 3] - t[q + 2])
+                a2 = (b1 - a1) / (t[q + 2] - t[q])
+                b2 = (c1 - b1) / (t[q + 3] - t[q + 1])
+                d3 = (b2 - a2) / (t[q + 3] - t[q])
+                s2 += d3 * d3
+            e = s2 ** (1.0 / 6.0)  # the cube root of the third derivative's norm
+            for k in range(q, q + 3):
+                rho[k] = max(rho[k], e)
+        total = 0.0
+        for k in range(m):
+            total += rho[k] * (t[k + 1] - t[k])
+        floor = 0.25 * total / (t[m] - t[0])
+        cum = np.empty(m + 1)
+        cum[0] = 0.0
+        for k in range(m):
+            cum[k + 1] = cum[k] + max(rho[k], floor) * (t[k + 1] - t[k])
+        if not np.isfinite(cum[m]):
+            continue
+        out[j, 0] = t[0]
+        k = 0
+        for q in range(1, m):
+            target = cum[m] * q / m
+            while k < m - 1 and cum[k + 1] < target:
+                k += 1
+            out[j, q] = t[k] + (t[k + 1] - t[k]) * (target - cum[k]) / (cum[k + 1] - cum[k])
+        out[j, m] = t[m]
+
+
 # Points are shared out over a small pool of Python threads running the nogil kernels above,
 # rather than numba's parallel runtime: a numba parallel launch cost ~48 ms per call on a loaded
 # 2-core machine (OpenMP layer), and the sweep makes hundreds of calls on a few points each.
@@ -478,12 +538,12 @@ def _run_split(fn, NS, args):
         return
     # greedy longest-first assignment: balanced within one point's work
     order = np.argsort(-NS, kind="stable")
-    load = np.zeros(nt)
+    load = [0] * nt
     part = [[] for _ in range(nt)]
-    for i in order:
-        k = int(np.argmin(load))
+    for i, m in zip(order.tolist(), NS[order].tolist()):
+        k = load.index(min(load))
         part[k].append(i)
-        load[k] += NS[i] + 16
+        load[k] += m + 16
     if _POOL is None:
         from concurrent.futures import ThreadPoolExecutor
         _POOL = ThreadPoolExecutor(max_workers=max(1, _threads() - 1))
@@ -496,13 +556,13 @@ def _run_split(fn, NS, args):
 
 def march(par, X, w, Br, Y0, SC, TG, NS, sens, spec, nharm, tol):
     """March every point i from Y0[i] over its time grid TG[i, 0..NS[i]]. Returns yT (n, 4),
-    S (n, 4, 4), Fk (n, 2, nharm+1), its (n,) (max Newton iterations per stage, -1 = failed).
+    S (n, 4, 4), Fk (n, 2, nharm+2), its (n,) (max Newton iterations per stage, -1 = failed).
     spec: bool, or bool per point (Fk of the others left zero)."""
     n = X.shape[0]
     spec = np.ascontiguousarray(np.broadcast_to(np.asarray(spec, dtype=np.bool_), (n,)))
     yT = np.zeros((n, 4))
     S = np.zeros((n, 4, 4))
-    Fk = np.zeros((n, 2, nharm + 1))
+    Fk = np.zeros((n, 2, nharm + 2))
     its = np.zeros(n, dtype=np.int64)
     _run_split(_march_rows, NS, lambda rows: (par, X, w, Br, Y0, SC, TG, NS, bool(sens),
                                               spec, float(tol), rows, yT, S, Fk, its))

@@ -228,13 +228,8 @@ def _refine(TG, NS):
 
 def _full_grid(TG, NS, T):
     """Half-period grids -> full-period grids (the second half shifted by T/2)."""
-    n = NS.size
-    L = 2 * int(NS.max()) + 1
-    out = np.zeros((n, L))
-    for i in range(n):
-        m = NS[i]
-        out[i, :m + 1] = TG[i, :m + 1]
-        out[i, m + 1:2 * m + 1] = TG[i, 1:m + 1] + 0.5 * T[i]
+    out = np.zeros((NS.size, 2 * int(NS.max()) + 1))
+    _k.full_grids(TG, NS, T, out)
     return out, 2 * NS
 
 
@@ -249,28 +244,11 @@ def _adapt(mod: _Model, idx, Y0, TG, NS):
     rest. (On the benchmark sweep, against grids equidistributing the scaled arclength: the same
     stability decisions, K* within 2e-4, 30 % fewer steps per period once K* has converged.)
     """
+    TG = np.ascontiguousarray(TG)
     REC, _, its = _k.record(mod.par, mod.X[idx], mod.w[idx], mod.Br[idx], np.ascontiguousarray(Y0),
-                            mod.sc[idx], np.ascontiguousarray(TG), NS, _STAGE_TOL)
+                            mod.sc[idx], TG, NS, _STAGE_TOL)
     out = TG.copy()
-    for j in range(idx.size):
-        if its[j] < 0:
-            continue
-        m = NS[j]
-        t = TG[j, :m + 1]
-        h = np.diff(t)
-        z = REC[j, :m + 1, :mod.ns] / mod.sc[idx[j], :mod.ns]
-        d1 = np.diff(z, axis=0) / h[:, None]
-        d2 = np.diff(d1, axis=0) / (t[2:] - t[:-2])[:, None]
-        d3 = np.sqrt(np.sum((np.diff(d2, axis=0) / (t[3:] - t[:-3])[:, None]) ** 2, axis=1))
-        rho = np.full(m, 1e-300)
-        for q in range(3):
-            rho[q:q + d3.size] = np.maximum(rho[q:q + d3.size], np.cbrt(d3))
-        rho = np.maximum(rho, 0.25 * np.sum(rho * h) / (t[-1] - t[0]))
-        s = np.concatenate(([0.0], np.cumsum(rho * h)))
-        if not np.all(np.isfinite(s)):
-            continue
-        out[j, :m + 1] = np.interp(np.linspace(0, s[-1], m + 1), s, t)
-        out[j, 0], out[j, m] = t[0], t[-1]
+    _k.error_grids(REC, TG, NS, mod.sc[idx], mod.ns, its >= 0, out)
     return out
 
 
@@ -289,7 +267,7 @@ def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30):
     Y0 = np.array(Y0, dtype=float)
     S_out = np.zeros((n, 4, 4))
     res = np.full(n, np.inf)
-    Fk_out = np.full((n, 2, _NHARM + 1), np.nan)
+    Fk_out = np.full((n, 2, _NHARM + 2), np.nan)
     conv = np.zeros(n, bool)
     sgn = 1.0 if mode == "half" else -1.0
     I = np.eye(ns)
@@ -339,7 +317,7 @@ def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30):
     miss = np.flatnonzero(conv & np.isnan(Fk_out[:, 0, 1]))
     if miss.size:  # converged where the harmonics were skipped: the same march once more
         Fk_out[miss] = mod.run(idx[miss], Y0[miss], TG[miss], NS[miss], sens=False, spec=True)[2]
-    return Y0, S_out, res, conv, _kstar(mod, idx, Fk_out, TG, NS, mode == "half")
+    return Y0, S_out, res, conv, _kstar(Fk_out, mode == "half")
 
 
 def _floquet(S, half, ns):
@@ -354,24 +332,21 @@ def _floquet(S, half, ns):
     return out
 
 
-def _kstar(mod: _Model, idx, Fk, TG, NS, half):
-    """K* = F1/X1, distortion, mean xd from the kernel's grid means Fk over TG (one period, or
+def _kstar(Fk, half):
+    """K* = F1/X1, distortion, mean xd from the kernel's grid means Fk over a grid (one period, or
     half of one for a centred orbit: F(t + T/2) = -F(t) makes the half-period mean of
     F e^{-jkwt} equal the full-period one for odd k, and the even harmonics and mean xd zero)."""
-    Fc = Fk[:, 0, :] + 1j * Fk[:, 1, :]
+    Fc = Fk[:, 0, :-1] + 1j * Fk[:, 1, :-1]
     if half:
         Fc[:, 2::2] = 0.0
     F1 = Fc[:, 1]
-    # x = X sin(wt): X1 by the same quadrature as F1 (its error cancels in the ratio)
-    X1 = np.empty(idx.size, complex)
-    for j in range(idx.size):
-        t = TG[j, :NS[j] + 1]
-        g = mod.X[idx[j]] * np.sin(mod.w[idx[j]] * t) * np.exp(-1j * mod.w[idx[j]] * t)
-        X1[j] = np.sum(0.5 * np.diff(t) * (g[1:] + g[:-1])) / (t[-1] - t[0])
+    # x = X sin(wt): X1 by the same quadrature as F1, on the same nodes (its error cancels in
+    # the ratio), in the kernel's last column
+    X1 = Fk[:, 0, -1] + 1j * Fk[:, 1, -1]
     with np.errstate(invalid="ignore", divide="ignore"):
         K = F1 / X1
         dist = np.sqrt(np.sum(np.abs(Fc[:, 2:]) ** 2, axis=1)) / np.abs(F1)
-    xdm = np.zeros(idx.size) if half else Fk[:, 1, 0].copy()
+    xdm = np.zeros(Fk.shape[0]) if half else Fk[:, 1, 0].copy()
     # Fk[1, 0] holds mean xd, Fk[0, 0] mean F (Fc[:, 0] is mixed, not used)
     return K, dist, xdm
 
@@ -684,8 +659,9 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
 
     Returns a dict of per-point arrays: y0 (n, 4) state (P1, Qi, Qd, xd) at t = 0, K (complex),
     distortion, residual, offset, centred_unstable, converged, floquet_max, kerr (relative change
-    of K* at the last step doubling), steps (steps per period), notes; and the grids TG (n, L),
-    NS (n,) of one full period, and the _Model.
+    of K* at the last step doubling), steps (steps per period), notes; the grids TG (n, L),
+    NS (n,) of the shot span, half (True: half a period, the centred orbit's; False: one period,
+    a drifted orbit's); and the _Model.
     start : an OrbitPlan of the same points at nearby parameters (a calibration's previous
     step), or None: its centred states start the centred shooting (instead of the linearised
     solution) and its drifted states are tried first for the drifted orbits. The decisions are
@@ -727,7 +703,8 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     if mod.d is not None:
         _confirm(mod, c, rtol, ktol, thr, 2 * max_steps)
         _recheck_boundary(mod, c, rtol, thr, 2 * max_steps)
-    TG, NS = _full_grid(c["TG"], c["NS"], mod.T)
+    TG, NS = c["TG"], c["NS"]  # half-period grids; one period where the orbit drifted
+    half = np.ones(n, bool)
     # unstable on the time scale of a test: a small offset grows more than tenfold in test_cycles
     unstable = c["conv"] & (c["mu"] > thr)
     y0, K, dist, res, xdm = c["y0"], c["K"], c["dist"], c["res"], c["xdm"]
@@ -735,7 +712,8 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     notes = np.array([("centred orbit: " + s) if s else "" for s in notes], dtype=object)
     if mod.d is not None and unstable.any():
         ui = np.flatnonzero(unstable)
-        o, why = _drifted(mod, ui, y0[ui], TG[ui], NS[ui], rtol, ktol, max_steps, thr,
+        TGu, NSu = _full_grid(TG[ui], NS[ui], mod.T[ui])
+        o, why = _drifted(mod, ui, y0[ui], TGu, NSu, rtol, ktol, max_steps, thr,
                           None if warm is None else warm[ui])
         conv[ui] = False
         good = o["conv"]
@@ -756,10 +734,12 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
         TG[g] = 0.0
         TG[g, :o["TG"].shape[1]] = o["TG"][good]
         NS[g] = o["NS"][good]
+        half[g] = False
     offset = xdm / mod.d.gap if mod.d is not None else np.full(n, np.nan)
     return dict(y0=y0, K=K, distortion=dist, residual=res, offset=offset,
                 centred_unstable=unstable, converged=conv, floquet_max=mu, kerr=kerr,
-                steps=NS.copy(), notes=notes, TG=TG, NS=NS, model=mod)
+                steps=np.where(half, 2 * NS, NS), notes=notes, TG=TG, NS=NS, half=half,
+                model=mod)
 
 
 @dataclass(frozen=True)
@@ -797,10 +777,7 @@ def plan_orbits(params: LPParams, freq, amp, **kw) -> tuple[dict, OrbitPlan]:
     """`periodic_orbit(params, freq, amp, **kw)` and the OrbitPlan of its reported orbits."""
     o = periodic_orbit(params, freq, amp, **kw)
     mod = o["model"]
-    half = ~o["centred_unstable"]
-    TG, NS = o["TG"].copy(), o["NS"].copy()
-    NS[half] //= 2  # the full-period grid of a centred orbit is its half-period grid twice
-    TG[half, :] = np.where(np.arange(TG.shape[1]) <= NS[half, None], TG[half, :], 0.0)
+    half, TG, NS = o["half"].copy(), o["TG"].copy(), o["NS"].copy()
     P = np.zeros((mod.f.size, 4, 4))
     for h in (True, False):
         sel = np.flatnonzero(half == h)
@@ -850,7 +827,7 @@ def resolve_orbits(params: LPParams, plan: OrbitPlan, *, rtol: float = 1e-9, max
         for half in (True, False):
             j = np.flatnonzero(small & (plan.half == half))
             if j.size:
-                K[j] = _kstar(mod, j, Fk[j], plan.TG[j], plan.NS[j], half)[0]
+                K[j] = _kstar(Fk[j], half)[0]
         rest = np.flatnonzero(~small)
         if rest.size:
             sub = OrbitPlan(**{f.name: getattr(plan, f.name)[rest] for f in fields(plan)})
@@ -865,7 +842,7 @@ def resolve_orbits(params: LPParams, plan: OrbitPlan, *, rtol: float = 1e-9, max
         if act.size == 0:
             break
         G = np.empty((act.size, 4))
-        Fk = np.empty((act.size, 2, _NHARM + 1))
+        Fk = np.empty((act.size, 2, _NHARM + 2))
         ok = np.empty(act.size, bool)
         for sens in (False, True):
             j = np.flatnonzero(fresh == sens)
@@ -882,7 +859,7 @@ def resolve_orbits(params: LPParams, plan: OrbitPlan, *, rtol: float = 1e-9, max
             j = np.flatnonzero(done & (plan.half[act] == half))
             if j.size:
                 g = act[j]
-                K[g] = _kstar(mod, g, Fk[j], plan.TG[g], plan.NS[g], half)[0]
+                K[g] = _kstar(Fk[j], half)[0]
                 conv[g], y0[g] = True, Y[j]
         slow = ~done & ~fresh & ~(r < 0.1 * rprev)  # chord too slow: refresh P at this state
         step = ~done & ~slow & np.isfinite(r)
@@ -979,9 +956,12 @@ def simulate(params: LPParams, frequency_hz: float, amplitude_m: float, cycles: 
         raise InputError(f"cycles = {cycles} must be a positive integer")
     o = periodic_orbit(params, f, a, steps_per_period=points_per_cycle)
     mod = o["model"]
-    m = int(o["NS"][0])
+    TG, NS = o["TG"], o["NS"]
+    if o["half"][0]:
+        TG, NS = _full_grid(TG, NS, mod.T)
+    m = int(NS[0])
     T = mod.T[0]
-    t1 = o["TG"][0, :m + 1]
+    t1 = TG[0, :m + 1]
     t = np.concatenate([t1[:-1] + k * T for k in range(int(cycles))] + [[cycles * T]])
     TGc = np.ascontiguousarray(t[None, :])
     REC, Fv, its = _k.record(mod.par, mod.X, mod.w, mod.Br, np.ascontiguousarray(o["y0"]),
