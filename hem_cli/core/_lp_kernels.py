@@ -448,9 +448,10 @@ def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
     FW = np.zeros((2, 1))
     W = np.empty((14, 4))
     SW = np.empty((3, 4, 4))
+    off = rows.shape[0] < 0  # False, typed as a run-time bool: the march compiles once, not twice
     for q in range(rows.shape[0]):
         i = rows[q]
-        its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], False, False,
+        its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], off, off,
                             REC[i], yT, S, Fk, tol, W, SW, FW)
         for k in range(NS[i] + 1):
             F[i, k] = _force(par, par[0], Br[i], X[i], w[i], TG[i, k], REC[i, k])
