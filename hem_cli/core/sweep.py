@@ -252,13 +252,14 @@ def _adapt(mod: _Model, idx, Y0, TG, NS):
     return out
 
 
-def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30):
+def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30, r0=None):
     """Newton shooting on the points idx over their grids, with a backtracking line search.
 
     mode "half": G = y(T/2) + y0 (centred symmetric orbit), Jacobian S + I;
     "full": G = y(T) - y0, Jacobian S - I. Converged: max_i |G_i| / scale_i < tol. The step is
     the least-squares one in scaled variables (see below), the plate's part capped at 0.25 gap;
     a step that does not reduce the residual is halved, up to four times.
+    r0: the residual of Y0 where it is known (a state converged on these grids), else inf.
     Returns y0, S, residual, converged, (K*, distortion, mean xd) of the returned y0 (`_kstar`,
     from the same march as its residual).
     """
@@ -277,10 +278,11 @@ def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30):
     rbase = np.full(n, np.inf)
     dstep = np.zeros((n, 4))
     lam = np.ones(n)
+    rlast = np.full(n, np.inf) if r0 is None else np.array(r0, float)  # of the last accepted
     act = np.arange(n)
     for _ in range(maxit):
         # the harmonics (a fifth of a march's cost) only where this march may converge
-        want = rbase[act] < _SPEC_FROM
+        want = rlast[act] < _SPEC_FROM
         yT, S, Fk, ok = mod.run(idx[act], Y0[act], TG[act], NS[act], spec=want)
         Fk[~want] = np.nan
         G = yT + sgn * Y0[act]
@@ -292,7 +294,7 @@ def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30):
         Y0[jb] = ybase[jb] + lam[jb, None] * dstep[jb]
         acc = ~back
         ja = act[acc]
-        res[ja], S_out[ja], Fk_out[ja] = r[acc], S[acc], Fk[acc]
+        res[ja], S_out[ja], Fk_out[ja], rlast[ja] = r[acc], S[acc], Fk[acc], r[acc]
         done = acc & (r < tol)
         conv[act[done]] = True
         A = S[:, :ns, :ns] + sgn * I
@@ -371,12 +373,14 @@ def _merge(c, cb, sel):
                                                    "mu", "NS", "kerr", "notes")})
 
 
-def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2, only=None):
+def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2, only=None,
+                  r0=None):
     """Periodic orbit on adapted grids, refined (steps doubled) until K* changes by < ktol.
 
     mode "half" (centred orbit, half-period grids) or "full". Returns dict of per-point arrays.
     only (bool per point of idx, or None: all): solve just those; the rest come back
     unconverged with kerr 0 (so that nothing restarts them) for the caller to fill in.
+    r0: as in `_newton`, for the first solve.
     """
     if only is not None:
         sel = np.flatnonzero(only)
@@ -390,8 +394,7 @@ def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2, 
         return c
     n = idx.size
     full = mode == "full"
-    Y0, S, res, conv, spec = _newton(mod, idx, Y0, TG, NS, mode, tol)
-    T = mod.T[idx]
+    Y0, S, res, conv, spec = _newton(mod, idx, Y0, TG, NS, mode, tol, r0=r0)
     for _ in range(adapt):
         # adapt also where Newton failed: the failure is mostly an unresolved contact
         TG = TG.copy()
@@ -640,7 +643,8 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr, warm=None):
         fin = np.all(np.isfinite(Y), axis=1)
         if fin.any():
             attempt(sel[fin], Y[fin])
-    o = _solve_points(mod, idx, ystart, TG, NS, "full", tol, ktol, nmax, adapt=1)
+    o = _solve_points(mod, idx, ystart, TG, NS, "full", tol, ktol, nmax, adapt=1,
+                      r0=np.where(found, 0.0, np.inf))
     off = o["xdm"] / gap
     bad = ~found | ~o["conv"] | (o["mu"] > thr) | (off <= 0.02)
     for j in np.flatnonzero(found & bad):
