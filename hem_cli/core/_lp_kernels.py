@@ -469,7 +469,7 @@ def full_grids(TG, NS, T, out):
 
 
 @njit(cache=True, nogil=True)
-def error_grids(REC, TG, NS, SC, ns, ok, out):
+def error_grids(REC, TG, NS, SC, ns, ok, out, ratio):
     """New grids (into out, rows of points with ok False left alone) of the same step counts,
     equidistributing the local error of the recorded orbits REC; see `sweep._adapt`."""
     for j in range(NS.shape[0]):
@@ -497,6 +497,10 @@ def error_grids(REC, TG, NS, SC, ns, ok, out):
         for k in range(m):
             total += rho[k] * (t[k + 1] - t[k])
         floor = 0.25 * total / (t[m] - t[0])
+        peak = 0.0
+        for k in range(m):
+            peak = max(peak, rho[k])
+        ratio[j] = peak / (total / (t[m] - t[0]))
         cum = np.empty(m + 1)
         cum[0] = 0.0
         for k in range(m):

@@ -148,6 +148,7 @@ def _linear_phasors(p: LPParams, w):
 _UNSTABLE = 1.0 + 1e-6  # Floquet multiplier modulus above which an orbit counts as unstable
 _NHARM = 20
 _STAGE_TOL = 1e-12
+_SHARP = 3.0  # re-grid an orbit whose peak error density exceeds this times its mean
 _SPEC_FROM = 1e-3  # Newton computes K* on marches from a state whose residual is below this
 
 
@@ -243,13 +244,16 @@ def _adapt(mod: _Model, idx, Y0, TG, NS):
     evenly; sharp events (the plate meeting its cage, the pressure jump that follows) get the
     rest. (On the benchmark sweep, against grids equidistributing the scaled arclength: the same
     stability decisions, K* within 2e-4, 30 % fewer steps per period once K* has converged.)
+    Returns the grids and, per point, sharp: the peak density exceeds _SHARP times its mean (or
+    the march failed); a smooth orbit gains little from re-gridding.
     """
     TG = np.ascontiguousarray(TG)
     REC, _, its = _k.record(mod.par, mod.X[idx], mod.w[idx], mod.Br[idx], np.ascontiguousarray(Y0),
                             mod.sc[idx], TG, NS, _STAGE_TOL)
     out = TG.copy()
-    _k.error_grids(REC, TG, NS, mod.sc[idx], mod.ns, its >= 0, out)
-    return out
+    ratio = np.full(idx.size, np.inf)
+    _k.error_grids(REC, TG, NS, mod.sc[idx], mod.ns, its >= 0, out, ratio)
+    return out, ratio > _SHARP
 
 
 def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30, r0=None):
@@ -396,19 +400,25 @@ def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2, 
     full = mode == "full"
     Y0, S, res, conv, spec = _newton(mod, idx, Y0, TG, NS, mode, tol, r0=r0)
     for _ in range(adapt):
-        # adapt also where Newton failed: the failure is mostly an unresolved contact
+        # re-grid where the orbit is sharp, and where Newton failed (mostly an unresolved
+        # contact); a converged smooth orbit keeps its grid and solution
+        TGa, sharp = _adapt(mod, idx, Y0, TG, NS)
+        j = np.flatnonzero(sharp | ~conv)
+        if j.size == 0:
+            break
         TG = TG.copy()
-        L = TG.shape[1]
-        TG[:, :L] = _adapt(mod, idx, Y0, TG, NS)
-        y, s, r, c, spec = _newton(mod, idx, Y0, TG, NS, mode, tol)
-        retry = ~c & ~conv
-        if retry.any():  # from the linear guess again
-            j = np.flatnonzero(retry)
-            y2, s2, r2, c2, sp2 = _newton(mod, idx[j], mod.guess[idx[j]], TG[j], NS[j], mode, tol)
-            y[j], s[j], r[j], c[j] = y2, s2, r2, c2
-            for a, b in zip(spec, sp2):
-                a[j] = b
-        Y0, S, res, conv = y, s, r, c
+        TG[j] = TGa[j]
+        y, s, r, c, sp = _newton(mod, idx[j], Y0[j], TG[j], NS[j], mode, tol)
+        retry = np.flatnonzero(~c & ~conv[j])
+        if retry.size:  # from the linear guess again
+            q = j[retry]
+            y2, s2, r2, c2, sp2 = _newton(mod, idx[q], mod.guess[idx[q]], TG[q], NS[q], mode, tol)
+            y[retry], s[retry], r[retry], c[retry] = y2, s2, r2, c2
+            for a, b in zip(sp, sp2):
+                a[retry] = b
+        Y0[j], S[j], res[j], conv[j] = y, s, r, c
+        for a, b in zip(spec, sp):
+            a[j] = b
     K, dist, xdm = spec
     kerr = np.full(n, np.inf)
     act = np.flatnonzero(conv)
