@@ -271,3 +271,23 @@ def test_unresolved_contact_is_stepped_through_and_refined():
     K, _, _ = reference(p, 7.77, 1e-3, o["y0"][0], 2)
     assert abs(abs(o["K"][0]) / abs(K) - 1) < 2e-3
     assert abs(np.degrees(np.angle(o["K"][0] / K))) < 0.1
+
+
+def test_unconverged_points_report_the_last_iterate():
+    """A point that Newton does not bring to tolerance still returns the K* of its last accepted
+    iterate (finite: a least-squares fit on held orbits needs a number), and flags it."""
+    import dataclasses
+
+    from hem_cli.core.sweep import plan_orbits, resolve_orbits
+
+    p = mount()
+    X = np.full(HELD_F.size, 1e-3)
+    _, plan = plan_orbits(p, HELD_F, X)
+    q = dataclasses.replace(p, Ii=1.05 * p.Ii, Ri1=1.05 * p.Ri1, Ap=1.05 * p.Ap)
+    Kc, cc, _ = resolve_orbits(q, plan)
+    assert cc.all()
+    for maxit in (1, 2):  # 1 or 2 chord steps, then 1 damped Newton step
+        K, conv, _ = resolve_orbits(q, plan, maxit=maxit)
+        assert not conv.all()
+        assert np.isfinite(K).all()
+        np.testing.assert_array_less(np.abs(K / Kc - 1), 0.05)  # a Newton step or two away

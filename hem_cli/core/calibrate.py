@@ -235,7 +235,7 @@ class SweepModel:
     linear=False: the nonlinear periodic steady state; `converged` holds the per-point flags of
     the last call. linear=True: the closed form of the linearised model.
 
-    Held grids (nonlinear, `hold`): the default sweep adapts its grid per point (arclength
+    Held grids (nonlinear, `hold`): the default sweep adapts its grid per point (error-based
     re-gridding, step doubling until K* changes by < ktol, refinement until a Floquet verdict has
     settled, the choice of centred or drifted orbit), so K*(p) is smooth only to about ktol
     (1e-3) and jumps where a decision flips; a finite-difference Jacobian sees that noise.

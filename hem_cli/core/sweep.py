@@ -10,7 +10,11 @@ Method (all points marched together as numpy arrays, one row per point):
   (Alexander 1977, gamma = 1 - 1/sqrt 2) with full Newton on each stage. L-stability matters: the
   contact (gamma ~ 10, E ~ 1e10) has time constants of microseconds, which an A-stable but not
   L-stable scheme (trapezoidal rule) turns into undamped ringing. The same step Jacobians carry the
-  sensitivity d y(t) / d y(0), so each march also yields the monodromy matrix.
+  sensitivity d y(t) / d y(0), so each march also yields the monodromy matrix. A step whose stage
+  Newton fails (a contact the grid does not resolve) is taken as 2..64 equal substeps.
+* Grids per point: uniform at first (steps_per_period), re-gridded where the orbit is sharp so
+  that SDIRK2's local error is equidistributed (`_adapt`), then refined by step doubling until
+  K* changes by less than ktol.
 * Centred orbit: the model is odd-symmetric (x -> -x maps solutions to solutions), so the centred
   periodic solution obeys y(t + T/2) = -y(t); it is found by Newton shooting on the half period,
   G(y0) = Phi_{T/2}(y0) + y0 = 0, Jacobian S_{T/2} + I. This equation fixes xd's level (mean zero)
@@ -283,6 +287,7 @@ def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30, r0=None):
     dstep = np.zeros((n, 4))
     lam = np.ones(n)
     rlast = np.full(n, np.inf) if r0 is None else np.array(r0, float)  # of the last accepted
+    yacc = Y0.copy()  # the last accepted iterate
     act = np.arange(n)
     for _ in range(maxit):
         # the harmonics (a fifth of a march's cost) only where this march may converge
@@ -299,6 +304,7 @@ def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30, r0=None):
         acc = ~back
         ja = act[acc]
         res[ja], S_out[ja], Fk_out[ja], rlast[ja] = r[acc], S[acc], Fk[acc], r[acc]
+        yacc[ja] = Y0[ja]
         done = acc & (r < tol)
         conv[act[done]] = True
         A = S[:, :ns, :ns] + sgn * I
@@ -320,9 +326,10 @@ def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30, r0=None):
         act = act[good | back]
         if act.size == 0:
             break
-    miss = np.flatnonzero(conv & np.isnan(Fk_out[:, 0, 1]))
-    if miss.size:  # converged where the harmonics were skipped: the same march once more
-        Fk_out[miss] = mod.run(idx[miss], Y0[miss], TG[miss], NS[miss], sens=False, spec=True)[2]
+    # K* of the last accepted iterate where its march skipped the harmonics: that march again
+    miss = np.flatnonzero(np.isnan(Fk_out[:, 0, 1]) & np.isfinite(res))
+    if miss.size:
+        Fk_out[miss] = mod.run(idx[miss], yacc[miss], TG[miss], NS[miss], sens=False, spec=True)[2]
     return Y0, S_out, res, conv, _kstar(Fk_out, mode == "half")
 
 
@@ -505,7 +512,7 @@ def _neighbours(mod: _Model):
 def _recheck_boundary(mod: _Model, c, tol, thr, cap):
     """Re-decide, on uniform grids, the stability of centred orbits next to unstable ones.
 
-    Multipliers from arclength-adapted grids are unreliable where the plate meets its cage (0.33
+    Multipliers from adapted grids are unreliable where the plate meets its cage (0.33
     or 0.73 where resolved uniform grids give 1.0057, varying smoothly with frequency), which
     put stable points inside a drift region. Each stable sweep neighbour of an unstable point is
     re-solved on uniform half-period grids of 2048, 4096, ... steps (Newton from its orbit) until
@@ -811,8 +818,9 @@ def resolve_orbits(params: LPParams, plan: OrbitPlan, *, rtol: float = 1e-9, max
     tenfold per step is marched once more with sensitivities to refresh its P. Converged: scaled
     residual < rtol, as in `sweep`. The result is smooth in the parameters to that tolerance.
     Points the chord does not bring to tolerance in `maxit` marches get the damped Newton of
-    `sweep` from their held state (2 maxit / 3 iterations at most: a point that needs more is
-    usually one a least-squares trial step took too far, and its step is refused anyway).
+    `sweep` from their held state (2 maxit / 3 iterations at most, one at least: a point that
+    needs more is usually one a least-squares trial step took too far, and its step is refused
+    anyway); they report the K* of their last iterate.
     near=True (parameters a finite-difference step away): one march from the held state, one
     chord step, and K* from a march at the stepped state, whose error is of second order in the
     parameter step (the plan is returned unchanged); a point whose step is not small (> 0.05
@@ -893,7 +901,7 @@ def resolve_orbits(params: LPParams, plan: OrbitPlan, *, rtol: float = 1e-9, max
         if bad.size:  # the chord stalled (a large parameter step): damped Newton from the held state
             mode = "half" if half else "full"
             y, S, _, c, (Kb, _, _) = _newton(mod, bad, y0[bad], plan.TG[bad], plan.NS[bad], mode, rtol,
-                                             maxit=(2 * maxit) // 3)
+                                             maxit=max(1, (2 * maxit) // 3))
             K[bad], conv[bad] = Kb, c
             y0[bad[c]] = y[c]
             P[bad[c]] = _pinv_scaled(S[c], sc[bad[c]], sgn[bad[c], None, None])
@@ -944,7 +952,7 @@ def sweep(params: LPParams, frequencies_hz, amplitudes_m, *, linear: bool = Fals
         why = o["notes"][i] or f"periodicity residual {o['residual'][i]:.3g}"
         warns.append(f"not converged at {F[i]:g} Hz, {A[i] * 1e3:g} mm: {why}")
     method = (f"periodic steady state by Newton shooting (centred: half period; drifted: "
-              f"multi-start full period), SDIRK2 L-stable on arclength-adapted grids, "
+              f"multi-start full period), SDIRK2 L-stable on error-adapted grids, "
               f"{steps_per_period}..{max_steps} steps/period (doubled until K* changes < {ktol:g}), "
               f"rtol {rtol:g}")
     return SweepResult(F, A, K.real, K.imag, np.abs(K), np.degrees(np.arctan2(K.imag, K.real)),
