@@ -502,7 +502,7 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     held: dict[str, str] = {}  # name -> reason, parameters put back to their start and held
     held_stats: dict[str, tuple[float, float]] = {}  # name -> (stderr, sensitivity) when held
     current = {v.name: v.start for v in variables}
-    fit = prev = None
+    fit = best = None  # best: the pass with the lowest cost of the adaptive sweep
     replans = 0
 
     def finalized(f):  # a pass's summary with the errors from a finite-difference Jacobian
@@ -533,11 +533,20 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
             if robust:
                 robust = False
                 continue
-            if prev is not None and fit["cost_adaptive"] >= prev["cost_adaptive"]:
+            worse = best is not None and fit["cost_adaptive"] >= best["cost_adaptive"]
+            if not worse:
+                best = fit
+            if worse:
                 # re-taken decisions made it no better (points at a drift boundary flip between
-                # branches): the previous pass stands, and the search is over
-                flips = int(np.sum(np.abs(K_adapt / prev["K_adaptive"] - 1) > 0.05))
-                fit = dict(finalized(prev), converged=True, status=1,
+                # branches). Once more from here while re-takes remain: the next pass, on the
+                # decisions taken here, can still undo the flips (measured: a pass that landed
+                # 2 % from the truth at a cost above the previous one's, then 1 % rms). Else the
+                # best pass stands, and the search is over
+                if replans < MAX_REPLANS:
+                    replans += 1
+                    continue
+                flips = int(np.sum(np.abs(K_adapt / best["K_adaptive"] - 1) > 0.05))
+                fit = dict(finalized(best), converged=True, status=1,
                            message="re-taking the held orbit decisions no longer lowers the cost; the best "
                                    "pass is kept")
                 current.update(fit["values"])
@@ -548,11 +557,9 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
                 # held decisions (centred or drifted orbit, grids) taken far from here: fit again
                 # on the new ones before judging which parameters the data determine
                 replans += 1
-                prev = fit
                 continue
             elif short and not fit["settled"]:  # the decisions have settled: fit to convergence on them
                 short = False
-                prev = fit
                 continue
             elif short:  # and the short pass had converged in effect: its errors, by differences
                 fit = finalized(fit)
@@ -564,7 +571,7 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
             drop = zero
         else:  # one at a time: of a correlated pair only the worse member goes
             drop = [max(flagged, key=lambda n: (flagged[n][0] != "corr", fit["rel"][n]))]
-        prev = None
+        best = None
         for n in drop:
             held[n] = flagged[n][1]
             held_stats[n] = (fit["stderr"][n], fit["sens"][n])
