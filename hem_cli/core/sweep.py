@@ -428,8 +428,16 @@ def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2, 
             a[j] = b
     K, dist, xdm = spec
     kerr = np.full(n, np.inf)
-    act = np.flatnonzero(conv)
     notes = np.array([""] * n, dtype=object)
+    act = np.flatnonzero(conv)
+    if act.size:
+        # first the grid of every other node: where K* changes by < ktol from there, this grid is
+        # kept (its error is then about a third of that change, as after a doubling)
+        TGc, NSc = _coarsen(TG[act], NS[act], NS[act] // 2)
+        _, _, _, cc, (Kc, _, _) = _newton(mod, idx[act], Y0[act], TGc, NSc, mode, tol, maxit=12)
+        e = np.abs(K[act] - Kc) / np.abs(K[act])
+        kerr[act] = np.where(cc & (e <= ktol), e, np.inf)
+    act = np.flatnonzero(conv & ~(kerr <= ktol))
     while act.size:
         TG2, NS2 = _refine(TG[act], NS[act])
         y, s, r, c, (K2, d2, x2) = _newton(mod, idx[act], Y0[act], TG2, NS2, mode, tol, maxit=12)
