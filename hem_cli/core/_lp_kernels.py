@@ -9,8 +9,8 @@ Packed parameters `par` (float64[NPAR], made by `pack`):
     0 Kr, 1 Ap, 2 C1, 3 C2, 4 Ii, 5 Ri1, 6 Ri2, 7 Id, 8 Rd1, 9 Rd2, 10 Ad, 11 gap, 12 E, 13 gamma,
     14 spring (1.0: contact "spring", 0.0: "resistance"), 15 has_decoupler (1.0 / 0.0), and
     derived: 16 a = 1 + C1/C2, 17 Ap/C2, 18 1/Ii, 19 1/C1, 20 1/Id, 21 1/Ad, 22 1/gap,
-    23 E gamma/gap, 24 1/C2 (the step's inner loops multiply by reciprocals: a division's
-    latency is what they cost; with them the right-hand side takes a third of its time)
+    23 E gamma/gap, 24 1/C2 (the step's inner loops multiply by these instead of dividing; the
+    elimination of `_solve` measured 15 -> 6 ns per call)
 State y = (P1, Qi, Qd, xd); P2 = (Ap x - C1 P1) / C2 (the invariant C1 P1 + C2 P2 - Ap x = 0).
 """
 
@@ -24,8 +24,8 @@ from numba import njit
 
 # The helpers below take arrays but never allocate, so they are compiled without numba's
 # reference counting (_nrt=False): a call with array arguments otherwise costs atomic increfs
-# and decrefs of each, on cache lines the threads share (par), which measured 5x the cost of
-# the right-hand side itself.
+# and decrefs of each, on cache lines the threads share (par): measured 60 ns per call of the
+# right-hand side, 13 ns without.
 GAMMA = 1.0 - math.sqrt(0.5)  # SDIRK2 (Alexander 1977), L-stable, stiffly accurate
 NPAR = 25
 
@@ -313,8 +313,9 @@ def _step(par, X, w, t, h, y, fp, S, sens, sc, tol, W, SW):
 @njit(cache=True, _nrt=False)
 def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, tol, W, SW, FW):
     """March nsteps SDIRK2 steps over the time grid tg[0..nsteps] from y0. Writes yT, S (the
-    sensitivity dy/dy0, if sens), and, if spec, Fk (2, K+1): the trapezoidal-rule means over
-    [tg[0], tg[nsteps]] of F e^{-j m w t} (real, imaginary parts), with Fk[1, 0] = mean xd;
+    sensitivity dy/dy0, if sens), and, if spec, Fk (2, K+2): the trapezoidal-rule means over
+    [tg[0], tg[nsteps]] of F e^{-j m w t}, m = 0..K, and in column K+1 of x e^{-j w t} (real,
+    imaginary parts), with Fk[1, 0] = mean xd;
     rec (nsteps + 1, 4) the states when rec.shape[0] > 1. W (14, 4), SW (3, 4, 4) and FW (the
     shape of Fk): work space.
 

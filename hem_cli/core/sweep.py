@@ -13,8 +13,9 @@ Method (all points marched together as numpy arrays, one row per point):
   sensitivity d y(t) / d y(0), so each march also yields the monodromy matrix. A step whose stage
   Newton fails (a contact the grid does not resolve) is taken as 2..64 equal substeps.
 * Grids per point: uniform at first (steps_per_period), re-gridded where the orbit is sharp so
-  that SDIRK2's local error is equidistributed (`_adapt`), then refined by step doubling until
-  K* changes by less than ktol.
+  that SDIRK2's local error is equidistributed (`_adapt`); a grid is kept when K* on the grid of
+  every other node differs by less than ktol, else the steps are doubled until K* changes by
+  less than ktol (either way the error of the kept K* is about a third of that change).
 * Centred orbit: the model is odd-symmetric (x -> -x maps solutions to solutions), so the centred
   periodic solution obeys y(t + T/2) = -y(t); it is found by Newton shooting on the half period,
   G(y0) = Phi_{T/2}(y0) + y0 = 0, Jacobian S_{T/2} + I. This equation fixes xd's level (mean zero)
@@ -98,7 +99,7 @@ class SweepResult:
     warnings: tuple[str, ...] = ()
     floquet_max: np.ndarray | None = None  # largest |multiplier| of the reported orbit
     steps: np.ndarray | None = None  # steps per period of the reported orbit's grid
-    k_change: np.ndarray | None = None  # |K*(2N) - K*(N)| / |K*(2N)| at the last doubling
+    k_change: np.ndarray | None = None  # |K*(N) - K*(N/2)| / |K*(N)|, the last two grids
 
 
 @dataclass(frozen=True)
@@ -386,7 +387,8 @@ def _merge(c, cb, sel):
 
 def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2, only=None,
                   r0=None):
-    """Periodic orbit on adapted grids, refined (steps doubled) until K* changes by < ktol.
+    """Periodic orbit on adapted grids, checked against half the steps, refined (steps doubled)
+    until K* changes by < ktol.
 
     mode "half" (centred orbit, half-period grids) or "full". Returns dict of per-point arrays.
     only (bool per point of idx, or None: all): solve just those; the rest come back
@@ -688,7 +690,7 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
 
     Returns a dict of per-point arrays: y0 (n, 4) state (P1, Qi, Qd, xd) at t = 0, K (complex),
     distortion, residual, offset, centred_unstable, converged, floquet_max, kerr (relative change
-    of K* at the last step doubling), steps (steps per period), notes; the grids TG (n, L),
+    of K* between the last two grids), steps (steps per period), notes; the grids TG (n, L),
     NS (n,) of the shot span, half (True: half a period, the centred orbit's; False: one period,
     a drifted orbit's); and the _Model.
     start : an OrbitPlan of the same points at nearby parameters (a calibration's previous
