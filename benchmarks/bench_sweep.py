@@ -28,6 +28,7 @@ f = np.geomspace(1, 200, 200)
 amps = [1e-3, 1e-4]
 reps = int(sys.argv[1]) if len(sys.argv) > 1 else 3
 
+sweep(p, [10.0], [1e-3])  # compiles the kernels if the cache is cold (timed separately below)
 times = []
 for _ in range(reps):
     t0 = time.perf_counter()
