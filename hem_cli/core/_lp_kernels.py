@@ -158,11 +158,11 @@ def _solve_cols(par, c, g, A, out):
 
 
 @njit(cache=True, _nrt=False)
-def _stage(par, x, xdot, B, c, Y, sc, f, g, r, d, tol, maxit, jac):
+def _stage(par, x, xdot, B, c, Y, isc, f, g, r, d, tol, maxit, jac):
     """Newton on Y = B + c f(t, Y) in place (Y holds the guess), x and dx/dt those at the stage
-    time t. Returns the iterations used, or -1 if it did not converge. The plate's step is
-    limited to 0.1 gap per iteration. jac: re-evaluate the Jacobian g at the solution (for the
-    sensitivities)."""
+    time t, converged when max |increment| * isc < tol. Returns the iterations used, or -1 if it
+    did not converge. The plate's step is limited to 0.1 gap per iteration. jac: re-evaluate the
+    Jacobian g at the solution (for the sensitivities)."""
     gap = par[11]
     for it in range(maxit):
         _rhs(par, x, xdot, Y, f, g)
@@ -175,7 +175,7 @@ def _stage(par, x, xdot, B, c, Y, sc, f, g, r, d, tol, maxit, jac):
         err = 0.0
         for i in range(4):
             Y[i] += fac * d[i]
-            e = abs(d[i]) / sc[i]
+            e = abs(d[i]) * isc[i]
             if e > err:
                 err = e
         if not (err < 1e300):
@@ -219,23 +219,32 @@ def _force(par, Kr, Br, X, w, t, y):
 def _add_harm(Fk, wt, F, X, cs, sn):
     """Add wt * F e^{-j m w t} (m = 0..K) to Fk[:, m] (real, imaginary parts; m = 0: Fk[0, 0])
     and wt * x e^{-j w t}, x = X sin(w t), to Fk[:, K + 1]; cs, sn = cos(w t), sin(w t)."""
-    cr = cs
-    ci = -sn
-    er, ei = 1.0, 0.0
-    Fk[0, 0] += wt * F
+    wF = wt * F
+    Fk[0, 0] += wF
     K1 = Fk.shape[1] - 1
-    for m in range(1, K1):
-        er, ei = er * cr - ei * ci, er * ci + ei * cr
-        Fk[0, m] += wt * F * er
-        Fk[1, m] += wt * F * ei
+    # e^{-j m w t} for odd and even m as two independent chains (each times e^{-2j w t})
+    ar, ai = cs, -sn
+    qr, qi = cs * cs - sn * sn, -2.0 * cs * sn
+    br, bi = qr, qi
+    for m in range(1, K1, 2):
+        Fk[0, m] += wF * ar
+        Fk[1, m] += wF * ai
+        if m + 1 < K1:
+            Fk[0, m + 1] += wF * br
+            Fk[1, m + 1] += wF * bi
+        ar, ai = ar * qr - ai * qi, ar * qi + ai * qr
+        br, bi = br * qr - bi * qi, br * qi + bi * qr
     Fk[0, K1] += wt * X * sn * cs
     Fk[1, K1] -= wt * X * sn * sn
 
 
 @njit(cache=True, _nrt=False)
-def _harm_step(par, Kr, Br, X, w, ta, ya, sa, ca, tb, yb, sb, cb, Fk, yc):
+def _harm_step(par, Kr, Br, X, w, ta, ya, Fa, wa, sa, ca, tb, yb, sb, cb, Fk, yc):
     """Trapezoidal-rule contribution of the step [ta, tb] to the means Fk (see _march_one);
-    sa, ca and sb, cb: sin and cos of w t at its ends.
+    sa, ca and sb, cb: sin and cos of w t at its ends, Fa the force at ta and wa the weight its
+    node carries from the step before. Each node's term is added once, with the weights of both
+    its steps: the node ta now, tb by the next call (or at the end of the march). Returns
+    (F at tb, the weight tb carries).
 
     F has two forms, switching where |xd| crosses the gap (DESIGN 4.2), and jumps there; a
     trapezoid across the switch would make the quadrature first order and K* a step function of
@@ -247,12 +256,10 @@ def _harm_step(par, Kr, Br, X, w, ta, ya, sa, ca, tb, yb, sb, cb, Fk, yc):
     ob = _outside(par, yb)
     Fk[1, 0] += 0.5 * h * (ya[3] + yb[3])
     Xw = X * w
-    Fa = _force_as(par, Kr, Br, X * sa, Xw * ca, ya, oa)
     Fb = _force_as(par, Kr, Br, X * sb, Xw * cb, yb, ob)
     if oa == ob:
-        _add_harm(Fk, 0.5 * h, Fa, X, ca, sa)
-        _add_harm(Fk, 0.5 * h, Fb, X, cb, sb)
-        return
+        _add_harm(Fk, wa + 0.5 * h, Fa, X, ca, sa)
+        return Fb, 0.5 * h
     gap = par[11]
     da = abs(ya[3]) - gap
     db = abs(yb[3]) - gap
@@ -263,17 +270,32 @@ def _harm_step(par, Kr, Br, X, w, ta, ya, sa, ca, tb, yb, sb, cb, Fk, yc):
     tc = ta + th * h
     sc_ = math.sin(w * tc)
     cc = math.cos(w * tc)
-    _add_harm(Fk, 0.5 * th * h, Fa, X, ca, sa)
+    _add_harm(Fk, wa + 0.5 * th * h, Fa, X, ca, sa)
     _add_harm(Fk, 0.5 * th * h, _force_as(par, Kr, Br, X * sc_, Xw * cc, yc, oa), X, cc, sc_)
     _add_harm(Fk, 0.5 * (1.0 - th) * h, _force_as(par, Kr, Br, X * sc_, Xw * cc, yc, ob), X, cc,
               sc_)
-    _add_harm(Fk, 0.5 * (1.0 - th) * h, Fb, X, cb, sb)
+    return Fb, 0.5 * (1.0 - th) * h
 
 
 @njit(cache=True, _nrt=False)
-def _step(par, X, w, t, h, y, fp, S, sens, sc, tol, W, SW):
-    """One SDIRK2 step from (t, y) over h: y, fp (f at the step's end; stiffly accurate, so
-    the next step's predictor) and S (if sens) updated in place, W[11, :2] = sin, cos of w (t + h).
+def _sincos(z):
+    """sin z, cos z; for 0 <= z < 0.25 (w times a stage's fraction of a step) by their series,
+    to the z^11 and z^12 terms (truncation error < 1e-16), half the cost of the library calls."""
+    if z >= 0.25:
+        return math.sin(z), math.cos(z)
+    q = z * z
+    s = z * (1.0 - q / 6.0 * (1.0 - q / 20.0 * (1.0 - q / 42.0 * (1.0 - q / 72.0 * (
+        1.0 - q / 110.0)))))
+    c = 1.0 - q / 2.0 * (1.0 - q / 12.0 * (1.0 - q / 30.0 * (1.0 - q / 56.0 * (1.0 - q / 90.0 * (
+        1.0 - q / 132.0)))))
+    return s, c
+
+
+@njit(cache=True, _nrt=False)
+def _step(par, X, w, t, h, sa, ca, y, fp, S, sens, isc, tol, W, SW):
+    """One SDIRK2 step from (t, y) over h (sa, ca: sin, cos of w t; isc: 1 / the state scales):
+    y, fp (f at the step's end; stiffly accurate, so the next step's predictor) and S (if sens)
+    updated in place, W[11, :2] = sin, cos of w (t + h).
     Returns the larger Newton iteration count of the two stages, or -1 when a stage did not
     converge (y, fp, S untouched)."""
     k = (1.0 - GAMMA) / GAMMA
@@ -283,8 +305,10 @@ def _step(par, X, w, t, h, y, fp, S, sens, sc, tol, W, SW):
     c = GAMMA * h
     for i in range(4):
         Y1[i] = y[i] + c * fp[i]
-    it1 = _stage(par, X * math.sin(w * (t + c)), Xw * math.cos(w * (t + c)), y, c, Y1, sc,
-                 f, g, r, d, tol, 30, sens)
+    sz, cz = _sincos(w * c)  # sin, cos of w (t + c) by rotating those at t
+    s1 = sa * cz + ca * sz
+    c1 = ca * cz - sa * sz
+    it1 = _stage(par, X * s1, Xw * c1, y, c, Y1, isc, f, g, r, d, tol, 30, sens)
     if it1 < 0:
         return -1
     if sens:
@@ -294,7 +318,7 @@ def _step(par, X, w, t, h, y, fp, S, sens, sc, tol, W, SW):
         Y2[i] = y[i] + (Y1[i] - y[i]) / GAMMA
     sb = math.sin(w * (t + h))
     cb = math.cos(w * (t + h))
-    it2 = _stage(par, X * sb, Xw * cb, B2, c, Y2, sc, f, g, r, d, tol, 30, sens)
+    it2 = _stage(par, X * sb, Xw * cb, B2, c, Y2, isc, f, g, r, d, tol, 30, sens)
     if it2 < 0:
         return -1
     if sens:
@@ -316,7 +340,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     sensitivity dy/dy0, if sens), and, if spec, Fk (2, K+2): the trapezoidal-rule means over
     [tg[0], tg[nsteps]] of F e^{-j m w t}, m = 0..K, and in column K+1 of x e^{-j w t} (real,
     imaginary parts), with Fk[1, 0] = mean xd;
-    rec (nsteps + 1, 4) the states when rec.shape[0] > 1. W (14, 4), SW (3, 4, 4) and FW (the
+    rec (nsteps + 1, 4) the states when rec.shape[0] > 1. W (15, 4), SW (3, 4, 4) and FW (the
     shape of Fk): work space.
 
     A step whose stage Newton fails (a contact the grid does not resolve: the plate would cross
@@ -326,9 +350,10 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     64 substeps did not do.
     """
     Kr = par[0]
-    y, fp, ya, yc = W[0], W[5], W[9], W[10]
+    y, fp, ya, yc, isc = W[0], W[5], W[9], W[10], W[14]
     for i in range(4):
         y[i] = y0[i]
+        isc[i] = 1.0 / sc[i]
     if sens:
         for i in range(4):
             for j in range(4):
@@ -345,6 +370,8 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     sa = math.sin(w * tg[0])  # sin, cos of w t at the step's start (carried from its end)
     ca = math.cos(w * tg[0])
     _rhs(par, X * sa, Xw * ca, y, fp, W[6])
+    Fa = _force(par, Kr, Br, X, w, tg[0], y) if spec else 0.0  # F at the step's start, and
+    wa = 0.0  # the quadrature weight its node has so far
     worst = 0
     for step in range(nsteps):
         t = tg[step]
@@ -352,11 +379,12 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
         if spec:
             for i in range(4):
                 ya[i] = y[i]
-        it = _step(par, X, w, t, t1 - t, y, fp, S, sens, sc, tol, W, SW)
+        it = _step(par, X, w, t, t1 - t, sa, ca, y, fp, S, sens, isc, tol, W, SW)
         if it >= 0:
             sb, cb = W[11, 0], W[11, 1]
             if spec:
-                _harm_step(par, Kr, Br, X, w, t, ya, sa, ca, t1, y, sb, cb, Fk, yc)
+                Fa, wa = _harm_step(par, Kr, Br, X, w, t, ya, Fa, wa, sa, ca, t1, y, sb, cb, Fk,
+                                    yc)
             sa, ca = sb, cb
         else:  # substeps, from the step's start (state, slope, sensitivity, sums saved)
             S0, y0s, fp0 = SW[2], W[12], W[13]
@@ -367,6 +395,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
                 for i in range(4):
                     for j in range(4):
                         S0[i, j] = S[i, j]
+            Fa0, wa0 = Fa, wa
             if spec:
                 for q in range(2):
                     for m in range(Fk.shape[1]):
@@ -381,13 +410,14 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
                     if spec:
                         for i in range(4):
                             ya[i] = y[i]
-                    it = _step(par, X, w, ta, tb - ta, y, fp, S, sens, sc, tol, W, SW)
+                    it = _step(par, X, w, ta, tb - ta, sa2, ca2, y, fp, S, sens, isc, tol, W, SW)
                     if it < 0:
                         ok = False
                         break
                     sb, cb = W[11, 0], W[11, 1]
                     if spec:
-                        _harm_step(par, Kr, Br, X, w, ta, ya, sa2, ca2, tb, y, sb, cb, Fk, yc)
+                        Fa, wa = _harm_step(par, Kr, Br, X, w, ta, ya, Fa, wa, sa2, ca2, tb, y,
+                                            sb, cb, Fk, yc)
                     sa2, ca2 = sb, cb
                     worst = max(worst, it)
                 if ok:
@@ -403,6 +433,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
                     for i in range(4):
                         for j in range(4):
                             S[i, j] = S0[i, j]
+                Fa, wa = Fa0, wa0
                 if spec:
                     for q in range(2):
                         for m in range(Fk.shape[1]):
@@ -414,6 +445,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     for i in range(4):
         yT[i] = y[i]
     if spec:
+        _add_harm(Fk, wa, Fa, X, ca, sa)  # the last node
         span = tg[nsteps] - tg[0]
         for m in range(Fk.shape[1]):
             Fk[0, m] /= span
@@ -427,7 +459,7 @@ def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk,
     S and Fk, updated every step, are accumulated in this thread's own arrays and copied out
     per point: in the shared outputs, rows of points on different threads share cache lines."""
     dummy = np.zeros((1, 4))
-    W = np.empty((14, 4))
+    W = np.empty((15, 4))
     SW = np.empty((3, 4, 4))
     Sl = np.zeros((4, 4))
     Fl = np.zeros(Fk.shape[1:])
@@ -447,7 +479,7 @@ def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
     S = np.zeros((4, 4))
     Fk = np.zeros((2, 1))
     FW = np.zeros((2, 1))
-    W = np.empty((14, 4))
+    W = np.empty((15, 4))
     SW = np.empty((3, 4, 4))
     off = rows.shape[0] < 0  # False, typed as a run-time bool: the march compiles once, not twice
     for q in range(rows.shape[0]):
