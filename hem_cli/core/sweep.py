@@ -685,7 +685,7 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr, warm=None):
 
 
 def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e-9, ktol=1e-3,
-                   max_steps=8192, test_cycles=1000, confirm=False, start=None):
+                   max_steps=8192, test_cycles=1000, start=None):
     """Reported periodic orbit at each (freq[i], amp[i]) point (arrays of equal length).
 
     Returns a dict of per-point arrays: y0 (n, 4) state (P1, Qi, Qd, xd) at t = 0, K (complex),
