@@ -473,6 +473,96 @@ def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk,
 
 
 @njit(cache=True, nogil=True)
+def _newton_rows(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_from, stol, rows,
+                 Y, S_out, res, Fk_out, conv):
+    """`newton` for the points rows, each solved to the end before the next (no GIL held)."""
+    dummy = np.zeros((1, 4))
+    W = np.empty((15, 4))
+    SW = np.empty((3, 4, 4))
+    FW = np.zeros(Fk_out.shape[1:])
+    S = np.zeros((4, 4))
+    Fk = np.zeros(Fk_out.shape[1:])
+    yT = np.zeros(4)
+    y = np.zeros(4)
+    ybase = np.zeros(4)
+    yacc = np.zeros(4)
+    dstep = np.zeros(4)
+    G = np.zeros(4)
+    gap = par[11] if par[15] != 0.0 else 1.0
+    on = rows.shape[0] >= 0  # True and False typed as run-time bools: the march compiles once
+    off = not on
+    for q in range(rows.shape[0]):
+        i = rows[q]
+        for k in range(4):
+            y[k] = Y0[i, k]
+            yacc[k] = y[k]
+        rbase = np.inf
+        lam = 1.0
+        rlast = r0[i]
+        res[i] = np.inf
+        conv[i] = False
+        have = False  # the last accepted march computed the harmonics
+        for _ in range(maxit):
+            want = rlast < spec_from
+            its = _march_one(par, X[i], w[i], Br[i], y, SC[i], TG[i], NS[i], on, want, dummy,
+                             yT, S, Fk, stol, W, SW, FW)
+            r = 0.0
+            for k in range(ns):
+                G[k] = yT[k] + sgn * y[k]
+                r = max(r, abs(G[k]) / SC[i, k])
+            if its < 0 or not (r < np.inf):
+                r = np.inf
+            if r >= rbase and lam > 1.0 / 16 and rbase < np.inf:  # refused: halve the step
+                lam *= 0.5
+                for k in range(4):
+                    y[k] = ybase[k] + lam * dstep[k]
+                continue
+            res[i] = r
+            rlast = r
+            S_out[i] = S
+            have = want
+            if want:
+                Fk_out[i] = Fk
+            for k in range(4):
+                yacc[k] = y[k]
+            if r < tol:
+                conv[i] = True
+                break
+            if not (r < np.inf):
+                break
+            # least-squares (pseudo-inverse) step in scaled variables: a plate held in its cage
+            # is a neutral direction (multiplier 1, M - I singular) that plain solve amplifies
+            As = np.empty((ns, ns))
+            b = np.empty(ns)
+            for a in range(ns):
+                b[a] = -G[a] / SC[i, a]
+                for c in range(ns):
+                    As[a, c] = (S[a, c] + (sgn if a == c else 0.0)) * SC[i, c] / SC[i, a]
+            if not np.all(np.isfinite(As)):
+                break
+            d = np.linalg.pinv(As, 1e-10) @ b
+            for k in range(4):
+                dstep[k] = d[k] * SC[i, k] if k < ns else 0.0
+            if not np.all(np.isfinite(dstep)):
+                break
+            if ns == 4 and abs(dstep[3]) > 0.25 * gap:
+                f = 0.25 * gap / abs(dstep[3])
+                for k in range(4):
+                    dstep[k] *= f
+            for k in range(4):
+                ybase[k] = y[k]
+                y[k] += dstep[k]
+            rbase = r
+            lam = 1.0
+        if not have and res[i] < np.inf:  # K* of the last accepted iterate: that march again
+            _march_one(par, X[i], w[i], Br[i], yacc, SC[i], TG[i], NS[i], off, on, dummy,
+                       yT, S, Fk, stol, W, SW, FW)
+            Fk_out[i] = Fk
+        for k in range(4):
+            Y[i, k] = y[k]
+
+
+@njit(cache=True, nogil=True)
 def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
     """`record` for the points rows, serially, into the preallocated outputs (no GIL held)."""
     yT = np.zeros(4)
@@ -605,6 +695,22 @@ def march(par, X, w, Br, Y0, SC, TG, NS, sens, spec, nharm, tol):
     _run_split(_march_rows, NS, lambda rows: (par, X, w, Br, Y0, SC, TG, NS, bool(sens),
                                               spec, float(tol), rows, yT, S, Fk, its))
     return yT, S, Fk, its
+
+
+def newton(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_from, nharm, stol):
+    """Newton shooting per point (see `sweep._newton`), the points shared out over the threads
+    and each solved to the end by one thread: Y (n, 4), S (n, 4, 4), residual (n,), Fk (n, 2,
+    nharm+2) of the last accepted iterate (nan where none), converged (n,)."""
+    n = X.shape[0]
+    Y = np.zeros((n, 4))
+    S = np.zeros((n, 4, 4))
+    res = np.full(n, np.inf)
+    Fk = np.full((n, 2, nharm + 2), np.nan)
+    conv = np.zeros(n, dtype=np.bool_)
+    _run_split(_newton_rows, NS, lambda rows: (par, X, w, Br, Y0, SC, TG, NS, float(sgn), int(ns),
+                                               float(tol), int(maxit), r0, float(spec_from),
+                                               float(stol), rows, Y, S, res, Fk, conv))
+    return Y, S, res, Fk, conv
 
 
 def record(par, X, w, Br, Y0, SC, TG, NS, tol):

@@ -266,72 +266,23 @@ def _newton(mod: _Model, idx, Y0, TG, NS, mode, tol, maxit=30, r0=None):
 
     mode "half": G = y(T/2) + y0 (centred symmetric orbit), Jacobian S + I;
     "full": G = y(T) - y0, Jacobian S - I. Converged: max_i |G_i| / scale_i < tol. The step is
-    the least-squares one in scaled variables (see below), the plate's part capped at 0.25 gap;
-    a step that does not reduce the residual is halved, up to four times.
+    the least-squares (pseudo-inverse) one in scaled variables, since a plate held in its cage is
+    a neutral direction (multiplier 1, S - I singular) that a plain solve amplifies; the plate's
+    part capped at 0.25 gap; a step that does not reduce the residual is halved, up to four
+    times. The harmonics are computed only on marches from a residual below _SPEC_FROM (else
+    once more at the end). Compiled (`_lp_kernels.newton`): each point is iterated to the end by
+    one thread, so the points do not wait for each other at every iteration.
     r0: the residual of Y0 where it is known (a state converged on these grids), else inf.
-    Returns y0, S, residual, converged, (K*, distortion, mean xd) of the returned y0 (`_kstar`,
-    from the same march as its residual).
+    Returns y0, S, residual, converged, (K*, distortion, mean xd) of the last accepted iterate
+    (`_kstar`; y0 is the next trial state where the iterations ran out).
     """
-    ns = mod.ns
-    n = idx.size
-    Y0 = np.array(Y0, dtype=float)
-    S_out = np.zeros((n, 4, 4))
-    res = np.full(n, np.inf)
-    Fk_out = np.full((n, 2, _NHARM + 2), np.nan)
-    conv = np.zeros(n, bool)
-    sgn = 1.0 if mode == "half" else -1.0
-    I = np.eye(ns)
-    sc = mod.sc[idx]
-    gap = mod.d.gap if mod.d is not None else 1.0
-    ybase = Y0.copy()
-    rbase = np.full(n, np.inf)
-    dstep = np.zeros((n, 4))
-    lam = np.ones(n)
-    rlast = np.full(n, np.inf) if r0 is None else np.array(r0, float)  # of the last accepted
-    yacc = Y0.copy()  # the last accepted iterate
-    act = np.arange(n)
-    for _ in range(maxit):
-        # the harmonics (a fifth of a march's cost) only where this march may converge
-        want = rlast[act] < _SPEC_FROM
-        yT, S, Fk, ok = mod.run(idx[act], Y0[act], TG[act], NS[act], spec=want)
-        Fk[~want] = np.nan
-        G = yT + sgn * Y0[act]
-        r = np.max(np.abs(G[:, :ns]) / sc[act, :ns], axis=1)
-        r[~(ok & np.isfinite(r))] = np.inf
-        back = (r >= rbase[act]) & (lam[act] > 1.0 / 16) & np.isfinite(rbase[act])
-        jb = act[back]
-        lam[jb] *= 0.5
-        Y0[jb] = ybase[jb] + lam[jb, None] * dstep[jb]
-        acc = ~back
-        ja = act[acc]
-        res[ja], S_out[ja], Fk_out[ja], rlast[ja] = r[acc], S[acc], Fk[acc], r[acc]
-        yacc[ja] = Y0[ja]
-        done = acc & (r < tol)
-        conv[act[done]] = True
-        A = S[:, :ns, :ns] + sgn * I
-        good = acc & np.isfinite(r) & ~done & np.all(np.isfinite(A), axis=(1, 2))
-        step = np.zeros((act.size, 4))
-        if good.any():
-            # least-squares (pseudo-inverse) step in scaled variables: a plate held in its cage
-            # is a neutral direction (multiplier 1, M - I singular) that plain solve amplifies
-            D = sc[act[good], :ns]
-            As = A[good] * D[:, None, :] / D[:, :, None]
-            step[good, :ns] = D * (np.linalg.pinv(As, rcond=1e-10)
-                                   @ (-G[good, :ns] / D)[..., None])[..., 0]
-        good &= np.all(np.isfinite(step), axis=1)
-        if ns == 4:
-            step *= np.minimum(1.0, 0.25 * gap / np.maximum(np.abs(step[:, 3]), 1e-300))[:, None]
-        jg = act[good]
-        ybase[jg], rbase[jg], dstep[jg], lam[jg] = Y0[jg], r[good], step[good], 1.0
-        Y0[jg] += step[good]
-        act = act[good | back]
-        if act.size == 0:
-            break
-    # K* of the last accepted iterate where its march skipped the harmonics: that march again
-    miss = np.flatnonzero(np.isnan(Fk_out[:, 0, 1]) & np.isfinite(res))
-    if miss.size:
-        Fk_out[miss] = mod.run(idx[miss], yacc[miss], TG[miss], NS[miss], sens=False, spec=True)[2]
-    return Y0, S_out, res, conv, _kstar(Fk_out, mode == "half")
+    r0 = np.full(idx.size, np.inf) if r0 is None else np.asarray(r0, float)
+    Y, S, res, Fk, conv = _k.newton(mod.par, mod.X[idx], mod.w[idx], mod.Br[idx],
+                                    np.ascontiguousarray(Y0, dtype=float), mod.sc[idx],
+                                    np.ascontiguousarray(TG), np.ascontiguousarray(NS, dtype=np.int64),
+                                    1.0 if mode == "half" else -1.0, mod.ns, tol, maxit,
+                                    np.ascontiguousarray(r0), _SPEC_FROM, _NHARM, _STAGE_TOL)
+    return Y, S, res, conv, _kstar(Fk, mode == "half")
 
 
 def _floquet(S, half, ns):
