@@ -1,6 +1,8 @@
 """Periodic steady state of the nonlinear LP model, vectorised over (frequency, amplitude) points.
 
-Method (all points marched together as numpy arrays, one row per point):
+Method (the points of a sweep handled together as arrays, one row per point; the marching and
+the Newton shooting compiled in `_lp_kernels`, each point's march or Newton run by one of the
+threads):
 
 * State y = (P1, Qi, Qd, xd) [Pa, m^3/s, m^3/s, m] (just (P1, Qi) without a decoupler); P2 is
   eliminated with the conserved invariant C1 P1 + C2 P2 - Ap x = 0, i.e. the mean gauge pressure
