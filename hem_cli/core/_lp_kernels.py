@@ -335,6 +335,22 @@ def _step(par, X, w, t, h, sa, ca, y, fp, S, sens, isc, tol, W, SW):
 
 
 @njit(cache=True, _nrt=False)
+def _copy_march(y, fp, S, Fk, y2, fp2, S2, Fk2, sens, spec):
+    """Copy a march's state y and slope fp, its sensitivity S (if sens) and sums Fk (if spec)
+    into y2, fp2, S2, Fk2."""
+    for i in range(4):
+        y2[i] = y[i]
+        fp2[i] = fp[i]
+        if sens:
+            for j in range(4):
+                S2[i, j] = S[i, j]
+    if spec:
+        for q in range(2):
+            for m in range(Fk.shape[1]):
+                Fk2[q, m] = Fk[q, m]
+
+
+@njit(cache=True, _nrt=False)
 def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, tol, W, SW, FW):
     """March nsteps SDIRK2 steps over the time grid tg[0..nsteps] from y0. Writes yT, S (the
     sensitivity dy/dy0, if sens), and, if spec, Fk (2, K+2): the trapezoidal-rule means over
@@ -388,18 +404,8 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
             sa, ca = sb, cb
         else:  # substeps, from the step's start (state, slope, sensitivity, sums saved)
             S0, y0s, fp0 = SW[2], W[12], W[13]
-            for i in range(4):
-                y0s[i] = y[i]
-                fp0[i] = fp[i]
-            if sens:
-                for i in range(4):
-                    for j in range(4):
-                        S0[i, j] = S[i, j]
+            _copy_march(y, fp, S, Fk, y0s, fp0, S0, FW, sens, spec)
             Fa0, wa0 = Fa, wa
-            if spec:
-                for q in range(2):
-                    for m in range(Fk.shape[1]):
-                        FW[q, m] = Fk[q, m]
             nsub = 2
             while True:
                 ok = True
@@ -426,18 +432,8 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
                 nsub *= 2
                 if nsub > 64:
                     return -1
-                for i in range(4):
-                    y[i] = y0s[i]
-                    fp[i] = fp0[i]
-                if sens:
-                    for i in range(4):
-                        for j in range(4):
-                            S[i, j] = S0[i, j]
+                _copy_march(y0s, fp0, S0, FW, y, fp, S, Fk, sens, spec)
                 Fa, wa = Fa0, wa0
-                if spec:
-                    for q in range(2):
-                        for m in range(Fk.shape[1]):
-                            Fk[q, m] = FW[q, m]
         if record:
             for i in range(4):
                 rec[step + 1, i] = y[i]
@@ -466,7 +462,7 @@ def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk,
     FW = np.zeros(Fk.shape[1:])
     for q in range(rows.shape[0]):
         i = rows[q]
-        its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], sens, spec[i],
+        its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], sens, spec,
                             dummy, yT[i], Sl, Fl, tol, W, SW, FW)
         S[i] = Sl
         Fk[i] = Fl
@@ -684,16 +680,14 @@ def _run_split(fn, NS, args):
 
 def march(par, X, w, Br, Y0, SC, TG, NS, sens, spec, nharm, tol):
     """March every point i from Y0[i] over its time grid TG[i, 0..NS[i]]. Returns yT (n, 4),
-    S (n, 4, 4), Fk (n, 2, nharm+2), its (n,) (max Newton iterations per stage, -1 = failed).
-    spec: bool, or bool per point (Fk of the others left zero)."""
+    S (n, 4, 4), Fk (n, 2, nharm+2), its (n,) (max Newton iterations per stage, -1 = failed)."""
     n = X.shape[0]
-    spec = np.ascontiguousarray(np.broadcast_to(np.asarray(spec, dtype=np.bool_), (n,)))
     yT = np.zeros((n, 4))
     S = np.zeros((n, 4, 4))
     Fk = np.zeros((n, 2, nharm + 2))
     its = np.zeros(n, dtype=np.int64)
     _run_split(_march_rows, NS, lambda rows: (par, X, w, Br, Y0, SC, TG, NS, bool(sens),
-                                              spec, float(tol), rows, yT, S, Fk, its))
+                                              bool(spec), float(tol), rows, yT, S, Fk, its))
     return yT, S, Fk, its
 
 
