@@ -259,7 +259,7 @@ def test_held_stiffness_is_smooth_across_the_gap_crossings():
 def test_unresolved_contact_is_stepped_through_and_refined():
     """A coarse grid that does not resolve the plate meeting its cage: the march from the
     linearised state does not fail (its failing steps are split into substeps), and the orbit
-    refined from 64 steps per period agrees with the Radau reference as from the default 512."""
+    refined from 64 steps per period agrees with the Radau reference."""
     from hem_cli.core import sweep as S
 
     p = mount()
