@@ -338,29 +338,37 @@ def _merge(c, cb, sel):
                                                    "mu", "NS", "kerr", "notes")})
 
 
+def _unsolved(Y0, TG, NS):
+    """A _solve_points dict of points not solved (yet): unconverged, kerr 0 (so that nothing
+    restarts them), for a caller to fill in with _merge."""
+    n = NS.size
+    return dict(y0=np.array(Y0, float), S=np.zeros((n, 4, 4)), res=np.full(n, np.inf),
+                conv=np.zeros(n, bool), K=np.full(n, np.nan + 0j), dist=np.full(n, np.nan),
+                xdm=np.full(n, np.nan), mu=np.full(n, np.nan), TG=TG.copy(), NS=NS.copy(),
+                kerr=np.zeros(n), notes=np.array([""] * n, dtype=object))
+
+
 def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2, only=None,
-                  r0=None):
+                  r0=None, first=None):
     """Periodic orbit on adapted grids, checked against half the steps, refined (steps doubled)
     until K* changes by < ktol.
 
     mode "half" (centred orbit, half-period grids) or "full". Returns dict of per-point arrays.
     only (bool per point of idx, or None: all): solve just those; the rest come back
     unconverged with kerr 0 (so that nothing restarts them) for the caller to fill in.
-    r0: as in `_newton`, for the first solve.
+    r0: as in `_newton`, for the first solve. first: that solve's result where the caller has
+    it already (the `_newton` tuple from Y0 on these grids).
     """
     if only is not None:
         sel = np.flatnonzero(only)
-        out = _solve_points(mod, idx[sel], Y0[sel], TG[sel], NS[sel], mode, tol, ktol, nmax, adapt)
-        n = idx.size
-        c = dict(y0=np.array(Y0, float), S=np.zeros((n, 4, 4)), res=np.full(n, np.inf),
-                 conv=np.zeros(n, bool), K=np.full(n, np.nan + 0j), dist=np.full(n, np.nan),
-                 xdm=np.full(n, np.nan), mu=np.full(n, np.nan), TG=TG.copy(), NS=NS.copy(),
-                 kerr=np.zeros(n), notes=np.array([""] * n, dtype=object))
-        _merge(c, out, sel)
+        c = _unsolved(Y0, TG, NS)
+        _merge(c, _solve_points(mod, idx[sel], Y0[sel], TG[sel], NS[sel], mode, tol, ktol, nmax,
+                                adapt), sel)
         return c
     n = idx.size
     full = mode == "full"
-    Y0, S, res, conv, spec = _newton(mod, idx, Y0, TG, NS, mode, tol, r0=r0)
+    Y0, S, res, conv, spec = first if first is not None else _newton(mod, idx, Y0, TG, NS, mode,
+                                                                     tol, r0=r0)
     for _ in range(adapt):
         # re-grid where the orbit is sharp, and where Newton failed (mostly an unresolved
         # contact); a converged smooth orbit keeps its grid and solution
@@ -472,6 +480,58 @@ def _neighbours(mod: _Model):
     return lo, hi
 
 
+_FIRST_MAXIT = 10  # Newton iterations from the linearised solution before continuation
+
+
+def _centred(mod: _Model, cold, TG, NS, tol, ktol, nmax):
+    """Centred orbits of the points cold (bool per point) on the uniform half-period grids TG,
+    NS: a _solve_points dict of all points (the others unsolved).
+
+    Newton from the linearised solution, _FIRST_MAXIT iterations; the points it converges are
+    finished by `_solve_points`. The rest (mostly a plate hitting its cage, whose orbit is far
+    from the linearised one and whose contact a uniform grid does not resolve) are continued in
+    frequency, in waves: a point whose sweep neighbour (same amplitude; the upper one first) has
+    converged starts from that orbit's state, on its grid scaled to the period and coarsened
+    once (but to no fewer steps than TG has), re-gridded once. What continuation does not
+    converge is solved from the linearised solution again (the full `_solve_points`).
+    """
+    n = mod.f.size
+    sel = np.flatnonzero(cold)
+    c = _unsolved(mod.guess, TG, NS)
+    first = _newton(mod, sel, mod.guess[sel], TG[sel], NS[sel], "half", tol, maxit=_FIRST_MAXIT)
+    ok = first[3]
+    done = sel[ok]
+    if done.size:
+        f = tuple(a[ok] for a in first[:4]) + (tuple(a[ok] for a in first[4]),)
+        _merge(c, _solve_points(mod, done, f[0], TG[done], NS[done], "half", tol, ktol, nmax,
+                                first=f), done)
+    lo, hi = _neighbours(mod)
+    todo = np.zeros(n, bool)
+    todo[sel[~ok]] = True
+    fallback = []
+    floor = int(NS.min())
+    while todo.any():
+        have = c["conv"]
+        up = np.where(hi >= 0, have[np.maximum(hi, 0)], False)
+        down = np.where(lo >= 0, have[np.maximum(lo, 0)], False)
+        w = np.flatnonzero(todo & (up | down))
+        if w.size == 0:
+            break
+        nb = np.where(up[w], hi[w], lo[w])
+        m = c["NS"][nb]
+        TGn = c["TG"][nb, :int(m.max()) + 1] * (mod.T[w] / mod.T[nb])[:, None]
+        TGw, NSw = _coarsen(TGn, m, np.maximum(floor, m // 2))
+        cw = _solve_points(mod, w, c["y0"][nb], TGw, NSw, "half", tol, ktol, nmax, adapt=1)
+        _merge(c, cw, w)
+        fallback.append(w[~cw["conv"]])
+        todo[w] = False
+    rest = np.concatenate(fallback + [np.flatnonzero(todo)]).astype(np.int64)
+    if rest.size:
+        _merge(c, _solve_points(mod, rest, mod.guess[rest], TG[rest], NS[rest], "half", tol,
+                                ktol, nmax), rest)
+    return c
+
+
 def _recheck_boundary(mod: _Model, c, tol, thr, cap):
     """Re-decide, on uniform grids, the stability of centred orbits next to unstable ones.
 
@@ -535,7 +595,7 @@ def _drifted(mod: _Model, idx, yc, TGc, NSc, tol, ktol, nmax, thr, warm=None):
     n = idx.size
     gap = mod.d.gap
     T = mod.T[idx]
-    M0 = np.clip(NSc, 1024, 4096).astype(np.int64)
+    M0 = np.clip(NSc, 1024, 1024).astype(np.int64)
     TG = np.zeros((n, int(M0.max()) + 1))
     for j in range(n):
         TG[j, :M0[j] + 1] = T[j] * np.arange(M0[j] + 1) / M0[j]
@@ -664,8 +724,8 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
                                   and np.array_equal(start.amplitude, mod.X)):
         raise ValueError("periodic_orbit: start must be an OrbitPlan of the same points")
     TGh, NSh = _uniform(0.5 * mod.T, N // 2)
-    c = _solve_points(mod, idx, mod.guess.copy(), TGh, NSh, "half", rtol, ktol, max_steps,
-                      only=None if start is None else ~start.half)
+    c = _centred(mod, np.ones(n, bool) if start is None else ~start.half, TGh, NSh, rtol, ktol,
+                 max_steps)
     warm = None
     if start is not None:  # warm start from a nearby solution of the same points (an OrbitPlan)
         warm = np.where(start.half[:, None], np.nan, start.y0)
