@@ -508,27 +508,31 @@ def _centred(mod: _Model, cold, TG, NS, tol, ktol, nmax):
     lo, hi = _neighbours(mod)
     todo = np.zeros(n, bool)
     todo[sel[~ok]] = True
-    fallback = []
+
+    def cold(j):  # from the linearised solution again, the full path
+        if j.size:
+            _merge(c, _solve_points(mod, j, mod.guess[j], TG[j], NS[j], "half", tol, ktol, nmax), j)
+
     floor = int(NS.min())
     while todo.any():
         have = c["conv"]
         up = np.where(hi >= 0, have[np.maximum(hi, 0)], False)
         down = np.where(lo >= 0, have[np.maximum(lo, 0)], False)
         w = np.flatnonzero(todo & (up | down))
-        if w.size == 0:
-            break
+        if w.size == 0:  # no converged neighbour: the top frequency of each amplitude's rest
+            j = np.flatnonzero(todo)
+            j = j[np.flatnonzero((hi[j] < 0) | ~todo[np.maximum(hi[j], 0)])]
+            cold(j)
+            todo[j] = False
+            continue
         nb = np.where(up[w], hi[w], lo[w])
         m = c["NS"][nb]
         TGn = c["TG"][nb, :int(m.max()) + 1] * (mod.T[w] / mod.T[nb])[:, None]
         TGw, NSw = _coarsen(TGn, m, np.maximum(floor, m // 2))
         cw = _solve_points(mod, w, c["y0"][nb], TGw, NSw, "half", tol, ktol, nmax, adapt=1)
         _merge(c, cw, w)
-        fallback.append(w[~cw["conv"]])
+        cold(w[~cw["conv"]])
         todo[w] = False
-    rest = np.concatenate(fallback + [np.flatnonzero(todo)]).astype(np.int64)
-    if rest.size:
-        _merge(c, _solve_points(mod, rest, mod.guess[rest], TG[rest], NS[rest], "half", tol,
-                                ktol, nmax), rest)
     return c
 
 
