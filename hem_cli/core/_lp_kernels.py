@@ -26,6 +26,9 @@ from numba import njit
 # reference counting (_nrt=False): a call with array arguments otherwise costs atomic increfs
 # and decrefs of each, on cache lines the threads share (par): measured 60 ns per call of the
 # right-hand side, 13 ns without.
+# Fused multiply-adds allowed (and nothing else of fastmath): about 7 % less time per step with
+# sensitivities and harmonics (in-process A/B); results change in the last digits only.
+_FMA = {"contract"}
 GAMMA = 1.0 - math.sqrt(0.5)  # SDIRK2 (Alexander 1977), L-stable, stiffly accurate
 NPAR = 25
 
@@ -38,7 +41,7 @@ def pack(Kr, Ap, C1, C2, Ii, Ri1, Ri2, Id, Rd1, Rd2, Ad, gap, E, gamma, spring, 
     return np.array(base + derived, dtype=float)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _upow(u, gam):
     """u ** gam for u >= 0; integer gam (all our contact laws) by repeated squaring."""
     n = int(gam)
@@ -54,7 +57,7 @@ def _upow(u, gam):
     return u ** gam
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _rhs(par, x, xdot, y, f, g):
     """f = dy/dt at excitation x, dx/dt and state y; g = (g2, g3, g4) the non-constant Jacobian
     entries (see _solve)."""
@@ -95,7 +98,7 @@ def _rhs(par, x, xdot, y, f, g):
     g[2] = dc * iId
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _solve(par, c, g, r, d):
     """Solve (I - c Jf) d = r, with Jf the Jacobian of f (sparsity eliminated by hand):
 
@@ -124,7 +127,7 @@ def _solve(par, c, g, r, d):
     d[3] = r[3] + cA * d2
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _solve_cols(par, c, g, A, out):
     """out[:, j] = (I - c Jf)^-1 A[:, j] for the 4 columns: the elimination of `_solve`, written
     out once more with the pivots shared by the columns (a per-column call of a shared helper
@@ -157,7 +160,7 @@ def _solve_cols(par, c, g, A, out):
         out[3, j] = A[3, j] + cA * d2
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _stage(par, x, xdot, B, c, Y, isc, f, g, r, d, tol, maxit, jac):
     """Newton on Y = B + c f(t, Y) in place (Y holds the guess), x and dx/dt those at the stage
     time t, converged when max |increment| * isc < tol. Returns the iterations used, or -1 if it
@@ -187,13 +190,13 @@ def _stage(par, x, xdot, B, c, Y, isc, f, g, r, d, tol, maxit, jac):
     return -1
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _outside(par, y):
     """The plate at or beyond its gap (the force's first form, DESIGN 4.2)."""
     return par[15] == 0.0 or abs(y[3]) >= par[11]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _force_as(par, Kr, Br, x, xdot, y, outside):
     """Transmitted force F [N] (DESIGN 4.2) at excitation x, dx/dt and state y, in the form for
     a plate outside (True) or inside (False) its gap."""
@@ -208,14 +211,14 @@ def _force_as(par, Kr, Br, x, xdot, y, outside):
     return base + (Ap - Ad) * (P1 - P2) + Ap * P2 + Ad * (par[8] + par[9] * abs(Qd)) * Qd
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _force(par, Kr, Br, X, w, t, y):
     """Transmitted force F [N] (DESIGN 4.2) at time t and state y."""
     return _force_as(par, Kr, Br, X * math.sin(w * t), X * w * math.cos(w * t), y,
                      _outside(par, y))
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _add_harm(Fk, wt, F, X, cs, sn):
     """Add wt * F e^{-j m w t} (m = 0..K) to Fk[:, m] (real, imaginary parts; m = 0: Fk[0, 0])
     and wt * x e^{-j w t}, x = X sin(w t), to Fk[:, K + 1]; cs, sn = cos(w t), sin(w t)."""
@@ -238,7 +241,7 @@ def _add_harm(Fk, wt, F, X, cs, sn):
     Fk[1, K1] -= wt * X * sn * sn
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _harm_step(par, Kr, Br, X, w, ta, ya, Fa, wa, sa, ca, tb, yb, sb, cb, Fk, yc):
     """Trapezoidal-rule contribution of the step [ta, tb] to the means Fk (see _march_one);
     sa, ca and sb, cb: sin and cos of w t at its ends, Fa the force at ta and wa the weight its
@@ -277,7 +280,7 @@ def _harm_step(par, Kr, Br, X, w, ta, ya, Fa, wa, sa, ca, tb, yb, sb, cb, Fk, yc
     return Fb, 0.5 * (1.0 - th) * h
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _sincos(z):
     """sin z, cos z; for 0 <= z < 0.25 (w times a stage's fraction of a step) by their series,
     to the z^11 and z^12 terms (truncation error < 1e-16), half the cost of the library calls."""
@@ -291,7 +294,7 @@ def _sincos(z):
     return s, c
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _step(par, X, w, t, h, sa, ca, y, fp, S, sens, isc, tol, W, SW):
     """One SDIRK2 step from (t, y) over h (sa, ca: sin, cos of w t; isc: 1 / the state scales):
     y, fp (f at the step's end; stiffly accurate, so the next step's predictor) and S (if sens)
@@ -334,7 +337,7 @@ def _step(par, X, w, t, h, sa, ca, y, fp, S, sens, isc, tol, W, SW):
     return max(it1, it2)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _copy_march(y, fp, S, Fk, y2, fp2, S2, Fk2, sens, spec):
     """Copy a march's state y and slope fp, its sensitivity S (if sens) and sums Fk (if spec)
     into y2, fp2, S2, Fk2."""
@@ -350,7 +353,7 @@ def _copy_march(y, fp, S, Fk, y2, fp2, S2, Fk2, sens, spec):
                 Fk2[q, m] = Fk[q, m]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, tol, W, SW, FW):
     """March nsteps SDIRK2 steps over the time grid tg[0..nsteps] from y0. Writes yT, S (the
     sensitivity dy/dy0, if sens), and, if spec, Fk (2, K+2): the trapezoidal-rule means over
@@ -449,7 +452,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     return worst
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=_FMA)
 def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk, its):
     """`march` for the points rows, serially, into the preallocated outputs (no GIL held).
     S and Fk, updated every step, are accumulated in this thread's own arrays and copied out
@@ -468,7 +471,7 @@ def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk,
         Fk[i] = Fl
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=_FMA)
 def _newton_rows(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_from, stol, rows,
                  Y, S_out, res, Fk_out, conv):
     """`newton` for the points rows, each solved to the end before the next (no GIL held)."""
@@ -558,7 +561,7 @@ def _newton_rows(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_fr
             Y[i, k] = y[k]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=_FMA)
 def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
     """`record` for the points rows, serially, into the preallocated outputs (no GIL held)."""
     yT = np.zeros(4)
@@ -576,7 +579,7 @@ def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
             F[i, k] = _force(par, par[0], Br[i], X[i], w[i], TG[i, k], REC[i, k])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=_FMA)
 def full_grids(TG, NS, T, out):
     """Half-period grids TG -> full-period grids out (the second half shifted by T/2)."""
     for i in range(NS.shape[0]):
@@ -587,7 +590,7 @@ def full_grids(TG, NS, T, out):
             out[i, m + k] = TG[i, k] + 0.5 * T[i]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=_FMA)
 def error_grids(REC, TG, NS, SC, ns, ok, out, ratio):
     """New grids (into out, rows of points with ok False left alone) of the same step counts,
     equidistributing the local error of the recorded orbits REC; see `sweep._adapt`."""
@@ -640,7 +643,7 @@ def error_grids(REC, TG, NS, SC, ns, ok, out, ratio):
 # rather than numba's parallel runtime: a numba parallel launch cost ~48 ms per call on a loaded
 # 2-core machine (OpenMP layer), and the sweep makes hundreds of calls on a few points each.
 _POOL = None
-_SERIAL_STEPS = 4_000  # below this much work per call (~1 ms), one thread (no hand-off)
+_SERIAL_STEPS = 500  # below this much work per call (~0.15 ms), one thread (no hand-off)
 
 
 def _threads():
