@@ -469,34 +469,46 @@ def _confirm(mod: _Model, c, tol, ktol, thr, cap):
 
 def _neighbours(mod: _Model):
     """(lower, upper) sweep neighbour of each point: same amplitude, adjacent sorted frequency
-    (-1 where none)."""
+    (-1 where none); and rank, the point's place in its amplitude's sorted frequencies."""
     lo = np.full(mod.f.size, -1)
     hi = np.full(mod.f.size, -1)
+    rank = np.zeros(mod.f.size, np.int64)
     for X in np.unique(mod.X):
         j = np.flatnonzero(mod.X == X)
         j = j[np.argsort(mod.f[j], kind="stable")]
         lo[j[1:]] = j[:-1]
         hi[j[:-1]] = j[1:]
-    return lo, hi
+        rank[j] = np.arange(j.size)
+    return lo, hi, rank
 
 
 _FIRST_MAXIT = 10  # Newton iterations from the linearised solution before continuation
+_SEED_STRIDE = 4  # every 4th frequency of a sweep is a seed of the continuation
+_NEAR = 1.1  # ... and every one more than 10 % above its lower neighbour
 
 
-def _centred(mod: _Model, cold, TG, NS, tol, ktol, nmax):
-    """Centred orbits of the points cold (bool per point) on the uniform half-period grids TG,
-    NS: a _solve_points dict of all points (the others unsolved).
+def _centred(mod: _Model, points, TG, NS, tol, ktol, nmax):
+    """Centred orbits of the points (bool per point) on the uniform half-period grids TG, NS: a
+    _solve_points dict of all points (the others unsolved).
 
-    Newton from the linearised solution, _FIRST_MAXIT iterations; the points it converges are
-    finished by `_solve_points`. The rest (mostly a plate hitting its cage, whose orbit is far
-    from the linearised one and whose contact a uniform grid does not resolve) are continued in
-    frequency, in waves: a point whose sweep neighbour (same amplitude; the upper one first) has
-    converged starts from that orbit's state, on its grid scaled to the period and coarsened
-    once (but to no fewer steps than TG has), re-gridded once. What continuation does not
-    converge is solved from the linearised solution again (the full `_solve_points`).
+    Seeds (every _SEED_STRIDE-th frequency of an amplitude, and any more than _NEAR times its
+    lower neighbour's) get Newton from the linearised solution, _FIRST_MAXIT iterations; those
+    it converges are finished by `_solve_points`. The rest, and the seeds it did not converge
+    (mostly a plate hitting its cage, whose orbit is far from the linearised one and whose
+    contact a uniform grid does not resolve), are continued in frequency, in waves: a point
+    whose sweep neighbour (same amplitude; the upper one first) has converged starts from that
+    orbit's state, on its grid scaled to the period and coarsened once (but to no fewer steps
+    than TG has), re-gridded once. A point continuation does not converge is solved from the
+    linearised solution at once (the full `_solve_points`), so that its chain goes on; a run of
+    points with no converged neighbour is seeded that way at its top frequency. (Benchmark
+    sweep: 2.4M steps with every point a seed, 1.95M with these; the same decisions, K* within
+    6e-5.)
     """
-    n = mod.f.size
-    sel = np.flatnonzero(cold)
+    lo, hi, rank = _neighbours(mod)
+    todo = np.array(points, bool)
+    # seeds: every _SEED_STRIDE-th frequency, and each whose lower neighbour is far off
+    seed = todo & ((rank % _SEED_STRIDE == 0) | (mod.f > _NEAR * mod.f[np.maximum(lo, 0)]))
+    sel = np.flatnonzero(seed)
     c = _unsolved(mod.guess, TG, NS)
     first = _newton(mod, sel, mod.guess[sel], TG[sel], NS[sel], "half", tol, maxit=_FIRST_MAXIT)
     ok = first[3]
@@ -505,9 +517,7 @@ def _centred(mod: _Model, cold, TG, NS, tol, ktol, nmax):
         f = tuple(a[ok] for a in first[:4]) + (tuple(a[ok] for a in first[4]),)
         _merge(c, _solve_points(mod, done, f[0], TG[done], NS[done], "half", tol, ktol, nmax,
                                 first=f), done)
-    lo, hi = _neighbours(mod)
-    todo = np.zeros(n, bool)
-    todo[sel[~ok]] = True
+    todo[done] = False
 
     def cold(j):  # from the linearised solution again, the full path
         if j.size:
@@ -546,7 +556,7 @@ def _recheck_boundary(mod: _Model, c, tol, thr, cap):
     the multiplier has settled as in `_confirm`; the finest orbit replaces the old one. Repeated
     while the verdicts change (c updated in place).
     """
-    lo, hi = _neighbours(mod)
+    lo, hi, _ = _neighbours(mod)
     checked = np.zeros(mod.f.size, bool)
     while True:
         uns = c["conv"] & (c["mu"] > thr)
