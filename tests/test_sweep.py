@@ -291,3 +291,36 @@ def test_unconverged_points_report_the_last_iterate():
         assert not conv.all()
         assert np.isfinite(K).all()
         np.testing.assert_array_less(np.abs(K / Kc - 1), 0.05)  # a Newton step or two away
+
+
+def test_continued_orbits_equal_cold_starts():
+    """Along a dense sweep most centred orbits are continued from a neighbour's (state, grid);
+    each agrees with the point solved alone from the linearised solution (1 mm, 3-20 Hz: the
+    plate slams into its cage, so Newton from the linearised state fails on the uniform grid and
+    even the seeds are continued)."""
+    p = mount()
+    f = np.geomspace(3.2, 20, 40)
+    r = sweep(p, f, [1e-3])
+    assert r.converged.all() and not r.centred_unstable.any()
+    for i in (1, 6, 15, 22, 33):
+        o = periodic_orbit(p, [f[i]], [1e-3])
+        assert o["converged"][0] and not o["centred_unstable"][0]
+        K = r.K_storage[i] + 1j * r.K_loss[i]
+        assert abs(abs(o["K"][0]) / abs(K) - 1) < 2e-3
+        assert abs(np.degrees(np.angle(o["K"][0] / K))) < 0.1
+
+
+def test_sparse_sweep_decides_stability_on_resolved_grids():
+    """Frequencies far apart are not continued from each other: at 2 Hz, 1 mm the centred orbit's
+    multiplier on a uniform grid of 16384 steps per period is 1.013 (unstable), and the sweep
+    says so (continued from 5 Hz, its 512-step grid had shown 0.97)."""
+    from hem_cli.core import sweep as S
+
+    p = mount()
+    mod = S._Model(p, np.array([2.0]), np.array([1e-3]))
+    TG, NS = S._uniform(0.5 * mod.T, 8192)
+    _, Sm, _, conv, _ = S._newton(mod, np.arange(1), mod.guess, TG, NS, "half", 1e-9)
+    mu = S._floquet(Sm, True, 4)[0]
+    assert conv[0] and mu > 1.01
+    r = sweep(p, [2.0, 5.0, 10.0, 20.0, 50.0], [1e-3])
+    assert r.converged.all() and r.centred_unstable[0]

@@ -499,9 +499,11 @@ def _centred(mod: _Model, points, TG, NS, tol, ktol, nmax):
     it converges are finished by `_solve_points`. The rest, and the seeds it did not converge
     (mostly a plate hitting its cage, whose orbit is far from the linearised one and whose
     contact a uniform grid does not resolve), are continued in frequency, in waves: a point
-    whose sweep neighbour (same amplitude; the upper one first) has converged starts from that
-    orbit's state, on its grid scaled to the period and coarsened once (but to no fewer steps
-    than TG has), re-gridded once. A point continuation does not converge is solved from the
+    whose sweep neighbour (same amplitude, within _NEAR in frequency; the upper one first) has
+    converged starts from that orbit's state, on its grid scaled to the period and coarsened
+    once (but to no fewer steps than TG has), re-gridded once. (From farther away the orbit
+    converges too, but on a grid whose multiplier can be wrong the other way, stable for
+    unstable, which `_confirm` does not look at: 0.97 for 1.013 at 2 Hz, 1 mm from 5 Hz.) A point continuation does not converge is solved from the
     linearised solution at once (the full `_solve_points`), so that its chain goes on; a run of
     points with no converged neighbour is seeded that way at its top frequency. (Benchmark
     sweep: 2.4M steps with every point a seed, 1.95M with these; the same decisions, K* within
@@ -529,12 +531,14 @@ def _centred(mod: _Model, points, TG, NS, tol, ktol, nmax):
     floor = int(NS.min())
     while todo.any():
         have = c["conv"]
-        up = np.where(hi >= 0, have[np.maximum(hi, 0)], False)
-        down = np.where(lo >= 0, have[np.maximum(lo, 0)], False)
+        # from a converged neighbour within _NEAR in frequency
+        up = (hi >= 0) & have[np.maximum(hi, 0)] & (mod.f[np.maximum(hi, 0)] <= _NEAR * mod.f)
+        down = (lo >= 0) & have[np.maximum(lo, 0)] & (mod.f <= _NEAR * mod.f[np.maximum(lo, 0)])
         w = np.flatnonzero(todo & (up | down))
-        if w.size == 0:  # no converged neighbour: the top frequency of each amplitude's rest
+        if w.size == 0:  # no converged neighbour near: the top frequency of each run of the rest
             j = np.flatnonzero(todo)
-            j = j[np.flatnonzero((hi[j] < 0) | ~todo[np.maximum(hi[j], 0)])]
+            j = j[np.flatnonzero((hi[j] < 0) | ~todo[np.maximum(hi[j], 0)]
+                                 | (mod.f[np.maximum(hi[j], 0)] > _NEAR * mod.f[j]))]
             cold(j)
             todo[j] = False
             continue
