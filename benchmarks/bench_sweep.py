@@ -4,7 +4,9 @@ timed on a few points in the same run and scaled to the sweep.
 
 The baseline per point integrates from rest for 10 track decay times (2 Ii / Ri1 each) plus 3
 cycles -- the least that removes the track transient; it ignores the plate drift (hundreds of
-cycles), so the baseline is flattered. Prints medians; tracemalloc peak memory of one sweep.
+cycles), so the baseline is flattered. Each repeat times one sweep and then the baseline points,
+so that a ratio compares runs under the same machine load (this 2-core VM drifts by +-20 %);
+prints medians of the times and of the per-repeat ratios; tracemalloc peak memory of one sweep.
 Run: python benchmarks/bench_sweep.py [repeats]
 """
 
@@ -29,31 +31,42 @@ amps = [1e-3, 1e-4]
 reps = int(sys.argv[1]) if len(sys.argv) > 1 else 3
 
 sweep(p, [10.0], [1e-3])  # compiles the kernels if the cache is cold (timed separately below)
-times = []
+settle = 10 * 2 * M["Ii"] / M["Ri1"]
+BASE = [(2.0, 1e-3), (20.0, 1e-4), (150.0, 1e-4)]
+
+
+def baseline():
+    """Seconds per point of solve_ivp Radau on the BASE points."""
+    out = []
+    for fb, X in BASE:
+        w = 2 * np.pi * fb
+        t0 = time.perf_counter()
+        solve_ivp(lambda t, y: rhs(p, t, y, X, w), (0, settle + 3 / fb), np.zeros(5), method="Radau",
+                  rtol=1e-8, atol=1e-14)
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+times, base, ratios = [], [], []
 for _ in range(reps):
     t0 = time.perf_counter()
     r = sweep(p, f, amps)
     times.append(time.perf_counter() - t0)
+    base.append(baseline())
+    ratios.append(np.mean(base[-1]) * f.size * len(amps) / times[-1])
 tracemalloc.start()
 sweep(p, f[::10], amps)
 peak = tracemalloc.get_traced_memory()[1]
 tracemalloc.stop()
 
-settle = 10 * 2 * M["Ii"] / M["Ri1"]
-base = []
-for fb, X in [(2.0, 1e-3), (20.0, 1e-4), (150.0, 1e-4)]:
-    w = 2 * np.pi * fb
-    t0 = time.perf_counter()
-    solve_ivp(lambda t, y: rhs(p, t, y, X, w), (0, settle + 3 / fb), np.zeros(5), method="Radau",
-              rtol=1e-8, atol=1e-14)
-    base.append(time.perf_counter() - t0)
-base_sweep = np.mean(base) * f.size * len(amps)
+base_pt = np.median(np.array(base), axis=0)
+base_sweep = np.mean(base_pt) * f.size * len(amps)
 med = float(np.median(times))
 print(f"sweep 200 f x 2 amplitudes: median {med:.2f} s over {reps} runs ({np.round(times, 2)})")
 print(f"converged {r.converged.sum()}/{r.converged.size}; centred unstable {r.centred_unstable.sum()}")
-print(f"per-point solve_ivp Radau rtol 1e-8 (transient only): {np.round(base, 2)} s per point, "
+print(f"per-point solve_ivp Radau rtol 1e-8 (transient only): {np.round(base_pt, 2)} s per point, "
       f"scaled to the sweep {base_sweep:.0f} s")
-print(f"speed ratio {base_sweep / med:.0f}x")
+print(f"speed ratio {np.median(ratios):.0f}x (median of the repeats' ratios; {np.round(ratios, -1)})")
 print(f"tracemalloc peak (20 f x 2 amplitudes): {peak / 1e6:.1f} MB")
 
 # one-time kernel compile on a cold cache: a fresh interpreter with an empty NUMBA_CACHE_DIR
