@@ -351,23 +351,15 @@ def _unsolved(Y0, TG, NS):
                 kerr=np.zeros(n), notes=np.array([""] * n, dtype=object))
 
 
-def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2, only=None,
-                  r0=None, first=None):
+def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2, r0=None,
+                  first=None):
     """Periodic orbit on adapted grids, checked against half the steps, refined (steps doubled)
     until K* changes by < ktol.
 
     mode "half" (centred orbit, half-period grids) or "full". Returns dict of per-point arrays.
-    only (bool per point of idx, or None: all): solve just those; the rest come back
-    unconverged with kerr 0 (so that nothing restarts them) for the caller to fill in.
     r0: as in `_newton`, for the first solve. first: that solve's result where the caller has
     it already (the `_newton` tuple from Y0 on these grids).
     """
-    if only is not None:
-        sel = np.flatnonzero(only)
-        c = _unsolved(Y0, TG, NS)
-        _merge(c, _solve_points(mod, idx[sel], Y0[sel], TG[sel], NS[sel], mode, tol, ktol, nmax,
-                                adapt), sel)
-        return c
     n = idx.size
     full = mode == "full"
     Y0, S, res, conv, spec = first if first is not None else _newton(mod, idx, Y0, TG, NS, mode,
@@ -487,7 +479,7 @@ def _neighbours(mod: _Model):
 
 _FIRST_MAXIT = 10  # Newton iterations from the linearised solution before continuation
 _SEED_STRIDE = 4  # every 4th frequency of a sweep is a seed of the continuation
-_NEAR = 1.1  # ... and every one more than 10 % above its lower neighbour
+_NEAR = 1.1  # continued only from a neighbour within 10 % in frequency (farther ones are seeds)
 
 
 def _centred(mod: _Model, points, TG, NS, tol, ktol, nmax):
@@ -503,11 +495,11 @@ def _centred(mod: _Model, points, TG, NS, tol, ktol, nmax):
     converged starts from that orbit's state, on its grid scaled to the period and coarsened
     once (but to no fewer steps than TG has), re-gridded once. (From farther away the orbit
     converges too, but on a grid whose multiplier can be wrong the other way, stable for
-    unstable, which `_confirm` does not look at: 0.97 for 1.013 at 2 Hz, 1 mm from 5 Hz.) A point continuation does not converge is solved from the
-    linearised solution at once (the full `_solve_points`), so that its chain goes on; a run of
-    points with no converged neighbour is seeded that way at its top frequency. (Benchmark
-    sweep: 2.4M steps with every point a seed, 1.95M with these; the same decisions, K* within
-    6e-5.)
+    unstable, which `_confirm` does not look at: 0.97 for 1.013 at 2 Hz, 1 mm from 5 Hz.) A
+    point continuation does not converge is solved from the linearised solution at once (the
+    full `_solve_points`), so that its chain goes on; a run of points with no converged
+    neighbour near is seeded that way at its top frequency. (Benchmark sweep: 2.4M steps with
+    every point a seed, 1.95M with these; the same decisions, K* within 6e-5.)
     """
     lo, hi, rank = _neighbours(mod)
     todo = np.array(points, bool)
@@ -519,9 +511,9 @@ def _centred(mod: _Model, points, TG, NS, tol, ktol, nmax):
     ok = first[3]
     done = sel[ok]
     if done.size:
-        f = tuple(a[ok] for a in first[:4]) + (tuple(a[ok] for a in first[4]),)
-        _merge(c, _solve_points(mod, done, f[0], TG[done], NS[done], "half", tol, ktol, nmax,
-                                first=f), done)
+        got = tuple(a[ok] for a in first[:4]) + (tuple(a[ok] for a in first[4]),)
+        _merge(c, _solve_points(mod, done, got[0], TG[done], NS[done], "half", tol, ktol, nmax,
+                                first=got), done)
     todo[done] = False
 
     def cold(j):  # from the linearised solution again, the full path
