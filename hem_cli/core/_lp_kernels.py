@@ -161,11 +161,14 @@ def _solve_cols(par, c, g, A, out):
 
 
 @njit(cache=True, _nrt=False, fastmath=_FMA)
-def _stage(par, x, xdot, B, c, Y, isc, f, g, r, d, tol, maxit, jac):
+def _stage(par, x, xdot, B, c, Y, isc, f, g, r, d, tol, maxit):
     """Newton on Y = B + c f(t, Y) in place (Y holds the guess), x and dx/dt those at the stage
     time t, converged when max |increment| * isc < tol. Returns the iterations used, or -1 if it
-    did not converge. The plate's step is limited to 0.1 gap per iteration. jac: re-evaluate the
-    Jacobian g at the solution (for the sensitivities)."""
+    did not converge. The plate's step is limited to 0.1 gap per iteration. g is left at the
+    Jacobian entries of the last iterate but one, which the sensitivities use: it is within tol
+    of the solution (S differs by 3e-11 relative from S with g re-evaluated at the solution, the
+    multipliers by 4e-11, on the benchmark sweep's orbits; a step with sensitivities takes 12 %
+    less time without that re-evaluation)."""
     gap = par[11]
     for it in range(maxit):
         _rhs(par, x, xdot, Y, f, g)
@@ -184,8 +187,6 @@ def _stage(par, x, xdot, B, c, Y, isc, f, g, r, d, tol, maxit, jac):
         if not (err < 1e300):
             return -1
         if err < tol and fac == 1.0:
-            if jac:
-                _rhs(par, x, xdot, Y, f, g)
             return it + 1
     return -1
 
@@ -311,7 +312,7 @@ def _step(par, X, w, t, h, sa, ca, y, fp, S, sens, isc, tol, W, SW):
     sz, cz = _sincos(w * c)  # sin, cos of w (t + c) by rotating those at t
     s1 = sa * cz + ca * sz
     c1 = ca * cz - sa * sz
-    it1 = _stage(par, X * s1, Xw * c1, y, c, Y1, isc, f, g, r, d, tol, 30, sens)
+    it1 = _stage(par, X * s1, Xw * c1, y, c, Y1, isc, f, g, r, d, tol, 30)
     if it1 < 0:
         return -1
     if sens:
@@ -321,7 +322,7 @@ def _step(par, X, w, t, h, sa, ca, y, fp, S, sens, isc, tol, W, SW):
         Y2[i] = y[i] + (Y1[i] - y[i]) / GAMMA
     sb = math.sin(w * (t + h))
     cb = math.cos(w * (t + h))
-    it2 = _stage(par, X * sb, Xw * cb, B2, c, Y2, isc, f, g, r, d, tol, 30, sens)
+    it2 = _stage(par, X * sb, Xw * cb, B2, c, Y2, isc, f, g, r, d, tol, 30)
     if it2 < 0:
         return -1
     if sens:
