@@ -588,15 +588,14 @@ def _recheck_boundary(mod: _Model, c, tol, thr, cap):
             ui, prev, m = ui[more], np.where(cv, mu2, np.nan)[more], 2 * m[more]
 
 
-_DRIFT_STEPS = 1024
+_DRIFT_STEPS = (1024, 2048)
 
 
-def _drifted(mod: _Model, idx, yc, tol, ktol, nmax, thr, warm=None):
+def _drifted(mod: _Model, idx, yc, steps, tol, ktol, nmax, thr, warm=None):
     """Stable off-centre orbit that the drift from the unstable centred orbit yc reaches.
 
-    The shooting runs on uniform full-period grids of _DRIFT_STEPS steps (on the benchmark sweep
-    it finds the same orbits as on grids of the centred orbits' step counts, 1024..4096, at 13 %
-    fewer steps of the whole sweep); the winner is then re-solved on adapted, refined grids.
+    The shooting runs on uniform full-period grids of the centred orbits' step counts (steps, per
+    period) clipped to _DRIFT_STEPS; the winner is then re-solved on adapted, refined grids.
     Continuation in frequency: the unstable points of one amplitude, sorted by frequency, form
     chains of sweep neighbours. A point whose lower neighbour found its orbit starts full-period
     Newton shooting (4 states) from that orbit's y0 (a consistent branch along the sweep, and in
@@ -613,7 +612,10 @@ def _drifted(mod: _Model, idx, yc, tol, ktol, nmax, thr, warm=None):
     """
     n = idx.size
     gap = mod.d.gap
-    TG, NS = _uniform(mod.T[idx], _DRIFT_STEPS)
+    NS = np.clip(steps, *_DRIFT_STEPS).astype(np.int64)
+    TG = np.zeros((n, int(NS.max()) + 1))
+    for j in range(n):
+        TG[j, :NS[j] + 1] = mod.T[idx[j]] * np.arange(NS[j] + 1) / NS[j]
     found = np.zeros(n, bool)
     centred = np.zeros(n, bool)
     mu_c = np.full(n, np.nan)
@@ -769,7 +771,7 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     notes = np.array([("centred orbit: " + s) if s else "" for s in notes], dtype=object)
     if mod.d is not None and unstable.any():
         ui = np.flatnonzero(unstable)
-        o, why = _drifted(mod, ui, y0[ui], rtol, ktol, max_steps, thr,
+        o, why = _drifted(mod, ui, y0[ui], 2 * NS[ui], rtol, ktol, max_steps, thr,
                           None if warm is None else warm[ui])
         conv[ui] = False
         good = o["conv"]
