@@ -1,5 +1,5 @@
 """Benchmark: nonlinear LP sweep, 200 log-spaced frequencies 1..200 Hz x (1 mm, 0.1 mm), example
-mount with the decoupler (resistance contact), against per-point solve_ivp (Radau, rtol 1e-8)
+mount with the decoupler (at its stop, the default contact), against per-point solve_ivp (Radau, rtol 1e-8)
 timed on a few points in the same run and scaled to the sweep.
 
 The baseline per point integrates from rest for 10 track decay times (2 Ii / Ri1 each) plus 3
@@ -24,7 +24,7 @@ from hem_cli.core.lp_model import Decoupler, LPParams, rhs
 from hem_cli.core.sweep import sweep
 from hem_cli.synthetic import EXAMPLE_MOUNT as M
 
-d = Decoupler(M["Id"], M["Rd1"], M["Rd2"], M["Ad"], M["gap"], M["E"], M["gamma"])
+d = Decoupler(M["Id"], M["Rd1"], M["Rd2"], M["Ad"], M["gap"], M["E"], M["gamma"], M["contact"])
 p = LPParams(M["Kr"], M["Br"], M["Ap"], M["C1"], M["C2"], M["Ii"], M["Ri1"], M["Ri2"], decoupler=d)
 f = np.geomspace(1, 200, 200)
 amps = [1e-3, 1e-4]
@@ -78,7 +78,7 @@ with tempfile.TemporaryDirectory() as tmp:
     with open(probe, "w") as fh:
         fh.write("from hem_cli.core.lp_model import Decoupler, LPParams\n"
                  "from hem_cli.synthetic import EXAMPLE_MOUNT as M\n"
-                 "d = Decoupler(M['Id'], M['Rd1'], M['Rd2'], M['Ad'], M['gap'], M['E'], M['gamma'])\n"
+                 "d = Decoupler(M['Id'], M['Rd1'], M['Rd2'], M['Ad'], M['gap'], M['E'], M['gamma'], M['contact'])\n"
                  "p = LPParams(M['Kr'], M['Br'], M['Ap'], M['C1'], M['C2'], M['Ii'], M['Ri1'], M['Ri2'], "
                  "decoupler=d)\n")
     env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "cache"), PYTHONPATH=tmp)

@@ -1,5 +1,5 @@
 # Starting set of the example mount for configs/example-mount.yaml: what no test measures.
-# The decoupler's plate area, free travel and contact law come from the drawing (here: the
+# The decoupler's plate area and free travel come from the drawing, its cage is the stop (here: the
 # SYNTHETIC example mount, hem_cli.synthetic.EXAMPLE_MOUNT); the fluid is water-glycol.
 schema: hem.params/1
 mount:
@@ -11,6 +11,5 @@ fluid:
 decoupler:
   Ad: {value: 1000, unit: mm^2, note: "design value (drawing)"}
   gap: {value: 1.0, unit: mm, note: "design value (half free travel)"}
-  E: {value: 1.0e8, unit: N*s/m^5, note: "contact law (DESIGN 4.2)"}
-  gamma: {value: 30, unit: "1", note: "contact law (DESIGN 4.2)"}
-  contact: resistance
+  # the cage as a physical stop with its default constants (E and gamma left out: README, "Contact laws")
+  contact: stop

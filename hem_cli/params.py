@@ -56,13 +56,14 @@ QUANTITY_KEYS: dict[str, str] = {
     "decoupler.gamma": DIMENSIONLESS,
 }
 LIST_KEYS = frozenset({"rubber.ogden.mu", "rubber.ogden.alpha"})
-E_UNIT = {"resistance": "N*s/m^5", "spring": "Pa"}
+E_UNIT = {"stop": "Pa", "resistance": "N*s/m^5", "spring": "Pa"}
+DEFAULT_CONTACT = "stop"  # a decoupler section that names no contact law (nor E, gamma) gets it
 # Dotted key -> allowed values (None: any text).
 TEXT_KEYS: dict[str, tuple[str, ...] | None] = {
     "mount.name": None,
     "mount.description": None,
     "rubber.ogden.convention": ("ogden", "abaqus"),
-    "decoupler.contact": ("resistance", "spring"),
+    "decoupler.contact": ("stop", "resistance", "spring"),
 }
 ENTRY_FIELDS = ("value", "unit", "stderr", "provenance", "note")
 SECTION_ORDER = ("schema", "mount", "rubber", "fluid", "chamber", "inertia_track", "decoupler", "provenance")
@@ -84,8 +85,8 @@ PRODUCERS = {
     "decoupler.Rd2": "hem identify decoupler REC.csv writes it",
     "decoupler.Ad": "set it in the parameter file (decoupler plate area)",
     "decoupler.gap": "set it in the parameter file (half the plate's free travel)",
-    "decoupler.E": "set it in the parameter file (contact stiffness, DESIGN 4.2)",
-    "decoupler.gamma": "set it in the parameter file (contact exponent, DESIGN 4.2)",
+    "decoupler.E": "set it in the parameter file (contact constant, DESIGN 4.2), or use contact: stop with its defaults",
+    "decoupler.gamma": "set it in the parameter file (contact exponent, DESIGN 4.2), or use contact: stop with its defaults",
 }
 
 
@@ -218,7 +219,12 @@ def parse_params(data: Any, *, source: str = "<params>", lines: Mapping[str, int
             fail(section, "must be a mapping")
         _walk(section, body, raw_quantities, text, fail)
 
-    contact = text.get("decoupler.contact", "resistance")
+    contact = text.get("decoupler.contact", DEFAULT_CONTACT)
+    named = [k for k in ("decoupler.E", "decoupler.gamma") if k in raw_quantities]
+    if named and "decoupler.contact" not in text:
+        fail(named[0], "says nothing without its contact law: add decoupler.contact",
+             hint="contact: stop (the physical cage), resistance (the paper's Eq. 12) or spring "
+                  "(DESIGN 4.2); leave out contact, E and gamma for the stop with its default constants")
     for key, raw in raw_quantities.items():
         unit = E_UNIT[contact] if key == "decoupler.E" else QUANTITY_KEYS[key]
         entries[key] = _parse_entry(key, raw, unit, fail)
@@ -431,7 +437,7 @@ def to_document(pset: ParameterSet) -> dict:
             node = node.setdefault(part, {})
         node[parts[-1]] = value
 
-    contact = pset.text.get("decoupler.contact", "resistance")
+    contact = pset.text.get("decoupler.contact", DEFAULT_CONTACT)
     for key in TEXT_KEYS:
         if key in pset.text and key != "decoupler.contact" and key != "rubber.ogden.convention":
             put(key, pset.text[key])
@@ -521,8 +527,10 @@ def lp_params(pset: ParameterSet):
 
     Defaults: Ri2 = Rd2 = 0 when absent (a linear track or decoupler); Br = 0 when only a
     hysteretic rubber.loss_factor is given. Without any decoupler key the model has no decoupler.
+    The stop contact (the default law) takes E and gamma from `lp_model.stop_defaults` (from Ap
+    and C1) where the set gives neither; the other laws need both.
     """
-    from hem_cli.core.lp_model import Decoupler, LPParams
+    from hem_cli.core.lp_model import Decoupler, LPParams, stop_defaults
 
     loss_factor = pset.value("rubber.loss_factor")
     br = pset.value("rubber.Br") if pset.has("rubber.Br") or loss_factor is None else 0.0
@@ -530,10 +538,14 @@ def lp_params(pset: ParameterSet):
         pset.require("rubber.Br")
     decoupler = None
     if pset.has_decoupler:
+        contact = pset.text.get("decoupler.contact", DEFAULT_CONTACT)
+        if contact == "stop" and not (pset.has("decoupler.E") or pset.has("decoupler.gamma")):
+            E, gamma = stop_defaults(pset.require("chamber.Ap"), pset.require("chamber.C1"))
+        else:
+            E, gamma = pset.require("decoupler.E"), pset.require("decoupler.gamma")
         decoupler = Decoupler(
             Id=pset.require("decoupler.Id"), Rd1=pset.require("decoupler.Rd1"), Rd2=pset.value("decoupler.Rd2", 0.0),
-            Ad=pset.require("decoupler.Ad"), gap=pset.require("decoupler.gap"), E=pset.require("decoupler.E"),
-            gamma=pset.require("decoupler.gamma"), contact=pset.text.get("decoupler.contact", "resistance"),
+            Ad=pset.require("decoupler.Ad"), gap=pset.require("decoupler.gap"), E=E, gamma=gamma, contact=contact,
         )
     return LPParams(
         Kr=pset.require("rubber.Kr"), Br=br, Ap=pset.require("chamber.Ap"), C1=pset.require("chamber.C1"),

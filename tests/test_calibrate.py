@@ -98,7 +98,7 @@ def test_scale_degeneracy_names_the_combination():
 def test_zero_sensitivity_column_is_detected():
     # Id with a decoupler whose Rd1 is huge: no flow through it, so K* does not depend on Id
     dec = dataclasses.replace(TRUE, decoupler=__import__("hem_cli.core.lp_model", fromlist=["Decoupler"]).Decoupler(
-        Id=M["Id"], Rd1=1e30, Rd2=0.0, Ad=M["Ad"], gap=M["gap"], E=0.0, gamma=M["gamma"]))
+        Id=M["Id"], Rd1=1e30, Rd2=0.0, Ad=M["Ad"], gap=M["gap"], E=0.0, gamma=M["gamma"], contact="resistance"))
     result = calibrate(off(dec, ["Kr", "Id"]), linear_measured(params=dec), ["Kr", "Id"], linear=True)
     by = {e.name: e for e in result.estimates}
     assert not by["Id"].determined and "does not depend" in by["Id"].reason
@@ -314,7 +314,7 @@ def test_nonlinear_recovery_with_fewer_points():
 
 
 def test_example_mount_calibration_reduces_its_errors(run, tmp_path):
-    """The example mount (decoupler with contact), truth perturbed, against data/measured_sweep.csv."""
+    """The example mount (decoupler at its stop), truth perturbed, against data/measured_sweep.csv."""
     from hem_cli.synthetic.measured import true_params, write_examples
 
     (meas,) = write_examples(tmp_path)
@@ -323,8 +323,8 @@ def test_example_mount_calibration_reduces_its_errors(run, tmp_path):
     text = set_text(start) + (f"  Ri2: {{value: {start.Ri2:.17g}, unit: N*s^2/m^8}}\ndecoupler:\n"
                               + "".join(f"  {k}: {{value: {getattr(true.decoupler, k):.17g}, unit: {u}}}\n" for k, u in
                                         (("Id", "kg/m^4"), ("Rd1", "N*s/m^5"), ("Rd2", "N*s^2/m^8"), ("Ad", "m^2"),
-                                         ("gap", "m"), ("E", "N*s/m^5"), ("gamma", "1")))
-                              + "  contact: resistance\n")
+                                         ("gap", "m"), ("E", "Pa"), ("gamma", "1")))
+                              + "  contact: stop\n")
     path = tmp_path / "start.yaml"
     path.write_text(text)
     res = run(["calibrate", path, "--measured", meas, "--free", "Ii,Ri1,Ri2,Ap", "-o", tmp_path / "out.yaml"])

@@ -9,7 +9,7 @@ from hem_cli.params import load_params, lp_params
 from hem_cli.tables import read_table
 
 SHANGGUAN = ROOT / "configs/shangguan2006.yaml"
-COLUMNS = "frequency [Hz],amplitude [mm],K_storage [N/mm],K_loss [N/mm],K_dyn [N/mm],loss_angle [deg],distortion [-],residual [-],decoupler_offset [-],centred_unstable"
+COLUMNS = "frequency [Hz],amplitude [mm],K_storage [N/mm],K_loss [N/mm],K_dyn [N/mm],loss_angle [deg],distortion [-],residual [-],decoupler_offset [-],centred_unstable,state,converged"
 
 
 def test_linear_sweep_equals_closed_form(run, tmp_path):

@@ -26,7 +26,7 @@ def test_track_only_closed_form_is_design_formula():
 def test_decoupler_closed_form_limits():
     # a decoupler with huge inertance carries no flow; the held plate then transmits Ad (P1 - P2)
     # less than the track-only force: K = K_track - Ad dP/X, dP/X = (Ap/C1) s Zi / (s Zi + 1/C1 + 1/C2)
-    d = Decoupler(Id=1e30, Rd1=0.0, Rd2=0.0, Ad=M["Ad"], gap=1.0, E=0.0, gamma=10)
+    d = Decoupler(Id=1e30, Rd1=0.0, Rd2=0.0, Ad=M["Ad"], gap=1.0, E=0.0, gamma=10, contact="resistance")
     f = np.geomspace(1, 200, 7)
     s = 2j * np.pi * f
     sZi = s * (s * M["Ii"] + M["Ri1"])
@@ -34,7 +34,7 @@ def test_decoupler_closed_form_limits():
     np.testing.assert_allclose(closed_form_stiffness(track_only(decoupler=d), f),
                                closed_form_stiffness(track_only(), f) - M["Ad"] * dP, rtol=1e-9)
     # static limit: both chambers in series with the rubber, K -> Kr + Ap^2/(C1+C2)
-    d = Decoupler(Id=M["Id"], Rd1=M["Rd1"], Rd2=0.0, Ad=M["Ad"], gap=1.0, E=0.0, gamma=10)
+    d = Decoupler(Id=M["Id"], Rd1=M["Rd1"], Rd2=0.0, Ad=M["Ad"], gap=1.0, E=0.0, gamma=10, contact="resistance")
     K0 = closed_form_stiffness(track_only(decoupler=d, Br=0.0), [1e-6])[0]
     assert K0.real == pytest.approx(M["Kr"] + M["Ap"] ** 2 / (M["C1"] + M["C2"]), rel=1e-6)
 

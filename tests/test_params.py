@@ -91,8 +91,28 @@ def test_errors_name_key_and_line(text, where, match, hint):
 def test_e_unit_follows_contact():
     p = parse_params_text("decoupler:\n  E: 2 kPa\n  contact: spring\n  gamma: 9\n")
     assert p.value("decoupler.E") == 2000.0
+    assert parse_params_text("decoupler:\n  E: 2 kPa\n  contact: stop\n").value("decoupler.E") == 2000.0
     with pytest.raises(InputError, match="dimension"):
-        parse_params_text("decoupler:\n  E: 2 kPa\n")
+        parse_params_text("decoupler:\n  E: 2 kPa\n  contact: resistance\n")
+    # E and gamma mean different things in each law: without the law named they are refused
+    for body in ("  E: 2 kPa\n", "  gamma: 9\n"):
+        with pytest.raises(InputError, match="contact") as err:
+            parse_params_text("decoupler:\n" + body)
+        assert "stop" in err.value.hint
+
+
+def test_decoupler_without_contact_law_gets_the_stop_with_defaults():
+    """No contact, E or gamma: the stop, with E = Ap (2 mm) / C1 / 0.02 and gamma = 1."""
+    from hem_cli.core.lp_model import stop_defaults
+    from hem_cli.params import lp_params
+
+    text = FULL.replace('  E: "1e10 N*s/m^5"\n  gamma: 10\n  contact: resistance\n', "")
+    assert "contact" not in text
+    d = lp_params(parse_params_text(text)).decoupler
+    assert d.contact == "stop"
+    assert d.E == pytest.approx(8e-3 * 2e-3 / 1.6e-10 / 0.02) and d.gamma == 1.0
+    assert (d.E, d.gamma) == stop_defaults(8e-3, 1.6e-10)
+    assert "contact: stop" in dump_params(parse_params_text(text))
 
 
 def test_merge_keeps_everything_else_and_prunes_orphans():

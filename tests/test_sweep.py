@@ -7,7 +7,7 @@ from scipy.integrate import solve_ivp
 from hem_cli.core.lp_model import Decoupler, LPParams, closed_form_stiffness, force, rhs
 from hem_cli.core.sweep import periodic_orbit, simulate, sweep
 from hem_cli.errors import InputError
-from hem_cli.synthetic import EXAMPLE_MOUNT as M
+from hem_cli.synthetic import EXAMPLE_MOUNT as M, RESISTANCE_CONTACT as RC
 
 F30 = np.geomspace(1, 200, 30)
 
@@ -16,11 +16,11 @@ def mount(decoupler=True, linear=False, contact="resistance"):
     d = None
     if decoupler:
         if linear:
-            d = Decoupler(M["Id"], M["Rd1"], 0.0, M["Ad"], 1.0, 0.0, M["gamma"])
+            d = Decoupler(M["Id"], M["Rd1"], 0.0, M["Ad"], 1.0, 0.0, RC["gamma"], "resistance")
         elif contact == "spring":
             d = Decoupler(M["Id"], M["Rd1"], M["Rd2"], M["Ad"], M["gap"], 2e5, 9.0, "spring")
         else:
-            d = Decoupler(M["Id"], M["Rd1"], M["Rd2"], M["Ad"], M["gap"], M["E"], M["gamma"])
+            d = Decoupler(M["Id"], M["Rd1"], M["Rd2"], M["Ad"], M["gap"], RC["E"], RC["gamma"], "resistance")
     return LPParams(M["Kr"], M["Br"], M["Ap"], M["C1"], M["C2"], M["Ii"], M["Ri1"],
                     0.0 if linear else M["Ri2"], decoupler=d)
 
@@ -138,8 +138,8 @@ def test_low_frequency_plate_held_in_cage():
 
 @pytest.fixture(scope="module")
 def example_sweeps():
-    from hem_cli.synthetic.measured import true_params
-    p = true_params()
+    """The pipeline's two sweeps on the example mount with the paper's resistance contact."""
+    p = mount()
     return sweep(p, np.geomspace(1, 50, 50), [1e-3]), sweep(p, np.geomspace(20, 200, 50), [1e-4])
 
 

@@ -93,17 +93,33 @@ def read_sweeps(paths: List[str]):
 
     from hem_cli.tables import read_table
 
-    columns: dict[str, list] = {k: [] for k in ("frequency", "amplitude", *UNIT_OF)}
+    columns: dict[str, list] = {k: [] for k in ("frequency", "amplitude", "converged", *UNIT_OF)}
     for path in paths:
         table = read_table(path)
         _, f = table.require("frequency")
         _, a = table.require("amplitude")
         columns["frequency"].append(f)
         columns["amplitude"].append(a)
+        columns["converged"].append(flag_column(table, "converged", default=True))
         for name in UNIT_OF:
             values = table.get(name) if table.has(name) else np.full(len(f), np.nan)
             columns[name].append(values)
     return {k: np.concatenate(v) for k, v in columns.items()}
+
+
+def flag_column(table, name: str, default: bool):
+    """A true/false column of a sweep CSV as a bool array (default where the column is absent)."""
+    import numpy as np
+
+    if name not in table.frame.columns:
+        return np.full(table.n_rows, default)
+    text = table.frame[name].astype(str).str.strip().str.lower()
+    bad = ~text.isin(("true", "false"))
+    if bad.any():
+        row = int(np.flatnonzero(bad.to_numpy())[0])
+        raise InputError(f"{name} must be true or false, not '{table.frame[name].iloc[row]}'",
+                         where=f"{table.path}:{table.line_of(row)}")
+    return text.eq("true").to_numpy()
 
 
 def evaluate_spec(targets, sweeps: dict):
@@ -116,7 +132,8 @@ def evaluate_spec(targets, sweeps: dict):
         values = sweeps[t.quantity]
         if np.isnan(values).all():
             raise InputError(f"the sweep has no {t.quantity} column", where=t.name)
-        results.append(evaluate(t, sweeps["frequency"], sweeps["amplitude"], values))
+        results.append(evaluate(t, sweeps["frequency"], sweeps["amplitude"], values,
+                                converged=sweeps["converged"]))
     return results
 
 
@@ -140,8 +157,10 @@ def results_table(results):
         else:
             bound = f"= {t.target * k:.4g} +- {100 * t.tolerance:g}%" if t.tolerance is not None else f"= {t.target * k:.4g}"
             margin = f"{100 * r.margin:+.3g}%"
+        if r.note:
+            margin = r.note
         table.add_row(t.name, t.quantity, f"{t.amplitude * 1e3:g} mm", where, f"{r.value * k:.4g} {unit}", bound, margin,
-                      "pass" if r.passed else "FAIL")
+                      "pass" if r.passed else ("UNDECIDED" if r.note else "FAIL"))
     return table
 
 
@@ -173,7 +192,7 @@ def check_command(
         import json
 
         doc = [{"target": r.target.name, "quantity": r.target.quantity, "value": r.value, "frequency": r.frequency,
-                "bound": r.bound, "margin": r.margin, "passed": r.passed} for r in results]
+                "bound": r.bound, "margin": r.margin, "passed": r.passed, "note": r.note} for r in results]
         sys.stdout.write(json.dumps(doc, indent=1) + "\n")
     else:
         from rich.console import Console

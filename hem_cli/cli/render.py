@@ -31,7 +31,10 @@ DISPLAY_UNITS = {
 
 def display_unit(key: str, pset=None) -> str:
     if key == "decoupler.E":
-        return "Pa" if pset is not None and pset.text.get("decoupler.contact") == "spring" else "N*s/m^5"
+        from hem_cli.params import DEFAULT_CONTACT, E_UNIT
+
+        contact = DEFAULT_CONTACT if pset is None else pset.text.get("decoupler.contact", DEFAULT_CONTACT)
+        return E_UNIT[contact]
     return DISPLAY_UNITS[key]
 
 

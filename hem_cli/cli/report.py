@@ -37,26 +37,39 @@ def parameter_rows(pset) -> list[str]:
 
 
 def sweep_summary(csv: Path) -> list[str]:
-    """Per amplitude: frequency range, Kd range, peak loss angle and where, points not converged."""
+    """Per amplitude: frequency range, Kd range and peak loss angle over the converged points,
+    the points in each state other than centred, and the points not converged."""
     import numpy as np
 
+    from hem_cli.cli.check import flag_column
     from hem_cli.core.compare import amplitude_groups
     from hem_cli.tables import read_table
 
     table = read_table(csv)
     f, a, kd, phi = (table.get(n) for n in ("frequency", "amplitude", "K_dyn", "loss_angle"))
-    frame = table.frame  # nan offsets (no decoupler) and the true/false column are not numbers for get()
+    frame = table.frame  # nan offsets (no decoupler) and the text columns are not numbers for get()
     offset = frame[table.names["decoupler_offset"]].to_numpy(dtype=float)
-    unstable = frame["centred_unstable"].astype(str).str.lower().eq("true").to_numpy()
-    rows = ["| amplitude | frequencies | Kd min..max | peak loss angle | at | plate off centre |",
-            "|---|---|---|---:|---:|---|"]
+    state = frame["state"].astype(str).to_numpy()
+    ok = flag_column(table, "converged", default=True)
+    rows = ["| amplitude | frequencies | Kd min..max | peak loss angle | at | plate state | not converged |",
+            "|---|---|---|---:|---:|---|---|"]
     for idx in amplitude_groups(a):
-        i = idx[int(np.argmax(phi[idx]))]
-        drifted = idx[unstable[idx]]
-        off = (f"{drifted.size} points, {f[drifted].min():.3g}..{f[drifted].max():.3g} Hz, mean offset up to "
-               f"{np.nanmax(np.abs(offset[drifted])):.2f} gap" if drifted.size else "none")
+        good = idx[ok[idx]]
+        states = []
+        for name in ("off-centre", "drifting", "non-periodic"):
+            j = good[state[good] == name]
+            if j.size:
+                states.append(f"{name}: {j.size} points, {f[j].min():.3g}..{f[j].max():.3g} Hz, mean offset up to "
+                              f"{np.nanmax(np.abs(offset[j])):.2f} gap")
+        bad = idx[~ok[idx]]
+        failed = f"{bad.size} ({', '.join(f'{x:.3g} Hz' for x in f[bad][:4])})" if bad.size else "none"
+        if good.size == 0:
+            rows.append(f"| {a[idx[0]] * 1e3:g} mm | {f[idx].min():.4g}..{f[idx].max():.4g} Hz | - | - | - | - | {failed} |")
+            continue
+        i = good[int(np.argmax(phi[good]))]
         rows.append(f"| {a[idx[0]] * 1e3:g} mm | {f[idx].min():.4g}..{f[idx].max():.4g} Hz | "
-                    f"{kd[idx].min() / 1e3:.4g}..{kd[idx].max() / 1e3:.4g} N/mm | {phi[i]:.3g} deg | {f[i]:.3g} Hz | {off} |")
+                    f"{kd[good].min() / 1e3:.4g}..{kd[good].max() / 1e3:.4g} N/mm | {phi[i]:.3g} deg | {f[i]:.3g} Hz | "
+                    f"{'; '.join(states) or 'centred'} | {failed} |")
     return rows
 
 
@@ -114,9 +127,12 @@ def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, r
             k = 1e-3 if r.target.quantity != "loss_angle" else 1.0
             unit = "N/mm" if k != 1.0 else "deg"
             margin = f"{100 * r.margin:+.3g}%" if r.target.target is not None else f"{r.margin * k:+.4g} {unit}"
+            verdict = "pass" if r.passed else "**FAIL**"
+            if r.note:
+                margin, verdict = r.note, "**UNDECIDED**"
             bound = _bound(r, k)
             out.append(f"| {r.target.name} | {r.target.quantity} | {r.target.amplitude * 1e3:g} mm | "
-                       f"{r.value * k:.4g} {unit} @ {r.frequency:.3g} Hz | {bound} | {margin} | {'pass' if r.passed else '**FAIL**'} |")
+                       f"{r.value * k:.4g} {unit} @ {r.frequency:.3g} Hz | {bound} | {margin} | {verdict} |")
         out.append("")
     if plot_files:
         out += ["## Steps", ""]

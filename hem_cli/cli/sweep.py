@@ -12,7 +12,7 @@ from hem_cli.cli.common import PlotOption, read_input_set, warn
 from hem_cli.errors import InputError, NotTrustworthy
 
 SWEEP_COLUMNS = ("frequency [Hz]", "amplitude [mm]", "K_storage [N/mm]", "K_loss [N/mm]", "K_dyn [N/mm]",
-                 "loss_angle [deg]", "distortion [-]", "residual [-]", "decoupler_offset [-]", "centred_unstable")
+                 "loss_angle [deg]", "distortion [-]", "residual [-]", "decoupler_offset [-]", "centred_unstable", "state", "converged")
 HISTORY_COLUMNS = ("time [s]", "x [mm]", "F [N]", "P1 [kPa]", "P2 [kPa]", "Qi [cm^3/s]", "Qd [cm^3/s]", "xd [mm]")
 
 
@@ -57,17 +57,27 @@ def parse_frequencies(text: str, points: int, spacing: Spacing):
     return values
 
 
-def parse_amplitudes(values: List[str]):
-    """Peak amplitudes X of x = X sin(wt), each with a unit ('1mm', '0.1 mm') -> array [m]."""
+def parse_amplitudes(values: List[str], points: int = 10):
+    """Peak amplitudes X of x = X sin(wt) -> array [m]: each a value with a unit ('1mm', '0.1 mm')
+    or a range lo:hi with a unit ('0.05:2mm'), `points` log-spaced values from lo to hi."""
     import numpy as np
 
-    from hem_cli.units import parse_quantity
+    from hem_cli.units import parse_quantity, parse_range
 
     out = []
     for text in values:
-        if _is_bare_number(text):
-            raise InputError(f"'{text}' has no unit", where="--amplitude", hint="write e.g. --amplitude 1mm")
-        out.append(parse_quantity(text, "m", where="--amplitude"))
+        if _is_bare_number(text) or (":" in text and _is_bare_number(text.split(":")[-1])):
+            raise InputError(f"'{text}' has no unit", where="--amplitude",
+                             hint="write e.g. --amplitude 1mm or --amplitude 0.05:2mm")
+        if ":" in text:
+            lo, hi = parse_range(text, "m", where="--amplitude")
+            if lo <= 0:
+                raise InputError(f"'{text}': amplitudes must be positive", where="--amplitude")
+            if points < 2:
+                raise InputError(f"{points}: an amplitude range needs at least 2 points", where="--amplitude-points")
+            out.extend(np.geomspace(lo, hi, points))
+        else:
+            out.append(parse_quantity(text, "m", where="--amplitude"))
     amps = np.array(out)
     if np.any(amps <= 0):
         raise InputError("amplitudes must be positive (the peak X of x = X sin wt)", where="--amplitude")
@@ -98,7 +108,8 @@ def sweep_rows(result) -> list[tuple]:
     for i in range(len(result.frequency)):
         rows.append((result.frequency[i], result.amplitude[i] * 1e3, result.K_storage[i] / 1e3, result.K_loss[i] / 1e3,
                      result.K_dyn[i] / 1e3, result.loss_angle[i], result.distortion[i], result.residual[i],
-                     result.decoupler_offset[i], bool(result.centred_unstable[i])))
+                     result.decoupler_offset[i], bool(result.centred_unstable[i]), str(result.state[i]),
+                     bool(result.converged[i])))
     return rows
 
 
@@ -106,8 +117,8 @@ def sweep_csv(result, header: str | None = None) -> str:
     lines = [f"# {header}"] if header else []
     lines.append(",".join(SWEEP_COLUMNS))
     for row in sweep_rows(result):
-        *numbers, flag = row
-        lines.append(",".join(f"{v:.10g}" for v in numbers) + f",{str(flag).lower()}")
+        *numbers, unstable, state, converged = row
+        lines.append(",".join(f"{v:.10g}" for v in numbers) + f",{str(unstable).lower()},{state},{str(converged).lower()}")
     return "\n".join(lines) + "\n"
 
 
@@ -164,7 +175,8 @@ def sweep_command(
     freq: str = typer.Option("1:200", "--freq", help="Frequencies: lo:hi (with --points, --spacing) or a list 5,10,20 [Hz]."),
     points: int = typer.Option(100, "--points", help="Number of frequencies for a lo:hi range."),
     spacing: Spacing = typer.Option(Spacing.log, "--spacing", help="Spacing of a lo:hi range."),
-    amplitude: Optional[List[str]] = typer.Option(None, "--amplitude", help="Peak amplitude X of x = X sin(wt), with unit (repeatable); default 1mm and 0.1mm."),
+    amplitude: Optional[List[str]] = typer.Option(None, "--amplitude", help="Peak amplitude X of x = X sin(wt), with unit, or a range lo:hi (log-spaced, --amplitude-points); repeatable; default 1mm and 0.1mm."),
+    amplitude_points: int = typer.Option(10, "--amplitude-points", help="Number of amplitudes for a lo:hi amplitude range."),
     linear: bool = typer.Option(False, "--linear", help="Closed form of the linear model (needs Ri2 = Rd2 = 0 and no contact)."),
     measured: Optional[str] = typer.Option(None, "--measured", help="Measured sweep CSV to compare with (same columns)."),
     out: Optional[str] = typer.Option(None, "-o", "--out", help="Write the sweep CSV here (atomically); default stdout."),
@@ -177,12 +189,19 @@ def sweep_command(
     Kd = |K*|, loss angle = atan2(Im K*, Re K*) in degrees. Where the decoupler plate drifts off
     centre, the state a long test settles to is reported (decoupler_offset = mean xd / gap).
 
+    The columns state (centred, off-centre, drifting, non-periodic) and converged say what each
+    point is: where no stable periodic state exists, the reading of a long test is reported.
+    --plot draws Kd and the loss angle over frequency, over amplitude (one frequency, or fewer
+    frequencies than amplitudes), or as a frequency x amplitude map (3 or more of each).
+
     Example: hem sweep mount.yaml --freq 1:50 --points 60 --amplitude 1mm --amplitude 0.1mm -o sweep.csv --plot sweep.png
+
+    Amplitude sweep and map: hem sweep mount.yaml --freq 10 --amplitude 0.05:2mm --amplitude-points 20 --plot amp.png
     """
     from hem_cli.core.sweep import sweep
 
     freqs = parse_frequencies(freq, points, spacing)
-    amps = parse_amplitudes(amplitude or ["1mm", "0.1mm"])
+    amps = parse_amplitudes(amplitude or ["1mm", "0.1mm"], amplitude_points)
     measured_sweep = read_measured(measured) if measured else None
     pset, model = load_model(params)
     result = sweep(model, freqs, amps, linear=linear)
@@ -194,7 +213,7 @@ def sweep_command(
     if resolved == TableFormat.json:
         import json
 
-        doc = [dict(zip(SWEEP_COLUMNS, (*map(float, r[:-1]), r[-1]))) for r in sweep_rows(result)]
+        doc = [dict(zip(SWEEP_COLUMNS, (*map(float, r[:-3]), *r[-3:]))) for r in sweep_rows(result)]
         write_text_result(json.dumps(doc, indent=1) + "\n", out)
     elif resolved == TableFormat.table and not out:
         from rich.console import Console
@@ -204,7 +223,7 @@ def sweep_command(
         for column in SWEEP_COLUMNS:
             table.add_column(column, justify="right")
         for row in sweep_rows(result):
-            table.add_row(*[f"{v:.4g}" for v in row[:-1]], "yes" if row[-1] else "")
+            table.add_row(*[f"{v:.4g}" for v in row[:-3]], "yes" if row[-3] else "", row[-2], "yes" if row[-1] else "NO")
         Console().print(table)
     else:
         write_text_result(sweep_csv(result), out)

@@ -7,10 +7,11 @@ is computed independently of the others, so results do not depend on the number 
 
 Packed parameters `par` (float64[NPAR], made by `pack`):
     0 Kr, 1 Ap, 2 C1, 3 C2, 4 Ii, 5 Ri1, 6 Ri2, 7 Id, 8 Rd1, 9 Rd2, 10 Ad, 11 gap, 12 E, 13 gamma,
-    14 spring (1.0: contact "spring", 0.0: "resistance"), 15 has_decoupler (1.0 / 0.0), and
-    derived: 16 a = 1 + C1/C2, 17 Ap/C2, 18 1/Ii, 19 1/C1, 20 1/Id, 21 1/Ad, 22 1/gap,
-    23 E gamma/gap, 24 1/C2 (the step's inner loops multiply by these instead of dividing; the
-    elimination of `_solve` measured 15 -> 6 ns per call)
+    14 contact law (0.0: "resistance", 1.0: "spring", 2.0: "stop"), 15 has_decoupler (1.0 / 0.0),
+    and derived: 16 a = 1 + C1/C2, 17 Ap/C2, 18 1/Ii, 19 1/C1, 20 1/Id, 21 1/Ad, 22 1/gap,
+    23 E gamma/gap, 24 1/C2, 25 the stop's time constant tau = 2 gamma sqrt(Id Ad gap / E) [s]
+    (the step's inner loops multiply by these instead of dividing; the elimination of `_solve`
+    measured 15 -> 6 ns per call)
 State y = (P1, Qi, Qd, xd); P2 = (Ap x - C1 P1) / C2 (the invariant C1 P1 + C2 P2 - Ap x = 0).
 """
 
@@ -22,6 +23,8 @@ import os
 import numpy as np
 from numba import njit
 
+from hem_cli.core.lp_model import STOP_SMOOTH  # the stop's smoothing length / gap
+
 # The helpers below take arrays but never allocate, so they are compiled without numba's
 # reference counting (_nrt=False): a call with array arguments otherwise costs atomic increfs
 # and decrefs of each, on cache lines the threads share (par): measured 60 ns per call of the
@@ -30,14 +33,15 @@ from numba import njit
 # sensitivities and harmonics (in-process A/B); results change in the last digits only.
 _FMA = {"contract"}
 GAMMA = 1.0 - math.sqrt(0.5)  # SDIRK2 (Alexander 1977), L-stable, stiffly accurate
-NPAR = 25
+NPAR = 26
+RESISTANCE, SPRING, STOP = 0.0, 1.0, 2.0  # par[14]
 
 
-def pack(Kr, Ap, C1, C2, Ii, Ri1, Ri2, Id, Rd1, Rd2, Ad, gap, E, gamma, spring, has_decoupler):
+def pack(Kr, Ap, C1, C2, Ii, Ri1, Ri2, Id, Rd1, Rd2, Ad, gap, E, gamma, law, has_decoupler):
     """The packed parameter array `par` of the kernels (see the module docstring)."""
-    base = [Kr, Ap, C1, C2, Ii, Ri1, Ri2, Id, Rd1, Rd2, Ad, gap, E, gamma, spring, has_decoupler]
+    base = [Kr, Ap, C1, C2, Ii, Ri1, Ri2, Id, Rd1, Rd2, Ad, gap, E, gamma, law, has_decoupler]
     derived = [1.0 + C1 / C2, Ap / C2, 1.0 / Ii, 1.0 / C1, 1.0 / Id, 1.0 / Ad, 1.0 / gap,
-               E * gamma / gap, 1.0 / C2]
+               E * gamma / gap, 1.0 / C2, 2.0 * gamma * math.sqrt(Id * Ad * gap / E) if E > 0 else 0.0]
     return np.array(base + derived, dtype=float)
 
 
@@ -81,10 +85,33 @@ def _rhs(par, x, xdot, y, f, g):
     Rinf = 0.0
     Pc = 0.0
     dc = 0.0
-    if E > 0.0:
+    dq = 0.0  # d(contact pressure) / dQd
+    if par[14] == STOP:
+        # penetration p = |xd| - gap > 0; Pc = sign(xd) (E/gap) ramp(p + tau h(p) dp/dt), see
+        # lp_model._stop_pressure (the same law, written out with its derivatives)
+        p = abs(xd) - par[11]
+        if p > 0.0:
+            sg = 1.0 if xd > 0.0 else -1.0
+            eps = STOP_SMOOTH * par[11]
+            e2 = eps * eps
+            den = 1.0 / (p * p + e2)
+            h = p * p * den
+            dh = 2.0 * p * e2 * den * den
+            v = sg * Qd * par[21]
+            q = p + par[25] * h * v
+            if q > 0.0:
+                k = E * igap
+                if q < eps:
+                    R, dR = 0.5 * q * q / eps, q / eps
+                else:
+                    R, dR = q - 0.5 * eps, 1.0
+                Pc = sg * k * R
+                dc = k * dR * (1.0 + par[25] * v * dh)
+                dq = k * dR * par[25] * h * par[21]
+    elif E > 0.0:
         u = abs(xd) * igap
         ug1 = _upow(u, gam - 1.0) if u > 0.0 else (1.0 if gam == 1.0 else 0.0)
-        if par[14] != 0.0:
+        if par[14] == SPRING:
             Pc = E * ug1 * (xd * igap)
             dc = par[23] * ug1
         else:
@@ -94,7 +121,7 @@ def _rhs(par, x, xdot, y, f, g):
     f[0] = (Ap * xdot - Qi - Qd) * iC1
     f[2] = (dP - (Rd1 + Rd2 * aQd + Rinf) * Qd - Pc) * iId
     f[3] = Qd * par[21]
-    g[1] = (Rd1 + 2.0 * Rd2 * aQd + Rinf) * iId
+    g[1] = (Rd1 + 2.0 * Rd2 * aQd + Rinf + dq) * iId
     g[2] = dc * iId
 
 
@@ -454,7 +481,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
 
 
 @njit(cache=True, nogil=True, fastmath=_FMA)
-def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk, its):
+def _march_rows(par, X, w, Br, Y0, SC, TG, NS, reps, sens, spec, tol, rows, yT, S, Fk, its):
     """`march` for the points rows, serially, into the preallocated outputs (no GIL held).
     S and Fk, updated every step, are accumulated in this thread's own arrays and copied out
     per point: in the shared outputs, rows of points on different threads share cache lines."""
@@ -464,12 +491,27 @@ def _march_rows(par, X, w, Br, Y0, SC, TG, NS, sens, spec, tol, rows, yT, S, Fk,
     Sl = np.zeros((4, 4))
     Fl = np.zeros(Fk.shape[1:])
     FW = np.zeros(Fk.shape[1:])
+    Fa = np.zeros(Fk.shape[1:])
+    y = np.zeros(4)
     for q in range(rows.shape[0]):
         i = rows[q]
-        its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], sens, spec,
+        for k in range(4):
+            y[k] = Y0[i, k]
+        Fa[:, :] = 0.0
+        worst = 0
+        for _ in range(reps[i]):
+            it = _march_one(par, X[i], w[i], Br[i], y, SC[i], TG[i], NS[i], sens, spec,
                             dummy, yT[i], Sl, Fl, tol, W, SW, FW)
+            if it < 0:
+                worst = -1
+                break
+            worst = max(worst, it)
+            Fa[:, :] += Fl
+            for k in range(4):
+                y[k] = yT[i, k]
+        its[i] = worst
         S[i] = Sl
-        Fk[i] = Fl
+        Fk[i] = Fa / reps[i]
 
 
 @njit(cache=True, nogil=True, fastmath=_FMA)
@@ -682,16 +724,20 @@ def _run_split(fn, NS, args):
         fu.result()
 
 
-def march(par, X, w, Br, Y0, SC, TG, NS, sens, spec, nharm, tol):
-    """March every point i from Y0[i] over its time grid TG[i, 0..NS[i]]. Returns yT (n, 4),
-    S (n, 4, 4), Fk (n, 2, nharm+2), its (n,) (max Newton iterations per stage, -1 = failed)."""
+def march(par, X, w, Br, Y0, SC, TG, NS, sens, spec, nharm, tol, reps=None):
+    """March every point i from Y0[i] over its time grid TG[i, 0..NS[i]], reps[i] times in a row
+    (default once; a grid of one period marched reps times is reps cycles). Returns yT (n, 4),
+    S (n, 4, 4) (of the last repetition), Fk (n, 2, nharm+2) (the means over all repetitions),
+    its (n,) (max Newton iterations per stage, -1 = failed)."""
     n = X.shape[0]
+    reps = np.ones(n, np.int64) if reps is None else np.ascontiguousarray(reps, dtype=np.int64)
     yT = np.zeros((n, 4))
     S = np.zeros((n, 4, 4))
     Fk = np.zeros((n, 2, nharm + 2))
     its = np.zeros(n, dtype=np.int64)
-    _run_split(_march_rows, NS, lambda rows: (par, X, w, Br, Y0, SC, TG, NS, bool(sens),
-                                              bool(spec), float(tol), rows, yT, S, Fk, its))
+    _run_split(_march_rows, NS * reps, lambda rows: (par, X, w, Br, Y0, SC, TG, NS, reps,
+                                                     bool(sens), bool(spec), float(tol), rows,
+                                                     yT, S, Fk, its))
     return yT, S, Fk, its
 
 

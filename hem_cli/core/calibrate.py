@@ -273,7 +273,7 @@ class SweepModel:
             o, plan = plan_orbits(params, m.frequency[rows], np.full(rows.size, m.amplitude[rows[0]]),
                                   start=None if self._plan is None else self._plan[g])
             K[rows] = o["K"]
-            ok[rows] = o["converged"]
+            ok[rows] = o["converged"] & o["periodic"]  # a marched test's reading is not held
             plans.append(plan)
         self._plan = plans
         self.converged = ok

@@ -11,10 +11,22 @@ Equations implemented (x prescribed)::
     C1 dP1/dt = Ap dx/dt - Qi - Qd                 C2 dP2/dt = Qi + Qd
     P1 - P2   = Ii dQi/dt + (Ri1 + Ri2 |Qi|) Qi                           (inertia track)
     P1 - P2   = Id dQd/dt + (Rd1 + Rd2 |Qd| + Rinf) Qd + Pc,  dxd/dt = Qd / Ad   (decoupler)
+    contact "stop":       Rinf = 0,  Pc = sign(xd) (E p/gap + c dp/dt) where the plate
+                          penetrates its cage, p = |xd| - gap > 0, never pulling, smoothed over
+                          the first 0.1 % of the gap (`_stop_pressure`); else Pc = 0.
+                          c = 2 gamma sqrt(Id Ad E/gap)  (E in Pa, gamma the damping ratio)
     contact "resistance": Rinf = E |xd/gap|^gamma, Pc = 0            (E in N s/m^5)
     contact "spring":     Rinf = 0,  Pc = E (xd/gap)^gamma, gamma odd (E in Pa)
     F = Kr x + Br dx/dt + Ap P1                                                    |xd| >= gap
     F = Kr x + Br dx/dt + (Ap - Ad)(P1 - P2) + Ap P2 + Ad (Rd1 + Rd2 |Qd|) Qd      |xd| <  gap
+
+The stop is the physical cage: a stiff spring-damper that acts only beyond the gap and never
+pulls (no tension), so the plate meets the grid, the flow past it stops (Qd = Ad dxd/dt), and it
+leaves as soon as P1 - P2 turns round. On the stop, Id Ad p'' + c p' + (E/gap) p = |P1 - P2| - ...:
+a plate of mass Id Ad [Pa s^2/m] on a spring E/gap [Pa/m], damped at the ratio gamma (1: critical,
+no bounce). The penetration under a pressure difference dP is p/gap = dP/E; `stop_defaults` gives
+the default constants. The "resistance" law is the paper's Eq. (12) as printed; it resists the
+plate's return as much as its advance, so the plate sticks to and creeps beyond its cage.
 
 Both readings of DESIGN 4.2 are used: Rinf takes |xd/gap| (non-negative on both sides) and the
 free-plate force takes (Ap - Ad)(P1 - P2) (continuous in P, not counting P2 twice). Without a
@@ -43,12 +55,31 @@ from hem_cli.errors import InputError
 __all__ = [
     "Decoupler",
     "LPParams",
+    "CONTACT_LAWS",
+    "stop_defaults",
     "validate_params",
     "closed_form_stiffness",
     "is_linear",
     "rhs",
     "force",
 ]
+
+
+CONTACT_LAWS = ("stop", "resistance", "spring")
+STOP_PRESSURE_X = 2e-3  # [m] the stroke whose blocked pressure Ap X / C1 sets the stop's default E
+STOP_PENETRATION = 0.02  # ... and the penetration (fraction of the gap) that pressure causes
+
+
+def stop_defaults(Ap: float, C1: float) -> tuple[float, float]:
+    """Default constants (E [Pa], gamma [-]) of the "stop" contact.
+
+    E = (Ap X_ref / C1) / STOP_PENETRATION with X_ref = 2 mm: Ap X_ref / C1 is the pressure in the
+    upper chamber when the spring compresses it by X_ref with the track and the plate blocked
+    (the largest pressure a sine of 2 mm peak drives quasi-statically), and it presses the plate
+    into its stop by STOP_PENETRATION (2 %) of the gap; the penetration is p/gap = |P1 - P2| / E.
+    gamma = 1: the plate on its stop is critically damped (it does not bounce).
+    """
+    return Ap * STOP_PRESSURE_X / C1 / STOP_PENETRATION, 1.0
 
 
 @dataclass(frozen=True)
@@ -60,9 +91,12 @@ class Decoupler:
     Rd2 : float [N s^2/m^8]  quadratic resistance (Rd2 |Qd| Qd)
     Ad : float [m^2]  plate area (dxd/dt = Qd / Ad)
     gap : float [m]  half free travel (Delta of Eq. 13); free for |xd| < gap
-    E : float  contact constant: [N s/m^5] for contact="resistance", [Pa] for contact="spring"
-    gamma : float [-]  contact exponent; an odd integer for contact="spring"
-    contact : "resistance" (Rinf = E |xd/gap|^gamma) or "spring" (Pc = E (xd/gap)^gamma)
+    E : float  contact constant: [Pa] for contact="stop" (stiffness, pressure per relative
+        penetration) and "spring", [N s/m^5] for "resistance"
+    gamma : float [-]  contact exponent ("resistance"; an odd integer for "spring"), or the
+        stop's damping ratio ("stop")
+    contact : "stop" (the physical cage), "resistance" (Rinf = E |xd/gap|^gamma, the paper's
+        Eq. 12) or "spring" (Pc = E (xd/gap)^gamma); see the module docstring
     """
 
     Id: float
@@ -72,7 +106,7 @@ class Decoupler:
     gap: float
     E: float
     gamma: float
-    contact: str = "resistance"
+    contact: str = "stop"
 
 
 @dataclass(frozen=True)
@@ -139,10 +173,14 @@ def validate_params(params: LPParams, *, source: str | None = None) -> None:
         _check(f"decoupler.{name}", getattr(d, name), positive=True, where=source)
     for name in ("Rd1", "Rd2", "E", "gamma"):
         _check(f"decoupler.{name}", getattr(d, name), positive=False, where=source)
-    if d.contact not in ("resistance", "spring"):
+    if d.contact not in CONTACT_LAWS:
         raise InputError(
-            f"decoupler.contact = {d.contact!r}; expected 'resistance' or 'spring'", where=source
+            f"decoupler.contact = {d.contact!r}; expected one of {', '.join(CONTACT_LAWS)}",
+            where=source,
         )
+    if d.contact == "stop" and not (d.E > 0 and d.gamma > 0):
+        raise InputError("decoupler.E and decoupler.gamma must be positive for the stop contact",
+                         where=source, hint="leave both out for the defaults (stop_defaults)")
     if d.contact == "spring":
         g = float(d.gamma)
         if g != round(g) or int(round(g)) % 2 != 1:
@@ -234,9 +272,37 @@ def closed_form_stiffness(params: LPParams, frequency_hz, *, force_linear: bool 
     return K
 
 
-def _contact(d: Decoupler, xd):
-    """(Rinf, Pc) at plate position xd [m]."""
+STOP_SMOOTH = 1e-3  # the stop's smoothing length eps, a fraction of the gap
+
+
+def _stop_pressure(d: Decoupler, xd, Qd):
+    """Contact pressure Pc [Pa] of the stop at plate position xd [m] and flow Qd [m^3/s].
+
+    With the penetration p = |xd| - gap and its rate v = sign(xd) Qd / Ad, for p > 0:
+        Pc = sign(xd) (E / gap) ramp(p + tau h(p) v),   tau = 2 gamma sqrt(Id Ad gap / E),
+    else 0; h(p) = p^2 / (p^2 + eps^2) switches the damping on over eps = STOP_SMOOTH gap, and
+    ramp(q) = 0 (q <= 0), q^2 / (2 eps) (0 < q < eps), q - eps/2 (q >= eps) never pulls (no
+    tension). Beyond a penetration of a few eps it is the linear spring-damper E p/gap + c v with
+    c = tau E/gap = 2 gamma sqrt(Id Ad E/gap): the plate of mass Id Ad [Pa s^2/m] on the spring
+    E/gap [Pa/m] at the damping ratio gamma. The law is once continuously differentiable, which
+    the Newton iterations of the stages and of the shooting need (a plain max(0, .) law is not).
+    """
+    xd, Qd = np.asarray(xd, float), np.asarray(Qd, float)
+    sg = np.sign(xd)
+    p = np.abs(xd) - d.gap
+    eps = STOP_SMOOTH * d.gap
+    tau = 2.0 * d.gamma * np.sqrt(d.Id * d.Ad * d.gap / d.E)
+    h = np.where(p > 0, p * p / (p * p + eps * eps), 0.0)
+    q = np.where(p > 0, p + tau * h * sg * Qd / d.Ad, 0.0)
+    ramp = np.where(q <= 0, 0.0, np.where(q < eps, 0.5 * q * q / eps, q - 0.5 * eps))
+    return sg * d.E / d.gap * ramp
+
+
+def _contact(d: Decoupler, xd, Qd):
+    """(Rinf, Pc) at plate position xd [m] and flow Qd [m^3/s]."""
     u = np.abs(xd / d.gap)
+    if d.contact == "stop":
+        return 0.0 * u, _stop_pressure(d, xd, Qd)
     if d.contact == "spring":
         return 0.0 * u, d.E * np.sign(xd) * u ** d.gamma
     return d.E * u ** d.gamma, 0.0 * u
@@ -258,7 +324,7 @@ def rhs(params: LPParams, t, state, X: float, omega: float, full: bool = False):
         dQd = dxd = None
     else:
         Qd, xd = y[3], y[4]
-        Rinf, Pc = _contact(d, xd)
+        Rinf, Pc = _contact(d, xd, Qd)
         dQd = (dP - (d.Rd1 + d.Rd2 * abs(Qd) + Rinf) * Qd - Pc) / d.Id
         dxd = Qd / d.Ad
         Q = Qi + Qd

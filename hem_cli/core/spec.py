@@ -46,49 +46,70 @@ class TargetResult:
     passed: bool
     margin: float
     bound: str  # e.g. ">= 40", "<= 3.5e5", "= 3e5 +- 10%"
+    note: str = ""  # why a target is not decided (points it reads did not converge)
 
 
-def evaluate(target: Target, frequency, amplitude, values) -> TargetResult:
-    """Evaluate one target on sweep columns (frequency [Hz], amplitude [m], the quantity's values)."""
+def evaluate(target: Target, frequency, amplitude, values, converged=None) -> TargetResult:
+    """Evaluate one target on sweep columns (frequency [Hz], amplitude [m], the quantity's values).
+
+    converged : bool per point (None: all). A target that reads a point not converged (one in
+    its band, or a neighbour of its `at` frequency) is not decided: it fails, with value nan and
+    a note, since the number is not trustworthy.
+    """
+    ok = np.ones(len(frequency), bool) if converged is None else np.asarray(converged, bool)
     frequency, amplitude, values = (np.asarray(a, dtype=float) for a in (frequency, amplitude, values))
     rows = np.flatnonzero(np.isclose(amplitude, target.amplitude, rtol=1e-6, atol=0.0))
     if rows.size == 0:
         have = ", ".join(f"{a * 1e3:g} mm" for a in np.unique(amplitude))
         raise InputError(f"no sweep points at amplitude {target.amplitude * 1e3:g} mm (the sweep has {have})",
                          where=target.name)
-    f, v = frequency[rows], values[rows]
+    f, v, good = frequency[rows], values[rows], ok[rows]
     order = np.argsort(f)
-    f, v = f[order], v[order]
+    f, v, good = f[order], v[order], good[order]
     if target.statistic == "at":
         if not f[0] <= target.at <= f[-1]:
             raise InputError(f"{target.at:g} Hz is outside the sweep ({f[0]:g}..{f[-1]:g} Hz)", where=target.name)
         value = float(np.interp(np.log(target.at), np.log(f), v))
         where_f = target.at
+        k = int(np.searchsorted(f, target.at))
+        used = np.zeros(f.size, bool)
+        used[max(k - 1, 0):k + 1] = True
     else:
         lo, hi = target.band
-        inside = (f >= lo * (1 - 1e-9)) & (f <= hi * (1 + 1e-9))
-        if not inside.any():
+        used = (f >= lo * (1 - 1e-9)) & (f <= hi * (1 + 1e-9))
+        if not used.any():
             raise InputError(f"no sweep points in {lo:g}..{hi:g} Hz", where=target.name)
         pick = np.argmax if target.statistic == "max" else np.argmin
-        i = int(pick(v[inside]))
-        value, where_f = float(v[inside][i]), float(f[inside][i])
+        i = int(pick(v[used]))
+        value, where_f = float(v[used][i]), float(f[used][i])
+    bad = used & ~good
+    if bad.any():
+        note = (f"{bad.sum()} point(s) not converged ({', '.join(f'{x:.4g} Hz' for x in f[bad][:4])}): "
+                "not decided")
+        return TargetResult(target, float("nan"), where_f, False, float("nan"), _bound(target), note)
     if target.target is not None:
         tol = target.tolerance if target.tolerance is not None else 0.0
-        deviation = abs(value / target.target - 1.0)
-        margin = tol - deviation
-        bound = f"= {target.target:g} +- {100 * tol:g}%"
+        margin = tol - abs(value / target.target - 1.0)
     else:
         margins = []
-        parts = []
         if target.min is not None:
             margins.append(value - target.min)
-            parts.append(f">= {target.min:g}")
         if target.max is not None:
             margins.append(target.max - value)
-            parts.append(f"<= {target.max:g}")
         margin = min(margins)
-        bound = " and ".join(parts)
-    return TargetResult(target, value, where_f, margin >= 0, float(margin), bound)
+    return TargetResult(target, value, where_f, margin >= 0, float(margin), _bound(target))
+
+
+def _bound(target: Target) -> str:
+    if target.target is not None:
+        tol = target.tolerance if target.tolerance is not None else 0.0
+        return f"= {target.target:g} +- {100 * tol:g}%"
+    parts = []
+    if target.min is not None:
+        parts.append(f">= {target.min:g}")
+    if target.max is not None:
+        parts.append(f"<= {target.max:g}")
+    return " and ".join(parts)
 
 
 def check_target(target: Target) -> None:

@@ -71,7 +71,9 @@ from hem_cli.core.lp_model import (
 from hem_cli.core import _lp_kernels as _k
 from hem_cli.errors import InputError
 
-__all__ = ["SweepResult", "History", "OrbitPlan", "sweep", "simulate", "periodic_orbit", "plan_orbits",
+STATES = ("centred", "off-centre", "drifting", "non-periodic")
+
+__all__ = ["STATES", "SweepResult", "History", "OrbitPlan", "sweep", "simulate", "periodic_orbit", "plan_orbits",
            "resolve_orbits"]
 
 
@@ -85,7 +87,10 @@ class SweepResult:
     residual : scaled periodicity residual of the reported orbit [-]
     decoupler_offset : mean(xd) / gap of the reported orbit [-] (nan without a decoupler)
     centred_unstable : True where the centred (symmetric) orbit has a Floquet multiplier > 1
-    converged : False where the periodic orbit was not found to tolerance (see warnings)
+    converged : False where the numbers are not computed to tolerance (see warnings)
+    state : the state reported per point (STATES): "centred" or "off-centre" (a stable periodic
+        orbit), else the state a test of test_cycles cycles reaches, "drifting" (the plate's mean
+        position still moving) or "non-periodic" (a motion that does not repeat)
     method : description   warnings : tuple of messages, one per problem point
     """
 
@@ -100,6 +105,7 @@ class SweepResult:
     decoupler_offset: np.ndarray
     centred_unstable: np.ndarray
     converged: np.ndarray
+    state: np.ndarray
     method: str
     warnings: tuple[str, ...] = ()
     floquet_max: np.ndarray | None = None  # largest |multiplier| of the reported orbit
@@ -179,8 +185,8 @@ class _Model:
         if d is None:
             dec = [1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0, 0.0, 0.0]
         else:
-            dec = [d.Id, d.Rd1, d.Rd2, d.Ad, d.gap, d.E, d.gamma,
-                   1.0 if d.contact == "spring" else 0.0, 1.0]
+            law = {"resistance": _k.RESISTANCE, "spring": _k.SPRING, "stop": _k.STOP}[d.contact]
+            dec = [d.Id, d.Rd1, d.Rd2, d.Ad, d.gap, d.E, d.gamma, law, 1.0]
         self.par = _k.pack(p.Kr, p.Ap, p.C1, p.C2, p.Ii, p.Ri1, p.Ri2, *dec)
         _, ph = _linear_phasors(p, self.w)
         n = self.f.size
@@ -195,12 +201,13 @@ class _Model:
             self.guess[:, 3] = np.clip(self.guess[:, 3], -0.9 * d.gap, 0.9 * d.gap)
         self.sc = np.ascontiguousarray(sc)
 
-    def run(self, idx, Y0, TG, NS, sens=True, spec=False):
-        """March the points idx over their grids (TG, NS rows for idx): yT, S, Fk, ok."""
+    def run(self, idx, Y0, TG, NS, sens=True, spec=False, nharm=_NHARM, reps=None):
+        """March the points idx over their grids (TG, NS rows for idx; reps times in a row, see
+        `_lp_kernels.march`): yT, S, Fk, ok."""
         yT, S, Fk, its = _k.march(self.par, self.X[idx], self.w[idx], self.Br[idx],
                                   np.ascontiguousarray(Y0), self.sc[idx],
                                   np.ascontiguousarray(TG), np.ascontiguousarray(NS, dtype=np.int64),
-                                  sens, spec, _NHARM, _STAGE_TOL)
+                                  sens, spec, nharm, _STAGE_TOL, reps)
         ok = (its >= 0) & np.all(np.isfinite(yT), axis=1)
         return yT, S, Fk, ok
 
@@ -713,6 +720,144 @@ def _drifted(mod: _Model, idx, yc, steps, tol, ktol, nmax, thr, warm=None):
     return o, why
 
 
+def _complex_leading(S, ns):
+    """Per point: the largest-modulus eigenvalue of the half-period map S is one of a complex pair."""
+    out = np.zeros(S.shape[0], bool)
+    M = S[:, :ns, :ns]
+    fin = np.all(np.isfinite(M), axis=(1, 2))
+    if fin.any():
+        lam = np.linalg.eigvals(M[fin])
+        lead = lam[np.arange(lam.shape[0]), np.argmax(np.abs(lam), axis=1)]
+        out[fin] = np.abs(lead.imag) > 1e-6 * np.abs(lead)
+    return out
+
+
+_TEST_CHUNK = 50  # cycles per march of the marched test; K* is measured over the last chunk
+_TEST_CHECK = 10  # cycles marched again on twice the steps, for the grid error
+_TEST_STEPS = (1024, 2048)  # uniform steps per period (clip of the centred orbit's count)
+_PERIODIC = 1e-6  # scaled change of the states over the measured cycles: periodic below this
+_IRREGULAR = 1e-3  # ... of P1, Qi, Qd: a motion that is not periodic above this
+
+
+def _period_grids(T, M):
+    """Uniform grids of M[i] steps over one period T[i] per point: TG (n, L), NS (n,)."""
+    NS = np.asarray(M, np.int64)
+    k = np.arange(int(NS.max()) + 1)
+    return np.where(k[None, :] <= NS[:, None], (T / NS)[:, None] * k[None, :], 0.0), NS
+
+
+def _test_march(mod: _Model, idx, yc, steps, ktol, test_cycles, cap):
+    """The state a test of `test_cycles` cycles reaches where no stable periodic orbit was found.
+
+    The test is marched as a rig runs it: from yc (the unstable centred orbit's state, or the
+    linearised solution) with the plate 0.01 gap off centre, on uniform grids of the centred
+    orbit's step count per period clipped to _TEST_STEPS (twice the steps for a chunk whose
+    march fails), _TEST_CHUNK cycles at a time, and K* is read over the last chunk (the first
+    Fourier coefficients of F and x over those cycles: a rig's averaged reading). State, from how
+    the states change over that chunk: "non-periodic" where P1, Qi or Qd do not repeat (scaled
+    change > _IRREGULAR: a plate rattling irregularly or with a slow modulation); "drifting"
+    where they repeat but the plate's mean position still moves; else the test has reached a
+    periodic state, "off-centre" (mean offset > 0.02 gap) or "centred".
+    The test is cut short where its reading can no longer change much: for a drift, where K*
+    would move by less than ktol / 2 before the end at the rate of the last chunk; for a
+    non-periodic motion, where three successive chunk readings agree within 2 ktol (statistically
+    steady: the reading fluctuates about that much from chunk to chunk). The first _TEST_CHECK
+    cycles of the last chunk are marched again on twice the steps: kerr is the relative change of
+    their reading, and the point is converged when kerr <= 10 ktol. Returns per-point arrays (y0
+    at the start of the last chunk, K, dist, res (the scaled change over it), xdm (its mean xd),
+    kerr, conv, state, notes, periodic False) and the one-period grids TG, NS of twice the steps.
+    """
+    n = idx.size
+    gap = mod.d.gap
+    M = np.clip(steps, _TEST_STEPS[0], max(_TEST_STEPS[0], min(_TEST_STEPS[1], cap // 2)))
+    M = M.astype(np.int64)
+    y = np.array(yc, float)
+    y[:, 3] += 0.01 * gap
+    total = max(int(test_cycles), 3 * _TEST_CHUNK)
+    ran = np.zeros(n, np.int64)
+    ok = np.ones(n, bool)
+    Kh = np.full((n, 3), np.nan + 0j)  # the last three chunk readings
+    ystart = y.copy()
+    yend = y.copy()
+    K = np.full(n, np.nan + 0j)
+    dist, xdm = np.full(n, np.nan), np.full(n, np.nan)
+    act = np.arange(n)
+    while act.size:
+        k = np.minimum(_TEST_CHUNK, total - ran[act])
+        TG, NS = _period_grids(mod.T[idx[act]], M[act])
+        yT, _, Fk, good = mod.run(idx[act], y[act], TG, NS, sens=False, spec=True, reps=k)
+        # a chunk whose march failed (a contact the grid does not resolve): again, twice the steps
+        redo = act[~good]
+        M[redo] *= 2
+        ok[redo[M[redo] > cap]] = False
+        redo = redo[M[redo] <= cap]
+        act, k, yT, Fk = act[good], k[good], yT[good], Fk[good]
+        Kc, dist[act], xdm[act] = _kstar(Fk, False)
+        K[act] = Kc
+        ystart[act] = y[act]
+        y[act] = yT
+        yend[act] = yT
+        ran[act] += k
+        Kh[act] = np.column_stack([Kh[act, 1:], Kc])
+        d1 = np.abs(Kh[act, 2] - Kh[act, 1]) / np.abs(Kh[act, 2])
+        d2 = np.abs(Kh[act, 1] - Kh[act, 0]) / np.abs(Kh[act, 2])
+        ch = np.abs(yT - ystart[act]) / mod.sc[idx[act]]
+        irregular = ch[:, :3].max(axis=1) > _IRREGULAR
+        left = (total - ran[act]) / _TEST_CHUNK
+        steady = np.where(irregular, (d1 < 2 * ktol) & (d2 < 2 * ktol), d1 * left < 0.5 * ktol)
+        act = np.sort(np.concatenate([act[(left > 0) & ~(steady & np.isfinite(d1))], redo]))
+    y = ystart  # the last chunk: its first _TEST_CHECK cycles again, on twice the steps too
+    g0 = ok.copy()
+    Kc = []
+    for m in (M, 2 * M):
+        TG, NS = _period_grids(mod.T[idx], m)
+        _, _, Fk, good = mod.run(idx, y, TG, NS, sens=False, spec=True, nharm=1,
+                                 reps=np.full(n, _TEST_CHECK))
+        Kc.append(_kstar(Fk, False)[0])
+        g0 &= good
+    kerr = np.abs(Kc[1] - Kc[0]) / np.abs(Kc[1])
+    conv = ok & g0 & (kerr <= 10 * ktol)
+    yT = yend
+    ch = np.abs(yT - y)[:, :mod.ns] / mod.sc[idx, :mod.ns]
+    res = ch.max(axis=1)
+    state = np.where(ch[:, :3].max(axis=1) > _IRREGULAR, "non-periodic",
+                     np.where(res > _PERIODIC, "drifting",
+                              np.where(np.abs(xdm) > 0.02 * gap, "off-centre", "centred")))
+    state = state.astype(object)
+    notes = np.array([f"no stable periodic orbit found: the state a {total}-cycle test reaches "
+                      f"({s}; {r} cycles marched)" for s, r in zip(state, ran)], dtype=object)
+    notes[~conv] = [f"marched test failed (K* changed by {e:.2g} on twice the steps)"
+                    for e in kerr[~conv]]
+    TG1, NS1 = _period_grids(mod.T[idx], 2 * M)
+    return dict(y0=y, K=K, dist=dist, res=res, xdm=xdm, kerr=kerr, conv=conv, state=state,
+                notes=notes, TG=TG1, NS=NS1, periodic=np.zeros(n, bool))
+
+
+_RETRY_STEPS = 2048
+_SETTLE_CYCLES = 10
+_SETTLE_STEPS = 4096
+
+
+def _settle(mod: _Model, idx, Y0, cycles, M, cap):
+    """March `cycles` periods from Y0 on uniform grids of M steps per period; a point whose march
+    fails (a contact the grid does not resolve) is marched again on twice the steps, up to cap.
+    Returns the end states and ok per point."""
+    y = np.array(Y0, float)
+    ok = np.zeros(idx.size, bool)
+    m = np.full(idx.size, int(M), np.int64)
+    todo = np.arange(idx.size)
+    while todo.size:
+        TG, NS = _period_grids(mod.T[idx[todo]], m[todo])
+        yT, _, _, good = mod.run(idx[todo], y[todo], TG, NS, sens=False,
+                                 reps=np.full(todo.size, cycles))
+        y[todo[good]] = yT[good]
+        ok[todo[good]] = True
+        todo = todo[~good]
+        m[todo] *= 2
+        todo = todo[m[todo] <= cap]
+    return y, ok
+
+
 def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e-9, ktol=1e-3,
                    max_steps=8192, test_cycles=1000, start=None):
     """Reported periodic orbit at each (freq[i], amp[i]) point (arrays of equal length).
@@ -749,15 +894,20 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
             TGw, NSw = _coarsen(start.TG[h], start.NS[h], N // 2)
             cw = _solve_points(mod, h, start.y0[h], TGw, NSw, "half", rtol, ktol, max_steps, adapt=0)
             _merge(c, cw, h)
+    # points that failed: start again from the state _SETTLE_CYCLES marched cycles reach from
+    # the linearised solution (a plate slamming into its cage is far from linear), on finer
+    # grids, up to _RETRY_STEPS per period (beyond, the marched test answers them)
+    bad = np.flatnonzero(~c["conv"] & ~(c["kerr"] < np.inf))
+    if bad.size:
+        ym, okm = _settle(mod, bad, mod.guess[bad], _SETTLE_CYCLES, _SETTLE_STEPS, 4 * max_steps)
+        ystart = np.where(okm[:, None], ym, mod.guess[bad])
     Nr = N
-    while 2 * Nr <= max_steps:  # points that failed: start again on finer grids
-        bad = np.flatnonzero(~c["conv"] & ~(c["kerr"] < np.inf))
-        if bad.size == 0:
-            break
+    while bad.size and 2 * Nr <= min(max_steps, _RETRY_STEPS):
         Nr *= 2
         TGb, NSb = _uniform(0.5 * mod.T[bad], Nr // 2)
-        _merge(c, _solve_points(mod, bad, mod.guess[bad], TGb, NSb, "half", rtol, ktol, max_steps),
-               bad)
+        _merge(c, _solve_points(mod, bad, ystart, TGb, NSb, "half", rtol, ktol, max_steps), bad)
+        left = ~c["conv"][bad] & ~(c["kerr"][bad] < np.inf)
+        bad, ystart = bad[left], ystart[left]
     thr = 10.0 ** (1.0 / test_cycles)
     if mod.d is not None:
         _confirm(mod, c, rtol, ktol, thr, 2 * max_steps)
@@ -769,11 +919,17 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     y0, K, dist, res, xdm = c["y0"], c["K"], c["dist"], c["res"], c["xdm"]
     conv, mu, kerr, notes = c["conv"].copy(), c["mu"].copy(), c["kerr"], c["notes"]
     notes = np.array([("centred orbit: " + s) if s else "" for s in notes], dtype=object)
-    if mod.d is not None and unstable.any():
-        ui = np.flatnonzero(unstable)
+    state = np.where(conv, "centred", "").astype(object)
+    periodic = conv.copy()  # the reported state is a periodic orbit solved by shooting
+    # a complex pair of multipliers leaving the unit circle (Neimark-Sacker: a plate rattling
+    # with a slow modulation) has no periodic orbit near it: such points go to the marched test
+    torus = unstable & _complex_leading(c["S"], mod.ns)
+    if mod.d is not None and (unstable & ~torus).any():
+        ui = np.flatnonzero(unstable & ~torus)
         o, why = _drifted(mod, ui, y0[ui], 2 * NS[ui], rtol, ktol, max_steps, thr,
                           None if warm is None else warm[ui])
         conv[ui] = False
+        state[ui] = ""
         good = o["conv"]
         for j in np.flatnonzero(~good):
             notes[ui[j]] = f"centred orbit unstable (multiplier {mu[ui[j]]:.6g}); {why[j]}"
@@ -788,16 +944,51 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
         y0[g], K[g], dist[g], res[g], xdm[g] = (o["y0"][good], o["K"][good], o["dist"][good],
                                                 o["res"][good], o["xdm"][good])
         mu[g], kerr[g], conv[g] = o["mu"][good], o["kerr"][good], True
+        state[g], state[ui[back]] = "off-centre", "centred"
+        periodic[g] = periodic[ui[back]] = True
+        periodic[ui[~good & ~back]] = False
         TG = _widen(TG, o["TG"].shape[1])
         TG[g] = 0.0
         TG[g, :o["TG"].shape[1]] = o["TG"][good]
         NS[g] = o["NS"][good]
         half[g] = False
+    # no stable periodic orbit found (or no centred one at all): the state the test reaches, by
+    # marching it (from the linearised solution where no centred orbit converged)
+    ui = np.flatnonzero(state == "") if mod.d is not None else np.zeros(0, np.int64)
+    if ui.size:
+        ys = np.where(c["conv"][ui, None] | unstable[ui, None], c["y0"][ui], mod.guess[ui])
+        o = _test_march(mod, ui, ys, 2 * c["NS"][ui], ktol, test_cycles, 2 * max_steps)
+        # a test that reached (or drifts slowly towards) a periodic state: that orbit, solved to
+        # tolerance from there and stable
+        j = np.flatnonzero(np.isin(o["state"], ("centred", "off-centre", "drifting")) & o["conv"])
+        if j.size:
+            p = _solve_points(mod, ui[j], o["y0"][j], o["TG"][j], o["NS"][j], "full", rtol, ktol,
+                              max_steps, adapt=1)
+            g = j[p["conv"] & (p["mu"] <= thr)]
+            q = np.flatnonzero(p["conv"] & (p["mu"] <= thr))
+            o["TG"] = _widen(o["TG"], p["TG"].shape[1])
+            o["TG"][g] = 0.0
+            o["TG"][g, :p["TG"].shape[1]] = p["TG"][q]
+            for key, pk in (("y0", "y0"), ("K", "K"), ("dist", "dist"), ("res", "res"),
+                            ("xdm", "xdm"), ("kerr", "kerr"), ("NS", "NS")):
+                o[key][g] = p[pk][q]
+            o["notes"][g] = ""
+            o["periodic"][g] = True
+            o["state"][g] = np.where(np.abs(p["xdm"][q]) > 0.02 * mod.d.gap, "off-centre", "centred")
+        y0[ui], K[ui], dist[ui], res[ui], xdm[ui] = o["y0"], o["K"], o["dist"], o["res"], o["xdm"]
+        mu[ui], kerr[ui], conv[ui], state[ui], notes[ui] = (np.nan, o["kerr"], o["conv"],
+                                                            o["state"], o["notes"])
+        periodic[ui] = o["periodic"]
+        TG = _widen(TG, o["TG"].shape[1])
+        TG[ui] = 0.0
+        TG[ui, :o["TG"].shape[1]] = o["TG"]
+        NS[ui] = o["NS"]
+        half[ui] = False
     offset = xdm / mod.d.gap if mod.d is not None else np.full(n, np.nan)
     return dict(y0=y0, K=K, distortion=dist, residual=res, offset=offset,
                 centred_unstable=unstable, converged=conv, floquet_max=mu, kerr=kerr,
                 steps=np.where(half, 2 * NS, NS), notes=notes, TG=TG, NS=NS, half=half,
-                model=mod)
+                state=state, periodic=periodic, model=mod)
 
 
 @dataclass(frozen=True)
@@ -978,6 +1169,7 @@ def sweep(params: LPParams, frequencies_hz, amplitudes_m, *, linear: bool = Fals
                            np.zeros(F.size), np.zeros(F.size),
                            nanv if params.decoupler is None else np.zeros(F.size),
                            np.zeros(F.size, bool), np.ones(F.size, bool),
+                           np.full(F.size, "centred", dtype=object),
                            method="closed form of the linearised model (Ri2, Rd2, contact dropped)")
     if int(max_steps) < int(steps_per_period):
         raise InputError(f"max_steps = {max_steps} must be >= steps_per_period = {steps_per_period}")
@@ -988,13 +1180,20 @@ def sweep(params: LPParams, frequencies_hz, amplitudes_m, *, linear: bool = Fals
     for i in np.flatnonzero(~o["converged"]):
         why = o["notes"][i] or f"periodicity residual {o['residual'][i]:.3g}"
         warns.append(f"not converged at {F[i]:g} Hz, {A[i] * 1e3:g} mm: {why}")
+    for name in ("drifting", "non-periodic"):
+        j = np.flatnonzero(o["converged"] & (o["state"] == name))
+        if j.size:
+            warns.append(f"{j.size} points {name} (no stable periodic state; the reading of a "
+                         f"{test_cycles:g}-cycle test is reported): "
+                         + ", ".join(f"{F[i]:.4g} Hz at {A[i] * 1e3:g} mm" for i in j[:6])
+                         + (f" and {j.size - 6} more" if j.size > 6 else ""))
     method = (f"periodic steady state by Newton shooting (centred: half period; drifted: "
               f"multi-start full period), SDIRK2 L-stable on error-adapted grids, "
               f"{steps_per_period}..{max_steps} steps/period (doubled until K* changes < {ktol:g}), "
               f"rtol {rtol:g}")
     return SweepResult(F, A, K.real, K.imag, np.abs(K), np.degrees(np.arctan2(K.imag, K.real)),
                        o["distortion"], o["residual"], o["offset"], o["centred_unstable"],
-                       o["converged"], method=method, warnings=tuple(warns),
+                       o["converged"], o["state"], method=method, warnings=tuple(warns),
                        floquet_max=o["floquet_max"], steps=o["steps"], k_change=o["kerr"])
 
 

@@ -4,39 +4,92 @@ import numpy as np
 
 
 def plot_sweep(result, path, measured=None):
-    """Kd [N/mm] and loss angle [deg] vs frequency (log axis), one curve per amplitude.
+    """Kd [N/mm] and loss angle [deg] of a sweep, in the layout its grid calls for:
 
-    measured : optional dict with arrays frequency [Hz], K_dyn [N/m], loss_angle [deg] and
-    optionally amplitude [m], overlaid as markers. Non-converged points are marked with x.
+    - over frequency (log axis), one curve per amplitude (the usual sweep);
+    - over amplitude (log axis), one curve per frequency, when there are fewer frequencies than
+      amplitudes (an amplitude sweep);
+    - as filled contour maps over log frequency x log amplitude, when there are at least 3 of
+      each on a full grid (a map).
+    Non-converged points are marked x; points in a state other than centred are marked with
+    open circles on the curves (their state is in the CSV). measured : a MeasuredSweep
+    (frequency [Hz], amplitude [m], K complex [N/m]), overlaid as markers on frequency curves.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
-    for A in np.unique(result.amplitude):
-        m = result.amplitude == A
-        lab = f"{A * 1e3:g} mm"
-        a1.plot(result.frequency[m], result.K_dyn[m] / 1e3, label=lab)
-        a2.plot(result.frequency[m], result.loss_angle[m], label=lab)
-        bad = m & ~result.converged
-        a1.plot(result.frequency[bad], result.K_dyn[bad] / 1e3, "kx")
-        a2.plot(result.frequency[bad], result.loss_angle[bad], "kx")
-    if measured is not None:
-        a1.plot(measured["frequency"], np.asarray(measured["K_dyn"]) / 1e3, "o", mfc="none",
-                label="measured")
-        a2.plot(measured["frequency"], measured["loss_angle"], "o", mfc="none", label="measured")
-    a1.set_xscale("log")
-    a1.set_ylabel("Kd [N/mm]")
-    a2.set_ylabel("loss angle [deg]")
-    a2.set_xlabel("frequency [Hz]")
-    a1.legend()
-    a1.grid(True, which="both", alpha=0.3)
-    a2.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
+    r = result
+    freqs, amps = np.unique(r.frequency), np.unique(r.amplitude)
+    full = freqs.size * amps.size == r.frequency.size
+    if full and freqs.size >= 3 and amps.size >= 3:
+        fig = _map(plt, r, freqs, amps)
+    else:
+        by_amplitude = amps.size > freqs.size
+        fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+        groups, x_of = (freqs, r.amplitude * 1e3) if by_amplitude else (amps, r.frequency)
+        for g in groups:
+            m = (r.frequency == g) if by_amplitude else (r.amplitude == g)
+            order = np.argsort(x_of[m])
+            lab = f"{g:.4g} Hz" if by_amplitude else f"{g * 1e3:g} mm"
+            x = x_of[m][order]
+            kd, phi = r.K_dyn[m][order] / 1e3, r.loss_angle[m][order]
+            line, = a1.plot(x, kd, label=lab)
+            a2.plot(x, phi, color=line.get_color(), label=lab)
+            other = (r.state[m][order] != "centred")
+            if other.any():
+                a1.plot(x[other], kd[other], "o", mfc="none", color=line.get_color())
+                a2.plot(x[other], phi[other], "o", mfc="none", color=line.get_color())
+            bad = ~r.converged[m][order]
+            a1.plot(x[bad], kd[bad], "kx")
+            a2.plot(x[bad], phi[bad], "kx")
+        if measured is not None and not by_amplitude:
+            K = np.asarray(measured.K)
+            a1.plot(measured.frequency, np.abs(K) / 1e3, "o", mfc="none", color="k", label="measured")
+            a2.plot(measured.frequency, np.degrees(np.arctan2(K.imag, K.real)), "o", mfc="none",
+                    color="k", label="measured")
+        a1.set_xscale("log")
+        a1.set_ylabel("Kd [N/mm]")
+        a2.set_ylabel("loss angle [deg]")
+        a2.set_xlabel("amplitude (peak) [mm]" if by_amplitude else "frequency [Hz]")
+        a1.legend(fontsize="small")
+        a1.grid(True, which="both", alpha=0.3)
+        a2.grid(True, which="both", alpha=0.3)
+        a1.set_title("Kd and loss angle; o: not the centred periodic state, x: not converged",
+                     fontsize="small")
+        fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def _map(plt, r, freqs, amps):
+    """Filled contours of Kd and the loss angle over (frequency, amplitude), log axes."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
+    Fg, Ag = np.meshgrid(freqs, amps * 1e3)
+    kd = np.full(Fg.shape, np.nan)
+    phi = np.full(Fg.shape, np.nan)
+    fi = np.searchsorted(freqs, r.frequency)
+    ai = np.searchsorted(amps, r.amplitude)
+    ok = r.converged
+    kd[ai[ok], fi[ok]] = r.K_dyn[ok] / 1e3
+    phi[ai[ok], fi[ok]] = r.loss_angle[ok]
+    for ax, z, title in ((axes[0], kd, "Kd [N/mm]"), (axes[1], phi, "loss angle [deg]")):
+        cs = ax.contourf(Fg, Ag, np.ma.masked_invalid(z), levels=16, cmap="viridis")
+        fig.colorbar(cs, ax=ax, label=title)
+        other = r.converged & (r.state != "centred")
+        ax.plot(r.frequency[other], r.amplitude[other] * 1e3, "w.", ms=3,
+                label="not the centred periodic state")
+        ax.plot(r.frequency[~ok], r.amplitude[~ok] * 1e3, "rx", label="not converged")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("frequency [Hz]")
+        ax.set_title(title)
+    axes[0].set_ylabel("amplitude (peak) [mm]")
+    if (r.converged & (r.state != "centred")).any() or (~r.converged).any():
+        axes[1].legend(fontsize="small", loc="lower right")
+    fig.tight_layout()
+    return fig
 
 
 def plot_history(history, path):

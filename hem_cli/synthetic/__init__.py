@@ -7,7 +7,11 @@ paper prints them (Ks, C1, C2, Ii, Ri1, Id, Rd1); the rest are plausible engine-
 - Ri2, Rd2 are large enough that the quadratic loss changes the flow by tens of percent at the
   test amplitudes (the paper's printed 0.314 and 47.4 would have no effect at all);
 - Ad * gap = 1e-6 m^3 is larger than the volume pumped at 0.1 mm (Ap X = 8e-7 m^3) and much
-  smaller than at 1 mm, so the decoupler is free at small amplitude and hits its cage at large.
+  smaller than at 1 mm, so the decoupler is free at small amplitude and hits its cage at large;
+- the cage is the physical stop (contact: stop) with its default constants
+  (`lp_model.stop_defaults`: E = 5e6 Pa, gamma = 1).
+`RESISTANCE_CONTACT` holds the constants of the paper's contact form (contact: resistance) that
+the example mount had before the stop existed; the accuracy tests of that law use them.
 """
 
 EXAMPLE_MOUNT = {
@@ -27,8 +31,14 @@ EXAMPLE_MOUNT = {
     "Rd2": 5.0e9,  # N*s^2/m^8
     "Ad": 1.0e-3,  # m^2
     "gap": 1.0e-3,  # m, half free travel
-    "E": 1.0e8,  # N*s/m^5, contact: resistance; Rinf << Rd1 below 0.8 gap, >> Ri1 above 1.2 gap
-    "gamma": 30.0,
+    "contact": "stop",
+    "E": 5.0e6,  # Pa, the stop's default: Ap (2 mm) / C1 / 0.02
+    "gamma": 1.0,  # the stop's damping ratio (critical)
     "fluid_density": 1070.0,  # kg/m^3, water-glycol
     "fluid_viscosity": 0.005,  # Pa*s
+}
+
+RESISTANCE_CONTACT = {
+    "E": 1.0e8,  # N*s/m^5; Rinf << Rd1 below 0.8 gap, >> Ri1 above 1.2 gap
+    "gamma": 30.0,
 }
