@@ -102,7 +102,7 @@ def test_e_unit_follows_contact():
 
 
 def test_decoupler_without_contact_law_gets_the_stop_with_defaults():
-    """No contact, E or gamma: the stop, with E = Ap (2 mm) / C1 / 0.02 and gamma = 1."""
+    """No contact, E or gamma: the stop, with E = Ap (1 mm) / C1 / 0.001 and gamma = 1."""
     from hem_cli.core.lp_model import stop_defaults
     from hem_cli.params import lp_params
 
@@ -110,7 +110,7 @@ def test_decoupler_without_contact_law_gets_the_stop_with_defaults():
     assert "contact" not in text
     d = lp_params(parse_params_text(text)).decoupler
     assert d.contact == "stop"
-    assert d.E == pytest.approx(8e-3 * 2e-3 / 1.6e-10 / 0.02) and d.gamma == 1.0
+    assert d.E == pytest.approx(8e-3 * 1e-3 / 1.6e-10 / 1e-3) and d.gamma == 1.0
     assert (d.E, d.gamma) == stop_defaults(8e-3, 1.6e-10)
     assert "contact: stop" in dump_params(parse_params_text(text))
 

@@ -66,20 +66,21 @@ __all__ = [
 
 
 CONTACT_LAWS = ("stop", "resistance", "spring")
-STOP_PRESSURE_X = 2e-3  # [m] the stroke whose blocked pressure Ap X / C1 sets the stop's default E
-STOP_PENETRATION = 0.02  # ... and the penetration (fraction of the gap) that pressure causes
+STOP_STROKE = 1e-3  # [m] the stroke whose blocked pressure Ap X / C1 sets the stop's default E
+STOP_PENETRATION = 1e-3  # ... and the penetration (fraction of the gap) that pressure causes
 
 
 def stop_defaults(Ap: float, C1: float) -> tuple[float, float]:
     """Default constants (E [Pa], gamma [-]) of the "stop" contact.
 
-    E = (Ap X_ref / C1) / STOP_PENETRATION with X_ref = 2 mm: Ap X_ref / C1 is the pressure in the
-    upper chamber when the spring compresses it by X_ref with the track and the plate blocked
-    (the largest pressure a sine of 2 mm peak drives quasi-statically), and it presses the plate
-    into its stop by STOP_PENETRATION (2 %) of the gap; the penetration is p/gap = |P1 - P2| / E.
+    E = (Ap X_ref / C1) / STOP_PENETRATION, X_ref = 1 mm: Ap X_ref / C1 is the pressure in the
+    upper chamber when the spring compresses it by 1 mm with the track and the plate blocked, and
+    it presses the plate into its stop by 0.1 % of the gap (the penetration is p/gap = |P1 - P2|
+    / E on the stop at rest). The plate's impacts take it further: measured at most 2 % of the
+    gap over the seeded family of mounts at 1 mm (1-50 Hz) and 0.1 mm (20-200 Hz) (README).
     gamma = 1: the plate on its stop is critically damped (it does not bounce).
     """
-    return Ap * STOP_PRESSURE_X / C1 / STOP_PENETRATION, 1.0
+    return Ap * STOP_STROKE / C1 / STOP_PENETRATION, 1.0
 
 
 @dataclass(frozen=True)

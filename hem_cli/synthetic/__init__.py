@@ -9,7 +9,7 @@ paper prints them (Ks, C1, C2, Ii, Ri1, Id, Rd1); the rest are plausible engine-
 - Ad * gap = 1e-6 m^3 is larger than the volume pumped at 0.1 mm (Ap X = 8e-7 m^3) and much
   smaller than at 1 mm, so the decoupler is free at small amplitude and hits its cage at large;
 - the cage is the physical stop (contact: stop) with its default constants
-  (`lp_model.stop_defaults`: E = 5e6 Pa, gamma = 1).
+  (`lp_model.stop_defaults`: E = 5e7 Pa, gamma = 1).
 `RESISTANCE_CONTACT` holds the constants of the paper's contact form (contact: resistance) that
 the example mount had before the stop existed; the accuracy tests of that law use them.
 """
@@ -32,7 +32,7 @@ EXAMPLE_MOUNT = {
     "Ad": 1.0e-3,  # m^2
     "gap": 1.0e-3,  # m, half free travel
     "contact": "stop",
-    "E": 5.0e6,  # Pa, the stop's default: Ap (2 mm) / C1 / 0.02
+    "E": 5.0e7,  # Pa, the stop's default: Ap (1 mm) / C1 / 0.001
     "gamma": 1.0,  # the stop's damping ratio (critical)
     "fluid_density": 1070.0,  # kg/m^3, water-glycol
     "fluid_viscosity": 0.005,  # Pa*s

@@ -33,7 +33,7 @@ RANGES = {
 CONTACT_RANGES = {
     "resistance": (1e7, 1e10, 5.0, 30.0),  # E [N s/m^5], exponent
     "spring": (1e5, 1e7, 3.0, 11.0),  # E [Pa], odd exponent
-    "stop": (0.2, 5.0, 0.5, 2.0),  # E / stop_defaults E, damping ratio
+    "stop": (0.3, 3.0, 0.5, 2.0),  # E / stop_defaults E, damping ratio
 }
 
 
