@@ -54,6 +54,10 @@ def test_measured_comparison_table(run, tmp_path):
         (["--freq", "a,b"], "--freq"),
         (["--amplitude", "0mm"], "positive"),
         (["--amplitude", "1"], "has no unit"),
+        (["--amplitude", "0.05:2"], "has no unit"),
+        (["--amplitude", "0:2mm"], "positive"),
+        (["--amplitude", "2:0.05mm"], "empty"),
+        (["--amplitude", "0.05:2mm", "--amplitude-points", "1"], "--amplitude-points"),
         (["--amplitude", "1N"], "dimension"),
         (["--points", "0"], "--points"),
     ],
@@ -86,3 +90,74 @@ def test_simulate_bad_inputs(run):
     assert run(["simulate", SHANGGUAN, "--freq", "0"]).exit_code == 3
     assert run(["simulate", SHANGGUAN, "--freq", "10", "--cycles", "0"]).exit_code == 3
     assert run(["simulate", SHANGGUAN, "--freq", "10", "--amplitude", "-1mm"]).exit_code == 3
+
+
+
+def example_set(tmp_path):
+    """The example mount's full parameter set (its true values; decoupler at the stop, defaults)."""
+    from hem_cli.synthetic.measured import true_params
+
+    p = true_params()
+    d = p.decoupler
+    path = tmp_path / "mount.yaml"
+    path.write_text(
+        f"schema: hem.params/1\nrubber: {{Kr: {p.Kr!r} N/m, Br: {p.Br!r} N*s/m}}\n"
+        f"chamber: {{C1: {p.C1!r} m^5/N, C2: {p.C2!r} m^5/N, Ap: {p.Ap!r} m^2}}\n"
+        f"inertia_track: {{Ii: {p.Ii!r} kg/m^4, Ri1: {p.Ri1!r} N*s/m^5, Ri2: {p.Ri2!r} N*s^2/m^8}}\n"
+        f"decoupler: {{Id: {d.Id!r} kg/m^4, Rd1: {d.Rd1!r} N*s/m^5, Rd2: {d.Rd2!r} N*s^2/m^8, Ad: {d.Ad!r} m^2, "
+        f"gap: {d.gap!r} m}}\n")
+    return path, p
+
+
+def test_amplitude_range_sweep_equals_the_core_and_plots(run, tmp_path):
+    """--amplitude lo:hi is --amplitude-points log-spaced amplitudes; the CSV (with its state and
+    converged columns) equals the library's sweep; one frequency plots over amplitude, a grid of
+    3 x 3 or more as maps."""
+    import pandas as pd
+
+    from hem_cli.core.sweep import sweep
+
+    path, p = example_set(tmp_path)
+    out = tmp_path / "amp.csv"
+    res = run(["sweep", path, "--freq", "10", "--amplitude", "0.05:2mm", "--amplitude-points", "8", "-o", out,
+               "--plot", tmp_path / "amp.png"])
+    assert res.exit_code == 0, res.stderr
+    a = np.geomspace(0.05e-3, 2e-3, 8)
+    r = sweep(p, [10.0], a)
+    table = pd.read_csv(out)
+    assert table["amplitude [mm]"].to_numpy() == pytest.approx(a * 1e3, rel=1e-9)
+    assert table["K_dyn [N/mm]"].to_numpy() == pytest.approx(r.K_dyn / 1e3, rel=1e-9)
+    assert list(table["state"]) == list(r.state) and table["converged"].all()
+    assert (tmp_path / "amp.png").stat().st_size > 10_000
+    res = run(["sweep", path, "--freq", "5:100", "--points", "4", "--amplitude", "0.1:1mm", "--amplitude-points", "3",
+               "-o", tmp_path / "map.csv", "--plot", tmp_path / "map.png"])
+    assert res.exit_code == 0, res.stderr
+    assert len(pd.read_csv(tmp_path / "map.csv")) == 12 and (tmp_path / "map.png").stat().st_size > 10_000
+
+
+def test_measured_overlay_with_plot(run, tmp_path):
+    """The README's overlay: --measured with --plot."""
+    path, _ = example_set(tmp_path)
+    res = run(["sweep", path, "--freq", "5,10,20", "--amplitude", "1mm", "--measured", ROOT / "data/measured_sweep.csv",
+               "-o", tmp_path / "s.csv", "--plot", tmp_path / "m.png"])
+    assert res.exit_code == 0, res.stderr
+    assert (tmp_path / "m.png").stat().st_size > 10_000
+
+
+def test_check_never_passes_a_point_that_did_not_converge(run, tmp_path):
+    """A target that reads a non-converged point is UNDECIDED and fails (exit 4), though its
+    number would pass; the same sweep with the point converged passes."""
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("targets:\n  kd: {quantity: K_dyn, statistic: max, band: '1:20Hz', amplitude: 1mm, max: 500 N/mm}\n")
+    head = ",".join(COLUMNS.split(","))
+    rows = ["1,1,400,10,400.1,1.4,0,0,0,false,centred,true", "10,1,420,20,420.5,2.7,0,0,0,false,centred,{}",
+            "20,1,450,30,451,3.8,0,0,0,false,centred,true"]
+    for flag, code in (("true", 0), ("false", 4)):
+        sweep = tmp_path / f"s-{flag}.csv"
+        sweep.write_text(head + "\n" + "\n".join(rows).format(flag) + "\n")
+        res = run(["check", sweep, "--spec", spec])
+        assert res.exit_code == code, res.stderr
+        assert ("UNDECIDED" in res.stdout) == (flag == "false")
+    sweep.write_text(head + "\n" + "\n".join(rows).format("maybe") + "\n")
+    res = run(["check", sweep, "--spec", spec])
+    assert res.exit_code == 3 and "converged must be true or false" in res.stderr

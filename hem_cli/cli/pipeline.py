@@ -232,7 +232,7 @@ def pipeline_command(
     mount = folder / "mount.yaml"
     start = load_params(plan.base) if plan.base else ParameterSet()
     write_atomic(mount, dump_params(start))
-    total = len(plan.steps) + len(plan.sweeps)
+    total = len(plan.steps) + len(plan.sweeps) + (1 if plan.sweeps else 0)
     plot_files: list[tuple[str, str]] = []
     for i, step in enumerate(plan.steps, start=1):
         slug = step.command.replace(" ", "-")
@@ -252,19 +252,51 @@ def pipeline_command(
         _progress(len(plan.steps) + k, total, f"hem sweep {' '.join(sweep_argv)}")
         _run(argv, f"{plan.source}: sweep {k}")
         sweep_files.append((csv, sweep_argv))
+    amplitude_file = None
+    if sweep_files:  # Kd and loss angle over amplitude where the first sweep's loss angle peaks
+        peak = loss_angle_peak(sweep_files[0][0])
+        if peak is not None:
+            amp_argv = ["--freq", f"{peak:.4g}Hz", "--amplitude", AMPLITUDE_RANGE,
+                        "--amplitude-points", str(AMPLITUDE_POINTS)]
+            csv = folder / "amplitude.csv"
+            argv = ["sweep", str(mount), *amp_argv, "-o", str(csv)]
+            if plots:
+                argv += ["--plot", str(folder / "amplitude.png")]
+            _progress(total, total, f"hem sweep {' '.join(amp_argv)}")
+            _run(argv, f"{plan.source}: amplitude sweep")
+            amplitude_file = (csv, amp_argv)
     results = None
     if plan.spec is not None:
         from hem_cli.cli.check import evaluate_spec, read_sweeps
 
         results = evaluate_spec(plan.spec, read_sweeps([str(c) for c, _ in sweep_files]))
     write_report(folder / "report.md", plan, load_params(mount), mount, sweep_files, plot_files if plots else [],
-                 results, plots)
+                 results, plots, amplitude_file)
     sys.stderr.write(f"hem pipeline: wrote {mount}, {len(sweep_files)} sweeps and {folder / 'report.md'}\n")
     if results is not None:
         failed = [r.target.name for r in results if not r.passed]
         if failed:
             raise NotTrustworthy(f"{len(failed)} of {len(results)} design targets missed: {', '.join(failed)}",
                                  where=plan.spec_source, hint=f"see {folder / 'report.md'}")
+
+
+AMPLITUDE_RANGE = "0.05:2mm"
+AMPLITUDE_POINTS = 20
+
+
+def loss_angle_peak(csv: Path) -> float | None:
+    """Frequency [Hz] of the largest loss angle among the converged points of a sweep CSV."""
+    import numpy as np
+
+    from hem_cli.cli.check import flag_column
+    from hem_cli.tables import read_table
+
+    table = read_table(csv)
+    ok = flag_column(table, "converged", default=True)
+    if not ok.any():
+        return None
+    f, phi = table.get("frequency"), table.get("loss_angle")
+    return float(f[ok][int(np.argmax(phi[ok]))])
 
 
 def _progress(i: int, total: int, text: str) -> None:

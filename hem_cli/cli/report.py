@@ -103,7 +103,37 @@ def _records_in_step_order(plan, pset) -> list[str]:
     return sorted(ids, key=rank)
 
 
-def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, results, plots: bool) -> None:
+def amplitude_summary(csv: Path) -> list[str]:
+    """Per frequency of an amplitude sweep: Kd and loss angle at each end and the largest step."""
+    import numpy as np
+
+    from hem_cli.cli.check import flag_column
+    from hem_cli.tables import read_table
+
+    table = read_table(csv)
+    f, a, kd, phi = (table.get(n) for n in ("frequency", "amplitude", "K_dyn", "loss_angle"))
+    state = table.frame["state"].astype(str).to_numpy()
+    ok = flag_column(table, "converged", default=True)
+    rows = ["| frequency | amplitudes | Kd | loss angle | largest step in Kd | plate state | not converged |",
+            "|---|---|---|---|---:|---|---|"]
+    for freq in np.unique(f):
+        i = np.flatnonzero((f == freq) & ok)
+        i = i[np.argsort(a[i])]
+        bad = int(np.count_nonzero((f == freq) & ~ok))
+        if i.size < 2:
+            rows.append(f"| {freq:.4g} Hz | - | - | - | - | - | {bad} |")
+            continue
+        step = np.abs(np.diff(kd[i])) / kd[i][:-1]
+        j = int(np.argmax(step))
+        states = ", ".join(sorted(set(state[i])))
+        rows.append(f"| {freq:.4g} Hz | {a[i[0]] * 1e3:.3g}..{a[i[-1]] * 1e3:.3g} mm | {kd[i[0]] / 1e3:.4g} -> "
+                    f"{kd[i[-1]] / 1e3:.4g} N/mm | {phi[i[0]]:.3g} -> {phi[i[-1]]:.3g} deg | {100 * step[j]:.3g} % at "
+                    f"{a[i[j]] * 1e3:.3g}..{a[i[j + 1]] * 1e3:.3g} mm | {states} | {bad or 'none'} |")
+    return rows
+
+
+def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, results, plots: bool,
+                 amplitude_file=None) -> None:
     from hem_cli.params import write_atomic
     from hem_cli.sanity import physical_findings
 
@@ -120,6 +150,12 @@ def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, r
                 *sweep_summary(csv), ""]
         if plots:
             out += [f"![sweep {k}]({csv.with_suffix('.png').name})", ""]
+    if amplitude_file is not None:
+        csv, argv = amplitude_file
+        out += [f"### Amplitude sweep at the loss-angle peak of sweep 1: `{csv.name}`", "",
+                f"`{shlex.join(['hem', 'sweep', mount.name, *argv])}`", "", *amplitude_summary(csv), ""]
+        if plots:
+            out += [f"![amplitude sweep]({csv.with_suffix('.png').name})", ""]
     if results is not None:
         out += ["## Design targets", "", "| target | quantity | amplitude | value | bound | margin | result |",
                 "|---|---|---|---:|---|---:|---|"]
@@ -148,7 +184,8 @@ def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, r
         inputs = "<br>".join(f"`{i['path']}` ({i['sha256'][:12]})" for i in record.get("inputs", []))
         out.append(f"| `{rid}` | `{record.get('command', '')}` | {record.get('method', '')} | {inputs} |")
     out += ["", "## Reproduce", "", "From the working directory the pipeline ran in:", "", "```sh",
-            *reproduce_commands(plan, pset, mount, sweep_files), "```", ""]
+            *reproduce_commands(plan, pset, mount, sweep_files + ([amplitude_file] if amplitude_file else [])),
+            "```", ""]
     write_atomic(path, "\n".join(out))
 
 
