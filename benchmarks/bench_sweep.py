@@ -7,7 +7,12 @@ cycles -- the least that removes the track transient; it ignores the plate drift
 cycles), so the baseline is flattered. Each repeat times one sweep and then the baseline points,
 so that a ratio compares runs under the same machine load (this 2-core VM drifts by +-20 %);
 prints medians of the times and of the per-repeat ratios; tracemalloc peak memory of one sweep.
-Run: python benchmarks/bench_sweep.py [repeats]
+
+With --family N it then times the seeded family of SYNTHETIC mounts (hem_cli.synthetic.family,
+N per contact law; default 20): per mount the pipeline's two sweeps (1-50 Hz at 1 mm and
+20-200 Hz at 0.1 mm, 50 points each); prints per law the median and worst time per mount, the
+worst over the median, the points answered (converged) and the states.
+Run: python benchmarks/bench_sweep.py [repeats] [--family N]
 """
 
 import os
@@ -28,7 +33,9 @@ d = Decoupler(M["Id"], M["Rd1"], M["Rd2"], M["Ad"], M["gap"], M["E"], M["gamma"]
 p = LPParams(M["Kr"], M["Br"], M["Ap"], M["C1"], M["C2"], M["Ii"], M["Ri1"], M["Ri2"], decoupler=d)
 f = np.geomspace(1, 200, 200)
 amps = [1e-3, 1e-4]
-reps = int(sys.argv[1]) if len(sys.argv) > 1 else 3
+args = [a for a in sys.argv[1:] if not a.startswith("--")]
+reps = int(args[0]) if args else 3
+n_family = int(sys.argv[sys.argv.index("--family") + 1]) if "--family" in sys.argv else 0
 
 sweep(p, [10.0], [1e-3])  # compiles the kernels if the cache is cold (timed separately below)
 settle = 10 * 2 * M["Ii"] / M["Ri1"]
@@ -86,3 +93,28 @@ with tempfile.TemporaryDirectory() as tmp:
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                              check=True).stdout.split()
         print(f"fresh process, one point, {label}: {float(out[0]):.2f} s, peak RSS {int(out[1]) / 1e3:.0f} MB")
+
+
+def bench_family(n):
+    from hem_cli.synthetic.family import family
+
+    f1, f2 = np.geomspace(1, 50, 50), np.geomspace(20, 200, 50)
+    for law in ("stop", "resistance", "spring"):
+        times, answered, total, states = [], 0, 0, {}
+        for q in family(n, law):
+            t0 = time.perf_counter()
+            rs = [sweep(q, f1, [1e-3]), sweep(q, f2, [1e-4])]
+            times.append(time.perf_counter() - t0)
+            for r in rs:
+                answered += int(r.converged.sum())
+                total += r.converged.size
+                for st in r.state:
+                    states[st] = states.get(st, 0) + 1
+        med, worst = float(np.median(times)), float(np.max(times))
+        print(f"family {law}: {n} mounts, median {med:.2f} s, worst {worst:.2f} s per mount "
+              f"({worst / med:.1f}x the median; mount {int(np.argmax(times))}); answered {answered}/{total}; "
+              f"states {dict(sorted(states.items()))}")
+
+
+if n_family:
+    bench_family(n_family)

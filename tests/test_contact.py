@@ -100,6 +100,24 @@ def test_stop_holds_the_plate_and_releases_it_when_the_pressure_turns():
     assert np.all(lift_off_lags(r, d.gap) > 45.0) and np.abs(r.xd).max() > 1.15 * d.gap
 
 
+def test_stop_penetration_over_a_family_of_mounts():
+    """The default stop keeps the plate within 2 % of the gap beyond its cage on mounts it was
+    not tuned on (seeded family, default E and gamma), at 1 mm and at 0.1 mm."""
+    f = np.array([2.0, 8.0, 30.0, 50.0, 80.0, 200.0])
+    X = np.array([1e-3, 1e-3, 1e-3, 1e-3, 1e-4, 1e-4])
+    worst = 0.0
+    for p in family(6, "stop", seed=7):
+        d = dataclasses.replace(p.decoupler, E=stop_defaults(p.Ap, p.C1)[0], gamma=1.0)
+        q = dataclasses.replace(p, decoupler=d)
+        o = periodic_orbit(q, f, X)
+        mod = o["model"]
+        REC, _, its = K.record(mod.par, mod.X, mod.w, mod.Br, np.ascontiguousarray(o["y0"]), mod.sc,
+                               np.ascontiguousarray(o["TG"]), o["NS"], 1e-12)
+        assert o["converged"].all() and (its >= 0).all()
+        worst = max(worst, np.abs(REC[:, :, 3]).max() / d.gap - 1)
+    assert 0.0 < worst < 0.02
+
+
 def test_stop_orbits_against_radau():
     """The plate slamming into its stop (10 Hz, 1 mm: Kd within 4e-6 of Radau rtol 1e-10, which
     takes 28 s here; at 2 Hz 8e-5 in 106 s, left out) and free (0.1 mm)."""

@@ -31,7 +31,7 @@ def test_main_job_succeeds_and_writes_every_output(main_job):
     assert result.exit_code == 0, result.stderr
     expected = {"mount.yaml", "report.md", "sweep-1.csv", "sweep-1.png", "sweep-2.csv", "sweep-2.png",
                 "01-fit-ogden.png", "02-stiffness.png", "03-chamber.png", "04-identify-inertia-track.png",
-                "05-identify-decoupler.png"}
+                "05-identify-decoupler.png", "amplitude.csv", "amplitude.png"}
     assert expected <= {p.name for p in out.iterdir()}
     for png in out.glob("*.png"):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png.name
@@ -58,3 +58,24 @@ def test_example_mount_looks_like_a_hydraulic_mount(main_job):
     assert kd_small_20 < 0.6 * kd_large_20
     for table in (large, small):
         assert np.all(table.get("residual") < 1e-3)
+
+
+def test_amplitude_sweep_at_the_loss_angle_peak(main_job):
+    """The pipeline's amplitude sweep runs at the first sweep's loss-angle peak over 0.05-2 mm and
+    equals the library's sweep of the written set there; with the stop, Kd rises monotonically
+    (the plate reaches its grids) and every point is centred."""
+    from hem_cli.core.sweep import sweep
+    from hem_cli.params import lp_params
+
+    _, out = main_job
+    large = read_table(out / "sweep-1.csv")
+    f_peak = large.get("frequency")[np.argmax(large.get("loss_angle"))]
+    amp = read_table(out / "amplitude.csv")
+    f = float(f"{f_peak:.4g}")
+    assert np.all(amp.get("frequency") == f)
+    a = np.geomspace(0.05e-3, 2e-3, 20)
+    assert amp.get("amplitude") == pytest.approx(a, rel=1e-9)
+    r = sweep(lp_params(load_params(out / "mount.yaml")), [f], a)
+    assert amp.get("K_dyn") == pytest.approx(r.K_dyn, rel=1e-8)
+    assert np.all(r.state == "centred") and np.all(np.diff(r.K_dyn) > 0)
+    assert "Amplitude sweep at the loss-angle peak" in (out / "report.md").read_text()

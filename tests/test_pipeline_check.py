@@ -73,7 +73,7 @@ def test_pipeline_writes_every_output(linear_pipeline):
     _, out, _ = linear_pipeline
     names = sorted(p.name for p in out.iterdir())
     assert names == ["01-fit-ogden.png", "02-stiffness.png", "03-chamber.png", "04-identify-inertia-track.png",
-                     "mount.yaml", "report.md", "sweep-1.csv", "sweep-1.png"]
+                     "amplitude.csv", "amplitude.png", "mount.yaml", "report.md", "sweep-1.csv", "sweep-1.png"]
     pset = load_params(out / "mount.yaml")
     for key in ("rubber.ogden.mu", "rubber.Ks", "rubber.Kr", "rubber.Br", "chamber.C1", "chamber.C2", "chamber.Ap",
                 "inertia_track.Ii", "inertia_track.Ri1", "inertia_track.Ri2"):
