@@ -134,6 +134,7 @@ def amplitude_summary(csv: Path) -> list[str]:
 
 def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, results, plots: bool,
                  amplitude_file=None) -> None:
+    from hem_cli.core.spec import bound_text
     from hem_cli.params import write_atomic
     from hem_cli.sanity import physical_findings
 
@@ -166,7 +167,7 @@ def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, r
             verdict = "pass" if r.passed else "**FAIL**"
             if r.note:
                 margin, verdict = r.note, "**UNDECIDED**"
-            bound = _bound(r, k)
+            bound = bound_text(r.target, k, ".4g")
             out.append(f"| {r.target.name} | {r.target.quantity} | {r.target.amplitude * 1e3:g} mm | "
                        f"{r.value * k:.4g} {unit} @ {r.frequency:.3g} Hz | {bound} | {margin} | {verdict} |")
         out.append("")
@@ -187,15 +188,3 @@ def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, r
             *reproduce_commands(plan, pset, mount, sweep_files + ([amplitude_file] if amplitude_file else [])),
             "```", ""]
     write_atomic(path, "\n".join(out))
-
-
-def _bound(result, k: float) -> str:
-    t = result.target
-    if t.target is not None:
-        return f"= {t.target * k:.4g} +- {100 * (t.tolerance or 0):g}%"
-    parts = []
-    if t.min is not None:
-        parts.append(f">= {t.min * k:.4g}")
-    if t.max is not None:
-        parts.append(f"<= {t.max * k:.4g}")
-    return " and ".join(parts)

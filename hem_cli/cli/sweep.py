@@ -272,7 +272,7 @@ def simulate_command(
     for w in history.warnings:
         warn(w)
     lines = [f"# hem simulate: {f:g} Hz, {X * 1e3:g} mm peak; Kd {abs(history.K) / 1e3:.6g} N/mm, "
-             f"residual {history.residual:.3g}", ",".join(HISTORY_COLUMNS)]
+             f"residual {history.residual:.3g}, state {history.state}", ",".join(HISTORY_COLUMNS)]
     scale = (1.0, 1e3, 1.0, 1e-3, 1e-3, 1e6, 1e6, 1e3)
     series = (history.t, history.x, history.F, history.P1, history.P2, history.Qi, history.Qd, history.xd)
     for i in range(len(history.t)):

@@ -86,7 +86,7 @@ def evaluate(target: Target, frequency, amplitude, values, converged=None) -> Ta
     if bad.any():
         note = (f"{bad.sum()} point(s) not converged ({', '.join(f'{x:.4g} Hz' for x in f[bad][:4])}): "
                 "not decided")
-        return TargetResult(target, float("nan"), where_f, False, float("nan"), _bound(target), note)
+        return TargetResult(target, float("nan"), where_f, False, float("nan"), bound_text(target), note)
     if target.target is not None:
         tol = target.tolerance if target.tolerance is not None else 0.0
         margin = tol - abs(value / target.target - 1.0)
@@ -97,18 +97,19 @@ def evaluate(target: Target, frequency, amplitude, values, converged=None) -> Ta
         if target.max is not None:
             margins.append(target.max - value)
         margin = min(margins)
-    return TargetResult(target, value, where_f, margin >= 0, float(margin), _bound(target))
+    return TargetResult(target, value, where_f, margin >= 0, float(margin), bound_text(target))
 
 
-def _bound(target: Target) -> str:
+def bound_text(target: Target, scale: float = 1.0, spec: str = "g") -> str:
+    """The target's bound as text, values times `scale` in format `spec`: '>= 25', '= 410 +- 10%'."""
     if target.target is not None:
         tol = target.tolerance if target.tolerance is not None else 0.0
-        return f"= {target.target:g} +- {100 * tol:g}%"
+        return f"= {target.target * scale:{spec}} +- {100 * tol:g}%"
     parts = []
     if target.min is not None:
-        parts.append(f">= {target.min:g}")
+        parts.append(f">= {target.min * scale:{spec}}")
     if target.max is not None:
-        parts.append(f"<= {target.max:g}")
+        parts.append(f"<= {target.max * scale:{spec}}")
     return " and ".join(parts)
 
 

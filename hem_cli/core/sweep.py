@@ -24,7 +24,9 @@ threads):
   even when nothing else does (E = 0). Starts (`_centred`): every 4th frequency of an amplitude
   from the linearised solution; the other points, and those whose Newton does not converge from
   there (a plate slamming into its cage, far from linear), by continuation in frequency: from a
-  converged sweep neighbour's orbit, on its grid scaled to the period.
+  converged sweep neighbour's orbit, on its grid scaled to the period. A point none of these
+  converges starts again from the state 10 marched cycles reach from the linearised solution
+  (`_settle`), on uniform grids of up to 2048 steps per period.
 * Stability: the full-period monodromy of the centred orbit is M = S_{T/2}^2 (by the symmetry);
   its eigenvalues are the Floquet multipliers mu. An under-resolved contact gives spurious huge
   multipliers, so a multiplier above the threshold is only believed once it has settled under
@@ -42,7 +44,15 @@ threads):
   neighbour's orbit where that found nothing, fallback 100 marched cycles from
   y_c + 0.05 gap; then re-solved on adapted, doubled grids and required to stay stable. If
   instead the shooting returns to the centred orbit and finds it stable on its uniform grid, the
-  instability was a grid artifact and the centred orbit is reported. By symmetry both sides give
+  instability was a grid artifact and the centred orbit is reported. Where the centred orbit
+  loses stability through a complex pair of multipliers (a modulated motion, no periodic orbit
+  near it), the drift search is skipped.
+* Where no stable periodic orbit is found (or no centred orbit converged at all), the test is
+  marched as a rig runs it (`_test_march`): from the centred state with the plate 0.01 gap off
+  centre, 50 cycles at a time, cut short once its reading settles; K* is read over the last 50
+  cycles and the point's state is "drifting" (the plate's mean position still moving) or
+  "non-periodic" (the motion does not repeat). Where the march reaches a periodic state, that
+  orbit is solved by full-period shooting from there (`_polish`). By symmetry both sides give
   the same K*; the positive side is reported. A plate pushed beyond its gap by a resistance
   contact is held there (a multiplier of exactly 1: any held position is periodic); Newton then
   takes least-squares steps and the offset reported is where the shooting lands (from the
@@ -84,7 +94,8 @@ class SweepResult:
     frequency : [Hz]   amplitude : [m], peak of x = X sin(wt)
     K_storage, K_loss : Re K*, Im K* [N/m]   K_dyn : |K*| [N/m]   loss_angle : atan2 [deg]
     distortion : sqrt(sum_{k>=2} |F_k|^2) / |F_1| [-] (harmonics up to 20)
-    residual : scaled periodicity residual of the reported orbit [-]
+    residual : scaled periodicity residual of the reported orbit [-] (for the reading of a
+        marched test, the scaled change of the states over its measured cycles)
     decoupler_offset : mean(xd) / gap of the reported orbit [-] (nan without a decoupler)
     centred_unstable : True where the centred (symmetric) orbit has a Floquet multiplier > 1
     converged : False where the numbers are not computed to tolerance (see warnings)
@@ -118,7 +129,9 @@ class History:
     """Time histories over the steady cycles of one periodic orbit (x = X sin(wt)).
 
     t [s], x [m], F [N], P1, P2 [Pa], Qi, Qd [m^3/s], xd [m] (Qd, xd zero without decoupler);
-    frequency [Hz], amplitude [m]; plus the orbit's K* (complex, N/m), residual, offset, converged.
+    frequency [Hz], amplitude [m]; plus the orbit's K* (complex, N/m), residual, offset, converged
+    and state (as in SweepResult; for a marched test's reading, the cycles from the start of its
+    measured chunk).
     """
 
     t: np.ndarray
@@ -136,6 +149,7 @@ class History:
     decoupler_offset: float = float("nan")
     centred_unstable: bool = False
     converged: bool = True
+    state: str = "centred"
     warnings: tuple[str, ...] = field(default=())
 
 
@@ -806,19 +820,19 @@ def _test_march(mod: _Model, idx, yc, steps, ktol, test_cycles, cap):
         left = (total - ran[act]) / _TEST_CHUNK
         steady = np.where(irregular, (d1 < 2 * ktol) & (d2 < 2 * ktol), d1 * left < 0.5 * ktol)
         act = np.sort(np.concatenate([act[(left > 0) & ~(steady & np.isfinite(d1))], redo]))
-    y = ystart  # the last chunk: its first _TEST_CHECK cycles again, on twice the steps too
+    # the last chunk (from ystart to yend): its first _TEST_CHECK cycles again, on twice the
+    # steps too
     g0 = ok.copy()
     Kc = []
     for m in (M, 2 * M):
         TG, NS = _period_grids(mod.T[idx], m)
-        _, _, Fk, good = mod.run(idx, y, TG, NS, sens=False, spec=True, nharm=1,
+        _, _, Fk, good = mod.run(idx, ystart, TG, NS, sens=False, spec=True, nharm=1,
                                  reps=np.full(n, _TEST_CHECK))
         Kc.append(_kstar(Fk, False)[0])
         g0 &= good
     kerr = np.abs(Kc[1] - Kc[0]) / np.abs(Kc[1])
     conv = ok & g0 & (kerr <= 10 * ktol)
-    yT = yend
-    ch = np.abs(yT - y)[:, :mod.ns] / mod.sc[idx, :mod.ns]
+    ch = np.abs(yend - ystart)[:, :mod.ns] / mod.sc[idx, :mod.ns]
     res = ch.max(axis=1)
     state = np.where(ch[:, :3].max(axis=1) > _IRREGULAR, "non-periodic",
                      np.where(res > _PERIODIC, "drifting",
@@ -829,8 +843,29 @@ def _test_march(mod: _Model, idx, yc, steps, ktol, test_cycles, cap):
     notes[~conv] = [f"marched test failed (K* changed by {e:.2g} on twice the steps)"
                     for e in kerr[~conv]]
     TG1, NS1 = _period_grids(mod.T[idx], 2 * M)
-    return dict(y0=y, K=K, dist=dist, res=res, xdm=xdm, kerr=kerr, conv=conv, state=state,
+    return dict(y0=ystart, K=K, dist=dist, res=res, xdm=xdm, kerr=kerr, conv=conv, state=state,
                 notes=notes, TG=TG1, NS=NS1, periodic=np.zeros(n, bool))
+
+
+def _polish(mod: _Model, idx, o, tol, ktol, thr, nmax):
+    """Where a marched test (the `_test_march` dict o of the points idx, updated in place) reached
+    a periodic state or drifts slowly towards one: that orbit, solved by full-period shooting
+    from the test's last state (adapted, refined grids) and reported when it is stable."""
+    j = np.flatnonzero(np.isin(o["state"], ("centred", "off-centre", "drifting")) & o["conv"])
+    if j.size == 0:
+        return
+    p = _solve_points(mod, idx[j], o["y0"][j], o["TG"][j], o["NS"][j], "full", tol, ktol, nmax,
+                      adapt=1)
+    q = np.flatnonzero(p["conv"] & (p["mu"] <= thr))
+    g = j[q]
+    o["TG"] = _widen(o["TG"], p["TG"].shape[1])
+    o["TG"][g] = 0.0
+    o["TG"][g, :p["TG"].shape[1]] = p["TG"][q]
+    for key in ("y0", "K", "dist", "res", "xdm", "kerr", "NS"):
+        o[key][g] = p[key][q]
+    o["notes"][g] = ""
+    o["periodic"][g] = True
+    o["state"][g] = np.where(np.abs(p["xdm"][q]) > 0.02 * mod.d.gap, "off-centre", "centred")
 
 
 _RETRY_STEPS = 2048
@@ -958,23 +993,7 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     if ui.size:
         ys = np.where(c["conv"][ui, None] | unstable[ui, None], c["y0"][ui], mod.guess[ui])
         o = _test_march(mod, ui, ys, 2 * c["NS"][ui], ktol, test_cycles, 2 * max_steps)
-        # a test that reached (or drifts slowly towards) a periodic state: that orbit, solved to
-        # tolerance from there and stable
-        j = np.flatnonzero(np.isin(o["state"], ("centred", "off-centre", "drifting")) & o["conv"])
-        if j.size:
-            p = _solve_points(mod, ui[j], o["y0"][j], o["TG"][j], o["NS"][j], "full", rtol, ktol,
-                              max_steps, adapt=1)
-            g = j[p["conv"] & (p["mu"] <= thr)]
-            q = np.flatnonzero(p["conv"] & (p["mu"] <= thr))
-            o["TG"] = _widen(o["TG"], p["TG"].shape[1])
-            o["TG"][g] = 0.0
-            o["TG"][g, :p["TG"].shape[1]] = p["TG"][q]
-            for key, pk in (("y0", "y0"), ("K", "K"), ("dist", "dist"), ("res", "res"),
-                            ("xdm", "xdm"), ("kerr", "kerr"), ("NS", "NS")):
-                o[key][g] = p[pk][q]
-            o["notes"][g] = ""
-            o["periodic"][g] = True
-            o["state"][g] = np.where(np.abs(p["xdm"][q]) > 0.02 * mod.d.gap, "off-centre", "centred")
+        _polish(mod, ui, o, rtol, ktol, thr, max_steps)
         y0[ui], K[ui], dist[ui], res[ui], xdm[ui] = o["y0"], o["K"], o["dist"], o["res"], o["xdm"]
         mu[ui], kerr[ui], conv[ui], state[ui], notes[ui] = (np.nan, o["kerr"], o["conv"],
                                                             o["state"], o["notes"])
@@ -984,6 +1003,7 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
         TG[ui, :o["TG"].shape[1]] = o["TG"]
         NS[ui] = o["NS"]
         half[ui] = False
+    state[state == ""] = "centred"  # no decoupler: the only state there is (converged says more)
     offset = xdm / mod.d.gap if mod.d is not None else np.full(n, np.nan)
     return dict(y0=y0, K=K, distortion=dist, residual=res, offset=offset,
                 centred_unstable=unstable, converged=conv, floquet_max=mu, kerr=kerr,
@@ -1236,4 +1256,4 @@ def simulate(params: LPParams, frequency_hz: float, amplitude_m: float, cycles: 
                    float(f[0]), float(a[0]), K=complex(o["K"][0]), residual=float(o["residual"][0]),
                    decoupler_offset=float(o["offset"][0]),
                    centred_unstable=bool(o["centred_unstable"][0]),
-                   converged=conv, warnings=warns)
+                   converged=conv, state=str(o["state"][0]), warnings=warns)
