@@ -155,17 +155,20 @@ def long_march(p, f, X, cycles=3000, steps=4096, measure=50):
     return Kc[0], xm[0] / p.decoupler.gap
 
 
-@pytest.mark.parametrize("law, mount, f, X", [("stop", 0, 27.789900185987, 1e-4),  # rattling
-                                               ("spring", 7, 50.0, 1e-3)])  # drifting
-def test_marched_reading_equals_a_long_march(law, mount, f, X):
-    """Where no stable periodic orbit exists, the sweep reports the reading of a marched test;
-    it agrees with an independent 3000-cycle march to 0.3 % in Kd and 0.2 deg."""
+@pytest.mark.parametrize("law, mount, f, X, state", [
+    ("stop", 0, 27.789900185987, 1e-4, "non-periodic"),  # the plate's mean creeping at random
+    ("spring", 7, 50.0, 1e-3, "off-centre")])  # approaching an offset no shooting converges to
+def test_marched_reading_equals_a_long_march(law, mount, f, X, state):
+    """Where no stable periodic orbit is found, the sweep reports the reading of a marched test;
+    it agrees with an independent 3000-cycle march to 0.3 % in Kd and 0.2 deg, and so does the
+    plate's mean position (measured: 0.02 % and 0.06 deg at most)."""
     p = family(100, law)[mount]
     o = periodic_orbit(p, [f], [X])
-    assert o["converged"][0] and o["state"][0] in ("non-periodic", "drifting"), o["notes"]
-    Kref, _ = long_march(p, f, X)
+    assert o["converged"][0] and not o["periodic"][0] and o["state"][0] == state, o["notes"]
+    Kref, offset = long_march(p, f, X)
     assert abs(abs(o["K"][0]) / abs(Kref) - 1) < 3e-3
     assert abs(np.degrees(np.angle(o["K"][0] / Kref))) < 0.2
+    assert abs(o["offset"][0] - offset) < 0.01
 
 
 ISSUE_MOUNT = dataclasses.replace(EXAMPLE, decoupler=dataclasses.replace(

@@ -186,11 +186,10 @@ def sweep_command(
     """Dynamic stiffness Kd and loss angle over frequency and amplitude (periodic steady state).
 
     K* = F1/X1 from the first harmonics of force and displacement over whole steady cycles;
-    Kd = |K*|, loss angle = atan2(Im K*, Re K*) in degrees. Where the decoupler plate drifts off
-    centre, the state a long test settles to is reported (decoupler_offset = mean xd / gap).
-
-    The columns state (centred, off-centre, drifting, non-periodic) and converged say what each
-    point is: where no stable periodic state exists, the reading of a long test is reported.
+    Kd = |K*|, loss angle = atan2(Im K*, Re K*) in degrees. The state a long test settles to is
+    reported: the columns state (centred, off-centre, drifting, non-periodic), decoupler_offset
+    (mean xd / gap) and converged say what each point is; where no stable periodic state exists,
+    the reading of a marched test.
     --plot draws Kd and the loss angle over frequency, over amplitude (one frequency, or fewer
     frequencies than amplitudes), or as a frequency x amplitude map (3 or more of each).
 

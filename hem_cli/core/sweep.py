@@ -770,8 +770,9 @@ def _test_march(mod: _Model, idx, yc, steps, ktol, test_cycles, cap):
     Fourier coefficients of F and x over those cycles: a rig's averaged reading). State, from how
     the states change over that chunk: "non-periodic" where P1, Qi or Qd do not repeat (scaled
     change > _IRREGULAR: a plate rattling irregularly or with a slow modulation); "drifting"
-    where they repeat but the plate's mean position still moves; else the test has reached a
-    periodic state, "off-centre" (mean offset > 0.02 gap) or "centred".
+    where they repeat but the plate's mean position still moves; else, or where the change is
+    less than half that over the chunk before (converging), the test has reached (or is
+    approaching) a periodic state, "off-centre" (mean offset > 0.02 gap) or "centred".
     The test is cut short where its reading can no longer change much: for a drift, where K*
     would move by less than ktol / 2 before the end at the rate of the last chunk; for a
     non-periodic motion, where three successive chunk readings agree within 2 ktol (statistically
@@ -791,6 +792,7 @@ def _test_march(mod: _Model, idx, yc, steps, ktol, test_cycles, cap):
     ran = np.zeros(n, np.int64)
     ok = np.ones(n, bool)
     Kh = np.full((n, 3), np.nan + 0j)  # the last three chunk readings
+    chlast, chprev = np.full(n, np.inf), np.full(n, np.inf)  # P1, Qi, Qd changes over the chunks
     ystart = y.copy()
     yend = y.copy()
     K = np.full(n, np.nan + 0j)
@@ -816,7 +818,8 @@ def _test_march(mod: _Model, idx, yc, steps, ktol, test_cycles, cap):
         d1 = np.abs(Kh[act, 2] - Kh[act, 1]) / np.abs(Kh[act, 2])
         d2 = np.abs(Kh[act, 1] - Kh[act, 0]) / np.abs(Kh[act, 2])
         ch = np.abs(yT - ystart[act]) / mod.sc[idx[act]]
-        irregular = ch[:, :3].max(axis=1) > _IRREGULAR
+        chprev[act], chlast[act] = chlast[act], ch[:, :3].max(axis=1)
+        irregular = chlast[act] > _IRREGULAR
         left = (total - ran[act]) / _TEST_CHUNK
         steady = np.where(irregular, (d1 < 2 * ktol) & (d2 < 2 * ktol), d1 * left < 0.5 * ktol)
         act = np.sort(np.concatenate([act[(left > 0) & ~(steady & np.isfinite(d1))], redo]))
@@ -834,8 +837,11 @@ def _test_march(mod: _Model, idx, yc, steps, ktol, test_cycles, cap):
     conv = ok & g0 & (kerr <= 10 * ktol)
     ch = np.abs(yend - ystart)[:, :mod.ns] / mod.sc[idx, :mod.ns]
     res = ch.max(axis=1)
-    state = np.where(ch[:, :3].max(axis=1) > _IRREGULAR, "non-periodic",
-                     np.where(res > _PERIODIC, "drifting",
+    # a motion that does not repeat yet but converges (its change over the last chunk less than
+    # half that over the one before) is approaching a periodic state
+    converging = chlast < 0.5 * chprev
+    state = np.where((ch[:, :3].max(axis=1) > _IRREGULAR) & ~converging, "non-periodic",
+                     np.where((res > _PERIODIC) & ~converging, "drifting",
                               np.where(np.abs(xdm) > 0.02 * gap, "off-centre", "centred")))
     state = state.astype(object)
     notes = np.array([f"no stable periodic orbit found: the state a {total}-cycle test reaches "
