@@ -85,8 +85,8 @@ PRODUCERS = {
     "decoupler.Rd2": "hem identify decoupler REC.csv writes it",
     "decoupler.Ad": "set it in the parameter file (decoupler plate area)",
     "decoupler.gap": "set it in the parameter file (half the plate's free travel)",
-    "decoupler.E": "set it in the parameter file (contact constant, DESIGN 4.2), or use contact: stop with its defaults",
-    "decoupler.gamma": "set it in the parameter file (contact exponent, DESIGN 4.2), or use contact: stop with its defaults",
+    "decoupler.E": "set it in the parameter file (contact constant, DESIGN 4.2)",
+    "decoupler.gamma": "set it in the parameter file (contact exponent, DESIGN 4.2)",
 }
 
 
@@ -121,7 +121,7 @@ class ParameterSet:
 
     @property
     def has_decoupler(self) -> bool:
-        return any(k.startswith("decoupler.") for k in self.entries)
+        return "decoupler.contact" in self.text or any(k.startswith("decoupler.") for k in self.entries)
 
 
 # ---------------------------------------------------------------- loading
@@ -225,6 +225,11 @@ def parse_params(data: Any, *, source: str = "<params>", lines: Mapping[str, int
         fail(named[0], "says nothing without its contact law: add decoupler.contact",
              hint="contact: stop (the physical cage), resistance (the paper's Eq. 12) or spring "
                   "(DESIGN 4.2); leave out contact, E and gamma for the stop with its default constants")
+    if len(named) == 1:
+        missing = "decoupler.gamma" if named[0] == "decoupler.E" else "decoupler.E"
+        fail(named[0], f"needs {missing} too (a contact law takes both)",
+             hint="leave out both for the stop's default constants" if contact == "stop"
+             else f"give {missing} for contact: {contact}")
     for key, raw in raw_quantities.items():
         unit = E_UNIT[contact] if key == "decoupler.E" else QUANTITY_KEYS[key]
         entries[key] = _parse_entry(key, raw, unit, fail)

@@ -72,6 +72,10 @@ def physical_findings(pset) -> list[Finding]:
     _quadratic(pset, "decoupler", "Rd1", "Rd2", ap, 1e-4, 50.0, warning)
     if ap and pset.has("decoupler.Ad") and v("decoupler.Ad") >= ap:
         warning("decoupler.Ad", "is not smaller than the piston area Ap")
+    if pset.text.get("decoupler.contact") == "stop":
+        for key in ("decoupler.E", "decoupler.gamma"):
+            if pset.has(key) and not v(key) > 0:
+                error(key, f"must be positive for contact: stop (is {v(key):g}); leave out E and gamma for the defaults")
     if pset.text.get("decoupler.contact") == "spring" and pset.has("decoupler.gamma"):
         g = v("decoupler.gamma")
         if g != round(g) or int(round(g)) % 2 == 0:

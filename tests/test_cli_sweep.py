@@ -161,3 +161,66 @@ def test_check_never_passes_a_point_that_did_not_converge(run, tmp_path):
     sweep.write_text(head + "\n" + "\n".join(rows).format("maybe") + "\n")
     res = run(["check", sweep, "--spec", spec])
     assert res.exit_code == 3 and "converged must be true or false" in res.stderr
+
+
+def check_csv(path, rows, header=None):
+    path.write_text((header or COLUMNS) + "\n" + "\n".join(rows) + "\n")
+    return path
+
+
+ROWS = ["1,1,400,10,400.1,1.4,0,0,0,false,centred,true", "10,1,420,20,420.5,2.7,0,0,0,false,centred,true",
+        "20,1,450,30,451,3.8,0,0,0,false,centred,true"]
+BAD_10HZ = "10,1,777,20,777,2.7,0,0,0,false,unknown,false"
+
+
+@pytest.mark.parametrize("header", [COLUMNS, COLUMNS.replace("converged", "Converged"),
+                                    COLUMNS.replace(",converged", ",converged [-]"), COLUMNS.replace(",", ", ")])
+def test_check_reads_the_converged_column_as_the_others(run, tmp_path, header):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("targets:\n  kd: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, max: 900 N/mm}\n")
+    rows = [ROWS[0], BAD_10HZ, ROWS[2]]
+    if ", " in header:
+        rows = [r.replace(",", ", ") for r in rows]
+    res = run(["check", check_csv(tmp_path / "s.csv", rows, header), "--spec", spec])
+    assert res.exit_code == 4 and "UNDECIDED" in res.stdout, (res.stdout, res.stderr)
+
+
+def test_check_undecided_whatever_the_order_of_duplicate_points(run, tmp_path):
+    """The same point in two sweeps, one copy not converged: the target reading it is undecided,
+    whichever file comes first."""
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("targets:\n  kd: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, max: 900 N/mm}\n")
+    good = check_csv(tmp_path / "good.csv", ROWS)
+    bad = check_csv(tmp_path / "bad.csv", [BAD_10HZ])
+    for files in ((good, bad), (bad, good)):
+        res = run(["check", *files, "--spec", spec])
+        assert res.exit_code == 4 and "UNDECIDED" in res.stdout, res.stderr
+
+
+def test_check_takes_a_failed_point_without_a_number(run, tmp_path):
+    """A point that did not converge may hold nan (no number): undecided, exit 4; a converged point
+    without a number is bad input, exit 3. The JSON is strict (null, not NaN)."""
+    import json
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("targets:\n  kd: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, max: 900 N/mm}\n")
+    nan_row = "10,1,nan,nan,nan,nan,nan,nan,nan,false,unknown,false"
+    res = run(["check", check_csv(tmp_path / "s.csv", [ROWS[0], nan_row, ROWS[2]]), "--spec", spec, "--format", "json"])
+    assert res.exit_code == 4, res.stderr
+    doc = json.loads(res.stdout, parse_constant=lambda c: pytest.fail(f"not strict JSON: {c}"))
+    assert doc[0]["value"] is None and not doc[0]["passed"] and "not converged" in doc[0]["note"]
+    assert "1 undecided" in res.stderr
+    nan_but_converged = "10,1,nan,nan,nan,nan,nan,nan,nan,false,centred,true"
+    res = run(["check", check_csv(tmp_path / "s2.csv", [ROWS[0], nan_but_converged, ROWS[2]]), "--spec", spec])
+    assert res.exit_code == 3 and "NaN" in res.stderr and "s2.csv:3" in res.stderr
+    res = run(["check", check_csv(tmp_path / "s3.csv", [nan_but_converged, BAD_10HZ.replace("10,", "15,", 1)]),
+               "--spec", spec])
+    assert res.exit_code == 3 and "at a converged point" in res.stderr and "s3.csv:2" in res.stderr
+
+
+def test_simulate_takes_one_amplitude_and_sweeps_are_bounded(run):
+    res = run(["simulate", SHANGGUAN, "--freq", "10", "--amplitude", "0.05:2mm"])
+    assert res.exit_code == 3 and "one amplitude" in res.stderr
+    res = run(["sweep", SHANGGUAN, "--freq", "1:200", "--points", "5000", "--amplitude", "0.05:2mm",
+               "--amplitude-points", "5", "--linear"])
+    assert res.exit_code == 3 and "at most 20000" in res.stderr and res.stdout == ""

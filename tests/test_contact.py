@@ -214,3 +214,13 @@ def test_family_of_mounts_is_answered_everywhere(law):
             assert r.converged.all(), r.warnings
             assert np.all(np.isfinite(r.K_dyn)) and np.all(r.K_dyn > 0)
             assert set(r.state) <= set(S.STATES)
+
+
+def test_a_failed_point_is_unknown_and_has_no_number():
+    """A contact no grid resolves (E = 1e300 Pa): not converged, state unknown, no number (nan),
+    and no residual pretending otherwise; the sweep warns per point."""
+    q = dataclasses.replace(EXAMPLE, decoupler=dataclasses.replace(EXAMPLE.decoupler, E=1e300))
+    r = sweep(q, [10.0], [1e-3])
+    assert not r.converged[0] and r.state[0] == "unknown"
+    assert np.isnan(r.K_dyn[0]) and np.isnan(r.residual[0])
+    assert any("not converged at 10 Hz" in w for w in r.warnings)

@@ -91,9 +91,9 @@ def test_errors_name_key_and_line(text, where, match, hint):
 def test_e_unit_follows_contact():
     p = parse_params_text("decoupler:\n  E: 2 kPa\n  contact: spring\n  gamma: 9\n")
     assert p.value("decoupler.E") == 2000.0
-    assert parse_params_text("decoupler:\n  E: 2 kPa\n  contact: stop\n").value("decoupler.E") == 2000.0
+    assert parse_params_text("decoupler:\n  E: 2 kPa\n  gamma: 1\n  contact: stop\n").value("decoupler.E") == 2000.0
     with pytest.raises(InputError, match="dimension"):
-        parse_params_text("decoupler:\n  E: 2 kPa\n  contact: resistance\n")
+        parse_params_text("decoupler:\n  E: 2 kPa\n  gamma: 9\n  contact: resistance\n")
     # E and gamma mean different things in each law: without the law named they are refused
     for body in ("  E: 2 kPa\n", "  gamma: 9\n"):
         with pytest.raises(InputError, match="contact") as err:
@@ -142,3 +142,31 @@ def test_missing_file():
 
 def test_empty_document_is_empty_set():
     assert parse_params_text("") == ParameterSet()
+
+
+def test_contact_constants_are_both_or_neither():
+    """A contact law takes E and gamma together (the stop: neither, for its defaults); a decoupler
+    section holding only its contact law is a decoupler with everything missing, not none."""
+    from hem_cli.params import lp_params
+
+    for body, needs in (("  E: 2 kPa\n  contact: stop\n", "decoupler.gamma"),
+                        ("  gamma: 1\n  contact: stop\n", "decoupler.E"),
+                        ("  E: 1e8 N*s/m^5\n  contact: resistance\n", "decoupler.gamma")):
+        with pytest.raises(InputError, match=f"needs {needs}") as err:
+            parse_params_text("decoupler:\n" + body)
+        assert err.value.where.endswith(":2")  # the file and line of the one given
+    p = parse_params_text(FULL.replace('  E: "1e10 N*s/m^5"\n  gamma: 10\n  contact: resistance\n', "")
+                          .replace('  Id: "1.32e4 kg/m^4"\n', ""))
+    with pytest.raises(InputError, match="missing") as err:
+        lp_params(p)
+    assert err.value.where == "decoupler.Id"
+    only = parse_params_text("decoupler:\n  contact: stop\n")
+    assert only.has_decoupler
+
+
+def test_validate_and_diff_know_the_stop():
+    from hem_cli.sanity import physical_findings
+
+    p = parse_params_text(FULL.replace('  E: "1e10 N*s/m^5"\n  gamma: 10\n  contact: resistance\n',
+                                       '  E: 0 Pa\n  gamma: 1\n  contact: stop\n'))
+    assert any(f.key == "decoupler.E" and f.level == "error" for f in physical_findings(p))

@@ -98,27 +98,56 @@ def read_sweeps(paths: List[str]):
         table = read_table(path)
         _, f = table.require("frequency")
         _, a = table.require("amplitude")
+        ok = flag_column(table, "converged", default=True)
         columns["frequency"].append(f)
         columns["amplitude"].append(a)
-        columns["converged"].append(flag_column(table, "converged", default=True))
+        columns["converged"].append(ok)
         for name in UNIT_OF:
-            values = table.get(name) if table.has(name) else np.full(len(f), np.nan)
-            columns[name].append(values)
+            columns[name].append(_values(table, name, ok) if table.has(name) else np.full(len(f), np.nan))
     return {k: np.concatenate(v) for k, v in columns.items()}
 
 
+def _values(table, name: str, ok):
+    """A quantity column in SI; cells of points not converged may be empty or nan (no number)."""
+    if ok.all():
+        return table.get(name)
+    import numpy as np
+    import pandas as pd
+
+    from hem_cli.tables import QUANTITIES
+    from hem_cli.units import to_si
+
+    col = pd.to_numeric(table.frame[table.names[name]], errors="coerce").to_numpy(dtype=float)
+    bad = ok & ~np.isfinite(col)
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise InputError(f"column '{table.names[name]}' holds '{table.frame[table.names[name]].iloc[row]}' at a "
+                         "converged point", where=f"{table.path}:{table.line_of(row)}")
+    return to_si(col, table.units.get(name) or "1", QUANTITIES[name][0])
+
+
 def flag_column(table, name: str, default: bool):
-    """A true/false column of a sweep CSV as a bool array (default where the column is absent)."""
+    """A true/false column of a sweep CSV as a bool array (default where the column is absent).
+    The header is matched as the others are: case, spaces and a unit in brackets ignored."""
+    import re
+
     import numpy as np
 
-    if name not in table.frame.columns:
+    def plain(header):
+        return re.sub(r"\[.*\]$", "", str(header)).strip().lower()
+
+    headers = [c for c in table.frame.columns if plain(c) == name]
+    if not headers:
         return np.full(table.n_rows, default)
-    text = table.frame[name].astype(str).str.strip().str.lower()
+    if len(headers) > 1:
+        raise InputError(f"{len(headers)} {name} columns", where=f"{table.path}:{table.header_line}")
+    cells = table.frame[headers[0]]
+    text = cells.astype(str).str.strip().str.lower()
     bad = ~text.isin(("true", "false"))
     if bad.any():
         row = int(np.flatnonzero(bad.to_numpy())[0])
-        raise InputError(f"{name} must be true or false, not '{table.frame[name].iloc[row]}'",
-                         where=f"{table.path}:{table.line_of(row)}")
+        shown = "an empty cell" if cells.isna().iloc[row] else f"'{cells.iloc[row]}'"
+        raise InputError(f"{name} must be true or false, not {shown}", where=f"{table.path}:{table.line_of(row)}")
     return text.eq("true").to_numpy()
 
 
@@ -191,8 +220,12 @@ def check_command(
     if fmt == CheckFormat.json:
         import json
 
-        doc = [{"target": r.target.name, "quantity": r.target.quantity, "value": r.value, "frequency": r.frequency,
-                "bound": r.bound, "margin": r.margin, "passed": r.passed, "note": r.note} for r in results]
+        def number(x):  # strict JSON: no NaN
+            return None if x != x else x
+
+        doc = [{"target": r.target.name, "quantity": r.target.quantity, "value": number(r.value),
+                "frequency": r.frequency, "bound": r.bound, "margin": number(r.margin), "passed": r.passed,
+                "note": r.note} for r in results]
         sys.stdout.write(json.dumps(doc, indent=1) + "\n")
     else:
         from rich.console import Console
@@ -200,4 +233,7 @@ def check_command(
         Console(highlight=False, width=None if sys.stdout.isatty() else 160).print(results_table(results))
     failed = [r.target.name for r in results if not r.passed]
     if failed:
-        raise NotTrustworthy(f"{len(failed)} of {len(results)} targets missed: {', '.join(failed)}", where=spec)
+        undecided = sum(1 for r in results if r.note)
+        raise NotTrustworthy(f"{len(failed)} of {len(results)} targets missed"
+                             + (f" ({undecided} undecided)" if undecided else "") + f": {', '.join(failed)}",
+                             where=spec)

@@ -73,8 +73,8 @@ def diff(
 
     Example: hem params diff before.yaml after.yaml --rtol 0.01
     """
-    from hem_cli.params import load_params
     from hem_cli.cli.render import display_unit, shown
+    from hem_cli.params import DEFAULT_CONTACT, load_params
 
     pa, pb = load_params(a), load_params(b)
     rows = []
@@ -91,13 +91,18 @@ def diff(
         rel = max(abs(x - y) / max(abs(x), abs(y), 1e-300) for x, y in zip(xs, ys))
         if rel > rtol:
             rows.append((key, va, vb, f"rel. diff {rel:.3g}"))
+    def text(p, key):
+        if key == "decoupler.contact" and p.has_decoupler:
+            return p.text.get(key, DEFAULT_CONTACT)
+        return p.text.get(key)
+
     for key in sorted(set(pa.text) | set(pb.text)):
-        if pa.text.get(key) != pb.text.get(key):
-            rows.append((key, pa.text.get(key), pb.text.get(key), "text differs"))
+        if text(pa, key) != text(pb, key):
+            rows.append((key, text(pa, key), text(pb, key), "text differs"))
     for key, va, vb, why in rows:
         if isinstance(va, (float, tuple)) or isinstance(vb, (float, tuple)):
-            unit = display_unit(key, pa)
-            va, vb = shown(va, unit), f"{shown(vb, unit)} {unit}"
+            ua, ub = display_unit(key, pa), display_unit(key, pb)
+            va, vb = f"{shown(va, ua)} {ua}", f"{shown(vb, ub)} {ub}"
         sys.stdout.write(f"{key}: {va} -> {vb} ({why})\n")
     if rows:
         raise NotTrustworthy(f"{len(rows)} values differ beyond rtol {rtol:g}", where=f"{a} vs {b}")

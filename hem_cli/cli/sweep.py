@@ -13,6 +13,7 @@ from hem_cli.errors import InputError, NotTrustworthy
 
 SWEEP_COLUMNS = ("frequency [Hz]", "amplitude [mm]", "K_storage [N/mm]", "K_loss [N/mm]", "K_dyn [N/mm]",
                  "loss_angle [deg]", "distortion [-]", "residual [-]", "decoupler_offset [-]", "centred_unstable", "state", "converged")
+MAX_POINTS = 20000  # points (frequencies x amplitudes) in one sweep: its work arrays grow with it
 HISTORY_COLUMNS = ("time [s]", "x [mm]", "F [N]", "P1 [kPa]", "P2 [kPa]", "Qi [cm^3/s]", "Qd [cm^3/s]", "xd [mm]")
 
 
@@ -201,6 +202,10 @@ def sweep_command(
 
     freqs = parse_frequencies(freq, points, spacing)
     amps = parse_amplitudes(amplitude or ["1mm", "0.1mm"], amplitude_points)
+    if freqs.size * amps.size > MAX_POINTS:
+        raise InputError(f"{freqs.size} frequencies x {amps.size} amplitudes = {freqs.size * amps.size} points; "
+                         f"at most {MAX_POINTS} in one sweep", where="--points" if freqs.size > amps.size else "--amplitude-points",
+                         hint="split the sweep into several runs")
     measured_sweep = read_measured(measured) if measured else None
     pset, model = load_model(params)
     result = sweep(model, freqs, amps, linear=linear)
@@ -265,7 +270,11 @@ def simulate_command(
         raise InputError(f"'{freq}': the frequency must be positive", where="--freq")
     if cycles < 1:
         raise InputError(f"{cycles}: need at least one cycle", where="--cycles")
-    (X,) = parse_amplitudes([amplitude])
+    X = parse_amplitudes([amplitude])
+    if X.size != 1:
+        raise InputError(f"'{amplitude}': simulate takes one amplitude", where="--amplitude",
+                         hint="write e.g. --amplitude 1mm; hem sweep takes ranges")
+    X = float(X[0])
     pset, model = load_model(params)
     history = simulate(model, f, X, cycles=cycles)
     for w in history.warnings:

@@ -72,8 +72,7 @@ def evaluate(target: Target, frequency, amplitude, values, converged=None) -> Ta
         value = float(np.interp(np.log(target.at), np.log(f), v))
         where_f = target.at
         k = int(np.searchsorted(f, target.at))
-        used = np.zeros(f.size, bool)
-        used[max(k - 1, 0):k + 1] = True
+        used = np.isin(f, f[max(k - 1, 0):k + 1])  # every row at the neighbouring frequencies
     else:
         lo, hi = target.band
         used = (f >= lo * (1 - 1e-9)) & (f <= hi * (1 + 1e-9))

@@ -81,7 +81,7 @@ from hem_cli.core.lp_model import (
 from hem_cli.core import _lp_kernels as _k
 from hem_cli.errors import InputError
 
-STATES = ("centred", "off-centre", "drifting", "non-periodic")
+STATES = ("centred", "off-centre", "drifting", "non-periodic", "unknown")
 
 __all__ = ["STATES", "SweepResult", "History", "OrbitPlan", "sweep", "simulate", "periodic_orbit", "plan_orbits",
            "resolve_orbits"]
@@ -101,7 +101,8 @@ class SweepResult:
     converged : False where the numbers are not computed to tolerance (see warnings)
     state : the state reported per point (STATES): "centred" or "off-centre" (a stable periodic
         orbit), else the state a test of test_cycles cycles reaches, "drifting" (the plate's mean
-        position still moving) or "non-periodic" (a motion that does not repeat)
+        position still moving) or "non-periodic" (a motion that does not repeat); "unknown" where
+        a marched test failed (converged False)
     method : description   warnings : tuple of messages, one per problem point
     """
 
@@ -843,10 +844,12 @@ def _test_march(mod: _Model, idx, yc, steps, ktol, test_cycles, cap):
     state = np.where((ch[:, :3].max(axis=1) > _IRREGULAR) & ~converging, "non-periodic",
                      np.where((res > _PERIODIC) & ~converging, "drifting",
                               np.where(np.abs(xdm) > 0.02 * gap, "off-centre", "centred")))
-    state = state.astype(object)
+    state = np.where(ok & g0, state, "unknown").astype(object)
+    res = np.where(ok & g0, res, np.nan)
     notes = np.array([f"no stable periodic orbit found: the state a {total}-cycle test reaches "
                       f"({s}; {r} cycles marched)" for s, r in zip(state, ran)], dtype=object)
-    notes[~conv] = [f"marched test failed (K* changed by {e:.2g} on twice the steps)"
+    notes[~conv] = [f"marched test failed (K* changed by {e:.2g} on twice the steps)" if e == e else
+                    "marched test failed (its steps did not converge, even on 16 times the steps)"
                     for e in kerr[~conv]]
     TG1, NS1 = _period_grids(mod.T[idx], 2 * M)
     return dict(y0=ystart, K=K, dist=dist, res=res, xdm=xdm, kerr=kerr, conv=conv, state=state,
@@ -1206,12 +1209,15 @@ def sweep(params: LPParams, frequencies_hz, amplitudes_m, *, linear: bool = Fals
     for i in np.flatnonzero(~o["converged"]):
         why = o["notes"][i] or f"periodicity residual {o['residual'][i]:.3g}"
         warns.append(f"not converged at {F[i]:g} Hz, {A[i] * 1e3:g} mm: {why}")
-    for name in ("drifting", "non-periodic"):
-        j = np.flatnonzero(o["converged"] & (o["state"] == name))
+    marched = o["converged"] & ~o["periodic"] & (params.decoupler is not None)
+    for what, j in (("drifting", marched & (o["state"] == "drifting")),
+                    ("non-periodic", marched & (o["state"] == "non-periodic")),
+                    ("approaching a periodic state that no shooting converged to",
+                     marched & np.isin(o["state"], ("centred", "off-centre")))):
+        j = np.flatnonzero(j)
         if j.size:
-            warns.append(f"{j.size} points {name} (no stable periodic state; the reading of a "
-                         f"{test_cycles:g}-cycle test is reported): "
-                         + ", ".join(f"{F[i]:.4g} Hz at {A[i] * 1e3:g} mm" for i in j[:6])
+            warns.append(f"{j.size} points {what} (the reading of a {test_cycles:g}-cycle test is "
+                         "reported): " + ", ".join(f"{F[i]:.4g} Hz at {A[i] * 1e3:g} mm" for i in j[:6])
                          + (f" and {j.size - 6} more" if j.size > 6 else ""))
     method = (f"periodic steady state by Newton shooting (centred: half period; drifted: "
               f"multi-start full period), SDIRK2 L-stable on error-adapted grids, "
