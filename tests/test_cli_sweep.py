@@ -224,3 +224,17 @@ def test_simulate_takes_one_amplitude_and_sweeps_are_bounded(run):
     res = run(["sweep", SHANGGUAN, "--freq", "1:200", "--points", "5000", "--amplitude", "0.05:2mm",
                "--amplitude-points", "5", "--linear"])
     assert res.exit_code == 3 and "at most 20000" in res.stderr and res.stdout == ""
+
+
+def test_report_summaries_leave_out_points_not_converged(tmp_path):
+    """report.md's sweep tables read converged points only, and name the others (a failed point's
+    nan does not stop the report)."""
+    from hem_cli.cli.report import amplitude_summary, sweep_summary
+
+    rows = [ROWS[0], "10,1,nan,nan,nan,nan,nan,nan,nan,false,unknown,false", ROWS[2]]
+    table = sweep_summary(check_csv(tmp_path / "s.csv", rows))
+    assert "400.1..451 N/mm" in table[2] and "1 (10 Hz)" in table[2]
+    amp = ["10,0.1,400,10,400.1,1.4,0,0,0,false,centred,true", "10,0.5,nan,nan,nan,nan,nan,nan,nan,false,unknown,false",
+           "10,1,450,30,451,3.8,0,0,0,false,centred,true"]
+    table = amplitude_summary(check_csv(tmp_path / "a.csv", amp))
+    assert "400.1 -> 451 N/mm" in table[2] and table[2].endswith("| 1 |")

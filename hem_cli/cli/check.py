@@ -88,12 +88,17 @@ def parse_spec(data, source: str, lines: dict | None = None):
 
 
 def read_sweeps(paths: List[str]):
-    """Concatenated sweep columns (SI; loss angle in degrees) from one or more sweep CSVs."""
+    """Concatenated sweep columns (SI; loss angle in degrees) from one or more sweep CSVs:
+    frequency, amplitude, converged (True where absent), state ("" where absent),
+    decoupler_offset, and the quantities of UNIT_OF (nan where absent, and where a point did
+    not converge and has no number)."""
     import numpy as np
+    import pandas as pd
 
     from hem_cli.tables import read_table
 
-    columns: dict[str, list] = {k: [] for k in ("frequency", "amplitude", "converged", *UNIT_OF)}
+    columns: dict[str, list] = {k: [] for k in ("frequency", "amplitude", "converged", "state",
+                                                 "decoupler_offset", *UNIT_OF)}
     for path in paths:
         table = read_table(path)
         _, f = table.require("frequency")
@@ -102,6 +107,12 @@ def read_sweeps(paths: List[str]):
         columns["frequency"].append(f)
         columns["amplitude"].append(a)
         columns["converged"].append(ok)
+        frame = table.frame  # text, and nan offsets (no decoupler): not numbers for get()
+        columns["state"].append(frame["state"].astype(str).to_numpy() if "state" in frame.columns
+                                else np.full(len(f), "", dtype=object))
+        columns["decoupler_offset"].append(
+            pd.to_numeric(frame[table.names["decoupler_offset"]], errors="coerce").to_numpy(dtype=float)
+            if table.has("decoupler_offset") else np.full(len(f), np.nan))
         for name in UNIT_OF:
             columns[name].append(_values(table, name, ok) if table.has(name) else np.full(len(f), np.nan))
     return {k: np.concatenate(v) for k, v in columns.items()}
@@ -117,7 +128,7 @@ def _values(table, name: str, ok):
     from hem_cli.tables import QUANTITIES
     from hem_cli.units import to_si
 
-    col = pd.to_numeric(table.frame[table.names[name]], errors="coerce").to_numpy(dtype=float)
+    col = pd.to_numeric(table.frame[table.names[name]], errors="coerce").to_numpy(dtype=float)  # nan: no number
     bad = ok & ~np.isfinite(col)
     if bad.any():
         row = int(np.flatnonzero(bad)[0])

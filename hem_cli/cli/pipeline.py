@@ -288,15 +288,13 @@ def loss_angle_peak(csv: Path) -> float | None:
     """Frequency [Hz] of the largest loss angle among the converged points of a sweep CSV."""
     import numpy as np
 
-    from hem_cli.cli.check import flag_column
-    from hem_cli.tables import read_table
+    from hem_cli.cli.check import read_sweeps
 
-    table = read_table(csv)
-    ok = flag_column(table, "converged", default=True)
+    s = read_sweeps([str(csv)])
+    ok = s["converged"]
     if not ok.any():
         return None
-    f, phi = table.get("frequency"), table.get("loss_angle")
-    return float(f[ok][int(np.argmax(phi[ok]))])
+    return float(s["frequency"][ok][int(np.argmax(s["loss_angle"][ok]))])
 
 
 def _progress(i: int, total: int, text: str) -> None:

@@ -41,26 +41,21 @@ def sweep_summary(csv: Path) -> list[str]:
     the points in each state other than centred, and the points not converged."""
     import numpy as np
 
-    from hem_cli.cli.check import flag_column
+    from hem_cli.cli.check import read_sweeps
     from hem_cli.core.compare import amplitude_groups
-    from hem_cli.tables import read_table
 
-    table = read_table(csv)
-    f, a, kd, phi = (table.get(n) for n in ("frequency", "amplitude", "K_dyn", "loss_angle"))
-    frame = table.frame  # nan offsets (no decoupler) and the text columns are not numbers for get()
-    offset = frame[table.names["decoupler_offset"]].to_numpy(dtype=float)
-    state = frame["state"].astype(str).to_numpy()
-    ok = flag_column(table, "converged", default=True)
+    s = read_sweeps([str(csv)])
+    f, a, kd, phi, ok = s["frequency"], s["amplitude"], s["K_dyn"], s["loss_angle"], s["converged"]
     rows = ["| amplitude | frequencies | Kd min..max | peak loss angle | at | plate state | not converged |",
             "|---|---|---|---:|---:|---|---|"]
     for idx in amplitude_groups(a):
         good = idx[ok[idx]]
         states = []
         for name in ("off-centre", "drifting", "non-periodic"):
-            j = good[state[good] == name]
+            j = good[s["state"][good] == name]
             if j.size:
                 states.append(f"{name}: {j.size} points, {f[j].min():.3g}..{f[j].max():.3g} Hz, mean offset up to "
-                              f"{np.nanmax(np.abs(offset[j])):.2f} gap")
+                              f"{np.nanmax(np.abs(s['decoupler_offset'][j])):.2f} gap")
         bad = idx[~ok[idx]]
         failed = f"{bad.size} ({', '.join(f'{x:.3g} Hz' for x in f[bad][:4])})" if bad.size else "none"
         if good.size == 0:
@@ -70,6 +65,32 @@ def sweep_summary(csv: Path) -> list[str]:
         rows.append(f"| {a[idx[0]] * 1e3:g} mm | {f[idx].min():.4g}..{f[idx].max():.4g} Hz | "
                     f"{kd[good].min() / 1e3:.4g}..{kd[good].max() / 1e3:.4g} N/mm | {phi[i]:.3g} deg | {f[i]:.3g} Hz | "
                     f"{'; '.join(states) or 'centred'} | {failed} |")
+    return rows
+
+
+def amplitude_summary(csv: Path) -> list[str]:
+    """Per frequency of an amplitude sweep: Kd and loss angle at each end and the largest step."""
+    import numpy as np
+
+    from hem_cli.cli.check import read_sweeps
+
+    s = read_sweeps([str(csv)])
+    f, a, kd, phi, ok = s["frequency"], s["amplitude"], s["K_dyn"], s["loss_angle"], s["converged"]
+    rows = ["| frequency | amplitudes | Kd | loss angle | largest step in Kd | plate state | not converged |",
+            "|---|---|---|---|---:|---|---|"]
+    for freq in np.unique(f):
+        i = np.flatnonzero((f == freq) & ok)
+        i = i[np.argsort(a[i])]
+        bad = int(np.count_nonzero((f == freq) & ~ok))
+        if i.size < 2:
+            rows.append(f"| {freq:.4g} Hz | - | - | - | - | - | {bad} |")
+            continue
+        step = np.abs(np.diff(kd[i])) / kd[i][:-1]
+        j = int(np.argmax(step))
+        states = ", ".join(sorted(set(s["state"][i])))
+        rows.append(f"| {freq:.4g} Hz | {a[i[0]] * 1e3:.3g}..{a[i[-1]] * 1e3:.3g} mm | {kd[i[0]] / 1e3:.4g} -> "
+                    f"{kd[i[-1]] / 1e3:.4g} N/mm | {phi[i[0]]:.3g} -> {phi[i[-1]]:.3g} deg | {100 * step[j]:.3g} % at "
+                    f"{a[i[j]] * 1e3:.3g}..{a[i[j + 1]] * 1e3:.3g} mm | {states} | {bad or 'none'} |")
     return rows
 
 
@@ -101,35 +122,6 @@ def _records_in_step_order(plan, pset) -> list[str]:
         return (order.get(prefix, len(order)), rid)
 
     return sorted(ids, key=rank)
-
-
-def amplitude_summary(csv: Path) -> list[str]:
-    """Per frequency of an amplitude sweep: Kd and loss angle at each end and the largest step."""
-    import numpy as np
-
-    from hem_cli.cli.check import flag_column
-    from hem_cli.tables import read_table
-
-    table = read_table(csv)
-    f, a, kd, phi = (table.get(n) for n in ("frequency", "amplitude", "K_dyn", "loss_angle"))
-    state = table.frame["state"].astype(str).to_numpy()
-    ok = flag_column(table, "converged", default=True)
-    rows = ["| frequency | amplitudes | Kd | loss angle | largest step in Kd | plate state | not converged |",
-            "|---|---|---|---|---:|---|---|"]
-    for freq in np.unique(f):
-        i = np.flatnonzero((f == freq) & ok)
-        i = i[np.argsort(a[i])]
-        bad = int(np.count_nonzero((f == freq) & ~ok))
-        if i.size < 2:
-            rows.append(f"| {freq:.4g} Hz | - | - | - | - | - | {bad} |")
-            continue
-        step = np.abs(np.diff(kd[i])) / kd[i][:-1]
-        j = int(np.argmax(step))
-        states = ", ".join(sorted(set(state[i])))
-        rows.append(f"| {freq:.4g} Hz | {a[i[0]] * 1e3:.3g}..{a[i[-1]] * 1e3:.3g} mm | {kd[i[0]] / 1e3:.4g} -> "
-                    f"{kd[i[-1]] / 1e3:.4g} N/mm | {phi[i[0]]:.3g} -> {phi[i[-1]]:.3g} deg | {100 * step[j]:.3g} % at "
-                    f"{a[i[j]] * 1e3:.3g}..{a[i[j + 1]] * 1e3:.3g} mm | {states} | {bad or 'none'} |")
-    return rows
 
 
 def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, results, plots: bool,

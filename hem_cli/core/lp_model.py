@@ -22,10 +22,11 @@ Equations implemented (x prescribed)::
 
 The stop is the physical cage: a stiff spring-damper that acts only beyond the gap and never
 pulls (no tension), so the plate meets the grid, the flow past it stops (Qd = Ad dxd/dt), and it
-leaves as soon as P1 - P2 turns round. On the stop, Id Ad p'' + c p' + (E/gap) p = |P1 - P2| - ...:
-a plate of mass Id Ad [Pa s^2/m] on a spring E/gap [Pa/m], damped at the ratio gamma (1: critical,
-no bounce). The penetration under a pressure difference dP is p/gap = dP/E; `stop_defaults` gives
-the default constants. The "resistance" law is the paper's Eq. (12) as printed; it resists the
+leaves as soon as P1 - P2 turns round. On the stop (Qd = sign(xd) Ad dp/dt),
+    Id Ad p'' + (c + (Rd1 + Rd2 |Qd|) Ad) p' + (E/gap) p = sign(xd) (P1 - P2):
+a plate of mass Id Ad [Pa s^2/m] on a spring E/gap [Pa/m], damped at the ratio gamma by the stop
+(1: critical, no bounce). At rest on the stop the penetration is p/gap = |P1 - P2| / E;
+`stop_defaults` gives the default constants. The "resistance" law is the paper's Eq. (12) as printed; it resists the
 plate's return as much as its advance, so the plate sticks to and creeps beyond its cage.
 
 Both readings of DESIGN 4.2 are used: Rinf takes |xd/gap| (non-negative on both sides) and the
