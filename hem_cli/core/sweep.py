@@ -374,18 +374,20 @@ def _unsolved(Y0, TG, NS):
 
 
 def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2, r0=None,
-                  first=None):
+                  first=None, maxit=30, reguess=True):
     """Periodic orbit on adapted grids, checked against half the steps, refined (steps doubled)
     until K* changes by < ktol.
 
     mode "half" (centred orbit, half-period grids) or "full". Returns dict of per-point arrays.
     r0: as in `_newton`, for the first solve. first: that solve's result where the caller has
-    it already (the `_newton` tuple from Y0 on these grids).
+    it already (the `_newton` tuple from Y0 on these grids). maxit: Newton iterations of the
+    solves before the refinement; reguess: a point whose Newton fails on a re-gridded orbit is
+    tried once more from the linearised solution.
     """
     n = idx.size
     full = mode == "full"
     Y0, S, res, conv, spec = first if first is not None else _newton(mod, idx, Y0, TG, NS, mode,
-                                                                     tol, r0=r0)
+                                                                     tol, maxit=maxit, r0=r0)
     for _ in range(adapt):
         # re-grid where the orbit is sharp, and where Newton failed (mostly an unresolved
         # contact); a converged smooth orbit keeps its grid and solution
@@ -395,8 +397,8 @@ def _solve_points(mod: _Model, idx, Y0, TG, NS, mode, tol, ktol, nmax, adapt=2, 
             break
         TG = TG.copy()
         TG[j] = TGa[j]
-        y, s, r, c, sp = _newton(mod, idx[j], Y0[j], TG[j], NS[j], mode, tol)
-        retry = np.flatnonzero(~c & ~conv[j])
+        y, s, r, c, sp = _newton(mod, idx[j], Y0[j], TG[j], NS[j], mode, tol, maxit=maxit)
+        retry = np.flatnonzero(~c & ~conv[j]) if reguess else np.zeros(0, np.int64)
         if retry.size:  # from the linear guess again
             q = j[retry]
             y2, s2, r2, c2, sp2 = _newton(mod, idx[q], mod.guess[idx[q]], TG[q], NS[q], mode, tol)
@@ -878,6 +880,7 @@ def _polish(mod: _Model, idx, o, tol, ktol, thr, nmax):
 
 
 _RETRY_STEPS = 2048
+_RETRY_MAXIT = 12  # Newton from a settled state converges in a few iterations when it does
 _SETTLE_CYCLES = 10
 _SETTLE_STEPS = 4096
 
@@ -949,7 +952,8 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     while bad.size and 2 * Nr <= min(max_steps, _RETRY_STEPS):
         Nr *= 2
         TGb, NSb = _uniform(0.5 * mod.T[bad], Nr // 2)
-        _merge(c, _solve_points(mod, bad, ystart, TGb, NSb, "half", rtol, ktol, max_steps), bad)
+        _merge(c, _solve_points(mod, bad, ystart, TGb, NSb, "half", rtol, ktol, max_steps,
+                                maxit=_RETRY_MAXIT, reguess=False), bad)
         left = ~c["conv"][bad] & ~(c["kerr"][bad] < np.inf)
         bad, ystart = bad[left], ystart[left]
     thr = 10.0 ** (1.0 / test_cycles)
