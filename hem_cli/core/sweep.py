@@ -41,8 +41,8 @@ threads):
   drifts; otherwise (the lowest drifting frequency of a run, or when continuation fails) the first
   stable orbit met moving outward from the centre, started from y_c + s gap e_xd for
   s = 0.1, 0.3, 0.6, 0.9, 1.2 in turn (smallest s wins), then continued downward from the upper
-  neighbour's orbit where that found nothing, fallback 100 marched cycles from
-  y_c + 0.05 gap; then re-solved on adapted, doubled grids and required to stay stable. If
+  neighbour's orbit where that found nothing (the marched test below answers the rest); then
+  re-solved on adapted, doubled grids and required to stay stable. If
   instead the shooting returns to the centred orbit and finds it stable on its uniform grid, the
   instability was a grid artifact and the centred orbit is reported. Where the centred orbit
   loses stability through a complex pair of multipliers (a modulated motion, no periodic orbit
@@ -628,8 +628,8 @@ def _drifted(mod: _Model, idx, yc, steps, tol, ktol, nmax, thr, warm=None):
     head, or a point whose continuation fails, shoots from y0 = yc + s gap e_xd for s = 0.1, 0.3,
     0.6, 0.9, 1.2 in turn; the first start (smallest s) that wins is taken (a drift outward from
     the centre stops at the first stable orbit it meets). Points still without an orbit then
-    start from their upper neighbour's, downward along the run. Fallback: march 100 cycles from
-    yc + 0.05 gap, then Newton. warm (n, 4), rows of nan where none: states of drifted orbits
+    start from their upper neighbour's, downward along the run (the points still without an
+    orbit go to the marched test). warm (n, 4), rows of nan where none: states of drifted orbits
     of a nearby solution, tried first (a winner there skips the search).
     The winner is re-solved on adapted, doubled grids (_solve_points "full") and must stay stable
     and off centre. Returns (the _solve_points dict for the points idx, notes).
@@ -644,8 +644,8 @@ def _drifted(mod: _Model, idx, yc, steps, tol, ktol, nmax, thr, warm=None):
     centred = np.zeros(n, bool)
     mu_c = np.full(n, np.nan)
     ystart = np.array(yc, float)
-    why = np.array(["no stable off-centre orbit found by shooting from +0.1..1.2 gap or after "
-                    "100 cycles of drift"] * n, dtype=object)
+    why = np.array(["no stable off-centre orbit found by shooting from +0.1..1.2 gap"] * n,
+                   dtype=object)
 
     def attempt(sel, Y, maxit=25):
         y, S, r, cv, (_, _, xdm) = _newton(mod, idx[sel], Y, TG[sel], NS[sel], "full", tol,
@@ -713,16 +713,6 @@ def _drifted(mod: _Model, idx, yc, steps, tol, ktol, nmax, thr, warm=None):
             break
         tried[cand] = True
         attempt(cand, ystart[succ[cand]], maxit=15)
-    sel = np.flatnonzero(~found)
-    if sel.size:
-        Y = np.array(yc[sel], float)
-        Y[:, 3] += 0.05 * gap
-        for _ in range(100):
-            Y, _, _, ok = mod.run(idx[sel], Y, TG[sel], NS[sel], sens=False)
-            Y[~ok] = np.nan
-        fin = np.all(np.isfinite(Y), axis=1)
-        if fin.any():
-            attempt(sel[fin], Y[fin])
     o = _solve_points(mod, idx, ystart, TG, NS, "full", tol, ktol, nmax, adapt=1,
                       r0=np.where(found, 0.0, np.inf))
     off = o["xdm"] / gap
