@@ -108,7 +108,8 @@ def read_sweeps(paths: List[str]):
         columns["amplitude"].append(a)
         columns["converged"].append(ok)
         frame = table.frame  # text, and nan offsets (no decoupler): not numbers for get()
-        columns["state"].append(frame["state"].astype(str).to_numpy() if "state" in frame.columns
+        state = _header(table, "state")
+        columns["state"].append(frame[state].astype(str).str.strip().to_numpy() if state
                                 else np.full(len(f), "", dtype=object))
         columns["decoupler_offset"].append(
             pd.to_numeric(frame[table.names["decoupler_offset"]], errors="coerce").to_numpy(dtype=float)
@@ -137,22 +138,25 @@ def _values(table, name: str, ok):
     return to_si(col, table.units.get(name) or "1", QUANTITIES[name][0])
 
 
-def flag_column(table, name: str, default: bool):
-    """A true/false column of a sweep CSV as a bool array (default where the column is absent).
-    The header is matched as the others are: case, spaces and a unit in brackets ignored."""
+def _header(table, name: str):
+    """The header of a sweep CSV's text column `name` (case, spaces and a unit in brackets
+    ignored, as for the other columns), or None."""
     import re
 
-    import numpy as np
-
-    def plain(header):
-        return re.sub(r"\[.*\]$", "", str(header)).strip().lower()
-
-    headers = [c for c in table.frame.columns if plain(c) == name]
-    if not headers:
-        return np.full(table.n_rows, default)
+    headers = [c for c in table.frame.columns if re.sub(r"\[.*\]$", "", str(c)).strip().lower() == name]
     if len(headers) > 1:
         raise InputError(f"{len(headers)} {name} columns", where=f"{table.path}:{table.header_line}")
-    cells = table.frame[headers[0]]
+    return headers[0] if headers else None
+
+
+def flag_column(table, name: str, default: bool):
+    """A true/false column of a sweep CSV as a bool array (default where the column is absent)."""
+    import numpy as np
+
+    header = _header(table, name)
+    if header is None:
+        return np.full(table.n_rows, default)
+    cells = table.frame[header]
     text = cells.astype(str).str.strip().str.lower()
     bad = ~text.isin(("true", "false"))
     if bad.any():
