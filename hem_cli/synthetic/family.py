@@ -55,7 +55,7 @@ def family(n: int, contact: str, seed: int = 2006) -> list[LPParams]:
     gamma = glo + (ghi - glo) * u[:, -1]
     out = []
     for i in range(n):
-        p = dict(zip(names, v[i]))
+        p = dict(zip(names, map(float, v[i])))
         g = float(gamma[i])
         e = float(E[i])
         if contact == "spring":
