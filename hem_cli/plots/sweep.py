@@ -78,17 +78,18 @@ def _map(plt, r, freqs, amps):
         cs = ax.contourf(Fg, Ag, np.ma.masked_invalid(z), levels=16, cmap="viridis")
         fig.colorbar(cs, ax=ax, label=title)
         other = r.converged & (r.state != "centred")
-        ax.plot(r.frequency[other], r.amplitude[other] * 1e3, "w.", ms=3,
-                label="not the centred periodic state")
+        ax.plot(r.frequency[other], r.amplitude[other] * 1e3, "o", ms=3, mfc="w", mec="k", mew=0.5,
+                ls="none", label="not the centred periodic state")
         ax.plot(r.frequency[~ok], r.amplitude[~ok] * 1e3, "rx", label="not converged")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("frequency [Hz]")
         ax.set_title(title)
     axes[0].set_ylabel("amplitude (peak) [mm]")
-    if (r.converged & (r.state != "centred")).any() or (~r.converged).any():
-        axes[1].legend(fontsize="small", loc="lower right")
-    fig.tight_layout()
+    marked = (r.converged & (r.state != "centred")).any() or (~r.converged).any()
+    if marked:  # below the maps, where it hides no data
+        fig.legend(*axes[1].get_legend_handles_labels(), loc="lower center", ncol=2, fontsize="small")
+    fig.tight_layout(rect=(0, 0.07 if marked else 0, 1, 1))
     return fig
 
 
