@@ -105,6 +105,19 @@ def test_stiffness_tangent_matches_analytic_derivative(run, ex):
     assert pset.value("rubber.Ks") == pytest.approx(float(spring_data.tangent_true(4e-3, t["k1"], t["k3"])), rel=0.02)
 
 
+def test_stiffness_tangent_of_issue_cubic(run, tmp_path):
+    """The CLI's tangent is the library's; no warning about a line the tangent does not use."""
+    x = np.linspace(0, 6, 61)
+    fd = tmp_path / "fd.csv"
+    fd.write_text("displacement [mm],force [N]\n" + "".join(f"{a:.6g},{4 * a**3 + 250 * a:.9g}\n" for a in x))
+    result = run(["stiffness", fd, "--at", "2mm"])
+    assert result.exit_code == 0, result.stderr
+    assert "warning" not in result.stderr
+    lib = static_stiffness(x * 1e-3, 4 * x**3 + 250 * x, at=2e-3)
+    assert _set(result).value("rubber.Ks") == pytest.approx(lib.Ks, rel=1e-9)
+    assert _set(result).value("rubber.Ks") == pytest.approx(298e3, rel=1e-6)
+
+
 def test_damping_from_loss_angle_and_direct(run, ex):
     files, arrays = ex
     ks = static_stiffness(*arrays["fd"]).Ks

@@ -60,7 +60,7 @@ def test_tangent_of_cubic_matches_derivative(clean, x0):
     t = clean.truth
     r = static_stiffness(clean.displacement, clean.force, at=x0)
     assert r.method == "tangent"
-    assert r.Ks == pytest.approx(spring.tangent_true(x0, t["k1"], t["k3"]), rel=0.01)
+    assert r.Ks == pytest.approx(spring.tangent_true(x0, t["k1"], t["k3"]), rel=1e-3)
     assert r.force_at == pytest.approx(spring.loading_curve(x0, t["k1"], t["k3"]), rel=1e-3)
     assert r.secant == pytest.approx(t["k1"] + t["k3"] * x0**2, rel=1e-9)
 
@@ -72,6 +72,47 @@ def test_tangent_noisy_within_its_stderr():
     true = spring.tangent_true(4e-3, t["k1"], t["k3"])
     assert abs(r.Ks - true) < 3 * r.Ks_stderr
     assert r.Ks == pytest.approx(true, rel=0.03)
+
+
+def test_tangent_of_issue_cubic_is_exact_and_warns_only_about_the_tangent():
+    """F = 4 x^3 + 250 x (x in mm, 0-6 mm, 61 points) at 2 mm: dF/dx = 298 N/mm. A local quadratic
+    was 1.25 % high (ten of its standard errors); a cubic has no truncation error on a cubic."""
+    x = np.linspace(0, 6, 61)
+    r = static_stiffness(x * 1e-3, 4 * x**3 + 250 * x, at=2e-3)
+    assert r.Ks == pytest.approx(298e3, rel=1e-9)
+    assert r.tangent_fit.truncation == pytest.approx(0.0, abs=1e-3)  # N/m
+    assert r.warnings == ()  # the line's R^2 and nonlinearity do not concern a tangent
+
+
+@pytest.mark.parametrize("b", [1.0, 2.0, 4.0])  # mm: stiffness growing 400x, 20x, 4.5x over 6 mm
+@pytest.mark.parametrize("at", [0.3, 2.0, 5.7])  # near each end (one-sided windows) and inside
+def test_tangent_unbiased_on_smooth_non_polynomial_curves(b, at):
+    """F = 300 b (exp(x / b) - 1) N (x in mm), noise-free: tangent 300 exp(at / b) N/mm within
+    0.1 %, and the error within twice the reported standard error (it carries the truncation)."""
+    x = np.linspace(0, 6, 61)
+    r = static_stiffness(x * 1e-3, 300 * b * (np.exp(x / b) - 1), at=at * 1e-3)
+    true = 300e3 * np.exp(at / b)
+    assert abs(r.Ks / true - 1) < 1e-3
+    assert abs(r.Ks - true) <= 2 * r.Ks_stderr
+
+
+@pytest.mark.parametrize("curve", ["cubic", "exponential"])
+def test_tangent_standard_error_covers_the_error_on_noisy_data(curve):
+    """300 seeded noisy records (noise 1 % of the force range on the cubic, 0.3 % on the
+    exponential, whose window is then set by noise and curvature both): (Ks - true) / Ks_stderr
+    has mean ~0 and spread ~1, and about 95 % (at least 87 %) fall within 2 standard errors."""
+    x = np.linspace(0, 6, 61)
+    clean, true, noise = ((4 * x**3 + 250 * x, 298e3, 0.01) if curve == "cubic"
+                          else (600 * (np.exp(x / 2) - 1), 300e3 * np.e, 0.003))
+    rng = np.random.default_rng(2006)
+    z = []
+    for _ in range(300):
+        r = static_stiffness(x * 1e-3, clean + rng.normal(0, noise * np.ptp(clean), x.size), at=2e-3)
+        z.append((r.Ks - true) / r.Ks_stderr)
+    z = np.array(z)
+    assert abs(z.mean()) < 0.4
+    assert 0.8 < z.std() < 1.3
+    assert np.mean(np.abs(z) < 2) > 0.87
 
 
 def test_at_force_finds_operating_point(clean):

@@ -46,7 +46,7 @@ def chamber(
     piston: Optional[str] = typer.Option(None, "--piston", help="Piston CSV at zero chamber pressure: displacement x_r of the spring top and displaced volume V_r."),
     lower_pv: Optional[str] = typer.Option(None, "--lower-pv", help="Lower-chamber CSV (pressure, volume change): C2 measured instead of --c2-ratio."),
     window: Optional[str] = typer.Option(None, "--range", help="Pressure window lo:hi of the least-squares line for C1, e.g. 0:50kPa (default: all points; a bare number is Pa)."),
-    at: Optional[str] = typer.Option(None, "--at", help="C1 = tangent dV/dP at this pressure, e.g. 20kPa (local quadratic fit)."),
+    at: Optional[str] = typer.Option(None, "--at", help="C1 = tangent dV/dP at this pressure, e.g. 20kPa (local cubic fit)."),
     face_area: Optional[str] = typer.Option(None, "--piston-face-area", help="The --pv file gives a piston displacement instead of the volume: V = A S with this face area, e.g. 1963mm^2."),
     min_displacement: str = typer.Option("2mm", "--min-displacement", help="Ap plateau: the points with |x_r| >= this."),
     c2_ratio: Optional[float] = typer.Option(None, "--c2-ratio", help=f"C2 = ratio x C1 when no --lower-pv is given (default {DEFAULT_C2_RATIO:g})."),
@@ -173,8 +173,8 @@ def compliance_method(c, area) -> str:
     lo, hi = c.window
     volume = "; volume = piston face area x displacement" if area is not None else ""
     if c.method == "tangent":
-        return (f"tangent dV/dP at {c.at * 1e-3:.6g} kPa from a local quadratic least-squares fit "
-                f"({c.n_points} points); line over {lo * 1e-3:.6g}..{hi * 1e-3:.6g} kPa for R^2{volume}")
+        return (f"tangent dV/dP at {c.at * 1e-3:.6g} kPa from a local cubic least-squares fit "
+                f"({c.n_points} points; standard error with its truncation error); line over {lo * 1e-3:.6g}..{hi * 1e-3:.6g} kPa for R^2{volume}")
     return f"least-squares line V = C P + V0 over {lo * 1e-3:.6g}..{hi * 1e-3:.6g} kPa{volume}"
 
 

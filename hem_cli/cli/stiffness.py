@@ -38,7 +38,7 @@ def stiffness(
     ctx: typer.Context,
     fd: str = typer.Argument(..., metavar="FD.csv", help="Force-displacement CSV: columns displacement and force, with units."),
     window: Optional[str] = typer.Option(None, "--range", help="Displacement window lo:hi of the least-squares line, e.g. 0:5mm (default: the whole branch; a bare number is m)."),
-    at: Optional[str] = typer.Option(None, "--at", help="Ks = tangent at this displacement, e.g. 2mm (local quadratic fit)."),
+    at: Optional[str] = typer.Option(None, "--at", help="Ks = tangent at this displacement, e.g. 2mm (local cubic fit)."),
     at_force: Optional[str] = typer.Option(None, "--at-force", help="Ks = tangent where the branch reaches this force, e.g. 2000N."),
     branch: Branch = typer.Option(Branch.loading, "--branch", help="Branch of a test loop: loading, unloading, or the mean of both."),
     factor: float = typer.Option(1.4, "--factor", help="Dynamic factor, Kr = factor Ks (warning outside 1.2..1.6)."),
@@ -57,7 +57,7 @@ def stiffness(
     rubber.dynamic_factor, rubber.Kr and (with --loss-angle or --damping) rubber.Br.
 
     Ks is the slope of a least-squares line F = Ks x + F0 over --range, or the tangent dF/dx at an
-    operating point (--at or --at-force, local quadratic fit). A test loop (loading out to a
+    operating point (--at or --at-force, local cubic fit). A test loop (loading out to a
     turning point, then unloading) is recognised: the loading branch is used unless --branch says
     otherwise, and the loop's hysteresis is reported. Kr = --factor Ks; Br = Kr tan(phi) / (2 pi f)
     from --loss-angle and --at-frequency, or --damping directly. Kr, and Br from a loss angle,
@@ -167,7 +167,8 @@ def _mm(lo: float, hi: float) -> str:
 def method_of(ks, dyn) -> str:
     lo, hi = ks.window
     if ks.method == "tangent":
-        text = (f"tangent at {ks.at * 1e3:.6g} mm from a local quadratic least-squares fit ({ks.n_points} points), "
+        text = (f"tangent at {ks.at * 1e3:.6g} mm from a local cubic least-squares fit within {ks.tangent_fit.half_width * 1e3:.3g} mm "
+                f"({ks.n_points} points; standard error with truncation {ks.tangent_fit.truncation * 1e-3:.2g} N/mm), "
                 f"{ks.branch} branch; line over {_mm(lo, hi)} for R^2 and nonlinearity")
     else:
         text = f"least-squares line over {_mm(lo, hi)}, {ks.branch} branch"

@@ -24,7 +24,7 @@ from hem_cli.core.stiffness import (
     check_in_range,
     as_column,
     fit_line,
-    local_slope,
+    local_tangent,
     paired_columns,
     select_window,
 )
@@ -83,8 +83,10 @@ def chamber_compliance(
     """Compliance C = dV/dP [m^5/N] from pressure [Pa] and volume change [m^3].
 
     window : (lo, hi) [Pa] of the least-squares line (default: all points).
-    at : [Pa] tangent at this pressure from a quadratic fit over |P - at| <= tangent_half_width
-        (default 20% of the pressure range).
+    at : [Pa] tangent at this pressure (`local_tangent`: a local cubic over the window of least
+        estimated error, or over |P - at| <= tangent_half_width if given); its stderr includes
+        the truncation error. The line's warnings (R^2, nonlinearity) are given only when C is
+        the line.
     A negative compliance is an InputError (sign convention of the volume).
     """
     p, v = paired_columns(pressure, volume, "pressure", "volume", source)
@@ -96,20 +98,20 @@ def chamber_compliance(
         raise InputError(
             f"compliance from the data is negative ({line.slope:g} m^5/N)", where=source, hint=_SIGN_HINT
         )
-    if line.nonlinearity > 0.05:
+    if at is None and line.nonlinearity > 0.05:
         warnings.append(
             f"the data deviate from the line by {100 * line.nonlinearity:.1f}% of the volume range: "
             "narrow the window or give an operating pressure"
         )
-    if line.r2 < 0.99:
+    if at is None and line.r2 < 0.99:
         warnings.append(f"R^2 of the line is {line.r2:.4f} (< 0.99)")
     if at is not None:
         at = float(at)
         check_in_range(at, p, "operating pressure at", "kPa", 1e-3, source)
-        hw = tangent_half_width if tangent_half_width is not None else 0.2 * float(np.ptp(p))
-        if hw <= 0:
-            raise InputError(f"tangent_half_width must be positive, got {hw:g} Pa", where=source)
-        c, se, v_at, _, n = local_slope(p, v, at, hw)
+        if tangent_half_width is not None and not tangent_half_width > 0:
+            raise InputError(f"tangent_half_width must be positive, got {tangent_half_width:g} Pa", where=source)
+        tan = local_tangent(p, v, at, tangent_half_width)
+        c, se, v_at, n = tan.slope, tan.stderr, tan.value, tan.n_points
         if c <= 0:
             raise InputError(
                 f"compliance at {at * 1e-3:g} kPa is negative ({c:g} m^5/N)", where=source, hint=_SIGN_HINT

@@ -4,7 +4,7 @@ Conventions (SI throughout):
 - displacement : [m], force : [N]. Loading is the motion away from the first sample (the unloaded
   state); a test loop goes out to a turning point and back. Either sign of motion is accepted.
 - Static stiffness Ks = dF/dx [N/m], either the slope of a least-squares line F = Ks x + F0 over a
-  window of displacement, or the tangent at an operating point from a local quadratic fit.
+  window of displacement, or the tangent at an operating point from a local cubic fit (`local_tangent`).
 - Nonlinearity [-] = max |F_i - (Ks x_i + F0)| over the window / (max F - min F over the window):
   the largest deviation of the data from the fitted line relative to the force range.
 - Hysteresis energy per cycle [J] = |closed-loop integral of F dx| (shoelace area of the loop);
@@ -84,28 +84,80 @@ def fit_line(x: np.ndarray, y: np.ndarray) -> LineFit:
     return LineFit(slope, intercept, se, r2, nonlin, n)
 
 
-def local_slope(x: np.ndarray, y: np.ndarray, at: float, half_width: float) -> tuple[float, float, float, float, int]:
-    """Tangent dy/dx at `at` from a quadratic least-squares fit in (x - at).
+@dataclass(frozen=True)
+class LocalTangent:
+    """Tangent dy/dx at a point from a local polynomial fit (see `local_tangent`).
 
-    Uses the points with |x - at| <= half_width, or the 5 nearest points if fewer.
-    Returns (slope, slope_stderr, y_at, r2, n_used).
+    slope : dy/dx at the point.
+    stderr : root of the estimated mean squared error of the slope: the fit's variance plus the
+        squared truncation error (the curvature in the window that the cubic does not follow).
+    truncation : the estimated truncation error (>= 0), included in stderr.
+    value : y at the point (the fit's constant term).
+    half_width : the largest |x - at| in the window (x units).
+    n_points : points in the window.
     """
-    d = x - at
-    sel = np.abs(d) <= half_width
-    if sel.sum() < 5:
-        sel = np.zeros(x.size, bool)
-        sel[np.argsort(np.abs(d))[:5]] = True
-    t, yy = d[sel], y[sel]
-    scale = float(np.max(np.abs(t))) or 1.0
-    u = t / scale
-    A = np.column_stack([np.ones_like(u), u, u**2])
-    coef, *_ = np.linalg.lstsq(A, yy, rcond=None)
-    res = yy - A @ coef
-    dof = max(t.size - 3, 1)
-    cov = np.linalg.pinv(A.T @ A) * float(np.sum(res**2)) / dof
-    ss_tot = float(np.sum((yy - yy.mean()) ** 2))
-    r2 = 1.0 - float(np.sum(res**2)) / ss_tot if ss_tot > 0 else 1.0
-    return float(coef[1] / scale), float(np.sqrt(cov[1, 1]) / scale), float(coef[0]), r2, int(t.size)
+
+    slope: float
+    stderr: float
+    truncation: float
+    value: float
+    half_width: float
+    n_points: int
+
+
+_TANGENT_DEGREE = 3  # local cubic: its slope at the centre of a symmetric window is exact to O(h^4)
+_TANGENT_MIN_POINTS = 8  # the degree-5 check fit of the truncation error needs >= 7
+
+
+def _poly_slope(u: np.ndarray, y: np.ndarray, degree: int) -> tuple[float, float, float]:
+    """(slope, slope variance, constant) of a least-squares polynomial in u at u = 0."""
+    A = np.vander(u, degree + 1, increasing=True)
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    res = y - A @ coef
+    dof = u.size - degree - 1
+    var = float(np.sum(res**2)) / dof * float(np.linalg.pinv(A.T @ A)[1, 1]) if dof > 0 else 0.0
+    return float(coef[1]), var, float(coef[0])
+
+
+def local_tangent(x: np.ndarray, y: np.ndarray, at: float, half_width: float | None = None) -> LocalTangent:
+    """Tangent dy/dx at `at` from a local cubic least-squares fit in (x - at).
+
+    The rule: a cubic over the points with |x - at| <= h. The truncation error of its slope s3 is
+    estimated by the change to the slope s5 of a degree-5 fit over the same points: bias^2 =
+    (s5 - s3)^2, whose expectation is the squared truncation error plus Var(s5) - Var(s3) (the
+    variance of the difference of nested least-squares slopes): a cautious estimate, so that the
+    selection below does not favour windows whose noise hides their curvature. The estimated mean
+    squared error of the slope is Var(s3) + bias^2. h is `half_width` if given, else the window of
+    the k nearest points that minimises that error, over k on a geometric ladder from 8 points to
+    all of them (the widest, on ties: on a cubic that is all the points). Fewer than 8 points: one
+    cubic (or lower) fit through all of them and no truncation estimate.
+    """
+    d = np.asarray(x, float) - float(at)
+    y = np.asarray(y, float)
+    order = np.argsort(np.abs(d), kind="stable")
+    n = d.size
+    if half_width is not None:
+        ladder = [int(np.sum(np.abs(d) <= half_width))]
+    else:
+        ladder = sorted({int(k) for k in np.geomspace(min(_TANGENT_MIN_POINTS, n), n, 16).round()})
+    best = None
+    for k in ladder:
+        sel = order[:max(k, min(n, 5))]
+        t = d[sel]
+        scale = float(np.max(np.abs(t))) or 1.0
+        u = t / scale
+        deg = min(_TANGENT_DEGREE, sel.size - 2)
+        s3, v3, y0 = _poly_slope(u, y[sel], deg)
+        bias2 = 0.0
+        if sel.size >= _TANGENT_MIN_POINTS:
+            s5, v5, _ = _poly_slope(u, y[sel], 5)
+            bias2 = (s5 - s3) ** 2
+        mse = v3 + bias2
+        cand = LocalTangent(s3 / scale, float(np.sqrt(mse)) / scale, float(np.sqrt(bias2)) / scale, y0,
+                            scale, int(sel.size))
+        if best is None or cand.stderr <= best.stderr * (1 + 1e-9):
+            best = cand
+    return best
 
 
 def select_window(x: np.ndarray, window, unit_label: str, scale: float, source: str, what: str):
@@ -280,7 +332,8 @@ class StaticStiffness:
     """Static stiffness of the rubber spring.
 
     Ks : [N/m] the result: line slope (method "line") or tangent at the operating point ("tangent").
-    Ks_stderr : [N/m] standard error of Ks from the fit residuals.
+    Ks_stderr : [N/m] standard error of Ks: from the fit residuals (line); the root of the
+        estimated mean squared error, truncation included (tangent).
     method : "line" | "tangent".
     r2, nonlinearity : of the least-squares line over `window` (always fitted); nonlinearity is
         max |F - line| / force range over the window [-].
@@ -288,10 +341,11 @@ class StaticStiffness:
     secant : [N/m] method "line": (F(hi) - F(lo)) / (hi - lo) over the window; method "tangent":
         (F(at) - F(x0)) / (at - x0) from the branch start x0. F values from a smooth cubic fit.
     tangent : [N/m] method "line": dF/dx at the window midpoint (smooth cubic fit over the window);
-        method "tangent": equal to Ks (local quadratic fit around `at`).
+        method "tangent": equal to Ks (`local_tangent` at `at`).
     at, force_at : [m], [N] operating point of the tangent (None for method "line").
     window : (lo, hi) [m] displacement window of the line (clipped to the data).
     n_points : points in the window (line) or in the local fit (tangent).
+    tangent_fit : method "tangent": the local fit (its window and truncation error), else None.
     branch : "loading" | "unloading" | "mean" (branch used; "loading" for a single branch).
     hysteresis : Hysteresis when the data are a loop, else None.
     """
@@ -313,6 +367,7 @@ class StaticStiffness:
     is_loop: bool
     hysteresis: Hysteresis | None
     warnings: tuple[str, ...]
+    tangent_fit: LocalTangent | None = None
 
 
 def branch_data(x: np.ndarray, f: np.ndarray, b: Branches, branch: str, source: str):
@@ -381,11 +436,13 @@ def static_stiffness(
     """Static stiffness Ks [N/m] of the rubber spring from force [N] vs displacement [m].
 
     window : (lo, hi) [m] of the least-squares line F = Ks x + F0 (default: the whole branch).
-    at : [m] operating point: Ks is the tangent dF/dx there, from a quadratic least-squares fit of
-        the points within tangent_half_width [m] (default 20% of the branch travel) of `at`.
+    at : [m] operating point: Ks is the tangent dF/dx there (`local_tangent`: a local cubic over
+        the window of least estimated error, or within tangent_half_width [m] of `at` if given);
+        Ks_stderr includes the truncation error.
     at_force : [N] operating point given as a force (mutually exclusive with `at`).
     branch : "loading" (default), "unloading" or "mean" of the two, for a test loop.
-    The line over `window` is always fitted and reported (r2, nonlinearity), also for a tangent.
+    The line over `window` is always fitted and reported (r2, nonlinearity), also for a tangent;
+    its warnings (R^2, nonlinearity) are given only when Ks is the line.
     """
     x, f = paired_columns(displacement, force, "displacement", "force", source)
     if at is not None and at_force is not None:
@@ -398,15 +455,16 @@ def static_stiffness(
     sel, win, w = select_window(xb, window, "mm", 1e3, source, "displacement")
     warnings += w
     line = fit_line(xb[sel], fb[sel])
-    if line.slope <= 0:
-        warnings.append(f"the fitted stiffness {line.slope:g} N/m is not positive: check the sign of force")
-    if line.nonlinearity > 0.05:
-        warnings.append(
-            f"the data deviate from the line by {100 * line.nonlinearity:.1f}% of the force range: "
-            "narrow the window or give an operating point"
-        )
-    if line.r2 < 0.99:
-        warnings.append(f"R^2 of the line is {line.r2:.4f} (< 0.99)")
+    if at is None and at_force is None:  # the line's quality concerns Ks only when Ks is the line
+        if line.slope <= 0:
+            warnings.append(f"the fitted stiffness {line.slope:g} N/m is not positive: check the sign of force")
+        if line.nonlinearity > 0.05:
+            warnings.append(
+                f"the data deviate from the line by {100 * line.nonlinearity:.1f}% of the force range: "
+                "narrow the window or give an operating point"
+            )
+        if line.r2 < 0.99:
+            warnings.append(f"R^2 of the line is {line.r2:.4f} (< 0.99)")
 
     hyst = hysteresis(x, f, b, source=source) if b.is_loop else None
     if at_force is not None:
@@ -414,16 +472,18 @@ def static_stiffness(
     if at is not None:
         at = float(at)
         check_in_range(at, xb, "operating point at", "mm", 1e3, source)
-        hw = tangent_half_width if tangent_half_width is not None else 0.2 * float(np.ptp(xb))
-        if hw <= 0:
-            raise InputError(f"tangent_half_width must be positive, got {hw:g} m", where=source)
-        ks, se, f_at, _, n = local_slope(xb, fb, at, hw)
+        if tangent_half_width is not None and not tangent_half_width > 0:
+            raise InputError(f"tangent_half_width must be positive, got {tangent_half_width:g} m", where=source)
+        tan = local_tangent(xb, fb, at, tangent_half_width)
+        ks, se, f_at, n = tan.slope, tan.stderr, tan.value, tan.n_points
+        if ks <= 0:
+            warnings.append(f"the tangent stiffness {ks:g} N/m is not positive: check the sign of force")
         x0 = float(x[0])
         smooth = _cubic(xb, fb)
         secant = (float(smooth(at)) - float(smooth(x0))) / (at - x0) if at != x0 else ks
         return StaticStiffness(
             ks, se, "tangent", line.r2, line.nonlinearity, line.slope, line.intercept,
-            float(secant), ks, at, f_at, win, n, branch, b.is_loop, hyst, tuple(warnings),
+            float(secant), ks, at, f_at, win, n, branch, b.is_loop, hyst, tuple(warnings), tan,
         )
     lo, hi = win
     smooth = _cubic(xb[sel], fb[sel])
