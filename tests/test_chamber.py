@@ -22,6 +22,20 @@ def test_c1_recovered_from_noisy_pv(seed):
     assert c.r2 > 0.99
 
 
+@pytest.mark.parametrize("at", [5e3, 50e3, 95e3])  # Pa: near each end and inside
+def test_tangent_compliance_of_a_stiffening_chamber(at):
+    """V = C0 P0 (1 - exp(-P / P0)) (a bulge stiffening with pressure), noise-free, 101 points
+    over 0-100 kPa: dV/dP = C0 exp(-P / P0) within 0.1 %, the error within two standard errors,
+    and no warning about the line (it is not the result)."""
+    P = np.linspace(0, 100e3, 101)
+    P0 = 30e3
+    c = chamber_compliance(P, C1 * P0 * (1 - np.exp(-P / P0)), at=at)
+    true = C1 * np.exp(-at / P0)
+    assert abs(c.C / true - 1) < 1e-3
+    assert abs(c.C - true) <= 2 * c.stderr
+    assert c.warnings == ()
+
+
 def test_c2_recovered_from_lower_pv():
     lo = sc.generate_lower_pv()
     c = chamber_compliance(lo.x, lo.volume)
