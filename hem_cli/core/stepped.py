@@ -1,0 +1,207 @@
+"""The stepped-sine test of an elastomer rig, marched on the LP model (a virtual rig).
+
+The protocol (`Protocol`), exactly:
+
+* A test starts from rest: pressures and flows zero, the plate at `start_offset` x gap.
+* It steps through its points in order (`direction` "up": increasing, "down": decreasing). At
+  each step x = X sin(2 pi f t) with t from 0 at the step (so x = 0 at every step's start), for
+  `cycles(f)` = max(dwell, ceil(dwell_time f)) cycles; every state carries over from the end of
+  the previous step.
+* A sweep over frequency is one test per amplitude (each from rest). A sweep over amplitude at one
+  frequency is one test that steps through the amplitudes.
+* K* = F1 / X1, the first Fourier coefficients of F and x over the last `measure` cycles of the
+  dwell (trapezoidal rule on the integration grid, as `sweep` reads an orbit); Kd = |K*|, loss
+  angle = atan2(Im, Re); distortion from the harmonics up to 20.
+
+Each point reports, besides K*:
+* residual : max over the states of |y(end) - y(start of the measured cycles)| / scale (scale as
+  in `sweep`): 0 for a periodic motion, so it says how far the measured cycles are from periodic;
+* decoupler_offset : mean xd / gap over the measured cycles (the plate at the end of the dwell);
+* state : "non-periodic" where P1, Qi or Qd change by more than 1e-3 (scaled) over the measured
+  cycles (a transient not yet decayed, or a plate rattling irregularly), "drifting" where only
+  the plate still moves by more than that (its mean position creeping), else "off-centre"
+  (offset > 0.02) or "centred";
+* k_change : the measured cycles marched again on twice the steps from the same state, the
+  relative change of K*. The tests are marched on uniform grids of `steps_per_period` steps per
+  period (SDIRK2, as `sweep`), doubled for a whole test while any of its points changes by more
+  than ktol, up to max_steps; converged where k_change <= 10 ktol and every march succeeded.
+
+A stepped result is what a rig measures with that protocol; `sweep`'s (the settled protocol) is
+the limit of a long dwell. They differ where the plate creeps (the dwell ends before the drift
+does) and where two stable states coexist (the stepped test stays on the branch it came from, so
+up and down sweeps differ: hysteresis).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hem_cli.core.lp_model import LPParams, _check_frequency, _check_positive, validate_params
+from hem_cli.core.sweep import _IRREGULAR, SweepResult, _kstar, _Model, _period_grids
+from hem_cli.errors import InputError
+
+__all__ = ["Protocol", "stepped_sweep", "MAX_STEPS_TOTAL"]
+
+DIRECTIONS = ("up", "down")
+MAX_STEPS_TOTAL = 2e9  # integration steps of a whole stepped sweep, checked before it runs
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """A stepped-sine test (module docstring): dwell >= measure >= 1 cycles, dwell_time [s] >= 0,
+    start_offset a fraction of the gap in [-1, 1]."""
+
+    direction: str = "up"
+    dwell: int = 20
+    dwell_time: float = 0.0
+    measure: int = 5
+    start_offset: float = 0.0
+
+    def __post_init__(self):
+        if self.direction not in DIRECTIONS:
+            raise InputError(f"direction '{self.direction}' is not one of {', '.join(DIRECTIONS)}",
+                             where="--direction")
+        for name in ("dwell", "measure"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not float(v).is_integer() or v < 1:
+                raise InputError(f"{v} is not a whole number of cycles >= 1", where=f"--{name}")
+        if self.measure > self.dwell:
+            raise InputError(f"measure {self.measure} cycles is longer than the dwell of {self.dwell}",
+                             where="--measure", hint="the measured cycles are the last of the dwell")
+        if not (math.isfinite(self.dwell_time) and self.dwell_time >= 0):
+            raise InputError(f"{self.dwell_time:g} s must be a finite time >= 0", where="--dwell-time")
+        if not (math.isfinite(self.start_offset) and -1 <= self.start_offset <= 1):
+            raise InputError(f"{self.start_offset:g} is not a fraction of the gap in [-1, 1]",
+                             where="--start-offset")
+
+    def cycles(self, frequency_hz) -> np.ndarray:
+        """Cycles of the dwell at each frequency: the longer of dwell and dwell_time."""
+        f = np.asarray(frequency_hz, float)
+        return np.maximum(int(self.dwell), np.ceil(self.dwell_time * f - 1e-9)).astype(np.int64)
+
+    def describe(self) -> str:
+        time = f" or {self.dwell_time:g} s, the longer," if self.dwell_time > 0 else ""
+        return (f"stepped sine {self.direction}, dwell {int(self.dwell)} cycles{time} per step, "
+                f"K* over the last {int(self.measure)}, from rest with the plate at "
+                f"{self.start_offset:g} gap")
+
+
+def _tests(nf: int, na: int, F: np.ndarray, A: np.ndarray, direction: str) -> np.ndarray:
+    """Point indices (amplitude-major) of each test, in stepping order: (tests, steps)."""
+    if nf == 1 and na > 1:
+        tests = np.arange(na)[None, :]
+        key = A
+    else:
+        tests = np.arange(na)[:, None] * nf + np.arange(nf)[None, :]
+        key = F
+    order = np.argsort(key[tests], axis=1, kind="stable")
+    if direction == "down":
+        order = order[:, ::-1]
+    return np.take_along_axis(tests, order, axis=1)
+
+
+def _march(mod: _Model, idx, y, M, cycles, spec, nharm=20):
+    """March the points idx from y for cycles[i] periods on uniform grids of M[i] steps."""
+    TG, NS = _period_grids(mod.T[idx], M)
+    return mod.run(idx, y, TG, NS, sens=False, spec=spec, nharm=nharm, reps=cycles)
+
+
+def _run_tests(mod: _Model, tests, M, protocol: Protocol, gap: float):
+    """One pass of the protocol over the tests (rows of `tests`, M steps per period each)."""
+    nt, nsteps = tests.shape
+    n = mod.f.size
+    out = dict(K=np.full(n, np.nan + 0j), dist=np.full(n, np.nan), res=np.full(n, np.nan),
+               xdm=np.full(n, np.nan), ch=np.full(n, np.nan), kerr=np.full(n, np.nan),
+               ok=np.zeros(n, bool))
+    y = np.zeros((nt, 4))
+    if mod.d is not None:
+        y[:, 3] = protocol.start_offset * gap
+    alive = np.ones(nt, bool)
+    meas = int(protocol.measure)
+    for k in range(nsteps):
+        rows = np.flatnonzero(alive)
+        if rows.size == 0:
+            break
+        idx = tests[rows, k]
+        pre = protocol.cycles(mod.f[idx]) - meas
+        y1, ok1 = y[rows].copy(), np.ones(rows.size, bool)
+        m = pre > 0
+        if m.any():
+            y1[m], _, _, ok1[m] = _march(mod, idx[m], y1[m], M[rows[m]], pre[m], False)
+        reps = np.full(idx.size, meas)
+        yT, _, Fk, ok2 = _march(mod, idx, y1, M[rows], reps, True)
+        _, _, Fk2, ok3 = _march(mod, idx, y1, 2 * M[rows], reps, True, nharm=1)
+        good = ok1 & ok2 & ok3
+        K, dist, xdm = _kstar(Fk, False)
+        K2 = _kstar(Fk2, False)[0]
+        change = np.abs(yT - y1) / mod.sc[idx]
+        out["K"][idx], out["dist"][idx], out["xdm"][idx] = K, dist, xdm
+        out["res"][idx] = change[:, :mod.ns].max(axis=1)
+        out["ch"][idx] = change[:, :3].max(axis=1) if mod.d is not None else out["res"][idx]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out["kerr"][idx] = np.abs(K2 - K) / np.abs(K2)
+        out["ok"][idx] = good
+        y[rows] = yT
+        alive[rows[~good]] = False  # a failed march ends its test (its later points: not run)
+    return out
+
+
+def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Protocol = Protocol(), *,
+                  steps_per_period: int = 2048, max_steps: int = 8192,
+                  ktol: float = 1e-3) -> SweepResult:
+    """Kd and loss angle of the LP model as a stepped-sine rig test measures them (module
+    docstring). Results in the order of `sweep` (flat arrays, amplitude-major), whatever the
+    direction; the stepping order is the sorted frequencies (or amplitudes, for one frequency)."""
+    validate_params(params)
+    f = _check_frequency(frequencies_hz)
+    a = _check_positive(amplitudes_m, "amplitude", "m (peak of x)")
+    N, cap = int(steps_per_period), int(max_steps)
+    if N < 16 or N % 4 or cap < N:
+        raise InputError(f"steps_per_period = {N} must be a multiple of 4, >= 16 and <= max_steps = {cap}")
+    if not (np.isfinite(ktol) and 0 < ktol < 0.1):
+        raise InputError(f"ktol = {ktol:g} must be in (0, 0.1)")
+    F, A = np.tile(f, a.size), np.repeat(a, f.size)
+    steps = float(np.sum(protocol.cycles(F)) + protocol.measure * F.size) * cap
+    if steps > MAX_STEPS_TOTAL:
+        raise InputError(f"the test would march up to {steps:.3g} steps (cap {MAX_STEPS_TOTAL:.0g})",
+                         where="--dwell", hint="fewer points, a shorter dwell or a smaller --max-steps")
+    mod = _Model(params, F, A)
+    gap = mod.d.gap if mod.d is not None else 1.0
+    tests = _tests(f.size, a.size, F, A, protocol.direction)
+    M = np.full(tests.shape[0], N, np.int64)
+    o = _run_tests(mod, tests, M, protocol, gap)
+    while True:  # a whole test again on twice the steps while one of its readings is off
+        worse = np.array([np.any(~o["ok"][t] | ~(o["kerr"][t] <= ktol)) for t in tests])
+        redo = np.flatnonzero(worse & (2 * M <= cap))
+        if redo.size == 0:
+            break
+        M[redo] *= 2
+        o2 = _run_tests(mod, tests[redo], M[redo], protocol, gap)
+        pts = tests[redo].ravel()
+        for key in o:
+            o[key][pts] = o2[key][pts]
+    point_steps = np.empty(F.size, np.int64)
+    point_steps[tests.ravel()] = np.repeat(M, tests.shape[1])
+    K, ok, kerr = o["K"], o["ok"], o["kerr"]
+    conv = ok & (kerr <= 10 * ktol)
+    has_plate = mod.d is not None
+    offset = o["xdm"] / gap if has_plate else np.full(F.size, np.nan)
+    state = np.where(o["ch"] > _IRREGULAR, "non-periodic",
+                     np.where(o["res"] > _IRREGULAR, "drifting",
+                              np.where(np.abs(offset) > 0.02, "off-centre", "centred")))
+    if not has_plate:
+        state = np.full(F.size, "centred")
+    state = np.where(ok, state, "unknown").astype(object)
+    warns = []
+    for i in np.flatnonzero(~conv):
+        why = ("a march failed (its steps did not converge), so the test stopped here" if not ok[i]
+               else f"K* changed by {kerr[i]:.2g} on twice the steps ({point_steps[i]} per period)")
+        warns.append(f"not converged at {F[i]:g} Hz, {A[i] * 1e3:g} mm: {why}")
+    method = (f"{protocol.describe()}; SDIRK2 L-stable on uniform grids of {N}..{cap} steps/period "
+              f"(doubled per test until K* of the measured cycles changes < {ktol:g})")
+    return SweepResult(F, A, K.real, K.imag, np.abs(K), np.degrees(np.arctan2(K.imag, K.real)),
+                       o["dist"], o["res"], offset, np.zeros(F.size, bool), conv, state,
+                       method=method, warnings=tuple(warns), steps=point_steps, k_change=kerr)

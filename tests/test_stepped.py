@@ -1,0 +1,131 @@
+"""The stepped-sine protocol (a virtual rig) against an independent integration of the same
+protocol (solve_ivp Radau on the five-state ODE), against the settled sweep, and its hysteresis."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from hem_cli.core.lp_model import Decoupler, LPParams, force, rhs
+from hem_cli.core.stepped import Protocol, stepped_sweep
+from hem_cli.core.sweep import sweep
+from hem_cli.errors import InputError
+from hem_cli.synthetic import EXAMPLE_MOUNT as M, RESISTANCE_CONTACT as RC
+
+STOP = Decoupler(M["Id"], M["Rd1"], M["Rd2"], M["Ad"], M["gap"], M["E"], M["gamma"], "stop")
+CONTACTS = {"stop": STOP, "resistance": replace(STOP, contact="resistance", **RC),
+            "spring": replace(STOP, contact="spring", E=2e5, gamma=9.0)}
+
+
+def mount(contact="stop", decoupler=True):
+    return LPParams(M["Kr"], M["Br"], M["Ap"], M["C1"], M["C2"], M["Ii"], M["Ri1"], M["Ri2"],
+                    decoupler=CONTACTS[contact] if decoupler else None)
+
+
+def radau_protocol(p, steps, dwell, measure, start_offset=0.0):
+    """The protocol integrated plainly: Radau (rtol 1e-7) on the five states (P1, P2, Qi, Qd, xd)
+    from rest, each step (f, X) from t = 0 with the states carried over; K* from the Fourier
+    coefficients of F and x over the last `measure` cycles, on 2048 samples per cycle of the
+    dense output."""
+    y = np.zeros(5)
+    y[4] = start_offset * p.decoupler.gap
+    out = []
+    for f, X in steps:
+        w, T = 2 * np.pi * f, 1.0 / f
+        sol = solve_ivp(lambda t, z: rhs(p, t, z, X, w), (0, dwell * T), y, method="Radau",
+                        rtol=1e-7, atol=1e-14, dense_output=True)
+        t = np.linspace((dwell - measure) * T, dwell * T, 2048 * measure + 1)
+        z = sol.sol(t)
+        x = X * np.sin(w * t)
+        F = force(p, t, x, X * w * np.cos(w * t), z[0], z[1], z[3], z[4], omega=w)
+        e = np.exp(-1j * w * t)
+        out.append(np.trapezoid(F * e, t) / np.trapezoid(x * e, t))
+        y = sol.y[:, -1]
+    return np.array(out)
+
+
+@pytest.mark.parametrize("contact", ["stop", "resistance", "spring"])
+def test_stepped_frequency_sweep_equals_radau_of_the_protocol(contact):
+    """1 mm, 20 then 60 Hz (the plate at its cage, the second step starting from the first's end
+    state), a 4-cycle dwell measured over the last 2: within 0.2 % in Kd and 0.1 deg."""
+    p = mount(contact)
+    proto = Protocol(dwell=4, measure=2, start_offset=0.3)
+    r = stepped_sweep(p, [60.0, 20.0], [1e-3], proto)  # given out of order: stepped up, reported as given
+    K = radau_protocol(p, [(20.0, 1e-3), (60.0, 1e-3)], 4, 2, start_offset=0.3)[::-1]
+    assert r.converged.all()
+    np.testing.assert_array_less(np.abs(r.K_dyn / np.abs(K) - 1), 2e-3)
+    np.testing.assert_array_less(np.abs(r.loss_angle - np.degrees(np.angle(K))), 0.1)
+
+
+def test_stepped_amplitude_sweep_is_one_test_and_equals_radau():
+    """One frequency, several amplitudes: one test stepping through the amplitudes (down here)."""
+    p = mount("stop")
+    r = stepped_sweep(p, [40.0], [0.2e-3, 1e-3], Protocol(direction="down", dwell=4, measure=2))
+    K = radau_protocol(p, [(40.0, 1e-3), (40.0, 0.2e-3)], 4, 2)[::-1]
+    np.testing.assert_array_less(np.abs(r.K_dyn / np.abs(K) - 1), 2e-3)
+    np.testing.assert_array_less(np.abs(r.loss_angle - np.degrees(np.angle(K))), 0.1)
+    alone = stepped_sweep(p, [40.0], [0.2e-3], Protocol(dwell=4, measure=2))
+    assert abs(alone.K_dyn[0] / r.K_dyn[0] - 1) > 1e-3  # the state carried from 1 mm matters
+
+
+@pytest.mark.parametrize("X", [1e-3, 1e-4])
+def test_long_dwell_reaches_the_settled_sweep(X):
+    """A 100-cycle dwell on the example mount reaches the periodic orbits `sweep` solves for:
+    within 0.03 % in Kd and 0.03 deg, and the measured cycles periodic."""
+    f = [3.0, 10.0, 40.0, 150.0]
+    r = stepped_sweep(mount(), f, [X], Protocol(dwell=100))
+    s = sweep(mount(), f, [X])
+    np.testing.assert_array_less(np.abs(r.K_dyn / s.K_dyn - 1), 3e-4)
+    np.testing.assert_array_less(np.abs(r.loss_angle - s.loss_angle), 0.03)
+    assert (r.state == "centred").all() and (r.residual < 1e-6).all()
+
+
+def test_up_and_down_differ_where_two_stable_states_coexist():
+    """Spring contact at 0.1 mm: near 164 Hz the plate's resonance has two stable periodic states;
+    a test coming from below stays on the one it was on (Kd ~1.09 kN/mm, 45 deg) and one coming
+    from above on the other (1.12 kN/mm, 32 deg). Away from it, up and down agree."""
+    p = mount("spring")
+    f = np.linspace(150, 200, 26)
+    proto = dict(dwell=40, measure=5)
+    up = stepped_sweep(p, f, [1e-4], Protocol(direction="up", **proto))
+    down = stepped_sweep(p, f, [1e-4], Protocol(direction="down", **proto))
+    assert up.converged.all() and down.converged.all()
+    both = (f >= 162) & (f <= 166)
+    assert (np.abs(up.loss_angle - down.loss_angle)[both] > 10).all()
+    assert (up.residual[both] < 1e-3).all() and (down.residual[both] < 1e-3).all()  # both periodic
+    apart = (f < 160) | (f > 170)
+    np.testing.assert_array_less(np.abs(up.K_dyn / down.K_dyn - 1)[apart], 1e-3)
+
+
+def test_without_decoupler():
+    p = mount(decoupler=False)
+    r = stepped_sweep(p, [5.0, 50.0], [1e-3], Protocol(dwell=60))
+    s = sweep(p, [5.0, 50.0], [1e-3])
+    np.testing.assert_array_less(np.abs(r.K_dyn / s.K_dyn - 1), 1e-4)
+    assert np.isnan(r.decoupler_offset).all() and (r.state == "centred").all()
+
+
+def test_dwell_cycles_rule():
+    proto = Protocol(dwell=20, dwell_time=0.5)
+    np.testing.assert_array_equal(proto.cycles([1.0, 40.0, 100.0, 101.0]), [20, 20, 50, 51])
+
+
+@pytest.mark.parametrize("kwargs, where", [
+    (dict(direction="sideways"), "--direction"),
+    (dict(dwell=0), "--dwell"),
+    (dict(dwell=2.5), "--dwell"),
+    (dict(dwell=3, measure=5), "--measure"),
+    (dict(dwell_time=float("nan")), "--dwell-time"),
+    (dict(dwell_time=-1.0), "--dwell-time"),
+    (dict(start_offset=1.5), "--start-offset"),
+])
+def test_bad_protocol(kwargs, where):
+    with pytest.raises(InputError) as e:
+        Protocol(**kwargs)
+    assert e.value.where == where
+
+
+def test_too_long_a_test_is_refused_before_it_runs():
+    with pytest.raises(InputError, match="cap"):
+        stepped_sweep(mount(), np.geomspace(1, 200, 1000), [1e-3], Protocol(dwell=10_000, measure=5))
