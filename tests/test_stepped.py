@@ -129,3 +129,58 @@ def test_bad_protocol(kwargs, where):
 def test_too_long_a_test_is_refused_before_it_runs():
     with pytest.raises(InputError, match="cap"):
         stepped_sweep(mount(), np.geomspace(1, 200, 1000), [1e-3], Protocol(dwell=10_000, measure=5))
+
+
+# ------------------------------------------------------------------ the CLI
+
+def test_cli_stepped_sweep_equals_the_library_and_states_its_protocol(run, tmp_path):
+    from conftest import ROOT
+    from hem_cli.cli.protocol import read_protocol_line
+    from hem_cli.params import load_params, lp_params
+    from hem_cli.tables import read_table
+
+    src = ROOT / "configs/shangguan2006.yaml"
+    out = tmp_path / "s.csv"
+    result = run(["sweep", src, "--protocol", "stepped", "--freq", "20,40,60", "--amplitude", "1mm",
+                  "--direction", "down", "--dwell", "6", "--measure", "2", "--start-offset", "0.5", "-o", out])
+    assert result.exit_code == 0, result.stderr
+    proto = Protocol(direction="down", dwell=6, measure=2, start_offset=0.5)
+    assert read_protocol_line(out) == proto
+    lib = stepped_sweep(lp_params(load_params(src)), [20.0, 40.0, 60.0], [1e-3], proto)
+    table = read_table(out)
+    assert table.get("K_dyn") == pytest.approx(lib.K_dyn, rel=1e-9)
+    assert table.get("loss_angle") == pytest.approx(lib.loss_angle, abs=1e-8)
+    assert [line.split(",")[-2] for line in out.read_text().splitlines()[2:]] == list(lib.state)
+
+
+@pytest.mark.parametrize("args, where", [
+    (["--dwell", "10"], "--dwell"),  # settled: a protocol option would be ignored
+    (["--protocol", "stepped", "--linear"], "--linear"),
+    (["--protocol", "stepped", "--dwell", "3", "--measure", "5"], "--measure"),
+    (["--protocol", "stepped", "--dwell-time", "2mm"], "--dwell-time"),
+    (["--protocol", "stepped", "--start-offset", "nan"], "--start-offset"),
+])
+def test_cli_bad_protocol_options(run, tmp_path, args, where):
+    from conftest import ROOT
+
+    out = tmp_path / "s.csv"
+    result = run(["sweep", ROOT / "configs/shangguan2006.yaml", "--freq", "10", "-o", out, *args])
+    assert result.exit_code == 3, result.stderr
+    assert result.stderr.startswith(f"hem: error: {where}: ")
+    assert not out.exists()
+
+
+def test_protocol_line_errors_name_file_and_line(tmp_path):
+    from hem_cli.cli.protocol import read_protocol_line
+
+    bad = tmp_path / "m.csv"
+    bad.write_text("# rig 7\n# protocol: stepped dwell=3 measure=5\nfrequency [Hz]\n")
+    with pytest.raises(InputError) as e:
+        read_protocol_line(bad)
+    assert e.value.where == f"{bad}:2"
+    bad.write_text("# protocol: stepped dwel=3\n")
+    with pytest.raises(InputError, match="dwel=3"):
+        read_protocol_line(bad)
+    ok = tmp_path / "ok.csv"
+    ok.write_text("# protocol: settled\nfrequency [Hz]\n")
+    assert read_protocol_line(ok) is None

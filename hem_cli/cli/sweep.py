@@ -9,6 +9,8 @@ from typing import List, Optional
 import typer
 
 from hem_cli.cli.common import PlotOption, read_input_set, warn
+from hem_cli.cli.protocol import (Direction, DirectionOption, DwellOption, DwellTimeOption, MeasureOption,
+                                  ProtocolName, ProtocolOption, StartOffsetOption, protocol_line, protocol_of)
 from hem_cli.errors import InputError, NotTrustworthy
 
 SWEEP_COLUMNS = ("frequency [Hz]", "amplitude [mm]", "K_storage [N/mm]", "K_loss [N/mm]", "K_dyn [N/mm]",
@@ -183,6 +185,12 @@ def sweep_command(
     out: Optional[str] = typer.Option(None, "-o", "--out", help="Write the sweep CSV here (atomically); default stdout."),
     fmt: TableFormat = typer.Option(TableFormat.auto, "--format", help="auto: a table on a terminal, CSV otherwise."),
     plot: Optional[str] = PlotOption,
+    protocol: ProtocolName = ProtocolOption,
+    direction: Optional[Direction] = DirectionOption,
+    dwell: Optional[int] = DwellOption,
+    dwell_time: Optional[str] = DwellTimeOption,
+    measure: Optional[int] = MeasureOption,
+    start_offset: Optional[float] = StartOffsetOption,
 ) -> None:
     """Dynamic stiffness Kd and loss angle over frequency and amplitude (periodic steady state).
 
@@ -191,15 +199,25 @@ def sweep_command(
     reported: the columns state (centred, off-centre, drifting, non-periodic), decoupler_offset
     (mean xd / gap) and converged say what each point is; where no stable periodic state exists,
     the reading of a marched test.
+    --protocol stepped instead marches a stepped-sine rig test: from rest, each step dwelling
+    --dwell cycles (or --dwell-time) and carrying its state to the next, K* over the last
+    --measure cycles; one test per amplitude (per frequency for an amplitude sweep).
     --plot draws Kd and the loss angle over frequency, over amplitude (one frequency, or fewer
     frequencies than amplitudes), or as a frequency x amplitude map (3 or more of each).
 
     Example: hem sweep mount.yaml --freq 1:50 --points 60 --amplitude 1mm --amplitude 0.1mm -o sweep.csv --plot sweep.png
 
     Amplitude sweep and map: hem sweep mount.yaml --freq 10 --amplitude 0.05:2mm --amplitude-points 20 --plot amp.png
+
+    Rig protocol: hem sweep mount.yaml --protocol stepped --direction down --dwell 20 --measure 5
     """
+    from hem_cli.core.stepped import stepped_sweep
     from hem_cli.core.sweep import sweep
 
+    rig = protocol_of(protocol, direction, dwell, dwell_time, measure, start_offset)
+    if rig is not None and linear:
+        raise InputError("the linear closed form has no test protocol", where="--linear",
+                         hint="leave out --linear or --protocol stepped")
     freqs = parse_frequencies(freq, points, spacing)
     amps = parse_amplitudes(amplitude or ["1mm", "0.1mm"], amplitude_points)
     if freqs.size * amps.size > MAX_POINTS:
@@ -208,7 +226,7 @@ def sweep_command(
                          hint="split the sweep into several runs")
     measured_sweep = read_measured(measured) if measured else None
     pset, model = load_model(params)
-    result = sweep(model, freqs, amps, linear=linear)
+    result = sweep(model, freqs, amps, linear=linear) if rig is None else stepped_sweep(model, freqs, amps, rig)
     for w in result.warnings:
         warn(w)
     resolved = fmt
@@ -230,13 +248,13 @@ def sweep_command(
             table.add_row(*[f"{v:.4g}" for v in row[:-3]], "yes" if row[-3] else "", row[-2], "yes" if row[-1] else "NO")
         Console().print(table)
     else:
-        write_text_result(sweep_csv(result), out)
+        write_text_result(sweep_csv(result, None if rig is None else protocol_line(rig)), out)
 
     comparison = None
     if measured_sweep is not None:
         from hem_cli.core.compare import model_at, sweep_errors
 
-        K_model, _ = model_at(model, measured_sweep, linear=linear)
+        K_model, _ = model_at(model, measured_sweep, linear=linear, protocol=rig)
         comparison = sweep_errors(K_model, measured_sweep)
         from hem_cli.cli.common import stderr_console
 

@@ -65,14 +65,23 @@ def amplitude_groups(amplitude: np.ndarray) -> list[np.ndarray]:
     return [np.flatnonzero(inverse == g) for g in np.argsort(first)]
 
 
-def model_at(params, measured: MeasuredSweep, *, linear: bool = False):
-    """The model's complex stiffness at each measured point, and the sweep results per amplitude."""
+def model_at(params, measured: MeasuredSweep, *, linear: bool = False, protocol=None):
+    """The model's complex stiffness at each measured point, and the sweep results per amplitude:
+    the settled sweep, or with a `core.stepped.Protocol` the stepped test of each amplitude's
+    frequencies (of all amplitudes in turn, when the points share one frequency)."""
+    from hem_cli.core.stepped import stepped_sweep
     from hem_cli.core.sweep import sweep
 
     K = np.empty(len(measured.frequency), dtype=complex)
     results = []
+    f = np.asarray(measured.frequency, float)
+    if protocol is not None and np.unique(f).size == 1 and len(f) > 1:
+        result = stepped_sweep(params, f[:1], measured.amplitude, protocol)
+        return result.K_storage + 1j * result.K_loss, [result]
     for rows in amplitude_groups(measured.amplitude):
-        result = sweep(params, measured.frequency[rows], np.array([measured.amplitude[rows[0]]]), linear=linear)
+        X = np.array([measured.amplitude[rows[0]]])
+        result = (sweep(params, f[rows], X, linear=linear) if protocol is None
+                  else stepped_sweep(params, f[rows], X, protocol))
         K[rows] = result.K_storage + 1j * result.K_loss
         results.append(result)
     return K, results

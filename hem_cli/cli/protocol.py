@@ -1,0 +1,120 @@
+"""The test protocol options that `hem sweep` and `hem calibrate` share, and the sweep CSV's
+protocol line.
+
+--protocol settled (default): the periodic state a long test settles to (`core.sweep`).
+--protocol stepped: a stepped-sine rig test (`core.stepped`), with --direction, --dwell,
+--dwell-time, --measure and --start-offset (refused with settled: they would be ignored).
+
+A sweep CSV written with the stepped protocol starts with the comment line
+    # protocol: stepped direction=up dwell=20 dwell_time=0s measure=5 start_offset=0
+which `hem calibrate` reads back from a measured file (a rig's export may carry the same line).
+"""
+
+from __future__ import annotations
+
+import re
+from enum import Enum
+from typing import Optional
+
+import typer
+
+from hem_cli.errors import InputError
+
+
+class ProtocolName(str, Enum):
+    settled = "settled"
+    stepped = "stepped"
+
+
+class Direction(str, Enum):
+    up = "up"
+    down = "down"
+
+
+ProtocolOption = typer.Option(ProtocolName.settled, "--protocol",
+                              help="settled: the state a long test settles to; stepped: a stepped-sine rig test (--dwell, --measure, ...).")
+DirectionOption = typer.Option(None, "--direction", help="Stepped: sweep up or down (default up).")
+DwellOption = typer.Option(None, "--dwell", help="Stepped: cycles at each step (default 20).")
+DwellTimeOption = typer.Option(None, "--dwell-time", help="Stepped: seconds at each step, e.g. 2s (the longer of --dwell and this wins).")
+MeasureOption = typer.Option(None, "--measure", help="Stepped: K* over the last M cycles of each dwell (default 5).")
+StartOffsetOption = typer.Option(None, "--start-offset", help="Stepped: plate position at the start, a fraction of the gap (default 0).")
+
+_LINE = re.compile(r"^#\s*protocol:\s*(\S+)(.*)$")
+
+
+def protocol_of(name: ProtocolName, direction: Optional[Direction], dwell: Optional[int],
+                dwell_time: Optional[str], measure: Optional[int], start_offset: Optional[float]):
+    """The core Protocol for --protocol stepped (None for settled), from the options given."""
+    from hem_cli.core.stepped import Protocol
+    from hem_cli.units import parse_quantity
+
+    given = {"--direction": direction, "--dwell": dwell, "--dwell-time": dwell_time, "--measure": measure,
+             "--start-offset": start_offset}
+    if name == ProtocolName.settled:
+        extra = [k for k, v in given.items() if v is not None]
+        if extra:
+            raise InputError("only with --protocol stepped", where=extra[0],
+                             hint="add --protocol stepped, or leave the option out")
+        return None
+    kw = {}
+    if direction is not None:
+        kw["direction"] = direction.value
+    if dwell is not None:
+        kw["dwell"] = dwell
+    if measure is not None:
+        kw["measure"] = measure
+    if dwell_time is not None:
+        kw["dwell_time"] = parse_quantity(dwell_time, "s", where="--dwell-time")
+    if start_offset is not None:
+        kw["start_offset"] = float(start_offset)
+    if "dwell" not in kw and "measure" in kw:
+        kw["dwell"] = max(Protocol.dwell, kw["measure"])
+    return Protocol(**kw)
+
+
+def protocol_line(protocol) -> str:
+    """The CSV comment line (without '# ') that states a stepped protocol."""
+    return (f"protocol: stepped direction={protocol.direction} dwell={int(protocol.dwell)} "
+            f"dwell_time={protocol.dwell_time:g}s measure={int(protocol.measure)} "
+            f"start_offset={protocol.start_offset:g}")
+
+
+def read_protocol_line(path: str):
+    """The Protocol a CSV states in a leading '# protocol: ...' comment, or None."""
+    from hem_cli.core.stepped import Protocol
+    from hem_cli.units import parse_quantity
+
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        for number, line in enumerate(fh, 1):
+            if not line.startswith("#"):
+                return None
+            m = _LINE.match(line.strip())
+            if not m:
+                continue
+            where = f"{path}:{number}"
+            if m.group(1) == "settled":
+                return None
+            if m.group(1) != "stepped":
+                raise InputError(f"protocol '{m.group(1)}' is not settled or stepped", where=where)
+            kw = {}
+            for item in m.group(2).split():
+                key, sep, value = item.partition("=")
+                try:
+                    if key in ("dwell", "measure"):
+                        kw[key] = int(value)
+                    elif key == "dwell_time":
+                        kw[key] = parse_quantity(value, "s", where=where)
+                    elif key == "start_offset":
+                        kw[key] = float(value)
+                    elif key == "direction":
+                        kw[key] = value
+                    else:
+                        raise ValueError
+                except ValueError:
+                    raise InputError(f"'{item}' is not one of direction=, dwell=, dwell_time=, measure=, "
+                                     "start_offset=", where=where) from None
+            try:
+                return Protocol(**kw)
+            except InputError as exc:
+                raise InputError(exc.what, where=where, hint=exc.hint) from None
+    return None
