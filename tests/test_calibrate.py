@@ -317,7 +317,7 @@ def test_example_mount_calibration_reduces_its_errors(run, tmp_path):
     """The example mount (decoupler at its stop), truth perturbed, against data/measured_sweep.csv."""
     from hem_cli.synthetic.measured import true_params, write_examples
 
-    (meas,) = write_examples(tmp_path)
+    meas, _ = write_examples(tmp_path)
     true = true_params()
     start = with_values(true, {"Ii": 1.25 * true.Ii, "Ri2": 0.7 * true.Ri2, "Ap": 0.9 * true.Ap})
     text = set_text(start) + (f"  Ri2: {{value: {start.Ri2:.17g}, unit: N*s^2/m^8}}\ndecoupler:\n"

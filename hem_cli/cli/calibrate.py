@@ -8,6 +8,8 @@ import typer
 
 from hem_cli.cli.common import (FormatOption, OutOption, PlotOption, UnitOption, command_line, emit_set,
                                 existing_file, inputs_of, parse_units_option, stderr_console, warn)
+from hem_cli.cli.protocol import (Direction, DirectionOption, DwellOption, DwellTimeOption, MeasureOption,
+                                  ProtocolName, StartOffsetOption, protocol_of, read_protocol_line)
 from hem_cli.errors import InputError, NotTrustworthy
 
 
@@ -60,10 +62,17 @@ def calibrate_command(
     bounds: Optional[List[str]] = typer.Option(None, "--bounds", help="NAME=LO:HI with units, e.g. Ap=10cm^2:90cm^2 (repeatable or comma-separated); physics bounds always apply."),
     linear: bool = typer.Option(False, "--linear", help="Calibrate the linearised model (closed form) instead of the nonlinear sweep."),
     max_nfev: Optional[int] = typer.Option(None, "--max-nfev", help="Cap on least-squares function evaluations (default 100 per free parameter)."),
+    noise: Optional[str] = typer.Option(None, "--noise", help="The data's noise floor, rms of |K_meas/K_true - 1| in %, e.g. 1.1% (default: estimated from the data)."),
     unit: Optional[List[str]] = UnitOption,
     out: Optional[str] = OutOption,
     fmt=FormatOption,
     plot: Optional[str] = PlotOption,
+    protocol: Optional[ProtocolName] = typer.Option(None, "--protocol", help="settled or stepped (default: the measured file's '# protocol:' line, else settled)."),
+    direction: Optional[Direction] = DirectionOption,
+    dwell: Optional[int] = DwellOption,
+    dwell_time: Optional[str] = DwellTimeOption,
+    measure: Optional[int] = MeasureOption,
+    start_offset: Optional[float] = StartOffsetOption,
 ) -> None:
     """Fit the freed LP parameters to measured Kd / loss-angle sweeps (several amplitudes at once).
 
@@ -72,13 +81,22 @@ def calibrate_command(
     values in the set. Reports the parameters before and after with standard errors and
     correlations, the parameters the data cannot determine (held at their start values, not
     written), residuals per amplitude and the error table before and after (on stderr). Measured
-    frequencies must lie in 0.1 Hz .. 1 kHz. Exit 4 when the fit does not converge: nothing is
-    written then unless --out is given.
+    frequencies must lie in 0.1 Hz .. 1 kHz. Exit 4 when the fit does not converge, or when its
+    rms residual stays above twice the data's noise floor (a local minimum or a model error; the
+    floor from repeated points, else from the scatter between neighbouring frequencies, or
+    --noise): nothing is written then unless --out is given.
+
+    The model is the test's protocol: --protocol settled (the state a long test settles to) or
+    stepped (a stepped-sine test, with the options of hem sweep); a measured file may state its
+    protocol in a comment line '# protocol: stepped direction=up dwell=20 ...', which is used when
+    no protocol option is given.
 
     Example: hem calibrate mount.yaml --measured data/measured_sweep.csv --free Ii,Ri1,Ri2,Ap -o mount.yaml --plot cal.png
+
+    Stepped: hem calibrate mount.yaml --measured data/measured_stepped.csv --free Ii,Ri1,C1,Ap -o mount.yaml
     """
     from hem_cli.cli.sweep import load_model, read_measured
-    from hem_cli.core.calibrate import FREE_KEYS, _name_of, calibrate, combine
+    from hem_cli.core.calibrate import FREE_KEYS, SteppedModel, _name_of, calibrate, combine
     from hem_cli.params import entry, merge, provenance_record
 
     names = split_list(free)
@@ -86,15 +104,22 @@ def calibrate_command(
         _name_of(n)
     if max_nfev is not None and max_nfev < 1:
         raise InputError(f"{max_nfev}: must be at least 1", where="--max-nfev")
+    noise_floor = parse_noise(noise)
     units = parse_units_option(unit)
     for path in measured:
         existing_file(path, "--measured")
     sweeps = [read_measured(path, units) for path in measured]
+    rig = test_protocol(measured, protocol, direction, dwell, dwell_time, measure, start_offset)
+    if rig is not None and linear:
+        raise InputError("the linear closed form has no test protocol", where="--linear",
+                         hint="leave out --linear, or calibrate on the settled protocol")
     pset, model = load_model(params)
     contact = model.decoupler.contact if model.decoupler is not None else "resistance"
     given_bounds = parse_bounds(bounds, contact)
 
-    result = calibrate(model, combine(sweeps), names, bounds=given_bounds, linear=linear, max_nfev=max_nfev)
+    data = combine(sweeps)
+    result = calibrate(model, data, names, bounds=given_bounds, linear=linear, max_nfev=max_nfev, noise=noise_floor,
+                       model=None if rig is None else SteppedModel(data, rig))
 
     for w in result.warnings:
         warn(w)
@@ -103,13 +128,18 @@ def calibrate_command(
     if plot:
         from hem_cli.plots.calibrate import plot_calibration
 
-        plot_calibration(result, combine(sweeps), plot)
+        plot_calibration(result, data, plot)
 
     failure = None
     if not result.converged:
         stopped = ", ".join(f"{e.name}={e.value:.6g}" for e in result.estimates if e.determined)
         failure = (f"the calibration did not converge ({result.message}); stopped after {result.nfev} model "
                    f"evaluations at {stopped}, rms relative residual {100 * result.rms_rel:.3g} %")
+    elif result.far_above_noise:
+        worst = ", ".join(f"{f:.4g} Hz at {a * 1e3:g} mm ({100 * r:.3g} %)" for f, a, r in result.worst_points(data))
+        failure = (f"local minimum or model error: rms residual {100 * result.rms_rel:.3g} % is "
+                   f"{result.rms_rel / result.noise_floor:.2g}x the noise floor {100 * result.noise_floor:.3g} % "
+                   f"({result.noise_floor_method}); worst points {worst}")
     if not any(e.determined for e in result.estimates):
         failure = "none of the freed parameters can be determined from the data: " + "; ".join(
             f"{e.name}: {e.reason}" for e in result.estimates)
@@ -130,6 +160,35 @@ def calibrate_command(
         raise NotTrustworthy(failure, where="calibrate", hint="written with the reason in provenance")
 
 
+def test_protocol(paths, name, *options):
+    """The protocol of the fit: from the options if any is given, else the one the measured files
+    state (they must agree), else None (settled)."""
+    if name is not None or any(v is not None for v in options):
+        return protocol_of(name or ProtocolName.stepped, *options)
+    stated = {path: read_protocol_line(path) for path in paths}
+    found = {p: v for p, v in stated.items() if v is not None}
+    if found and (len(set(found.values())) > 1 or len(found) < len(paths)):
+        raise InputError("the measured files state different protocols", where=", ".join(paths),
+                         hint="calibrate files of one protocol together, or give --protocol")
+    return next(iter(found.values()), None)
+
+
+def parse_noise(text: Optional[str]) -> float | None:
+    """--noise '1.1%' -> 0.011 (a percentage: a bare number could mean 1.1 or 110 %)."""
+    if text is None:
+        return None
+    body = text.strip()
+    if not body.endswith("%"):
+        raise InputError(f"'{text}' needs a % sign", where="--noise", hint="e.g. --noise 1.1%")
+    try:
+        value = float(body[:-1]) / 100
+    except ValueError:
+        raise InputError(f"'{text}' is not a percentage", where="--noise", hint="e.g. --noise 1.1%") from None
+    if not (value == value and 0 < value < 1):
+        raise InputError(f"'{text}' must be between 0 and 100 %", where="--noise")
+    return value
+
+
 def quality_of(result) -> dict:
     def errs(errors):
         return {f"{e.amplitude * 1e3:g} mm": {"n": e.n, "kd_rel_mean": e.kd_rel_mean, "kd_rel_max": e.kd_rel_max,
@@ -142,6 +201,8 @@ def quality_of(result) -> dict:
         "rms_rel_start": result.rms_rel_start,
         "rms_rel": result.rms_rel,
         "noise": result.noise,
+        "noise_floor": result.noise_floor,
+        "noise_floor_method": result.noise_floor_method,
         "cost_start": result.cost_start,
         "cost": result.cost,
         "nfev": result.nfev,

@@ -254,7 +254,7 @@ def sweep_command(
     if measured_sweep is not None:
         from hem_cli.core.compare import model_at, sweep_errors
 
-        K_model, _ = model_at(model, measured_sweep, linear=linear, protocol=rig)
+        K_model = model_at(model, measured_sweep, linear=linear, protocol=rig).K
         comparison = sweep_errors(K_model, measured_sweep)
         from hem_cli.cli.common import stderr_console
 

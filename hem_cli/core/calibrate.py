@@ -38,7 +38,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from hem_cli.core.compare import AmplitudeErrors, MeasuredSweep, amplitude_groups, sweep_errors
+from hem_cli.core.compare import AmplitudeErrors, MeasuredSweep, amplitude_groups, noise_floor, sweep_errors
 from hem_cli.core.lp_model import LPParams, validate_params
 from hem_cli.errors import InputError
 
@@ -50,6 +50,7 @@ __all__ = [
     "AmplitudeResiduals",
     "CalibrationResult",
     "SweepModel",
+    "SteppedModel",
     "combine",
     "get_value",
     "with_values",
@@ -80,6 +81,7 @@ ROBUST_SCALE = 0.03  # soft-L1 scale of the first nonlinear pass: 3 % relative
 # model is smooth only to its shooting tolerance, so a tighter one ends in a run of rejected steps
 HELD_XTOL = 1e-4
 SHORT_PASS = 5  # function evaluations of a pass whose held decisions may still change
+FAR_ABOVE_NOISE = 2.0  # a fit whose rms residual exceeds this times the noise floor: a local minimum or model error
 HELD_FTOL = 1e-6  # and relative cost change: 1e-6 of a cost that is at the noise level
 
 
@@ -133,6 +135,10 @@ class CalibrationResult:
     0.5 sum r^2. rms_rel_start, rms_rel : sqrt(mean |r_i|^2) before and after. noise : s, the rms residual per real
     component with the dof correction [-]. nfev : model evaluations (including the Jacobian's).
     converged, status, message : from least_squares (status > 0 converged) of the final fit.
+    noise_floor, noise_floor_method : the data's noise as an rms relative residual, estimated
+    without the model (`compare.noise_floor`), and how. far_above_noise : rms_rel is more than
+    FAR_ABOVE_NOISE times the noise floor: the fit ended in a local minimum, or the model cannot
+    follow the data (False when the floor is unknown).
     """
 
     params: LPParams
@@ -157,6 +163,18 @@ class CalibrationResult:
     message: str
     method: str
     warnings: tuple[str, ...] = ()
+    noise_floor: float = float("nan")
+    noise_floor_method: str = ""
+
+    @property
+    def far_above_noise(self) -> bool:
+        return bool(self.rms_rel > FAR_ABOVE_NOISE * self.noise_floor)
+
+    def worst_points(self, measured: MeasuredSweep, k: int = 5) -> list[tuple[float, float, float]]:
+        """The k measured points the fit misses most: (frequency [Hz], amplitude [m], |r|)."""
+        r = np.abs((self.K_final - measured.K) / measured.K)
+        return [(float(measured.frequency[i]), float(measured.amplitude[i]), float(r[i]))
+                for i in np.argsort(-r, kind="stable")[:k]]
 
     @property
     def undetermined(self) -> tuple[ParameterEstimate, ...]:
@@ -317,6 +335,37 @@ class SweepModel:
         return K
 
 
+class SteppedModel:
+    """K*(params) [N/m] at the measured points as a stepped-sine test measures them
+    (`core.stepped`, one test per amplitude; `compare.model_at`).
+
+    The first call takes the steps per period the test needs (doubled until the measured cycles'
+    K* changes by < ktol); later calls march on those steps exactly (no check, no doubling), so
+    K*(p) is a finite-time flow of the model: smooth in the parameters, to rounding, which the
+    finite-difference Jacobian needs. `converged` holds the per-point flags of the last call.
+    """
+
+    def __init__(self, measured: MeasuredSweep, protocol):
+        self.measured = measured
+        self.protocol = protocol
+        self.converged = np.ones(len(measured.frequency), bool)
+        self.steps: int | None = None
+        self.calls = 0
+
+    def __call__(self, params: LPParams, near: bool = False) -> np.ndarray:
+        from hem_cli.core.compare import model_at
+
+        self.calls += 1
+        if self.steps is None:
+            m = model_at(params, self.measured, protocol=self.protocol)
+            self.steps = int(m.steps.max())
+        else:
+            m = model_at(params, self.measured, protocol=self.protocol, steps_per_period=self.steps,
+                         max_steps=self.steps, check=False)
+        self.converged = m.converged
+        return m.K
+
+
 # ------------------------------------------------------------------ the fit
 
 
@@ -433,7 +482,8 @@ def _covariance(J: np.ndarray, s2: float) -> np.ndarray:
 def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
               bounds: Mapping[str, tuple[float, float]] | None = None, linear: bool = False,
               model: Callable[[LPParams], np.ndarray] | None = None, max_nfev: int | None = None,
-              diff_step: float | None = None, tol: float = 1e-8, source: str | None = None) -> CalibrationResult:
+              diff_step: float | None = None, tol: float = 1e-8, source: str | None = None,
+              noise: float | None = None) -> CalibrationResult:
     """Fit the freed parameters of `params` to `measured` (see module docstring for the method).
 
     params : LPParams, the start (every value not freed stays as it is).
@@ -456,12 +506,16 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     while the start's centred orbit is stable: K* 20-40 % apart), and such points must not pull
     the first fit away from the rest; the grids and decisions are then re-taken at its result and
     the fit repeated with the plain loss, which gives the estimates and their errors.
+    noise : the data's noise floor as a relative rms (default: estimated, `compare.noise_floor`).
     Raises InputError for bad input; a fit that stops without converging returns
-    converged = False (the caller decides what to do with it).
+    converged = False, and one whose residual stays far above the noise floor far_above_noise
+    (the caller decides what to do with them).
     """
     from scipy.optimize import least_squares
 
     source = source or measured.source
+    if noise is not None and not (math.isfinite(noise) and 0 < noise < 1):
+        raise InputError(f"noise floor {noise:g} must be a relative rms in (0, 1)", where="--noise")
     validate_params(params, source="start parameters")
     _check_measured(measured, source)
     bounds = dict(bounds or {})
@@ -609,6 +663,7 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
                 warnings.append(f"{v.name} = {val:.6g} sits on its bound; its standard error is not meaningful")
     r = _residuals(K_final, Km)
     cost = 0.5 * float(r @ r)
+    floor = noise_floor(measured, noise)
     dof = max(2 * N - len(names), 1)
     noise = math.sqrt(2 * cost / dof)
     rel = np.abs((K_final - Km) / Km)
@@ -628,7 +683,14 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
             warnings.append(f"the sweep did not converge at {bad.size} measured points of the final model "
                             f"(e.g. {measured.frequency[bad[0]]:g} Hz, {measured.amplitude[bad[0]] * 1e3:g} mm)")
     kind = ("the linearised model (closed form)" if (isinstance(model, SweepModel) and model.linear) else
-            "the nonlinear periodic-steady-state sweep" if isinstance(model, SweepModel) else "a given model")
+            "the nonlinear periodic-steady-state sweep" if isinstance(model, SweepModel) else
+            f"the {model.protocol.describe()} ({model.steps} steps/period)" if isinstance(model, SteppedModel)
+            else "a given model")
+    if isinstance(model, SteppedModel):
+        bad = np.flatnonzero(~model.converged)
+        if bad.size:
+            warnings.append(f"the stepped test failed at {bad.size} measured points of the final model "
+                            f"(e.g. {measured.frequency[bad[0]]:g} Hz, {measured.amplitude[bad[0]] * 1e3:g} mm)")
     method = (f"weighted nonlinear least squares (scipy least_squares, trf) on the complex stiffness of {kind}: "
               f"stacked Re/Im of (K_model - K_meas)/|K_meas|, {N} points; log-scaled parameters within physical "
               f"bounds; covariance s^2 (J^T J)^-1 mapped back by the delta method; undetermined parameters "
@@ -637,7 +699,7 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     return CalibrationResult(final, params, tuple(estimates), corr, names, K_start, K_final, per_amp,
                              sweep_errors(K_start, measured), sweep_errors(K_final, measured), cost_start, cost,
                              float(np.sqrt(np.mean(rel0 ** 2))), float(np.sqrt(np.mean(rel ** 2))), noise, N, nfev[0], bool(conv), int(status),
-                             str(message), method, tuple(warnings))
+                             str(message), method, tuple(warnings), floor.value, floor.method)
 
 
 def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_step, tol, least_squares,

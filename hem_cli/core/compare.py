@@ -65,26 +65,84 @@ def amplitude_groups(amplitude: np.ndarray) -> list[np.ndarray]:
     return [np.flatnonzero(inverse == g) for g in np.argsort(first)]
 
 
-def model_at(params, measured: MeasuredSweep, *, linear: bool = False, protocol=None):
-    """The model's complex stiffness at each measured point, and the sweep results per amplitude:
-    the settled sweep, or with a `core.stepped.Protocol` the stepped test of each amplitude's
-    frequencies (of all amplitudes in turn, when the points share one frequency)."""
+@dataclass(frozen=True)
+class NoiseFloor:
+    """The measurement noise of a sweep, as the rms of |K_meas / K_true - 1| one point would show
+    [-] (nan when it cannot be estimated), and how it was estimated."""
+
+    value: float
+    method: str
+
+
+def noise_floor(measured: MeasuredSweep, stated: float | None = None) -> NoiseFloor:
+    """Noise floor of a measured sweep, independent of any model.
+
+    stated (a relative rms, e.g. 0.01) is taken as it is. Else, where points are repeated (same
+    frequency and amplitude), the pooled scatter of log K* about each repeat group's mean
+    (dof-corrected). Else a difference-based estimate (Rice 1984): along each amplitude's sorted
+    frequencies, the second differences d_i = u_{i-1} - 2 u_i + u_{i+1} of u = ln K* =
+    ln Kd + j loss angle remove a smooth curve and leave 6 sigma^2 of independent noise per
+    component; the median of |d|^2 (robust to the resonances' curvature) over 6 ln 2 (median
+    over mean of a chi-square with 2 dof, times 2) estimates the noise variance of |r|. Needs 3
+    or more points per amplitude; a noise of 1 % on Kd and 0.3 deg gives 1.13 %.
+    """
+    if stated is not None:
+        return NoiseFloor(float(stated), "stated (--noise)")
+    f = np.asarray(measured.frequency, float)
+    a = np.asarray(measured.amplitude, float)
+    u = np.log(np.asarray(measured.K, complex))
+    keys = np.round(np.column_stack([np.log(f), np.log(a)]), 9)
+    _, group, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    group = group.ravel()
+    if np.any(counts > 1):
+        mean = np.array([u[group == g].mean() for g in range(counts.size)])
+        ss = float(np.sum(np.abs(u - mean[group]) ** 2))
+        dof = int(np.sum(counts - 1))
+        return NoiseFloor(float(np.sqrt(ss / dof)), f"scatter of {dof + np.sum(counts > 1)} repeated points")
+    q = []
+    for rows in amplitude_groups(a):
+        if rows.size >= 3:
+            v = u[rows][np.argsort(f[rows], kind="stable")]
+            q.append(np.abs(v[:-2] - 2 * v[1:-1] + v[2:]) ** 2)
+    if not q:
+        return NoiseFloor(float("nan"), "no estimate (fewer than 3 points per amplitude; give --noise)")
+    q = np.concatenate(q)
+    return NoiseFloor(float(np.sqrt(np.median(q) / (6 * np.log(2)))),
+                      f"second differences along frequency ({q.size} of them)")
+
+
+@dataclass(frozen=True)
+class ModelPoints:
+    """The model at the measured points: K* [N/m], converged, steps per period (per point)."""
+
+    K: np.ndarray
+    converged: np.ndarray
+    steps: np.ndarray
+
+
+def model_at(params, measured: MeasuredSweep, *, linear: bool = False, protocol=None, **stepped) -> ModelPoints:
+    """The model's complex stiffness at each measured point: the settled sweep, or with a
+    `core.stepped.Protocol` the stepped test of each amplitude's frequencies (of all amplitudes
+    in turn, when the points share one frequency); `stepped` keywords go to `stepped_sweep`."""
     from hem_cli.core.stepped import stepped_sweep
     from hem_cli.core.sweep import sweep
 
-    K = np.empty(len(measured.frequency), dtype=complex)
-    results = []
     f = np.asarray(measured.frequency, float)
-    if protocol is not None and np.unique(f).size == 1 and len(f) > 1:
-        result = stepped_sweep(params, f[:1], measured.amplitude, protocol)
-        return result.K_storage + 1j * result.K_loss, [result]
-    for rows in amplitude_groups(measured.amplitude):
-        X = np.array([measured.amplitude[rows[0]]])
-        result = (sweep(params, f[rows], X, linear=linear) if protocol is None
-                  else stepped_sweep(params, f[rows], X, protocol))
-        K[rows] = result.K_storage + 1j * result.K_loss
-        results.append(result)
-    return K, results
+    n = f.size
+    K, conv, steps = np.empty(n, complex), np.ones(n, bool), np.zeros(n, np.int64)
+    if protocol is not None and np.unique(f).size == 1 and n > 1:
+        groups = [(np.arange(n), f[:1], np.asarray(measured.amplitude, float))]
+    else:
+        groups = [(rows, f[rows], np.array([measured.amplitude[rows[0]]]))
+                  for rows in amplitude_groups(measured.amplitude)]
+    for rows, fr, X in groups:
+        r = (sweep(params, fr, X, linear=linear) if protocol is None
+             else stepped_sweep(params, fr, X, protocol, **stepped))
+        K[rows] = r.K_storage + 1j * r.K_loss
+        conv[rows] = r.converged
+        if r.steps is not None:
+            steps[rows] = r.steps
+    return ModelPoints(K, conv, steps)
 
 
 def sweep_errors(K_model: np.ndarray, measured: MeasuredSweep) -> tuple[AmplitudeErrors, ...]:

@@ -109,7 +109,7 @@ def _march(mod: _Model, idx, y, M, cycles, spec, nharm=20):
     return mod.run(idx, y, TG, NS, sens=False, spec=spec, nharm=nharm, reps=cycles)
 
 
-def _run_tests(mod: _Model, tests, M, protocol: Protocol, gap: float):
+def _run_tests(mod: _Model, tests, M, protocol: Protocol, gap: float, check: bool = True):
     """One pass of the protocol over the tests (rows of `tests`, M steps per period each)."""
     nt, nsteps = tests.shape
     n = mod.f.size
@@ -133,10 +133,12 @@ def _run_tests(mod: _Model, tests, M, protocol: Protocol, gap: float):
             y1[m], _, _, ok1[m] = _march(mod, idx[m], y1[m], M[rows[m]], pre[m], False)
         reps = np.full(idx.size, meas)
         yT, _, Fk, ok2 = _march(mod, idx, y1, M[rows], reps, True)
-        _, _, Fk2, ok3 = _march(mod, idx, y1, 2 * M[rows], reps, True, nharm=1)
-        good = ok1 & ok2 & ok3
         K, dist, xdm = _kstar(Fk, False)
-        K2 = _kstar(Fk2, False)[0]
+        K2, ok3 = K, True
+        if check:
+            _, _, Fk2, ok3 = _march(mod, idx, y1, 2 * M[rows], reps, True, nharm=1)
+            K2 = _kstar(Fk2, False)[0]
+        good = ok1 & ok2 & ok3
         change = np.abs(yT - y1) / mod.sc[idx]
         out["K"][idx], out["dist"][idx], out["xdm"][idx] = K, dist, xdm
         out["res"][idx] = change[:, :mod.ns].max(axis=1)
@@ -151,10 +153,12 @@ def _run_tests(mod: _Model, tests, M, protocol: Protocol, gap: float):
 
 def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Protocol = Protocol(), *,
                   steps_per_period: int = 2048, max_steps: int = 8192,
-                  ktol: float = 1e-3) -> SweepResult:
+                  ktol: float = 1e-3, check: bool = True) -> SweepResult:
     """Kd and loss angle of the LP model as a stepped-sine rig test measures them (module
     docstring). Results in the order of `sweep` (flat arrays, amplitude-major), whatever the
-    direction; the stepping order is the sorted frequencies (or amplitudes, for one frequency)."""
+    direction; the stepping order is the sorted frequencies (or amplitudes, for one frequency).
+    check=False: no march on twice the steps (k_change 0, no step doubling): the tests on
+    steps_per_period steps exactly, a smooth function of the parameters (for calibration)."""
     validate_params(params)
     f = _check_frequency(frequencies_hz)
     a = _check_positive(amplitudes_m, "amplitude", "m (peak of x)")
@@ -172,8 +176,8 @@ def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Prot
     gap = mod.d.gap if mod.d is not None else 1.0
     tests = _tests(f.size, a.size, F, A, protocol.direction)
     M = np.full(tests.shape[0], N, np.int64)
-    o = _run_tests(mod, tests, M, protocol, gap)
-    while True:  # a whole test again on twice the steps while one of its readings is off
+    o = _run_tests(mod, tests, M, protocol, gap, check)
+    while check:  # a whole test again on twice the steps while one of its readings is off
         worse = np.array([np.any(~o["ok"][t] | ~(o["kerr"][t] <= ktol)) for t in tests])
         redo = np.flatnonzero(worse & (2 * M <= cap))
         if redo.size == 0:
