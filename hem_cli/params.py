@@ -499,29 +499,46 @@ def dump_json(pset: ParameterSet) -> str:
     return json.dumps(to_document(pset), indent=2) + "\n"
 
 
-def write_atomic(path: str | Path, text: str) -> None:
-    """Write `text` to `path` via a temporary file in the same folder and a rename."""
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise InputError("folder does not exist", where=str(directory))
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
+def write_atomic(path: str | Path, data: str | bytes) -> None:
+    """Write `data` (text, as UTF-8, or bytes) to `path` so that nobody ever sees a part of it.
+
+    A regular file, new or existing, is written to a temporary file in its folder, synced and
+    renamed over it: a failure or a kill at any moment leaves the old file byte-identical (or no
+    file). A symbolic link is followed (the file it names is replaced, the link stays). An existing
+    special file (/dev/null, a FIFO, a terminal) is written directly: it cannot be replaced and
+    holds nothing to lose. A directory is refused. Every OSError is raised again with `path` as
+    its filename, so that the error message names the file the user gave (cli.common.HemGroup).
+    """
+    import errno
+
+    payload = data.encode("utf-8") if isinstance(data, str) else data
+    folder = Path(path).parent
+    if not folder.is_dir():
+        raise InputError("folder does not exist", where=str(folder))
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        if path.exists():
-            os.chmod(tmp, path.stat().st_mode & 0o777)
-        else:
-            os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
+        if os.path.isdir(path):
+            raise IsADirectoryError(errno.EISDIR, "is a directory, not a file")
+        target = os.path.realpath(path)
+        if os.path.exists(target) and not os.path.isfile(target):
+            with open(target, "wb") as fh:
+                fh.write(payload)
+            return
+        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(target), prefix=f".{os.path.basename(target)}.", suffix=".tmp")
         try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(payload)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.chmod(tmp, os.stat(target).st_mode & 0o777 if os.path.exists(target) else 0o644)
+            os.replace(tmp, target)
+        except BaseException:
+            try:
+                os.unlink(tmp)
+            except FileNotFoundError:
+                pass
+            raise
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror, str(path)) from exc
 
 
 # ---------------------------------------------------------------- to the LP model

@@ -9,14 +9,11 @@ def plot_calibration(result, measured, path):
 
     result : core.calibrate.CalibrationResult   measured : core.compare.MeasuredSweep (same rows).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from hem_cli.core.compare import amplitude_groups
+    from hem_cli.plots import figure, save
 
-    fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+    fig = figure(figsize=(7, 6))
+    a1, a2 = fig.subplots(2, 1, sharex=True)
     for k, rows in enumerate(amplitude_groups(np.asarray(measured.amplitude, float))):
         rows = rows[np.argsort(measured.frequency[rows])]
         f = measured.frequency[rows]
@@ -36,5 +33,4 @@ def plot_calibration(result, measured, path):
     a1.grid(True, which="both", alpha=0.3)
     a2.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save(fig, path, dpi=120)

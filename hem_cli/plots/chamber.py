@@ -11,16 +11,15 @@ def plot_chamber(compliance, pressure, volume, piston_result, x, V, path) -> Non
     piston_result (PistonArea) with x [m] and V [m^3]: Ap(x) = V/x [m^2] for x != 0, the plateau
     |x| >= min_displacement shaded and the plateau value Ap.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+
+    from hem_cli.plots import figure, save
 
     panels = [p for p in ("pv", "ap") if (compliance if p == "pv" else piston_result) is not None]
     if not panels:
         raise ValueError("plot_chamber needs a compliance or a piston result")
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.0 * len(panels), 4.4), squeeze=False)
+    fig = figure(figsize=(6.0 * len(panels), 4.4))
+    axes = fig.subplots(1, len(panels), squeeze=False)
     for ax, panel in zip(axes[0], panels):
         if panel == "pv":
             c = compliance
@@ -61,5 +60,4 @@ def plot_chamber(compliance, pressure, volume, piston_result, x, V, path) -> Non
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path, dpi=110)

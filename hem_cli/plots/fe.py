@@ -9,17 +9,16 @@ def plot_deformed(result, path, *, scale: float = 1.0, title: str | None = None)
     The undeformed mesh is grey, the deformed one (displacements times `scale`) blue; the last
     load step is shown.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
     from matplotlib.collections import PolyCollection
+
+    from hem_cli.plots import figure, save
 
     pts = np.asarray(result.points) * 1e3
     u = np.asarray(result.final_displacement) * 1e3 * scale
     cells = np.asarray(result.cells)
-    fig, ax = plt.subplots(figsize=(5, 5))
+    fig = figure(figsize=(5, 5))
+    ax = fig.subplots()
     ax.add_collection(PolyCollection(pts[cells], facecolors="none", edgecolors="0.75", linewidths=0.5))
     ax.add_collection(PolyCollection((pts + u)[cells], facecolors=(0.2, 0.4, 0.8, 0.25),
                                      edgecolors=(0.1, 0.2, 0.6), linewidths=0.4))
@@ -34,5 +33,4 @@ def plot_deformed(result, path, *, scale: float = 1.0, title: str | None = None)
     last = f"x = {result.displacement[-1] * 1e3:.3g} mm, p = {result.pressure[-1] / 1e3:.3g} kPa"
     ax.set_title(title or f"{result.kind}: {last}" + (f" (x{scale:g})" if scale != 1 else ""))
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save(fig, path, dpi=120)

@@ -6,15 +6,13 @@ from __future__ import annotations
 def plot_identification(result, records, path, *, max_points: int = 20000) -> None:
     """Two panels per record column-stacked: dp measured (raw, light) and in the regression domain
     (window means) with the prediction; below, measured - predicted. Writes `path` (PNG, ...)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
 
+    from hem_cli.plots import figure, save
+
     n = len(records)
-    fig, axes = plt.subplots(2, n, figsize=(5 * n, 6), squeeze=False, sharex="col",
-                             gridspec_kw={"height_ratios": [3, 1]})
+    fig = figure(figsize=(5 * n, 6))
+    axes = fig.subplots(2, n, squeeze=False, sharex="col", gridspec_kw={"height_ratios": [3, 1]})
     for i, rec in enumerate(records):
         top, bot = axes[0, i], axes[1, i]
         step = max(1, rec.t.size // max_points)
@@ -33,5 +31,4 @@ def plot_identification(result, records, path, *, max_points: int = 20000) -> No
     est = ", ".join(f"{e.name} = {e.value:.4g} ± {e.stderr:.2g}" for e in result.estimates)
     fig.suptitle(f"{result.kind} ({result.method}): {est}; R² = {result.r2:.5f}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save(fig, path, dpi=100)

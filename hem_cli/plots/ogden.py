@@ -12,15 +12,14 @@ def plot_ogden_fit(fit, cases, path) -> None:
     Bottom: residuals, P_model/P_data - 1 in % for relative weighting, P_model - P_data in MPa for
     absolute; points with zero stress are not shown there (they carry no relative residual).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+    from matplotlib.artist import setp
+
+    from hem_cli.plots import figure, save
 
     from hem_cli.core.ogden import nominal_stress
 
-    fig = plt.figure(figsize=(6.4, 6.0))
+    fig = figure(figsize=(6.4, 6.0))
     gs = fig.add_gridspec(2, 1, height_ratios=(3, 1.2), hspace=0.08)
     ax = fig.add_subplot(gs[0])
     axr = fig.add_subplot(gs[1], sharex=ax)
@@ -46,9 +45,8 @@ def plot_ogden_fit(fit, cases, path) -> None:
     ax.set_ylabel("nominal stress [MPa]")
     ax.legend(fontsize=7.5)
     ax.grid(alpha=0.3)
-    plt.setp(ax.get_xticklabels(), visible=False)
+    setp(ax.get_xticklabels(), visible=False)
     axr.axhline(0.0, color="0.4", lw=0.8)
     axr.set(xlabel="stretch [1]", ylabel="residual [%]" if relative else "residual [MPa]")
     axr.grid(alpha=0.3)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save(fig, path, dpi=110, bbox_inches="tight")

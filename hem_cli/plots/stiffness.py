@@ -9,15 +9,14 @@ def plot_stiffness(result, displacement, force, path) -> None:
     Shows the data (loading and unloading branches alike, as measured), the least-squares line
     over the shaded window, and for method "tangent" the tangent at the operating point.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+
+    from hem_cli.plots import figure, save
 
     x = np.asarray(displacement, dtype=float)
     f = np.asarray(force, dtype=float)
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig = figure(figsize=(6.4, 4.4))
+    ax = fig.subplots()
     ax.plot(x * 1e3, f, ".", ms=3, color="0.35", label="data")
     lo, hi = result.window
     ax.axvspan(lo * 1e3, hi * 1e3, color="C0", alpha=0.08, label="window")
@@ -37,5 +36,4 @@ def plot_stiffness(result, displacement, force, path) -> None:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path, dpi=110)

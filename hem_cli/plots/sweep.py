@@ -1,4 +1,4 @@
-"""Plots of LP sweeps and time histories (matplotlib, Agg backend, imported lazily)."""
+"""Plots of LP sweeps and time histories (a matplotlib Figure on the Agg canvas, see hem_cli.plots)."""
 
 import numpy as np
 
@@ -15,19 +15,17 @@ def plot_sweep(result, path, measured=None):
     open circles on the curves (their state is in the CSV). measured : a MeasuredSweep
     (frequency [Hz], amplitude [m], K complex [N/m]), overlaid as markers on frequency curves.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from hem_cli.plots import figure, save
 
     r = result
     freqs, amps = np.unique(r.frequency), np.unique(r.amplitude)
     full = freqs.size * amps.size == r.frequency.size
     if full and freqs.size >= 3 and amps.size >= 3:
-        fig = _map(plt, r, freqs, amps)
+        fig = _map(r, freqs, amps)
     else:
         by_amplitude = amps.size > freqs.size
-        fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+        fig = figure(figsize=(7, 6))
+        a1, a2 = fig.subplots(2, 1, sharex=True)
         groups, x_of = (freqs, r.amplitude * 1e3) if by_amplitude else (amps, r.frequency)
         for g in groups:
             m = (r.frequency == g) if by_amplitude else (r.amplitude == g)
@@ -59,13 +57,15 @@ def plot_sweep(result, path, measured=None):
         a1.set_title("Kd and loss angle; o: not the centred periodic state, x: not converged",
                      fontsize="small")
         fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save(fig, path, dpi=120)
 
 
-def _map(plt, r, freqs, amps):
+def _map(r, freqs, amps):
     """Filled contours of Kd and the loss angle over (frequency, amplitude), log axes."""
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
+    from hem_cli.plots import figure
+
+    fig = figure(figsize=(11, 4.5))
+    axes = fig.subplots(1, 2, sharey=True)
     Fg, Ag = np.meshgrid(freqs, amps * 1e3)
     kd = np.full(Fg.shape, np.nan)
     phi = np.full(Fg.shape, np.nan)
@@ -95,13 +95,11 @@ def _map(plt, r, freqs, amps):
 
 def plot_history(history, path):
     """x, F, P1, Qi/Qd and xd over time for one periodic steady state."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from hem_cli.plots import figure, save
 
     h = history
-    fig, ax = plt.subplots(5, 1, sharex=True, figsize=(7, 9))
+    fig = figure(figsize=(7, 9))
+    ax = fig.subplots(5, 1, sharex=True)
     t = h.t * 1e3
     ax[0].plot(t, h.x * 1e3); ax[0].set_ylabel("x [mm]")
     ax[1].plot(t, h.F); ax[1].set_ylabel("F [N]")
@@ -112,5 +110,4 @@ def plot_history(history, path):
     ax[4].plot(t, h.xd * 1e3); ax[4].set_ylabel("xd [mm]"); ax[4].set_xlabel("t [ms]")
     fig.suptitle(f"{h.frequency:g} Hz, {h.amplitude * 1e3:g} mm")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save(fig, path, dpi=120)
