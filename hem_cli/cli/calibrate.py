@@ -6,8 +6,8 @@ from typing import List, Optional
 
 import typer
 
-from hem_cli.cli.common import (FormatOption, OutOption, PlotOption, UnitOption, command_line, emit_set,
-                                existing_file, inputs_of, parse_units_option, stderr_console, warn)
+from hem_cli.cli.common import (FormatOption, OutOption, PlotOption, UnitOption, check_outputs, command_line,
+                                emit_set, existing_file, inputs_of, parse_units_option, stderr_console, warn)
 from hem_cli.errors import InputError, NotTrustworthy
 
 
@@ -81,6 +81,7 @@ def calibrate_command(
     from hem_cli.core.calibrate import FREE_KEYS, _name_of, calibrate, combine
     from hem_cli.params import entry, merge, provenance_record
 
+    check_outputs({"-o/--out": out, "--plot": plot}, {"PARAMS": params, "--measured": measured}, in_place="PARAMS")
     names = split_list(free)
     for n in names:
         _name_of(n)

@@ -6,8 +6,8 @@ from typing import List, Optional
 
 import typer
 
-from hem_cli.cli.common import (FormatOption, OutOption, ParamsOption, PlotOption, UnitOption, command_line,
-                                emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
+from hem_cli.cli.common import (FormatOption, OutOption, ParamsOption, PlotOption, UnitOption, check_outputs,
+                                command_line, emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
 from hem_cli.errors import InputError
 
 DEFAULT_C2_RATIO = 1000.0
@@ -77,6 +77,8 @@ def chamber(
     from hem_cli.tables import read_table
     from hem_cli.units import parse_quantity, parse_range
 
+    check_outputs({"-o/--out": out, "--plot": plot},
+                  {"--pv": pv, "--piston": piston, "--lower-pv": lower_pv, "--params": params}, in_place="--params")
     if pv is None and piston is None and lower_pv is None:
         raise InputError("give --pv and/or --piston (and optionally --lower-pv)", where="chamber",
                          hint="hem chamber --pv PV.csv --piston AP.csv")

@@ -3,19 +3,27 @@
 Rules (DESIGN section 5): stdout carries only the result; reports, warnings and errors go to
 stderr. A parameter-producing command reads a set from `--params FILE`, `-`, or stdin when stdin is
 not a terminal, and writes the merged set to `-o FILE` (atomically) or stdout. Errors are one line,
-`hem: error: <where>: <what>`, plus `hint:`; exit 3 bad input, 4 not trustworthy, 1 internal.
+`hem: error: <where>: <what>`, plus `hint:`; exit 2 usage, 3 bad input or a failure of the
+environment (a file that cannot be read or written, a full disk, a closed stream), 4 not
+trustworthy, 130 interrupted, 1 internal.
 """
 
 from __future__ import annotations
 
+import difflib
+import errno
+import io
+import os
+import re
 import shlex
 import sys
 import traceback
 from enum import Enum
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Mapping
 
 import typer
+from typer._click import exceptions as click_errors  # typer 0.29 vendors click (pinned in pyproject)
 from typer.core import TyperGroup
 
 from hem_cli.errors import HemError, InputError, NotTrustworthy
@@ -30,6 +38,7 @@ class Format(str, Enum):
 
 class State:
     debug = False
+    argv: list[str] = []  # the words of the command line, to name an option as the user typed it
 
 
 def _print_error(exc: HemError) -> None:
@@ -40,13 +49,45 @@ def _print_error(exc: HemError) -> None:
 
 
 class HemGroup(TyperGroup):
-    """Root group: `--debug` anywhere on the line, and our errors mapped to exit codes."""
+    """Root group: `--debug` anywhere on the line, every failure one line with its exit code.
+
+    invoke() maps our errors (HemError), and every OSError of reading or writing (exit 3, see
+    `environment_error`); main() prints click's usage errors in the same one-line form (exit 2),
+    stands in for closed standard streams, flushes stdout while a failure can still be reported,
+    and prints Ctrl-C as `hem: error: interrupted` (exit 130).
+    """
 
     def parse_args(self, ctx, args):
         if "--debug" in args:
             State.debug = True
             args = [a for a in args if a != "--debug"]
+        State.argv = list(args)
         return super().parse_args(ctx, args)
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        if not standalone_mode:  # a nested run (hem pipeline's steps): the caller reports
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        _prepare_streams()
+        words = list(sys.argv[1:] if args is None else args)
+        try:
+            code = super().main(words, prog_name, complete_var, standalone_mode=False, **extra)
+            sys.stdout.flush()  # a full disk or a closed stream shows here: report it, not at exit
+        except click_errors.NoArgsIsHelpError as exc:  # the help is already printed
+            code = exc.exit_code
+        except click_errors.ClickException as exc:
+            code = _report_usage_error(exc, words)
+        except typer.Abort:  # end of input at a prompt
+            sys.stderr.write("hem: error: aborted\n")
+            code = 1
+        except BrokenPipeError:
+            code = _quiet_stdout()
+        except OSError as exc:
+            _print_error(environment_error(exc))
+            code = 3
+        code = code if isinstance(code, int) else 0
+        if code == 130:
+            sys.stderr.write("hem: error: interrupted\n")
+        sys.exit(code)
 
     def invoke(self, ctx):
         try:
@@ -56,8 +97,13 @@ class HemGroup(TyperGroup):
                 traceback.print_exc()
             _print_error(exc)
             raise typer.Exit(exc.exit_code) from None
-        except BrokenPipeError:
-            raise typer.Exit(0) from None
+        except BrokenPipeError:  # the reader went away (hem ... | head): not a failure
+            raise typer.Exit(_quiet_stdout()) from None
+        except OSError as exc:
+            if State.debug:
+                traceback.print_exc()
+            _print_error(environment_error(exc))
+            raise typer.Exit(3) from None
         except (typer.Exit, typer.Abort, KeyboardInterrupt):
             raise
         except Exception as exc:
@@ -72,6 +118,170 @@ class HemGroup(TyperGroup):
 
 def _is_click_exception(exc: BaseException) -> bool:
     return any(cls.__name__ in ("ClickException", "Exit", "Abort") for cls in type(exc).__mro__)
+
+
+# ------------------------------------------------------------- failures of the environment
+
+_OS_HINTS = {
+    errno.ENOSPC: "the disk is full: free some space and run again",
+    errno.EDQUOT: "the disk quota is exceeded: free some space and run again",
+    errno.EACCES: "check the permissions of the file and of its folder",
+    errno.EPERM: "check the permissions of the file and of its folder",
+    errno.EROFS: "the file system is read-only: write somewhere else",
+    errno.EISDIR: "give a file name, not a folder",
+    errno.ENOTDIR: "a part of the path is a file, not a folder",
+    errno.ENOENT: "check the path",
+    errno.EBADF: "a standard stream is closed (>&- or <&-): leave it open, or use a file",
+}
+
+
+def environment_error(exc: OSError) -> InputError:
+    """An OSError of reading or writing as our exit-3 error: the file (as given) and the reason."""
+    what = exc.strerror or str(exc) or type(exc).__name__
+    return InputError(what[:1].lower() + what[1:], where=None if exc.filename is None else str(exc.filename),
+                      hint=_OS_HINTS.get(exc.errno))
+
+
+class ClosedStream(io.TextIOBase):
+    """Stands in for a standard stream the shell closed (`hem ... >&-`): reading or writing it
+    raises an OSError naming it, which HemGroup reports (exit 3); it is not a terminal."""
+
+    def __init__(self, name: str):
+        super().__init__()
+        self.name = name
+
+    def _closed(self, *args):
+        raise OSError(errno.EBADF, "the stream is closed", self.name)
+
+    read = readline = write = fileno = _closed
+
+    def isatty(self) -> bool:
+        return False
+
+
+class NamedStream:
+    """Wraps stdout so that an OSError of writing it (a full disk) names it: `<stdout>`."""
+
+    def __init__(self, stream, name: str):
+        self.stream, self.name = stream, name
+
+    def __getattr__(self, attr):
+        return getattr(self.stream, attr)
+
+    def write(self, text):
+        try:
+            return self.stream.write(text)
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror, self.name) from exc
+
+    def flush(self):
+        try:
+            return self.stream.flush()
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror, self.name) from exc
+
+
+def _prepare_streams() -> None:
+    """Closed standard streams get stand-ins (an error when used, not a crash), stdout a name."""
+    if sys.stdin is None:
+        sys.stdin = ClosedStream("<stdin>")
+    if sys.stdout is None:
+        sys.stdout = ClosedStream("<stdout>")
+    elif not isinstance(sys.stdout, (ClosedStream, NamedStream)):
+        sys.stdout = NamedStream(sys.stdout, "<stdout>")
+    if sys.stderr is None:  # nowhere to report: discard, the exit code still tells
+        sys.stderr = open(os.devnull, "w")
+
+
+def _quiet_stdout() -> int:
+    """After a broken pipe: point stdout at /dev/null so the flush at exit stays quiet; exit 0."""
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass
+    return 0
+
+
+# ------------------------------------------------------------- usage errors (exit 2)
+
+
+def _report_usage_error(exc, words: list[str]) -> int:
+    """Print a click usage error as `hem: error: <where>: <what>` and `hint: see hem CMD --help`."""
+    where, what, hint = _usage_parts(exc, words)
+    path = exc.ctx.command_path if getattr(exc, "ctx", None) is not None else _command_path(words)
+    sys.stderr.write(f"hem: error: {where}: {what}\n" if where else f"hem: error: {what}\n")
+    sys.stderr.write(f"hint: {hint} (see {path} --help)\n" if hint else f"hint: see {path} --help\n")
+    return exc.exit_code
+
+
+def _usage_parts(exc, words: list[str]) -> tuple[str | None, str, str | None]:
+    message = exc.format_message() if not isinstance(exc, click_errors.BadParameter) else exc.message
+    param = getattr(exc, "param", None)
+    if isinstance(exc, click_errors.NoSuchOption):
+        close = sorted(exc.possibilities or ())
+        return exc.option_name, "no such option", f"did you mean {' or '.join(close)}?" if close else None
+    if isinstance(exc, click_errors.MissingParameter) and param is not None:
+        return _param_name(param, words), f"missing {param.param_type_name}", None
+    if isinstance(exc, click_errors.BadParameter) and param is not None:
+        return _param_name(param, words), _bad_value(message, _given_value(param, words)), None
+    if isinstance(exc, click_errors.BadOptionUsage) and exc.option_name:
+        return exc.option_name, _tidy(message.replace(f"Option '{exc.option_name}' ", "")), None
+    match = re.match(r"No such command '([^']+)'", message)
+    if match:
+        ctx = getattr(exc, "ctx", None)
+        names = list(getattr(ctx.command, "commands", {})) if ctx is not None else []
+        close = difflib.get_close_matches(match.group(1), names, n=1)
+        return match.group(1), "no such command", f"did you mean '{close[0]}'?" if close else None
+    match = re.match(r"Got unexpected extra argument(?:s|\(s\))? \((.+)\)", message)
+    if match:
+        return match.group(1), "unexpected argument" + ("s" if " " in match.group(1) else ""), None
+    return None, _tidy(message), None
+
+
+def _tidy(message: str) -> str:
+    message = message.strip().removeprefix("Value error, ").rstrip(".")
+    return message[:1].lower() + message[1:]
+
+
+def _bad_value(message: str, value: str | None) -> str:
+    """typer's 'Input should be a valid integer, unable to ...' as "'abc' is not a valid integer"."""
+    match = re.match(r"Input should be (a valid \w+)", message)
+    if match:
+        return f"'{value}' is not {match.group(1)}" if value is not None else f"should be {match.group(1)}"
+    return _tidy(message)
+
+
+def _param_name(param, words: list[str]) -> str:
+    """An option as the user typed it (-o or --out), an argument by its metavar (FD.csv, PARAMS)."""
+    if param.param_type_name != "option":
+        return param.metavar or param.name.upper()
+    return typed(param.opts, words)
+
+
+def _given_value(param, words: list[str]) -> str | None:
+    for i, word in enumerate(words):
+        for opt in getattr(param, "opts", ()):
+            if word == opt and i + 1 < len(words):
+                return words[i + 1]
+            if word.startswith(opt + "="):
+                return word[len(opt) + 1:]
+    return None
+
+
+def _command_path(words: list[str]) -> str:
+    """'hem sweep' from the command line words (for errors that carry no context)."""
+    from hem_cli.cli import app
+
+    group, path = typer.main.get_command(app), ["hem"]
+    for word in words:
+        commands = getattr(group, "commands", None)
+        if commands is None or word not in commands:
+            if word.startswith("-"):
+                continue
+            break
+        group = commands[word]
+        path.append(word)
+    return " ".join(path)
 
 
 def stderr_console():
@@ -104,8 +314,9 @@ def read_input_set(params: str | None):
 
 
 def _stdin_is_terminal() -> bool:
+    """True when stdin holds no piped input: a terminal, or closed (`<&-`)."""
     try:
-        return sys.stdin is None or sys.stdin.isatty()
+        return sys.stdin is None or isinstance(sys.stdin, ClosedStream) or sys.stdin.isatty()
     except (AttributeError, ValueError):
         return True
 
@@ -137,6 +348,75 @@ def command_line(ctx) -> str:
 
 
 # ------------------------------------------------------------- output
+
+
+def check_outputs(outputs: Mapping[str, object], inputs: Mapping[str, object], *, in_place: str | None = None) -> None:
+    """Refuse, before anything is computed, an output path that cannot be written or that would
+    destroy an input (exit 3, naming the option). Every command calls this first.
+
+    outputs: option -> the path (or paths) it writes, e.g. {"-o/--out": out, "--plot": plot};
+      None and "-" (stdout) are skipped; the option is named as typed (-o or --out).
+    inputs: name as the user knows it (FD.csv, PARAMS, --measured) -> the path(s) it reads; "-" is stdin.
+    in_place: the input that -o/--out may name: a parameter-producing command updates its --params
+      set in place (the set is read whole before the atomic write). No other output may be an input.
+
+    Checked: an output is not a directory; its folder exists and is writable; a plot's extension
+    is a format matplotlib writes; no two outputs are one file; no output is an existing input
+    file (compared as files, so symlinks, ./x and x, and hard links are all caught). An existing
+    special file (/dev/null) may be written: there is nothing in it to lose.
+    """
+    read = [(name, st) for name, path in _each(inputs) if (st := _stat_input(path)) is not None]
+    seen: dict[str, str] = {}
+    for key, path in _each(outputs):
+        if path == "-":
+            continue
+        option, p = typed(key.split("/")), Path(path)
+        if p.is_dir():
+            raise InputError(f"{path} is a folder, not a file", where=option,
+                             hint=f"give {option} a file name (e.g. {p / ('plot.png' if key == '--plot' else 'NAME')})")
+        special = p.exists() and not p.is_file()
+        if not special:
+            folder = Path(os.path.realpath(p)).parent
+            if not folder.is_dir():
+                raise InputError(f"folder {p.parent} does not exist", where=option, hint=f"create it first: mkdir -p {p.parent}")
+            if not os.access(folder, os.W_OK):
+                raise InputError(f"folder {p.parent} is not writable", where=option, hint=_OS_HINTS[errno.EACCES])
+        if p.is_file():
+            st = os.stat(p)
+            for name, input_st in read:
+                if os.path.samestat(st, input_st) and not (key == "-o/--out" and name == in_place):
+                    raise InputError(f"{path} is an input of this command ({name}); an input is never overwritten",
+                                     where=option, hint="write the result to another file")
+        real = os.path.realpath(p)
+        if real in seen and not special:
+            raise InputError(f"{path} is also the file of {seen[real]}", where=option, hint="give each output its own file")
+        seen[real] = option
+        if key == "--plot":
+            from hem_cli.plots import plot_format
+
+            plot_format(path, where=option)
+
+
+def _each(paths: Mapping[str, object]):
+    for name, value in paths.items():
+        for path in value if isinstance(value, (list, tuple)) else [value]:
+            if path is not None:
+                yield name, str(path)
+
+
+def _stat_input(path: str):
+    try:
+        return os.fstat(sys.stdin.fileno()) if path == "-" else os.stat(path)
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def typed(names, words=None) -> str:
+    """The spelling of an option (-o or --out) on the command line `words` (default: this
+    command's, State.argv); the longest if it is not there."""
+    words = State.argv if words is None else words
+    return next((n for n in names if any(w == n or w.startswith(n + "=") for w in words)), max(names, key=len))
+
 
 
 def emit_set(pset, *, out: str | None, fmt: Format, summary: Callable | None = None) -> None:

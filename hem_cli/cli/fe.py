@@ -23,8 +23,8 @@ from typing import Optional
 
 import typer
 
-from hem_cli.cli.common import (FormatOption, HemGroup, OutOption, ParamsOption, PlotOption, command_line,
-                                emit_set, inputs_of, read_input_set, stderr_console, warn)
+from hem_cli.cli.common import (FormatOption, HemGroup, OutOption, ParamsOption, PlotOption, check_outputs,
+                                command_line, emit_set, inputs_of, read_input_set, stderr_console, warn)
 from hem_cli.errors import InputError
 
 app = typer.Typer(cls=HemGroup, no_args_is_help=True,
@@ -178,6 +178,15 @@ def _plot_scale(result, geom) -> float:
     return 1.0 if want <= 1 else float(10 ** np.floor(np.log10(want)))
 
 
+def _check_outputs(geometry: str, params, out, plot, csvs: dict) -> None:
+    """check_outputs for an fe command: -o, --plot and its -curves image, and the CSVs (csvs:
+    option -> (given path, default suffix), see default_csv)."""
+    outputs = {"-o/--out": out, "--plot": [plot, _curves_path(plot) if plot else None]}
+    for option, (given, suffix) in csvs.items():
+        outputs[option if given else f"{option} (by default beside -o)"] = default_csv(out, given, suffix)
+    check_outputs(outputs, {"GEOMETRY.yaml": geometry, "--params": params}, in_place="--params")
+
+
 def _curves_path(plot: str) -> str:
     p = Path(plot)
     return str(p.with_name(f"{p.stem}-curves{p.suffix or '.png'}"))
@@ -263,6 +272,7 @@ def fe_stiffness_command(
     from hem_cli.core.stiffness import static_stiffness
     from hem_cli.params import merge, provenance_record
 
+    _check_outputs(geometry, params, out, plot, {"--csv": (csv, "fe-stiffness")})
     x_max = _positive_load(stroke, "m", "--stroke")
     mesh_spec = parse_mesh(mesh)
     _steps(steps, "--steps")
@@ -368,6 +378,7 @@ def fe_chamber_command(
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.units import parse_quantity, parse_range
 
+    _check_outputs(geometry, params, out, plot, {"--pv-csv": (pv_csv, "fe-pv"), "--piston-csv": (piston_csv, "fe-piston")})
     p_max = _positive_load(pressure, "Pa", "--pressure")
     x_max = _positive_load(stroke, "m", "--stroke")
     mesh_spec = parse_mesh(mesh)

@@ -7,8 +7,8 @@ from typing import List, Optional
 
 import typer
 
-from hem_cli.cli.common import (FormatOption, OutOption, ParamsOption, PlotOption, UnitOption, command_line,
-                                emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
+from hem_cli.cli.common import (FormatOption, OutOption, ParamsOption, PlotOption, UnitOption, check_outputs,
+                                command_line, emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
 from hem_cli.errors import InputError
 
 
@@ -69,6 +69,8 @@ def fit_ogden(
     from hem_cli.units import parse_range
 
     files = {"uniaxial": uniaxial, "biaxial": biaxial, "shear": shear}
+    check_outputs({"-o/--out": out, "--plot": plot}, {**{f"--{m}": f for m, f in files.items()}, "--params": params},
+                  in_place="--params")
     if not any(files.values()):
         raise InputError("give at least one load case", where="fit-ogden", hint="--uniaxial U.csv, --biaxial B.csv or --shear S.csv")
     if not 1 <= terms <= MAX_TERMS:

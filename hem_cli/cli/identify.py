@@ -8,7 +8,7 @@ from typing import List, Optional
 import typer
 
 from hem_cli.cli.common import (FormatOption, HemGroup, OutOption, ParamsOption, PlotOption, UnitOption,
-                                command_line, emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
+                                check_outputs, command_line, emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
 from hem_cli.errors import InputError
 
 app = typer.Typer(cls=HemGroup, no_args_is_help=True,
@@ -96,6 +96,7 @@ def _identify(ctx, kind: str, records: List[str], method: Method, fix, strict: b
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.units import parse_quantity
 
+    check_outputs({"-o/--out": out, "--plot": plot}, {"RECORDS": records, "--params": params}, in_place="--params")
     names = NAMES[kind]
     fixed = parse_fix(fix, names)
     units = parse_units_option(unit)

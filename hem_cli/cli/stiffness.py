@@ -8,8 +8,8 @@ from typing import List, Optional
 
 import typer
 
-from hem_cli.cli.common import (FormatOption, OutOption, ParamsOption, PlotOption, UnitOption, command_line,
-                                emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
+from hem_cli.cli.common import (FormatOption, OutOption, ParamsOption, PlotOption, UnitOption, check_outputs,
+                                command_line, emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
 from hem_cli.errors import InputError
 
 
@@ -71,6 +71,7 @@ def stiffness(
     from hem_cli.params import merge, provenance_record
     from hem_cli.tables import read_table
 
+    check_outputs({"-o/--out": out, "--plot": plot}, {"FD.csv": fd, "--params": params}, in_place="--params")
     opts = parse_options(window, at, at_force, loss_angle, at_frequency, damping)
     units = parse_units_option(unit)
     pset = read_input_set(params)

@@ -8,7 +8,7 @@ from typing import List, Optional
 
 import typer
 
-from hem_cli.cli.common import PlotOption, read_input_set, warn
+from hem_cli.cli.common import PlotOption, check_outputs, read_input_set, warn
 from hem_cli.errors import InputError, NotTrustworthy
 
 SWEEP_COLUMNS = ("frequency [Hz]", "amplitude [mm]", "K_storage [N/mm]", "K_loss [N/mm]", "K_dyn [N/mm]",
@@ -200,6 +200,7 @@ def sweep_command(
     """
     from hem_cli.core.sweep import sweep
 
+    check_outputs({"-o/--out": out, "--plot": plot}, {"PARAMS": params, "--measured": measured})
     freqs = parse_frequencies(freq, points, spacing)
     amps = parse_amplitudes(amplitude or ["1mm", "0.1mm"], amplitude_points)
     if freqs.size * amps.size > MAX_POINTS:
@@ -211,6 +212,10 @@ def sweep_command(
     result = sweep(model, freqs, amps, linear=linear)
     for w in result.warnings:
         warn(w)
+    if plot:  # the plot first, the result last: a failure leaves no result without its plot
+        from hem_cli.plots.sweep import plot_sweep
+
+        plot_sweep(result, plot, measured=measured_sweep)
     resolved = fmt
     if fmt == TableFormat.auto:
         resolved = TableFormat.csv if out or not sys.stdout.isatty() else TableFormat.table
@@ -241,10 +246,6 @@ def sweep_command(
         from hem_cli.cli.common import stderr_console
 
         stderr_console().print(errors_table(comparison, f"model vs {measured}"))
-    if plot:
-        from hem_cli.plots.sweep import plot_sweep
-
-        plot_sweep(result, plot, measured=measured_sweep)
     error = unconverged_error(result)
     if error:
         raise error
@@ -265,6 +266,7 @@ def simulate_command(
     from hem_cli.core.sweep import simulate
     from hem_cli.units import parse_quantity
 
+    check_outputs({"-o/--out": out, "--plot": plot}, {"PARAMS": params})
     f = parse_quantity(freq, "Hz", where="--freq")
     if f <= 0:
         raise InputError(f"'{freq}': the frequency must be positive", where="--freq")
@@ -285,10 +287,10 @@ def simulate_command(
     series = (history.t, history.x, history.F, history.P1, history.P2, history.Qi, history.Qd, history.xd)
     for i in range(len(history.t)):
         lines.append(",".join(f"{s[i] * k:.10g}" for s, k in zip(series, scale)))
-    write_text_result("\n".join(lines) + "\n", out)
     if plot:
         from hem_cli.plots.sweep import plot_history
 
         plot_history(history, plot)
+    write_text_result("\n".join(lines) + "\n", out)
     if not history.converged:
         raise NotTrustworthy(f"the periodic state at {f:g} Hz did not converge (residual {history.residual:.3g})", where="simulate")
