@@ -133,7 +133,8 @@ def test_broken_step_names_the_step_and_keeps_a_valid_set(run, tmp_path, in_root
     result = run(["pipeline", config, "--out", out])
     assert result.exit_code == 3
     assert "step 3 (chamber)" in result.stderr and "no_such_file.csv" in result.stderr
-    pset = load_params(out / "mount.yaml")
+    assert not out.exists()  # DIR is only ever a complete run; the steps before it are in DIR.partial
+    pset = load_params(tmp_path / "out.partial" / "mount.yaml")
     assert pset.has("rubber.Ks") and not pset.has("chamber.C1")
 
 
@@ -141,7 +142,8 @@ def test_failed_quality_gate_exits_4(run, tmp_path, in_root):
     text = STEPS.format(root=ROOT).replace("{fd:", "{min-r2: 0.99999999, fd:")
     result = run(["pipeline", _config(tmp_path, text), "--out", tmp_path / "out"])
     assert result.exit_code == 4 and "step 2 (stiffness)" in result.stderr
-    assert load_params(tmp_path / "out" / "mount.yaml").has("rubber.Ks")
+    pset = load_params(tmp_path / "out.partial" / "mount.yaml")  # the set of the steps before it
+    assert pset.has("rubber.ogden.mu") and not pset.has("rubber.Ks")
 
 
 @pytest.mark.parametrize(

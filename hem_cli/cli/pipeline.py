@@ -15,15 +15,17 @@ design targets:
     spec: example-spec.yaml                  # or an inline {targets: ...}
 
 Each step runs the command itself (the same code path as on the command line) with
-`--params DIR/mount.yaml -o DIR/mount.yaml --plot DIR/<step>.png`, so DIR/mount.yaml always holds
-a complete, valid set: a failing step leaves the set of the steps before it. Outputs carry no
-timestamps, so a re-run gives byte-identical files.
+`--params DIR/mount.yaml -o DIR/mount.yaml --plot DIR/<step>.png`, in the staging folder
+DIR.partial, which replaces DIR when the run is complete: DIR is always the complete output of
+one run, and a failing step leaves DIR.partial with the set of the steps before it. Outputs carry
+no timestamps, so a re-run gives byte-identical files.
 """
 
 from __future__ import annotations
 
 import difflib
 import os
+import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -206,9 +208,17 @@ def _run(argv: list[str], label: str) -> None:
         raise InputError(f"{label}: {getattr(exc, 'message', None) or exc}") from None
     finally:
         State.debug = debug
+    if rc == 130:
+        raise KeyboardInterrupt
     if rc not in (None, 0):
         cls = NotTrustworthy if rc == 4 else InputError if rc in (2, 3) else HemError
-        raise cls(f"step failed with exit {rc}; the outputs of the steps before it are kept", where=label)
+        raise cls(f"step failed with exit {rc}", where=label)
+
+
+# What a run writes into --out; only such files may be in a folder that a run replaces (with the
+# temporary files of an atomic write that a kill left behind).
+_OWN = r"mount\.yaml|report\.md|\d\d-[a-z-]+\.png|(sweep-\d+|amplitude)\.(csv|png)|mount-fe-[a-z-]+\.csv"
+OWN_FILES = re.compile(rf"({_OWN})|\.({_OWN})\.\w+\.tmp")
 
 
 def pipeline_command(
@@ -219,16 +229,38 @@ def pipeline_command(
     """Run the whole chain from a config: parameters, sweeps, plots, design targets and report.md.
 
     Writes DIR/mount.yaml (the parameter set), DIR/sweep-N.csv and .png, one PNG per step, and
-    DIR/report.md. Exit 3 or 4 names the step that failed; what was written before it stays valid.
+    DIR/report.md. The run writes into DIR.partial and replaces DIR with it when every step has
+    run: a failure (exit 3 or 4 names the step) or Ctrl-C leaves DIR as it was, and DIR.partial
+    holds what the steps before it wrote (mount.yaml: the complete set of those steps).
 
     Example: hem pipeline configs/example-mount.yaml --out out
     """
+    plan = load_plan(config)
+    folder = Path(out)
+    existed = folder.exists()
+    partial = _staging(plan, folder)
+    try:
+        mount, sweep_files, results = _run_plan(plan, partial, folder, plots)
+    except HemError as exc:
+        kept = f"what the steps before it wrote is in {folder.with_name(folder.name + '.partial')}"
+        exc.hint = exc.hint or (f"{folder} is as it was; {kept}" if existed else f"{folder} is not made; {kept}")
+        raise
+    _swap_in(partial, Path(os.path.realpath(folder)))
+    sys.stderr.write(f"hem pipeline: wrote {folder / mount.name}, {len(sweep_files)} sweeps and {folder / 'report.md'}\n")
+    if results is not None:
+        failed = [r.target.name for r in results if not r.passed]
+        if failed:
+            raise NotTrustworthy(f"{len(failed)} of {len(results)} design targets missed: {', '.join(failed)}",
+                                 where=plan.spec_source, hint=f"see {folder / 'report.md'}")
+
+
+def _run_plan(plan: Plan, folder: Path, shown: Path, plots: bool):
+    """Every step, sweep and the report into `folder` (the staging folder; the report names
+    `shown`, where the files will be). A step that fails leaves mount.yaml as the steps before it
+    wrote it (a step that exits 4 has written its values: they are taken out again)."""
     from hem_cli.cli.report import write_report
     from hem_cli.params import ParameterSet, dump_params, load_params, write_atomic
 
-    plan = load_plan(config)
-    folder = Path(out)
-    folder.mkdir(parents=True, exist_ok=True)
     mount = folder / "mount.yaml"
     start = load_params(plan.base) if plan.base else ParameterSet()
     write_atomic(mount, dump_params(start))
@@ -242,7 +274,12 @@ def pipeline_command(
             argv += ["--plot", str(png)]
             plot_files.append((step.command, png.name))
         _progress(i, total, f"hem {step.command}")
-        _run(argv, f"{plan.source}: step {i} ({step.command})")
+        before = mount.read_bytes()
+        try:
+            _run(argv, f"{plan.source}: step {i} ({step.command})")
+        except BaseException:
+            write_atomic(mount, before)
+            raise
     sweep_files = []
     for k, sweep_argv in enumerate(plan.sweeps, start=1):
         csv = folder / f"sweep-{k}.csv"
@@ -271,13 +308,82 @@ def pipeline_command(
 
         results = evaluate_spec(plan.spec, read_sweeps([str(c) for c, _ in sweep_files]))
     write_report(folder / "report.md", plan, load_params(mount), mount, sweep_files, plot_files if plots else [],
-                 results, plots, amplitude_file)
-    sys.stderr.write(f"hem pipeline: wrote {mount}, {len(sweep_files)} sweeps and {folder / 'report.md'}\n")
-    if results is not None:
-        failed = [r.target.name for r in results if not r.passed]
-        if failed:
-            raise NotTrustworthy(f"{len(failed)} of {len(results)} design targets missed: {', '.join(failed)}",
-                                 where=plan.spec_source, hint=f"see {folder / 'report.md'}")
+                 results, plots, amplitude_file, shown=shown)
+    return mount, sweep_files, results
+
+
+def _staging(plan: Plan, folder: Path) -> Path:
+    """Check --out before anything runs and make its staging folder DIR.partial, empty; return it.
+
+    A run replaces the whole of DIR (and of DIR.partial), so they may hold only files a run
+    writes, no input of the plan may lie in them, and DIR may not hold the working directory.
+    A DIR.partial of an earlier run that failed or was killed is removed here.
+    """
+    import shutil
+
+    real = Path(os.path.realpath(folder))
+    if real.exists() and not real.is_dir():
+        raise InputError(f"{folder} is a file, not a folder", where="--out")
+    if Path.cwd() == real or real in Path.cwd().parents:
+        raise InputError(f"{folder} holds the working directory; a run replaces the whole folder", where="--out",
+                         hint="give a folder of its own, e.g. --out out")
+    partial, replaced = _partial(real), _replaced(real)
+    for place in (real, partial, replaced):
+        for name, value in _plan_paths(plan):
+            if place == Path(os.path.realpath(value)) or place in Path(os.path.realpath(value)).parents:
+                raise InputError(f"{value} ({name}) lies in {place.name}/, which a run replaces", where="--out",
+                                 hint="keep the inputs outside the output folder, or choose another --out")
+        foreign = sorted(e.name for e in os.scandir(place) if not (e.is_file() and OWN_FILES.fullmatch(e.name))) \
+            if place.is_dir() else []
+        if foreign:
+            raise InputError(f"{place.name}/ holds files hem pipeline does not write ({', '.join(foreign[:3])}"
+                             f"{', ...' if len(foreign) > 3 else ''}); a run replaces the whole folder", where="--out",
+                             hint="choose a new or empty folder, or move those files away")
+    for stale in (partial, replaced):
+        if stale.exists():
+            shutil.rmtree(stale)
+    real.parent.mkdir(parents=True, exist_ok=True)
+    partial.mkdir()
+    return partial
+
+
+def _partial(real: Path) -> Path:
+    return real.with_name(real.name + ".partial")
+
+
+def _replaced(real: Path) -> Path:
+    return real.with_name(f".{real.name}.replaced")
+
+
+def _plan_paths(plan: Plan):
+    """(what, path) of everything the plan reads, and every word of its steps' command lines
+    (an option value that names a path inside --out is refused too, whatever it is)."""
+    yield "the config", plan.source
+    if plan.base:
+        yield "params:", plan.base
+    if plan.spec_source and Path(plan.spec_source).is_file():
+        yield "spec:", plan.spec_source
+    for step in plan.steps:
+        for word in step.argv:
+            yield f"step {step.command}", word
+    for k, argv in enumerate(plan.sweeps, start=1):
+        for word in argv:
+            yield f"sweep {k}", word
+
+
+def _swap_in(partial: Path, real: Path) -> None:
+    """Put the finished staging folder in the place of DIR: DIR is renamed aside, the staging
+    folder renamed to DIR, the old one removed. Between the two renames (microseconds) DIR is
+    absent and its old contents are in .DIR.replaced (the next run removes it)."""
+    import shutil
+
+    if real.exists():
+        old = _replaced(real)
+        os.replace(real, old)
+        os.replace(partial, real)
+        shutil.rmtree(old)
+    else:
+        os.replace(partial, real)
 
 
 AMPLITUDE_RANGE = "0.05:2mm"

@@ -94,8 +94,12 @@ def amplitude_summary(csv: Path) -> list[str]:
     return rows
 
 
-def reproduce_commands(plan, pset, mount: Path, sweep_files) -> list[str]:
-    """The shell commands that rebuild the set (one pipe) and each sweep."""
+def reproduce_commands(plan, pset, mount: Path, sweep_files, shown: Path | None = None) -> list[str]:
+    """The shell commands that rebuild the set (one pipe) and each sweep; the files named in the
+    folder `shown` if given (the pipeline writes into a staging folder that then takes its place)."""
+    def where(path: Path) -> str:
+        return str(shown / path.name if shown is not None else path)
+
     commands = []
     first = True
     for record_id in _records_in_step_order(plan, pset):
@@ -106,9 +110,9 @@ def reproduce_commands(plan, pset, mount: Path, sweep_files) -> list[str]:
         first = False
     lines = []
     if commands:
-        lines.append(" \\\n  | ".join(commands) + f" \\\n  > {shlex.quote(str(mount))}")
+        lines.append(" \\\n  | ".join(commands) + f" \\\n  > {shlex.quote(where(mount))}")
     for csv, argv in sweep_files:
-        lines.append(shlex.join(["hem", "sweep", str(mount), *argv, "-o", str(csv)]))
+        lines.append(shlex.join(["hem", "sweep", where(mount), *argv, "-o", where(csv)]))
     return lines
 
 
@@ -125,7 +129,7 @@ def _records_in_step_order(plan, pset) -> list[str]:
 
 
 def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, results, plots: bool,
-                 amplitude_file=None) -> None:
+                 amplitude_file=None, shown: Path | None = None) -> None:
     from hem_cli.core.spec import bound_text
     from hem_cli.params import write_atomic
     from hem_cli.sanity import physical_findings
@@ -177,6 +181,6 @@ def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, r
         inputs = "<br>".join(f"`{i['path']}` ({i['sha256'][:12]})" for i in record.get("inputs", []))
         out.append(f"| `{rid}` | `{record.get('command', '')}` | {record.get('method', '')} | {inputs} |")
     out += ["", "## Reproduce", "", "From the working directory the pipeline ran in:", "", "```sh",
-            *reproduce_commands(plan, pset, mount, sweep_files + ([amplitude_file] if amplitude_file else [])),
+            *reproduce_commands(plan, pset, mount, sweep_files + ([amplitude_file] if amplitude_file else []), shown),
             "```", ""]
     write_atomic(path, "\n".join(out))
