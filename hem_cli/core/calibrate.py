@@ -351,6 +351,7 @@ class SteppedModel:
         self.converged = np.ones(len(measured.frequency), bool)
         self.steps: int | None = None
         self.calls = 0
+        self.settled_stage_done = False  # calibrate's continuation: the settled fit ran first
 
     def __call__(self, params: LPParams, near: bool = False) -> np.ndarray:
         from hem_cli.core.compare import model_at
@@ -507,12 +508,20 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     the first fit away from the rest; the grids and decisions are then re-taken at its result and
     the fit repeated with the plain loss, which gives the estimates and their errors.
     noise : the data's noise floor as a relative rms (default: estimated, `compare.noise_floor`).
+    With a SteppedModel (the stepped-sine protocol) the fit runs by continuation in the protocol:
+    first on the settled model (held grids, cheap, with the same options), then on the stepped
+    test from that result, or from the start where that is better for the stepped test, with
+    diff_step 1e-3 (the stepped test's K* is smooth in the parameters but, where the plate
+    rattles, rough below that scale) and tol 1e-5 by default; the result reports the given start.
     Raises InputError for bad input; a fit that stops without converging returns
     converged = False, and one whose residual stays far above the noise floor far_above_noise
     (the caller decides what to do with them).
     """
     from scipy.optimize import least_squares
 
+    if isinstance(model, SteppedModel) and not model.settled_stage_done:
+        return _by_continuation(params, measured, free, model, bounds=bounds, max_nfev=max_nfev,
+                                diff_step=diff_step, tol=tol, source=source, noise=noise)
     source = source or measured.source
     if noise is not None and not (math.isfinite(noise) and 0 < noise < 1):
         raise InputError(f"noise floor {noise:g} must be a relative rms in (0, 1)", where="--noise")
@@ -700,6 +709,34 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
                              sweep_errors(K_start, measured), sweep_errors(K_final, measured), cost_start, cost,
                              float(np.sqrt(np.mean(rel0 ** 2))), float(np.sqrt(np.mean(rel ** 2))), noise, N, nfev[0], bool(conv), int(status),
                              str(message), method, tuple(warnings), floor.value, floor.method)
+
+
+def _by_continuation(params, measured, free, model: SteppedModel, *, bounds, max_nfev, diff_step, tol, source,
+                     noise) -> CalibrationResult:
+    """calibrate() with a SteppedModel: the settled fit, then the stepped one from there (see
+    calibrate); the result's start, K_start and errors before are those of the given start."""
+    pre = calibrate(params, measured, free, bounds=bounds, max_nfev=max_nfev, source=source, noise=noise)
+    Km = np.asarray(measured.K, complex)
+    K0, K1 = model(params), model(pre.params)
+    cost = [float(np.sum(np.abs((K - Km) / Km) ** 2)) for K in (K0, K1)]
+    begin = pre.params if cost[1] < cost[0] else params
+    model.settled_stage_done = True
+    try:
+        res = calibrate(begin, measured, free, bounds=bounds, model=model, max_nfev=max_nfev,
+                        diff_step=1e-3 if diff_step is None else diff_step, tol=max(tol, 1e-5), source=source,
+                        noise=noise)
+    finally:
+        model.settled_stage_done = False
+    rel0 = np.abs((K0 - Km) / Km)
+    groups = amplitude_groups(np.asarray(measured.amplitude, float))
+    residuals = tuple(replace(r, rms_before=float(np.sqrt(np.mean(rel0[g] ** 2)))) for r, g in zip(res.residuals, groups))
+    return replace(res, start=params, K_start=K0, cost_start=0.5 * cost[0],
+                   rms_rel_start=float(np.sqrt(np.mean(rel0 ** 2))), residuals=residuals,
+                   errors_before=sweep_errors(K0, measured), nfev=res.nfev + pre.nfev + 2,
+                   estimates=tuple(replace(e, start=get_value(params, e.name)) for e in res.estimates),
+                   method=f"continuation: the settled fit ({pre.nfev} evaluations, rms {100 * pre.rms_rel:.3g} %), "
+                          f"then {res.method}",
+                   warnings=res.warnings)
 
 
 def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_step, tol, least_squares,
