@@ -184,9 +184,9 @@ def test_track_geometry_cross_check_in_provenance(run):
     assert "rho L / A" in check["Ii"]["method"] and "Poiseuille" in check["Ri1"]["method"]
     # density and viscosity default to the set's fluid
     fluid = "schema: hem.params/1\nfluid: {density: {value: 1070, unit: kg/m^3}, viscosity: {value: 0.005, unit: Pa*s}}\n"
-    from_set = _set(run(["identify", "inertia-track", *paths, "--length", "0.2", "--area", "1e-4"], input=fluid))
+    from_set = _set(run(["identify", "inertia-track", *paths, "--length", "0.2m", "--area", "1e-4m^2"], input=fluid))
     assert _record(from_set, "inertia_track.Ii")["cross_check"] == check
-    half = run(["identify", "inertia-track", *paths, "--length", "0.2"])
+    half = run(["identify", "inertia-track", *paths, "--length", "0.2m"])
     assert half.exit_code == 3 and "--length and --area" in half.stderr
 
 
@@ -339,8 +339,8 @@ def test_bad_time_is_named_with_resample_too(run, tmp_path, existing_out, label)
         (["--fix", "Ri2=3kg"], "unit", "--fix Ri2"),
         (["--fix", "Ii=1", "--fix", "Ri1=1", "--fix", "Ri2=1"], "all three parameters are fixed", "fixed"),
         (["--min-frequency", "abc"], "not a number", "--min-frequency"),
-        (["--length", "0.2m", "--area", "1e-4m^2", "--density", "1000"], "missing", "fluid.viscosity"),
-        (["--length", "-0.2m", "--area", "1e-4m^2", "--density", "1000", "--viscosity", "0.005"],
+        (["--length", "0.2m", "--area", "1e-4m^2", "--density", "1000kg/m^3"], "missing", "fluid.viscosity"),
+        (["--length", "-0.2m", "--area", "1e-4m^2", "--density", "1000kg/m^3", "--viscosity", "0.005Pa*s"],
          "length must be a positive number", "length"),
     ],
     ids=["fix-unknown", "fix-no-value", "fix-unit", "fix-all", "min-frequency-text", "no-viscosity", "negative-length"],

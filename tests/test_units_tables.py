@@ -10,7 +10,8 @@ def test_units_convert_to_si_and_back():
     assert parse_quantity("1.6e5 mm^5/N", "m^5/N") == 1.6e-10
     assert parse_quantity("2mm", "m") == 0.002
     assert parse_quantity("5 deg", "rad") == pytest.approx(np.pi / 36)
-    assert parse_quantity(3.0, "m") == 3.0
+    assert parse_quantity(3.0, "m", default="m") == 3.0  # a bare number only with a documented default
+    assert parse_quantity("10", "Hz") == 10.0  # a bare frequency is Hz
     assert to_si(np.array([1.0, 2.0]), "cm3/s", "m^3/s") == pytest.approx([1e-6, 2e-6])
     assert format_quantity(2.903e5, "N/mm") == "290.3 N/mm"
     assert parse_range("0:5mm", "m") == (0.0, 0.005)

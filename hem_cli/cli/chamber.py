@@ -88,7 +88,7 @@ def chamber(
         raise InputError("give --lower-pv or --c2-ratio, not both", where="--lower-pv/--c2-ratio")
     if c2_ratio is not None and not c2_ratio > 0:
         raise InputError(f"C2/C1 ratio must be positive, got {c2_ratio:g}", where="--c2-ratio")
-    win = parse_range(window, "Pa", where="--range") if window is not None else None
+    win = parse_range(window, "Pa", where="--range", default="Pa") if window is not None else None
     at_pa = parse_quantity(at, "Pa", where="--at") if at is not None else None
     area = parse_quantity(face_area, "m^2", where="--piston-face-area") if face_area is not None else None
     if area is not None and not area > 0:

@@ -73,7 +73,7 @@ def parse_mesh(text: str):
 
     if text in LEVELS:
         return text
-    h = parse_quantity(text, "m", where="--mesh")
+    h = parse_quantity(text, "m", where="--mesh", default="m")
     if not h > 0:
         raise InputError(f"element size must be positive, got {text}", where="--mesh")
     return h
@@ -199,10 +199,10 @@ def _fe_kwargs(bulk: Optional[str], max_cutbacks: int, order: int) -> dict:
     return kwargs
 
 
-def _positive_load(text: str, unit: str, where: str) -> float:
+def _positive_load(text: str, unit: str, where: str, default: str | None = None) -> float:
     from hem_cli.units import parse_quantity
 
-    value = parse_quantity(text, unit, where=where)
+    value = parse_quantity(text, unit, where=where, default=default)
     if value == 0:
         raise InputError(f"must be non-zero, got {text}", where=where)
     return value
@@ -263,7 +263,7 @@ def fe_stiffness_command(
     from hem_cli.core.stiffness import static_stiffness
     from hem_cli.params import merge, provenance_record
 
-    x_max = _positive_load(stroke, "m", "--stroke")
+    x_max = _positive_load(stroke, "m", "--stroke", default="m")
     mesh_spec = parse_mesh(mesh)
     _steps(steps, "--steps")
     kwargs = _fe_kwargs(bulk, max_cutbacks, order)
@@ -368,7 +368,7 @@ def fe_chamber_command(
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.units import parse_quantity, parse_range
 
-    p_max = _positive_load(pressure, "Pa", "--pressure")
+    p_max = _positive_load(pressure, "Pa", "--pressure", default="Pa")
     x_max = _positive_load(stroke, "m", "--stroke")
     mesh_spec = parse_mesh(mesh)
     _steps(pressure_steps, "--pressure-steps")

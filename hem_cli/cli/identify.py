@@ -85,7 +85,8 @@ def parse_fix(values: List[str] | None, names: tuple[str, ...]) -> dict[str, flo
             raise InputError(f"'{item}' is not NAME=VALUE", where="--fix", hint=f"e.g. --fix {names[2]}=0")
         if name not in names:
             raise InputError(f"'{name}' is not a parameter here; one of {', '.join(names)}", where="--fix")
-        fixed[name] = parse_quantity(value, UNITS[names.index(name)], where=f"--fix {name}")
+        unit = UNITS[names.index(name)]  # a bare value is SI in the parameter's unit, as in the parameter set
+        fixed[name] = parse_quantity(value, unit, where=f"--fix {name}", default=unit)
     return fixed
 
 
@@ -157,7 +158,7 @@ def inertia_track(
     ctx: typer.Context,
     records: List[str] = typer.Argument(..., help="Record CSVs: time, dp (or p1, p2) and q; several levels are fitted jointly."),
     method: Method = typer.Option(Method.integral, "--method", help="integral (no derivative of Q) or derivative (Savitzky-Golay)."),
-    fix: Optional[List[str]] = typer.Option(None, "--fix", help="Hold a parameter: NAME=VALUE, e.g. Ri2=0 (repeatable)."),
+    fix: Optional[List[str]] = typer.Option(None, "--fix", help="Hold a parameter: NAME=VALUE, e.g. Ri2=0 or Ri1=2e7 (a bare value is SI: kg/m^4, N*s/m^5, N*s^2/m^8; repeatable)."),
     strict: bool = typer.Option(False, "--strict", help="Exit 4 on any identifiability warning."),
     resample: bool = typer.Option(False, "--resample", help="Resample non-uniform time onto a uniform grid."),
     flow_from: Optional[str] = typer.Option(None, "--flow-from", help="x,p1: reconstruct Qi = Ap dx/dt - C1 dP1/dt (blocked decoupler; needs C1, Ap in the set)."),
@@ -200,7 +201,7 @@ def decoupler(
     ctx: typer.Context,
     records: List[str] = typer.Argument(..., help="Record CSVs: time, dp (or p1, p2) and q (free decoupler, plate inside its gap)."),
     method: Method = typer.Option(Method.integral, "--method", help="integral (no derivative of Q) or derivative (Savitzky-Golay)."),
-    fix: Optional[List[str]] = typer.Option(None, "--fix", help="Hold a parameter: NAME=VALUE, e.g. Rd2=0 (repeatable)."),
+    fix: Optional[List[str]] = typer.Option(None, "--fix", help="Hold a parameter: NAME=VALUE, e.g. Rd2=0 or Rd1=2e7 (a bare value is SI: kg/m^4, N*s/m^5, N*s^2/m^8; repeatable)."),
     strict: bool = typer.Option(False, "--strict", help="Exit 4 on any identifiability warning."),
     resample: bool = typer.Option(False, "--resample", help="Resample non-uniform time onto a uniform grid."),
     min_frequency: str = typer.Option("1Hz", "--min-frequency", help="Lowest excitation frequency; a record must span 3 periods."),

@@ -113,11 +113,11 @@ def parse_options(window, at, at_force, loss_angle, at_frequency, damping) -> di
     if damping is not None and loss_angle is not None:
         raise InputError("give --damping or --loss-angle (with --at-frequency), not both", where="--damping/--loss-angle")
 
-    def q(text, unit, option):
-        return parse_quantity(text, unit, where=option) if text is not None else None
+    def q(text, unit, option, default=None):
+        return parse_quantity(text, unit, where=option, default=default) if text is not None else None
 
-    deg = q(loss_angle, "deg", "--loss-angle")
-    return {"window": parse_range(window, "m", where="--range") if window is not None else None,
+    deg = q(loss_angle, "deg", "--loss-angle", default="deg")  # documented defaults: deg, and m for --range
+    return {"window": parse_range(window, "m", where="--range", default="m") if window is not None else None,
             "at": q(at, "m", "--at"), "at_force": q(at_force, "N", "--at-force"),
             "phi": math.radians(deg) if deg is not None else None, "freq": q(at_frequency, "Hz", "--at-frequency"),
             "damping": q(damping, "N*s/m", "--damping")}
