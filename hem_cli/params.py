@@ -26,6 +26,7 @@ from typing import Any, Mapping
 from hem_cli import __version__
 from hem_cli.errors import InputError
 from hem_cli.units import DIMENSIONLESS, to_si
+from hem_cli.yamlio import check_schema, key_lines, read_mapping, read_text, read_yaml  # noqa: F401 (re-exported)
 
 SCHEMA = "hem.params/1"
 
@@ -130,54 +131,14 @@ class ParameterSet:
 def load_params(path: str | Path) -> ParameterSet:
     """Read and validate a parameter file. `-` is not handled here (see `parse_params_text`)."""
     path = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("parameter file not found", where=path) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a parameter file", where=path) from None
-    except UnicodeDecodeError:
-        raise InputError("not a UTF-8 text file", where=path) from None
-    return parse_params_text(text, source=path)
+    return parse_params_text(read_text(path, "parameter set"), source=path, empty_ok=False)
 
 
-def parse_params_text(text: str, *, source: str = "<stdin>") -> ParameterSet:
-    data, lines = read_yaml(text, source)
-    if data is None:
-        return ParameterSet()
+def parse_params_text(text: str, *, source: str = "<stdin>", empty_ok: bool = True) -> ParameterSet:
+    """A parameter set from YAML text (`yamlio.read_mapping`: strict YAML, a mapping), then
+    `parse_params`. Empty text is the empty set, unless `empty_ok` is False (a file a user named)."""
+    data, lines = read_mapping(text, source, "parameter set", f"with schema: {SCHEMA}", empty_ok=empty_ok)
     return parse_params(data, source=source, lines=lines)
-
-
-def read_yaml(text: str, source: str) -> tuple[Any, dict[str, int]]:
-    """Parsed YAML and the line of each dotted key; syntax errors name the file and line."""
-    import yaml
-
-    try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        line = f":{mark.line + 1}" if mark is not None else ""
-        raise InputError(f"YAML syntax error: {exc.problem or exc.context}", where=f"{source}{line}") from None
-    except yaml.YAMLError as exc:
-        raise InputError(f"YAML error: {exc}", where=source) from None
-    except (ValueError, TypeError, OverflowError, RecursionError) as exc:
-        # PyYAML's constructors raise these on some malformed scalars (dates, huge ints)
-        raise InputError(f"YAML value error: {exc}", where=source) from None
-    return data, (key_lines(root) if root is not None else {})
-
-
-def key_lines(node, prefix: str = "") -> dict[str, int]:
-    """Dotted key -> 1-based line in the YAML text, from the composed node tree."""
-    import yaml
-
-    out: dict[str, int] = {}
-    if isinstance(node, yaml.MappingNode):
-        for key_node, value_node in node.value:
-            key = f"{prefix}{key_node.value}" if isinstance(key_node, yaml.ScalarNode) else prefix
-            out[key] = key_node.start_mark.line + 1
-            out.update(key_lines(value_node, key + "."))
-    return out
 
 
 def parse_params(data: Any, *, source: str = "<params>", lines: Mapping[str, int] | None = None) -> ParameterSet:
@@ -192,9 +153,7 @@ def parse_params(data: Any, *, source: str = "<params>", lines: Mapping[str, int
 
     if not isinstance(data, dict):
         raise InputError("a parameter set is a YAML mapping (schema: hem.params/1, mount:, rubber:, ...)", where=source)
-    schema = data.get("schema", SCHEMA)
-    if schema != SCHEMA:
-        fail("schema", f"'{schema}' is not a schema this version reads", hint=f"expected schema: {SCHEMA}")
+    check_schema(data.get("schema", SCHEMA), SCHEMA, key="schema", where=where("schema"))
 
     entries: dict[str, Entry] = {}
     text: dict[str, str] = {}

@@ -196,7 +196,7 @@ def _fails(run, args, out, code, *fragments):
 def test_missing_geometry_file(run, params, existing_out, tmp_path, command):
     missing = tmp_path / "nope.yaml"
     _fails(run, ["fe", command, missing, "--params", params], existing_out, 3,
-           f"hem: error: {missing}: cannot read geometry")
+           f"hem: error: {missing}: spring geometry not found")
 
 
 def test_open_outline(run, params, existing_out, tmp_path):

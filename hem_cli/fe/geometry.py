@@ -13,7 +13,8 @@ Conventions:
   insert's own face between the axis and the chain's insert end is taken as wetted (the rigid
   insert closes the chamber), the housing likewise.
 
-YAML forms (lengths with units, e.g. "25 mm"; a bare number is metres):
+YAML forms (every length with its unit, "25 mm" or {value: 25, unit: mm}; a bare number other
+than 0 is refused: units are never guessed, and a drawing's 25 is not 25 m):
 
     schema: hem.spring/1
     name: example
@@ -38,7 +39,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -48,16 +48,14 @@ TAGS = ("insert", "housing", "cavity", "free")
 
 
 def _length(value, where: str) -> float:
-    try:
-        from hem_cli.units import parse_quantity
-    except ImportError:  # pragma: no cover - units.py is part of the package
-        if isinstance(value, (int, float)):
-            return float(value)
-        raise
+    """A length [m] from '25 mm', {value: 25, unit: mm} or 0; a bare number is refused."""
+    from hem_cli.units import parse_quantity
+
     if isinstance(value, dict):
-        if "value" not in value:
-            raise InputError("a quantity mapping needs 'value' and 'unit'", where=where)
-        value = f"{value['value']} {value.get('unit', 'm')}"
+        if "value" not in value or "unit" not in value or set(value) - {"value", "unit"}:
+            raise InputError("a length as a mapping is {value: ..., unit: ...}", where=where,
+                             hint="or write it as text, e.g. '25 mm'")
+        value = f"{value['value']} {value['unit']}"
     return parse_quantity(value, "m", where=where)
 
 
@@ -221,14 +219,29 @@ def conical_spring(insert_radius: float, insert_height: float, housing_radius: f
 _CONICAL_KEYS = ("insert_radius", "insert_height", "housing_radius", "housing_height", "rise")
 
 
-def geometry_from_dict(doc: dict, *, source: str = "<geometry>") -> SpringGeometry:
-    """Build a SpringGeometry from a parsed geometry YAML document (see the module docstring)."""
+SCHEMA = "hem.spring/1"
+
+
+def geometry_from_dict(doc: dict, *, source: str = "<geometry>", lines: dict | None = None) -> SpringGeometry:
+    """Build a SpringGeometry from a parsed geometry YAML document (see the module docstring).
+
+    lines : dotted key -> line in the file (`yamlio.read_yaml`), for `file:line: key` in errors.
+    """
+    from hem_cli.yamlio import check_schema
+
+    lines = lines or {}
+
+    def at(key: str) -> str:
+        return f"{source}:{lines[key]}: {key}" if key in lines else f"{source}: {key}"
+
     if not isinstance(doc, dict):
         raise InputError("a spring geometry must be a mapping", where=source)
     known = {"schema", "name", "conical", "polygon", "mesh"}
     for key in doc:
         if key not in known:
             raise InputError(f"unknown key '{key}'", where=source, hint=f"keys are {', '.join(sorted(known))}")
+    if "schema" in doc:
+        check_schema(doc["schema"], SCHEMA, key="schema", where=f"{source}:{lines['schema']}" if "schema" in lines else source)
     name = str(doc.get("name", source))
     size = None
     if "mesh" in doc:
@@ -236,7 +249,7 @@ def geometry_from_dict(doc: dict, *, source: str = "<geometry>") -> SpringGeomet
         if not isinstance(mesh, dict) or set(mesh) - {"size"}:
             raise InputError("'mesh' takes only 'size'", where=f"{source}: mesh")
         if "size" in mesh:
-            size = _length(mesh["size"], f"{source}: mesh.size")
+            size = _length(mesh["size"], at("mesh.size"))
     if ("conical" in doc) == ("polygon" in doc):
         raise InputError("give exactly one of 'conical' and 'polygon'", where=source)
     if "conical" in doc:
@@ -250,16 +263,19 @@ def geometry_from_dict(doc: dict, *, source: str = "<geometry>") -> SpringGeomet
         missing = [k for k in _CONICAL_KEYS if k not in c]
         if missing:
             raise InputError(f"missing '{missing[0]}'", where=f"{source}: conical")
-        vals = {k: _length(c[k], f"{source}: conical.{k}") for k in _CONICAL_KEYS}
+        vals = {k: _length(c[k], at(f"conical.{k}")) for k in _CONICAL_KEYS}
         return conical_spring(**vals, size=size, name=name)
     poly = doc["polygon"]
     if not isinstance(poly, dict) or "points" not in poly or "tags" not in poly:
         raise InputError("'polygon' needs 'points' and 'tags'", where=f"{source}: polygon")
+    for key in ("points", "tags"):
+        if not isinstance(poly[key], list):
+            raise InputError(f"'{key}' must be a list", where=at(f"polygon.{key}"))
     pts = []
     for i, p in enumerate(poly["points"]):
         if not isinstance(p, (list, tuple)) or len(p) != 2:
-            raise InputError(f"point {i} must be [r, z]", where=f"{source}: polygon.points")
-        pts.append((_length(p[0], f"{source}: polygon.points[{i}]"), _length(p[1], f"{source}: polygon.points[{i}]")))
+            raise InputError(f"point {i} must be [r, z]", where=at("polygon.points"))
+        pts.append((_length(p[0], f"{at('polygon.points')}[{i}]"), _length(p[1], f"{at('polygon.points')}[{i}]")))
     tags = [str(t) for t in poly["tags"]]
     if len(pts) >= 2 and math.dist(pts[0], pts[-1]) > 0 and len(tags) == len(pts) - 1:
         raise InputError(
@@ -276,19 +292,14 @@ def geometry_from_dict(doc: dict, *, source: str = "<geometry>") -> SpringGeomet
 
 
 def load_geometry(path, *, require_cavity: bool = True) -> SpringGeometry:
-    """Read a geometry YAML file (see the module docstring); errors name the file."""
-    import yaml
+    """Read a geometry YAML file (see the module docstring) through `yamlio` (UTF-8, no duplicate
+    keys or aliases, a mapping); errors name the file and, where known, the line."""
+    from hem_cli.yamlio import read_mapping, read_text
 
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InputError(f"cannot read geometry: {exc.strerror}", where=str(path)) from None
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise InputError(f"not valid YAML: {exc}", where=str(path)) from None
-    geom = geometry_from_dict(doc, source=str(path))
+    source = str(path)
+    doc, lines = read_mapping(read_text(path, "spring geometry"), source, "spring geometry",
+                              f"with schema: {SCHEMA} and conical: or polygon:")
+    geom = geometry_from_dict(doc, source=source, lines=lines)
     if require_cavity:
         geom.require_cavity()
     return geom

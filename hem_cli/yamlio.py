@@ -1,0 +1,193 @@
+"""Reading hem's YAML files (parameter sets, specs, pipeline configs, spring geometries), strictly.
+
+Every YAML file a user hands to hem goes through here, so the same input is refused the same way
+everywhere, with exit 3 and the file (and line) named:
+- the file: a directory, a missing or unreadable file, one over MAX_BYTES, a binary file, or text
+  that is not UTF-8 (latin-1, UTF-16) is refused before parsing (`read_text`);
+- the YAML: syntax errors; duplicate keys in a mapping (YAML says they are an error; PyYAML keeps the
+  last one silently); anchors and aliases (`&a`, `*a`, and `<<` merge keys), which hem's files
+  never need and which let a few lines expand into gigabytes (an alias bomb); tags other than the
+  plain ones (SafeLoader: no `!!python/...`);
+- the document: `read_mapping` also wants a non-empty mapping at the top, and `check_schema` a
+  schema this version reads, listing the ones it knows.
+`read_yaml` returns the data and the 1-based line of every dotted key, for `file:line` in messages.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from hem_cli.errors import InputError
+
+MAX_BYTES = 16 * 2**20  # a parameter set, spec or config is a few kB; this bounds memory, not use
+# Every schema this version reads, and what a file of it is.
+SCHEMAS = {"hem.params/1": "parameter set", "hem.spec/1": "spec", "hem.pipeline/1": "pipeline config",
+           "hem.spring/1": "spring geometry"}
+
+
+def read_text(path: str | Path, what: str) -> str:
+    """The UTF-8 text of the file a user named as a `what` ("parameter set", "spec", ...)."""
+    where = str(path)
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_BYTES + 1)
+    except FileNotFoundError:
+        raise InputError(f"{what} not found", where=where) from None
+    except IsADirectoryError:
+        raise InputError(f"is a directory, not a {what}", where=where) from None
+    except PermissionError:
+        raise InputError("cannot read: permission denied", where=where) from None
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror or exc}", where=where) from None
+    if len(raw) > MAX_BYTES:
+        raise InputError(f"is larger than {MAX_BYTES // 2**20} MiB: not a {what}", where=where,
+                         hint=f"a {what} is a small YAML text file")
+    return decode(raw, where, what)
+
+
+def decode(raw: bytes, where: str, what: str) -> str:
+    """UTF-8 text from bytes; binary data and other encodings are refused, naming the line."""
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        raise InputError("is UTF-16 text; hem reads UTF-8", where=where, hint="save the file as UTF-8")
+    if b"\x00" in raw:
+        raise InputError(f"is a binary file, not a {what}", where=where)
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise InputError(f"is not UTF-8 text (byte 0x{raw[exc.start]:02x}; latin-1?)", where=f"{where}:{line}",
+                         hint="save the file as UTF-8") from None
+
+
+@lru_cache(maxsize=1)
+def _strict_loader():
+    """A SafeLoader class that refuses anchors, aliases, merge keys and duplicate keys."""
+    import yaml
+
+    class StrictLoader(yaml.SafeLoader):
+        paths: dict[int, str] = {}  # id(mapping node) -> its dotted path + ".", for messages
+
+        def compose_node(self, parent, index):
+            event = self.peek_event()
+            if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None):
+                raise _Refused("YAML anchors and aliases (&name, *name) are not allowed", event.start_mark,
+                               "write each value out in full")
+            return super().compose_node(parent, index)
+
+        def construct_mapping(self, node, deep=False):
+            seen: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    raise _Refused("YAML merge keys (<<) are not allowed", key_node.start_mark,
+                                   "write each key out in full")
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    first = seen.get(key)
+                except TypeError:  # an unhashable key: the base class refuses it
+                    continue
+                if first is not None:
+                    path = f"{self.paths.get(id(node), '')}{key}"
+                    raise _Refused(f"duplicate key '{path}' (first at line {first})", key_node.start_mark,
+                                   "each key may appear once in a mapping; remove one")
+                seen[key] = key_node.start_mark.line + 1
+            return super().construct_mapping(node, deep)
+
+    return StrictLoader
+
+
+class _Refused(Exception):
+    def __init__(self, what: str, mark, hint: str):
+        super().__init__(what)
+        self.what, self.mark, self.hint = what, mark, hint
+
+
+def read_yaml(text: str, source: str) -> tuple[Any, dict[str, int]]:
+    """Parsed YAML and the line of each dotted key; every problem is an InputError naming file:line."""
+    import yaml
+
+    loader = None
+    try:
+        loader = _strict_loader()(text)
+        root = loader.get_single_node()
+        loader.paths = _paths(root, "") if root is not None else {}
+        data = loader.construct_document(root) if root is not None else None
+    except _Refused as exc:
+        raise InputError(exc.what, where=f"{source}:{exc.mark.line + 1}", hint=exc.hint) from None
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = f":{mark.line + 1}" if mark is not None else ""
+        raise InputError(f"YAML syntax error: {exc.problem or exc.context}", where=f"{source}{line}") from None
+    except yaml.reader.ReaderError as exc:
+        line = text[:exc.position].count("\n") + 1
+        raise InputError(f"character #x{exc.character:04x} is not allowed in YAML", where=f"{source}:{line}") from None
+    except yaml.YAMLError as exc:
+        raise InputError(f"YAML error: {' '.join(str(exc).split())}", where=source) from None
+    except RecursionError:
+        raise InputError("YAML nested too deeply", where=source) from None
+    except (ValueError, TypeError, OverflowError) as exc:
+        # PyYAML's constructors raise these on some malformed scalars (dates, huge ints)
+        raise InputError(f"YAML value error: {' '.join(str(exc).split())}", where=source) from None
+    finally:
+        if loader is not None:
+            loader.dispose()
+    return data, (key_lines(root) if root is not None else {})
+
+
+def _paths(node, prefix: str) -> dict[int, str]:
+    """id(mapping node) -> the dotted path before its keys ('targets.kd.'; list items as 'steps[1].')."""
+    import yaml
+
+    out: dict[int, str] = {}
+    if isinstance(node, yaml.MappingNode):
+        out[id(node)] = prefix
+        for key_node, value_node in node.value:
+            name = key_node.value if isinstance(key_node, yaml.ScalarNode) else "?"
+            out.update(_paths(value_node, f"{prefix}{name}."))
+    elif isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value, start=1):
+            out.update(_paths(item, f"{prefix[:-1]}[{i}]." if prefix else f"[{i}]."))
+    return out
+
+
+def key_lines(node, prefix: str = "") -> dict[str, int]:
+    """Dotted key -> 1-based line in the YAML text, from the composed node tree."""
+    import yaml
+
+    out: dict[str, int] = {}
+    if isinstance(node, yaml.MappingNode):
+        for key_node, value_node in node.value:
+            key = f"{prefix}{key_node.value}" if isinstance(key_node, yaml.ScalarNode) else prefix
+            out[key] = key_node.start_mark.line + 1
+            out.update(key_lines(value_node, key + "."))
+    return out
+
+
+def read_mapping(text: str, source: str, what: str, example: str, *, empty_ok: bool = False) -> tuple[dict, dict[str, int]]:
+    """`read_yaml` for a document that must be a mapping; `example` shows how one starts. An empty
+    document (nothing but comments) is refused, or with `empty_ok` read as an empty mapping."""
+    data, lines = read_yaml(text, source)
+    if data is None and empty_ok:
+        return {}, {}
+    if data is None:
+        raise InputError(f"is empty: no {what} in it", where=source, hint=f"a {what} starts {example}")
+    if not isinstance(data, dict):
+        kind = "a list" if isinstance(data, list) else f"the {type(data).__name__} {str(data)[:40]!r}"
+        raise InputError(f"is not a {what}: its top level is {kind}, not a YAML mapping", where=source,
+                         hint=f"a {what} starts {example}")
+    return data, lines
+
+
+def check_schema(value: Any, expected: str, *, key: str, where: str) -> None:
+    """Refuse (naming `key` at `where`) a schema this version does not read, or a file of another kind."""
+    if value == expected:
+        return
+    what = SCHEMAS[expected]
+    other = SCHEMAS.get(value) if isinstance(value, str) else None
+    if other is not None:
+        raise InputError(f"{key}: '{value}' is a {other}, not a {what}", where=where,
+                         hint=f"a {what} has {key}: {expected}")
+    known = ", ".join(f"{s} ({k})" for s, k in SCHEMAS.items())
+    raise InputError(f"{key}: '{value}' is not a schema this version reads", where=where,
+                     hint=f"a {what} has {key}: {expected}; known schemas: {known}")
