@@ -25,19 +25,34 @@ def register(app: typer.Typer) -> None:
     app.command("check")(check_command)
 
 
+SPEC_START = "with targets: {name: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, max: 400 N/mm}}"
+
+
+def load_spec(path: str):
+    """Targets from a spec file (see `load_spec_text`); a file that is not UTF-8 YAML is refused."""
+    from hem_cli.yamlio import read_text
+
+    return load_spec_text(read_text(path, "spec"), path)
+
+
 def load_spec_text(text: str, source: str):
     """Targets from spec YAML text: {spec: hem.spec/1, targets: {name: {...}}}."""
-    from hem_cli.params import read_yaml
+    from hem_cli.yamlio import read_mapping
 
-    data, lines = read_yaml(text, source)
+    data, lines = read_mapping(text, source, "spec", SPEC_START)
     return parse_spec(data, source, lines)
 
 
 def parse_spec(data, source: str, lines: dict | None = None):
+    """Targets from a parsed spec. Every bound, target and tolerance carries its unit (units are
+    never guessed; zero needs none): bounds and targets in the quantity's unit (N/mm, deg), a
+    tolerance in % (relative) or in the quantity's unit (absolute). Frequencies (at, band) take Hz
+    when bare, as everywhere. Errors name `source:line: targets.NAME.KEY`."""
     import difflib
 
     from hem_cli.core.spec import Target, check_target
-    from hem_cli.units import parse_quantity, parse_range
+    from hem_cli.units import parse_range
+    from hem_cli.yamlio import check_schema
 
     lines = lines or {}
 
@@ -45,12 +60,12 @@ def parse_spec(data, source: str, lines: dict | None = None):
         return f"{source}:{lines[key]}" if key in lines else source
 
     if not isinstance(data, dict) or not isinstance(data.get("targets"), dict) or not data["targets"]:
-        raise InputError("a spec is a mapping with targets: {name: {quantity, amplitude, ...}}", where=source)
-    if data.get("spec", SPEC_SCHEMA) != SPEC_SCHEMA:
-        raise InputError(f"spec: '{data.get('spec')}' is not {SPEC_SCHEMA}", where=where("spec"))
+        raise InputError("a spec is a mapping with targets: {name: {quantity, amplitude, ...}}", where=source,
+                         hint=f"a spec starts {SPEC_START}")
     for key in data:
         if key not in ("spec", "targets"):
-            raise InputError(f"{key}: unknown key", where=where(key), hint="a spec has spec: and targets:")
+            raise InputError(f"{key}: unknown key", where=where(str(key)), hint="a spec has spec: and targets:")
+    check_schema(data.get("spec", SPEC_SCHEMA), SPEC_SCHEMA, key="spec", where=where("spec"))
     targets = []
     for name, body in data["targets"].items():
         prefix = f"targets.{name}"
@@ -62,29 +77,79 @@ def parse_spec(data, source: str, lines: dict | None = None):
                 raise InputError(f"{prefix}.{key}: unknown key", where=where(f"{prefix}.{key}"),
                                  hint=f"did you mean '{close[0]}'?" if close else f"keys: {', '.join(TARGET_KEYS)}")
         quantity = body.get("quantity")
-        if quantity not in UNIT_OF:
-            raise InputError(f"{prefix}.quantity: '{quantity}' is not one of {', '.join(UNIT_OF)}", where=where(f"{prefix}.quantity"))
+        if not isinstance(quantity, str) or quantity not in UNIT_OF:
+            raise InputError(f"{prefix}.quantity: '{quantity}' is not one of {', '.join(UNIT_OF)}",
+                             where=where(f"{prefix}.quantity"))
         unit = UNIT_OF[quantity]
 
         def q(key, target_unit):
-            if body.get(key) is None:
-                return None
-            return parse_quantity(body[key], target_unit, where=f"{where(f'{prefix}.{key}')}: {prefix}.{key}")
+            return None if body.get(key) is None else _spec_value(body[key], target_unit, quantity, where, f"{prefix}.{key}")
 
         if "amplitude" not in body:
             raise InputError(f"{prefix}: needs amplitude (e.g. 1mm)", where=where(prefix))
         statistic = body.get("statistic", "at" if "at" in body else None)
-        band = parse_range(str(body["band"]), "Hz", where=f"{prefix}.band") if "band" in body else None
-        tolerance = q("tolerance", "1")
+        band = None
+        if "band" in body:
+            band = parse_range(str(body["band"]), "Hz", where=f"{where(f'{prefix}.band')}: {prefix}.band")
+        tolerance, relative = _tolerance(body.get("tolerance"), quantity, where, f"{prefix}.tolerance")
         target = Target(name=str(name), quantity=quantity, statistic=str(statistic), amplitude=q("amplitude", "m"),
                         band=band, at=q("at", "Hz"), min=q("min", unit), max=q("max", unit), target=q("target", unit),
-                        tolerance=tolerance)
+                        tolerance=tolerance, relative=relative)
         try:
             check_target(target)
         except InputError as exc:
-            raise InputError(f"{prefix}: {exc.what}", where=where(prefix)) from None
+            raise InputError(f"{prefix}: {exc.what}", where=where(prefix), hint=exc.hint) from None
         targets.append(target)
     return targets
+
+
+def _spec_value(raw, unit: str, quantity: str, where, key: str) -> float:
+    """A spec value in SI `unit`; a bare number (other than 0) is refused with the right form as hint."""
+    from hem_cli.units import NoUnit, parse_quantity, unit_hint
+
+    try:
+        return parse_quantity(raw, unit, where=f"{where(key)}: {key}")
+    except NoUnit as exc:
+        if unit != UNIT_OF[quantity]:
+            raise
+        raise InputError(exc.what, where=exc.where, hint=unit_hint(float(raw), unit, f"{key.rsplit('.', 1)[-1]}: ")) from None
+
+
+def _tolerance(raw, quantity: str, where, key: str) -> tuple[float | None, bool]:
+    """(tolerance, relative) of a target: '10%' is relative (0.1); '20 N/mm' or '2 deg', in the
+    quantity's unit, is absolute (SI). A bare number is refused: 10 could be 10 % or 10 N/mm."""
+    import re
+
+    from hem_cli.units import parse_quantity
+
+    if raw is None:
+        return None, True
+    show = SHOW_UNIT[quantity]
+    number = re.match(r"\s*([-+]?[0-9.]+(?:[eE][-+]?[0-9]+)?)", str(raw))
+    n = number.group(1) if number else "10"
+    hint = f"write {key.rsplit('.', 1)[-1]}: {n}% (relative) or {n} {show} (absolute)"
+    if _is_bare(raw) and float(raw) != 0:
+        raise InputError(f"{key}: '{raw}' has no unit: a relative tolerance takes %, an absolute one {show}",
+                         where=where(key), hint=hint)
+    try:
+        return parse_quantity(raw, UNIT_OF[quantity], where=f"{where(key)}: {key}"), False
+    except InputError as absolute:
+        try:
+            return parse_quantity(raw, "1", where=f"{where(key)}: {key}"), True
+        except InputError:
+            raise InputError(absolute.what, where=absolute.where, hint=hint) from None
+
+
+def _is_bare(raw) -> bool:
+    """A finite number without a unit: a YAML number, or text that is only a number."""
+    import math
+
+    if isinstance(raw, bool):
+        return False
+    try:
+        return math.isfinite(float(raw))
+    except (TypeError, ValueError):
+        return False
 
 
 def read_sweeps(paths: List[str]):
@@ -184,6 +249,7 @@ def evaluate_spec(targets, sweeps: dict):
 def results_table(results):
     from rich.table import Table
 
+    from hem_cli.core.spec import bound_text
     from hem_cli.units import from_si
 
     table = Table(title="design targets", title_justify="left")
@@ -199,8 +265,8 @@ def results_table(results):
             bound = " and ".join(f"{op} {float(v) * k:.4g}" for op, v in (p.split() for p in r.bound.split(" and ")))
             margin = f"{r.margin * k:+.4g} {unit}"
         else:
-            bound = f"= {t.target * k:.4g} +- {100 * t.tolerance:g}%" if t.tolerance is not None else f"= {t.target * k:.4g}"
-            margin = f"{100 * r.margin:+.3g}%"
+            bound = bound_text(t, k, ".4g")
+            margin = f"{100 * r.margin:+.3g}%" if t.margin_is_relative else f"{r.margin * k:+.4g} {unit}"
         if r.note:
             margin = r.note
         table.add_row(t.name, t.quantity, f"{t.amplitude * 1e3:g} mm", where, f"{r.value * k:.4g} {unit}", bound, margin,
@@ -224,13 +290,7 @@ def check_command(
 
     Example: hem check out/sweep-1.csv out/sweep-2.csv --spec configs/example-spec.yaml
     """
-    from pathlib import Path
-
-    try:
-        text = Path(spec).read_text(encoding="utf-8")
-    except (FileNotFoundError, IsADirectoryError):
-        raise InputError("spec file not found", where=spec) from None
-    targets = load_spec_text(text, spec)
+    targets = load_spec(spec)
     results = evaluate_spec(targets, read_sweeps(sweeps))
     if fmt == CheckFormat.json:
         import json

@@ -83,28 +83,27 @@ def _relative(base_dir: Path, value) -> str:
 
 
 def load_plan(config: str) -> Plan:
-    from hem_cli.params import read_yaml
+    """The plan of a config file, checked before anything runs: its YAML (`yamlio`: UTF-8, no
+    duplicate keys or aliases, a mapping), schema, keys, steps and their options (each given once)."""
+    from hem_cli.yamlio import check_schema, read_mapping, read_text
 
-    try:
-        text = Path(config).read_text(encoding="utf-8")
-    except (FileNotFoundError, IsADirectoryError):
-        raise InputError("pipeline config not found", where=config) from None
-    data, lines = read_yaml(text, config)
+    data, lines = read_mapping(read_text(config, "pipeline config"), config, "pipeline config",
+                               f"with pipeline: {SCHEMA} and steps:")
 
     def where(key: str) -> str:
         return f"{config}:{lines[key]}" if key in lines else config
 
-    if not isinstance(data, dict):
-        raise InputError("a pipeline config is a mapping (pipeline:, params:, steps:, sweeps:, spec:)", where=config)
     for key in data:
         if key not in TOP_KEYS:
             raise InputError(f"{key}: unknown key", where=where(str(key)), hint=_hint(str(key), TOP_KEYS))
-    if data.get("pipeline", SCHEMA) != SCHEMA:
-        raise InputError(f"pipeline: '{data['pipeline']}' is not {SCHEMA}", where=where("pipeline"))
+    check_schema(data.get("pipeline", SCHEMA), SCHEMA, key="pipeline", where=where("pipeline"))
     base_dir = Path(config).resolve().parent
     base = _relative(base_dir, data["params"]) if data.get("params") else None
     group = _root_command()
 
+    for key in ("steps", "sweeps"):
+        if data.get(key) is not None and not isinstance(data[key], list):
+            raise InputError(f"{key}: must be a list ('- ...' items)", where=where(key))
     steps = []
     for i, item in enumerate(data.get("steps") or [], start=1):
         if not isinstance(item, dict) or len(item) != 1:
@@ -133,17 +132,14 @@ def load_plan(config: str) -> Plan:
 
     spec, spec_source = None, None
     if data.get("spec") is not None:
-        from hem_cli.cli.check import load_spec_text, parse_spec
+        from hem_cli.cli.check import load_spec, parse_spec
 
         if isinstance(data["spec"], str):
             spec_source = _relative(base_dir, data["spec"])
-            try:
-                spec = load_spec_text(Path(spec_source).read_text(encoding="utf-8"), spec_source)
-            except FileNotFoundError:
-                raise InputError("spec file not found", where=spec_source) from None
-        else:
+            spec = load_spec(spec_source)
+        else:  # inline: its keys' lines are those of the config under spec.
             spec_source = f"{config} (spec:)"
-            spec = parse_spec(data["spec"], where("spec"))
+            spec = parse_spec(data["spec"], config, {k[5:]: n for k, n in lines.items() if k.startswith("spec.")})
     return Plan(config, base, tuple(steps), tuple(sweeps), spec, spec_source)
 
 
@@ -173,6 +169,7 @@ def _step(name: str, command, options: dict, base_dir: Path, where: str) -> Step
         elif p.required and name != "sweep":
             raise InputError(f"needs {key}", where=where, hint=f"add {key}: FILE to the step")
     known = [a.name for a in arguments] + [k for k in by_name if k not in reserved]
+    given: dict[str, str] = {}  # option -> the key that gave it (loss-angle and loss_angle are one option)
     for key, value in options.items():
         key = str(key)
         if key in [a.name for a in arguments]:
@@ -180,9 +177,18 @@ def _step(name: str, command, options: dict, base_dir: Path, where: str) -> Step
         option_key = key.replace("_", "-")
         if option_key in reserved or option_key not in by_name:
             raise InputError(f"'{key}' is not an option of hem {name}", where=where, hint=_hint(key, known))
+        if option_key in given:
+            raise InputError(f"'{key}' and '{given[option_key]}' are the same option --{option_key}", where=where,
+                             hint="give each option once")
+        given[option_key] = key
         p = by_name[option_key]
         flag = f"--{option_key}"
+        if isinstance(value, list) and not getattr(p, "multiple", False):
+            raise InputError(f"'{key}' takes one value, not a list", where=where,
+                             hint=f"hem {name} {flag} is not repeatable")
         if getattr(p, "is_flag", False):
+            if not isinstance(value, bool):
+                raise InputError(f"'{key}' is a flag: true or false, not '{value}'", where=where)
             if value:
                 argv.append(flag)
             continue

@@ -155,7 +155,7 @@ def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, r
         for r in results:
             k = 1e-3 if r.target.quantity != "loss_angle" else 1.0
             unit = "N/mm" if k != 1.0 else "deg"
-            margin = f"{100 * r.margin:+.3g}%" if r.target.target is not None else f"{r.margin * k:+.4g} {unit}"
+            margin = f"{100 * r.margin:+.3g}%" if r.target.margin_is_relative else f"{r.margin * k:+.4g} {unit}"
             verdict = "pass" if r.passed else "**FAIL**"
             if r.note:
                 margin, verdict = r.note, "**UNDECIDED**"

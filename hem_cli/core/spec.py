@@ -5,9 +5,10 @@ K_loss) at one amplitude, reduced by a statistic:
 - `max` / `min` over a frequency band [lo, hi] (sweep points inside the band, ends included);
 - `at` a frequency, interpolated linearly in log frequency between the neighbouring points.
 and compares it with a bound: `min` (value >= min), `max` (value <= max) or `target` with a
-relative `tolerance` (|value / target - 1| <= tolerance). The margin is how far the value is
-inside its bound, in the quantity's unit (negative when the target is missed); for `target` it
-is the tolerance left, relative.
+`tolerance`, relative (|value / target - 1| <= tolerance; a zero target has none) or absolute in
+the quantity's unit (|value - target| <= tolerance); no tolerance is an exact target. The margin
+is how far the value is inside its bound, in the quantity's unit (negative when the target is
+missed); for a relative tolerance it is the tolerance left, relative.
 Amplitudes match a sweep amplitude to 1e-6 relative; a target at an amplitude or frequency the
 sweep does not cover is an input error, never a silent pass.
 """
@@ -35,7 +36,13 @@ class Target:
     min: float | None = None
     max: float | None = None
     target: float | None = None
-    tolerance: float | None = None  # relative, with target
+    tolerance: float | None = None  # with target: relative, or absolute in the quantity's unit
+    relative: bool = True  # the tolerance is relative (given in %)
+
+    @property
+    def margin_is_relative(self) -> bool:
+        """The margin is a fraction (a target with a relative tolerance), not in the quantity's unit."""
+        return self.target is not None and self.tolerance is not None and self.relative
 
 
 @dataclass(frozen=True)
@@ -86,9 +93,10 @@ def evaluate(target: Target, frequency, amplitude, values, converged=None) -> Ta
         note = (f"{bad.sum()} point(s) not converged ({', '.join(f'{x:.4g} Hz' for x in f[bad][:4])}): "
                 "not decided")
         return TargetResult(target, float("nan"), where_f, False, float("nan"), bound_text(target), note)
-    if target.target is not None:
-        tol = target.tolerance if target.tolerance is not None else 0.0
-        margin = tol - abs(value / target.target - 1.0)
+    if target.margin_is_relative:
+        margin = target.tolerance - abs(value / target.target - 1.0)
+    elif target.target is not None:
+        margin = (target.tolerance or 0.0) - abs(value - target.target)
     else:
         margins = []
         if target.min is not None:
@@ -100,10 +108,15 @@ def evaluate(target: Target, frequency, amplitude, values, converged=None) -> Ta
 
 
 def bound_text(target: Target, scale: float = 1.0, spec: str = "g") -> str:
-    """The target's bound as text, values times `scale` in format `spec`: '>= 25', '= 410 +- 10%'."""
+    """The target's bound as text, values times `scale` in format `spec`: '>= 25', '= 410 +- 10%',
+    '= 410 +- 20' (an absolute tolerance), '= 410' (exact)."""
     if target.target is not None:
-        tol = target.tolerance if target.tolerance is not None else 0.0
-        return f"= {target.target * scale:{spec}} +- {100 * tol:g}%"
+        text = f"= {target.target * scale:{spec}}"
+        if target.tolerance is None:
+            return text
+        if target.relative:
+            return f"{text} +- {100 * target.tolerance:g}%"
+        return f"{text} +- {target.tolerance * scale:{spec}}"
     parts = []
     if target.min is not None:
         parts.append(f">= {target.min * scale:{spec}}")
@@ -126,5 +139,12 @@ def check_target(target: Target) -> None:
         raise InputError("needs a bound: min, max, or target with tolerance", where=target.name)
     if target.target is not None and (target.min is not None or target.max is not None):
         raise InputError("give either target (with tolerance) or min/max, not both", where=target.name)
+    if target.tolerance is not None and target.target is None:
+        raise InputError("tolerance goes with target: give target too, or use min/max", where=target.name)
+    if target.tolerance is not None and not target.tolerance >= 0:
+        raise InputError("tolerance must not be negative", where=target.name)
+    if target.margin_is_relative and target.target == 0:
+        raise InputError("a relative tolerance (%) needs a non-zero target; this target is 0", where=target.name,
+                         hint="give the tolerance in the quantity's unit (e.g. 20 N/mm, 2 deg), not in %")
     if not target.amplitude > 0:
         raise InputError("amplitude must be positive", where=target.name)
