@@ -1,8 +1,12 @@
-"""Physical sanity of a parameter set, for `hem params validate`.
+"""Physical sanity of a parameter set, for `hem params validate` and every command that loads one.
 
 Errors are values no mount can have (a negative compliance); warnings are values outside the
 ranges reported for engine mounts (Kr = 1.2..1.6 Ks, rubber loss angle 3-6 degrees, C2 about
-1000 C1) or terms too small to matter. A quadratic resistance is judged at a typical flow: the
+1000 C1), terms too small to matter, and magnitudes outside PLAUSIBLE, one generous range per
+parameter (`implausible`: Ks = 2.9e35 N/m is a unit slip, not a mount). Those ranges reach at
+least a decade, mostly two or more, beyond the seeded family of plausible mounts
+(hem_cli.synthetic.family: Kr 2e5-6e5 N/m, C1 1e-10-4e-10 m^5/N, ...) and include the paper's
+set and the FE estimates of the example spring; zero is not judged by them (signs are). A quadratic resistance is judged at a typical flow: the
 volume the piston pumps, Q = Ap X w, at X = 1 mm and 10 Hz for the track and X = 0.1 mm and
 50 Hz for the decoupler; below Ri2 |Q| / Ri1 = 1e-3 it changes nothing.
 """
@@ -19,6 +23,37 @@ NON_NEGATIVE = ("rubber.Br", "rubber.loss_factor", "inertia_track.Ri1", "inertia
                 "decoupler.Rd1", "decoupler.Rd2", "decoupler.E")
 
 
+# key -> (low, high) [SI, the key's unit in params.QUANTITY_KEYS] of a plausible engine mount.
+PLAUSIBLE = {
+    "rubber.ogden.mu": (0.0, 1e9),  # |mu_n|, Pa (Ogden 1972: 1.2e3..6.3e5)
+    "rubber.ogden.alpha": (1e-2, 1e2),  # |alpha_n| (1.3..5)
+    "rubber.ogden.mu0": (1e4, 1e8),  # Pa: 0.01..100 MPa (rubbers 0.1..10 MPa)
+    "rubber.Ks": (1e3, 1e8),  # N/m: 1 N/mm .. 100 kN/mm
+    "rubber.Kr": (1e3, 1e8),  # N/m (family 2e5..6e5)
+    "rubber.Br": (1e-1, 1e5),  # N s/m (family 100..600)
+    "rubber.loss_factor": (1e-4, 2.0),  # (rubbers 0.05..0.3)
+    "fluid.density": (1e2, 1e4),  # kg/m^3 (water-glycol 1070)
+    "fluid.viscosity": (1e-5, 1e1),  # Pa s (5e-3)
+    "chamber.C1": (1e-13, 1e-7),  # m^5/N (family 1e-10..4e-10; the FE spring 1.7e-11)
+    "chamber.C2": (1e-11, 1e-4),  # m^5/N (family 3e-8..1.2e-6)
+    "chamber.Ap": (1e-5, 1e-1),  # m^2 (family 3e-3..9e-3)
+    "inertia_track.Ii": (1e3, 1e9),  # kg/m^4 (family 1e6..4e6)
+    "inertia_track.Ri1": (1e4, 1e11),  # N s/m^5 (family 2e7..2e8)
+    "inertia_track.Ri2": (0.0, 1e15),  # N s^2/m^8 (family 0..5e11; tiny ones: see _quadratic)
+    "decoupler.Id": (1e1, 1e7),  # kg/m^4 (family 5e3..3e4)
+    "decoupler.Rd1": (1e3, 1e10),  # N s/m^5 (family 1e6..1e7)
+    "decoupler.Rd2": (0.0, 1e14),  # N s^2/m^8 (family 0..2e10)
+    "decoupler.Ad": (1e-6, 1e-1),  # m^2 (family 5e-4..2e-3)
+    "decoupler.gap": (1e-5, 1e-2),  # m: 0.01..10 mm (family 0.3..1.5 mm)
+}
+# decoupler.E and gamma by contact law (E's unit depends on it: params.E_UNIT).
+PLAUSIBLE_CONTACT = {
+    "resistance": {"decoupler.E": (1e4, 1e13), "decoupler.gamma": (1.0, 3e2)},  # N s/m^5; family 1e7..1e10, 5..30
+    "spring": {"decoupler.E": (1e2, 1e10), "decoupler.gamma": (1.0, 1.01e2)},  # Pa; family 1e5..1e7, 3..11
+    "stop": {"decoupler.E": (1e6, 1e14), "decoupler.gamma": (1e-2, 1e2)},  # Pa; family 2e9..3e11, 0.5..2
+}
+
+
 @dataclass(frozen=True)
 class Finding:
     level: str  # "error" or "warning"
@@ -26,8 +61,31 @@ class Finding:
     message: str
 
 
+def implausible(pset) -> list[Finding]:
+    """Warnings for values whose magnitude is outside PLAUSIBLE (zeros and signs not judged here)."""
+    from hem_cli.params import DEFAULT_CONTACT, E_UNIT, QUANTITY_KEYS
+
+    contact = pset.text.get("decoupler.contact", DEFAULT_CONTACT)
+    ranges = {**PLAUSIBLE, **PLAUSIBLE_CONTACT[contact]}
+    out = []
+    for key, (lo, hi) in ranges.items():
+        if not pset.has(key):
+            continue
+        value = pset.value(key)
+        values = value if isinstance(value, tuple) else (value,)
+        bad = [v for v in values if v != 0 and not lo <= abs(v) <= hi]
+        if bad:
+            unit = E_UNIT[contact] if key == "decoupler.E" else QUANTITY_KEYS[key]
+            unit = "" if unit == "1" else f" {unit}"
+            span = f"up to {hi:g}" if lo == 0.0 else f"{lo:g}..{hi:g}"
+            out.append(Finding("warning", key, f"{bad[0]:.4g}{unit} is outside the plausible range of an engine "
+                                               f"mount ({'|value| ' if isinstance(value, tuple) else ''}{span}{unit}): "
+                                               "a unit slip?"))
+    return out
+
+
 def physical_findings(pset) -> list[Finding]:
-    out: list[Finding] = []
+    out: list[Finding] = list(implausible(pset))
     v = pset.value
 
     def error(key, message):

@@ -88,6 +88,17 @@ def warn(message: str) -> None:
 
 
 def read_input_set(params: str | None):
+    """The parameter set a command starts from (`load_input_set`), with a warning on stderr for each
+    magnitude no engine mount has (`sanity.implausible`: Ks = 2.9e35 N/m is a unit slip)."""
+    from hem_cli.sanity import implausible
+
+    pset = load_input_set(params)
+    for finding in implausible(pset):
+        warn(f"{params if params not in (None, '-') else '<stdin>'}: {finding.key}: {finding.message}")
+    return pset
+
+
+def load_input_set(params: str | None):
     """The parameter set a command starts from: --params FILE, '-' for stdin, piped stdin, or empty."""
     from hem_cli.params import ParameterSet, load_params, parse_params_text
 

@@ -6,16 +6,10 @@ import sys
 
 import typer
 
-from hem_cli.cli.common import HemGroup, stderr_console
+from hem_cli.cli.common import HemGroup, load_input_set, read_input_set
 from hem_cli.errors import InputError, NotTrustworthy
 
 app = typer.Typer(cls=HemGroup, help="Show, validate and compare parameter sets.", no_args_is_help=True)
-
-
-def _load(path: str):
-    from hem_cli.cli.common import read_input_set
-
-    return read_input_set(path)
 
 
 @app.command()
@@ -28,7 +22,7 @@ def show(path: str = typer.Argument("-", help="Parameter file, or - for stdin.")
 
     from hem_cli.cli.render import params_table, records_table
 
-    pset = _load(path)
+    pset = read_input_set(path)  # with a warning for each implausible magnitude
     console = Console(highlight=False)
     console.print(params_table(pset, title=None))
     if pset.provenance:
@@ -48,11 +42,10 @@ def validate(
     """
     from hem_cli.sanity import physical_findings
 
-    pset = _load(path)
+    pset = load_input_set(path)  # its findings are this command's output, each once
     findings = physical_findings(pset)
-    console = stderr_console()
-    for f in findings:
-        console.print(f"{f.level}: {f.key}: {f.message}", markup=False)
+    for f in findings:  # one line each, unwrapped
+        sys.stderr.write(f"{f.level}: {f.key}: {f.message}\n")
     errors = [f for f in findings if f.level == "error"]
     warnings = [f for f in findings if f.level == "warning"]
     sys.stdout.write(f"{path}: {len(errors)} errors, {len(warnings)} warnings\n")
