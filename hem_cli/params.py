@@ -16,6 +16,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import json
+import math
 import os
 import re
 import tempfile
@@ -265,14 +266,16 @@ def _parse_entry(key: str, raw: Any, unit: str, fail) -> Entry:
         if isinstance(value, list):
             fail(key, "must be a single number, not a list")
         values = [_number(key, value, fail)]
-    if given_unit is None:
-        if unit != DIMENSIONLESS:
+    if given_unit is None:  # units are never guessed; zero is zero in every unit
+        if unit != DIMENSIONLESS and (any(v != 0 for v in values) or raw.get("stderr") not in (None, 0)):
             fail(key, "has no unit", hint=f"write e.g. {{value: {values[0]}, unit: {unit}}}")
-        given_unit = DIMENSIONLESS
+        given_unit = unit
     try:
         si = [to_si(v, str(given_unit), unit) for v in values]
     except InputError as exc:
         fail(key, exc.what, exc.hint)
+    if not all(math.isfinite(v) for v in si):
+        fail(key, f"{value} {given_unit} is out of range in {unit}")
     stderr = raw.get("stderr")
     if stderr is not None:
         if is_list:
@@ -293,8 +296,6 @@ def _parse_entry(key: str, raw: Any, unit: str, fail) -> Entry:
 
 
 def _number(key: str, value: Any, fail) -> float:
-    import math
-
     if isinstance(value, bool):
         fail(key, f"'{value}' is not a number")
     try:
