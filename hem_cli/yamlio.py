@@ -21,7 +21,10 @@ from typing import Any
 
 from hem_cli.errors import InputError
 
-MAX_BYTES = 16 * 2**20  # a parameter set, spec or config is a few kB; this bounds memory, not use
+# A parameter set, spec or config is a few kB (the example mount's set: 10 kB). PyYAML's pure-Python
+# loader takes about 0.4 GB and 13 s on the densest 1 MiB document (a list of 500k numbers), so this
+# cap bounds memory and time, not use.
+MAX_BYTES = 2**20
 # Every schema this version reads, and what a file of it is.
 SCHEMAS = {"hem.params/1": "parameter set", "hem.spec/1": "spec", "hem.pipeline/1": "pipeline config",
            "hem.spring/1": "spring geometry"}
@@ -41,10 +44,16 @@ def read_text(path: str | Path, what: str) -> str:
         raise InputError("cannot read: permission denied", where=where) from None
     except OSError as exc:
         raise InputError(f"cannot read: {exc.strerror or exc}", where=where) from None
+    except ValueError:  # a NUL in the path
+        raise InputError(f"is not a valid path for a {what}", where=repr(where)) from None
     if len(raw) > MAX_BYTES:
-        raise InputError(f"is larger than {MAX_BYTES // 2**20} MiB: not a {what}", where=where,
-                         hint=f"a {what} is a small YAML text file")
+        raise _too_large(where, what)
     return decode(raw, where, what)
+
+
+def _too_large(where: str, what: str) -> InputError:
+    return InputError(f"is larger than {MAX_BYTES // 2**20} MiB: not a {what}", where=where,
+                      hint=f"a {what} is a small YAML text file")
 
 
 def decode(raw: bytes, where: str, what: str) -> str:
@@ -107,11 +116,15 @@ def read_yaml(text: str, source: str) -> tuple[Any, dict[str, int]]:
     """Parsed YAML and the line of each dotted key; every problem is an InputError naming file:line."""
     import yaml
 
-    loader = None
+    if len(text) > MAX_BYTES:
+        raise _too_large(source, "YAML document")
+    loader, lines, paths = None, {}, {}
     try:
         loader = _strict_loader()(text)
         root = loader.get_single_node()
-        loader.paths = _paths(root, "") if root is not None else {}
+        if root is not None:
+            _index(root, "", lines, paths)
+        loader.paths = paths
         data = loader.construct_document(root) if root is not None else None
     except _Refused as exc:
         raise InputError(exc.what, where=f"{source}:{exc.mark.line + 1}", hint=exc.hint) from None
@@ -132,36 +145,32 @@ def read_yaml(text: str, source: str) -> tuple[Any, dict[str, int]]:
     finally:
         if loader is not None:
             loader.dispose()
-    return data, (key_lines(root) if root is not None else {})
+    return data, lines
 
 
-def _paths(node, prefix: str) -> dict[int, str]:
-    """id(mapping node) -> the dotted path before its keys ('targets.kd.'; list items as 'steps[1].')."""
+def _index(node, prefix: str, lines: dict[str, int], paths: dict[int, str]) -> None:
+    """Walk the node tree: lines[dotted key] = 1-based line ('targets.kd.min'; list items as
+    'steps[1]', their keys 'steps[1].stiffness'), paths[id(mapping node)] = its prefix ('targets.kd.')."""
     import yaml
 
-    out: dict[int, str] = {}
     if isinstance(node, yaml.MappingNode):
-        out[id(node)] = prefix
+        paths[id(node)] = prefix
         for key_node, value_node in node.value:
-            name = key_node.value if isinstance(key_node, yaml.ScalarNode) else "?"
-            out.update(_paths(value_node, f"{prefix}{name}."))
+            key = f"{prefix}{key_node.value}" if isinstance(key_node, yaml.ScalarNode) else f"{prefix}?"
+            lines.setdefault(key, key_node.start_mark.line + 1)
+            _index(value_node, key + ".", lines, paths)
     elif isinstance(node, yaml.SequenceNode):
         for i, item in enumerate(node.value, start=1):
-            out.update(_paths(item, f"{prefix[:-1]}[{i}]." if prefix else f"[{i}]."))
-    return out
+            key = f"{prefix[:-1]}[{i}]" if prefix else f"[{i}]"
+            lines.setdefault(key, item.start_mark.line + 1)
+            _index(item, key + ".", lines, paths)
 
 
 def key_lines(node, prefix: str = "") -> dict[str, int]:
     """Dotted key -> 1-based line in the YAML text, from the composed node tree."""
-    import yaml
-
-    out: dict[str, int] = {}
-    if isinstance(node, yaml.MappingNode):
-        for key_node, value_node in node.value:
-            key = f"{prefix}{key_node.value}" if isinstance(key_node, yaml.ScalarNode) else prefix
-            out[key] = key_node.start_mark.line + 1
-            out.update(key_lines(value_node, key + "."))
-    return out
+    lines: dict[str, int] = {}
+    _index(node, prefix, lines, {})
+    return lines
 
 
 def read_mapping(text: str, source: str, what: str, example: str, *, empty_ok: bool = False) -> tuple[dict, dict[str, int]]:

@@ -103,7 +103,9 @@ def load_input_set(params: str | None):
     from hem_cli.params import ParameterSet, load_params, parse_params_text
 
     if params == "-" or (params is None and not _stdin_is_terminal()):
-        text = sys.stdin.read()
+        from hem_cli.yamlio import MAX_BYTES
+
+        text = sys.stdin.read(MAX_BYTES + 1)  # bounded: read_yaml refuses more
         if not text.strip():
             if params == "-":
                 raise InputError("no parameter set on stdin", where="<stdin>")

@@ -106,29 +106,30 @@ def load_plan(config: str) -> Plan:
             raise InputError(f"{key}: must be a list ('- ...' items)", where=where(key))
     steps = []
     for i, item in enumerate(data.get("steps") or [], start=1):
+        at = where(f"steps[{i}]")
         if not isinstance(item, dict) or len(item) != 1:
-            raise InputError(f"steps[{i}]: each step is one mapping 'command: {{options}}'", where=where("steps"))
+            raise InputError(f"steps[{i}]: each step is one mapping 'command: {{options}}'", where=at)
         (name, options), = item.items()
         name = str(name)
         if name not in STEP_COMMANDS:
-            raise InputError(f"steps[{i}]: unknown step '{name}'", where=where(f"steps.{name}") if f"steps.{name}" in lines else where("steps"),
-                             hint=_hint(name, STEP_COMMANDS))
+            raise InputError(f"steps[{i}]: unknown step '{name}'", where=at, hint=_hint(name, STEP_COMMANDS))
         try:
             command = _find(group, name.split())
         except KeyError:
             raise InputError(f"steps[{i}]: '{name}' is not available in this installation",
-                             where=where("steps"), hint="the fe steps need pip install 'hem-cli[fe]'") from None
-        steps.append(_step(name, command, options or {}, base_dir, f"{where('steps')} steps[{i}] ({name})"))
+                             where=at, hint="the fe steps need pip install 'hem-cli[fe]'") from None
+        steps.append(_step(name, command, options or {}, base_dir, f"{at} steps[{i}] ({name})"))
 
     sweep_cmd = group.commands["sweep"]
     sweeps = []
     for i, entry in enumerate(data.get("sweeps") or [], start=1):
+        at = where(f"sweeps[{i}]")
         if not isinstance(entry, dict):
-            raise InputError(f"sweeps[{i}]: must be a mapping (freq, points, amplitude, ...)", where=where("sweeps"))
+            raise InputError(f"sweeps[{i}]: must be a mapping (freq, points, amplitude, ...)", where=at)
         for key in entry:
             if key not in SWEEP_KEYS:
-                raise InputError(f"sweeps[{i}].{key}: unknown key", where=where("sweeps"), hint=_hint(str(key), SWEEP_KEYS))
-        sweeps.append(_step("sweep", sweep_cmd, entry, base_dir, f"{where('sweeps')} sweeps[{i}]").argv)
+                raise InputError(f"sweeps[{i}].{key}: unknown key", where=at, hint=_hint(str(key), SWEEP_KEYS))
+        sweeps.append(_step("sweep", sweep_cmd, entry, base_dir, f"{at} sweeps[{i}]").argv)
 
     spec, spec_source = None, None
     if data.get("spec") is not None:
