@@ -108,13 +108,16 @@ def parse_quantity(text, target: str, *, where: str | None = None, default: str 
 
     A number without a unit (text or a YAML number) is taken only where no unit is guessed: zero, a
     dimensionless `target`, or in `default`, the field's documented default unit; a frequency
-    (`target` Hz) takes Hz unless told otherwise. Else it is refused, with a hint showing it with a unit. Non-finite values are refused. Errors name
-    `where` (an option, or file:line: key).
+    (`target` Hz) takes Hz unless told otherwise. Else it is refused, with a hint showing it with
+    a unit. Non-finite values are refused. Errors name `where` (an option, or file:line: key).
     """
     if isinstance(text, bool):
         raise InputError(f"'{text}' is not a number with a unit", where=where, hint=unit_hint(1, target))
     if isinstance(text, (int, float)):
-        number, unit = float(text), ""
+        try:
+            number, unit = float(text), ""
+        except OverflowError:  # an int beyond floats: refused below as not finite
+            number, unit = math.inf if text > 0 else -math.inf, ""
     else:
         s = str(text).strip()
         m = re.fullmatch(rf"({_NUMBER})\s*(.*)", s)
@@ -132,9 +135,12 @@ def parse_quantity(text, target: str, *, where: str | None = None, default: str 
             raise NoUnit(f"'{text}' has no unit (units are never guessed)", where=where, hint=unit_hint(number, target))
         unit = default
     try:
-        return to_si(number, unit, target)
+        value = to_si(number, unit, target)
     except InputError as exc:
         raise InputError(exc.what, where=where, hint=exc.hint) from None
+    if not math.isfinite(value):
+        raise InputError(f"'{text}' is out of range in {target}", where=where)
+    return value
 
 
 class NoUnit(InputError):

@@ -34,9 +34,14 @@ class State:
 
 def _print_error(exc: HemError) -> None:
     label = "error" if exc.exit_code != 4 else "not trustworthy"
-    sys.stderr.write(f"hem: {label}: {exc}\n")
+    sys.stderr.write(f"hem: {label}: {_one_line(str(exc))}\n")
     if exc.hint:
-        sys.stderr.write(f"hint: {exc.hint}\n")
+        sys.stderr.write(f"hint: {_one_line(exc.hint)}\n")
+
+
+def _one_line(text: str) -> str:
+    """Text quoted from an input (a key, a value) may hold newlines or control characters: escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class HemGroup(TyperGroup):

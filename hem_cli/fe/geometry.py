@@ -28,7 +28,7 @@ than 0 is refused: units are never guessed, and a drawing's 25 is not 25 m):
 
     polygon:                       # or a general outline
       points: [[20 mm, 20 mm], [50 mm, 0 mm], ...]     # (r, z)
-      tags: [cavity, housing, free, insert]            # one per edge
+      tags: [cavity, housing, free, insert]            # one per edge (at most MAX_POINTS points)
 
 For the conical spring: A = (Ri, rise), B = (Ro, 0), C = (Ro, Hh), D = (Ri, rise + Hi); edges
 A-B cavity (the underside), B-C housing, C-D free (the top), D-A insert. Its mean wall thickness
@@ -220,6 +220,7 @@ _CONICAL_KEYS = ("insert_radius", "insert_height", "housing_radius", "housing_he
 
 
 SCHEMA = "hem.spring/1"
+MAX_POINTS = 1000  # of a polygon outline: a meridian section needs tens
 
 
 def geometry_from_dict(doc: dict, *, source: str = "<geometry>", lines: dict | None = None) -> SpringGeometry:
@@ -271,6 +272,8 @@ def geometry_from_dict(doc: dict, *, source: str = "<geometry>", lines: dict | N
     for key in ("points", "tags"):
         if not isinstance(poly[key], list):
             raise InputError(f"'{key}' must be a list", where=at(f"polygon.{key}"))
+    if len(poly["points"]) > MAX_POINTS:  # the outline checks are quadratic in the points
+        raise InputError(f"the outline has {len(poly['points'])} points; at most {MAX_POINTS}", where=at("polygon.points"))
     pts = []
     for i, p in enumerate(poly["points"]):
         if not isinstance(p, (list, tuple)) or len(p) != 2:
@@ -283,6 +286,8 @@ def geometry_from_dict(doc: dict, *, source: str = "<geometry>", lines: dict | N
             "differs from the first",
             where=f"{source}: polygon", hint="close the outline: one tag per edge, the last edge back to point 0",
         )
+    if len(pts) < 3:
+        raise InputError(f"the outline has {len(pts)} points; need at least 3", where=at("polygon.points"))
     if size is None:
         arr = np.asarray(pts)
         lengths = np.linalg.norm(np.roll(arr, -1, axis=0) - arr, axis=1)
