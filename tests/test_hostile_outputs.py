@@ -344,16 +344,16 @@ def test_a_folder_where_an_input_file_is_expected(run, tmp_path, args):
 
 def test_an_unreadable_input(run, mount, monkeypatch):
     """PermissionError reading the set (root reads anything, so it is raised here): exit 3."""
-    from pathlib import Path
+    import builtins
 
-    real = Path.read_text
+    from hem_cli import yamlio
 
-    def denied(self, *args, **kwargs):
-        if self == mount:
-            raise PermissionError(errno.EACCES, "Permission denied", str(self))
-        return real(self, *args, **kwargs)
+    def denied(path, *args, **kwargs):
+        if str(path) == str(mount):
+            raise PermissionError(errno.EACCES, "Permission denied", str(path))
+        return builtins.open(path, *args, **kwargs)
 
-    monkeypatch.setattr(Path, "read_text", denied)
+    monkeypatch.setattr(yamlio, "open", denied, raising=False)
     result = run(["sweep", mount, "--freq", "10"])
     assert result.exit_code == 3
     assert _errors(result) == [f"hem: error: {mount}: permission denied",

@@ -43,9 +43,14 @@ class State:
 
 def _print_error(exc: HemError) -> None:
     label = "error" if exc.exit_code != 4 else "not trustworthy"
-    sys.stderr.write(f"hem: {label}: {exc}\n")
+    sys.stderr.write(f"hem: {label}: {_one_line(str(exc))}\n")
     if exc.hint:
-        sys.stderr.write(f"hint: {exc.hint}\n")
+        sys.stderr.write(f"hint: {_one_line(exc.hint)}\n")
+
+
+def _one_line(text: str) -> str:
+    """Text quoted from an input (a key, a value) may hold newlines or control characters: escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class HemGroup(TyperGroup):
@@ -298,11 +303,24 @@ def warn(message: str) -> None:
 
 
 def read_input_set(params: str | None):
+    """The parameter set a command starts from (`load_input_set`), with a warning on stderr for each
+    magnitude no engine mount has (`sanity.implausible`: Ks = 2.9e35 N/m is a unit slip)."""
+    from hem_cli.sanity import implausible
+
+    pset = load_input_set(params)
+    for finding in implausible(pset):
+        warn(f"{params if params not in (None, '-') else '<stdin>'}: {finding.key}: {finding.message}")
+    return pset
+
+
+def load_input_set(params: str | None):
     """The parameter set a command starts from: --params FILE, '-' for stdin, piped stdin, or empty."""
     from hem_cli.params import ParameterSet, load_params, parse_params_text
 
     if params == "-" or (params is None and not _stdin_is_terminal()):
-        text = sys.stdin.read()
+        from hem_cli.yamlio import MAX_BYTES
+
+        text = sys.stdin.read(MAX_BYTES + 1)  # bounded: read_yaml refuses more
         if not text.strip():
             if params == "-":
                 raise InputError("no parameter set on stdin", where="<stdin>")

@@ -85,67 +85,64 @@ def _relative(base_dir: Path, value) -> str:
 
 
 def load_plan(config: str) -> Plan:
-    from hem_cli.params import read_yaml
+    """The plan of a config file, checked before anything runs: its YAML (`yamlio`: UTF-8, no
+    duplicate keys or aliases, a mapping), schema, keys, steps and their options (each given once)."""
+    from hem_cli.yamlio import check_schema, read_mapping, read_text
 
-    try:
-        text = Path(config).read_text(encoding="utf-8")
-    except (FileNotFoundError, IsADirectoryError):
-        raise InputError("pipeline config not found", where=config) from None
-    data, lines = read_yaml(text, config)
+    data, lines = read_mapping(read_text(config, "pipeline config"), config, "pipeline config",
+                               f"with pipeline: {SCHEMA} and steps:")
 
     def where(key: str) -> str:
         return f"{config}:{lines[key]}" if key in lines else config
 
-    if not isinstance(data, dict):
-        raise InputError("a pipeline config is a mapping (pipeline:, params:, steps:, sweeps:, spec:)", where=config)
     for key in data:
         if key not in TOP_KEYS:
             raise InputError(f"{key}: unknown key", where=where(str(key)), hint=_hint(str(key), TOP_KEYS))
-    if data.get("pipeline", SCHEMA) != SCHEMA:
-        raise InputError(f"pipeline: '{data['pipeline']}' is not {SCHEMA}", where=where("pipeline"))
+    check_schema(data.get("pipeline", SCHEMA), SCHEMA, key="pipeline", where=where("pipeline"))
     base_dir = Path(config).resolve().parent
     base = _relative(base_dir, data["params"]) if data.get("params") else None
     group = _root_command()
 
+    for key in ("steps", "sweeps"):
+        if data.get(key) is not None and not isinstance(data[key], list):
+            raise InputError(f"{key}: must be a list ('- ...' items)", where=where(key))
     steps = []
     for i, item in enumerate(data.get("steps") or [], start=1):
+        at = where(f"steps[{i}]")
         if not isinstance(item, dict) or len(item) != 1:
-            raise InputError(f"steps[{i}]: each step is one mapping 'command: {{options}}'", where=where("steps"))
+            raise InputError(f"steps[{i}]: each step is one mapping 'command: {{options}}'", where=at)
         (name, options), = item.items()
         name = str(name)
         if name not in STEP_COMMANDS:
-            raise InputError(f"steps[{i}]: unknown step '{name}'", where=where(f"steps.{name}") if f"steps.{name}" in lines else where("steps"),
-                             hint=_hint(name, STEP_COMMANDS))
+            raise InputError(f"steps[{i}]: unknown step '{name}'", where=at, hint=_hint(name, STEP_COMMANDS))
         try:
             command = _find(group, name.split())
         except KeyError:
             raise InputError(f"steps[{i}]: '{name}' is not available in this installation",
-                             where=where("steps"), hint="the fe steps need pip install 'hem-cli[fe]'") from None
-        steps.append(_step(name, command, options or {}, base_dir, f"{where('steps')} steps[{i}] ({name})"))
+                             where=at, hint="the fe steps need pip install 'hem-cli[fe]'") from None
+        steps.append(_step(name, command, options or {}, base_dir, f"{at} steps[{i}] ({name})"))
 
     sweep_cmd = group.commands["sweep"]
     sweeps = []
     for i, entry in enumerate(data.get("sweeps") or [], start=1):
+        at = where(f"sweeps[{i}]")
         if not isinstance(entry, dict):
-            raise InputError(f"sweeps[{i}]: must be a mapping (freq, points, amplitude, ...)", where=where("sweeps"))
+            raise InputError(f"sweeps[{i}]: must be a mapping (freq, points, amplitude, ...)", where=at)
         for key in entry:
             if key not in SWEEP_KEYS:
-                raise InputError(f"sweeps[{i}].{key}: unknown key", where=where("sweeps"), hint=_hint(str(key), SWEEP_KEYS))
-        sweeps.append(_step("sweep", sweep_cmd, entry, base_dir, f"{where('sweeps')} sweeps[{i}]").argv)
+                raise InputError(f"sweeps[{i}].{key}: unknown key", where=at, hint=_hint(str(key), SWEEP_KEYS))
+        sweeps.append(_step("sweep", sweep_cmd, entry, base_dir, f"{at} sweeps[{i}]").argv)
 
     spec, spec_source = None, None
     if data.get("spec") is not None:
-        from hem_cli.cli.check import load_spec_text, parse_spec
+        from hem_cli.cli.check import load_spec, parse_spec
 
         if isinstance(data["spec"], str):
             spec_source = _relative(base_dir, data["spec"])
-            try:
-                spec = load_spec_text(Path(spec_source).read_text(encoding="utf-8"), spec_source)
-            except FileNotFoundError:
-                raise InputError("spec file not found", where=spec_source) from None
-        else:
+            spec = load_spec(spec_source)
+        else:  # inline: its keys' lines are those of the config under spec.
             spec_source = f"{config} (spec:)"
-            spec = parse_spec(data["spec"], where("spec"))
+            spec = parse_spec(data["spec"], config, {k[5:]: n for k, n in lines.items() if k.startswith("spec.")})
     return Plan(config, base, tuple(steps), tuple(sweeps), spec, spec_source)
 
 
@@ -175,6 +172,7 @@ def _step(name: str, command, options: dict, base_dir: Path, where: str) -> Step
         elif p.required and name != "sweep":
             raise InputError(f"needs {key}", where=where, hint=f"add {key}: FILE to the step")
     known = [a.name for a in arguments] + [k for k in by_name if k not in reserved]
+    given: dict[str, str] = {}  # option -> the key that gave it (loss-angle and loss_angle are one option)
     for key, value in options.items():
         key = str(key)
         if key in [a.name for a in arguments]:
@@ -182,9 +180,18 @@ def _step(name: str, command, options: dict, base_dir: Path, where: str) -> Step
         option_key = key.replace("_", "-")
         if option_key in reserved or option_key not in by_name:
             raise InputError(f"'{key}' is not an option of hem {name}", where=where, hint=_hint(key, known))
+        if option_key in given:
+            raise InputError(f"'{key}' and '{given[option_key]}' are the same option --{option_key}", where=where,
+                             hint="give each option once")
+        given[option_key] = key
         p = by_name[option_key]
         flag = f"--{option_key}"
+        if isinstance(value, list) and not getattr(p, "multiple", False):
+            raise InputError(f"'{key}' takes one value, not a list", where=where,
+                             hint=f"hem {name} {flag} is not repeatable")
         if getattr(p, "is_flag", False):
+            if not isinstance(value, bool):
+                raise InputError(f"'{key}' is a flag: true or false, not '{value}'", where=where)
             if value:
                 argv.append(flag)
             continue
