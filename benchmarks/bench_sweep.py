@@ -8,11 +8,15 @@ cycles), so the baseline is flattered. Each repeat times one sweep and then the 
 so that a ratio compares runs under the same machine load (this 2-core VM drifts by +-20 %);
 prints medians of the times and of the per-repeat ratios; tracemalloc peak memory of one sweep.
 
+With --stepped it also times the stepped-sine protocol (core.stepped: 100 frequencies 1..200 Hz x
+2 amplitudes, 20-cycle dwell), against solve_ivp Radau (rtol 1e-8) marching the same 20-cycle dwell
+on a few points in the same run, scaled to the sweep.
+
 With --family N it then times the seeded family of SYNTHETIC mounts (hem_cli.synthetic.family,
 N per contact law; default 20): per mount the pipeline's two sweeps (1-50 Hz at 1 mm and
 20-200 Hz at 0.1 mm, 50 points each); prints per law the median and worst time per mount, the
 worst over the median, the points answered (converged) and the states.
-Run: python benchmarks/bench_sweep.py [repeats] [--family N]
+Run: python benchmarks/bench_sweep.py [repeats] [--stepped] [--family N]
 """
 
 import os
@@ -116,5 +120,30 @@ def bench_family(n):
               f"states {dict(sorted(states.items()))}")
 
 
+def bench_stepped(reps):
+    from hem_cli.core.stepped import Protocol, stepped_sweep
+
+    fs = np.geomspace(1, 200, 100)
+    proto = Protocol(dwell=20, measure=5)
+    times, ratios = [], []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        r = stepped_sweep(p, fs, amps, proto)
+        times.append(time.perf_counter() - t0)
+        per = []
+        for fb, X in BASE:
+            w = 2 * np.pi * fb
+            t0 = time.perf_counter()
+            solve_ivp(lambda t, y: rhs(p, t, y, X, w), (0, 20 / fb), np.zeros(5), method="Radau", rtol=1e-8,
+                      atol=1e-14)
+            per.append(time.perf_counter() - t0)
+        ratios.append(np.mean(per) * fs.size * len(amps) / times[-1])
+    print(f"stepped 100 f x 2 amplitudes, 20-cycle dwell: median {np.median(times):.2f} s over {reps} runs "
+          f"({np.round(times, 2)}); target < 10 s; converged {r.converged.sum()}/{r.converged.size}; "
+          f"steps/period {np.unique(r.steps)}; speed ratio to Radau on the same dwell {np.median(ratios):.0f}x")
+
+
+if "--stepped" in sys.argv:
+    bench_stepped(reps)
 if n_family:
     bench_family(n_family)

@@ -184,3 +184,22 @@ def test_protocol_line_errors_name_file_and_line(tmp_path):
     ok = tmp_path / "ok.csv"
     ok.write_text("# protocol: settled\nfrequency [Hz]\n")
     assert read_protocol_line(ok) is None
+
+
+def test_cli_hysteresis_up_and_down_in_one_plot(run, tmp_path):
+    """The spring-contact mount stepped up, then down with the up run overlaid (--measured): the
+    error table shows the branches apart (over 10 deg at the coexisting states), the plot is written."""
+    from test_cli_sweep import example_set
+
+    path, _ = example_set(tmp_path)
+    path.write_text(path.read_text().replace("gap:", "contact: spring, E: 2e5 Pa, gamma: 9, gap:"))
+    common = ["--protocol", "stepped", "--freq", "150:200", "--points", "26", "--spacing", "linear",
+              "--amplitude", "0.1mm", "--dwell", "40"]
+    up, png = tmp_path / "up.csv", tmp_path / "hysteresis.png"
+    assert run(["sweep", path, *common, "--direction", "up", "-o", up]).exit_code == 0
+    res = run(["sweep", path, *common, "--direction", "down", "--measured", up, "--plot", png,
+               "-o", tmp_path / "down.csv"])
+    assert res.exit_code == 0, res.stderr
+    assert png.stat().st_size > 10_000
+    row = [line for line in res.stderr.splitlines() if "0.1 " in line and "deg" in line][0]
+    assert float(row.split("│")[-2].split()[0]) > 10  # max loss-angle difference between the branches

@@ -233,7 +233,7 @@ def sweep_command(
     if plot:  # the plot first, the result last: a failure leaves no result without its plot
         from hem_cli.plots.sweep import plot_sweep
 
-        plot_sweep(result, plot, measured=measured_sweep)
+        plot_sweep(result, plot, measured=measured_sweep, direction=None if rig is None else rig.direction)
     resolved = fmt
     if fmt == TableFormat.auto:
         resolved = TableFormat.csv if out or not sys.stdout.isatty() else TableFormat.table

@@ -3,7 +3,7 @@
 import numpy as np
 
 
-def plot_sweep(result, path, measured=None):
+def plot_sweep(result, path, measured=None, direction=None):
     """Kd [N/mm] and loss angle [deg] of a sweep, in the layout its grid calls for:
 
     - over frequency (log axis), one curve per amplitude (the usual sweep);
@@ -13,7 +13,10 @@ def plot_sweep(result, path, measured=None):
       each on a full grid (a map).
     Non-converged points are marked x; points in a state other than centred are marked with
     open circles on the curves (their state is in the CSV). measured : a MeasuredSweep
-    (frequency [Hz], amplitude [m], K complex [N/m]), overlaid as markers on frequency curves.
+    (frequency [Hz], amplitude [m], K complex [N/m]), overlaid as markers on frequency curves,
+    labelled with its file name (a rig's data, or the opposite direction of a stepped test).
+    direction : "up" or "down" for a stepped test: arrowheads along the curves in the order the
+    test stepped.
     """
     from hem_cli.plots import figure, save
 
@@ -33,8 +36,11 @@ def plot_sweep(result, path, measured=None):
             lab = f"{g:.4g} Hz" if by_amplitude else f"{g * 1e3:g} mm"
             x = x_of[m][order]
             kd, phi = r.K_dyn[m][order] / 1e3, r.loss_angle[m][order]
-            line, = a1.plot(x, kd, label=lab)
+            line, = a1.plot(x, kd, label=lab + ("" if direction is None else f", stepped {direction}"))
             a2.plot(x, phi, color=line.get_color(), label=lab)
+            if direction is not None:
+                _arrows(a1, x, kd, direction, line.get_color())
+                _arrows(a2, x, phi, direction, line.get_color())
             other = (r.state[m][order] != "centred")
             if other.any():
                 a1.plot(x[other], kd[other], "o", mfc="none", color=line.get_color())
@@ -43,11 +49,15 @@ def plot_sweep(result, path, measured=None):
             a1.plot(x[bad], kd[bad], "kx")
             a2.plot(x[bad], phi[bad], "kx")
         if measured is not None and not by_amplitude:
+            from pathlib import Path
+
             K = np.asarray(measured.K)
-            a1.plot(measured.frequency, np.abs(K) / 1e3, "o", mfc="none", color="k", label="measured")
+            name = Path(str(measured.source)).name
+            a1.plot(measured.frequency, np.abs(K) / 1e3, "o", mfc="none", color="k", label=name)
             a2.plot(measured.frequency, np.degrees(np.arctan2(K.imag, K.real)), "o", mfc="none",
-                    color="k", label="measured")
+                    color="k", label=name)
         a1.set_xscale("log")
+        _plain_log_ticks(a2.xaxis)
         a1.set_ylabel("Kd [N/mm]")
         a2.set_ylabel("loss angle [deg]")
         a2.set_xlabel("amplitude (peak) [mm]" if by_amplitude else "frequency [Hz]")
@@ -58,6 +68,24 @@ def plot_sweep(result, path, measured=None):
                      fontsize="small")
         fig.tight_layout()
     save(fig, path, dpi=120)
+
+
+def _plain_log_ticks(axis):
+    """Ticks of a log axis at 1, 2, 5 x 10^k, labelled as plain numbers (1, 2, 5, 10, 20, ...)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
+def _arrows(ax, x, y, direction, color, every=8):
+    """Arrowheads on a curve (x increasing) pointing the way a stepped test went."""
+    idx = np.arange(every // 2, x.size - 1, every)
+    for i in idx:
+        a, b = (i, i + 1) if direction == "up" else (i + 1, i)
+        ax.annotate("", xy=(x[b], y[b]), xytext=(x[a], y[a]),
+                    arrowprops=dict(arrowstyle="-|>", color=color, lw=0, mutation_scale=12))
 
 
 def _map(r, freqs, amps):
