@@ -68,8 +68,14 @@ def test_amplitude_sweep_at_the_loss_angle_peak(main_job):
     from hem_cli.params import lp_params
 
     _, out = main_job
+    from hem_cli.core.spec import extremum
+
     large = read_table(out / "sweep-1.csv")
-    f_peak = large.get("frequency")[np.argmax(large.get("loss_angle"))]
+    fg, phi, ag = large.get("frequency"), large.get("loss_angle"), large.get("amplitude")
+    i = int(np.argmax(phi))
+    rows = np.flatnonzero(ag == ag[i])
+    f_peak = extremum(fg[rows], phi[rows], "max")[0]  # between the grid's neighbours of its largest
+    assert fg[i - 1] < f_peak < fg[i + 1] and f_peak != fg[i]
     amp = read_table(out / "amplitude.csv")
     f = float(f"{f_peak:.4g}")
     assert np.all(amp.get("frequency") == f)

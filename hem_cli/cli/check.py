@@ -80,18 +80,19 @@ def parse_spec(data, source: str, lines: dict | None = None):
         if not isinstance(quantity, str) or quantity not in UNIT_OF:
             raise InputError(f"{prefix}.quantity: '{quantity}' is not one of {', '.join(UNIT_OF)}",
                              where=where(f"{prefix}.quantity"))
-        unit = UNIT_OF[quantity]
+        statistic = body.get("statistic", "at" if "at" in body else None)
+        reads_frequency = statistic in ("max_frequency", "min_frequency")
+        unit = "Hz" if reads_frequency else UNIT_OF[quantity]
 
         def q(key, target_unit):
             return None if body.get(key) is None else _spec_value(body[key], target_unit, quantity, where, f"{prefix}.{key}")
 
         if "amplitude" not in body:
             raise InputError(f"{prefix}: needs amplitude (e.g. 1mm)", where=where(prefix))
-        statistic = body.get("statistic", "at" if "at" in body else None)
         band = None
         if "band" in body:
             band = parse_range(str(body["band"]), "Hz", where=f"{where(f'{prefix}.band')}: {prefix}.band")
-        tolerance, relative = _tolerance(body.get("tolerance"), quantity, where, f"{prefix}.tolerance")
+        tolerance, relative = _tolerance(body.get("tolerance"), unit, where, f"{prefix}.tolerance")
         target = Target(name=str(name), quantity=quantity, statistic=str(statistic), amplitude=q("amplitude", "m"),
                         band=band, at=q("at", "Hz"), min=q("min", unit), max=q("max", unit), target=q("target", unit),
                         tolerance=tolerance, relative=relative)
@@ -104,7 +105,8 @@ def parse_spec(data, source: str, lines: dict | None = None):
 
 
 def _spec_value(raw, unit: str, quantity: str, where, key: str) -> float:
-    """A spec value in SI `unit`; a bare number (other than 0) is refused with the right form as hint."""
+    """A spec value in SI `unit`; a bare number (other than 0) is refused with the right form as hint
+    (frequencies take Hz when bare, as everywhere)."""
     from hem_cli.units import NoUnit, parse_quantity, unit_hint
 
     try:
@@ -115,16 +117,22 @@ def _spec_value(raw, unit: str, quantity: str, where, key: str) -> float:
         raise InputError(exc.what, where=exc.where, hint=unit_hint(float(raw), unit, f"{key.rsplit('.', 1)[-1]}: ")) from None
 
 
-def _tolerance(raw, quantity: str, where, key: str) -> tuple[float | None, bool]:
-    """(tolerance, relative) of a target: '10%' is relative (0.1); '20 N/mm' or '2 deg', in the
-    quantity's unit, is absolute (SI). A bare number is refused: 10 could be 10 % or 10 N/mm."""
+def display_unit(target) -> str:
+    """The unit a target's value and bounds are shown in: Hz for a frequency statistic."""
+    return "Hz" if target.reads_frequency else SHOW_UNIT[target.quantity]
+
+
+def _tolerance(raw, unit: str, where, key: str) -> tuple[float | None, bool]:
+    """(tolerance, relative) of a target whose bounds are in SI `unit`: '10%' is relative (0.1);
+    '20 N/mm', '2 deg' or '0.5 Hz' is absolute (SI). A bare number is refused: 10 could be 10 %
+    or 10 N/mm."""
     import re
 
     from hem_cli.units import parse_quantity
 
     if raw is None:
         return None, True
-    show = SHOW_UNIT[quantity]
+    show = {"N/m": "N/mm"}.get(unit, unit)
     number = re.match(r"\s*([-+]?[0-9.]+(?:[eE][-+]?[0-9]+)?)", str(raw))
     n = number.group(1) if number else "10"
     hint = f"write {key.rsplit('.', 1)[-1]}: {n}% (relative) or {n} {show} (absolute)"
@@ -132,7 +140,7 @@ def _tolerance(raw, quantity: str, where, key: str) -> tuple[float | None, bool]
         raise InputError(f"{key}: '{raw}' has no unit: a relative tolerance takes %, an absolute one {show}",
                          where=where(key), hint=hint)
     try:
-        return parse_quantity(raw, UNIT_OF[quantity], where=f"{where(key)}: {key}"), False
+        return parse_quantity(raw, unit, where=f"{where(key)}: {key}"), False
     except InputError as absolute:
         try:
             return parse_quantity(raw, "1", where=f"{where(key)}: {key}"), True
@@ -256,8 +264,8 @@ def results_table(results):
     for column in ("target", "quantity", "amplitude", "where", "value", "bound", "margin", "result"):
         table.add_column(column, justify="right" if column in ("value", "margin") else "left")
     for r in results:
-        unit = SHOW_UNIT[r.target.quantity]
-        k = from_si(1.0, unit) if unit != "deg" else 1.0
+        unit = display_unit(r.target)
+        k = from_si(1.0, unit) if unit not in ("deg", "Hz") else 1.0
         t = r.target
         where = f"{r.frequency:.4g} Hz" if t.statistic == "at" else f"{t.statistic} over {t.band[0]:g}-{t.band[1]:g} Hz (at {r.frequency:.4g} Hz)"
         bound = r.bound
@@ -285,6 +293,7 @@ def check_command(
 
       targets:
         peak-loss-angle: {quantity: loss_angle, statistic: max, band: "8:15Hz", amplitude: 1mm, min: 40deg}
+        peak-frequency: {quantity: loss_angle, statistic: max_frequency, band: "1:50Hz", amplitude: 1mm, target: 6.5Hz, tolerance: 0.5Hz}
         kd-100hz: {quantity: K_dyn, at: 100Hz, amplitude: 0.1mm, max: 350 N/mm}
         kd-1hz: {quantity: K_dyn, at: 1Hz, amplitude: 1mm, target: 406 N/mm, tolerance: 10%}
 

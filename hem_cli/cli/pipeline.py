@@ -398,16 +398,21 @@ AMPLITUDE_POINTS = 20
 
 
 def loss_angle_peak(csv: Path) -> float | None:
-    """Frequency [Hz] of the largest loss angle among the converged points of a sweep CSV."""
+    """Frequency [Hz] of the largest loss angle among the converged points of a sweep CSV
+    (interpolated between grid points along its amplitude, `core.spec.extremum`)."""
     import numpy as np
 
     from hem_cli.cli.check import read_sweeps
+    from hem_cli.core.spec import extremum
 
     s = read_sweeps([str(csv)])
     ok = s["converged"]
     if not ok.any():
         return None
-    return float(s["frequency"][ok][int(np.argmax(s["loss_angle"][ok]))])
+    top = np.flatnonzero(ok)[int(np.argmax(s["loss_angle"][ok]))]
+    rows = np.flatnonzero(ok & (s["amplitude"] == s["amplitude"][top]))
+    rows = rows[np.argsort(s["frequency"][rows], kind="stable")]
+    return extremum(s["frequency"][rows], s["loss_angle"][rows], "max")[0]
 
 
 def _progress(i: int, total: int, text: str) -> None:

@@ -37,12 +37,14 @@ def parameter_rows(pset) -> list[str]:
 
 
 def sweep_summary(csv: Path) -> list[str]:
-    """Per amplitude: frequency range, Kd range and peak loss angle over the converged points,
-    the points in each state other than centred, and the points not converged."""
+    """Per amplitude: frequency range, Kd range and peak loss angle over the converged points
+    (interpolated between grid points, `core.spec.extremum`), the points in each state other than
+    centred, and the points not converged."""
     import numpy as np
 
     from hem_cli.cli.check import read_sweeps
     from hem_cli.core.compare import amplitude_groups
+    from hem_cli.core.spec import extremum
 
     s = read_sweeps([str(csv)])
     f, a, kd, phi, ok = s["frequency"], s["amplitude"], s["K_dyn"], s["loss_angle"], s["converged"]
@@ -61,9 +63,10 @@ def sweep_summary(csv: Path) -> list[str]:
         if good.size == 0:
             rows.append(f"| {a[idx[0]] * 1e3:g} mm | {f[idx].min():.4g}..{f[idx].max():.4g} Hz | - | - | - | - | {failed} |")
             continue
-        i = good[int(np.argmax(phi[good]))]
+        order = good[np.argsort(f[good], kind="stable")]
+        f_peak, phi_peak = extremum(f[order], phi[order], "max")
         rows.append(f"| {a[idx[0]] * 1e3:g} mm | {f[idx].min():.4g}..{f[idx].max():.4g} Hz | "
-                    f"{kd[good].min() / 1e3:.4g}..{kd[good].max() / 1e3:.4g} N/mm | {phi[i]:.3g} deg | {f[i]:.3g} Hz | "
+                    f"{kd[good].min() / 1e3:.4g}..{kd[good].max() / 1e3:.4g} N/mm | {phi_peak:.3g} deg | {f_peak:.3g} Hz | "
                     f"{'; '.join(states) or 'centred'} | {failed} |")
     return rows
 
@@ -156,9 +159,11 @@ def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, r
     if results is not None:
         out += ["## Design targets", "", "| target | quantity | amplitude | value | bound | margin | result |",
                 "|---|---|---|---:|---|---:|---|"]
+        from hem_cli.cli.check import display_unit
+
         for r in results:
-            k = 1e-3 if r.target.quantity != "loss_angle" else 1.0
-            unit = "N/mm" if k != 1.0 else "deg"
+            unit = display_unit(r.target)
+            k = 1e-3 if unit == "N/mm" else 1.0
             margin = f"{100 * r.margin:+.3g}%" if r.target.margin_is_relative else f"{r.margin * k:+.4g} {unit}"
             verdict = "pass" if r.passed else "**FAIL**"
             if r.note:

@@ -2,7 +2,10 @@
 
 A target reads one quantity of the sweep (K_dyn [N/m] or loss_angle [deg], also K_storage,
 K_loss) at one amplitude, reduced by a statistic:
-- `max` / `min` over a frequency band [lo, hi] (sweep points inside the band, ends included);
+- `max` / `min` over a frequency band [lo, hi] (sweep points inside the band, ends included),
+  interpolated between grid points (`extremum`);
+- `max_frequency` / `min_frequency`: the frequency [Hz] of that maximum / minimum (the loss-angle
+  peak's frequency, a Kd notch's), interpolated the same way; its bounds are in Hz;
 - `at` a frequency, interpolated linearly in log frequency between the neighbouring points.
 and compares it with a bound: `min` (value >= min), `max` (value <= max) or `target` with a
 `tolerance`, relative (|value / target - 1| <= tolerance; a zero target has none) or absolute in
@@ -22,7 +25,8 @@ import numpy as np
 from hem_cli.errors import InputError
 
 QUANTITIES = ("K_dyn", "loss_angle", "K_storage", "K_loss")
-STATISTICS = ("max", "min", "at")
+STATISTICS = ("max", "min", "at", "max_frequency", "min_frequency")
+FREQUENCY_STATISTICS = ("max_frequency", "min_frequency")
 
 
 @dataclass(frozen=True)
@@ -40,6 +44,11 @@ class Target:
     relative: bool = True  # the tolerance is relative (given in %)
 
     @property
+    def reads_frequency(self) -> bool:
+        """The value (and its bounds) is a frequency [Hz], not the quantity."""
+        return self.statistic in FREQUENCY_STATISTICS
+
+    @property
     def margin_is_relative(self) -> bool:
         """The margin is a fraction (a target with a relative tolerance), not in the quantity's unit."""
         return self.target is not None and self.tolerance is not None and self.relative
@@ -54,6 +63,22 @@ class TargetResult:
     margin: float
     bound: str  # e.g. ">= 40", "<= 3.5e5", "= 3e5 +- 10%"
     note: str = ""  # why a target is not decided (points it reads did not converge)
+
+
+def extremum(frequency, values, kind: str) -> tuple[float, float]:
+    """(frequency, value) of the largest ("max") or smallest ("min") of values over sorted
+    frequencies, refined between grid points: the parabola in ln f through the extreme point and
+    its two neighbours, its vertex kept between those neighbours; at an end of the range, or where
+    the parabola does not curve the right way, the grid point itself."""
+    f, v = np.asarray(frequency, float), np.asarray(values, float)
+    i = int(np.argmax(v) if kind == "max" else np.argmin(v))
+    if 0 < i < f.size - 1:
+        u = np.log(f[i - 1:i + 2])
+        c2, c1, c0 = np.polyfit(u - u[1], v[i - 1:i + 2], 2)
+        if (c2 < 0) if kind == "max" else (c2 > 0):
+            du = float(np.clip(-c1 / (2 * c2), u[0] - u[1], u[2] - u[1]))
+            return float(f[i] * np.exp(du)), float(c0 + c1 * du + c2 * du * du)
+    return float(f[i]), float(v[i])
 
 
 def evaluate(target: Target, frequency, amplitude, values, converged=None) -> TargetResult:
@@ -85,9 +110,9 @@ def evaluate(target: Target, frequency, amplitude, values, converged=None) -> Ta
         used = (f >= lo * (1 - 1e-9)) & (f <= hi * (1 + 1e-9))
         if not used.any():
             raise InputError(f"no sweep points in {lo:g}..{hi:g} Hz", where=target.name)
-        pick = np.argmax if target.statistic == "max" else np.argmin
-        i = int(pick(v[used]))
-        value, where_f = float(v[used][i]), float(f[used][i])
+        where_f, value = extremum(f[used], v[used], "max" if target.statistic.startswith("max") else "min")
+        if target.reads_frequency:
+            value = where_f
     bad = used & ~good
     if bad.any():
         note = (f"{bad.sum()} point(s) not converged ({', '.join(f'{x:.4g} Hz' for x in f[bad][:4])}): "
@@ -133,7 +158,7 @@ def check_target(target: Target) -> None:
         raise InputError(f"unknown statistic '{target.statistic}'; one of {', '.join(STATISTICS)}", where=target.name)
     if target.statistic == "at" and target.at is None:
         raise InputError("statistic 'at' needs at: FREQUENCY", where=target.name)
-    if target.statistic in ("max", "min") and target.band is None:
+    if target.statistic not in ("at",) and target.band is None:
         raise InputError(f"statistic '{target.statistic}' needs band: lo:hi", where=target.name)
     if target.target is None and target.min is None and target.max is None:
         raise InputError("needs a bound: min, max, or target with tolerance", where=target.name)

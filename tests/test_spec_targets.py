@@ -1,0 +1,84 @@
+"""Spec targets mount specifications use: the frequency of the loss-angle peak and of the Kd notch,
+peak values interpolated between grid points (against a 0.001 Hz grid)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from hem_cli.core.lp_model import closed_form_stiffness
+from hem_cli.core.spec import extremum
+from hem_cli.synthetic.measured import true_params
+
+MOUNT = dataclasses.replace(true_params(), decoupler=None, Ri2=0.0)  # linear: a closed form
+FINE = np.arange(1.0, 50.0, 0.001)
+
+
+def _phase(f):
+    return np.degrees(np.angle(closed_form_stiffness(MOUNT, f)))
+
+
+def test_peak_between_grid_points():
+    """50 log-spaced points over 1-50 Hz put the grid's peak at 6.79 Hz; the true peak (0.001 Hz
+    grid) is at 6.62 Hz: the interpolated one is within 0.5 % of it, its value within 0.02 deg."""
+    coarse = np.geomspace(1, 50, 50)
+    f_fine = FINE[np.argmax(_phase(FINE))]
+    f_grid = coarse[np.argmax(_phase(coarse))]
+    assert abs(f_grid / f_fine - 1) > 0.02
+    f_peak, phi_peak = extremum(coarse, _phase(coarse), "max")
+    assert f_peak == pytest.approx(f_fine, rel=5e-3)
+    assert phi_peak == pytest.approx(_phase(FINE).max(), abs=0.02)
+
+
+def test_extremum_at_an_end_is_the_grid_point():
+    f = np.geomspace(1, 5, 10)
+    assert extremum(f, f, "max") == (5.0, 5.0)
+    assert extremum(f, f, "min") == (1.0, 1.0)
+
+
+def _sweep_csv(path, f):
+    K = closed_form_stiffness(MOUNT, f)
+    rows = "".join(f"{x:.10g},1,{abs(k) / 1e3:.10g},{np.degrees(np.angle(k)):.10g},true\n" for x, k in zip(f, K))
+    path.write_text("frequency [Hz],amplitude [mm],K_dyn [N/mm],loss_angle [deg],converged\n" + rows)
+
+
+@pytest.mark.parametrize("target, tolerance, code", [("6.6Hz", "0.1Hz", 0), ("6.9Hz", "0.1Hz", 4), ("6.6Hz", "1%", 0),
+                                                     ("6.9 Hz", "2%", 4)])
+def test_cli_peak_frequency_target(run, tmp_path, target, tolerance, code):
+    """The grid's peak (6.79 Hz) would pass 6.9 +- 0.1 Hz; the interpolated one (6.61 Hz) does not."""
+    sweep = tmp_path / "s.csv"
+    _sweep_csv(sweep, np.geomspace(1, 50, 50))
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("targets:\n  peak: {quantity: loss_angle, statistic: max_frequency, band: '1:50Hz', "
+                    f"amplitude: 1mm, target: {target}, tolerance: {tolerance}}}\n")
+    result = run(["check", sweep, "--spec", spec, "--format", "json"])
+    assert result.exit_code == code, result.stderr
+    import json
+
+    doc = json.loads(result.stdout)[0]
+    assert doc["value"] == pytest.approx(extremum(np.geomspace(1, 50, 50), _phase(np.geomspace(1, 50, 50)), "max")[0])
+    assert doc["value"] == pytest.approx(FINE[np.argmax(_phase(FINE))], rel=5e-3)
+
+
+def test_cli_notch_frequency_and_bare_tolerance(run, tmp_path):
+    """A Kd notch: the softest point of a mount with its track resonance in the band (the closed
+    form with the decoupler, whose notch is at 12.17 Hz on a 0.001 Hz grid)."""
+    full = true_params()
+    f = np.geomspace(1, 50, 50)
+    K = closed_form_stiffness(full, f, force_linear=True)
+    sweep = tmp_path / "s.csv"
+    sweep.write_text("frequency [Hz],amplitude [mm],K_dyn [N/mm],loss_angle [deg]\n"
+                     + "".join(f"{x:.10g},1,{abs(k) / 1e3:.10g},{np.degrees(np.angle(k)):.10g}\n" for x, k in zip(f, K)))
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("targets:\n  notch: {quantity: K_dyn, statistic: min_frequency, band: '5:30Hz', amplitude: 1mm, "
+                    "min: 11Hz, max: 13Hz}\n")
+    result = run(["check", sweep, "--spec", spec, "--format", "json"])
+    assert result.exit_code == 0, result.stderr
+    import json
+
+    fine = FINE[np.argmin(np.abs(closed_form_stiffness(full, FINE, force_linear=True)))]
+    assert json.loads(result.stdout)[0]["value"] == pytest.approx(fine, rel=5e-3)
+    spec.write_text("targets:\n  notch: {quantity: K_dyn, statistic: min_frequency, band: '5:30Hz', amplitude: 1mm, "
+                    "target: 12Hz, tolerance: 1}\n")
+    result = run(["check", sweep, "--spec", spec])
+    assert result.exit_code == 3 and "has no unit" in result.stderr
