@@ -82,3 +82,51 @@ def test_cli_notch_frequency_and_bare_tolerance(run, tmp_path):
                     "target: 12Hz, tolerance: 1}\n")
     result = run(["check", sweep, "--spec", spec])
     assert result.exit_code == 3 and "has no unit" in result.stderr
+
+
+# ------------------------------------------------------------------ JUnit XML for CI
+
+def test_junit_report_is_valid_and_carries_each_target(run, tmp_path):
+    """One test case per target; a missed one has a <failure> with its value and margin, an
+    undecided one an <error>; the file validates against the JUnit schema CI test views read."""
+    import xml.etree.ElementTree as ET
+
+    from lxml import etree
+
+    from conftest import ROOT
+
+    sweep = tmp_path / "s.csv"
+    f = np.geomspace(1, 50, 50)
+    K = closed_form_stiffness(MOUNT, f)
+    ok = ["true"] * 50
+    ok[10] = "false"  # 2.2 Hz: the kd-2hz target reads it
+    sweep.write_text("frequency [Hz],amplitude [mm],K_dyn [N/mm],loss_angle [deg],converged\n" + "".join(
+        f"{x:.10g},1,{abs(k) / 1e3:.10g},{np.degrees(np.angle(k)):.10g},{c}\n" for x, k, c in zip(f, K, ok)))
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("targets:\n"
+                    "  peak: {quantity: loss_angle, statistic: max_frequency, band: '4:50Hz', amplitude: 1mm, "
+                    "target: 6.6Hz, tolerance: 0.1Hz}\n"
+                    "  kd-40hz: {quantity: K_dyn, at: 40Hz, amplitude: 1mm, max: 100 N/mm}\n"
+                    "  kd-2hz: {quantity: K_dyn, at: 2.2Hz, amplitude: 1mm, max: 1000 N/mm}\n")
+    xml = tmp_path / "targets.xml"
+    result = run(["check", sweep, "--spec", spec, "--junit", xml])
+    assert result.exit_code == 4
+    schema = etree.XMLSchema(etree.parse(str(ROOT / "tests/fixtures/junit.xsd")))
+    schema.assertValid(etree.parse(str(xml)))
+    suite = ET.parse(xml).getroot().find("testsuite")
+    assert (suite.get("tests"), suite.get("failures"), suite.get("errors")) == ("3", "1", "1")
+    cases = {c.get("name"): c for c in suite.findall("testcase")}
+    assert cases["peak"].find("failure") is None and cases["peak"].find("error") is None
+    failure = cases["kd-40hz"].find("failure")
+    assert "N/mm" in failure.get("message") and "missed by -" in failure.get("message")
+    assert "undecided" in cases["kd-2hz"].find("error").get("message")
+
+
+def test_junit_output_may_not_be_an_input(run, tmp_path):
+    from conftest import ROOT
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text((ROOT / "configs/example-spec.yaml").read_text())
+    result = run(["check", ROOT / "data/measured_sweep.csv", "--spec", spec, "--junit", spec])
+    assert result.exit_code == 3 and result.stderr.startswith("hem: error: --junit: ")
+    assert spec.read_text() == (ROOT / "configs/example-spec.yaml").read_text()

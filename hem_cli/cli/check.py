@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 from enum import Enum
-from typing import List
+from typing import List, Optional
 
 import typer
 
@@ -282,10 +282,51 @@ def results_table(results):
     return table
 
 
+def junit_xml(results, spec: str, sweeps: List[str]) -> str:
+    """The results as a JUnit XML report (the Ant/Jenkins form that GitLab, Jenkins and GitHub
+    read): one <testsuite name="hem check SPEC">, one <testcase> per target (classname the spec's
+    name); a missed target has a <failure> with the value, bound and margin, an undecided one
+    (points not converged) an <error>."""
+    import xml.etree.ElementTree as ET
+
+    failures = sum(1 for r in results if not r.passed and not r.note)
+    errors = sum(1 for r in results if r.note)
+    suites = ET.Element("testsuites", name="hem check", tests=str(len(results)), failures=str(failures),
+                        errors=str(errors))
+    suite = ET.SubElement(suites, "testsuite", name=f"hem check {spec}", tests=str(len(results)),
+                          failures=str(failures), errors=str(errors), skipped="0", time="0")
+    ET.SubElement(ET.SubElement(suite, "properties"), "property", name="sweeps", value=" ".join(sweeps))
+    for r, (value, bound, margin) in zip(results, (_shown(r) for r in results)):
+        case = ET.SubElement(suite, "testcase", name=r.target.name, classname=spec, time="0")
+        text = (f"{r.target.quantity} ({r.target.statistic}) at {r.target.amplitude * 1e3:g} mm: {value} "
+                f"(at {r.frequency:.4g} Hz), bound {bound}, margin {margin}")
+        if r.note:
+            ET.SubElement(case, "error", message=f"undecided: {r.note}", type="undecided").text = text
+        elif not r.passed:
+            ET.SubElement(case, "failure", message=f"{value}: bound {bound} missed by {margin}",
+                          type="target missed").text = text
+        else:
+            ET.SubElement(case, "system-out").text = text
+    ET.indent(suites)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(suites, encoding="unicode") + "\n"
+
+
+def _shown(r) -> tuple[str, str, str]:
+    """(value, bound, margin) of a target result as text with display units."""
+    from hem_cli.core.spec import bound_text
+    from hem_cli.units import from_si
+
+    unit = display_unit(r.target)
+    k = from_si(1.0, unit) if unit not in ("deg", "Hz") else 1.0
+    margin = (f"{100 * r.margin:+.3g}%" if r.target.margin_is_relative else f"{r.margin * k:+.4g} {unit}")
+    return f"{r.value * k:.4g} {unit}", f"{bound_text(r.target, k, '.4g')} {unit}", margin
+
+
 def check_command(
     sweeps: List[str] = typer.Argument(..., help="Sweep CSV(s) written by hem sweep (or measured, same columns)."),
     spec: str = typer.Option(..., "--spec", help="Targets YAML (schema hem.spec/1)."),
     fmt: CheckFormat = typer.Option(CheckFormat.table, "--format", help="table or json."),
+    junit: Optional[str] = typer.Option(None, "--junit", help="Also write the results as a JUnit XML report (one test case per target) for CI test views."),
 ) -> None:
     """Check design targets on a sweep: pass/fail table with margins; exit 4 when any target is missed.
 
@@ -298,9 +339,18 @@ def check_command(
         kd-1hz: {quantity: K_dyn, at: 1Hz, amplitude: 1mm, target: 406 N/mm, tolerance: 10%}
 
     Example: hem check out/sweep-1.csv out/sweep-2.csv --spec configs/example-spec.yaml
+
+    In CI: hem check out/sweep-1.csv --spec configs/example-spec.yaml --junit targets.xml
     """
+    from hem_cli.cli.common import check_outputs
+
+    check_outputs({"--junit": junit}, {"SWEEP": list(sweeps), "--spec": spec})
     targets = load_spec(spec)
     results = evaluate_spec(targets, read_sweeps(sweeps))
+    if junit:
+        from hem_cli.params import write_atomic
+
+        write_atomic(junit, junit_xml(results, spec, list(sweeps)))
     if fmt == CheckFormat.json:
         import json
 
