@@ -73,7 +73,8 @@ def test_stiffness_equals_core(run, ex, args, kwargs):
     assert pset.entries["rubber.Ks"].stderr == pytest.approx(core.Ks_stderr, rel=1e-9)
     assert pset.value("rubber.dynamic_factor") == 1.4
     assert pset.value("rubber.Kr") == pytest.approx(dyn.Kr, rel=1e-12)
-    assert pset.entries["rubber.Kr"].stderr is None
+    # Kr = 1.4 Ks carries Ks's standard error times the factor
+    assert pset.entries["rubber.Kr"].stderr == pytest.approx(1.4 * core.Ks_stderr, rel=1e-9)
     assert not pset.has("rubber.Br")
     record = _record(pset, "rubber.Ks")
     q = record["quality"]
@@ -83,7 +84,7 @@ def test_stiffness_equals_core(run, ex, args, kwargs):
     assert q["hysteresis"]["energy"] == pytest.approx(core.hysteresis.energy, rel=1e-9)
     assert q["branch"] == core.branch and q["method"] == core.method
     assert f"{core.branch} branch" in record["method"]
-    assert "no uncertainty" in record["uncertainty"]["rubber.Kr"]
+    assert "standard error times the factor" in record["uncertainty"]["rubber.Kr"]
     assert record["inputs"] == [{"path": str(files["fd"]), "sha256": digest(files["fd"])}]
 
 
@@ -126,6 +127,8 @@ def test_damping_from_loss_angle_and_direct(run, ex):
     kr = 1.5 * ks
     assert pset.value("rubber.Kr") == pytest.approx(kr, rel=1e-12)
     assert pset.value("rubber.Br") == pytest.approx(kr * math.tan(math.radians(4)) / (2 * math.pi * 10), rel=1e-12)
+    ks_se = static_stiffness(*arrays["fd"]).Ks_stderr  # propagated: Br / Kr is exact, so their relative errors agree
+    assert pset.entries["rubber.Br"].stderr / pset.value("rubber.Br") == pytest.approx(ks_se / ks, rel=1e-9)
     assert pset.value("rubber.loss_factor") == 0.07
     unc = _record(pset, "rubber.Br")["uncertainty"]
     assert "--loss-angle" in unc["rubber.Br"] and "rubber.loss_factor" in unc

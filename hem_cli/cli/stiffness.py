@@ -142,19 +142,24 @@ def updates_of(ks, dyn, opts: dict) -> tuple[dict, dict]:
     """Parameter-set updates (rubber.*) and why each value without a standard error has none."""
     from hem_cli.params import entry
 
+    kr_se = dyn.dynamic_factor * ks.Ks_stderr  # Kr = f Ks: Ks's standard error times the factor
     updates = {
         "rubber.Ks": entry(ks.Ks, "rubber.Ks", stderr=ks.Ks_stderr),
         "rubber.dynamic_factor": entry(dyn.dynamic_factor, "rubber.dynamic_factor"),
-        "rubber.Kr": entry(dyn.Kr, "rubber.Kr"),
+        "rubber.Kr": entry(dyn.Kr, "rubber.Kr", stderr=kr_se),
     }
     uncertainty = {
         "rubber.dynamic_factor": "given by --factor, no uncertainty",
-        "rubber.Kr": "Kr = --factor x Ks; the factor has no uncertainty, so neither has Kr",
+        "rubber.Kr": "Kr = --factor x Ks: Ks's standard error times the factor (the factor has none)",
     }
     if dyn.Br is not None:
-        updates["rubber.Br"] = entry(dyn.Br, "rubber.Br")
-        uncertainty["rubber.Br"] = ("Br = Kr tan(--loss-angle) / (2 pi --at-frequency), no uncertainty"
-                                    if opts["phi"] is not None else "given by --damping, no uncertainty")
+        if opts["phi"] is not None:  # Br = Kr tan(phi) / w: Kr's relative error
+            updates["rubber.Br"] = entry(dyn.Br, "rubber.Br", stderr=dyn.Br * kr_se / dyn.Kr)
+            uncertainty["rubber.Br"] = ("Br = Kr tan(--loss-angle) / (2 pi --at-frequency): Kr's relative standard "
+                                        "error (the loss angle and frequency have none)")
+        else:
+            updates["rubber.Br"] = entry(dyn.Br, "rubber.Br")
+            uncertainty["rubber.Br"] = "given by --damping, no uncertainty"
     if dyn.loss_factor is not None:
         updates["rubber.loss_factor"] = entry(dyn.loss_factor, "rubber.loss_factor")
         uncertainty["rubber.loss_factor"] = "given by --loss-factor, no uncertainty"
