@@ -13,6 +13,24 @@ from hem_cli.errors import InputError
 DEFAULT_C2_RATIO = 1000.0
 
 
+def keeps_c2(pset, c2_ratio) -> bool:
+    """A run that does not measure C2 keeps the set's C2 unless --c2-ratio asks for ratio x C1."""
+    return c2_ratio is None and pset.has("chamber.C2")
+
+
+def c2_notes(pset, c2_ratio, from_ratio: bool) -> list[str]:
+    """Warnings when a C2 the set holds is kept (not measured here), or replaced by ratio x C1."""
+    if not pset.has("chamber.C2"):
+        return []
+    e = pset.entries["chamber.C2"]
+    was = f"chamber.C2 = {e.value:.4g} m^5/N" + (f" (from {e.provenance})" if e.provenance else "")
+    if keeps_c2(pset, c2_ratio):
+        return [f"{was} kept: this run does not measure C2 (give --c2-ratio to set C2 = ratio x C1)"]
+    if from_ratio:
+        return [f"{was} replaced by {c2_ratio:g} x C1 (--c2-ratio)"]
+    return []
+
+
 def register(app: typer.Typer) -> None:
     app.command("chamber")(chamber)
 
@@ -64,7 +82,8 @@ def chamber(
     plateau value of V_r/x_r over |x_r| >= --min-displacement (--piston); dV/dx is reported beside it.
 
     C2: measured from --lower-pv (all its points) if given; otherwise C2 = --c2-ratio x C1 (default
-    1000) whenever this run measures C1. With --piston alone, C1 and C2 of the input set are left as
+    1000) whenever this run measures C1, unless the input set already has a C2 and --c2-ratio is
+    not given: then that C2 is kept (a warning says so; --c2-ratio replaces it, with a warning). With --piston alone, C1 and C2 of the input set are left as
     they are, unless --c2-ratio is given: then C2 = ratio x the set's C1. Give at least one of --pv,
     --piston, --lower-pv. C2 from a ratio carries no standard error (the record says why).
 
@@ -124,7 +143,7 @@ def chamber(
         updates["chamber.C2"] = entry(c2.C, "chamber.C2", stderr=c2.stderr)
         quality["C2"] = compliance_quality(c2, lower_pv)
         methods.append("C2 " + compliance_method(c2, None))
-    elif c1 is not None or c2_ratio is not None:
+    elif (c1 is not None or c2_ratio is not None) and not keeps_c2(pset, c2_ratio):
         ratio = DEFAULT_C2_RATIO if c2_ratio is None else c2_ratio
         if c1 is not None:
             base, base_text = c1.C, "C1 of this run"
@@ -136,6 +155,7 @@ def chamber(
         uncertainty["chamber.C2"] = f"C2 = {ratio:g} x {base_text} (--c2-ratio), no uncertainty"
         quality["C2"] = {"ratio": ratio, "C1": base}
         methods.append(f"C2 = {ratio:g} x {base_text}")
+    extra_warnings = c2_notes(pset, c2_ratio, "chamber.C2" in updates and c2 is None)
     if ap is not None:
         updates["chamber.Ap"] = entry(ap.Ap, "chamber.Ap", stderr=ap.stderr)
         quality["Ap"] = {"source": piston, "spread": ap.spread, "scatter": ap.scatter, "trend_p": ap.trend_p,
@@ -146,7 +166,7 @@ def chamber(
     if fits:
         quality = {"r2": min(c.r2 for c in fits), "nonlinearity": max(c.nonlinearity for c in fits), **quality}
 
-    warnings = [w for r in (c1, c2, ap) if r is not None for w in r.warnings]
+    warnings = [w for r in (c1, c2, ap) if r is not None for w in r.warnings] + extra_warnings
     failures = []
     if min_r2 is not None:
         failures = [f"{name} R^2 of the line {c.r2:.4f} < --min-r2 {min_r2}"

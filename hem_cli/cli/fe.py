@@ -268,7 +268,8 @@ def fe_stiffness_command(
 
       hem fe stiffness configs/example-spring.yaml --params mount.yaml --stroke 5mm -o mount.yaml
     """
-    from hem_cli.cli.stiffness import dynamics, method_of, parse_options, quality_of, summary_table, updates_of
+    from hem_cli.cli.stiffness import (dynamics, method_of, parse_options, quality_of, stale_damping, summary_table,
+                                       updates_of)
     from hem_cli.core.stiffness import static_stiffness
     from hem_cli.params import merge, provenance_record
 
@@ -294,7 +295,7 @@ def fe_stiffness_command(
     dyn = dynamics(ks, opts, factor, loss_factor, "fe stiffness")
 
     study = {"Ks": convergence_quality([k.Ks for k in fits], runs)} if convergence else None
-    warnings = list(run.warnings) + list(ks.warnings) + list(dyn.warnings)
+    warnings = list(run.warnings) + list(ks.warnings) + list(dyn.warnings) + stale_damping(pset, dyn)
     warnings += convergence_warnings(study) if study else []
     updates, uncertainty = updates_of(ks, dyn, opts)
     uncertainty["rubber.Ks"] = ("the stderr is the least-squares slope's over the FE curve (its nonlinearity), not the "
@@ -373,7 +374,8 @@ def fe_chamber_command(
 
       hem fe chamber configs/example-spring.yaml --params mount.yaml --pressure 0.1MPa --stroke 5mm -o mount.yaml
     """
-    from hem_cli.cli.chamber import DEFAULT_C2_RATIO, compliance_method, compliance_quality, summary_table
+    from hem_cli.cli.chamber import (DEFAULT_C2_RATIO, c2_notes, compliance_method, compliance_quality, keeps_c2,
+                                     summary_table)
     from hem_cli.core.chamber import chamber_compliance, lower_compliance, piston_area
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.units import parse_quantity, parse_range
@@ -420,16 +422,21 @@ def fe_chamber_command(
         "chamber.C2": entry(c2, "chamber.C2"),
         "chamber.Ap": entry(ap.Ap, "chamber.Ap", stderr=ap.stderr),
     }
+    kept = keeps_c2(pset, c2_ratio)
+    if kept:  # a C2 this run did not measure stays (--c2-ratio replaces it)
+        del updates["chamber.C2"]
     disc = "; see quality.convergence" if study else "; run with --convergence"
     uncertainty = {
         "chamber.C1": "the stderr is the least-squares slope's over the FE P-V curve, not the discretisation error" + disc,
         "chamber.C2": f"C2 = {ratio:g} x C1 of this run (--c2-ratio), no uncertainty",
         "chamber.Ap": "the stderr is the spread of V/x over the FE piston steps, not the discretisation error" + disc,
     }
+    if kept:
+        del uncertainty["chamber.C2"]
     quality = {
         "r2": c1.r2, "nonlinearity": c1.nonlinearity,
         "C1": compliance_quality(c1, pv_source),
-        "C2": {"ratio": ratio, "C1": c1.C},
+        "C2": {"kept": "from the input set"} if kept else {"ratio": ratio, "C1": c1.C},
         "Ap": {"source": ap_source, "spread": ap.spread, "scatter": ap.scatter, "trend_p": ap.trend_p,
                "slope": ap.slope, "slope_stderr": ap.slope_stderr, "n": ap.n_plateau,
                "min_displacement": ap.min_displacement, "force_route": _force_route(pv)},
@@ -438,6 +445,7 @@ def fe_chamber_command(
     if study:
         quality["convergence"] = study
     warnings = list(pv.warnings) + list(piston.warnings) + list(c1.warnings) + list(ap.warnings)
+    warnings += c2_notes(pset, c2_ratio, not kept)
     warnings += convergence_warnings(study) if study else []
     extra = {}
     if pv_path:
@@ -453,7 +461,7 @@ def fe_chamber_command(
                f"P-V run 0..{p_max * 1e-3:.6g} kPa in {pressure_steps} steps, insert held; C1 " + compliance_method(c1, None),
                f"piston run 0..{x_max * 1e3:.6g} mm in {steps} steps at zero pressure; Ap = mean of V_r/x_r over "
                f"|x_r| >= {ap.min_displacement * 1e3:.6g} mm",
-               f"C2 = {ratio:g} x C1 of this run"]
+               "C2 of the input set kept" if kept else f"C2 = {ratio:g} x C1 of this run"]
     record = provenance_record(
         command_line(ctx),
         inputs=inputs_of(geometry),

@@ -81,7 +81,7 @@ def stiffness(
     _, f = table.require("force")
     ks = static_stiffness(x, f, window=opts["window"], at=opts["at"], at_force=opts["at_force"], branch=branch.value, source=fd)
     dyn = dynamics(ks, opts, factor, loss_factor, "stiffness")
-    warnings = list(ks.warnings) + list(dyn.warnings)
+    warnings = list(ks.warnings) + list(dyn.warnings) + stale_damping(pset, dyn)
     failures = []
     if min_r2 is not None and ks.r2 < min_r2:
         failures.append(f"R^2 of the line {ks.r2:.4f} < --min-r2 {min_r2}")
@@ -136,6 +136,22 @@ def dynamics(ks, opts: dict, factor: float, loss_factor, command: str):
             raise
         option = next((o for frag, o in _DYNAMICS_OPTIONS if frag in exc.what), command)
         raise InputError(exc.what, where=option, hint=exc.hint) from None
+
+
+def stale_damping(pset, dyn) -> list[str]:
+    """A warning when the set's rubber.Br stays (this run sets none) though Kr changes under it:
+    a Br from a loss angle was Kr tan(phi) / w with the old Kr."""
+    import math
+
+    if dyn.Br is not None or not (pset.has("rubber.Br") and pset.has("rubber.Kr")):
+        return []
+    old = pset.value("rubber.Kr")
+    if math.isclose(old, dyn.Kr, rel_tol=1e-9):
+        return []
+    e = pset.entries["rubber.Br"]
+    return [f"rubber.Br = {e.value:.4g} N*s/m" + (f" (from {e.provenance})" if e.provenance else "")
+            + f" is kept, but Kr changes from {old:.4g} to {dyn.Kr:.4g} N/m under it; give --loss-angle with "
+            "--at-frequency (or --damping) to set Br again"]
 
 
 def updates_of(ks, dyn, opts: dict) -> tuple[dict, dict]:
