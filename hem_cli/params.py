@@ -87,8 +87,8 @@ PRODUCERS = {
     "decoupler.Rd2": "hem identify decoupler REC.csv writes it",
     "decoupler.Ad": "set it in the parameter file (decoupler plate area)",
     "decoupler.gap": "set it in the parameter file (half the plate's free travel)",
-    "decoupler.E": "set it in the parameter file (contact constant, DESIGN 4.2)",
-    "decoupler.gamma": "set it in the parameter file (contact exponent, DESIGN 4.2)",
+    "decoupler.E": "set it in the parameter file (the contact constant: README, Contact laws)",
+    "decoupler.gamma": "set it in the parameter file (the contact exponent: README, Contact laws)",
 }
 
 
@@ -184,7 +184,7 @@ def parse_params(data: Any, *, source: str = "<params>", lines: Mapping[str, int
     if named and "decoupler.contact" not in text:
         fail(named[0], "says nothing without its contact law: add decoupler.contact",
              hint="contact: stop (the physical cage), resistance (the paper's Eq. 12) or spring "
-                  "(DESIGN 4.2); leave out contact, E and gamma for the stop with its default constants")
+                  "(README, Contact laws); leave out contact, E and gamma for the stop with its default constants")
     if len(named) == 1:
         missing = "decoupler.gamma" if named[0] == "decoupler.E" else "decoupler.E"
         fail(named[0], f"needs {missing} too (a contact law takes both)",
@@ -233,7 +233,7 @@ def _did_you_mean(key: str, valid) -> str:
     if not close:
         siblings = [v for v in valid if v.rsplit(".", 1)[0] == key.rsplit(".", 1)[0]]
         close = difflib.get_close_matches(key, siblings, n=1, cutoff=0.3)
-    return f"did you mean '{close[0]}'?" if close else "see DESIGN section 2 for the keys"
+    return f"did you mean '{close[0]}'?" if close else "the README's The chain names the sections and their keys"
 
 
 def _parse_entry(key: str, raw: Any, unit: str, fail) -> Entry:

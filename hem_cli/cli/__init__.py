@@ -54,7 +54,34 @@ def _register() -> None:
         module.register(app)
 
 
+def reflow(doc: str | None) -> str | None:
+    """A docstring for the help renderer: the lines of each paragraph joined into one (the
+    renderer wraps them at the terminal's width), indented blocks (examples) kept line by line."""
+    import inspect
+
+    if not doc:
+        return doc
+    blocks = inspect.cleandoc(doc).split("\n\n")
+    out = []
+    for block in blocks:
+        lines = block.splitlines()
+        if any(line.startswith(" ") for line in lines):
+            out.append(block)
+        else:
+            out.append(" ".join(line.strip() for line in lines))
+    return "\n\n".join(out)
+
+
+def _reflow_all(typer_app: typer.Typer) -> None:
+    for info in typer_app.registered_commands:
+        if info.callback is not None and info.help is None:
+            info.callback.__doc__ = reflow(info.callback.__doc__)
+    for group in typer_app.registered_groups:
+        _reflow_all(group.typer_instance)
+
+
 _register()
+_reflow_all(app)
 
 
 def main() -> None:
