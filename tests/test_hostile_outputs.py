@@ -195,7 +195,7 @@ def test_sweep_plot_failing_leaves_no_csv(run, tmp_path, monkeypatch):
     """Order: check every output path, compute, then the plot, then the result."""
     import hem_cli.plots.sweep
 
-    def full(result, path, measured=None):
+    def full(result, path, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
     monkeypatch.setattr(hem_cli.plots.sweep, "plot_sweep", full)
