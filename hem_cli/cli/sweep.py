@@ -308,7 +308,7 @@ def simulate_command(
     if plot:
         from hem_cli.plots.sweep import plot_history
 
-        plot_history(history, plot)
+        plot_history(history, plot, gap=None if model.decoupler is None else model.decoupler.gap)
     write_text_result("\n".join(lines) + "\n", out)
     if not history.converged:
         raise NotTrustworthy(f"the periodic state at {f:g} Hz did not converge (residual {history.residual:.3g})", where="simulate")

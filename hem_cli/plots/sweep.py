@@ -121,21 +121,38 @@ def _map(r, freqs, amps):
     return fig
 
 
-def plot_history(history, path):
-    """x, F, P1, Qi/Qd and xd over time for one periodic steady state."""
+def plot_history(history, path, gap=None):
+    """Time histories of one periodic steady state, each quantity on its own axis (x, F, P1, P2,
+    Qi, Qd, xd with the cage at +-gap when given [m]), and the force-displacement loop."""
     from hem_cli.plots import figure, save
 
     h = history
-    fig = figure(figsize=(7, 9))
-    ax = fig.subplots(5, 1, sharex=True)
+    fig = figure(figsize=(11, 10))
+    grid = fig.add_gridspec(7, 2, width_ratios=(1.6, 1))
     t = h.t * 1e3
-    ax[0].plot(t, h.x * 1e3); ax[0].set_ylabel("x [mm]")
-    ax[1].plot(t, h.F); ax[1].set_ylabel("F [N]")
-    ax[2].plot(t, h.P1 / 1e3, label="P1"); ax[2].plot(t, h.P2 / 1e3, label="P2")
-    ax[2].set_ylabel("P [kPa]"); ax[2].legend()
-    ax[3].plot(t, h.Qi * 1e6, label="Qi"); ax[3].plot(t, h.Qd * 1e6, label="Qd")
-    ax[3].set_ylabel("Q [cm^3/s]"); ax[3].legend()
-    ax[4].plot(t, h.xd * 1e3); ax[4].set_ylabel("xd [mm]"); ax[4].set_xlabel("t [ms]")
-    fig.suptitle(f"{h.frequency:g} Hz, {h.amplitude * 1e3:g} mm")
+    series = (("x [mm]", h.x * 1e3), ("F [N]", h.F), ("P1 [kPa]", h.P1 / 1e3), ("P2 [kPa]", h.P2 / 1e3),
+              ("Qi [cm^3/s]", h.Qi * 1e6), ("Qd [cm^3/s]", h.Qd * 1e6), ("xd [mm]", h.xd * 1e3))
+    first = None
+    for row, (label, y) in enumerate(series):
+        ax = fig.add_subplot(grid[row, 0], sharex=first)
+        first = first or ax
+        ax.plot(t, y, lw=1.2)
+        ax.set_ylabel(label, fontsize="small")
+        ax.grid(True, alpha=0.3)
+        if row < len(series) - 1:
+            ax.tick_params(labelbottom=False)
+        if label.startswith("xd") and gap:
+            for sign in (1, -1):
+                ax.axhline(sign * gap * 1e3, color="k", ls="--", lw=0.8)
+            ax.text(t[0], gap * 1e3, " cage (+-gap)", va="bottom", fontsize="x-small")
+    ax.set_xlabel("t [ms]")
+    loop = fig.add_subplot(grid[:, 1])
+    loop.plot(h.x * 1e3, h.F, lw=1.2)
+    loop.set_xlabel("x [mm]")
+    loop.set_ylabel("F [N]")
+    loop.set_title("force-displacement loop", fontsize="small")
+    loop.grid(True, alpha=0.3)
+    fig.suptitle(f"{h.frequency:g} Hz, {h.amplitude * 1e3:g} mm peak: Kd {abs(h.K) / 1e3:.4g} N/mm, loss angle "
+                 f"{np.degrees(np.angle(h.K)):.3g} deg, state {h.state}")
     fig.tight_layout()
-    save(fig, path, dpi=120)
+    save(fig, path, dpi=110)
