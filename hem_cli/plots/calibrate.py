@@ -5,15 +5,19 @@ import numpy as np
 
 def plot_calibration(result, measured, path):
     """Kd [N/mm] and loss angle [deg] vs frequency (log axis) at the measured points, per amplitude:
-    measured (markers), model at the start parameters (dashed), calibrated model (solid).
+    measured (markers), model at the start parameters (dashed), calibrated model (solid); and a
+    residual panel, |K_model - K_meas| / |K_meas| of the calibrated model [%], with the data's
+    noise floor when it is known.
 
     result : core.calibrate.CalibrationResult   measured : core.compare.MeasuredSweep (same rows).
     """
     from hem_cli.core.compare import amplitude_groups
     from hem_cli.plots import figure, save
 
-    fig = figure(figsize=(7, 6))
-    a1, a2 = fig.subplots(2, 1, sharex=True)
+    from hem_cli.plots.sweep import _plain_log_ticks
+
+    fig = figure(figsize=(7, 8))
+    a1, a2, a3 = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": (2, 2, 1)})
     for k, rows in enumerate(amplitude_groups(np.asarray(measured.amplitude, float))):
         rows = rows[np.argsort(measured.frequency[rows])]
         f = measured.frequency[rows]
@@ -24,10 +28,18 @@ def plot_calibration(result, measured, path):
             kw = {"mfc": "none", "ms": 4} if style == "o" else {}
             a1.plot(f, np.abs(K) / 1e3, style, color=color, label=f"{lab} {what}", **kw)
             a2.plot(f, np.degrees(np.angle(K)), style, color=color, **kw)
+        r = np.abs((result.K_final[rows] - measured.K[rows]) / measured.K[rows])
+        a3.plot(f, 100 * r, "o-", color=color, ms=3, lw=0.8)
+    if np.isfinite(result.noise_floor):
+        a3.axhline(100 * result.noise_floor, color="k", ls="--", lw=0.8, label="noise floor")
+        a3.legend(fontsize=7)
     a1.set_xscale("log")
+    _plain_log_ticks(a3.xaxis)
     a1.set_ylabel("Kd [N/mm]")
     a2.set_ylabel("loss angle [deg]")
-    a2.set_xlabel("frequency [Hz]")
+    a3.set_ylabel("|residual| [%]")
+    a3.set_xlabel("frequency [Hz]")
+    a3.grid(True, which="both", alpha=0.3)
     a1.set_title(f"calibration: rms residual {100 * result.rms_rel_start:.3g} % -> {100 * result.rms_rel:.3g} %")
     a1.legend(fontsize=7)
     a1.grid(True, which="both", alpha=0.3)
