@@ -95,6 +95,14 @@ def _is_bare_number(text: str) -> bool:
     return True
 
 
+def mount_name(pset, path: str) -> str:
+    """The mount's name for titles: the set's mount.name, else the file's name."""
+    from pathlib import Path
+
+    name = pset.text.get("mount.name")
+    return str(name) if name else Path(str(path)).name
+
+
 def load_model(path: str):
     from hem_cli.params import lp_params
     from hem_cli.core.lp_model import validate_params
@@ -233,7 +241,8 @@ def sweep_command(
     if plot:  # the plot first, the result last: a failure leaves no result without its plot
         from hem_cli.plots.sweep import plot_sweep
 
-        plot_sweep(result, plot, measured=measured_sweep, direction=None if rig is None else rig.direction)
+        plot_sweep(result, plot, measured=measured_sweep, direction=None if rig is None else rig.direction,
+                   title=mount_name(pset, params))
     resolved = fmt
     if fmt == TableFormat.auto:
         resolved = TableFormat.csv if out or not sys.stdout.isatty() else TableFormat.table

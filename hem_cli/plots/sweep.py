@@ -3,7 +3,7 @@
 import numpy as np
 
 
-def plot_sweep(result, path, measured=None, direction=None):
+def plot_sweep(result, path, measured=None, direction=None, title=None):
     """Kd [N/mm] and loss angle [deg] of a sweep, in the layout its grid calls for:
 
     - over frequency (log axis), one curve per amplitude (the usual sweep);
@@ -11,63 +11,120 @@ def plot_sweep(result, path, measured=None, direction=None):
       amplitudes (an amplitude sweep);
     - as filled contour maps over log frequency x log amplitude, when there are at least 3 of
       each on a full grid (a map).
-    Non-converged points are marked x; points in a state other than centred are marked with
-    open circles on the curves (their state is in the CSV). measured : a MeasuredSweep
-    (frequency [Hz], amplitude [m], K complex [N/m]), overlaid as markers on frequency curves,
-    labelled with its file name (a rig's data, or the opposite direction of a stepped test).
-    direction : "up" or "down" for a stepped test: arrowheads along the curves in the order the
-    test stepped.
+    On curves: points in a state other than centred are open circles on a shaded span, points
+    not converged black x (both in the legend when present); the legend sits below the axes.
+    measured : a MeasuredSweep (frequency [Hz], amplitude [m], K complex [N/m]), overlaid as
+    markers on frequency curves, labelled with its file name (a rig's data, or the opposite
+    direction of a stepped test), with a panel of the Kd error per amplitude [%] where its
+    points match the sweep's. direction : "up" or "down" for a stepped test: arrowheads along
+    the curves in the order the test stepped. title : the mount's name, for the title.
     """
+    from matplotlib.lines import Line2D
+
     from hem_cli.plots import figure, save
 
     r = result
     freqs, amps = np.unique(r.frequency), np.unique(r.amplitude)
     full = freqs.size * amps.size == r.frequency.size
     if full and freqs.size >= 3 and amps.size >= 3:
-        fig = _map(r, freqs, amps)
-    else:
-        by_amplitude = amps.size > freqs.size
-        fig = figure(figsize=(7, 6))
-        a1, a2 = fig.subplots(2, 1, sharex=True)
-        groups, x_of = (freqs, r.amplitude * 1e3) if by_amplitude else (amps, r.frequency)
-        for g in groups:
-            m = (r.frequency == g) if by_amplitude else (r.amplitude == g)
-            order = np.argsort(x_of[m])
-            lab = f"{g:.4g} Hz" if by_amplitude else f"{g * 1e3:g} mm"
-            x = x_of[m][order]
-            kd, phi = r.K_dyn[m][order] / 1e3, r.loss_angle[m][order]
-            line, = a1.plot(x, kd, label=lab + ("" if direction is None else f", stepped {direction}"))
-            a2.plot(x, phi, color=line.get_color(), label=lab)
-            if direction is not None:
-                _arrows(a1, x, kd, direction, line.get_color())
-                _arrows(a2, x, phi, direction, line.get_color())
-            other = (r.state[m][order] != "centred")
-            if other.any():
-                a1.plot(x[other], kd[other], "o", mfc="none", color=line.get_color())
-                a2.plot(x[other], phi[other], "o", mfc="none", color=line.get_color())
-            bad = ~r.converged[m][order]
+        save(_map(r, freqs, amps), path, dpi=120)
+        return
+    by_amplitude = amps.size > freqs.size
+    overlay = measured is not None and not by_amplitude
+    fig = figure(figsize=(7.5, 8.5 if overlay else 7))
+    axes = fig.subplots(3 if overlay else 2, 1, sharex=True,
+                        gridspec_kw={"height_ratios": (2, 2, 1) if overlay else (1, 1)})
+    a1, a2 = axes[0], axes[1]
+    groups, x_of = (freqs, r.amplitude * 1e3) if by_amplitude else (amps, r.frequency)
+    marks = set()
+    colors = {}
+    for g in groups:
+        m = (r.frequency == g) if by_amplitude else (r.amplitude == g)
+        order = np.argsort(x_of[m])
+        lab = f"{g:.4g} Hz" if by_amplitude else f"{g * 1e3:g} mm"
+        x = x_of[m][order]
+        kd, phi = r.K_dyn[m][order] / 1e3, r.loss_angle[m][order]
+        line, = a1.plot(x, kd, label=lab + ("" if direction is None else f", stepped {direction}"))
+        color = colors[g] = line.get_color()
+        a2.plot(x, phi, color=color)
+        if direction is not None:
+            _arrows(a1, x, kd, direction, color)
+            _arrows(a2, x, phi, direction, color)
+        other = r.state[m][order] != "centred"
+        if other.any():
+            marks.add("other")
+            for ax, y in ((a1, kd), (a2, phi)):
+                ax.plot(x[other], y[other], "o", mfc="none", color=color)
+                for lo, hi in _spans(x, other):
+                    ax.axvspan(lo, hi, color=color, alpha=0.08, lw=0)
+        bad = ~r.converged[m][order]
+        if bad.any():
+            marks.add("bad")
             a1.plot(x[bad], kd[bad], "kx")
             a2.plot(x[bad], phi[bad], "kx")
-        if measured is not None and not by_amplitude:
-            from pathlib import Path
+    if overlay:
+        from pathlib import Path
 
-            K = np.asarray(measured.K)
-            name = Path(str(measured.source)).name
-            a1.plot(measured.frequency, np.abs(K) / 1e3, "o", mfc="none", color="k", label=name)
-            a2.plot(measured.frequency, np.degrees(np.arctan2(K.imag, K.real)), "o", mfc="none",
-                    color="k", label=name)
-        a1.set_xscale("log")
-        _plain_log_ticks(a2.xaxis)
-        a1.set_ylabel("Kd [N/mm]")
-        a2.set_ylabel("loss angle [deg]")
-        a2.set_xlabel("amplitude (peak) [mm]" if by_amplitude else "frequency [Hz]")
-        a1.legend(fontsize="small")
-        a1.grid(True, which="both", alpha=0.3)
-        a2.grid(True, which="both", alpha=0.3)
-        a1.set_title("Kd and loss angle; o: not the centred periodic state, x: not converged",
-                     fontsize="small")
-        fig.tight_layout()
+        from hem_cli.core.compare import amplitude_groups
+
+        K = np.asarray(measured.K)
+        name = Path(str(measured.source)).name
+        a3 = axes[2]
+        for k, rows in enumerate(amplitude_groups(np.asarray(measured.amplitude, float))):
+            X = measured.amplitude[rows[0]]
+            color = next((c for a, c in colors.items() if np.isclose(a, X, rtol=1e-6)), "k")
+            a1.plot(measured.frequency[rows], np.abs(K[rows]) / 1e3, "o", mfc="none", color=color,
+                    label=name if k == 0 else None)
+            a2.plot(measured.frequency[rows], np.degrees(np.angle(K[rows])), "o", mfc="none", color=color)
+            m = np.isclose(r.amplitude, X, rtol=1e-6)
+            if m.sum() < 2:
+                continue
+            o = np.argsort(r.frequency[m])
+            f_r = measured.frequency[rows]
+            inside = (f_r >= r.frequency[m][o][0]) & (f_r <= r.frequency[m][o][-1])
+            model = np.exp(np.interp(np.log(f_r[inside]), np.log(r.frequency[m][o]), np.log(r.K_dyn[m][o])))
+            err = 100 * (model / np.abs(K[rows][inside]) - 1)
+            a3.plot(f_r[inside], err, "o-", ms=3, lw=0.8, color=color)
+        a3.axhline(0, color="k", lw=0.6)
+        a3.set_ylabel(f"Kd error vs {name} [%]", fontsize="small")
+        a3.grid(True, which="both", alpha=0.3)
+    a1.set_xscale("log")
+    _plain_log_ticks(axes[-1].xaxis)
+    a1.set_ylabel("Kd [N/mm]")
+    a2.set_ylabel("loss angle [deg]")
+    axes[-1].set_xlabel("amplitude (peak) [mm]" if by_amplitude else "frequency [Hz]")
+    a1.grid(True, which="both", alpha=0.3)
+    a2.grid(True, which="both", alpha=0.3)
+    handles, labels = a1.get_legend_handles_labels()
+    if "other" in marks:
+        handles.append(Line2D([], [], marker="o", mfc="none", ls="", color="0.4"))
+        labels.append("not the centred periodic state (shaded; see state)")
+    if "bad" in marks:
+        handles.append(Line2D([], [], marker="x", ls="", color="k"))
+        labels.append("not converged")
+    what = f"{freqs[0]:.4g} Hz" if by_amplitude and freqs.size == 1 else ", ".join(f"{a * 1e3:g} mm" for a in amps[:6])
+    a1.set_title(f"{title + ': ' if title else ''}Kd and loss angle, {what}", fontsize="medium")
+    fig.legend(handles, labels, loc="lower center", ncol=min(3, len(labels)), fontsize="small", frameon=False)
+    fig.tight_layout(rect=(0, 0.04 + 0.025 * ((len(labels) - 1) // 3), 1, 1))
     save(fig, path, dpi=120)
+
+
+def _spans(x, flag):
+    """(lo, hi) x-ranges of the runs of True in flag, each widened to its neighbours' midpoints."""
+    out = []
+    i = 0
+    while i < x.size:
+        if flag[i]:
+            j = i
+            while j + 1 < x.size and flag[j + 1]:
+                j += 1
+            lo = np.sqrt(x[i - 1] * x[i]) if i > 0 else x[i]
+            hi = np.sqrt(x[j] * x[j + 1]) if j + 1 < x.size else x[j]
+            out.append((lo, hi))
+            i = j + 1
+        else:
+            i += 1
+    return out
 
 
 def _plain_log_ticks(axis):
