@@ -198,5 +198,9 @@ def test_plot_chamber(tmp_path):
         out = tmp_path / f"{name}.png"
         plot_chamber(*args, out)
         assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    lo = sc.generate_lower_pv()
+    out = tmp_path / "three.png"  # C1, C2 (the lower chamber) and Ap: three panels
+    plot_chamber(c, pv.x, pv.volume, a, pi.x, pi.volume, out, lower=(chamber_compliance(lo.x, lo.volume), lo.x, lo.volume))
+    assert out.stat().st_size > (tmp_path / "both.png").stat().st_size
     with pytest.raises(ValueError):
         plot_chamber(None, None, None, None, None, None, tmp_path / "none.png")

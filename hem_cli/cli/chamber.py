@@ -185,8 +185,7 @@ def chamber(
     if plot:
         from hem_cli.plots.chamber import plot_chamber
 
-        shown, p, v = (c1, p1, v1) if c1 is not None else (c2, p2, v2)
-        plot_chamber(shown, p, v, ap, xr, vr, plot)
+        plot_chamber(c1, p1, v1, ap, xr, vr, plot, lower=None if c2 is None else (c2, p2, v2))
     emit_set(result, out=out, fmt=fmt, summary=lambda console: console.print(summary_table(c1, c2, ap, updates)))
     gate(failures, "chamber")
 

@@ -3,28 +3,31 @@
 from __future__ import annotations
 
 
-def plot_chamber(compliance, pressure, volume, piston_result, x, V, path) -> None:
-    """Write a PNG with one or two panels; either piece may be None.
+def plot_chamber(compliance, pressure, volume, piston_result, x, V, path, lower=None) -> None:
+    """Write a PNG with one to three panels; any piece may be None.
 
     compliance (Compliance) with pressure [Pa] and volume [m^3]: volume [mm^3] vs pressure [kPa],
     the line over the shaded window, and the tangent for method "tangent".
     piston_result (PistonArea) with x [m] and V [m^3]: Ap(x) = V/x [m^2] for x != 0, the plateau
     |x| >= min_displacement shaded and the plateau value Ap.
+    lower : (Compliance, pressure, volume) of the lower chamber: C2's P-V panel, as C1's.
     """
     import numpy as np
 
     from hem_cli.plots import figure, save
 
-    panels = [p for p in ("pv", "ap") if (compliance if p == "pv" else piston_result) is not None]
+    pieces = {"pv": (compliance, pressure, volume, "C1"), "ap": piston_result,
+              "lower": None if lower is None else (*lower, "C2 (lower chamber)")}
+    panels = [k for k in ("pv", "lower", "ap") if (pieces[k][0] if k != "ap" else pieces[k]) is not None]
     if not panels:
         raise ValueError("plot_chamber needs a compliance or a piston result")
     fig = figure(figsize=(6.0 * len(panels), 4.4))
     axes = fig.subplots(1, len(panels), squeeze=False)
     for ax, panel in zip(axes[0], panels):
-        if panel == "pv":
-            c = compliance
-            p = np.asarray(pressure, dtype=float)
-            v = np.asarray(volume, dtype=float)
+        if panel in ("pv", "lower"):
+            c, pressure_, volume_, name = pieces[panel]
+            p = np.asarray(pressure_, dtype=float)
+            v = np.asarray(volume_, dtype=float)
             ax.plot(p * 1e-3, v * 1e9, ".", ms=3, color="0.35", label="data")
             lo, hi = c.window
             ax.axvspan(lo * 1e-3, hi * 1e-3, color="C0", alpha=0.08, label="window")
@@ -37,7 +40,7 @@ def plot_chamber(compliance, pressure, volume, piston_result, x, V, path) -> Non
                 ax.plot(pt * 1e-3, (c.volume_at + c.C * (pt - c.at)) * 1e9, "C3-", lw=2,
                         label=f"tangent at {c.at * 1e-3:.3g} kPa")
             ax.set(xlabel="pressure [kPa]", ylabel="volume change [mm$^3$]",
-                   title=f"C = {c.C * 1e15:.4g} mm$^5$/N ({c.method})")
+                   title=f"{name} = {c.C * 1e15:.4g} mm$^5$/N ({c.method})")
         else:
             a = piston_result
             xx = np.asarray(x, dtype=float)
