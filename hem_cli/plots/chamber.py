@@ -18,7 +18,8 @@ def plot_chamber(compliance, pressure, volume, piston_result, x, V, path, lower=
 
     pieces = {"pv": (compliance, pressure, volume, "C1"), "ap": piston_result,
               "lower": None if lower is None else (*lower, "C2 (lower chamber)")}
-    panels = [k for k in ("pv", "lower", "ap") if (pieces[k][0] if k != "ap" else pieces[k]) is not None]
+    panels = [k for k in ("pv", "lower", "ap")
+              if pieces[k] is not None and (k == "ap" or pieces[k][0] is not None)]
     if not panels:
         raise ValueError("plot_chamber needs a compliance or a piston result")
     fig = figure(figsize=(6.0 * len(panels), 4.4))
