@@ -6,17 +6,31 @@ units are pint's and never guessed: a dimensional column without a unit is an er
 caller passes the unit (the CLI's `--unit NAME=UNIT`). Lines starting with `#` are comments.
 Errors name the file and the line, counted from 1 as an editor does.
 
-Reading uses pyarrow's CSV reader where it is installed (fast on 10^7 rows): an all-numeric file
-stays an arrow table, and `get` converts one column with a single pass (copy and unit factor
-together) into a new float64 array, with no pandas frame in between. Anything else (text in a
-number column, duplicated headers, ragged rows) goes through pandas, with the C engine for files
-with comment lines inside the data, so the error messages are the same either way.
+Reading uses pyarrow's CSV reader (fast on 10^7 rows): an all-numeric file stays an arrow table,
+and `get` converts one column with a single pass (copy and unit factor together) into a new
+float64 array, with no pandas frame in between. Anything else (text in a number column, ragged
+rows) goes through pandas, with the C engine for files with comment lines inside the data, so the
+error messages are the same either way.
+
+A column appears once: two headers that are the same text, or that name the same quantity
+(`force [N]` and `Force [kN]`), are an error naming both positions.
+
+Bounded resources, each checked before the data are parsed: a file is at most MAX_FILE_BYTES
+(512 MiB, from its size on disk), has at most MAX_COLUMNS columns, no line longer than
+MAX_LINE_BYTES (1 MiB), and at most MAX_VALUES data values (rows x columns, counted by one
+streaming pass over the bytes; 10^7 rows of 6 columns). Peak memory is about three times the
+file (benchmarks/bench_table_memory.py); header handling is linear in the number of columns.
 """
 
 from __future__ import annotations
 
+import csv
+import itertools
 import math
+import os
 import re
+import stat
+from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
@@ -48,7 +62,17 @@ QUANTITIES: dict[str, tuple[str, tuple[str, ...]]] = {
     "residual": (DIMENSIONLESS, ("residual",)),
     "decoupler_offset": (DIMENSIONLESS, ("decoupler_offset",)),
 }
+MAX_FILE_BYTES = 512 * 2**20  # size on disk, checked before the file is opened
+MAX_COLUMNS = 1000
+MAX_LINE_BYTES = 2**20  # any line: comment, header or data row
+MAX_VALUES = 60_000_000  # data rows x columns: 10^7 rows of 6 columns, about 0.5 GB as float64
+# the cells read as missing (NaN): pandas' default markers, so both readers agree
+NULL_MARKERS = ("", "#N/A", "#N/A N/A", "#NA", "-1.#IND", "-1.#QNAN", "-NaN", "-nan", "1.#IND", "1.#QNAN",
+                "<NA>", "N/A", "NA", "NULL", "NaN", "None", "n/a", "nan", "null")
+
 _ALIAS = {alias: name for name, (_, aliases) in QUANTITIES.items() for alias in aliases}
+_COERCE_ROWS = 2**20  # rows of a text column converted to numbers at a time
+_SHOWN_COLUMNS = 12  # columns a "no such column" message lists
 _BRACKETED = re.compile(r"^(.*?)\s*[\[(]\s*(.*?)\s*[\])]\s*$")
 
 
@@ -103,13 +127,18 @@ class Table:
         return name in self.names
 
     def line_of(self, row: int) -> int:
-        """Physical 1-based line of data row `row` (comments and blank lines skipped)."""
-        if "lines" not in self._line_cache:
-            self._line_cache["lines"] = _data_lines(self.path, self.header_line)
-        lines = self._line_cache["lines"]
+        """Physical 1-based line of data row `row` (comments and blank lines skipped); without the
+        table of all lines (`lines`), one pass over the file that keeps nothing."""
+        lines = self._line_cache.get("lines")
+        if lines is None:
+            lines = _data_line_numbers(self.path, self.header_line)
+            return next(itertools.islice(lines, row, None), self.header_line + 1 + row)
         return lines[row] if row < len(lines) else self.header_line + 1 + row
 
     def lines(self) -> tuple[int, ...]:
+        """Physical 1-based lines of all data rows."""
+        if "lines" not in self._line_cache:
+            self._line_cache["lines"] = array("q", _data_line_numbers(self.path, self.header_line))
         return tuple(self.line_of(i) for i in range(self.n_rows))
 
     def require(self, *names: str, what: str | None = None):
@@ -118,7 +147,10 @@ class Table:
             if name in self.names:
                 return name, self.get(name)
         wanted = " or ".join(f"'{n} [{QUANTITIES[n][0]}]'" if QUANTITIES[n][0] != DIMENSIONLESS else f"'{n}'" for n in names)
-        found = ", ".join(repr(c) for c in _column_names(self.data))
+        columns = _column_names(self.data)
+        found = ", ".join(repr(c) for c in columns[:_SHOWN_COLUMNS])
+        if len(columns) > _SHOWN_COLUMNS:
+            found += f" and {len(columns) - _SHOWN_COLUMNS} more"
         raise InputError(
             f"no {what or names[0]} column (found {found})",
             where=f"{self.path}:{self.header_line}",
@@ -148,13 +180,9 @@ class Table:
             return self._get_arrow(header, unit, target)
         col = self.data[header]
         if not pd.api.types.is_numeric_dtype(col) or pd.api.types.is_bool_dtype(col):
-            coerced = pd.to_numeric(col, errors="coerce")
-            bad = coerced.isna() & col.notna()
-            if bad.any():
-                row = int(np.flatnonzero(bad.to_numpy())[0])
-                raise InputError(f"'{col.iloc[row]}' in column '{header}' is not a number", where=f"{self.path}:{self.line_of(row)}")
-            col = coerced
-        values = col.to_numpy(dtype=float)
+            values = self._coerce(col, header)
+        else:
+            values = col.to_numpy(dtype=float)
         finite = np.isfinite(values)
         if not finite.all():
             row = int(np.flatnonzero(~finite)[0])
@@ -165,6 +193,23 @@ class Table:
         except InputError as exc:
             raise InputError(f"column '{header}': {exc.what}", where=f"{self.path}:{self.header_line}", hint=exc.hint) from None
         return out.copy() if out is values else out  # factor 1: values may be a view of the frame
+
+    def _coerce(self, col, header: str):
+        """A text (or bool) column as float64, slice by slice (pandas makes a Python object of
+        every cell it converts); InputError naming the line of the first cell that is no number."""
+        import numpy as np
+        import pandas as pd
+
+        values = np.empty(len(col))
+        for start in range(0, len(col), _COERCE_ROWS):
+            part = col.iloc[start:start + _COERCE_ROWS]
+            coerced = pd.to_numeric(part, errors="coerce")
+            bad = (coerced.isna() & part.notna()).to_numpy()
+            if bad.any():
+                row = start + int(np.flatnonzero(bad)[0])
+                raise InputError(f"'{col.iloc[row]}' in column '{header}' is not a number", where=f"{self.path}:{self.line_of(row)}")
+            values[start:start + len(part)] = coerced.to_numpy(dtype=float)
+        return values
 
     def _get_arrow(self, header: str, unit: str | None, target: str):
         """`get` for a numeric arrow column: nulls (empty cells, 'nan') and non-finite values are
@@ -198,33 +243,17 @@ class Table:
 
 
 def read_table(path: str | Path, *, units: Mapping[str, str] | None = None) -> Table:
-    """Read a CSV file; `units` maps canonical names to units for headers that lack one."""
-    import pandas as pd
+    """Read a CSV file; `units` maps canonical names to units for headers that lack one (--unit).
 
+    The limits of the module docstring are checked first, in this order: size on disk, header
+    (line length, column count, duplicate columns), number of values; then the data are parsed.
+    """
     path = str(path)
-    try:
-        with open(path, encoding="utf-8") as fh:
-            n_comment = 0
-            header = None
-            for line in fh:
-                stripped = line.strip()
-                if not stripped or stripped.startswith("#"):
-                    n_comment += 1
-                    continue
-                header = stripped
-                break
-    except FileNotFoundError:
-        raise InputError("file not found", where=path) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a CSV file", where=path) from None
-    except UnicodeDecodeError:
-        raise InputError("not a UTF-8 text file", where=path) from None
-    except OSError as exc:
-        raise InputError(f"cannot read: {exc.strerror}", where=path) from None
-    if header is None:
-        raise InputError("file is empty (no header line)", where=path)
-    header_line = n_comment + 1
-    frame = _read_frame(path, n_comment)
+    size = _file_size(path)
+    header_line, header = _read_header(path)
+    _check_header(header, path, header_line)
+    _check_values(path, size, header_line, len(header))
+    frame = _read_frame(path, header_line - 1)
     if len(frame) == 0:
         raise InputError("no data rows below the header", where=f"{path}:{header_line}")
 
@@ -240,7 +269,8 @@ def read_table(path: str | Path, *, units: Mapping[str, str] | None = None) -> T
         found_units[name] = unit or None
     for name, unit in (units or {}).items():
         if name not in QUANTITIES:
-            raise InputError(f"unknown quantity '{name}' in a unit override", hint="known: " + ", ".join(QUANTITIES))
+            raise InputError(f"unknown quantity '{name}' in a unit override", where="--unit",
+                             hint="known: " + ", ".join(QUANTITIES))
         if name in names:
             if found_units[name] and found_units[name] != unit:
                 raise InputError(
@@ -249,6 +279,110 @@ def read_table(path: str | Path, *, units: Mapping[str, str] | None = None) -> T
                 )
             found_units[name] = unit
     return Table(path, frame, names, found_units, header_line)
+
+
+def _mib(n_bytes: int) -> str:
+    return f"{n_bytes / 2**20:.4g} MiB"
+
+
+def _file_size(path: str) -> int:
+    """Size in bytes of a regular file no larger than MAX_FILE_BYTES; InputError otherwise."""
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise InputError("file not found", where=path) from None
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror}", where=path) from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InputError("is a directory, not a CSV file", where=path)
+    if not stat.S_ISREG(info.st_mode):
+        raise InputError("is not a regular file (a pipe or a device); hem reads a CSV file more than once",
+                         where=path, hint="write it to a file first")
+    if info.st_size > MAX_FILE_BYTES:
+        raise InputError(f"the file is {_mib(info.st_size)}; hem reads CSV files up to {_mib(MAX_FILE_BYTES)}",
+                         where=path, hint="split it into shorter files, or drop the columns hem does not use")
+    return info.st_size
+
+
+def _read_header(path: str) -> tuple[int, list[str]]:
+    """(1-based line, cells) of the header: the first line that is neither blank nor a # comment."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            number = 0
+            while line := fh.readline(MAX_LINE_BYTES + 1):
+                number += 1
+                if len(line) > MAX_LINE_BYTES:
+                    raise _long_line(path, number)
+                stripped = line.strip()
+                if stripped and not stripped.startswith("#"):
+                    return number, next(csv.reader([stripped]))
+    except UnicodeDecodeError:
+        raise InputError("not a UTF-8 text file", where=path) from None
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror}", where=path) from None
+    raise InputError("file is empty (no header line)", where=path)
+
+
+def _long_line(path: str, number: int) -> InputError:
+    return InputError(f"line longer than {_mib(MAX_LINE_BYTES)}; hem reads lines up to that length",
+                      where=f"{path}:{number}")
+
+
+def _check_header(header: list[str], path: str, line: int) -> None:
+    """At most MAX_COLUMNS columns, and no column twice: the same text, or the same quantity.
+
+    Columns are named by their 1-based position. One pass with a dict: linear in the columns.
+    """
+    where = f"{path}:{line}"
+    if len(header) > MAX_COLUMNS:
+        raise InputError(f"{len(header)} columns; hem reads at most {MAX_COLUMNS}", where=where,
+                         hint="drop the columns hem does not use")
+    seen: dict[tuple[str, str], int] = {}
+    for position, cell in enumerate(header, start=1):
+        text = cell.strip()
+        if not text:
+            continue  # an unnamed column (a trailing comma) names nothing
+        name, _ = parse_header(text)
+        key = ("quantity", name) if name else ("text", text)
+        if key not in seen:
+            seen[key] = position
+            continue
+        first = seen[key]
+        before = header[first - 1].strip()
+        what = (f"are both '{text}'" if before == text
+                else f"('{before}' and '{text}') are both the quantity {name}")
+        raise InputError(f"columns {first} and {position} {what}", where=where,
+                         hint="each column appears once: delete or rename one of them")
+
+
+def _check_values(path: str, size: int, header_line: int, n_columns: int) -> None:
+    """One streaming pass over the bytes: no line longer than MAX_LINE_BYTES, and at most MAX_VALUES
+    values (lines below the header x columns; comment lines count, an upper bound).
+
+    A file no larger than MAX_LINE_BYTES cannot break either limit and is not read.
+    """
+    if size <= MAX_LINE_BYTES:
+        return
+    max_rows = MAX_VALUES // max(n_columns, 1)
+    lines = 0  # line breaks seen so far
+    run = 0  # bytes since the last line break
+    with open(path, "rb") as fh:
+        while chunk := fh.read(MAX_LINE_BYTES):
+            first = chunk.find(b"\n")
+            if first < 0:
+                run += len(chunk)
+                if run > MAX_LINE_BYTES:
+                    raise _long_line(path, lines + 1)
+                continue
+            if run + first > MAX_LINE_BYTES:
+                raise _long_line(path, lines + 1)
+            lines += chunk.count(b"\n")
+            run = len(chunk) - chunk.rfind(b"\n") - 1
+            if lines - header_line + (run > 0) > max_rows:
+                raise InputError(
+                    f"more than {max_rows:,} rows of {n_columns} column{'s' if n_columns > 1 else ''}; hem reads at most {MAX_VALUES:,} "
+                    "values (rows x columns)", where=path,
+                    hint="split it into shorter files, or drop the columns hem does not use")
 
 
 def _is_arrow(data) -> bool:
@@ -260,14 +394,13 @@ def _column_names(data) -> list:
 
 
 def _read_arrow(path: str, n_comment: int):
-    """An all-numeric file as a pyarrow.Table (the null markers pandas uses), else None."""
+    """An all-numeric file as a pyarrow.Table (NULL_MARKERS are missing values), else None."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
-    from pandas._libs.parsers import STR_NA_VALUES
 
     try:
         table = pacsv.read_csv(path, read_options=pacsv.ReadOptions(skip_rows=n_comment),
-                               convert_options=pacsv.ConvertOptions(null_values=sorted(STR_NA_VALUES),
+                               convert_options=pacsv.ConvertOptions(null_values=list(NULL_MARKERS),
                                                                     strings_can_be_null=True))
     except Exception:  # comment lines inside the data, ragged rows, ...: pandas decides below
         return None
@@ -283,29 +416,20 @@ def _read_arrow(path: str, n_comment: int):
 def _read_frame(path: str, n_comment: int):
     import pandas as pd
 
-    if _have_pyarrow():
-        table = _read_arrow(path, n_comment)
-        if table is not None and table.num_rows:
-            return table
-        try:
-            frame = pd.read_csv(path, skiprows=n_comment, engine="pyarrow")
-        except Exception:  # comment lines inside the data, ragged rows: let the C engine say what
-            frame = None
-        textual = frame is not None and not all(pd.api.types.is_numeric_dtype(d) for d in frame.dtypes)
-        if frame is not None and not (textual and _has_inner_comment(path, n_comment)):
-            return frame
+    table = _read_arrow(path, n_comment)
+    if table is not None and table.num_rows:
+        return table
+    try:
+        frame = pd.read_csv(path, skiprows=n_comment, engine="pyarrow")
+    except Exception:  # comment lines inside the data, ragged rows: let the C engine say what
+        frame = None
+    textual = frame is not None and not all(pd.api.types.is_numeric_dtype(d) for d in frame.dtypes)
+    if frame is not None and not (textual and _has_inner_comment(path, n_comment)):
+        return frame
     try:
         return pd.read_csv(path, skiprows=n_comment, comment="#", skipinitialspace=True)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as exc:
         raise InputError(f"malformed CSV: {str(exc).strip().splitlines()[-1]}", where=path) from None
-
-
-def _have_pyarrow() -> bool:
-    try:
-        import pyarrow  # noqa: F401
-    except ImportError:
-        return False
-    return True
 
 
 def _has_inner_comment(path: str, n_comment: int) -> bool:
@@ -316,14 +440,12 @@ def _has_inner_comment(path: str, n_comment: int) -> bool:
     return False
 
 
-def _data_lines(path: str, header_line: int) -> list[int]:
-    """1-based line numbers of the data rows (what pandas reads after the header)."""
-    out = []
+def _data_line_numbers(path: str, header_line: int):
+    """The 1-based line numbers of the data rows (what pandas reads after the header), one by one."""
     with open(path, encoding="utf-8", errors="replace") as fh:
         for number, line in enumerate(fh, start=1):
             if number <= header_line:
                 continue
             stripped = line.strip()
             if stripped and not stripped.startswith("#"):
-                out.append(number)
-    return out
+                yield number
