@@ -8,6 +8,7 @@ significant digits so that `1.6e5 mm^5/N` becomes 1.6e-10 m^5/N, not 1.600000000
 
 from __future__ import annotations
 
+import math
 import re
 from functools import lru_cache
 
@@ -123,3 +124,132 @@ def format_quantity(value: float, unit: str, *, digits: int = 4) -> str:
 def _si_of(unit: str) -> str:
     q = registry().Quantity(1.0, normalise_unit(unit)).to_base_units()
     return f"{q.units:~}" or DIMENSIONLESS
+
+
+# ------------------------------------------------------------- option values
+#
+# One checker per kind of value a command line carries, so that every command refuses the same
+# things the same way: NaN, infinities (also those an overflow makes, 1e999), a unit of the wrong
+# dimension, a bare number where the option needs a unit, and values outside the option's stated
+# range. Each raises InputError naming the option as the user typed it (`where`) and quoting the
+# value as typed; none prints a numpy repr.
+
+_NUMBER_UNIT = re.compile(r"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*)")
+_SIGNS = {"positive": lambda v: v > 0, "non-negative": lambda v: v >= 0, "non-zero": lambda v: v != 0}
+
+
+def check_count(value: int, *, where: str, lo: int = 1, hi: int) -> int:
+    """An integer option (points, cycles, steps, terms) in lo..hi; the cap hi is checked before
+    anything is allocated."""
+    if value < lo:
+        raise InputError(f"{value} is below {lo:,}, the smallest allowed", where=where)
+    if value > hi:
+        raise InputError(f"{value} is above {hi:,}, the largest allowed", where=where)
+    return int(value)
+
+
+def check_number(value: float, *, where: str, lo: float | None = None, hi: float | None = None,
+                 lo_open: bool = False) -> float:
+    """A plain-number option (a ratio, a tolerance, an R^2 gate): finite, and lo <= value <= hi
+    (lo < value with `lo_open`)."""
+    v = float(value)
+    if not math.isfinite(v):
+        raise InputError(f"{value} is not a finite number", where=where)
+    if lo is not None and (v <= lo if lo_open else v < lo):
+        rule = ("positive" if lo_open else "non-negative") if lo == 0 else f"{'above' if lo_open else 'at least'} {lo:g}"
+        raise InputError(f"{v:g} must be {rule}", where=where)
+    if hi is not None and v > hi:
+        raise InputError(f"{v:g} is above {hi:g}, the largest allowed", where=where)
+    return v
+
+
+def parse_option(text, target: str, *, where: str, bare: str | None = None, sign: str | None = None,
+                 lo: float | None = None, hi: float | None = None, example: str | None = None) -> float:
+    """A dimensional option value ('2mm', '0.1 MPa') as a finite float in unit `target`.
+
+    bare : the unit a bare number is taken in (the option's help says so), or None: a bare
+        number is refused (the option needs a unit).
+    sign : None, "positive", "non-negative" or "non-zero".
+    lo, hi : smallest and largest value allowed [target], if the option has such limits.
+    example : what the hint suggests, e.g. "2mm".
+    """
+    s = str(text).strip()
+    hint = (f"write e.g. {example}" if example else "write a number" if target == DIMENSIONLESS
+            else f"write a number and a unit, e.g. '2 {target}'")
+    m = _NUMBER_UNIT.fullmatch(s)
+    if not m:
+        raise InputError(f"'{s}' is not a number with a unit", where=where, hint=hint)
+    number, unit = float(m.group(1)), m.group(2).strip()
+    if not unit and bare is None:
+        raise InputError(f"'{s}' has no unit", where=where, hint=hint)
+    try:
+        value = to_si(number, unit or bare, target)
+    except InputError as exc:
+        raise InputError(exc.what, where=where, hint=exc.hint) from None
+    if not math.isfinite(value):
+        raise InputError(f"'{s}' is not finite", where=where)
+    if sign is not None and not _SIGNS[sign](value):
+        raise InputError(f"'{s}' must be {sign}", where=where)
+    if lo is not None and value < lo:
+        raise InputError(f"'{s}' is below {format_si(lo, target)}, the smallest allowed", where=where)
+    if hi is not None and value > hi:
+        raise InputError(f"'{s}' is above {format_si(hi, target)}, the largest allowed", where=where)
+    return value
+
+
+def parse_option_range(text, target: str, *, where: str, bare: str | None = None, sign: str | None = None,
+                       lo: float | None = None, hi: float | None = None,
+                       example: str | None = None) -> tuple[float, float]:
+    """'lo:hi' with a unit on either or both ends ('0:5mm' puts mm on both) -> (lo, hi) in `target`,
+    each end as `parse_option`, and lo < hi."""
+    parts = str(text).split(":")
+    if len(parts) != 2:
+        raise InputError(f"'{text}' is not a range lo:hi", where=where, hint=f"write e.g. '{example or '0:5mm'}'")
+    lo_s, hi_s = parts[0].strip(), parts[1].strip()
+    lo_m, hi_m = _NUMBER_UNIT.fullmatch(lo_s), _NUMBER_UNIT.fullmatch(hi_s)
+    if lo_m and hi_m and hi_m.group(2) and not lo_m.group(2):
+        lo_s += hi_m.group(2)  # '0:5mm': the unit of hi applies to a bare lo
+    kw = dict(where=where, bare=bare, sign=sign, lo=lo, hi=hi, example=example)
+    low, high = parse_option(lo_s, target, **kw), parse_option(hi_s, target, **kw)
+    if not low < high:
+        raise InputError(f"range '{text}' is empty: lo must be below hi", where=where)
+    return low, high
+
+
+def frequency_limits() -> tuple[float, float]:
+    """[Hz] the one range of every frequency hem takes, on the command line or in a measured sweep:
+    the LP model's (hem_cli.core.calibrate.F_MIN_HZ..F_MAX_HZ, 0.1 Hz .. 1 kHz)."""
+    from hem_cli.core.calibrate import F_MAX_HZ, F_MIN_HZ
+
+    return F_MIN_HZ, F_MAX_HZ
+
+
+FREQUENCY_HINT = ("the LP model holds from 0.1 Hz (below, a test is quasi-static) to 1 kHz (above, the mount "
+                   "has standing waves the model lacks)")
+
+
+def parse_frequency(text, *, where: str) -> float:
+    """A frequency [Hz]: a number with a frequency unit, or a bare number in Hz; within
+    `frequency_limits()`."""
+    f = parse_option(text, "Hz", where=where, bare="Hz", sign="positive", example="10Hz")
+    _check_frequency_range(f, text, where)
+    return f
+
+
+def parse_frequency_range(text, *, where: str) -> tuple[float, float]:
+    """'lo:hi' frequencies [Hz] ('1:200', '1Hz:0.2kHz'), both ends as `parse_frequency`, lo < hi."""
+    lo, hi = parse_option_range(text, "Hz", where=where, bare="Hz", sign="positive", example="1:200Hz")
+    for f in (lo, hi):
+        _check_frequency_range(f, text, where)
+    return lo, hi
+
+
+def _check_frequency_range(f: float, text, where: str) -> None:
+    lo, hi = frequency_limits()
+    if not lo <= f <= hi:
+        raise InputError(f"'{text}' is outside {lo:g} Hz .. {hi:g} Hz", where=where, hint=FREQUENCY_HINT)
+
+
+def format_si(value: float, unit: str) -> str:
+    """A value in unit `unit` as plain text with its unit, e.g. '0.0196 m', '1000 Hz'."""
+    return f"{float(value):.6g} {unit}" if unit != DIMENSIONLESS else f"{float(value):.6g}"

@@ -247,7 +247,7 @@ def test_cli_bad_inputs_exit_3_and_leave_the_file(run, files, tmp_path, existing
         (["--measured", meas, "--free", "Kr,Ix"], "'Ix' is not a parameter"),
         (["--measured", meas, "--free", "Ap", "--bounds", "Ap=10cm^2:90cm^2"], "outside the bounds"),
         (["--measured", meas, "--free", "Ap", "--bounds", "Ap=10"], "not NAME=LO:HI"),
-        (["--measured", low, "--free", "Kr"], "outside the model's range"),
+        (["--measured", low, "--free", "Kr"], "low.csv:2: frequency 0.05 Hz is outside 0.1 Hz .. 1000 Hz"),
         (["--measured", tmp_path / "missing.csv", "--free", "Kr"], "file not found"),
     ]
     for args, message in cases:

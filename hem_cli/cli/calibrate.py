@@ -11,6 +11,9 @@ from hem_cli.cli.common import (FormatOption, OutOption, PlotOption, UnitOption,
 from hem_cli.errors import InputError, NotTrustworthy
 
 
+MAX_NFEV = 100_000  # --max-nfev: each evaluation is a sweep of the measured points
+
+
 def register(app: typer.Typer) -> None:
     app.command("calibrate")(calibrate_command)
 
@@ -26,7 +29,7 @@ def parse_bounds(values: List[str] | None, contact: str = "resistance") -> dict[
 
     from hem_cli.core.calibrate import FREE_KEYS, _name_of
     from hem_cli.params import E_UNIT, QUANTITY_KEYS
-    from hem_cli.units import parse_quantity, parse_range
+    from hem_cli.units import parse_option, parse_option_range
 
     out: dict[str, tuple[float, float]] = {}
     for item in split_list(values):
@@ -40,14 +43,14 @@ def parse_bounds(values: List[str] | None, contact: str = "resistance") -> dict[
         key = FREE_KEYS[short]
         unit = E_UNIT[contact] if key == "decoupler.E" else QUANTITY_KEYS[key]
         lo_s, hi_s = (s.strip() for s in rng.split(":", 1))
-        where = f"--bounds {short}"
+        rule = dict(where=f"--bounds {short}", bare=unit, sign="non-negative", example=f"{short}=LO:HI with units")
         if lo_s and hi_s:
-            lo, hi = parse_range(rng, unit, where=where)
-        else:
-            lo = parse_quantity(lo_s, unit, where=where) if lo_s else 0.0
-            hi = parse_quantity(hi_s, unit, where=where) if hi_s else math.inf
+            lo, hi = parse_option_range(rng, unit, **rule)
+        else:  # an open end: 0 below, no limit above
+            lo = parse_option(lo_s, unit, **rule) if lo_s else 0.0
+            hi = parse_option(hi_s, unit, **rule) if hi_s else math.inf
             if not lo < hi:
-                raise InputError(f"range '{rng}' is empty: lo must be below hi", where=where)
+                raise InputError(f"range '{rng}' is empty: lo must be below hi", where=rule["where"])
         out[short] = (lo, hi)
     return out
 
@@ -58,8 +61,8 @@ def calibrate_command(
     measured: List[str] = typer.Option(..., "--measured", help="Measured sweep CSV (repeatable): frequency, amplitude, and K_dyn with loss_angle or K_storage with K_loss."),
     free: List[str] = typer.Option(..., "--free", help="Parameters to fit, comma-separated or repeated: Kr Br loss_factor C1 C2 Ap Ii Ri1 Ri2 Id Rd1 Rd2 Ad gap E gamma."),
     bounds: Optional[List[str]] = typer.Option(None, "--bounds", help="NAME=LO:HI with units, e.g. Ap=10cm^2:90cm^2 (repeatable or comma-separated); physics bounds always apply."),
-    linear: bool = typer.Option(False, "--linear", help="Calibrate the linearised model (closed form) instead of the nonlinear sweep."),
-    max_nfev: Optional[int] = typer.Option(None, "--max-nfev", help="Cap on least-squares function evaluations (default 100 per free parameter)."),
+    linear: bool = typer.Option(False, "--linear", help="Calibrate the linearised model (closed form: Ri2 and Rd2 set to 0, the decoupler's contact dropped, the plate free at every amplitude) instead of the nonlinear sweep; a warning names what the set loses."),
+    max_nfev: Optional[int] = typer.Option(None, "--max-nfev", help=f"Cap on least-squares function evaluations (default 100 per free parameter; 1..{MAX_NFEV:,})."),
     unit: Optional[List[str]] = UnitOption,
     out: Optional[str] = OutOption,
     fmt=FormatOption,
@@ -77,15 +80,16 @@ def calibrate_command(
 
     Example: hem calibrate mount.yaml --measured data/measured_sweep.csv --free Ii,Ri1,Ri2,Ap -o mount.yaml --plot cal.png
     """
-    from hem_cli.cli.sweep import load_model, read_measured
+    from hem_cli.cli.sweep import linear_warning, load_model, read_measured
     from hem_cli.core.calibrate import FREE_KEYS, _name_of, calibrate, combine
     from hem_cli.params import entry, merge, provenance_record
+    from hem_cli.units import check_count
 
     names = split_list(free)
     for n in names:
         _name_of(n)
-    if max_nfev is not None and max_nfev < 1:
-        raise InputError(f"{max_nfev}: must be at least 1", where="--max-nfev")
+    if max_nfev is not None:
+        check_count(max_nfev, where="--max-nfev", hi=MAX_NFEV)
     units = parse_units_option(unit)
     for path in measured:
         existing_file(path, "--measured")
@@ -94,9 +98,10 @@ def calibrate_command(
     contact = model.decoupler.contact if model.decoupler is not None else "resistance"
     given_bounds = parse_bounds(bounds, contact)
 
+    dropped = linear_warning(model) if linear else None
     result = calibrate(model, combine(sweeps), names, bounds=given_bounds, linear=linear, max_nfev=max_nfev)
 
-    for w in result.warnings:
+    for w in ((dropped,) if dropped else ()) + tuple(result.warnings):
         warn(w)
     console = stderr_console()
     render_report(result, console, measured)
@@ -115,7 +120,7 @@ def calibrate_command(
             f"{e.name}: {e.reason}" for e in result.estimates)
     record = provenance_record(
         command_line(ctx), inputs=inputs_of(*measured), method=result.method, quality=quality_of(result),
-        warnings=result.warnings + ((failure,) if failure else ()),
+        warnings=((dropped,) if dropped else ()) + tuple(result.warnings) + ((failure,) if failure else ()),
         freed=[e.name for e in result.estimates],
         undetermined={e.name: e.reason for e in result.undetermined},
     )

@@ -14,6 +14,9 @@ from hem_cli.errors import InputError, NotTrustworthy
 SWEEP_COLUMNS = ("frequency [Hz]", "amplitude [mm]", "K_storage [N/mm]", "K_loss [N/mm]", "K_dyn [N/mm]",
                  "loss_angle [deg]", "distortion [-]", "residual [-]", "decoupler_offset [-]", "centred_unstable", "state", "converged")
 MAX_POINTS = 20000  # points (frequencies x amplitudes) in one sweep: its work arrays grow with it
+MIN_AMPLITUDE, MAX_AMPLITUDE = 1e-9, 0.1  # [m] peak amplitudes swept or simulated: an engine mount moves
+# millimetres; below a nanometre the marched test's arithmetic underflows
+MAX_CYCLES = 100  # steady cycles `hem simulate` writes (each up to 8192 samples; the cycles repeat)
 HISTORY_COLUMNS = ("time [s]", "x [mm]", "F [N]", "P1 [kPa]", "P2 [kPa]", "Qi [cm^3/s]", "Qd [cm^3/s]", "xd [mm]")
 
 
@@ -35,62 +38,44 @@ def register(app: typer.Typer) -> None:
 
 
 def parse_frequencies(text: str, points: int, spacing: Spacing):
-    """'1:200' (with --points, --spacing) or '5,10,20' -> array [Hz]; units allowed ('1Hz:200Hz')."""
+    """'1:200' (with --points, --spacing) or '5,10,20' -> array [Hz]; units allowed ('1Hz:200Hz'), a bare
+    number is Hz; each frequency within units.frequency_limits(), and at most MAX_POINTS of them."""
     import numpy as np
 
-    from hem_cli.units import parse_quantity, parse_range
+    from hem_cli.units import check_count, parse_frequency, parse_frequency_range
 
+    check_count(points, where="--points", hi=MAX_POINTS)
     if ":" in text:
-        lo, hi = parse_range(text, "Hz", where="--freq")
-        if lo <= 0:
-            raise InputError(f"'{text}': frequencies must be positive", where="--freq")
-        if points < 1:
-            raise InputError(f"{points}: need at least one point", where="--points")
+        lo, hi = parse_frequency_range(text, where="--freq")
         if points == 1:
             return np.array([lo])
         return np.geomspace(lo, hi, points) if spacing == Spacing.log else np.linspace(lo, hi, points)
-    try:
-        values = np.array([parse_quantity(v, "Hz", where="--freq") for v in text.split(",") if v.strip()])
-    except InputError as exc:
-        raise InputError(f"'{text}' is not lo:hi or a list f1,f2,...: {exc.what}", where="--freq") from None
-    if values.size == 0 or np.any(values <= 0):
-        raise InputError(f"'{text}': frequencies must be positive", where="--freq")
-    return values
+    items = [v for v in text.split(",") if v.strip()]
+    if not items:
+        raise InputError(f"'{text}' is not lo:hi or a list f1,f2,...", where="--freq", hint="write e.g. 1:200 or 5,10,20")
+    if len(items) > MAX_POINTS:
+        raise InputError(f"{len(items)} frequencies in the list; at most {MAX_POINTS} in one sweep", where="--freq")
+    return np.array([parse_frequency(v, where="--freq") for v in items])
 
 
 def parse_amplitudes(values: List[str], points: int = 10):
     """Peak amplitudes X of x = X sin(wt) -> array [m]: each a value with a unit ('1mm', '0.1 mm')
-    or a range lo:hi with a unit ('0.05:2mm'), `points` log-spaced values from lo to hi."""
+    or a range lo:hi with a unit ('0.05:2mm'), `points` log-spaced values from lo to hi; each
+    positive, within MIN_AMPLITUDE..MAX_AMPLITUDE."""
     import numpy as np
 
-    from hem_cli.units import parse_quantity, parse_range
+    from hem_cli.units import check_count, parse_option, parse_option_range
 
+    check_count(points, where="--amplitude-points", lo=2, hi=MAX_POINTS)
+    rule = dict(where="--amplitude", sign="positive", lo=MIN_AMPLITUDE, hi=MAX_AMPLITUDE,
+                example="--amplitude 1mm or --amplitude 0.05:2mm")
     out = []
     for text in values:
-        if _is_bare_number(text) or (":" in text and _is_bare_number(text.split(":")[-1])):
-            raise InputError(f"'{text}' has no unit", where="--amplitude",
-                             hint="write e.g. --amplitude 1mm or --amplitude 0.05:2mm")
         if ":" in text:
-            lo, hi = parse_range(text, "m", where="--amplitude")
-            if lo <= 0:
-                raise InputError(f"'{text}': amplitudes must be positive", where="--amplitude")
-            if points < 2:
-                raise InputError(f"{points}: an amplitude range needs at least 2 points", where="--amplitude-points")
-            out.extend(np.geomspace(lo, hi, points))
+            out.extend(np.geomspace(*parse_option_range(text, "m", **rule), points))
         else:
-            out.append(parse_quantity(text, "m", where="--amplitude"))
-    amps = np.array(out)
-    if np.any(amps <= 0):
-        raise InputError("amplitudes must be positive (the peak X of x = X sin wt)", where="--amplitude")
-    return amps
-
-
-def _is_bare_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
+            out.append(parse_option(text, "m", **rule))
+    return np.array(out)
 
 
 def load_model(path: str):
@@ -101,6 +86,29 @@ def load_model(path: str):
     params = lp_params(pset)
     validate_params(params, source=path)
     return pset, params
+
+
+def linear_drops(model) -> list[str]:
+    """The terms of `model` that --linear leaves out (core.lp_model.closed_form_stiffness with
+    force_linear: Ri2 = Rd2 = 0 and no contact at the decoupler's cage), each with its value."""
+    dropped = [f"inertia_track.Ri2 = {model.Ri2:.4g} N*s^2/m^8"] if model.Ri2 else []
+    d = model.decoupler
+    if d is not None:
+        if d.Rd2:
+            dropped.append(f"decoupler.Rd2 = {d.Rd2:.4g} N*s^2/m^8")
+        dropped.append(f"the decoupler's {d.contact} contact (the plate moves freely beyond its "
+                       f"{d.gap * 1e3:.4g} mm gap)")
+    return dropped
+
+
+def linear_warning(model) -> str | None:
+    """The warning --linear gives when the set is not linear, naming what it drops."""
+    dropped = linear_drops(model)
+    if not dropped:
+        return None
+    listed = ", ".join(dropped[:-1]) + (" and " if len(dropped) > 1 else "") + dropped[-1]
+    return (f"--linear drops {listed}: the result is the linearised model's, the same at every amplitude, "
+            "not this mount's")
 
 
 def sweep_rows(result) -> list[tuple]:
@@ -126,16 +134,37 @@ def sweep_csv(result, header: str | None = None) -> str:
 def read_measured(path: str, units: dict | None = None):
     from hem_cli.core.compare import measured_sweep
     from hem_cli.tables import read_table
+    from hem_cli.units import FREQUENCY_HINT, frequency_limits
 
     table = read_table(path, units=units)
     _, frequency = table.require("frequency")
     _, amplitude = table.require("amplitude")
+    check_column(table, "frequency", frequency, *frequency_limits(), hint=FREQUENCY_HINT)
+    check_column(table, "amplitude", amplitude, MIN_AMPLITUDE, MAX_AMPLITUDE)
     if table.has("K_dyn") and table.has("loss_angle"):
         return measured_sweep(frequency, amplitude, K_dyn=table.get("K_dyn"), loss_angle=table.get("loss_angle"), source=path)
     if table.has("K_storage") and table.has("K_loss"):
         return measured_sweep(frequency, amplitude, K_storage=table.get("K_storage"), K_loss=table.get("K_loss"), source=path)
     raise InputError("needs K_dyn and loss_angle columns, or K_storage and K_loss", where=f"{path}:{table.header_line}",
                      hint="headers like 'K_dyn [N/mm]', 'loss_angle [deg]'")
+
+
+def check_column(table, name: str, values, lo: float, hi: float, *, hint: str | None = None):
+    """Every value of column `name` [SI] within lo..hi, the rule of the option for the same
+    quantity; InputError naming the file and line of the first that is not, with the values in
+    the column's own unit."""
+    import numpy as np
+
+    from hem_cli.tables import QUANTITIES
+    from hem_cli.units import from_si
+
+    bad = np.flatnonzero((values < lo) | (values > hi))
+    if bad.size:
+        i = int(bad[0])
+        unit = table.units.get(name) or QUANTITIES[name][0]
+        lo_s, hi_s, v_s = (f"{from_si(v, unit):.6g}" for v in (lo, hi, values[i]))
+        raise InputError(f"{name} {v_s} {unit} is outside {lo_s} {unit} .. {hi_s} {unit}",
+                         where=f"{table.path}:{table.line_of(i)}", hint=hint)
 
 
 def errors_table(errors, title: str):
@@ -173,12 +202,12 @@ def unconverged_error(result) -> NotTrustworthy | None:
 
 def sweep_command(
     params: str = typer.Argument(..., help="Parameter set (FILE, or - for stdin)."),
-    freq: str = typer.Option("1:200", "--freq", help="Frequencies: lo:hi (with --points, --spacing) or a list 5,10,20 [Hz]."),
-    points: int = typer.Option(100, "--points", help="Number of frequencies for a lo:hi range."),
+    freq: str = typer.Option("1:200", "--freq", help="Frequencies: lo:hi (with --points, --spacing) or a list 5,10,20; a bare number is Hz; each in 0.1 Hz .. 1 kHz."),
+    points: int = typer.Option(100, "--points", help=f"Number of frequencies for a lo:hi range (1..{MAX_POINTS})."),
     spacing: Spacing = typer.Option(Spacing.log, "--spacing", help="Spacing of a lo:hi range."),
-    amplitude: Optional[List[str]] = typer.Option(None, "--amplitude", help="Peak amplitude X of x = X sin(wt), with unit, or a range lo:hi (log-spaced, --amplitude-points); repeatable; default 1mm and 0.1mm."),
-    amplitude_points: int = typer.Option(10, "--amplitude-points", help="Number of amplitudes for a lo:hi amplitude range."),
-    linear: bool = typer.Option(False, "--linear", help="Closed form of the linear model (needs Ri2 = Rd2 = 0 and no contact)."),
+    amplitude: Optional[List[str]] = typer.Option(None, "--amplitude", help="Peak amplitude X of x = X sin(wt), with unit, or a range lo:hi (log-spaced, --amplitude-points); repeatable; default 1mm and 0.1mm; 1 nm .. 100 mm."),
+    amplitude_points: int = typer.Option(10, "--amplitude-points", help=f"Number of amplitudes for a lo:hi amplitude range (2..{MAX_POINTS}; frequencies x amplitudes at most {MAX_POINTS})."),
+    linear: bool = typer.Option(False, "--linear", help="The linearised model by its closed form: Ri2 and Rd2 set to 0 and the decoupler's contact dropped (the plate free at every amplitude, so Kd does not depend on amplitude); a warning names what the set loses."),
     measured: Optional[str] = typer.Option(None, "--measured", help="Measured sweep CSV to compare with (same columns)."),
     out: Optional[str] = typer.Option(None, "-o", "--out", help="Write the sweep CSV here (atomically); default stdout."),
     fmt: TableFormat = typer.Option(TableFormat.auto, "--format", help="auto: a table on a terminal, CSV otherwise."),
@@ -208,6 +237,9 @@ def sweep_command(
                          hint="split the sweep into several runs")
     measured_sweep = read_measured(measured) if measured else None
     pset, model = load_model(params)
+    dropped = linear_warning(model) if linear else None
+    if dropped:
+        warn(dropped)
     result = sweep(model, freqs, amps, linear=linear)
     for w in result.warnings:
         warn(w)
@@ -252,9 +284,9 @@ def sweep_command(
 
 def simulate_command(
     params: str = typer.Argument(..., help="Parameter set (FILE, or - for stdin)."),
-    freq: str = typer.Option(..., "--freq", help="Excitation frequency [Hz], e.g. 10 or 10Hz."),
-    amplitude: str = typer.Option("1mm", "--amplitude", help="Peak amplitude X of x = X sin(wt), with unit."),
-    cycles: int = typer.Option(3, "--cycles", help="Number of steady cycles to write."),
+    freq: str = typer.Option(..., "--freq", help="Excitation frequency, e.g. 10Hz (a bare number is Hz), 0.1 Hz .. 1 kHz."),
+    amplitude: str = typer.Option("1mm", "--amplitude", help="Peak amplitude X of x = X sin(wt), with unit, 1 nm .. 100 mm."),
+    cycles: int = typer.Option(3, "--cycles", help=f"Number of steady cycles to write (1..{MAX_CYCLES})."),
     out: Optional[str] = typer.Option(None, "-o", "--out", help="Write the time-history CSV here; default stdout."),
     plot: Optional[str] = PlotOption,
 ) -> None:
@@ -263,13 +295,10 @@ def simulate_command(
     Example: hem simulate mount.yaml --freq 10 --amplitude 1mm --cycles 3 -o history.csv --plot history.png
     """
     from hem_cli.core.sweep import simulate
-    from hem_cli.units import parse_quantity
+    from hem_cli.units import check_count, parse_frequency
 
-    f = parse_quantity(freq, "Hz", where="--freq")
-    if f <= 0:
-        raise InputError(f"'{freq}': the frequency must be positive", where="--freq")
-    if cycles < 1:
-        raise InputError(f"{cycles}: need at least one cycle", where="--cycles")
+    f = parse_frequency(freq, where="--freq")
+    check_count(cycles, where="--cycles", hi=MAX_CYCLES)
     X = parse_amplitudes([amplitude])
     if X.size != 1:
         raise InputError(f"'{amplitude}': simulate takes one amplitude", where="--amplitude",
