@@ -341,7 +341,7 @@ def test_bad_time_is_named_with_resample_too(run, tmp_path, existing_out, label)
         (["--min-frequency", "abc"], "not a number", "--min-frequency"),
         (["--length", "0.2m", "--area", "1e-4m^2", "--density", "1000"], "missing", "fluid.viscosity"),
         (["--length", "-0.2m", "--area", "1e-4m^2", "--density", "1000", "--viscosity", "0.005"],
-         "length must be a positive number", "length"),
+         "'-0.2m' must be positive", "--length"),
     ],
     ids=["fix-unknown", "fix-no-value", "fix-unit", "fix-all", "min-frequency-text", "no-viscosity", "negative-length"],
 )

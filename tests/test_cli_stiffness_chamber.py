@@ -291,7 +291,7 @@ def test_stiffness_bad_csv(run, tmp_path, existing_out, label, text, match):
     [
         (["--range", "0:0.06mm"], "holds 2 points; need at least 3", "spring_fd.csv"),
         (["--factor", "0"], "dynamic factor must be positive", "--factor"),
-        (["--loss-angle", "4deg"], "needs at_frequency", "--loss-angle"),
+        (["--loss-angle", "4deg"], "--loss-angle and --at-frequency go together", "--loss-angle"),
         (["--loss-angle", "4deg", "--at-frequency", "10Hz", "--damping", "500N*s/m"], "not both", "--damping"),
         (["--at", "2mm", "--at-force", "100N"], "not both", "--at"),
         (["--at", "20mm"], "outside the data range", "spring_fd.csv"),

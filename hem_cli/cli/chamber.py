@@ -40,17 +40,28 @@ def read_pv(path: str, units: dict, face_area: float | None = None):
     return pressure, volume_from_piston(stroke, face_area, source=path)
 
 
+def pressure_window(window, at, min_displacement) -> tuple:
+    """--range [Pa, Pa] or None, --at [Pa] or None, --min-displacement [m] >= 0; a bare number is Pa
+    or m (their help says so)."""
+    from hem_cli.units import parse_option, parse_option_range
+
+    win = parse_option_range(window, "Pa", where="--range", bare="Pa", example="0:50kPa") if window is not None else None
+    at_pa = parse_option(at, "Pa", where="--at", bare="Pa", example="20kPa") if at is not None else None
+    md = parse_option(min_displacement, "m", where="--min-displacement", bare="m", sign="non-negative", example="2mm")
+    return win, at_pa, md
+
+
 def chamber(
     ctx: typer.Context,
     pv: Optional[str] = typer.Option(None, "--pv", help="Upper-chamber CSV: pressure and volume change (any column order), with units."),
     piston: Optional[str] = typer.Option(None, "--piston", help="Piston CSV at zero chamber pressure: displacement x_r of the spring top and displaced volume V_r."),
     lower_pv: Optional[str] = typer.Option(None, "--lower-pv", help="Lower-chamber CSV (pressure, volume change): C2 measured instead of --c2-ratio."),
     window: Optional[str] = typer.Option(None, "--range", help="Pressure window lo:hi of the least-squares line for C1, e.g. 0:50kPa (default: all points; a bare number is Pa)."),
-    at: Optional[str] = typer.Option(None, "--at", help="C1 = tangent dV/dP at this pressure, e.g. 20kPa (local quadratic fit)."),
-    face_area: Optional[str] = typer.Option(None, "--piston-face-area", help="The --pv file gives a piston displacement instead of the volume: V = A S with this face area, e.g. 1963mm^2."),
-    min_displacement: str = typer.Option("2mm", "--min-displacement", help="Ap plateau: the points with |x_r| >= this."),
-    c2_ratio: Optional[float] = typer.Option(None, "--c2-ratio", help=f"C2 = ratio x C1 when no --lower-pv is given (default {DEFAULT_C2_RATIO:g})."),
-    min_r2: Optional[float] = typer.Option(None, "--min-r2", help="Exit 4 when R^2 of a P-V line is below this (result still written)."),
+    at: Optional[str] = typer.Option(None, "--at", help="C1 = tangent dV/dP at this pressure, e.g. 20kPa (local quadratic fit; a bare number is Pa)."),
+    face_area: Optional[str] = typer.Option(None, "--piston-face-area", help="The --pv file gives a piston displacement instead of the volume: V = A S with this face area, e.g. 1963mm^2 (a bare number is m^2)."),
+    min_displacement: str = typer.Option("2mm", "--min-displacement", help="Ap plateau: the points with |x_r| >= this (a bare number is m)."),
+    c2_ratio: Optional[float] = typer.Option(None, "--c2-ratio", help=f"C2 = ratio x C1 when no --lower-pv is given (positive; default {DEFAULT_C2_RATIO:g})."),
+    min_r2: Optional[float] = typer.Option(None, "--min-r2", help="Exit 4 when R^2 of a P-V line is below this (0..1; result still written)."),
     unit: Optional[List[str]] = UnitOption,
     params: Optional[str] = ParamsOption,
     out: Optional[str] = OutOption,
@@ -75,7 +86,7 @@ def chamber(
     from hem_cli.core.chamber import chamber_compliance, lower_compliance, piston_area
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.tables import read_table
-    from hem_cli.units import parse_quantity, parse_range
+    from hem_cli.units import check_number, parse_option
 
     if pv is None and piston is None and lower_pv is None:
         raise InputError("give --pv and/or --piston (and optionally --lower-pv)", where="chamber",
@@ -86,16 +97,13 @@ def chamber(
                 raise InputError(f"{name} applies to the upper-chamber fit and needs --pv", where=name)
     if lower_pv is not None and c2_ratio is not None:
         raise InputError("give --lower-pv or --c2-ratio, not both", where="--lower-pv/--c2-ratio")
-    if c2_ratio is not None and not c2_ratio > 0:
-        raise InputError(f"C2/C1 ratio must be positive, got {c2_ratio:g}", where="--c2-ratio")
-    win = parse_range(window, "Pa", where="--range") if window is not None else None
-    at_pa = parse_quantity(at, "Pa", where="--at") if at is not None else None
-    area = parse_quantity(face_area, "m^2", where="--piston-face-area") if face_area is not None else None
-    if area is not None and not area > 0:
-        raise InputError(f"piston face area must be positive, got {face_area}", where="--piston-face-area")
-    md = parse_quantity(min_displacement, "m", where="--min-displacement")
-    if not md >= 0:
-        raise InputError(f"must be non-negative, got {min_displacement}", where="--min-displacement")
+    if c2_ratio is not None:
+        check_number(c2_ratio, where="--c2-ratio", lo=0.0, lo_open=True)
+    if min_r2 is not None:  # NaN would turn the gate off (every comparison with it is false)
+        check_number(min_r2, where="--min-r2", lo=0.0, hi=1.0)
+    win, at_pa, md = pressure_window(window, at, min_displacement)
+    area = (parse_option(face_area, "m^2", where="--piston-face-area", bare="m^2", sign="positive", example="1963mm^2")
+            if face_area is not None else None)
     units = parse_units_option(unit)
     pset = read_input_set(params)
 

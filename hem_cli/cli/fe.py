@@ -33,6 +33,9 @@ app = typer.Typer(cls=HemGroup, no_args_is_help=True,
 
 # a mesh study's finest level above this estimated discretisation error gives a warning
 ERROR_TOLERANCE = 0.02
+MAX_ELEMENTS = 20_000  # elements of one FE mesh: about 1.5 GB of RSS (Q2), 2 minutes a load step
+MAX_STEPS = 1000  # --steps, --pressure-steps: each is a Newton solve on the whole mesh
+MAX_CUTBACKS = 30  # --max-cutbacks: 2^-30 of a load step is far below any meaningful increment
 
 
 def register(root: typer.Typer) -> None:
@@ -41,12 +44,12 @@ def register(root: typer.Typer) -> None:
 
 GeometryArgument = typer.Argument(..., metavar="GEOMETRY.yaml",
                                   help="Spring geometry (schema hem.spring/1), e.g. configs/example-spring.yaml.")
-MeshOption = typer.Option("medium", "--mesh", help="coarse, medium (the geometry's size halved) or fine, or an element size, e.g. 2mm (a bare number is m).")
+MeshOption = typer.Option("medium", "--mesh", help=f"coarse, medium (the geometry's size halved) or fine, or an element size, e.g. 2mm (a bare number is m); at most {MAX_ELEMENTS:,} elements.")
 ConvergenceOption = typer.Option(False, "--convergence", help="Mesh study: run --levels nested meshes (the finest is --mesh) and record the Richardson-extrapolated values and estimated discretisation errors.")
 LevelsOption = typer.Option(2, "--levels", help="Mesh levels of --convergence: 2 or 3 (element size halved each).")
 BulkOption = typer.Option(None, "--bulk", help="Bulk modulus of the rubber, e.g. 2GPa (default: the FE core's 2 GPa, nu ~ 0.4999).")
 OrderOption = typer.Option(2, "--order", help="Element order: 2 = nine-node quads Q2/P0, 1 = four-node Q1/P0.")
-CutbacksOption = typer.Option(6, "--max-cutbacks", help="Halvings of a failed load increment before giving up (exit 4).")
+CutbacksOption = typer.Option(6, "--max-cutbacks", help=f"Halvings of a failed load increment before giving up (exit 4); 0..{MAX_CUTBACKS}.")
 
 
 # ------------------------------------------------------------- shared pieces
@@ -67,16 +70,39 @@ def _start(geometry: str, params: Optional[str], *, needs_cavity: bool):
 
 
 def parse_mesh(text: str):
-    """--mesh: "coarse" | "medium" | "fine", or an element size [m] (a bare number is m)."""
+    """--mesh: "coarse" | "medium" | "fine", or a positive element size [m] (a bare number is m)."""
     from hem_cli.fe.mesh import LEVELS
-    from hem_cli.units import parse_quantity
+    from hem_cli.units import parse_option
 
     if text in LEVELS:
         return text
-    h = parse_quantity(text, "m", where="--mesh")
-    if not h > 0:
-        raise InputError(f"element size must be positive, got {text}", where="--mesh")
-    return h
+    return parse_option(text, "m", where="--mesh", bare="m", sign="positive", example="2mm, or coarse, medium, fine")
+
+
+def check_meshes(geom, meshes: list) -> None:
+    """Each mesh the run will solve has at most MAX_ELEMENTS elements (built here, before any FE:
+    meshing is cheap, the FE's memory grows with the elements)."""
+    from hem_cli.fe.mesh import build_mesh
+
+    for m in meshes:
+        try:
+            mesh = build_mesh(geom, m)
+        except InputError as exc:
+            raise InputError(exc.what, where="--mesh", hint=exc.hint) from None
+        if len(mesh.cells) > MAX_ELEMENTS:
+            raise InputError(f"the mesh of element size {mesh.size * 1e3:.4g} mm has {len(mesh.cells):,} elements; "
+                             f"hem fe solves at most {MAX_ELEMENTS:,}", where="--mesh",
+                             hint="a larger element size (memory and time grow with the elements)")
+
+
+def check_stroke(x_max: float, text: str, geom) -> None:
+    """--stroke smaller than the spring's outline (a bare number is m: '5' is 5 m)."""
+    import numpy as np
+
+    extent = float(np.ptp(geom.array, axis=0).max())
+    if abs(x_max) >= extent:
+        raise InputError(f"'{text}' ({x_max * 1e3:.6g} mm) is not smaller than the spring's {extent * 1e3:.4g} mm "
+                         "outline", where="--stroke", hint="write the unit, e.g. --stroke 5mm")
 
 
 def study_meshes(geom, mesh, levels: int) -> list:
@@ -88,8 +114,6 @@ def study_meshes(geom, mesh, levels: int) -> list:
     """
     from hem_cli.fe.mesh import resolve_mesh
 
-    if levels not in (2, 3):
-        raise InputError(f"{levels} levels: give 2 or 3", where="--levels")
     h, level = resolve_mesh(geom, mesh)
     if level >= levels - 1:
         return [(h, k) for k in range(level - levels + 1, level + 1)]
@@ -183,35 +207,29 @@ def _curves_path(plot: str) -> str:
     return str(p.with_name(f"{p.stem}-curves{p.suffix or '.png'}"))
 
 
-def _fe_kwargs(bulk: Optional[str], max_cutbacks: int, order: int) -> dict:
-    from hem_cli.units import parse_quantity
+def _fe_kwargs(bulk: Optional[str], max_cutbacks: int, order: int, levels: int) -> dict:
+    """--bulk, --max-cutbacks, --order checked (and --levels, though only --convergence uses it)."""
+    from hem_cli.units import check_count, parse_option
 
-    if order not in (1, 2):
-        raise InputError(f"element order {order}: give 1 or 2", where="--order")
-    if max_cutbacks < 0:
-        raise InputError(f"must be >= 0, got {max_cutbacks}", where="--max-cutbacks")
-    kwargs = {"max_cutbacks": max_cutbacks, "order": order}
+    check_count(order, where="--order", hi=2)
+    check_count(levels, where="--levels", lo=2, hi=3)
+    kwargs = {"max_cutbacks": check_count(max_cutbacks, where="--max-cutbacks", lo=0, hi=MAX_CUTBACKS), "order": order}
     if bulk is not None:
-        value = parse_quantity(bulk, "Pa", where="--bulk")
-        if not value > 0:
-            raise InputError(f"bulk modulus must be positive, got {bulk}", where="--bulk")
-        kwargs["bulk"] = value
+        kwargs["bulk"] = parse_option(bulk, "Pa", where="--bulk", bare="Pa", sign="positive", example="2GPa")
     return kwargs
 
 
-def _positive_load(text: str, unit: str, where: str) -> float:
-    from hem_cli.units import parse_quantity
+def _positive_load(text: str, unit: str, where: str, example: str) -> float:
+    """A non-zero load (--stroke, --pressure); a bare number is in `unit`."""
+    from hem_cli.units import parse_option
 
-    value = parse_quantity(text, unit, where=where)
-    if value == 0:
-        raise InputError(f"must be non-zero, got {text}", where=where)
-    return value
+    return parse_option(text, unit, where=where, bare=unit, sign="non-zero", example=example)
 
 
 def _steps(value: int, where: str) -> int:
-    if value < 1:
-        raise InputError(f"must be a positive integer, got {value}", where=where)
-    return value
+    from hem_cli.units import check_count
+
+    return check_count(value, where=where, hi=MAX_STEPS)
 
 
 # ------------------------------------------------------------- hem fe stiffness
@@ -222,7 +240,7 @@ def fe_stiffness_command(
     ctx: typer.Context,
     geometry: str = GeometryArgument,
     stroke: str = typer.Option("4mm", "--stroke", help="Insert displacement into the chamber (compression > 0), e.g. 5mm (a bare number is m)."),
-    steps: int = typer.Option(8, "--steps", help="Load steps of the stroke (each one point of the curve)."),
+    steps: int = typer.Option(8, "--steps", help=f"Load steps of the stroke (each one point of the curve; 1..{MAX_STEPS})."),
     mesh: str = MeshOption,
     convergence: bool = ConvergenceOption,
     levels: int = LevelsOption,
@@ -259,19 +277,23 @@ def fe_stiffness_command(
 
       hem fe stiffness configs/example-spring.yaml --params mount.yaml --stroke 5mm -o mount.yaml
     """
-    from hem_cli.cli.stiffness import dynamics, method_of, parse_options, quality_of, summary_table, updates_of
+    from hem_cli.cli.stiffness import (check_dynamics_options, dynamics, method_of, parse_options, quality_of,
+                                       summary_table, updates_of)
     from hem_cli.core.stiffness import static_stiffness
     from hem_cli.params import merge, provenance_record
 
-    x_max = _positive_load(stroke, "m", "--stroke")
+    x_max = _positive_load(stroke, "m", "--stroke", "4mm")
     mesh_spec = parse_mesh(mesh)
     _steps(steps, "--steps")
-    kwargs = _fe_kwargs(bulk, max_cutbacks, order)
+    kwargs = _fe_kwargs(bulk, max_cutbacks, order, levels)
     opts = parse_options(window, at, at_force, loss_angle, at_frequency, damping)
+    check_dynamics_options(factor, loss_factor)
     geom, mu, alpha, pset = _start(geometry, params, needs_cavity=False)
+    check_stroke(x_max, stroke, geom)
     from hem_cli.fe.model import fe_stiffness
 
     meshes = study_meshes(geom, mesh_spec, levels) if convergence else [mesh_spec]
+    check_meshes(geom, meshes)
     csv_path = default_csv(out, csv, "fe-stiffness")
     source = csv_path or f"{geometry} (FE)"
     runs, fits = [], []
@@ -329,8 +351,8 @@ def fe_chamber_command(
     geometry: str = GeometryArgument,
     pressure: str = typer.Option("50kPa", "--pressure", help="Final upper-chamber pressure of the P-V run (insert held), e.g. 0.1MPa (a bare number is Pa)."),
     stroke: str = typer.Option("4mm", "--stroke", help="Insert displacement of the piston run (zero pressure), e.g. 5mm."),
-    pressure_steps: int = typer.Option(5, "--pressure-steps", help="Load steps of the P-V run."),
-    steps: int = typer.Option(8, "--steps", help="Load steps of the piston run."),
+    pressure_steps: int = typer.Option(5, "--pressure-steps", help=f"Load steps of the P-V run (1..{MAX_STEPS})."),
+    steps: int = typer.Option(8, "--steps", help=f"Load steps of the piston run (1..{MAX_STEPS})."),
     mesh: str = MeshOption,
     convergence: bool = ConvergenceOption,
     levels: int = LevelsOption,
@@ -363,29 +385,28 @@ def fe_chamber_command(
 
       hem fe chamber configs/example-spring.yaml --params mount.yaml --pressure 0.1MPa --stroke 5mm -o mount.yaml
     """
-    from hem_cli.cli.chamber import DEFAULT_C2_RATIO, compliance_method, compliance_quality, summary_table
+    from hem_cli.cli.chamber import (DEFAULT_C2_RATIO, compliance_method, compliance_quality, pressure_window,
+                                     summary_table)
     from hem_cli.core.chamber import chamber_compliance, lower_compliance, piston_area
     from hem_cli.params import entry, merge, provenance_record
-    from hem_cli.units import parse_quantity, parse_range
+    from hem_cli.units import check_number
 
-    p_max = _positive_load(pressure, "Pa", "--pressure")
-    x_max = _positive_load(stroke, "m", "--stroke")
+    p_max = _positive_load(pressure, "Pa", "--pressure", "50kPa")
+    x_max = _positive_load(stroke, "m", "--stroke", "4mm")
     mesh_spec = parse_mesh(mesh)
     _steps(pressure_steps, "--pressure-steps")
     _steps(steps, "--steps")
-    kwargs = _fe_kwargs(bulk, max_cutbacks, order)
-    if c2_ratio is not None and not c2_ratio > 0:
-        raise InputError(f"C2/C1 ratio must be positive, got {c2_ratio:g}", where="--c2-ratio")
+    kwargs = _fe_kwargs(bulk, max_cutbacks, order, levels)
+    if c2_ratio is not None:
+        check_number(c2_ratio, where="--c2-ratio", lo=0.0, lo_open=True)
     ratio = DEFAULT_C2_RATIO if c2_ratio is None else c2_ratio
-    win = parse_range(window, "Pa", where="--range") if window is not None else None
-    at_pa = parse_quantity(at, "Pa", where="--at") if at is not None else None
-    md = parse_quantity(min_displacement, "m", where="--min-displacement")
-    if not md >= 0:
-        raise InputError(f"must be non-negative, got {min_displacement}", where="--min-displacement")
+    win, at_pa, md = pressure_window(window, at, min_displacement)
     geom, mu, alpha, pset = _start(geometry, params, needs_cavity=True)
+    check_stroke(x_max, stroke, geom)
     from hem_cli.fe.model import fe_chamber
 
     meshes = study_meshes(geom, mesh_spec, levels) if convergence else [mesh_spec]
+    check_meshes(geom, meshes)
     pv_path = default_csv(out, pv_csv, "fe-pv")
     ap_path = default_csv(out, piston_csv, "fe-piston")
     pv_source, ap_source = pv_path or f"{geometry} (FE P-V)", ap_path or f"{geometry} (FE piston)"

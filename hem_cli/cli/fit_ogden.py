@@ -21,6 +21,11 @@ class Export(str, Enum):
     abaqus = "abaqus"
 
 
+# --stability-range: stretches of the Drucker check; beyond these lambda^alpha overflows for the
+# fitted exponents (|alpha| up to 12), and no rubber test reaches them
+STRETCH_LIMITS = (0.01, 100.0)
+
+
 def register(app: typer.Typer) -> None:
     app.command("fit-ogden")(fit_ogden)
 
@@ -44,8 +49,8 @@ def fit_ogden(
     shear: Optional[str] = typer.Option(None, "--shear", help="Pure shear (planar tension) CSV."),
     terms: int = typer.Option(3, "--terms", help="Number of Ogden terms N (1..6)."),
     weighting: Weighting = typer.Option(Weighting.relative, "--weighting", help="Residuals relative to the data (as Abaqus) or absolute."),
-    stability_range: str = typer.Option("0.2:8", "--stability-range", help="Stretch range lo:hi of the Drucker stability check."),
-    min_r2: Optional[float] = typer.Option(None, "--min-r2", help="Exit 4 when any load case fits worse (result still written)."),
+    stability_range: str = typer.Option("0.2:8", "--stability-range", help="Stretch range lo:hi of the Drucker stability check (within 0.01:100)."),
+    min_r2: Optional[float] = typer.Option(None, "--min-r2", help="Exit 4 when any load case fits worse (0..1; result still written)."),
     export: Optional[Export] = typer.Option(None, "--export", help="Also print the constants for abaqus (mu_i = mu_n alpha_n / 2) on stderr."),
     unit: Optional[List[str]] = UnitOption,
     params: Optional[str] = ParamsOption,
@@ -66,16 +71,16 @@ def fit_ogden(
     """
     from hem_cli.core.ogden import MAX_TERMS, fit_ogden as core_fit
     from hem_cli.params import entry, merge, provenance_record
-    from hem_cli.units import parse_range
+    from hem_cli.units import check_count, check_number, parse_option_range
 
     files = {"uniaxial": uniaxial, "biaxial": biaxial, "shear": shear}
     if not any(files.values()):
         raise InputError("give at least one load case", where="fit-ogden", hint="--uniaxial U.csv, --biaxial B.csv or --shear S.csv")
-    if not 1 <= terms <= MAX_TERMS:
-        raise InputError(f"{terms} terms: must be 1..{MAX_TERMS}", where="--terms")
-    lo, hi = parse_range(stability_range, "1", where="--stability-range")
-    if lo <= 0:
-        raise InputError("stretches must be positive", where="--stability-range")
+    check_count(terms, where="--terms", hi=MAX_TERMS)
+    lo, hi = parse_option_range(stability_range, "1", where="--stability-range", bare="1", lo=STRETCH_LIMITS[0],
+                                hi=STRETCH_LIMITS[1], example="0.2:8")
+    if min_r2 is not None:  # NaN would turn the gate off (every comparison with it is false)
+        check_number(min_r2, where="--min-r2", lo=0.0, hi=1.0)
     units = parse_units_option(unit)
     pset = read_input_set(params)
     cases = [load_case(path, mode, units) for mode, path in files.items() if path]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from enum import Enum
 from typing import List, Optional
 
@@ -73,9 +74,10 @@ def read_record(path: str, units: dict, *, flow_from: str | None, pset, resample
 
 
 def parse_fix(values: List[str] | None, names: tuple[str, ...]) -> dict[str, float]:
-    """--fix NAME=VALUE (value SI or with a unit) -> {name: SI value}."""
+    """--fix NAME=VALUE (value with a unit, or a bare number in SI) -> {name: SI value}; the inertia
+    must be positive, the resistances non-negative (as the LP model requires)."""
     from hem_cli.core.identify import UNITS
-    from hem_cli.units import parse_quantity
+    from hem_cli.units import parse_option
 
     fixed = {}
     for item in values or []:
@@ -85,8 +87,28 @@ def parse_fix(values: List[str] | None, names: tuple[str, ...]) -> dict[str, flo
             raise InputError(f"'{item}' is not NAME=VALUE", where="--fix", hint=f"e.g. --fix {names[2]}=0")
         if name not in names:
             raise InputError(f"'{name}' is not a parameter here; one of {', '.join(names)}", where="--fix")
-        fixed[name] = parse_quantity(value, UNITS[names.index(name)], where=f"--fix {name}")
+        unit = UNITS[names.index(name)]
+        fixed[name] = parse_option(value, unit, where=f"--fix {name}", bare=unit,
+                                   sign="positive" if name == names[0] else "non-negative", example=f"{name}=0")
     return fixed
+
+
+def parse_band(min_frequency: str, max_frequency: Optional[str]) -> tuple[float, float | None]:
+    """--min-frequency, --max-frequency [Hz] (each as units.parse_frequency), min below max."""
+    from hem_cli.units import parse_frequency
+
+    fmin = parse_frequency(min_frequency, where="--min-frequency")
+    fmax = parse_frequency(max_frequency, where="--max-frequency") if max_frequency else None
+    if fmax is not None and not fmin < fmax:
+        raise InputError(f"'{max_frequency}' is not above --min-frequency '{min_frequency}'", where="--max-frequency")
+    return fmin, fmax
+
+
+def positive_option(text: Optional[str], unit: str, option: str, example: str) -> float | None:
+    """An optional positive quantity (a bare number is in `unit`, SI), or None when not given."""
+    from hem_cli.units import parse_option
+
+    return None if text is None else parse_option(text, unit, where=option, bare=unit, sign="positive", example=example)
 
 
 def _identify(ctx, kind: str, records: List[str], method: Method, fix, strict: bool, resample: bool,
@@ -94,23 +116,24 @@ def _identify(ctx, kind: str, records: List[str], method: Method, fix, strict: b
               cross_check, unit, params, out, fmt, plot) -> None:
     from hem_cli.core.identify import NAMES, identify
     from hem_cli.params import entry, merge, provenance_record
-    from hem_cli.units import parse_quantity
 
     names = NAMES[kind]
     fixed = parse_fix(fix, names)
     units = parse_units_option(unit)
-    fmin = parse_quantity(min_frequency, "Hz", where="--min-frequency")
-    fmax = parse_quantity(max_frequency, "Hz", where="--max-frequency") if max_frequency else None
+    fmin, fmax = parse_band(min_frequency, max_frequency)
     pset = read_input_set(params)
+    checks = cross_check(pset)
     recs = [read_record(p, units, flow_from=flow_from, pset=pset, resample=resample) for p in records]
 
-    result = identify(recs, kind=kind, method=method.value, fixed=fixed, min_frequency=fmin, max_frequency=fmax,
-                      stderr=stderr_method.value)
+    try:
+        result = identify(recs, kind=kind, method=method.value, fixed=fixed, min_frequency=fmin, max_frequency=fmax,
+                          stderr=stderr_method.value)
+    except InputError as exc:  # the core names its arguments; the user typed options
+        raise InputError(_as_options(exc.what), where=exc.where, hint=_as_options(exc.hint)) from None
 
     section = SECTION[kind]
     updates = {f"{section}.{e.name}": entry(e.value, f"{section}.{e.name}", stderr=None if e.fixed else e.stderr)
                for e in result.estimates}
-    checks = cross_check(pset)
     quality = {
         "r2": result.r2, "nrmse": result.nrmse, "n": result.n_samples, "records": result.n_records,
         "condition_number": result.condition_number, "stderr_method": result.stderr_method,
@@ -137,6 +160,13 @@ def _identify(ctx, kind: str, records: List[str], method: Method, fix, strict: b
     gate(failures, f"identify {kind} (--strict)")
 
 
+def _as_options(text: str | None) -> str | None:
+    """A core message with its argument names (min_frequency) as the options (--min-frequency)."""
+    if text is None:
+        return None
+    return re.sub(r"\b(min|max)_frequency\b", r"--\1-frequency", text)
+
+
 def estimates_table(result, checks: dict | None):
     from rich.table import Table
 
@@ -157,17 +187,17 @@ def inertia_track(
     ctx: typer.Context,
     records: List[str] = typer.Argument(..., help="Record CSVs: time, dp (or p1, p2) and q; several levels are fitted jointly."),
     method: Method = typer.Option(Method.integral, "--method", help="integral (no derivative of Q) or derivative (Savitzky-Golay)."),
-    fix: Optional[List[str]] = typer.Option(None, "--fix", help="Hold a parameter: NAME=VALUE, e.g. Ri2=0 (repeatable)."),
+    fix: Optional[List[str]] = typer.Option(None, "--fix", help="Hold a parameter: NAME=VALUE, e.g. Ri2=0 or Ri1=1e8N*s/m^5 (a bare number is SI; repeatable)."),
     strict: bool = typer.Option(False, "--strict", help="Exit 4 on any identifiability warning."),
     resample: bool = typer.Option(False, "--resample", help="Resample non-uniform time onto a uniform grid."),
     flow_from: Optional[str] = typer.Option(None, "--flow-from", help="x,p1: reconstruct Qi = Ap dx/dt - C1 dP1/dt (blocked decoupler; needs C1, Ap in the set)."),
-    min_frequency: str = typer.Option("1Hz", "--min-frequency", help="Lowest excitation frequency; a record must span 3 periods."),
-    max_frequency: Optional[str] = typer.Option(None, "--max-frequency", help="Top of the excitation band (default: estimated)."),
+    min_frequency: str = typer.Option("1Hz", "--min-frequency", help="Lowest excitation frequency (a bare number is Hz; 0.1 Hz .. 1 kHz); a record must span 3 periods."),
+    max_frequency: Optional[str] = typer.Option(None, "--max-frequency", help="Top of the excitation band, above --min-frequency (default: estimated)."),
     stderr_method: StderrMethod = typer.Option(StderrMethod.sandwich, "--stderr", help="Block HAC sandwich or block bootstrap."),
-    length: Optional[str] = typer.Option(None, "--length", help="Track length, for the cross-check Ii = rho L / A."),
-    area: Optional[str] = typer.Option(None, "--area", help="Track cross-section area, for the cross-checks."),
-    density: Optional[str] = typer.Option(None, "--density", help="Fluid density (default fluid.density of the set)."),
-    viscosity: Optional[str] = typer.Option(None, "--viscosity", help="Fluid viscosity (default fluid.viscosity of the set)."),
+    length: Optional[str] = typer.Option(None, "--length", help="Track length, for the cross-check Ii = rho L / A, e.g. 200mm (a bare number is m)."),
+    area: Optional[str] = typer.Option(None, "--area", help="Track cross-section area, for the cross-checks, e.g. 1cm^2 (a bare number is m^2)."),
+    density: Optional[str] = typer.Option(None, "--density", help="Fluid density (default fluid.density of the set; a bare number is kg/m^3)."),
+    viscosity: Optional[str] = typer.Option(None, "--viscosity", help="Fluid viscosity (default fluid.viscosity of the set; a bare number is Pa*s)."),
     unit: Optional[List[str]] = UnitOption,
     params: Optional[str] = ParamsOption,
     out: Optional[str] = OutOption,
@@ -178,18 +208,18 @@ def inertia_track(
 
     Example: hem identify inertia-track data/track_level1.csv data/track_level2.csv data/track_level3.csv -o mount.yaml
     """
-    from hem_cli.units import parse_quantity
+    L, A = positive_option(length, "m", "--length", "200mm"), positive_option(area, "m^2", "--area", "1cm^2")
+    rho, mu = positive_option(density, "kg/m^3", "--density", "1070kg/m^3"), positive_option(viscosity, "Pa*s", "--viscosity", "5mPa*s")
+    if (L is None) != (A is None):
+        raise InputError("the geometry cross-check needs both --length and --area", where="--length" if A is None else "--area")
 
     def cross_check(pset):
-        if length is None and area is None:
+        if L is None:
             return None
-        if length is None or area is None:
-            raise InputError("the geometry cross-check needs both --length and --area", where="identify inertia-track")
         from hem_cli.core.identify import track_geometry_estimate
 
-        rho = parse_quantity(density, "kg/m^3", where="--density") if density else pset.require("fluid.density")
-        mu = parse_quantity(viscosity, "Pa*s", where="--viscosity") if viscosity else pset.require("fluid.viscosity")
-        est = track_geometry_estimate(parse_quantity(length, "m", where="--length"), parse_quantity(area, "m^2", where="--area"), rho, mu)
+        est = track_geometry_estimate(L, A, pset.require("fluid.density") if rho is None else rho,
+                                      pset.require("fluid.viscosity") if mu is None else mu)
         return {"Ii": {"value": est.Ii, "method": "rho L / A"}, "Ri1": {"value": est.Ri1, "method": "Hagen-Poiseuille 8 mu L / (pi r^4)"}}
 
     _identify(ctx, "inertia-track", records, method, fix, strict, resample, flow_from, min_frequency, max_frequency,
@@ -200,14 +230,14 @@ def decoupler(
     ctx: typer.Context,
     records: List[str] = typer.Argument(..., help="Record CSVs: time, dp (or p1, p2) and q (free decoupler, plate inside its gap)."),
     method: Method = typer.Option(Method.integral, "--method", help="integral (no derivative of Q) or derivative (Savitzky-Golay)."),
-    fix: Optional[List[str]] = typer.Option(None, "--fix", help="Hold a parameter: NAME=VALUE, e.g. Rd2=0 (repeatable)."),
+    fix: Optional[List[str]] = typer.Option(None, "--fix", help="Hold a parameter: NAME=VALUE, e.g. Rd2=0 or Rd1=4e6N*s/m^5 (a bare number is SI; repeatable)."),
     strict: bool = typer.Option(False, "--strict", help="Exit 4 on any identifiability warning."),
     resample: bool = typer.Option(False, "--resample", help="Resample non-uniform time onto a uniform grid."),
-    min_frequency: str = typer.Option("1Hz", "--min-frequency", help="Lowest excitation frequency; a record must span 3 periods."),
-    max_frequency: Optional[str] = typer.Option(None, "--max-frequency", help="Top of the excitation band (default: estimated)."),
+    min_frequency: str = typer.Option("1Hz", "--min-frequency", help="Lowest excitation frequency (a bare number is Hz; 0.1 Hz .. 1 kHz); a record must span 3 periods."),
+    max_frequency: Optional[str] = typer.Option(None, "--max-frequency", help="Top of the excitation band, above --min-frequency (default: estimated)."),
     stderr_method: StderrMethod = typer.Option(StderrMethod.sandwich, "--stderr", help="Block HAC sandwich or block bootstrap."),
-    mass: Optional[str] = typer.Option(None, "--mass", help="Plate mass, for the cross-check Id = m / Ad^2."),
-    area: Optional[str] = typer.Option(None, "--area", help="Plate area Ad (default decoupler.Ad of the set)."),
+    mass: Optional[str] = typer.Option(None, "--mass", help="Plate mass, for the cross-check Id = m / Ad^2, e.g. 10g (a bare number is kg)."),
+    area: Optional[str] = typer.Option(None, "--area", help="Plate area Ad (default decoupler.Ad of the set; a bare number is m^2)."),
     unit: Optional[List[str]] = UnitOption,
     params: Optional[str] = ParamsOption,
     out: Optional[str] = OutOption,
@@ -221,15 +251,14 @@ def decoupler(
 
     Example: hem identify decoupler data/decoupler_level1.csv data/decoupler_level2.csv data/decoupler_level3.csv -o mount.yaml
     """
-    from hem_cli.units import parse_quantity
+    m, ad = positive_option(mass, "kg", "--mass", "10g"), positive_option(area, "m^2", "--area", "1cm^2")
 
     def cross_check(pset):
-        if mass is None:
+        if m is None:
             return None
         from hem_cli.core.identify import decoupler_mass_estimate
 
-        ad = parse_quantity(area, "m^2", where="--area") if area else pset.require("decoupler.Ad")
-        est = decoupler_mass_estimate(parse_quantity(mass, "kg", where="--mass"), ad)
+        est = decoupler_mass_estimate(m, pset.require("decoupler.Ad") if ad is None else ad)
         return {"Id": {"value": est.Id, "method": "plate mass / Ad^2"}}
 
     _identify(ctx, "decoupler", records, method, fix, strict, resample, None, min_frequency, max_frequency,

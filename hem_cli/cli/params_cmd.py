@@ -67,7 +67,7 @@ def validate(
 def diff(
     a: str = typer.Argument(..., help="First parameter file."),
     b: str = typer.Argument(..., help="Second parameter file."),
-    rtol: float = typer.Option(1e-9, "--rtol", help="Relative tolerance under which values count as equal."),
+    rtol: float = typer.Option(1e-9, "--rtol", help="Relative tolerance under which values count as equal (a number >= 0)."),
 ) -> None:
     """Compare two parameter sets value by value; exit 4 when they differ beyond --rtol.
 
@@ -75,7 +75,9 @@ def diff(
     """
     from hem_cli.cli.render import display_unit, shown
     from hem_cli.params import DEFAULT_CONTACT, load_params
+    from hem_cli.units import check_number
 
+    check_number(rtol, where="--rtol", lo=0.0)  # NaN would make every value equal
     pa, pb = load_params(a), load_params(b)
     rows = []
     for key in sorted(set(pa.entries) | set(pb.entries)):

@@ -38,15 +38,15 @@ def stiffness(
     ctx: typer.Context,
     fd: str = typer.Argument(..., metavar="FD.csv", help="Force-displacement CSV: columns displacement and force, with units."),
     window: Optional[str] = typer.Option(None, "--range", help="Displacement window lo:hi of the least-squares line, e.g. 0:5mm (default: the whole branch; a bare number is m)."),
-    at: Optional[str] = typer.Option(None, "--at", help="Ks = tangent at this displacement, e.g. 2mm (local quadratic fit)."),
-    at_force: Optional[str] = typer.Option(None, "--at-force", help="Ks = tangent where the branch reaches this force, e.g. 2000N."),
+    at: Optional[str] = typer.Option(None, "--at", help="Ks = tangent at this displacement, e.g. 2mm (local quadratic fit; a bare number is m)."),
+    at_force: Optional[str] = typer.Option(None, "--at-force", help="Ks = tangent where the branch reaches this force, e.g. 2000N (a bare number is N)."),
     branch: Branch = typer.Option(Branch.loading, "--branch", help="Branch of a test loop: loading, unloading, or the mean of both."),
-    factor: float = typer.Option(1.4, "--factor", help="Dynamic factor, Kr = factor Ks (warning outside 1.2..1.6)."),
+    factor: float = typer.Option(1.4, "--factor", help="Dynamic factor, Kr = factor Ks (warning outside 1.2..1.6; at most 10)."),
     loss_angle: Optional[str] = typer.Option(None, "--loss-angle", help="Rubber loss angle, e.g. 5deg (a bare number is deg); needs --at-frequency: Br = Kr tan(phi) / (2 pi f)."),
-    at_frequency: Optional[str] = typer.Option(None, "--at-frequency", help="Frequency of the loss angle, e.g. 10Hz."),
-    damping: Optional[str] = typer.Option(None, "--damping", help="Viscous damping Br given directly, e.g. 500N*s/m (not with --loss-angle)."),
-    loss_factor: Optional[float] = typer.Option(None, "--loss-factor", help="Hysteretic loss factor eta, recorded as rubber.loss_factor for the sweep."),
-    min_r2: Optional[float] = typer.Option(None, "--min-r2", help="Exit 4 when R^2 of the line is below this (result still written)."),
+    at_frequency: Optional[str] = typer.Option(None, "--at-frequency", help="Frequency of the loss angle, e.g. 10Hz (a bare number is Hz; 0.1 Hz .. 1 kHz)."),
+    damping: Optional[str] = typer.Option(None, "--damping", help="Viscous damping Br given directly, e.g. 500N*s/m (a bare number is N*s/m; not with --loss-angle)."),
+    loss_factor: Optional[float] = typer.Option(None, "--loss-factor", help="Hysteretic loss factor eta (0..1), recorded as rubber.loss_factor for the sweep."),
+    min_r2: Optional[float] = typer.Option(None, "--min-r2", help="Exit 4 when R^2 of the line is below this (0..1; result still written)."),
     unit: Optional[List[str]] = UnitOption,
     params: Optional[str] = ParamsOption,
     out: Optional[str] = OutOption,
@@ -70,8 +70,12 @@ def stiffness(
     from hem_cli.core.stiffness import static_stiffness
     from hem_cli.params import merge, provenance_record
     from hem_cli.tables import read_table
+    from hem_cli.units import check_number
 
     opts = parse_options(window, at, at_force, loss_angle, at_frequency, damping)
+    check_dynamics_options(factor, loss_factor)
+    if min_r2 is not None:  # NaN would turn the gate off (every comparison with it is false)
+        check_number(min_r2, where="--min-r2", lo=0.0, hi=1.0)
     units = parse_units_option(unit)
     pset = read_input_set(params)
 
@@ -105,22 +109,45 @@ def stiffness(
 
 
 def parse_options(window, at, at_force, loss_angle, at_frequency, damping) -> dict:
-    """The stiffness options in SI (window, at [m], at_force [N], phi [rad], freq [Hz], damping [N s/m])."""
-    from hem_cli.units import parse_quantity, parse_range
+    """The stiffness options in SI (window, at [m], at_force [N], phi [rad], freq [Hz], damping [N s/m]).
+
+    Each finite, with a unit of its dimension or a bare number in the unit its help names (m, N,
+    deg, Hz, N*s/m); the loss angle positive, the damping non-negative, the frequency as every
+    frequency in hem (units.parse_frequency)."""
+    from hem_cli.units import parse_frequency, parse_option, parse_option_range
 
     if at is not None and at_force is not None:
         raise InputError("give the operating point as --at or --at-force, not both", where="--at/--at-force")
     if damping is not None and loss_angle is not None:
         raise InputError("give --damping or --loss-angle (with --at-frequency), not both", where="--damping/--loss-angle")
+    if (loss_angle is None) != (at_frequency is None):
+        raise InputError("--loss-angle and --at-frequency go together: Br = Kr tan(phi) / (2 pi f)",
+                         where="--loss-angle" if at_frequency is None else "--at-frequency",
+                         hint="e.g. --loss-angle 4deg --at-frequency 10Hz")
 
-    def q(text, unit, option):
-        return parse_quantity(text, unit, where=option) if text is not None else None
+    def q(text, unit, option, example, **rule):
+        return parse_option(text, unit, where=option, bare=unit, example=example, **rule) if text is not None else None
 
-    deg = q(loss_angle, "deg", "--loss-angle")
-    return {"window": parse_range(window, "m", where="--range") if window is not None else None,
-            "at": q(at, "m", "--at"), "at_force": q(at_force, "N", "--at-force"),
-            "phi": math.radians(deg) if deg is not None else None, "freq": q(at_frequency, "Hz", "--at-frequency"),
-            "damping": q(damping, "N*s/m", "--damping")}
+    deg = q(loss_angle, "deg", "--loss-angle", "4deg", sign="positive")
+    return {"window": parse_option_range(window, "m", where="--range", bare="m", example="0:8mm") if window is not None else None,
+            "at": q(at, "m", "--at", "2mm"), "at_force": q(at_force, "N", "--at-force", "2000N"),
+            "phi": math.radians(deg) if deg is not None else None,
+            "freq": parse_frequency(at_frequency, where="--at-frequency") if at_frequency is not None else None,
+            "damping": q(damping, "N*s/m", "--damping", "500N*s/m", sign="non-negative")}
+
+
+MAX_DYNAMIC_FACTOR = 10.0  # --factor: Kr/Ks of rubber is 1.2..1.6 (a warning outside); above 10 no rubber
+MAX_LOSS_FACTOR = 1.0  # --loss-factor: eta = tan(loss angle) of the rubber; 1 is 45 deg
+
+
+def check_dynamics_options(factor: float, loss_factor: float | None) -> None:
+    """--factor finite and at most MAX_DYNAMIC_FACTOR (its sign is the core's to refuse), --loss-factor
+    finite in 0..MAX_LOSS_FACTOR."""
+    from hem_cli.units import check_number
+
+    check_number(factor, where="--factor", hi=MAX_DYNAMIC_FACTOR)
+    if loss_factor is not None:
+        check_number(loss_factor, where="--loss-factor", lo=0.0, hi=MAX_LOSS_FACTOR)
 
 
 def dynamics(ks, opts: dict, factor: float, loss_factor, command: str):

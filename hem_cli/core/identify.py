@@ -179,7 +179,7 @@ def track_geometry_estimate(length: float, area: float, density: float, viscosit
     """
     for name, v in (("length", length), ("area", area), ("density", density), ("viscosity", viscosity)):
         if not (np.isfinite(v) and v > 0):
-            raise InputError(f"{name} must be a positive number, got {v!r}")
+            raise InputError(f"{name} must be a positive number, got {v:g}")
     r = math.sqrt(area / math.pi)
     return TrackGeometryEstimate(density * length / area, 8.0 * viscosity * length / (math.pi * r**4), r)
 
@@ -188,7 +188,7 @@ def decoupler_mass_estimate(mass: float, area: float) -> DecouplerMassEstimate:
     """Id = mass / area^2; mass [kg] of the plate, area [m^2] Ad."""
     for name, v in (("mass", mass), ("area", area)):
         if not (np.isfinite(v) and v > 0):
-            raise InputError(f"{name} must be a positive number, got {v!r}")
+            raise InputError(f"{name} must be a positive number, got {v:g}")
     return DecouplerMassEstimate(mass / area**2)
 
 
@@ -220,7 +220,7 @@ def resample_uniform(t, *signals, dt: float | None = None, source: str = "<data>
     d = np.diff(t)
     if t.ndim != 1 or t.size < 2 or not np.all(d > 0):
         bad = np.flatnonzero(d <= 0)
-        at = f" (sample {int(bad[0]) + 1}: t = {t[bad[0] + 1]!r} s after {t[bad[0]]!r} s)" if bad.size else ""
+        at = f" (sample {int(bad[0]) + 1}: t = {t[bad[0] + 1]:.10g} s after {t[bad[0]]:.10g} s)" if bad.size else ""
         raise InputError(f"time must increase strictly to be resampled{at}", where=source,
                          hint="sort the file or drop repeated rows")
     dt = float(np.median(d)) if dt is None else float(dt)
@@ -246,7 +246,7 @@ def _check_time(t: np.ndarray, source: str) -> float:
         d = np.diff(t)
         i = int(np.flatnonzero(d <= 0)[0]) + 1
         what = "is duplicated" if d[i - 1] == 0 else "decreases"
-        raise InputError(f"time {what} at sample {i} (t = {t[i]!r} s after {t[i - 1]!r} s)", where=source,
+        raise InputError(f"time {what} at sample {i} (t = {t[i]:.10g} s after {t[i - 1]:.10g} s)", where=source,
                          hint="time must increase strictly; sort the file or drop repeated rows")
     dt = (t[-1] - t[0]) / (t.size - 1)
     if hi - lo > UNIFORM_TOL * dt:
