@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Mapping
 
 from hem_cli.errors import InputError
-from hem_cli.units import DIMENSIONLESS, conversion_factor, to_si
+from hem_cli.units import DIMENSIONLESS, conversion_factor, quoted, to_si
 
 # canonical name -> (unit the caller receives, aliases)
 QUANTITIES: dict[str, tuple[str, tuple[str, ...]]] = {
@@ -349,8 +349,8 @@ def _check_header(header: list[str], path: str, line: int) -> None:
             continue
         first = seen[key]
         before = header[first - 1].strip()
-        what = (f"are both '{text}'" if before == text
-                else f"('{before}' and '{text}') are both the quantity {name}")
+        what = (f"are both {quoted(text)}" if before == text
+                else f"({quoted(before)} and {quoted(text)}) are both the quantity {name}")
         raise InputError(f"columns {first} and {position} {what}", where=where,
                          hint="each column appears once: delete or rename one of them")
 

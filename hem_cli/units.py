@@ -138,6 +138,12 @@ _NUMBER_UNIT = re.compile(r"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*)")
 _SIGNS = {"positive": lambda v: v > 0, "non-negative": lambda v: v >= 0, "non-zero": lambda v: v != 0}
 
 
+def quoted(text) -> str:
+    """A value as the user typed it, in quotes, for a message: characters that would break the one
+    line of an error (line breaks, control characters) are escaped."""
+    return "'" + "".join(c if c.isprintable() else c.encode("unicode_escape").decode() for c in str(text)) + "'"
+
+
 def check_count(value: int, *, where: str, lo: int = 1, hi: int) -> int:
     """An integer option (points, cycles, steps, terms) in lo..hi; the cap hi is checked before
     anything is allocated."""
@@ -164,55 +170,57 @@ def check_number(value: float, *, where: str, lo: float | None = None, hi: float
 
 
 def parse_option(text, target: str, *, where: str, bare: str | None = None, sign: str | None = None,
-                 lo: float | None = None, hi: float | None = None, example: str | None = None) -> float:
+                 lo: float | None = None, hi: float | None = None, why: str | None = None,
+                 example: str | None = None) -> float:
     """A dimensional option value ('2mm', '0.1 MPa') as a finite float in unit `target`.
 
     bare : the unit a bare number is taken in (the option's help says so), or None: a bare
         number is refused (the option needs a unit).
     sign : None, "positive", "non-negative" or "non-zero".
-    lo, hi : smallest and largest value allowed [target], if the option has such limits.
-    example : what the hint suggests, e.g. "2mm".
+    lo, hi : smallest and largest value allowed [target], if the option has such limits; `why`
+        is the hint of a value outside them.
+    example : what the hint of a malformed value suggests, e.g. "2mm".
     """
     s = str(text).strip()
     hint = (f"write e.g. {example}" if example else "write a number" if target == DIMENSIONLESS
             else f"write a number and a unit, e.g. '2 {target}'")
-    m = _NUMBER_UNIT.fullmatch(s)
+    m = _NUMBER_UNIT.fullmatch(s) if s.isprintable() else None
     if not m:
-        raise InputError(f"'{s}' is not a number with a unit", where=where, hint=hint)
+        raise InputError(f"{quoted(s)} is not a number with a unit", where=where, hint=hint)
     number, unit = float(m.group(1)), m.group(2).strip()
     if not unit and bare is None:
-        raise InputError(f"'{s}' has no unit", where=where, hint=hint)
+        raise InputError(f"{quoted(s)} has no unit", where=where, hint=hint)
     try:
         value = to_si(number, unit or bare, target)
     except InputError as exc:
         raise InputError(exc.what, where=where, hint=exc.hint) from None
     if not math.isfinite(value):
-        raise InputError(f"'{s}' is not finite", where=where)
+        raise InputError(f"{quoted(s)} is not finite", where=where)
     if sign is not None and not _SIGNS[sign](value):
-        raise InputError(f"'{s}' must be {sign}", where=where)
+        raise InputError(f"{quoted(s)} must be {sign}", where=where)
     if lo is not None and value < lo:
-        raise InputError(f"'{s}' is below {format_si(lo, target)}, the smallest allowed", where=where)
+        raise InputError(f"{quoted(s)} is below {format_si(lo, target)}, the smallest allowed", where=where, hint=why)
     if hi is not None and value > hi:
-        raise InputError(f"'{s}' is above {format_si(hi, target)}, the largest allowed", where=where)
+        raise InputError(f"{quoted(s)} is above {format_si(hi, target)}, the largest allowed", where=where, hint=why)
     return value
 
 
 def parse_option_range(text, target: str, *, where: str, bare: str | None = None, sign: str | None = None,
-                       lo: float | None = None, hi: float | None = None,
+                       lo: float | None = None, hi: float | None = None, why: str | None = None,
                        example: str | None = None) -> tuple[float, float]:
     """'lo:hi' with a unit on either or both ends ('0:5mm' puts mm on both) -> (lo, hi) in `target`,
     each end as `parse_option`, and lo < hi."""
     parts = str(text).split(":")
     if len(parts) != 2:
-        raise InputError(f"'{text}' is not a range lo:hi", where=where, hint=f"write e.g. '{example or '0:5mm'}'")
+        raise InputError(f"{quoted(text)} is not a range lo:hi", where=where, hint=f"write e.g. '{example or '0:5mm'}'")
     lo_s, hi_s = parts[0].strip(), parts[1].strip()
     lo_m, hi_m = _NUMBER_UNIT.fullmatch(lo_s), _NUMBER_UNIT.fullmatch(hi_s)
     if lo_m and hi_m and hi_m.group(2) and not lo_m.group(2):
         lo_s += hi_m.group(2)  # '0:5mm': the unit of hi applies to a bare lo
-    kw = dict(where=where, bare=bare, sign=sign, lo=lo, hi=hi, example=example)
+    kw = dict(where=where, bare=bare, sign=sign, lo=lo, hi=hi, why=why, example=example)
     low, high = parse_option(lo_s, target, **kw), parse_option(hi_s, target, **kw)
     if not low < high:
-        raise InputError(f"range '{text}' is empty: lo must be below hi", where=where)
+        raise InputError(f"range {quoted(text)} is empty: lo must be below hi", where=where)
     return low, high
 
 
@@ -231,23 +239,16 @@ FREQUENCY_HINT = ("the LP model holds from 0.1 Hz (below, a test is quasi-static
 def parse_frequency(text, *, where: str) -> float:
     """A frequency [Hz]: a number with a frequency unit, or a bare number in Hz; within
     `frequency_limits()`."""
-    f = parse_option(text, "Hz", where=where, bare="Hz", sign="positive", example="10Hz")
-    _check_frequency_range(f, text, where)
-    return f
+    lo, hi = frequency_limits()
+    return parse_option(text, "Hz", where=where, bare="Hz", sign="positive", lo=lo, hi=hi, why=FREQUENCY_HINT,
+                        example="10Hz")
 
 
 def parse_frequency_range(text, *, where: str) -> tuple[float, float]:
     """'lo:hi' frequencies [Hz] ('1:200', '1Hz:0.2kHz'), both ends as `parse_frequency`, lo < hi."""
-    lo, hi = parse_option_range(text, "Hz", where=where, bare="Hz", sign="positive", example="1:200Hz")
-    for f in (lo, hi):
-        _check_frequency_range(f, text, where)
-    return lo, hi
-
-
-def _check_frequency_range(f: float, text, where: str) -> None:
     lo, hi = frequency_limits()
-    if not lo <= f <= hi:
-        raise InputError(f"'{text}' is outside {lo:g} Hz .. {hi:g} Hz", where=where, hint=FREQUENCY_HINT)
+    return parse_option_range(text, "Hz", where=where, bare="Hz", sign="positive", lo=lo, hi=hi, why=FREQUENCY_HINT,
+                              example="1:200Hz")
 
 
 def format_si(value: float, unit: str) -> str:

@@ -99,9 +99,11 @@ def check_stroke(x_max: float, text: str, geom) -> None:
     """--stroke smaller than the spring's outline (a bare number is m: '5' is 5 m)."""
     import numpy as np
 
+    from hem_cli.units import quoted
+
     extent = float(np.ptp(geom.array, axis=0).max())
     if abs(x_max) >= extent:
-        raise InputError(f"'{text}' ({x_max * 1e3:.6g} mm) is not smaller than the spring's {extent * 1e3:.4g} mm "
+        raise InputError(f"{quoted(text)} ({x_max * 1e3:.6g} mm) is not smaller than the spring's {extent * 1e3:.4g} mm "
                          "outline", where="--stroke", hint="write the unit, e.g. --stroke 5mm")
 
 

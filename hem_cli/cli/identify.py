@@ -95,12 +95,13 @@ def parse_fix(values: List[str] | None, names: tuple[str, ...]) -> dict[str, flo
 
 def parse_band(min_frequency: str, max_frequency: Optional[str]) -> tuple[float, float | None]:
     """--min-frequency, --max-frequency [Hz] (each as units.parse_frequency), min below max."""
-    from hem_cli.units import parse_frequency
+    from hem_cli.units import parse_frequency, quoted
 
     fmin = parse_frequency(min_frequency, where="--min-frequency")
     fmax = parse_frequency(max_frequency, where="--max-frequency") if max_frequency else None
     if fmax is not None and not fmin < fmax:
-        raise InputError(f"'{max_frequency}' is not above --min-frequency '{min_frequency}'", where="--max-frequency")
+        raise InputError(f"{quoted(max_frequency)} is not above --min-frequency {quoted(min_frequency)}",
+                         where="--max-frequency")
     return fmin, fmax
 
 

@@ -42,7 +42,7 @@ def parse_frequencies(text: str, points: int, spacing: Spacing):
     number is Hz; each frequency within units.frequency_limits(), and at most MAX_POINTS of them."""
     import numpy as np
 
-    from hem_cli.units import check_count, parse_frequency, parse_frequency_range
+    from hem_cli.units import check_count, parse_frequency, parse_frequency_range, quoted
 
     check_count(points, where="--points", hi=MAX_POINTS)
     if ":" in text:
@@ -52,7 +52,7 @@ def parse_frequencies(text: str, points: int, spacing: Spacing):
         return np.geomspace(lo, hi, points) if spacing == Spacing.log else np.linspace(lo, hi, points)
     items = [v for v in text.split(",") if v.strip()]
     if not items:
-        raise InputError(f"'{text}' is not lo:hi or a list f1,f2,...", where="--freq", hint="write e.g. 1:200 or 5,10,20")
+        raise InputError(f"{quoted(text)} is not lo:hi or a list f1,f2,...", where="--freq", hint="write e.g. 1:200 or 5,10,20")
     if len(items) > MAX_POINTS:
         raise InputError(f"{len(items)} frequencies in the list; at most {MAX_POINTS} in one sweep", where="--freq")
     return np.array([parse_frequency(v, where="--freq") for v in items])
