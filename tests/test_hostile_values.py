@@ -395,3 +395,24 @@ class TestMessageForm:
         err = refused(run(["sweep", SHANGGUAN, "--linear", "--freq", "1:200", "--amplitude", "0.5:200mm"]),
                       "--amplitude")
         assert "'200mm' is above 0.1 m" in err
+
+
+class TestBoundedData:
+    def test_resample_grid_is_capped(self, run, tmp_path):
+        lines = (DATA / "track_level1.csv").read_text().splitlines()
+        path = tmp_path / "span.csv"
+        path.write_text("\n".join(lines[:400] + ["1000000000,0.1,0.1,0.1"]) + "\n")
+        refused(run(["identify", "inertia-track", path, "--resample"]), str(path),  # a 36 TiB MemoryError before
+                "5e+12 samples; hem resamples at most 20,000,000")
+
+    def test_measured_sweep_has_at_most_a_sweeps_points(self, run, tmp_path):
+        path = tmp_path / "m.csv"
+        path.write_text("frequency [Hz],amplitude [mm],K_dyn [N/mm],loss_angle [deg]\n" + "10,1,400,10\n" * 20001)
+        refused(run(["sweep", SHANGGUAN, "--linear", "--freq", "10", "--measured", path]), str(path),
+                "20001 points; a measured sweep has at most 20000")
+
+    def test_calibrate_counts_all_measured_files(self, run, tmp_path):
+        path = tmp_path / "m.csv"
+        path.write_text("frequency [Hz],amplitude [mm],K_dyn [N/mm],loss_angle [deg]\n" + "10,1,400,10\n" * 10001)
+        refused(run(["calibrate", SHANGGUAN, "--linear", "--free", "Ri1", "--measured", path, "--measured", path]),
+                "--measured", "20002 measured points in all; at most 20000")

@@ -80,7 +80,7 @@ def calibrate_command(
 
     Example: hem calibrate mount.yaml --measured data/measured_sweep.csv --free Ii,Ri1,Ri2,Ap -o mount.yaml --plot cal.png
     """
-    from hem_cli.cli.sweep import linear_warning, load_model, read_measured
+    from hem_cli.cli.sweep import MAX_POINTS, linear_warning, load_model, read_measured
     from hem_cli.core.calibrate import FREE_KEYS, _name_of, calibrate, combine
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.units import check_count
@@ -94,6 +94,9 @@ def calibrate_command(
     for path in measured:
         existing_file(path, "--measured")
     sweeps = [read_measured(path, units) for path in measured]
+    if sum(len(m.frequency) for m in sweeps) > MAX_POINTS:
+        raise InputError(f"{sum(len(m.frequency) for m in sweeps)} measured points in all; at most {MAX_POINTS}, "
+                         "as in one model sweep", where="--measured", hint="calibrate against fewer points")
     pset, model = load_model(params)
     contact = model.decoupler.contact if model.decoupler is not None else "resistance"
     given_bounds = parse_bounds(bounds, contact)

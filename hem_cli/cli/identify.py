@@ -31,6 +31,7 @@ def register(root: typer.Typer) -> None:
 
 
 SECTION = {"inertia-track": "inertia_track", "decoupler": "decoupler"}
+MAX_RESAMPLED = 20_000_000  # samples of a --resample grid (its span over the median time step)
 
 
 def read_record(path: str, units: dict, *, flow_from: str | None, pset, resample: bool):
@@ -61,8 +62,13 @@ def read_record(path: str, units: dict, *, flow_from: str | None, pset, resample
     if resample:
         d = np.diff(t)
         if d.size and (d.max() - d.min()) > 0.01 * np.mean(d):
+            dt = float(np.median(d)) if d.min() > 0 else None  # else resample_uniform says what is wrong
+            if dt is not None and (t[-1] - t[0]) / dt >= MAX_RESAMPLED:
+                raise InputError(f"--resample: {t[-1] - t[0]:.6g} s at the median time step {dt:.6g} s would be "
+                                 f"{(t[-1] - t[0]) / dt:.3g} samples; hem resamples at most {MAX_RESAMPLED:,}",
+                                 where=path, hint="check the time column (a time far from the others?)")
             signals = (dp, q) if q is not None else (dp, x, p1)
-            t, *signals = resample_uniform(t, *signals, source=path)
+            t, *signals = resample_uniform(t, *signals, dt=dt, source=path)
             if q is not None:
                 dp, q = signals
             else:
