@@ -242,20 +242,24 @@ class Table:
         return out
 
 
-def read_table(path: str | Path, *, units: Mapping[str, str] | None = None) -> Table:
-    """Read a CSV file; `units` maps canonical names to units for headers that lack one (--unit).
+def read_table(path: str | Path, *, units: Mapping[str, str] | None = None, max_rows: int | None = None) -> Table:
+    """Read a CSV file; `units` maps canonical names to units for headers that lack one (--unit);
+    `max_rows` is the caller's own limit on the data rows (what its computation can hold).
 
     The limits of the module docstring are checked first, in this order: size on disk, header
-    (line length, column count, duplicate columns), number of values; then the data are parsed.
+    (line length, column count, duplicate columns), number of values and rows; then the data are
+    parsed.
     """
     path = str(path)
     size = _file_size(path)
     header_line, header = _read_header(path)
     _check_header(header, path, header_line)
-    _check_values(path, size, header_line, len(header))
+    _check_values(path, size, header_line, len(header), max_rows)
     frame = _read_frame(path, header_line - 1)
     if len(frame) == 0:
         raise InputError("no data rows below the header", where=f"{path}:{header_line}")
+    if max_rows is not None and len(frame) > max_rows:
+        raise _too_many_rows(path, max_rows)
 
     names: dict[str, str] = {}
     found_units: dict[str, str | None] = {}
@@ -355,15 +359,17 @@ def _check_header(header: list[str], path: str, line: int) -> None:
                          hint="each column appears once: delete or rename one of them")
 
 
-def _check_values(path: str, size: int, header_line: int, n_columns: int) -> None:
-    """One streaming pass over the bytes: no line longer than MAX_LINE_BYTES, and at most MAX_VALUES
-    values (lines below the header x columns; comment lines count, an upper bound).
+def _check_values(path: str, size: int, header_line: int, n_columns: int, max_rows: int | None) -> None:
+    """One streaming pass over the bytes: no line longer than MAX_LINE_BYTES, at most MAX_VALUES
+    values and at most `max_rows` rows (lines below the header; comment lines count, an upper bound).
 
-    A file no larger than MAX_LINE_BYTES cannot break either limit and is not read.
+    A file no larger than MAX_LINE_BYTES cannot break the first two and is not read (its rows are
+    counted once parsed).
     """
     if size <= MAX_LINE_BYTES:
         return
-    max_rows = MAX_VALUES // max(n_columns, 1)
+    by_values = MAX_VALUES // max(n_columns, 1)
+    limit = by_values if max_rows is None else min(by_values, max_rows)
     lines = 0  # line breaks seen so far
     run = 0  # bytes since the last line break
     with open(path, "rb") as fh:
@@ -378,11 +384,18 @@ def _check_values(path: str, size: int, header_line: int, n_columns: int) -> Non
                 raise _long_line(path, lines + 1)
             lines += chunk.count(b"\n")
             run = len(chunk) - chunk.rfind(b"\n") - 1
-            if lines - header_line + (run > 0) > max_rows:
+            if lines - header_line + (run > 0) > limit:
+                if limit < by_values:
+                    raise _too_many_rows(path, limit)
                 raise InputError(
-                    f"more than {max_rows:,} rows of {n_columns} column{'s' if n_columns > 1 else ''}; hem reads at most {MAX_VALUES:,} "
-                    "values (rows x columns)", where=path,
+                    f"more than {limit:,} rows of {n_columns} column{'s' if n_columns > 1 else ''}; hem reads at "
+                    f"most {MAX_VALUES:,} values (rows x columns)", where=path,
                     hint="split it into shorter files, or drop the columns hem does not use")
+
+
+def _too_many_rows(path: str, max_rows: int) -> InputError:
+    return InputError(f"more than {max_rows:,} data rows; this command reads at most {max_rows:,}", where=path,
+                      hint="thin it out (every k-th row), or split it")
 
 
 def _is_arrow(data) -> bool:

@@ -409,7 +409,29 @@ class TestBoundedData:
         path = tmp_path / "m.csv"
         path.write_text("frequency [Hz],amplitude [mm],K_dyn [N/mm],loss_angle [deg]\n" + "10,1,400,10\n" * 20001)
         refused(run(["sweep", SHANGGUAN, "--linear", "--freq", "10", "--measured", path]), str(path),
-                "20001 points; a measured sweep has at most 20000")
+                "more than 20,000 data rows; this command reads at most 20,000")
+
+    @pytest.mark.parametrize("module,cmd", [
+        ("stiffness", ["stiffness"]), ("chamber", ["chamber", "--pv"]), ("fit_ogden", ["fit-ogden", "--uniaxial"]),
+        ("identify", ["identify", "inertia-track"])])
+    def test_each_command_states_its_rows(self, run, tmp_path, monkeypatch, module, cmd):
+        import importlib
+
+        monkeypatch.setattr(importlib.import_module(f"hem_cli.cli.{module}"), "MAX_ROWS", 10)
+        path = tmp_path / "rows.csv"
+        path.write_text("time [s],displacement [mm],force [N],pressure [kPa],volume [mm^3],stretch,stress [MPa],dp [kPa],"
+                        "q [cm^3/s]\n" + "".join(f"{i},{i},{i},{i},{i},{1 + i / 10},{i},{i},{i}\n" for i in range(11)))
+        refused(run([*cmd, path]), str(path), "more than 10 data rows; this command reads at most 10")
+
+    def test_rows_are_counted_before_parsing(self, run, tmp_path, monkeypatch):
+        import hem_cli.cli.stiffness as stiffness
+        import hem_cli.tables as tables
+
+        monkeypatch.setattr(stiffness, "MAX_ROWS", 1000)
+        monkeypatch.setattr(tables, "MAX_LINE_BYTES", 4096)
+        monkeypatch.setattr(tables, "_read_frame", None)  # parsing would fail with a TypeError (exit 1)
+        path = fd_csv(tmp_path, "displacement [mm],force [N]", [f"{i},{i}" for i in range(5000)])
+        refused(run(["stiffness", path]), str(path), "more than 1,000 data rows")
 
     def test_calibrate_counts_all_measured_files(self, run, tmp_path):
         path = tmp_path / "m.csv"

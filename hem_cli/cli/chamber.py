@@ -11,6 +11,7 @@ from hem_cli.cli.common import (FormatOption, OutOption, ParamsOption, PlotOptio
 from hem_cli.errors import InputError
 
 DEFAULT_C2_RATIO = 1000.0
+MAX_ROWS = 1_000_000  # rows of a P-V or piston record (the fits hold about 100 bytes a row)
 
 
 def register(app: typer.Typer) -> None:
@@ -23,7 +24,7 @@ def read_pv(path: str, units: dict, face_area: float | None = None):
     from hem_cli.core.chamber import volume_from_piston
     from hem_cli.tables import read_table
 
-    table = read_table(path, units=units)
+    table = read_table(path, units=units, max_rows=MAX_ROWS)
     _, pressure = table.require("pressure")
     if face_area is None:
         _, volume = table.require("volume", what="volume change")
@@ -116,7 +117,7 @@ def chamber(
         p2, v2 = read_pv(lower_pv, units)
         c2 = chamber_compliance(p2, v2, source=lower_pv)
     if piston is not None:
-        table = read_table(piston, units=units)
+        table = read_table(piston, units=units, max_rows=MAX_ROWS)
         _, xr = table.require("displacement", what="displacement x_r")
         _, vr = table.require("volume", what="displaced volume V_r")
         ap = piston_area(xr, vr, min_displacement=md, source=piston)

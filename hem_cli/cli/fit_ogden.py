@@ -24,6 +24,7 @@ class Export(str, Enum):
 # --stability-range: stretches of the Drucker check; beyond these lambda^alpha overflows for the
 # fitted exponents (|alpha| up to 12), and no rubber test reaches them
 STRETCH_LIMITS = (0.01, 100.0)
+MAX_ROWS = 100_000  # points of one load case: the multi-start fit takes about 40 s and 0.3 GB at this many
 
 
 def register(app: typer.Typer) -> None:
@@ -35,7 +36,7 @@ def load_case(path: str, mode: str, units: dict):
     from hem_cli.core.ogden import LoadCase
     from hem_cli.tables import read_table
 
-    table = read_table(path, units=units)
+    table = read_table(path, units=units, max_rows=MAX_ROWS)
     name, values = table.require("stretch", "strain", what="stretch or strain")
     stretch = values + 1.0 if name == "strain" else values
     _, stress = table.require("stress")

@@ -31,6 +31,7 @@ def register(root: typer.Typer) -> None:
 
 
 SECTION = {"inertia-track": "inertia_track", "decoupler": "decoupler"}
+MAX_ROWS = 10_000_000  # samples of one record: 1.3 GB peak at this many (benchmarks/bench_identify.py)
 MAX_RESAMPLED = 20_000_000  # samples of a --resample grid (its span over the median time step)
 
 
@@ -41,7 +42,7 @@ def read_record(path: str, units: dict, *, flow_from: str | None, pset, resample
     from hem_cli.core.identify import Record, flow_from_displacement, resample_uniform
     from hem_cli.tables import read_table
 
-    table = read_table(path, units=units)
+    table = read_table(path, units=units, max_rows=MAX_ROWS)
     _, t = table.require("time")
     if table.has("dp"):
         dp = table.get("dp")

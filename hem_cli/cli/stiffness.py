@@ -79,7 +79,7 @@ def stiffness(
     units = parse_units_option(unit)
     pset = read_input_set(params)
 
-    table = read_table(fd, units=units)
+    table = read_table(fd, units=units, max_rows=MAX_ROWS)
     _, x = table.require("displacement")
     _, f = table.require("force")
     ks = static_stiffness(x, f, window=opts["window"], at=opts["at"], at_force=opts["at_force"], branch=branch.value, source=fd)
@@ -136,6 +136,7 @@ def parse_options(window, at, at_force, loss_angle, at_frequency, damping) -> di
             "damping": q(damping, "N*s/m", "--damping", "500N*s/m", sign="non-negative")}
 
 
+MAX_ROWS = 1_000_000  # rows of a force-displacement record (the fit holds about 200 bytes a row)
 MAX_DYNAMIC_FACTOR = 10.0  # --factor: Kr/Ks of rubber is 1.2..1.6 (a warning outside); above 10 no rubber
 MAX_LOSS_FACTOR = 1.0  # --loss-factor: eta = tan(loss angle) of the rubber; 1 is 45 deg
 

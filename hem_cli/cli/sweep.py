@@ -136,10 +136,7 @@ def read_measured(path: str, units: dict | None = None):
     from hem_cli.tables import read_table
     from hem_cli.units import FREQUENCY_HINT, frequency_limits
 
-    table = read_table(path, units=units)
-    if table.n_rows > MAX_POINTS:
-        raise InputError(f"{table.n_rows} points; a measured sweep has at most {MAX_POINTS}, as a model sweep",
-                         where=path, hint="split it into several files, or thin it out")
+    table = read_table(path, units=units, max_rows=MAX_POINTS)  # as many points as a model sweep
     _, frequency = table.require("frequency")
     _, amplitude = table.require("amplitude")
     check_column(table, "frequency", frequency, *frequency_limits(), hint=FREQUENCY_HINT)
