@@ -98,7 +98,7 @@ def main() -> None:
     quick = "--quick" in sys.argv
     cases = [("record", 10**5), ("record", 10**6), ("text", 10**6), ("zeros", 10**6)]
     if not quick:
-        cases += [("record", 5 * 10**6), ("record", 10**7), ("record", 15 * 10**6), ("text", 10**7),
+        cases += [("record", 5 * 10**6), ("record", 10**7), ("record", MAX_VALUES // 4), ("text", MAX_VALUES // 5),
                   ("zeros", MAX_VALUES), ("zeros", MAX_VALUES + 1), ("bad-cell", MAX_VALUES // 2 - 1),
                   ("record", 16 * 10**6)]
     cases += [("sparse", 2 * 2**30), ("sparse", MAX_FILE_BYTES), ("long-line", 400 * 2**20)]

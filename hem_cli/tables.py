@@ -6,20 +6,22 @@ units are pint's and never guessed: a dimensional column without a unit is an er
 caller passes the unit (the CLI's `--unit NAME=UNIT`). Lines starting with `#` are comments.
 Errors name the file and the line, counted from 1 as an editor does.
 
-Reading uses pyarrow's CSV reader (fast on 10^7 rows): an all-numeric file stays an arrow table,
-and `get` converts one column with a single pass (copy and unit factor together) into a new
-float64 array, with no pandas frame in between. Anything else (text in a number column, ragged
-rows) goes through pandas, with the C engine for files with comment lines inside the data, so the
-error messages are the same either way.
+Reading uses pyarrow's CSV reader (fast on 10^7 rows): an all-numeric file becomes an arrow
+table of float64 columns, and `get` converts one column with a single pass (copy and unit
+factor together) into a new float64 array, with no pandas frame in between. Anything else (text
+in a number column, ragged rows) goes through pandas, with the C engine for files with comment
+lines inside the data, so the error messages are the same either way.
 
 A column appears once: two headers that are the same text, or that name the same quantity
 (`force [N]` and `Force [kN]`), are an error naming both positions.
 
-Bounded resources, each checked before the data are parsed: a file is at most MAX_FILE_BYTES
-(512 MiB, from its size on disk), has at most MAX_COLUMNS columns, no line longer than
-MAX_LINE_BYTES (1 MiB), and at most MAX_VALUES data values (rows x columns, counted by one
-streaming pass over the bytes; 10^7 rows of 6 columns). Peak memory is about three times the
-file (benchmarks/bench_table_memory.py); header handling is linear in the number of columns.
+Bounded resources: a file is at most MAX_FILE_BYTES (512 MiB, from its size on disk, before it
+is opened), has at most MAX_COLUMNS columns (header handling is linear in them), no line longer
+than MAX_LINE_BYTES (1 MiB) and at most MAX_VALUES data values (rows x columns: 10^7 rows of 5
+columns), or fewer rows where the caller says so (`max_rows`). The readers take a whole file at
+once, so one streaming pass over the bytes counts its lines and their lengths first, wherever
+the file is large enough to break a limit. Peak memory: about 1.6 times a numeric file, 4 times
+one with text columns, under 1.8 GB at the limits (benchmarks/bench_table_memory.py).
 """
 
 from __future__ import annotations
@@ -65,7 +67,7 @@ QUANTITIES: dict[str, tuple[str, tuple[str, ...]]] = {
 MAX_FILE_BYTES = 512 * 2**20  # size on disk, checked before the file is opened
 MAX_COLUMNS = 1000
 MAX_LINE_BYTES = 2**20  # any line: comment, header or data row
-MAX_VALUES = 60_000_000  # data rows x columns: 10^7 rows of 6 columns, about 0.5 GB as float64
+MAX_VALUES = 50_000_000  # data rows x columns: 10^7 rows of 5 columns, 0.4 GB as float64
 # the cells read as missing (NaN): pandas' default markers, so both readers agree
 NULL_MARKERS = ("", "#N/A", "#N/A N/A", "#NA", "-1.#IND", "-1.#QNAN", "-NaN", "-nan", "1.#IND", "1.#QNAN",
                 "<NA>", "N/A", "NA", "NULL", "NaN", "None", "n/a", "nan", "null")
@@ -254,12 +256,11 @@ def read_table(path: str | Path, *, units: Mapping[str, str] | None = None, max_
     size = _file_size(path)
     header_line, header = _read_header(path)
     _check_header(header, path, header_line)
-    _check_values(path, size, header_line, len(header), max_rows)
-    frame = _read_frame(path, header_line - 1)
+    frame = _read_frame(path, size, header_line, header, max_rows)
     if len(frame) == 0:
         raise InputError("no data rows below the header", where=f"{path}:{header_line}")
-    if max_rows is not None and len(frame) > max_rows:
-        raise _too_many_rows(path, max_rows)
+    if len(frame) > _row_limit(len(header), max_rows):
+        raise _too_many_rows(path, len(header), max_rows)
 
     names: dict[str, str] = {}
     found_units: dict[str, str | None] = {}
@@ -359,17 +360,33 @@ def _check_header(header: list[str], path: str, line: int) -> None:
                          hint="each column appears once: delete or rename one of them")
 
 
-def _check_values(path: str, size: int, header_line: int, n_columns: int, max_rows: int | None) -> None:
-    """One streaming pass over the bytes: no line longer than MAX_LINE_BYTES, at most MAX_VALUES
-    values and at most `max_rows` rows (lines below the header; comment lines count, an upper bound).
+def _row_limit(n_columns: int, max_rows: int | None) -> int:
+    """The most data rows a file of `n_columns` may have: MAX_VALUES, and the caller's `max_rows`."""
+    by_values = MAX_VALUES // max(n_columns, 1)
+    return by_values if max_rows is None else min(by_values, max_rows)
 
-    A file no larger than MAX_LINE_BYTES cannot break the first two and is not read (its rows are
+
+def _too_many_rows(path: str, n_columns: int, max_rows: int | None) -> InputError:
+    limit = _row_limit(n_columns, max_rows)
+    if limit == max_rows:
+        return InputError(f"more than {limit:,} data rows; this command reads at most {limit:,}", where=path,
+                          hint="thin it out (every k-th row), or split it")
+    return InputError(f"more than {limit:,} rows of {n_columns} column{'s' if n_columns > 1 else ''}; hem reads at "
+                      f"most {MAX_VALUES:,} values (rows x columns)", where=path,
+                      hint="split it into shorter files, or drop the columns hem does not use")
+
+
+def _check_values(path: str, size: int, header_line: int, n_columns: int, max_rows: int | None) -> None:
+    """One streaming pass over the bytes: no line longer than MAX_LINE_BYTES, and no more rows than
+    `_row_limit` (lines below the header; comment lines count, an upper bound). The guard of the
+    pandas readers, which read a whole file at once.
+
+    A file no larger than MAX_LINE_BYTES cannot break the first limit and is not read (its rows are
     counted once parsed).
     """
     if size <= MAX_LINE_BYTES:
         return
-    by_values = MAX_VALUES // max(n_columns, 1)
-    limit = by_values if max_rows is None else min(by_values, max_rows)
+    limit = _row_limit(n_columns, max_rows)
     lines = 0  # line breaks seen so far
     run = 0  # bytes since the last line break
     with open(path, "rb") as fh:
@@ -385,17 +402,7 @@ def _check_values(path: str, size: int, header_line: int, n_columns: int, max_ro
             lines += chunk.count(b"\n")
             run = len(chunk) - chunk.rfind(b"\n") - 1
             if lines - header_line + (run > 0) > limit:
-                if limit < by_values:
-                    raise _too_many_rows(path, limit)
-                raise InputError(
-                    f"more than {limit:,} rows of {n_columns} column{'s' if n_columns > 1 else ''}; hem reads at "
-                    f"most {MAX_VALUES:,} values (rows x columns)", where=path,
-                    hint="split it into shorter files, or drop the columns hem does not use")
-
-
-def _too_many_rows(path: str, max_rows: int) -> InputError:
-    return InputError(f"more than {max_rows:,} data rows; this command reads at most {max_rows:,}", where=path,
-                      hint="thin it out (every k-th row), or split it")
+                raise _too_many_rows(path, n_columns, max_rows)
 
 
 def _is_arrow(data) -> bool:
@@ -406,32 +413,45 @@ def _column_names(data) -> list:
     return list(data.column_names) if _is_arrow(data) else list(data.columns)
 
 
-def _read_arrow(path: str, n_comment: int):
-    """An all-numeric file as a pyarrow.Table (NULL_MARKERS are missing values), else None."""
+def _read_arrow(path: str, header_line: int, header: list[str]):
+    """An all-numeric file as a pyarrow.Table of float64 columns named `header` (NULL_MARKERS are
+    missing values), else None (text, comment lines inside the data, ragged rows, a line longer
+    than a block): the pandas readers decide then. The column types are given, not inferred: half
+    the time and half the memory of an inferring read (0.9 s and 0.58 GB for a 10^7-row record)."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
+    if any(not name.strip() for name in header):
+        return None
     try:
-        table = pacsv.read_csv(path, read_options=pacsv.ReadOptions(skip_rows=n_comment),
-                               convert_options=pacsv.ConvertOptions(null_values=list(NULL_MARKERS),
-                                                                    strings_can_be_null=True))
-    except Exception:  # comment lines inside the data, ragged rows, ...: pandas decides below
+        return pacsv.read_csv(path, read_options=pacsv.ReadOptions(skip_rows=header_line, column_names=header),
+                              convert_options=pacsv.ConvertOptions(
+                                  null_values=list(NULL_MARKERS), strings_can_be_null=True,
+                                  column_types={name: pa.float64() for name in header}))
+    except Exception:  # pyarrow raises several kinds on what it cannot read as numbers
         return None
     finally:
-        pa.default_memory_pool().release_unused()  # the parse buffers (about 2x the file) back to the OS
-    names = table.column_names
-    numeric = all(pa.types.is_floating(t) or pa.types.is_integer(t) for t in table.schema.types)
-    if not numeric or len(set(names)) != len(names) or any(not str(n).strip() for n in names):
-        return None
-    return table
+        pa.default_memory_pool().release_unused()  # the parse buffers back to the OS
 
 
-def _read_frame(path: str, n_comment: int):
+def _read_frame(path: str, size: int, header_line: int, header: list[str], max_rows: int | None):
+    """The data below the header: a pyarrow.Table (all numbers, `_read_arrow`) or a pandas.DataFrame.
+
+    Either reader takes the whole file at once, so `_check_values` bounds it first wherever the
+    file could break a limit: its rows where its size allows more than `_row_limit` of them (a
+    row of n columns takes at least max(n, 2) bytes), its lines before pandas reads it.
+    """
     import pandas as pd
 
-    table = _read_arrow(path, n_comment)
+    counted = size + 1 > _row_limit(len(header), max_rows) * max(len(header), 2)
+    if counted:
+        _check_values(path, size, header_line, len(header), max_rows)
+    table = _read_arrow(path, header_line, header)
     if table is not None and table.num_rows:
         return table
+    if not counted:
+        _check_values(path, size, header_line, len(header), max_rows)
+    n_comment = header_line - 1
     try:
         frame = pd.read_csv(path, skiprows=n_comment, engine="pyarrow")
     except Exception:  # comment lines inside the data, ragged rows: let the C engine say what

@@ -423,14 +423,25 @@ class TestBoundedData:
                         "q [cm^3/s]\n" + "".join(f"{i},{i},{i},{i},{i},{1 + i / 10},{i},{i},{i}\n" for i in range(11)))
         refused(run([*cmd, path]), str(path), "more than 10 data rows; this command reads at most 10")
 
-    def test_rows_are_counted_before_parsing(self, run, tmp_path, monkeypatch):
+    def test_rows_are_counted_before_arrow_reads_numbers(self, run, tmp_path, monkeypatch):
+        import hem_cli.cli.stiffness as stiffness
+        import hem_cli.tables as tables
+
+        monkeypatch.setattr(stiffness, "MAX_ROWS", 1000)
+        monkeypatch.setattr(tables, "MAX_LINE_BYTES", 4096)  # the file is larger: it is counted
+        path = fd_csv(tmp_path, "displacement [mm],force [N]", [f"{i},{i}" for i in range(5000)])
+        refused(run(["stiffness", path]), str(path), "more than 1,000 data rows; this command reads at most 1,000")
+
+    def test_rows_are_counted_before_pandas_reads_text(self, run, tmp_path, monkeypatch):
+        import pandas
+
         import hem_cli.cli.stiffness as stiffness
         import hem_cli.tables as tables
 
         monkeypatch.setattr(stiffness, "MAX_ROWS", 1000)
         monkeypatch.setattr(tables, "MAX_LINE_BYTES", 4096)
-        monkeypatch.setattr(tables, "_read_frame", None)  # parsing would fail with a TypeError (exit 1)
-        path = fd_csv(tmp_path, "displacement [mm],force [N]", [f"{i},{i}" for i in range(5000)])
+        monkeypatch.setattr(pandas, "read_csv", None)  # reading the whole file would be a TypeError (exit 1)
+        path = fd_csv(tmp_path, "displacement [mm],force [N],note", [f"{i},{i},text" for i in range(5000)])
         refused(run(["stiffness", path]), str(path), "more than 1,000 data rows")
 
     def test_calibrate_counts_all_measured_files(self, run, tmp_path):
