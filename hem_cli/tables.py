@@ -312,7 +312,7 @@ def _file_size(path: str) -> int:
 def _read_header(path: str) -> tuple[int, list[str]]:
     """(1-based line, cells) of the header: the first line that is neither blank nor a # comment."""
     try:
-        with open(path, encoding="utf-8") as fh:
+        with open(path, encoding="utf-8-sig") as fh:  # a byte-order mark is no part of the first name
             number = 0
             while line := fh.readline(MAX_LINE_BYTES + 1):
                 number += 1

@@ -128,6 +128,12 @@ class TestBoundedReading:
         os.mkfifo(fifo)
         refused(run(["stiffness", fifo]), str(fifo), "not a regular file")
 
+    def test_byte_order_mark_is_no_part_of_the_first_name(self, run, tmp_path):
+        path = tmp_path / "bom.csv"
+        path.write_bytes("\ufeffdisplacement [mm],force [N]\n0,0\n1,100\n2,200\n3,300\n".encode())
+        res = run(["stiffness", path])
+        assert res.exit_code == 0, res.stderr
+
     def test_missing_column_message_lists_a_few_columns(self, run, tmp_path):
         path = fd_csv(tmp_path, ",".join(f"c{i} [mm]" for i in range(500)), (",".join(["1"] * 500),))
         err = refused(run(["stiffness", path]), f"{path}:1", "no displacement column", "and 488 more")
