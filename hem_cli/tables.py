@@ -320,7 +320,10 @@ def _read_header(path: str) -> tuple[int, list[str]]:
                     raise _long_line(path, number)
                 stripped = line.strip()
                 if stripped and not stripped.startswith("#"):
-                    return number, next(csv.reader([stripped]))
+                    try:  # strict: a quoted name must close on its line (else it runs on into the data)
+                        return number, next(csv.reader([stripped], strict=True))
+                    except csv.Error as exc:
+                        raise InputError(f"the header is not one line of CSV: {exc}", where=f"{path}:{number}") from None
     except UnicodeDecodeError:
         raise InputError("not a UTF-8 text file", where=path) from None
     except OSError as exc:

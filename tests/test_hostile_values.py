@@ -128,6 +128,10 @@ class TestBoundedReading:
         os.mkfifo(fifo)
         refused(run(["stiffness", fifo]), str(fifo), "not a regular file")
 
+    def test_header_with_a_quote_left_open(self, run, tmp_path):
+        path = fd_csv(tmp_path, 'displacement [mm],"force [N]', ("0,0", "1,100"), comments="# rig\n")
+        refused(run(["stiffness", path]), f"{path}:2", "the header is not one line of CSV")
+
     def test_byte_order_mark_is_no_part_of_the_first_name(self, run, tmp_path):
         path = tmp_path / "bom.csv"
         path.write_bytes("\ufeffdisplacement [mm],force [N]\n0,0\n1,100\n2,200\n3,300\n".encode())
