@@ -19,6 +19,17 @@ class HemError(Exception):
     def __str__(self) -> str:
         return f"{self.where}: {self.what}" if self.where else self.what
 
+    def renamed(self, names: dict[str, str]) -> "HemError":
+        """The same error with each text of `names` (a core function's argument names, which the
+        core may use) replaced in its message and hint by what the user typed: the CLI maps
+        {"min_frequency": "--min-frequency"}."""
+        def rename(text):
+            for old, new in names.items():
+                text = text.replace(old, new) if text else text
+            return text
+
+        return type(self)(rename(self.what), where=self.where, hint=rename(self.hint))
+
 
 class InputError(HemError, ValueError):
     """Bad input: file, column, unit, value or schema (exit 3)."""

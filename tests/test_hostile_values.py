@@ -401,6 +401,15 @@ class TestMessageForm:
                       "shorter than 3 periods")
         assert "--min-frequency" in err and "min_frequency" not in err
 
+    @pytest.mark.parametrize("args,where,option,name", [
+        (["stiffness", FD, "--at-force", "1e6N"], str(FD), "--at-force = 1e+06 N is outside", "at_force"),
+        (["chamber", "--piston", DATA / "chamber_piston.csv", "--min-displacement", "10mm"],
+         str(DATA / "chamber_piston.csv"), "hint: lower --min-displacement", "min_displacement"),
+    ], ids=["at-force", "min-displacement"])
+    def test_core_messages_name_the_options(self, run, args, where, option, name):
+        err = refused(run(args), where, option)
+        assert name not in err
+
     def test_messages_quote_the_value_as_typed(self, run):
         err = refused(run(["sweep", SHANGGUAN, "--linear", "--freq", "1:200", "--amplitude", "0.5:200mm"]),
                       "--amplitude")

@@ -11,6 +11,7 @@ from hem_cli.cli.common import (FormatOption, OutOption, ParamsOption, PlotOptio
 from hem_cli.errors import InputError
 
 DEFAULT_C2_RATIO = 1000.0
+PISTON_OPTIONS = {"min_displacement": "--min-displacement"}  # core.chamber's argument -> the option
 MAX_ROWS = 1_000_000  # rows of a P-V or piston record (the fits hold about 100 bytes a row)
 
 
@@ -120,7 +121,10 @@ def chamber(
         table = read_table(piston, units=units, max_rows=MAX_ROWS)
         _, xr = table.require("displacement", what="displacement x_r")
         _, vr = table.require("volume", what="displaced volume V_r")
-        ap = piston_area(xr, vr, min_displacement=md, source=piston)
+        try:
+            ap = piston_area(xr, vr, min_displacement=md, source=piston)
+        except InputError as exc:
+            raise exc.renamed(PISTON_OPTIONS) from None
 
     updates, uncertainty, quality, methods = {}, {}, {}, []
     if c1 is not None:

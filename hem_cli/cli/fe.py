@@ -85,10 +85,7 @@ def check_meshes(geom, meshes: list) -> None:
     from hem_cli.fe.mesh import build_mesh
 
     for m in meshes:
-        try:
-            mesh = build_mesh(geom, m)
-        except InputError as exc:
-            raise InputError(exc.what, where="--mesh", hint=exc.hint) from None
+        mesh = build_mesh(geom, m)
         if len(mesh.cells) > MAX_ELEMENTS:
             raise InputError(f"the mesh of element size {mesh.size * 1e3:.4g} mm has {len(mesh.cells):,} elements; "
                              f"hem fe solves at most {MAX_ELEMENTS:,}", where="--mesh",
@@ -279,8 +276,8 @@ def fe_stiffness_command(
 
       hem fe stiffness configs/example-spring.yaml --params mount.yaml --stroke 5mm -o mount.yaml
     """
-    from hem_cli.cli.stiffness import (check_dynamics_options, dynamics, method_of, parse_options, quality_of,
-                                       summary_table, updates_of)
+    from hem_cli.cli.stiffness import (STIFFNESS_OPTIONS, check_dynamics_options, dynamics, method_of, parse_options,
+                                       quality_of, summary_table, updates_of)
     from hem_cli.core.stiffness import static_stiffness
     from hem_cli.params import merge, provenance_record
 
@@ -302,8 +299,11 @@ def fe_stiffness_command(
     for m in meshes:
         run = fe_stiffness(geom, mu, alpha, x_max, mesh=m, steps=steps, **kwargs)
         runs.append(run)
-        fits.append(static_stiffness(run.displacement, run.force, window=opts["window"], at=opts["at"],
-                                     at_force=opts["at_force"], source=source))
+        try:
+            fits.append(static_stiffness(run.displacement, run.force, window=opts["window"], at=opts["at"],
+                                         at_force=opts["at_force"], source=source))
+        except InputError as exc:
+            raise exc.renamed(STIFFNESS_OPTIONS) from None
     run, ks = runs[-1], fits[-1]
     dyn = dynamics(ks, opts, factor, loss_factor, "fe stiffness")
 
@@ -387,8 +387,8 @@ def fe_chamber_command(
 
       hem fe chamber configs/example-spring.yaml --params mount.yaml --pressure 0.1MPa --stroke 5mm -o mount.yaml
     """
-    from hem_cli.cli.chamber import (DEFAULT_C2_RATIO, compliance_method, compliance_quality, pressure_window,
-                                     summary_table)
+    from hem_cli.cli.chamber import (DEFAULT_C2_RATIO, PISTON_OPTIONS, compliance_method, compliance_quality,
+                                     pressure_window, summary_table)
     from hem_cli.core.chamber import chamber_compliance, lower_compliance, piston_area
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.units import check_number
@@ -419,7 +419,10 @@ def fe_chamber_command(
         pvs.append(pv)
         pistons.append(piston)
         c1s.append(chamber_compliance(pv.pressure, pv.volume, window=win, at=at_pa, source=pv_source))
-        aps.append(piston_area(piston.displacement, piston.displaced_volume, min_displacement=md, source=ap_source))
+        try:
+            aps.append(piston_area(piston.displacement, piston.displaced_volume, min_displacement=md, source=ap_source))
+        except InputError as exc:
+            raise exc.renamed(PISTON_OPTIONS) from None
     pv, piston, c1, ap = pvs[-1], pistons[-1], c1s[-1], aps[-1]
     c2 = lower_compliance(c1.C, ratio)
 

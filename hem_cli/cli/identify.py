@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 from enum import Enum
 from typing import List, Optional
 
@@ -137,7 +136,7 @@ def _identify(ctx, kind: str, records: List[str], method: Method, fix, strict: b
         result = identify(recs, kind=kind, method=method.value, fixed=fixed, min_frequency=fmin, max_frequency=fmax,
                           stderr=stderr_method.value)
     except InputError as exc:  # the core names its arguments; the user typed options
-        raise InputError(_as_options(exc.what), where=exc.where, hint=_as_options(exc.hint)) from None
+        raise exc.renamed({"min_frequency": "--min-frequency", "max_frequency": "--max-frequency"}) from None
 
     section = SECTION[kind]
     updates = {f"{section}.{e.name}": entry(e.value, f"{section}.{e.name}", stderr=None if e.fixed else e.stderr)
@@ -166,13 +165,6 @@ def _identify(ctx, kind: str, records: List[str], method: Method, fix, strict: b
     emit_set(merged, out=out, fmt=fmt, summary=lambda console: console.print(estimates_table(result, checks)))
     failures = [w for w in result.warnings] if strict else []
     gate(failures, f"identify {kind} (--strict)")
-
-
-def _as_options(text: str | None) -> str | None:
-    """A core message with its argument names (min_frequency) as the options (--min-frequency)."""
-    if text is None:
-        return None
-    return re.sub(r"\b(min|max)_frequency\b", r"--\1-frequency", text)
 
 
 def estimates_table(result, checks: dict | None):

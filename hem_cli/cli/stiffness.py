@@ -82,7 +82,11 @@ def stiffness(
     table = read_table(fd, units=units, max_rows=MAX_ROWS)
     _, x = table.require("displacement")
     _, f = table.require("force")
-    ks = static_stiffness(x, f, window=opts["window"], at=opts["at"], at_force=opts["at_force"], branch=branch.value, source=fd)
+    try:
+        ks = static_stiffness(x, f, window=opts["window"], at=opts["at"], at_force=opts["at_force"], branch=branch.value,
+                              source=fd)
+    except InputError as exc:
+        raise exc.renamed(STIFFNESS_OPTIONS) from None
     dyn = dynamics(ks, opts, factor, loss_factor, "stiffness")
     warnings = list(ks.warnings) + list(dyn.warnings)
     failures = []
@@ -136,6 +140,8 @@ def parse_options(window, at, at_force, loss_angle, at_frequency, damping) -> di
             "damping": q(damping, "N*s/m", "--damping", "500N*s/m", sign="non-negative")}
 
 
+# core.stiffness argument names in its messages -> the options the user typed
+STIFFNESS_OPTIONS = {"at_force": "--at-force", "(at)": "(--at)"}
 MAX_ROWS = 1_000_000  # rows of a force-displacement record (the fit holds about 200 bytes a row)
 MAX_DYNAMIC_FACTOR = 10.0  # --factor: Kr/Ks of rubber is 1.2..1.6 (a warning outside); above 10 no rubber
 MAX_LOSS_FACTOR = 1.0  # --loss-factor: eta = tan(loss angle) of the rubber; 1 is 45 deg
