@@ -212,7 +212,7 @@ def parse_option_range(text, target: str, *, where: str, bare: str | None = None
     each end as `parse_option`, and lo < hi."""
     parts = str(text).split(":")
     if len(parts) != 2:
-        raise InputError(f"{quoted(text)} is not a range lo:hi", where=where, hint=f"write e.g. '{example or '0:5mm'}'")
+        raise InputError(f"{quoted(text)} is not a range lo:hi", where=where, hint=f"write e.g. {example or '0:5mm'}")
     lo_s, hi_s = parts[0].strip(), parts[1].strip()
     lo_m, hi_m = _NUMBER_UNIT.fullmatch(lo_s), _NUMBER_UNIT.fullmatch(hi_s)
     if lo_m and hi_m and hi_m.group(2) and not lo_m.group(2):
