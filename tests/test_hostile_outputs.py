@@ -553,3 +553,14 @@ def test_pipeline_success_replaces_the_whole_folder(run, old_out, tmp_path):
     assert sorted(p.name for p in old_out.iterdir()) == ["amplitude.csv", "mount.yaml", "report.md", "sweep-1.csv"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "pipe.yaml"]
     assert f"> {old_out / 'mount.yaml'}" in (old_out / "report.md").read_text()  # names DIR, not DIR.partial
+
+
+def test_dash_output_is_stdout_not_a_file(run, tmp_path, monkeypatch, fd):
+    """-o - writes to stdout (as the input '-' is stdin), never a file named '-'."""
+    monkeypatch.chdir(tmp_path)
+    result = run(["stiffness", fd, "-o", "-"])
+    assert result.exit_code == 0, result.stderr
+    assert "rubber:" in result.stdout and not (tmp_path / "-").exists()
+    result = run(["sweep", MOUNT, "--freq", "10", "--amplitude", "1mm", "-o", "-"])
+    assert result.exit_code == 0, result.stderr
+    assert result.stdout.startswith("frequency [Hz],") and not (tmp_path / "-").exists()

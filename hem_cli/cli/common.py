@@ -438,10 +438,10 @@ def typed(names, words=None) -> str:
 
 
 def emit_set(pset, *, out: str | None, fmt: Format, summary: Callable | None = None) -> None:
-    """Write the merged set to `out` (atomically) or stdout, rendered per --format."""
+    """Write the merged set to `out` (atomically) or stdout ('-' or None), rendered per --format."""
     from hem_cli.params import dump_json, dump_params, write_atomic
 
-    if out:
+    if out and out != "-":
         text = dump_json(pset) if str(out).endswith(".json") or fmt == Format.json else dump_params(pset)
         write_atomic(out, text)
         if summary is not None and (fmt == Format.table or sys.stderr.isatty()):

@@ -190,7 +190,8 @@ def errors_table(errors, title: str):
 
 
 def write_text_result(text: str, out: Optional[str]) -> None:
-    if out:
+    """The text to `out` (atomically) or stdout ('-' or None)."""
+    if out and out != "-":
         from hem_cli.params import write_atomic
 
         write_atomic(out, text)
@@ -277,7 +278,7 @@ def sweep_command(
                    title=mount_name(pset, params))
     resolved = fmt
     if fmt == TableFormat.auto:
-        resolved = TableFormat.csv if out or not sys.stdout.isatty() else TableFormat.table
+        resolved = TableFormat.csv if (out and out != "-") or not sys.stdout.isatty() else TableFormat.table
     if resolved == TableFormat.json:
         import json
 
