@@ -238,3 +238,12 @@ def test_report_summaries_leave_out_points_not_converged(tmp_path):
            "10,1,450,30,451,3.8,0,0,0,false,centred,true"]
     table = amplitude_summary(check_csv(tmp_path / "a.csv", amp))
     assert "400.1 -> 451 N/mm" in table[2] and table[2].endswith("| 1 |")
+
+
+def test_frequencies_outside_the_validated_band_warn_but_run(run, tmp_path):
+    """1-200 Hz is where the paper validates the model: beyond, a warning, not a refusal."""
+    res = run(["sweep", SHANGGUAN, "--freq", "150,400", "--amplitude", "0.1mm", "--linear", "-o", tmp_path / "s.csv"])
+    assert res.exit_code == 0, res.stderr
+    assert "1 frequencies outside 1-200 Hz (e.g. 400 Hz)" in res.stderr
+    res = run(["sweep", SHANGGUAN, "--freq", "5,50", "--amplitude", "0.1mm", "--linear", "-o", tmp_path / "t.csv"])
+    assert "outside" not in res.stderr

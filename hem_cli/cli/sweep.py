@@ -80,6 +80,22 @@ def parse_amplitudes(values: List[str], points: int = 10):
     return np.array(out)
 
 
+VALIDATED_HZ = (1.0, 200.0)  # the band over which Shangguan & Lu (2006) validate the LP model
+
+
+def outside_validated_range(freqs) -> None:
+    """A warning (not a refusal) for frequencies outside VALIDATED_HZ: the model runs there, but
+    beyond 200 Hz the chambers' and rubber's standing waves, which it lacks, start to matter."""
+    import numpy as np
+
+    f = np.asarray(freqs, float)
+    lo, hi = VALIDATED_HZ
+    out = f[(f < lo) | (f > hi)]
+    if out.size:
+        warn(f"{out.size} frequencies outside {lo:g}-{hi:g} Hz (e.g. {out[0]:g} Hz), the band over which the LP "
+             "model was validated (Shangguan & Lu 2006): read those results with care")
+
+
 def mount_name(pset, path: str) -> str:
     """The mount's name for titles: the set's mount.name, else the file's name."""
     from pathlib import Path
@@ -258,6 +274,7 @@ def sweep_command(
         raise InputError("the linear closed form has no test protocol", where="--linear",
                          hint="leave out --linear or --protocol stepped")
     freqs = parse_frequencies(freq, points, spacing)
+    outside_validated_range(freqs)
     amps = parse_amplitudes(amplitude or ["1mm", "0.1mm"], amplitude_points)
     if freqs.size * amps.size > MAX_POINTS:
         raise InputError(f"{freqs.size} frequencies x {amps.size} amplitudes = {freqs.size * amps.size} points; "
@@ -328,6 +345,7 @@ def simulate_command(
 
     check_outputs({"-o/--out": out, "--plot": plot}, {"PARAMS": params})
     f = parse_frequency(freq, where="--freq")
+    outside_validated_range([f])
     check_count(cycles, where="--cycles", hi=MAX_CYCLES)
     X = parse_amplitudes([amplitude])
     if X.size != 1:
