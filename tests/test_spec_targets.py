@@ -130,3 +130,24 @@ def test_junit_output_may_not_be_an_input(run, tmp_path):
     result = run(["check", ROOT / "data/measured_sweep.csv", "--spec", spec, "--junit", spec])
     assert result.exit_code == 3 and result.stderr.startswith("hem: error: --junit: ")
     assert spec.read_text() == (ROOT / "configs/example-spec.yaml").read_text()
+
+
+def test_dynamic_to_static_ratio_needs_ks_and_equals_kd_over_ks(run, tmp_path):
+    """dynamic_ratio = Kd / Ks at a frequency, Ks from --params (rubber.Ks); a bare bound is fine
+    (dimensionless), and without --params the target is refused, exit 3."""
+    import json
+
+    sweep = tmp_path / "s.csv"
+    _sweep_csv(sweep, np.geomspace(1, 50, 50))
+    ks = 290e3
+    mount = tmp_path / "m.yaml"
+    mount.write_text(f"schema: hem.params/1\nrubber: {{Ks: {ks} N/m}}\n")
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("targets:\n  ratio: {quantity: dynamic_ratio, at: 20Hz, amplitude: 1mm, max: 2.5}\n")
+    result = run(["check", sweep, "--spec", spec, "--params", mount, "--format", "json"])
+    kd20 = np.abs(closed_form_stiffness(MOUNT, np.array([20.0])))[0]
+    doc = json.loads(result.stdout)[0]
+    assert doc["value"] == pytest.approx(kd20 / ks, rel=1e-3)
+    assert result.exit_code == (0 if kd20 / ks <= 2.5 else 4)
+    refused = run(["check", sweep, "--spec", spec])
+    assert refused.exit_code == 3 and "needs the static stiffness" in refused.stderr

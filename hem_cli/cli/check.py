@@ -12,8 +12,9 @@ from hem_cli.errors import InputError, NotTrustworthy
 
 SPEC_SCHEMA = "hem.spec/1"
 TARGET_KEYS = ("quantity", "statistic", "amplitude", "band", "at", "min", "max", "target", "tolerance")
-UNIT_OF = {"K_dyn": "N/m", "K_storage": "N/m", "K_loss": "N/m", "loss_angle": "deg"}
-SHOW_UNIT = {"K_dyn": "N/mm", "K_storage": "N/mm", "K_loss": "N/mm", "loss_angle": "deg"}
+UNIT_OF = {"K_dyn": "N/m", "K_storage": "N/m", "K_loss": "N/m", "loss_angle": "deg", "dynamic_ratio": "1"}
+SHOW_UNIT = {"K_dyn": "N/mm", "K_storage": "N/mm", "K_loss": "N/mm", "loss_angle": "deg", "dynamic_ratio": ""}
+SWEEP_QUANTITIES = ("K_dyn", "K_storage", "K_loss", "loss_angle")  # columns of a sweep CSV
 
 
 class CheckFormat(str, Enum):
@@ -171,7 +172,7 @@ def read_sweeps(paths: List[str]):
     from hem_cli.tables import read_table
 
     columns: dict[str, list] = {k: [] for k in ("frequency", "amplitude", "converged", "state",
-                                                 "decoupler_offset", *UNIT_OF)}
+                                                 "decoupler_offset", *SWEEP_QUANTITIES)}
     for path in paths:
         table = read_table(path)
         _, f = table.require("frequency")
@@ -187,9 +188,9 @@ def read_sweeps(paths: List[str]):
         columns["decoupler_offset"].append(
             pd.to_numeric(frame[table.names["decoupler_offset"]], errors="coerce").to_numpy(dtype=float)
             if table.has("decoupler_offset") else np.full(len(f), np.nan))
-        for name in UNIT_OF:
+        for name in SWEEP_QUANTITIES:
             columns[name].append(_values(table, name, ok) if table.has(name) else np.full(len(f), np.nan))
-    return {k: np.concatenate(v) for k, v in columns.items()}
+    return {k: np.concatenate(v) for k, v in columns.items() if v}
 
 
 def _values(table, name: str, ok):
@@ -239,14 +240,22 @@ def flag_column(table, name: str, default: bool):
     return text.eq("true").to_numpy()
 
 
-def evaluate_spec(targets, sweeps: dict):
+def evaluate_spec(targets, sweeps: dict, static_stiffness: float | None = None):
+    """The targets on sweep columns (read_sweeps); dynamic_ratio targets need the static
+    stiffness Ks [N/m] (the set's rubber.Ks)."""
     import numpy as np
 
     from hem_cli.core.spec import evaluate
 
     results = []
     for t in targets:
-        values = sweeps[t.quantity]
+        if t.quantity == "dynamic_ratio":
+            if static_stiffness is None:
+                raise InputError("dynamic_ratio (Kd / Ks) needs the static stiffness", where=t.name,
+                                 hint="give --params mount.yaml (its rubber.Ks)")
+            values = sweeps["K_dyn"] / static_stiffness
+        else:
+            values = sweeps[t.quantity]
         if np.isnan(values).all():
             raise InputError(f"the sweep has no {t.quantity} column", where=t.name)
         results.append(evaluate(t, sweeps["frequency"], sweeps["amplitude"], values,
@@ -265,7 +274,7 @@ def results_table(results):
         table.add_column(column, justify="right" if column in ("value", "margin") else "left")
     for r in results:
         unit = display_unit(r.target)
-        k = from_si(1.0, unit) if unit not in ("deg", "Hz") else 1.0
+        k = from_si(1.0, unit) if unit not in ("deg", "Hz", "") else 1.0
         t = r.target
         where = f"{r.frequency:.4g} Hz" if t.statistic == "at" else f"{t.statistic} over {t.band[0]:g}-{t.band[1]:g} Hz (at {r.frequency:.4g} Hz)"
         bound = r.bound
@@ -280,6 +289,16 @@ def results_table(results):
         table.add_row(t.name, t.quantity, f"{t.amplitude * 1e3:g} mm", where, f"{r.value * k:.4g} {unit}", bound, margin,
                       "pass" if r.passed else ("UNDECIDED" if r.note else "FAIL"))
     return table
+
+
+def static_stiffness_of(params: Optional[str]) -> float | None:
+    """rubber.Ks [N/m] of the set at `params`, or None (no --params, or no Ks in it)."""
+    if params is None:
+        return None
+    from hem_cli.params import load_params
+
+    pset = load_params(params)
+    return pset.value("rubber.Ks") if pset.has("rubber.Ks") else None
 
 
 def junit_xml(results, spec: str, sweeps: List[str]) -> str:
@@ -317,7 +336,7 @@ def _shown(r) -> tuple[str, str, str]:
     from hem_cli.units import from_si
 
     unit = display_unit(r.target)
-    k = from_si(1.0, unit) if unit not in ("deg", "Hz") else 1.0
+    k = from_si(1.0, unit) if unit not in ("deg", "Hz", "") else 1.0
     margin = (f"{100 * r.margin:+.3g}%" if r.target.margin_is_relative else f"{r.margin * k:+.4g} {unit}")
     return f"{r.value * k:.4g} {unit}", f"{bound_text(r.target, k, '.4g')} {unit}", margin
 
@@ -327,6 +346,7 @@ def check_command(
     spec: str = typer.Option(..., "--spec", help="Targets YAML (schema hem.spec/1)."),
     fmt: CheckFormat = typer.Option(CheckFormat.table, "--format", help="table or json."),
     junit: Optional[str] = typer.Option(None, "--junit", help="Also write the results as a JUnit XML report (one test case per target) for CI test views."),
+    params: Optional[str] = typer.Option(None, "--params", help="The mount's parameter set: its rubber.Ks for dynamic_ratio (Kd / Ks) targets."),
 ) -> None:
     """Check design targets on a sweep: pass/fail table with margins; exit 4 when any target is missed.
 
@@ -337,6 +357,7 @@ def check_command(
         peak-frequency: {quantity: loss_angle, statistic: max_frequency, band: "1:50Hz", amplitude: 1mm, target: 6.5Hz, tolerance: 0.5Hz}
         kd-100hz: {quantity: K_dyn, at: 100Hz, amplitude: 0.1mm, max: 350 N/mm}
         kd-1hz: {quantity: K_dyn, at: 1Hz, amplitude: 1mm, target: 406 N/mm, tolerance: 10%}
+        ratio-100hz: {quantity: dynamic_ratio, at: 100Hz, amplitude: 0.1mm, max: 3.5}   (with --params)
 
     Example: hem check out/sweep-1.csv out/sweep-2.csv --spec configs/example-spec.yaml
 
@@ -344,9 +365,9 @@ def check_command(
     """
     from hem_cli.cli.common import check_outputs
 
-    check_outputs({"--junit": junit}, {"SWEEP": list(sweeps), "--spec": spec})
+    check_outputs({"--junit": junit}, {"SWEEP": list(sweeps), "--spec": spec, "--params": params})
     targets = load_spec(spec)
-    results = evaluate_spec(targets, read_sweeps(sweeps))
+    results = evaluate_spec(targets, read_sweeps(sweeps), static_stiffness_of(params))
     if junit:
         from hem_cli.params import write_atomic
 

@@ -313,7 +313,9 @@ def _run_plan(plan: Plan, folder: Path, shown: Path, plots: bool):
     if plan.spec is not None:
         from hem_cli.cli.check import evaluate_spec, read_sweeps
 
-        results = evaluate_spec(plan.spec, read_sweeps([str(c) for c, _ in sweep_files]))
+        mounted = load_params(mount)
+        results = evaluate_spec(plan.spec, read_sweeps([str(c) for c, _ in sweep_files]),
+                                mounted.value("rubber.Ks") if mounted.has("rubber.Ks") else None)
     write_report(folder / "report.md", plan, load_params(mount), mount, sweep_files, plot_files if plots else [],
                  results, plots, amplitude_file, shown=shown)
     return mount, sweep_files, results

@@ -1,7 +1,8 @@
 """Design targets on a dynamic-stiffness sweep, for `hem check` (pass/fail in mount-design CI).
 
 A target reads one quantity of the sweep (K_dyn [N/m] or loss_angle [deg], also K_storage,
-K_loss) at one amplitude, reduced by a statistic:
+K_loss, and dynamic_ratio = K_dyn / Ks [-] against the static stiffness) at one amplitude,
+reduced by a statistic:
 - `max` / `min` over a frequency band [lo, hi] (sweep points inside the band, ends included),
   interpolated between grid points (`extremum`);
 - `max_frequency` / `min_frequency`: the frequency [Hz] of that maximum / minimum (the loss-angle
@@ -24,7 +25,7 @@ import numpy as np
 
 from hem_cli.errors import InputError
 
-QUANTITIES = ("K_dyn", "loss_angle", "K_storage", "K_loss")
+QUANTITIES = ("K_dyn", "loss_angle", "K_storage", "K_loss", "dynamic_ratio")  # dynamic_ratio: K_dyn / Ks [-]
 STATISTICS = ("max", "min", "at", "max_frequency", "min_frequency")
 FREQUENCY_STATISTICS = ("max_frequency", "min_frequency")
 
