@@ -274,7 +274,6 @@ def sweep_command(
         raise InputError("the linear closed form has no test protocol", where="--linear",
                          hint="leave out --linear or --protocol stepped")
     freqs = parse_frequencies(freq, points, spacing)
-    outside_validated_range(freqs)
     amps = parse_amplitudes(amplitude or ["1mm", "0.1mm"], amplitude_points)
     if freqs.size * amps.size > MAX_POINTS:
         raise InputError(f"{freqs.size} frequencies x {amps.size} amplitudes = {freqs.size * amps.size} points; "
@@ -282,6 +281,7 @@ def sweep_command(
                          hint="split the sweep into several runs")
     measured_sweep = read_measured(measured) if measured else None
     pset, model = load_model(params)
+    outside_validated_range(freqs)  # a warning, once the input is known to be good
     dropped = linear_warning(model) if linear else None
     if dropped:
         warn(dropped)
@@ -345,7 +345,6 @@ def simulate_command(
 
     check_outputs({"-o/--out": out, "--plot": plot}, {"PARAMS": params})
     f = parse_frequency(freq, where="--freq")
-    outside_validated_range([f])
     check_count(cycles, where="--cycles", hi=MAX_CYCLES)
     X = parse_amplitudes([amplitude])
     if X.size != 1:
@@ -353,6 +352,7 @@ def simulate_command(
                          hint="write e.g. --amplitude 1mm; hem sweep takes ranges")
     X = float(X[0])
     pset, model = load_model(params)
+    outside_validated_range([f])
     history = simulate(model, f, X, cycles=cycles)
     for w in history.warnings:
         warn(w)
