@@ -3,31 +3,48 @@
 from __future__ import annotations
 
 
-def plot_identification(result, records, path, *, max_points: int = 20000) -> None:
-    """Two panels per record column-stacked: dp measured (raw, light) and in the regression domain
-    (window means) with the prediction; below, measured - predicted. Writes `path` (PNG, ...)."""
+def plot_identification(result, records, path, *, max_points: int = 20000, zoom: float = 0.25) -> None:
+    """Three panels per record, column-stacked: the whole record (dp measured, raw, light), a zoom
+    of `zoom` seconds from its middle (raw, the regression domain's window means, the prediction),
+    and the residual measured - predicted over the zoom, beside the raw signal's scale. Writes
+    `path` (PNG, ...)."""
+    from pathlib import Path
+
     import numpy as np
 
     from hem_cli.plots import figure, save
 
     n = len(records)
-    fig = figure(figsize=(5 * n, 6))
-    axes = fig.subplots(2, n, squeeze=False, sharex="col", gridspec_kw={"height_ratios": [3, 1]})
+    fig = figure(figsize=(5.5 * n, 8))
+    axes = fig.subplots(3, n, squeeze=False, gridspec_kw={"height_ratios": [1.4, 2.2, 1.2]})
     for i, rec in enumerate(records):
-        top, bot = axes[0, i], axes[1, i]
-        step = max(1, rec.t.size // max_points)
-        top.plot(rec.t[::step], np.asarray(rec.dp)[::step] / 1e3, color="0.75", lw=0.5, label="dp measured")
+        whole, top, bot = axes[0, i], axes[1, i], axes[2, i]
+        t, dp = np.asarray(rec.t, float), np.asarray(rec.dp, float)
+        step = max(1, t.size // max_points)
+        whole.plot(t[::step], dp[::step] / 1e3, color="0.6", lw=0.5)
+        mid = 0.5 * (t[0] + t[-1])
+        lo, hi = mid - 0.5 * zoom, mid + 0.5 * zoom
+        whole.axvspan(lo, hi, color="C0", alpha=0.15)
+        name = Path(str(getattr(rec, "source", f"record {i + 1}"))).name
+        whole.set_title(f"{name}: dp [kPa] over {t[-1] - t[0]:.3g} s",
+                        fontsize=9)
+        whole.set_xlabel("time [s]", fontsize=8)
+        raw = (t >= lo) & (t <= hi)
+        top.plot(t[raw], dp[raw] / 1e3, color="0.7", lw=0.6, label="dp measured (raw)")
         if i < len(result.predicted):
             tm, meas, pred = result.time[i], result.measured[i], result.predicted[i]
-            s = max(1, tm.size // max_points)
-            top.plot(tm[::s], meas[::s] / 1e3, lw=0.8, label="measured (filtered)")
-            top.plot(tm[::s], pred[::s] / 1e3, lw=0.8, ls="--", label="predicted")
-            bot.plot(tm[::s], (meas[::s] - pred[::s]) / 1e3, lw=0.6, color="C3")
-        top.set_title(getattr(rec, "source", f"record {i + 1}"), fontsize=9)
+            z = (tm >= lo) & (tm <= hi)
+            top.plot(tm[z], meas[z] / 1e3, lw=0.9, label="measured (filtered)")
+            top.plot(tm[z], pred[z] / 1e3, lw=0.9, ls="--", label="predicted")
+            bot.plot(tm[z], (meas[z] - pred[z]) / 1e3, lw=0.7, color="C3", label="residual")
+            scale = np.ptp(dp[raw]) / 1e3 if raw.any() else 0.0
+            bot.set_title(f"residual [kPa] (the raw dp spans {scale:.3g} kPa here)", fontsize=8)
+        top.set_title(f"zoom {lo:.3g}-{hi:.3g} s: dp [kPa]", fontsize=8)
         top.set_ylabel("dp [kPa]")
         bot.set_ylabel("residual [kPa]")
         bot.set_xlabel("time [s]")
-    axes[0, 0].legend(fontsize=8, loc="upper right")
+        top.sharex(bot)
+    axes[1, 0].legend(fontsize=7, loc="upper right")
     est = ", ".join(f"{e.name} = {e.value:.4g} ± {e.stderr:.2g}" for e in result.estimates)
     fig.suptitle(f"{result.kind} ({result.method}): {est}; R² = {result.r2:.5f}", fontsize=9)
     fig.tight_layout()
