@@ -171,7 +171,7 @@ def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Prot
     steps = float(np.sum(protocol.cycles(F)) + protocol.measure * F.size) * cap
     if steps > MAX_STEPS_TOTAL:
         raise InputError(f"the test would march up to {steps:.3g} steps (cap {MAX_STEPS_TOTAL:.0g})",
-                         where="--dwell", hint="fewer points, a shorter dwell or a smaller --max-steps")
+                         where="--dwell", hint="fewer points or a shorter dwell")
     mod = _Model(params, F, A)
     gap = mod.d.gap if mod.d is not None else 1.0
     tests = _tests(f.size, a.size, F, A, protocol.direction)
