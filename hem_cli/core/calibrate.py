@@ -351,7 +351,6 @@ class SteppedModel:
         self.converged = np.ones(len(measured.frequency), bool)
         self.steps: int | None = None
         self.calls = 0
-        self.settled_stage_done = False  # calibrate's continuation: the settled fit ran first
 
     def __call__(self, params: LPParams, near: bool = False) -> np.ndarray:
         from hem_cli.core.compare import model_at
@@ -517,11 +516,21 @@ def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
     converged = False, and one whose residual stays far above the noise floor far_above_noise
     (the caller decides what to do with them).
     """
-    from scipy.optimize import least_squares
-
-    if isinstance(model, SteppedModel) and not model.settled_stage_done:
+    if isinstance(model, SteppedModel):
         return _by_continuation(params, measured, free, model, bounds=bounds, max_nfev=max_nfev,
                                 diff_step=diff_step, tol=tol, source=source, noise=noise)
+    return _calibrate(params, measured, free, bounds=bounds, linear=linear, model=model, max_nfev=max_nfev,
+                      diff_step=diff_step, tol=tol, source=source, noise=noise)
+
+
+def _calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
+              bounds: Mapping[str, tuple[float, float]] | None = None, linear: bool = False,
+              model: Callable[[LPParams], np.ndarray] | None = None, max_nfev: int | None = None,
+              diff_step: float | None = None, tol: float = 1e-8, source: str | None = None,
+              noise: float | None = None) -> CalibrationResult:
+    """calibrate() on one model (no continuation)."""
+    from scipy.optimize import least_squares
+
     source = source or measured.source
     if noise is not None and not (math.isfinite(noise) and 0 < noise < 1):
         raise InputError(f"noise floor {noise:g} must be a relative rms in (0, 1)", where="--noise")
@@ -720,13 +729,9 @@ def _by_continuation(params, measured, free, model: SteppedModel, *, bounds, max
     K0, K1 = model(params), model(pre.params)
     cost = [float(np.sum(np.abs((K - Km) / Km) ** 2)) for K in (K0, K1)]
     begin = pre.params if cost[1] < cost[0] else params
-    model.settled_stage_done = True
-    try:
-        res = calibrate(begin, measured, free, bounds=bounds, model=model, max_nfev=max_nfev,
-                        diff_step=1e-3 if diff_step is None else diff_step, tol=max(tol, 1e-5), source=source,
-                        noise=noise)
-    finally:
-        model.settled_stage_done = False
+    res = _calibrate(begin, measured, free, bounds=bounds, model=model, max_nfev=max_nfev,
+                     diff_step=1e-3 if diff_step is None else diff_step, tol=max(tol, 1e-5), source=source,
+                     noise=noise)
     rel0 = np.abs((K0 - Km) / Km)
     groups = amplitude_groups(np.asarray(measured.amplitude, float))
     residuals = tuple(replace(r, rms_before=float(np.sqrt(np.mean(rel0[g] ** 2)))) for r, g in zip(res.residuals, groups))
