@@ -1,3 +1,53 @@
-"""hem: parameters and predictions for hydraulic engine mounts."""
+"""hem: parameters and predictions for hydraulic engine mounts.
+
+The library behind the `hem` commands, for notebooks and design studies (SI units throughout):
+
+    import hem_cli as hem
+    params = hem.lp_params(hem.load_params("out/mount.yaml"))
+    result = hem.sweep(params, [5, 10, 20], [1e-3])              # the settled periodic state
+    rig = hem.stepped_sweep(params, [5, 10, 20], [1e-3], hem.Protocol(dwell=20, measure=5))
+    print(result.K_dyn, result.loss_angle, result.state)
+
+The names below are loaded on first use, so `import hem_cli` (and `hem --help`) stays fast.
+"""
 
 __version__ = "0.1.0"
+
+_PUBLIC = {
+    # parameter sets (hem.params/1 YAML) and the LP model's parameters
+    "ParameterSet": "hem_cli.params", "load_params": "hem_cli.params", "parse_params_text": "hem_cli.params",
+    "dump_params": "hem_cli.params", "lp_params": "hem_cli.params",
+    "LPParams": "hem_cli.core.lp_model", "Decoupler": "hem_cli.core.lp_model",
+    "closed_form_stiffness": "hem_cli.core.lp_model",
+    # predictions
+    "sweep": "hem_cli.core.sweep", "simulate": "hem_cli.core.sweep", "SweepResult": "hem_cli.core.sweep",
+    "History": "hem_cli.core.sweep", "STATES": "hem_cli.core.sweep",
+    "stepped_sweep": "hem_cli.core.stepped", "Protocol": "hem_cli.core.stepped",
+    # parameters from data
+    "fit_ogden": "hem_cli.core.ogden", "static_stiffness": "hem_cli.core.stiffness",
+    "rubber_dynamics": "hem_cli.core.stiffness", "chamber_compliance": "hem_cli.core.chamber",
+    "piston_area": "hem_cli.core.chamber", "identify": "hem_cli.core.identify",
+    # calibration against a measured sweep
+    "calibrate": "hem_cli.core.calibrate", "SteppedModel": "hem_cli.core.calibrate",
+    "MeasuredSweep": "hem_cli.core.compare", "measured_sweep": "hem_cli.core.compare",
+    "noise_floor": "hem_cli.core.compare",
+    # design targets
+    "Target": "hem_cli.core.spec", "evaluate": "hem_cli.core.spec",
+}
+
+__all__ = ["__version__", *_PUBLIC]
+
+
+def __getattr__(name: str):
+    module = _PUBLIC.get(name)
+    if module is None:
+        raise AttributeError(f"module 'hem_cli' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(__all__)
