@@ -114,7 +114,7 @@ def calibrate_command(
     for path in measured:
         existing_file(path, "--measured")
     sweeps = [read_measured(path, units) for path in measured]
-    rig = test_protocol(measured, protocol, direction, dwell, dwell_time, measure, start_offset)
+    rig = fit_protocol(measured, protocol, direction, dwell, dwell_time, measure, start_offset)
     if rig is not None and linear:
         raise InputError("the linear closed form has no test protocol", where="--linear",
                          hint="leave out --linear, or calibrate on the settled protocol")
@@ -169,7 +169,7 @@ def calibrate_command(
         raise NotTrustworthy(failure, where="calibrate", hint="written with the reason in provenance")
 
 
-def test_protocol(paths, name, *options):
+def fit_protocol(paths, name, *options):
     """The protocol of the fit: from the options if any is given, else the one the measured files
     state (they must agree), else None (settled)."""
     if name is not None or any(v is not None for v in options):
