@@ -253,9 +253,11 @@ def sweep_command(
     reported: the columns state (centred, off-centre, drifting, non-periodic), decoupler_offset
     (mean xd / gap) and converged say what each point is; where no stable periodic state exists,
     the reading of a marched test.
+
     --protocol stepped instead marches a stepped-sine rig test: from rest, each step dwelling
     --dwell cycles (or --dwell-time) and carrying its state to the next, K* over the last
     --measure cycles; one test per amplitude (per frequency for an amplitude sweep).
+
     --plot draws Kd and the loss angle over frequency, over amplitude (one frequency, or fewer
     frequencies than amplitudes), or as a frequency x amplitude map (3 or more of each).
 
