@@ -33,6 +33,7 @@ SCHEMA = "hem.params/1"
 
 # Dotted key -> canonical SI unit, in the order the file is written. decoupler.E depends on contact.
 QUANTITY_KEYS: dict[str, str] = {
+    "mount.preload": "N",
     "rubber.ogden.mu": "Pa",
     "rubber.ogden.alpha": DIMENSIONLESS,
     "rubber.ogden.mu0": "Pa",
@@ -43,6 +44,7 @@ QUANTITY_KEYS: dict[str, str] = {
     "rubber.loss_factor": DIMENSIONLESS,
     "fluid.density": "kg/m^3",
     "fluid.viscosity": "Pa*s",
+    "fluid.vapour_pressure": "Pa",
     "chamber.C1": "m^5/N",
     "chamber.C2": "m^5/N",
     "chamber.Ap": "m^2",
@@ -534,3 +536,18 @@ def lp_params(pset: ParameterSet):
         C2=pset.require("chamber.C2"), Ii=pset.require("inertia_track.Ii"), Ri1=pset.require("inertia_track.Ri1"),
         Ri2=pset.value("inertia_track.Ri2", 0.0), loss_factor=loss_factor, decoupler=decoupler,
     )
+
+
+def cavitation_conditions(pset: ParameterSet) -> tuple[float, float]:
+    """(p_static, vapour pressure) [Pa] for `core.cavitation`: the static pressure from mount.preload
+    (0 without one; with rubber.Ks, else rubber.Kr, as the static stiffness) and fluid.vapour_pressure
+    (default: water-glycol, `core.cavitation.WATER_GLYCOL_VAPOUR_PRESSURE`)."""
+    from hem_cli.core.cavitation import WATER_GLYCOL_VAPOUR_PRESSURE, static_pressure
+
+    vapour = pset.value("fluid.vapour_pressure", WATER_GLYCOL_VAPOUR_PRESSURE)
+    preload = pset.value("mount.preload", 0.0)
+    if not preload:
+        return 0.0, vapour
+    Ks = pset.value("rubber.Ks") or pset.require("rubber.Kr")
+    return static_pressure(preload, Ks, pset.require("chamber.Ap"), pset.require("chamber.C1"),
+                           pset.require("chamber.C2")), vapour

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 POSITIVE = ("rubber.Ks", "rubber.Kr", "chamber.C1", "chamber.C2", "chamber.Ap", "inertia_track.Ii",
             "decoupler.Id", "decoupler.Ad", "decoupler.gap", "fluid.density", "fluid.viscosity",
             "rubber.dynamic_factor", "decoupler.gamma")
-NON_NEGATIVE = ("rubber.Br", "rubber.loss_factor", "inertia_track.Ri1", "inertia_track.Ri2",
+NON_NEGATIVE = ("mount.preload", "fluid.vapour_pressure", "rubber.Br", "rubber.loss_factor", "inertia_track.Ri1", "inertia_track.Ri2",
                 "decoupler.Rd1", "decoupler.Rd2", "decoupler.E")
 
 
@@ -34,6 +34,8 @@ PLAUSIBLE = {
     "rubber.loss_factor": (1e-4, 2.0),  # (rubbers 0.05..0.3)
     "fluid.density": (1e2, 1e4),  # kg/m^3 (water-glycol 1070)
     "fluid.viscosity": (1e-5, 1e1),  # Pa s (5e-3)
+    "fluid.vapour_pressure": (0.0, 1e5),  # Pa (water-glycol 1.8e3 at 20 C; water 1e5 at 100 C)
+    "mount.preload": (0.0, 1e5),  # N (a car's engine mount carries about 1..5 kN)
     "chamber.C1": (1e-13, 1e-7),  # m^5/N (family 1e-10..4e-10; the FE spring 1.7e-11)
     "chamber.C2": (1e-11, 1e-4),  # m^5/N (family 3e-8..1.2e-6)
     "chamber.Ap": (1e-5, 1e-1),  # m^2 (family 3e-3..9e-3)

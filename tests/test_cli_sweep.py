@@ -9,7 +9,7 @@ from hem_cli.params import load_params, lp_params
 from hem_cli.tables import read_table
 
 SHANGGUAN = ROOT / "configs/shangguan2006.yaml"
-COLUMNS = "frequency [Hz],amplitude [mm],K_storage [N/mm],K_loss [N/mm],K_dyn [N/mm],loss_angle [deg],distortion [-],residual [-],decoupler_offset [-],centred_unstable,state,converged"
+COLUMNS = "frequency [Hz],amplitude [mm],K_storage [N/mm],K_loss [N/mm],K_dyn [N/mm],loss_angle [deg],distortion [-],residual [-],decoupler_offset [-],centred_unstable,state,converged"  # the columns check reads; a sweep writes three more (SWEEP_COLUMNS)
 
 
 def test_linear_sweep_equals_closed_form(run, tmp_path):
@@ -17,7 +17,7 @@ def test_linear_sweep_equals_closed_form(run, tmp_path):
     result = run(["sweep", SHANGGUAN, "--freq", "1:200", "--points", "40", "--amplitude", "1mm", "--amplitude", "0.1mm",
                   "--linear", "-o", out])
     assert result.exit_code == 0, result.stderr
-    assert out.read_text().splitlines()[0] == COLUMNS
+    assert out.read_text().splitlines()[0] == COLUMNS + ",decoupler_contact [-],P1_abs_min [kPa],cavitation"
     table = read_table(out)
     f = np.geomspace(1, 200, 40)
     K = closed_form_stiffness(lp_params(load_params(SHANGGUAN)), f, force_linear=True)

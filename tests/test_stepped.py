@@ -150,7 +150,7 @@ def test_cli_stepped_sweep_equals_the_library_and_states_its_protocol(run, tmp_p
     table = read_table(out)
     assert table.get("K_dyn") == pytest.approx(lib.K_dyn, rel=1e-9)
     assert table.get("loss_angle") == pytest.approx(lib.loss_angle, abs=1e-8)
-    assert [line.split(",")[-2] for line in out.read_text().splitlines()[2:]] == list(lib.state)
+    assert [line.split(",")[10] for line in out.read_text().splitlines()[2:]] == list(lib.state)
 
 
 @pytest.mark.parametrize("args, where", [

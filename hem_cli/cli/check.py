@@ -163,15 +163,15 @@ def _is_bare(raw) -> bool:
 
 def read_sweeps(paths: List[str]):
     """Concatenated sweep columns (SI; loss angle in degrees) from one or more sweep CSVs:
-    frequency, amplitude, converged (True where absent), state ("" where absent),
-    decoupler_offset, and the quantities of UNIT_OF (nan where absent, and where a point did
+    frequency, amplitude, converged (True where absent), state ("" where absent), cavitation
+    (False where absent), decoupler_offset, and the quantities of UNIT_OF (nan where absent, and where a point did
     not converge and has no number)."""
     import numpy as np
     import pandas as pd
 
     from hem_cli.tables import read_table
 
-    columns: dict[str, list] = {k: [] for k in ("frequency", "amplitude", "converged", "state",
+    columns: dict[str, list] = {k: [] for k in ("frequency", "amplitude", "converged", "state", "cavitation",
                                                  "decoupler_offset", *SWEEP_QUANTITIES)}
     for path in paths:
         table = read_table(path)
@@ -181,6 +181,7 @@ def read_sweeps(paths: List[str]):
         columns["frequency"].append(f)
         columns["amplitude"].append(a)
         columns["converged"].append(ok)
+        columns["cavitation"].append(flag_column(table, "cavitation", default=False))
         frame = table.frame  # text, and nan offsets (no decoupler): not numbers for get()
         state = _header(table, "state")
         columns["state"].append(frame[state].astype(str).str.strip().to_numpy() if state

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 # Engineering units for display; files keep SI.
 DISPLAY_UNITS = {
+    "mount.preload": "N",
     "rubber.ogden.mu": "MPa",
     "rubber.ogden.alpha": "1",
     "rubber.ogden.mu0": "MPa",
@@ -14,6 +15,7 @@ DISPLAY_UNITS = {
     "rubber.loss_factor": "1",
     "fluid.density": "kg/m^3",
     "fluid.viscosity": "mPa*s",
+    "fluid.vapour_pressure": "kPa",
     "chamber.C1": "mm^5/N",
     "chamber.C2": "mm^5/N",
     "chamber.Ap": "mm^2",

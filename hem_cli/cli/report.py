@@ -48,8 +48,8 @@ def sweep_summary(csv: Path) -> list[str]:
 
     s = read_sweeps([str(csv)])
     f, a, kd, phi, ok = s["frequency"], s["amplitude"], s["K_dyn"], s["loss_angle"], s["converged"]
-    rows = ["| amplitude | frequencies | Kd min..max | peak loss angle | at | plate state | not converged |",
-            "|---|---|---|---:|---:|---|---|"]
+    rows = ["| amplitude | frequencies | Kd min..max | peak loss angle | at | plate state | cavitation | not converged |",
+            "|---|---|---|---:|---:|---|---|---|"]
     for idx in amplitude_groups(a):
         good = idx[ok[idx]]
         states = []
@@ -60,14 +60,17 @@ def sweep_summary(csv: Path) -> list[str]:
                               f"{np.nanmax(np.abs(s['decoupler_offset'][j])):.2f} gap")
         bad = idx[~ok[idx]]
         failed = f"{bad.size} ({', '.join(f'{x:.3g} Hz' for x in f[bad][:4])})" if bad.size else "none"
+        boil = idx[s["cavitation"][idx]]
+        cavitation = f"{boil.size} points, {f[boil].min():.3g}..{f[boil].max():.3g} Hz" if boil.size else "none"
         if good.size == 0:
-            rows.append(f"| {a[idx[0]] * 1e3:g} mm | {f[idx].min():.4g}..{f[idx].max():.4g} Hz | - | - | - | - | {failed} |")
+            rows.append(f"| {a[idx[0]] * 1e3:g} mm | {f[idx].min():.4g}..{f[idx].max():.4g} Hz | - | - | - | - | "
+                        f"{cavitation} | {failed} |")
             continue
         order = good[np.argsort(f[good], kind="stable")]
         f_peak, phi_peak = extremum(f[order], phi[order], "max")
         rows.append(f"| {a[idx[0]] * 1e3:g} mm | {f[idx].min():.4g}..{f[idx].max():.4g} Hz | "
                     f"{kd[good].min() / 1e3:.4g}..{kd[good].max() / 1e3:.4g} N/mm | {phi_peak:.3g} deg | {f_peak:.3g} Hz | "
-                    f"{'; '.join(states) or 'centred'} | {failed} |")
+                    f"{'; '.join(states) or 'centred'} | {cavitation} | {failed} |")
     return rows
 
 

@@ -14,7 +14,8 @@ from hem_cli.cli.protocol import (Direction, DirectionOption, DwellOption, Dwell
 from hem_cli.errors import InputError, NotTrustworthy
 
 SWEEP_COLUMNS = ("frequency [Hz]", "amplitude [mm]", "K_storage [N/mm]", "K_loss [N/mm]", "K_dyn [N/mm]",
-                 "loss_angle [deg]", "distortion [-]", "residual [-]", "decoupler_offset [-]", "centred_unstable", "state", "converged")
+                 "loss_angle [deg]", "distortion [-]", "residual [-]", "decoupler_offset [-]", "centred_unstable", "state", "converged",
+                 "decoupler_contact [-]", "P1_abs_min [kPa]", "cavitation")
 MAX_POINTS = 20000  # points (frequencies x amplitudes) in one sweep: its work arrays grow with it
 MIN_AMPLITUDE, MAX_AMPLITUDE = 1e-9, 0.1  # [m] peak amplitudes swept or simulated: an engine mount moves
 # millimetres; below a nanometre the marched test's arithmetic underflows
@@ -137,24 +138,48 @@ def linear_warning(model) -> str | None:
             "not this mount's")
 
 
-def sweep_rows(result) -> list[tuple]:
-    """Rows of the sweep CSV in its display units (SWEEP_COLUMNS)."""
-    rows = []
-    for i in range(len(result.frequency)):
-        rows.append((result.frequency[i], result.amplitude[i] * 1e3, result.K_storage[i] / 1e3, result.K_loss[i] / 1e3,
-                     result.K_dyn[i] / 1e3, result.loss_angle[i], result.distortion[i], result.residual[i],
-                     result.decoupler_offset[i], bool(result.centred_unstable[i]), str(result.state[i]),
-                     bool(result.converged[i])))
-    return rows
+def sweep_rows(result, p_static: float = 0.0, vapour: float | None = None) -> list[tuple]:
+    """Rows of the sweep CSV in its display units (SWEEP_COLUMNS): floats, bools and the state.
+    P1_abs_min is the upper chamber's lowest absolute pressure (core.cavitation, with the static
+    pressure p_static), cavitation where it is below the vapour pressure (default water-glycol's)."""
+    import numpy as np
+
+    from hem_cli.core.cavitation import WATER_GLYCOL_VAPOUR_PRESSURE, absolute_minimum
+
+    n = len(result.frequency)
+    nan = np.full(n, np.nan)
+    p_min = absolute_minimum(nan if result.P1_min is None else result.P1_min, p_static)
+    cavitation = p_min < (WATER_GLYCOL_VAPOUR_PRESSURE if vapour is None else vapour)
+    contact = nan if result.decoupler_contact is None else result.decoupler_contact
+    numbers = (result.frequency, result.amplitude * 1e3, result.K_storage / 1e3, result.K_loss / 1e3, result.K_dyn / 1e3,
+               result.loss_angle, result.distortion, result.residual, result.decoupler_offset)
+    return [(*(float(v[i]) for v in numbers), bool(result.centred_unstable[i]), str(result.state[i]),
+             bool(result.converged[i]), float(contact[i]), float(p_min[i] / 1e3), bool(cavitation[i]))
+            for i in range(n)]
 
 
-def sweep_csv(result, header: str | None = None) -> str:
+def _cell(v) -> str:
+    return str(v).lower() if isinstance(v, bool) else v if isinstance(v, str) else f"{v:.10g}"
+
+
+def sweep_csv(rows: list[tuple], header: str | None = None) -> str:
+    """The sweep CSV of `sweep_rows` (a `# header` line first, when given)."""
     lines = [f"# {header}"] if header else []
     lines.append(",".join(SWEEP_COLUMNS))
-    for row in sweep_rows(result):
-        *numbers, unstable, state, converged = row
-        lines.append(",".join(f"{v:.10g}" for v in numbers) + f",{str(unstable).lower()},{state},{str(converged).lower()}")
+    lines += [",".join(map(_cell, row)) for row in rows]
     return "\n".join(lines) + "\n"
+
+
+def cavitation_warning(rows: list[tuple], vapour: float) -> str | None:
+    """The warning for the points of `sweep_rows` where the upper chamber cavitates, or None."""
+    hit = [r for r in rows if r[-1]]
+    if not hit:
+        return None
+    worst = min(hit, key=lambda r: r[-2])
+    where = ", ".join(f"{r[0]:.4g} Hz at {r[1]:g} mm" for r in hit[:4]) + (f" and {len(hit) - 4} more" if len(hit) > 4 else "")
+    return (f"cavitation at {len(hit)} point{'s' * (len(hit) > 1)} ({where}): the upper chamber's absolute pressure falls below the fluid's "
+            f"vapour pressure {vapour / 1e3:.3g} kPa (down to {worst[-2]:.4g} kPa at {worst[0]:.4g} Hz, {worst[1]:g} mm), where "
+            "the LP model's incompressible fluid does not hold: flagged in the cavitation column")
 
 
 def read_measured(path: str, units: dict | None = None):
@@ -269,6 +294,7 @@ def sweep_command(
     """
     from hem_cli.core.stepped import stepped_sweep
     from hem_cli.core.sweep import sweep
+    from hem_cli.params import cavitation_conditions
 
     check_outputs({"-o/--out": out, "--plot": plot}, {"PARAMS": params, "--measured": measured})
     rig = protocol_of(protocol, direction, dwell, dwell_time, measure, start_offset)
@@ -290,6 +316,11 @@ def sweep_command(
     result = sweep(model, freqs, amps, linear=linear) if rig is None else stepped_sweep(model, freqs, amps, rig)
     for w in result.warnings:
         warn(w)
+    p_static, vapour = cavitation_conditions(pset)
+    rows = sweep_rows(result, p_static, vapour)
+    cavitation = cavitation_warning(rows, vapour)
+    if cavitation:
+        warn(cavitation)
     if plot:  # the plot first, the result last: a failure leaves no result without its plot
         from hem_cli.plots.sweep import plot_sweep
 
@@ -301,7 +332,7 @@ def sweep_command(
     if resolved == TableFormat.json:
         import json
 
-        doc = [dict(zip(SWEEP_COLUMNS, (*map(float, r[:-3]), *r[-3:]))) for r in sweep_rows(result)]
+        doc = [{c: None if v != v else v for c, v in zip(SWEEP_COLUMNS, r)} for r in rows]  # strict JSON: nan -> null
         write_text_result(json.dumps(doc, indent=1) + "\n", out)
     elif resolved == TableFormat.table and not out:
         from rich.console import Console
@@ -310,11 +341,12 @@ def sweep_command(
         table = Table(title=f"sweep of {params} ({result.method})", title_justify="left")
         for column in SWEEP_COLUMNS:
             table.add_column(column, justify="right")
-        for row in sweep_rows(result):
-            table.add_row(*[f"{v:.4g}" for v in row[:-3]], "yes" if row[-3] else "", row[-2], "yes" if row[-1] else "NO")
+        for row in rows:
+            table.add_row(*[f"{v:.4g}" for v in row[:9]], "yes" if row[9] else "", row[10], "yes" if row[11] else "NO",
+                          f"{row[12]:.3g}", f"{row[13]:.4g}", "YES" if row[14] else "")
         Console().print(table)
     else:
-        write_text_result(sweep_csv(result, None if rig is None else protocol_line(rig)), out)
+        write_text_result(sweep_csv(rows, None if rig is None else protocol_line(rig)), out)
 
     comparison = None
     if measured_sweep is not None:
@@ -342,7 +374,9 @@ def simulate_command(
 
     Example: hem simulate mount.yaml --freq 10 --amplitude 1mm --cycles 3 -o history.csv --plot history.png
     """
+    from hem_cli.core.cavitation import absolute_minimum
     from hem_cli.core.sweep import simulate
+    from hem_cli.params import cavitation_conditions
     from hem_cli.units import check_count, parse_frequency
 
     check_outputs({"-o/--out": out, "--plot": plot}, {"PARAMS": params})
@@ -358,6 +392,12 @@ def simulate_command(
     history = simulate(model, f, X, cycles=cycles)
     for w in history.warnings:
         warn(w)
+    p_static, vapour = cavitation_conditions(pset)
+    lowest = absolute_minimum(history.P1.min(), p_static)
+    if lowest < vapour:
+        warn(f"cavitation: the upper chamber's absolute pressure falls to {lowest / 1e3:.4g} kPa, below the fluid's vapour "
+             f"pressure {vapour / 1e3:.3g} kPa, where the LP model's incompressible fluid does not hold (P1 in the CSV is "
+             f"gauge, relative to the static pressure {p_static / 1e3:.3g} kPa over atmospheric)")
     lines = [f"# hem simulate: {f:g} Hz, {X * 1e3:g} mm peak; Kd {abs(history.K) / 1e3:.6g} N/mm, "
              f"residual {history.residual:.3g}, state {history.state}", ",".join(HISTORY_COLUMNS)]
     scale = (1.0, 1e3, 1.0, 1e-3, 1e-3, 1e6, 1e6, 1e3)

@@ -16,6 +16,7 @@ The protocol (`Protocol`), exactly:
 Each point reports, besides K*:
 * residual : max over the states of |y(end) - y(start of the measured cycles)| / scale (scale as
   in `sweep`): 0 for a periodic motion, so it says how far the measured cycles are from periodic;
+* P1_min, decoupler_contact : over the first measured cycle (see `SweepResult`).
 * decoupler_offset : mean xd / gap over the measured cycles (the plate at the end of the dwell);
 * state : "non-periodic" where P1, Qi or Qd change by more than 1e-3 (scaled) over the measured
   cycles (a transient not yet decayed, or a plate rattling irregularly), "drifting" where only
@@ -40,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hem_cli.core.lp_model import LPParams, _check_frequency, _check_positive, validate_params
-from hem_cli.core.sweep import _IRREGULAR, SweepResult, _kstar, _Model, _period_grids
+from hem_cli.core.sweep import _IRREGULAR, SweepResult, _kstar, _Model, _period_grids, orbit_extremes
 from hem_cli.errors import InputError
 
 __all__ = ["Protocol", "stepped_sweep", "MAX_STEPS_TOTAL"]
@@ -115,7 +116,7 @@ def _run_tests(mod: _Model, tests, M, protocol: Protocol, gap: float, check: boo
     n = mod.f.size
     out = dict(K=np.full(n, np.nan + 0j), dist=np.full(n, np.nan), res=np.full(n, np.nan),
                xdm=np.full(n, np.nan), ch=np.full(n, np.nan), kerr=np.full(n, np.nan),
-               ok=np.zeros(n, bool))
+               ok=np.zeros(n, bool), y1=np.zeros((n, 4)))
     y = np.zeros((nt, 4))
     if mod.d is not None:
         y[:, 3] = protocol.start_offset * gap
@@ -146,6 +147,7 @@ def _run_tests(mod: _Model, tests, M, protocol: Protocol, gap: float, check: boo
         with np.errstate(invalid="ignore", divide="ignore"):
             out["kerr"][idx] = np.abs(K2 - K) / np.abs(K2)
         out["ok"][idx] = good
+        out["y1"][idx] = y1
         y[rows] = yT
         alive[rows[~good]] = False  # a failed march ends its test (its later points: not run)
     return out
@@ -206,6 +208,10 @@ def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Prot
         warns.append(f"not converged at {F[i]:g} Hz, {A[i] * 1e3:g} mm: {why}")
     method = (f"{protocol.describe()}; SDIRK2 L-stable on uniform grids of {N}..{cap} steps/period "
               f"(doubled per test until K* of the measured cycles changes < {ktol:g})")
+    P1_min, contact = orbit_extremes(mod, o["y1"], *_period_grids(mod.T, point_steps), np.zeros(F.size, bool))
+    bad = ~ok
+    P1_min[bad], contact[bad] = np.nan, np.nan
     return SweepResult(F, A, K.real, K.imag, np.abs(K), np.degrees(np.arctan2(K.imag, K.real)),
                        o["dist"], o["res"], offset, np.zeros(F.size, bool), conv, state,
-                       method=method, warnings=tuple(warns), steps=point_steps, k_change=kerr)
+                       method=method, warnings=tuple(warns), steps=point_steps, k_change=kerr,
+                       P1_min=P1_min, decoupler_contact=contact)

@@ -104,6 +104,13 @@ class SweepResult:
         position still moving) or "non-periodic" (a motion that does not repeat); "unknown" where
         a marched test failed (converged False)
     method : description   warnings : tuple of messages, one per problem point
+    P1_min : the lowest upper-chamber pressure over a period of the reported orbit [Pa], gauge
+        relative to the static level (the model's pressures are deviations from it); for a
+        marched test's reading, over its first measured cycle. `core.cavitation` turns it into
+        an absolute pressure.
+    decoupler_contact : fraction of the period the plate is at or beyond its gap [-] (0: it never
+        reaches its stop; nan without a decoupler), to about 0.01 on the orbit's grid; the
+        decoupler closes as it rises from 0, and Kd rises steeply with amplitude there
     """
 
     frequency: np.ndarray
@@ -123,6 +130,8 @@ class SweepResult:
     floquet_max: np.ndarray | None = None  # largest |multiplier| of the reported orbit
     steps: np.ndarray | None = None  # steps per period of the reported orbit's grid
     k_change: np.ndarray | None = None  # |K*(N) - K*(N/2)| / |K*(N)|, the last two grids
+    P1_min: np.ndarray | None = None
+    decoupler_contact: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -155,7 +164,7 @@ class History:
 
 
 def _linear_phasors(p: LPParams, w):
-    """Linearised model (Ri2, Rd2, contact dropped, plate free): K* and state phasors per unit X.
+    """Linearised model (Ri2, Rd2, contact dropped, plate free): the state phasors per unit X.
 
     Phasor convention: x = Im(X e^{jwt}) = X sin(wt), so a state z(t) = Im(Z e^{jwt}) and
     z(0) = Im(Z).
@@ -173,7 +182,7 @@ def _linear_phasors(p: LPParams, w):
     if d is not None:
         Qd = dP / Zd
         ph += [Qd, Qd / (s * d.Ad)]
-    return None, ph
+    return ph
 
 
 _UNSTABLE = 1.0 + 1e-6  # Floquet multiplier modulus above which an orbit counts as unstable
@@ -203,7 +212,7 @@ class _Model:
             law = {"resistance": _k.RESISTANCE, "spring": _k.SPRING, "stop": _k.STOP}[d.contact]
             dec = [d.Id, d.Rd1, d.Rd2, d.Ad, d.gap, d.E, d.gamma, law, 1.0]
         self.par = _k.pack(p.Kr, p.Ap, p.C1, p.C2, p.Ii, p.Ri1, p.Ri2, *dec)
-        _, ph = _linear_phasors(p, self.w)
+        ph = _linear_phasors(p, self.w)
         n = self.f.size
         self.guess = np.zeros((n, 4))
         sc = np.ones((n, 4))
@@ -1188,12 +1197,14 @@ def sweep(params: LPParams, frequencies_hz, amplitudes_m, *, linear: bool = Fals
     nanv = np.full(F.size, np.nan)
     if linear:
         K = closed_form_stiffness(params, F, force_linear=True)
+        plate = nanv if params.decoupler is None else np.zeros(F.size)
         return SweepResult(F, A, K.real, K.imag, np.abs(K), np.degrees(np.angle(K)),
-                           np.zeros(F.size), np.zeros(F.size),
-                           nanv if params.decoupler is None else np.zeros(F.size),
+                           np.zeros(F.size), np.zeros(F.size), plate,
                            np.zeros(F.size, bool), np.ones(F.size, bool),
                            np.full(F.size, "centred", dtype=object),
-                           method="closed form of the linearised model (Ri2, Rd2, contact dropped)")
+                           method="closed form of the linearised model (Ri2, Rd2, contact dropped)",
+                           P1_min=-np.abs(_linear_phasors(params, 2 * np.pi * F)[0] * A),
+                           decoupler_contact=plate)
     if int(max_steps) < int(steps_per_period):
         raise InputError(f"max_steps = {max_steps} must be >= steps_per_period = {steps_per_period}")
     o = periodic_orbit(params, F, A, steps_per_period=steps_per_period, rtol=rtol, ktol=ktol,
@@ -1217,10 +1228,46 @@ def sweep(params: LPParams, frequencies_hz, amplitudes_m, *, linear: bool = Fals
               f"multi-start full period), SDIRK2 L-stable on error-adapted grids, "
               f"{steps_per_period}..{max_steps} steps/period (doubled until K* changes < {ktol:g}), "
               f"rtol {rtol:g}")
+    P1_min, contact = orbit_extremes(o["model"], o["y0"], o["TG"], o["NS"], o["half"])
     return SweepResult(F, A, K.real, K.imag, np.abs(K), np.degrees(np.arctan2(K.imag, K.real)),
                        o["distortion"], o["residual"], o["offset"], o["centred_unstable"],
                        o["converged"], o["state"], method=method, warnings=tuple(warns),
-                       floquet_max=o["floquet_max"], steps=o["steps"], k_change=o["kerr"])
+                       floquet_max=o["floquet_max"], steps=o["steps"], k_change=o["kerr"],
+                       P1_min=P1_min, decoupler_contact=contact)
+
+
+_EXTREMES_BATCH = 64  # points recorded at a time (their states on up to 2 x 8192 nodes each)
+
+
+def orbit_extremes(mod: _Model, Y0, TG, NS, half) -> tuple[np.ndarray, np.ndarray]:
+    """Per point: the lowest P1 over a period [Pa, gauge] and the fraction of the period with
+    |xd| >= gap (nan without a decoupler), from one march from Y0 (n, 4) over the grid TG, NS (a
+    period, or half of one where half is True), its states recorded. A centred orbit's half period
+    stands for the whole: y(t + T/2) = -y(t), so its P1 minimum is min(P1, -P1) over the half.
+    The time at the stop is integrated with |xd| - gap linear within each step."""
+    n = mod.f.size
+    p1_min, contact = np.full(n, np.nan), np.full(n, np.nan)
+    for b in range(0, n, _EXTREMES_BATCH):
+        i = np.arange(b, min(n, b + _EXTREMES_BATCH))
+        ns = np.asarray(NS[i], np.int64)
+        tg = np.ascontiguousarray(TG[i, :int(ns.max()) + 1])
+        REC, _, its = _k.record(mod.par, mod.X[i], mod.w[i], mod.Br[i], np.ascontiguousarray(Y0[i]),
+                                mod.sc[i], tg, ns, _STAGE_TOL)
+        on = np.arange(tg.shape[1])[None, :] <= ns[:, None]
+        P1 = REC[:, :, 0]
+        lo = np.where(on, P1, np.inf).min(axis=1)
+        hi = np.where(on, P1, -np.inf).max(axis=1)
+        p1_min[i] = np.where(half[i], np.minimum(lo, -hi), lo)
+        if mod.d is not None:
+            u = np.abs(REC[:, :, 3]) - mod.d.gap  # > 0: beyond the gap
+            ua, ub, h = u[:, :-1], u[:, 1:], np.diff(tg, axis=1) * on[:, 1:]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                part = np.where((ua > 0) == (ub > 0), (ua > 0) * 1.0,
+                                np.where(ua > 0, ua, ub) / np.abs(ua - ub))
+            contact[i] = np.sum(h * part, axis=1) / (tg[np.arange(i.size), ns] - tg[:, 0])
+        bad = its < 0
+        p1_min[i[bad]], contact[i[bad]] = np.nan, np.nan
+    return p1_min, contact
 
 
 def simulate(params: LPParams, frequency_hz: float, amplitude_m: float, cycles: int = 3,
