@@ -82,7 +82,7 @@ print(f"tracemalloc peak (20 f x 2 amplitudes): {peak / 1e6:.1f} MB")
 
 # one-time kernel compile on a cold cache: a fresh interpreter with an empty NUMBA_CACHE_DIR
 with tempfile.TemporaryDirectory() as tmp:
-    code = ("import time, resource; t = time.perf_counter(); from hem_cli.core import _lp_kernels; "
+    code = ("import time, resource; t = time.perf_counter(); from hem_cli.core.orbits import kernels; "
             "from hem_cli.core.sweep import sweep; from benchmarks_probe import p; sweep(p, [10.0], [1e-3]); "
             "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
     probe = os.path.join(tmp, "benchmarks_probe.py")

@@ -10,8 +10,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hem_cli.core import _lp_kernels as K
-from hem_cli.core import sweep as S
+from hem_cli.core.orbits import kernels as K
+from hem_cli.core import orbits as S
 from hem_cli.core.lp_model import _contact, stop_defaults
 from hem_cli.core.sweep import periodic_orbit, simulate, sweep
 from hem_cli.synthetic import RESISTANCE_CONTACT
@@ -33,7 +33,7 @@ def test_stop_kernel_equals_the_reference_law_and_its_jacobian():
     """The compiled right-hand side (plate row) equals lp_model's stop law on and off the stop,
     and its Jacobian entries equal central differences."""
     d = EXAMPLE.decoupler
-    mod = S._Model(EXAMPLE, np.array([10.0]), np.array([1e-3]))
+    mod = S.OrbitModel(EXAMPLE, np.array([10.0]), np.array([1e-3]))
     rng = np.random.default_rng(3)
     eps = 1e-3 * d.gap
     for _ in range(400):
@@ -110,10 +110,10 @@ def test_stop_penetration_over_a_family_of_mounts():
         d = dataclasses.replace(p.decoupler, E=stop_defaults(p.Ap, p.C1)[0], gamma=1.0)
         q = dataclasses.replace(p, decoupler=d)
         o = periodic_orbit(q, f, X)
-        mod = o["model"]
-        REC, _, its = K.record(mod.par, mod.X, mod.w, mod.Br, np.ascontiguousarray(o["y0"]), mod.sc,
-                               np.ascontiguousarray(o["TG"]), o["NS"], 1e-12)
-        assert o["converged"].all() and (its >= 0).all()
+        mod = o.model
+        REC, _, its = K.record(mod.par, mod.X, mod.w, mod.Br, np.ascontiguousarray(o.y0), mod.sc,
+                               np.ascontiguousarray(o.TG), o.NS, 1e-12)
+        assert o.converged.all() and (its >= 0).all()
         worst = max(worst, np.abs(REC[:, :, 3]).max() / d.gap - 1)
     assert 0.0 < worst < 0.02
 
@@ -144,14 +144,14 @@ def test_amplitude_dependence_is_monotonic_and_continuous():
 def long_march(p, f, X, cycles=3000, steps=4096, measure=50):
     """An independent reading: march `cycles` cycles from the linearised state with the plate
     0.01 gap off centre on a uniform grid, K* and mean offset over the last `measure` cycles."""
-    mod = S._Model(p, np.array([f]), np.array([X]))
+    mod = S.OrbitModel(p, np.array([f]), np.array([X]))
     y = mod.guess.copy()
     y[0, 3] += 0.01 * p.decoupler.gap
-    TG, NS = S._period_grids(mod.T, np.array([steps]))
+    TG, NS = S.period_grids(mod.T, np.array([steps]))
     y, _, _, ok = mod.run(np.arange(1), y, TG, NS, sens=False, reps=np.array([cycles - measure]))
     _, _, Fk, ok2 = mod.run(np.arange(1), y, TG, NS, sens=False, spec=True, reps=np.array([measure]))
     assert ok[0] and ok2[0]
-    Kc, _, xm = S._kstar(Fk, False)
+    Kc, _, xm = S.kstar(Fk, False)
     return Kc[0], xm[0] / p.decoupler.gap
 
 
@@ -164,11 +164,11 @@ def test_marched_reading_equals_a_long_march(law, mount, f, X, state):
     plate's mean position (measured: 0.02 % and 0.06 deg at most)."""
     p = family(100, law)[mount]
     o = periodic_orbit(p, [f], [X])
-    assert o["converged"][0] and not o["periodic"][0] and o["state"][0] == state, o["notes"]
+    assert o.converged[0] and not o.periodic[0] and o.state[0] == state, o.notes
     Kref, offset = long_march(p, f, X)
-    assert abs(abs(o["K"][0]) / abs(Kref) - 1) < 3e-3
-    assert abs(np.degrees(np.angle(o["K"][0] / Kref))) < 0.2
-    assert abs(o["offset"][0] - offset) < 0.01
+    assert abs(abs(o.K[0]) / abs(Kref) - 1) < 3e-3
+    assert abs(np.degrees(np.angle(o.K[0] / Kref))) < 0.2
+    assert abs(o.offset[0] - offset) < 0.01
 
 
 ISSUE_MOUNT = dataclasses.replace(EXAMPLE, decoupler=dataclasses.replace(

@@ -31,7 +31,7 @@ def test_extremes_equal_an_independent_integrator(f, X):
     p = true_params()
     r = sweep(p, [f], [X])
     o = periodic_orbit(p, [f], [X])
-    P1, xd = radau_cycle(p, f, X, o["y0"][0])
+    P1, xd = radau_cycle(p, f, X, o.y0[0])
     swing = P1.max() - P1.min()
     assert r.P1_min[0] == pytest.approx(P1.min(), abs=2e-3 * swing)
     # the fraction on the sweep's grid (512 error-adapted steps) to 1 % of the period: the plate

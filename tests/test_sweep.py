@@ -58,14 +58,14 @@ def reference(p, f, X, y0, cycles):
 def check_against_reference(p, pts, cycles=2):
     f = np.array([q[0] for q in pts]); X = np.array([q[1] for q in pts])
     o = periodic_orbit(p, f, X)
-    assert o["converged"].all(), o["notes"]
+    assert o.converged.all(), o.notes
     for i in range(f.size):
-        K, end, off = reference(p, f[i], X[i], o["y0"][i], cycles)
-        Ks = o["K"][i]
+        K, end, off = reference(p, f[i], X[i], o.y0[i], cycles)
+        Ks = o.K[i]
         assert abs(abs(Ks) / abs(K) - 1) < 2e-3, (f[i], X[i], abs(Ks), abs(K))
         assert abs(np.degrees(np.angle(Ks) - np.angle(K))) < 0.1
         if p.decoupler:
-            assert abs(off - o["offset"][i]) < 2e-3  # the reference stays on the orbit
+            assert abs(off - o.offset[i]) < 2e-3  # the reference stays on the orbit
     return o
 
 
@@ -109,20 +109,20 @@ def test_drifted_orbit_attracts_and_centred_one_repels():
     # orbit sits at offset 0.63 with multiplier 0.975
     p, f, X = mount(), 51.190958453990724, 1e-4
     o = periodic_orbit(p, [f], [X])
-    assert o["converged"][0] and o["centred_unstable"][0]
-    assert 0.55 < o["offset"][0] < 0.7 and o["floquet_max"][0] < 0.99
+    assert o.converged[0] and o.centred_unstable[0]
+    assert 0.55 < o.offset[0] < 0.7 and o.floquet_max[0] < 0.99
     # the reported orbit is periodic for Radau, and K* agrees
     check_against_reference(p, [(f, X)], cycles=3)
     # started 0.1 gap nearer the centre, Radau returns toward the reported offset
-    y = o["y0"][0].copy()
+    y = o.y0[0].copy()
     y[3] -= 0.1 * p.decoupler.gap
     off = radau_offsets(p, f, X, five(p, y), 40)
-    assert o["offset"][0] - 0.06 < off[-1] < o["offset"][0] - 0.01
+    assert o.offset[0] - 0.06 < off[-1] < o.offset[0] - 0.01
     assert off[-1] > off[5]
     # the centred orbit, perturbed by 0.05 gap, drifts away from the centre
     c = periodic_orbit(p, [f], [X], test_cycles=1.0)  # threshold 10: the centred orbit counts as stable
-    assert abs(c["offset"][0]) < 1e-6
-    y = c["y0"][0].copy()
+    assert abs(c.offset[0]) < 1e-6
+    y = c.y0[0].copy()
     y[3] += 0.05 * p.decoupler.gap
     off = radau_offsets(p, f, X, five(p, y), 40)
     assert off[-1] > off[3] * 1.1
@@ -133,7 +133,7 @@ def test_low_frequency_plate_held_in_cage():
     # orbit holds the plate beyond the gap (neutral multiplier 1 or just below); Radau keeps it
     p = mount()
     o = check_against_reference(p, [(1.4906108776881208, 1e-3)], cycles=3)
-    assert o["centred_unstable"][0] and o["offset"][0] > 1.0
+    assert o.centred_unstable[0] and o.offset[0] > 1.0
 
 
 @pytest.fixture(scope="module")
@@ -211,15 +211,15 @@ def test_held_orbits_follow_the_adaptive_sweep():
     second order in the step."""
     import dataclasses
 
-    from hem_cli.core.sweep import plan_orbits, resolve_orbits
+    from hem_cli.core.orbits import plan_orbits, resolve_orbits
 
     p = mount()
     X = np.full(HELD_F.size, 1e-3)
     o, plan = plan_orbits(p, HELD_F, X)
-    assert o["converged"].all() and (~plan.half).any() and plan.half.any()
+    assert o.converged.all() and (~plan.half).any() and plan.half.any()
     K0, c0, _ = resolve_orbits(p, plan)  # at the plan's own parameters: its K*
     assert c0.all()
-    np.testing.assert_allclose(K0, o["K"], rtol=1e-7)
+    np.testing.assert_allclose(K0, o.K, rtol=1e-7)
     q = dataclasses.replace(p, Ii=1.02 * p.Ii, Ap=0.99 * p.Ap)
     K1, c1, new = resolve_orbits(q, plan)
     fresh = periodic_orbit(q, HELD_F, X)
@@ -243,7 +243,7 @@ def test_held_stiffness_is_smooth_across_the_gap_crossings():
     crosses its gap and the force switches form: equal parameter steps give equal changes."""
     import dataclasses
 
-    from hem_cli.core.sweep import plan_orbits, resolve_orbits
+    from hem_cli.core.orbits import plan_orbits, resolve_orbits
 
     p = mount()
     f = np.array([4.0, 6.0, 9.0, 15.0])
@@ -260,17 +260,19 @@ def test_unresolved_contact_is_stepped_through_and_refined():
     """A coarse grid that does not resolve the plate meeting its cage: the march from the
     linearised state does not fail (its failing steps are split into substeps), and the orbit
     refined from 64 steps per period agrees with the Radau reference."""
-    from hem_cli.core import sweep as S
+    from hem_cli.core import orbits as S
+    from hem_cli.core.orbits.grids import uniform_grids
+    from hem_cli.core.orbits.shooting import floquet, newton
 
     p = mount()
-    mod = S._Model(p, np.array([2.0, 7.77]), np.array([1e-3, 1e-3]))
-    TG, NS = S._uniform(0.5 * mod.T, 64)
+    mod = S.OrbitModel(p, np.array([2.0, 7.77]), np.array([1e-3, 1e-3]))
+    TG, NS = uniform_grids(0.5 * mod.T, 64)
     assert mod.run(np.arange(2), mod.guess, TG, NS)[3].all()
     o = periodic_orbit(p, [7.77], [1e-3], steps_per_period=64)
-    assert o["converged"][0] and not o["centred_unstable"][0], o["notes"]
-    K, _, _ = reference(p, 7.77, 1e-3, o["y0"][0], 2)
-    assert abs(abs(o["K"][0]) / abs(K) - 1) < 2e-3
-    assert abs(np.degrees(np.angle(o["K"][0] / K))) < 0.1
+    assert o.converged[0] and not o.centred_unstable[0], o.notes
+    K, _, _ = reference(p, 7.77, 1e-3, o.y0[0], 2)
+    assert abs(abs(o.K[0]) / abs(K) - 1) < 2e-3
+    assert abs(np.degrees(np.angle(o.K[0] / K))) < 0.1
 
 
 def test_unconverged_points_report_the_last_iterate():
@@ -278,7 +280,7 @@ def test_unconverged_points_report_the_last_iterate():
     iterate (finite: a least-squares fit on held orbits needs a number), and flags it."""
     import dataclasses
 
-    from hem_cli.core.sweep import plan_orbits, resolve_orbits
+    from hem_cli.core.orbits import plan_orbits, resolve_orbits
 
     p = mount()
     X = np.full(HELD_F.size, 1e-3)
@@ -304,23 +306,25 @@ def test_continued_orbits_equal_cold_starts():
     assert r.converged.all() and not r.centred_unstable.any()
     for i in (1, 6, 15, 22, 33):
         o = periodic_orbit(p, [f[i]], [1e-3])
-        assert o["converged"][0] and not o["centred_unstable"][0]
+        assert o.converged[0] and not o.centred_unstable[0]
         K = r.K_storage[i] + 1j * r.K_loss[i]
-        assert abs(abs(o["K"][0]) / abs(K) - 1) < 2e-3
-        assert abs(np.degrees(np.angle(o["K"][0] / K))) < 0.1
+        assert abs(abs(o.K[0]) / abs(K) - 1) < 2e-3
+        assert abs(np.degrees(np.angle(o.K[0] / K))) < 0.1
 
 
 def test_sparse_sweep_decides_stability_on_resolved_grids():
     """Frequencies far apart are not continued from each other: at 2 Hz, 1 mm the centred orbit's
     multiplier on a uniform grid of 16384 steps per period is 1.013 (unstable), and the sweep
     says so (continued from 5 Hz, its 512-step grid had shown 0.97)."""
-    from hem_cli.core import sweep as S
+    from hem_cli.core import orbits as S
+    from hem_cli.core.orbits.grids import uniform_grids
+    from hem_cli.core.orbits.shooting import floquet, newton
 
     p = mount()
-    mod = S._Model(p, np.array([2.0]), np.array([1e-3]))
-    TG, NS = S._uniform(0.5 * mod.T, 8192)
-    _, Sm, _, conv, _ = S._newton(mod, np.arange(1), mod.guess, TG, NS, "half", 1e-9)
-    mu = S._floquet(Sm, True, 4)[0]
+    mod = S.OrbitModel(p, np.array([2.0]), np.array([1e-3]))
+    TG, NS = uniform_grids(0.5 * mod.T, 8192)
+    _, Sm, _, conv, _ = newton(mod, np.arange(1), mod.guess, TG, NS, "half", 1e-9)
+    mu = floquet(Sm, True, 4)[0]
     assert conv[0] and mu > 1.01
     r = sweep(p, [2.0, 5.0, 10.0, 20.0, 50.0], [1e-3])
     assert r.converged.all() and r.centred_unstable[0]

@@ -280,7 +280,7 @@ class SweepModel:
 
     def hold(self, params: LPParams) -> np.ndarray:
         """The default (adaptive) sweep at `params`; later calls reuse its grids (see class doc)."""
-        from hem_cli.core.sweep import plan_orbits
+        from hem_cli.core.orbits import plan_orbits
 
         m = self.measured
         K = np.empty(len(m.frequency), complex)
@@ -290,8 +290,8 @@ class SweepModel:
             # warm start from the last held states: the fit has moved them here
             o, plan = plan_orbits(params, m.frequency[rows], np.full(rows.size, m.amplitude[rows[0]]),
                                   start=None if self._plan is None else self._plan[g])
-            K[rows] = o["K"]
-            ok[rows] = o["converged"] & o["periodic"]  # a marched test's reading is not held
+            K[rows] = o.K
+            ok[rows] = o.converged & o.periodic  # a marched test's reading is not held
             plans.append(plan)
         self._plan = plans
         self.converged = ok
@@ -303,7 +303,7 @@ class SweepModel:
         self._plan = None
 
     def _held(self, params: LPParams, near: bool) -> np.ndarray:
-        from hem_cli.core.sweep import resolve_orbits
+        from hem_cli.core.orbits import resolve_orbits
 
         m = self.measured
         K = np.full(len(m.frequency), np.nan + 0j)

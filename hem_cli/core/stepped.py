@@ -41,7 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from hem_cli.core.lp_model import LPParams, _check_frequency, _check_positive, validate_params
-from hem_cli.core.sweep import _IRREGULAR, SweepResult, _kstar, _Model, _period_grids, orbit_extremes
+from hem_cli.core.orbits import IRREGULAR, OrbitModel, kstar, orbit_extremes, period_grids
+from hem_cli.core.sweep import SweepResult
 from hem_cli.errors import InputError
 
 __all__ = ["Protocol", "stepped_sweep", "MAX_STEPS_TOTAL"]
@@ -104,13 +105,13 @@ def _tests(nf: int, na: int, F: np.ndarray, A: np.ndarray, direction: str) -> np
     return np.take_along_axis(tests, order, axis=1)
 
 
-def _march(mod: _Model, idx, y, M, cycles, spec, nharm=20):
+def _march(mod: OrbitModel, idx, y, M, cycles, spec, nharm=20):
     """March the points idx from y for cycles[i] periods on uniform grids of M[i] steps."""
-    TG, NS = _period_grids(mod.T[idx], M)
+    TG, NS = period_grids(mod.T[idx], M)
     return mod.run(idx, y, TG, NS, sens=False, spec=spec, nharm=nharm, reps=cycles)
 
 
-def _run_tests(mod: _Model, tests, M, protocol: Protocol, gap: float, check: bool = True):
+def _run_tests(mod: OrbitModel, tests, M, protocol: Protocol, gap: float, check: bool = True):
     """One pass of the protocol over the tests (rows of `tests`, M steps per period each)."""
     nt, nsteps = tests.shape
     n = mod.f.size
@@ -134,11 +135,11 @@ def _run_tests(mod: _Model, tests, M, protocol: Protocol, gap: float, check: boo
             y1[m], _, _, ok1[m] = _march(mod, idx[m], y1[m], M[rows[m]], pre[m], False)
         reps = np.full(idx.size, meas)
         yT, _, Fk, ok2 = _march(mod, idx, y1, M[rows], reps, True)
-        K, dist, xdm = _kstar(Fk, False)
+        K, dist, xdm = kstar(Fk, False)
         K2, ok3 = K, True
         if check:
             _, _, Fk2, ok3 = _march(mod, idx, y1, 2 * M[rows], reps, True, nharm=1)
-            K2 = _kstar(Fk2, False)[0]
+            K2 = kstar(Fk2, False)[0]
         good = ok1 & ok2 & ok3
         change = np.abs(yT - y1) / mod.sc[idx]
         out["K"][idx], out["dist"][idx], out["xdm"][idx] = K, dist, xdm
@@ -174,7 +175,7 @@ def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Prot
     if steps > MAX_STEPS_TOTAL:
         raise InputError(f"the test would march up to {steps:.3g} steps (cap {MAX_STEPS_TOTAL:.0g})",
                          where="--dwell", hint="fewer points or a shorter dwell")
-    mod = _Model(params, F, A)
+    mod = OrbitModel(params, F, A)
     gap = mod.d.gap if mod.d is not None else 1.0
     tests = _tests(f.size, a.size, F, A, protocol.direction)
     M = np.full(tests.shape[0], N, np.int64)
@@ -195,8 +196,8 @@ def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Prot
     conv = ok & (kerr <= 10 * ktol)
     has_plate = mod.d is not None
     offset = o["xdm"] / gap if has_plate else np.full(F.size, np.nan)
-    state = np.where(o["ch"] > _IRREGULAR, "non-periodic",
-                     np.where(o["res"] > _IRREGULAR, "drifting",
+    state = np.where(o["ch"] > IRREGULAR, "non-periodic",
+                     np.where(o["res"] > IRREGULAR, "drifting",
                               np.where(np.abs(offset) > 0.02, "off-centre", "centred")))
     if not has_plate:
         state = np.full(F.size, "centred")
@@ -208,7 +209,7 @@ def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Prot
         warns.append(f"not converged at {F[i]:g} Hz, {A[i] * 1e3:g} mm: {why}")
     method = (f"{protocol.describe()}; SDIRK2 L-stable on uniform grids of {N}..{cap} steps/period "
               f"(doubled per test until K* of the measured cycles changes < {ktol:g})")
-    P1_min, contact = orbit_extremes(mod, o["y1"], *_period_grids(mod.T, point_steps), np.zeros(F.size, bool))
+    P1_min, contact = orbit_extremes(mod, o["y1"], *period_grids(mod.T, point_steps), np.zeros(F.size, bool))
     bad = ~ok
     P1_min[bad], contact[bad] = np.nan, np.nan
     return SweepResult(F, A, K.real, K.imag, np.abs(K), np.degrees(np.arctan2(K.imag, K.real)),

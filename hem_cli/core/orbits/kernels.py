@@ -1,7 +1,7 @@
 """Compiled (numba) time stepping of the LP model, one excitation point per call;
 points shared out over a few Python threads (the kernels release the GIL).
 
-Used by `hem_cli.core.sweep`; see its docstring for the method. The kernels are scalar and
+Used by `hem_cli.core.orbits`; see its docstring for the method. The kernels are scalar and
 monomorphic (float64 arrays, int64 counts), compiled once per install (`cache=True`). Every point
 is computed independently of the others, so results do not depend on the number of threads.
 
@@ -636,7 +636,7 @@ def full_grids(TG, NS, T, out):
 @njit(cache=True, nogil=True, fastmath=_FMA)
 def error_grids(REC, TG, NS, SC, ns, ok, out, ratio):
     """New grids (into out, rows of points with ok False left alone) of the same step counts,
-    equidistributing the local error of the recorded orbits REC; see `sweep._adapt`."""
+    equidistributing the local error of the recorded orbits REC; see `grids.adapted_grids`."""
     for j in range(NS.shape[0]):
         if not ok[j]:
             continue
@@ -742,7 +742,7 @@ def march(par, X, w, Br, Y0, SC, TG, NS, sens, spec, nharm, tol, reps=None):
 
 
 def newton(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_from, nharm, stol):
-    """Newton shooting per point (see `sweep._newton`), the points shared out over the threads
+    """Newton shooting per point (see `shooting.newton`), the points shared out over the threads
     and each solved to the end by one thread: Y (n, 4), S (n, 4, 4), residual (n,), Fk (n, 2,
     nharm+2) of the last accepted iterate (nan where none), converged (n,)."""
     n = X.shape[0]

@@ -1,0 +1,78 @@
+"""The points of an orbit solve in the packed form the kernels take, and the linearised model's
+state phasors (the first guess of every shooting)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hem_cli.core.lp_model import LPParams
+from hem_cli.core.orbits import kernels as _k
+
+def linear_phasors(p: LPParams, w):
+    """Linearised model (Ri2, Rd2, contact dropped, plate free): the state phasors per unit X.
+
+    Phasor convention: x = Im(X e^{jwt}) = X sin(wt), so a state z(t) = Im(Z e^{jwt}) and
+    z(0) = Im(Z).
+    """
+    s = 1j * w
+    Zi = s * p.Ii + p.Ri1
+    Y = 1.0 / Zi
+    d = p.decoupler
+    if d is not None:
+        Zd = s * d.Id + d.Rd1
+        Y = Y + 1.0 / Zd
+    dP = (p.Ap / p.C1) / (1.0 + Y * (1.0 / p.C1 + 1.0 / p.C2) / s)
+    P1 = (p.Ap - Y * dP / s) / p.C1
+    ph = [P1, dP / Zi]
+    if d is not None:
+        Qd = dP / Zd
+        ph += [Qd, Qd / (s * d.Ad)]
+    return ph
+
+
+NHARM = 20
+STAGE_TOL = 1e-12
+
+
+class OrbitModel:
+    """The points (f_i, X_i) of one parameter set, in the packed form the kernels take."""
+
+    def __init__(self, params: LPParams, freq: np.ndarray, amp: np.ndarray):
+        p = params
+        d = p.decoupler
+        self.p, self.d = p, d
+        self.ns = 2 if d is None else 4
+        self.f = np.ascontiguousarray(freq, dtype=float)
+        self.X = np.ascontiguousarray(amp, dtype=float)
+        self.w = 2 * np.pi * self.f
+        self.T = 1.0 / self.f
+        Br = p.Br if p.loss_factor is None else p.loss_factor * p.Kr / self.w
+        self.Br = np.ascontiguousarray(np.broadcast_to(Br, self.f.shape), dtype=float)
+        if d is None:
+            dec = [1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0, 0.0, 0.0]
+        else:
+            law = {"resistance": _k.RESISTANCE, "spring": _k.SPRING, "stop": _k.STOP}[d.contact]
+            dec = [d.Id, d.Rd1, d.Rd2, d.Ad, d.gap, d.E, d.gamma, law, 1.0]
+        self.par = _k.pack(p.Kr, p.Ap, p.C1, p.C2, p.Ii, p.Ri1, p.Ri2, *dec)
+        ph = linear_phasors(p, self.w)
+        n = self.f.size
+        self.guess = np.zeros((n, 4))
+        sc = np.ones((n, 4))
+        for i, z in enumerate(ph):
+            self.guess[:, i] = (z * self.X).imag
+            sc[:, i] = np.abs(z * self.X)
+        if d is not None:
+            sc[:, 3] = np.minimum(sc[:, 3], d.gap)
+            sc[:, 2] = np.maximum(sc[:, 2], 1e-3 * sc[:, 1])
+            self.guess[:, 3] = np.clip(self.guess[:, 3], -0.9 * d.gap, 0.9 * d.gap)
+        self.sc = np.ascontiguousarray(sc)
+
+    def run(self, idx, Y0, TG, NS, sens=True, spec=False, nharm=NHARM, reps=None):
+        """March the points idx over their grids (TG, NS rows for idx; reps times in a row, see
+        `kernels.march`): yT, S, Fk, ok."""
+        yT, S, Fk, its = _k.march(self.par, self.X[idx], self.w[idx], self.Br[idx],
+                                  np.ascontiguousarray(Y0), self.sc[idx],
+                                  np.ascontiguousarray(TG), np.ascontiguousarray(NS, dtype=np.int64),
+                                  sens, spec, nharm, STAGE_TOL, reps)
+        ok = (its >= 0) & np.all(np.isfinite(yT), axis=1)
+        return yT, S, Fk, ok
