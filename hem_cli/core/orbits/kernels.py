@@ -5,13 +5,12 @@ Used by `hem_cli.core.orbits`; see its docstring for the method. The kernels are
 monomorphic (float64 arrays, int64 counts), compiled once per install (`cache=True`). Every point
 is computed independently of the others, so results do not depend on the number of threads.
 
-Packed parameters `par` (float64[NPAR], made by `pack`):
-    0 Kr, 1 Ap, 2 C1, 3 C2, 4 Ii, 5 Ri1, 6 Ri2, 7 Id, 8 Rd1, 9 Rd2, 10 Ad, 11 gap, 12 E, 13 gamma,
-    14 contact law (0.0: "resistance", 1.0: "spring", 2.0: "stop"), 15 has_decoupler (1.0 / 0.0),
-    and derived: 16 a = 1 + C1/C2, 17 Ap/C2, 18 1/Ii, 19 1/C1, 20 1/Id, 21 1/Ad, 22 1/gap,
-    23 E gamma/gap, 24 1/C2, 25 the stop's time constant tau = 2 gamma sqrt(Id Ad gap / E) [s]
-    (the step's inner loops multiply by these instead of dividing; the elimination of `_solve`
-    measured 15 -> 6 ns per call)
+Packed parameters `par` (float64[NPAR], made by `pack`), indexed by the P_* constants below
+(numba reads module-level ints as compile-time constants): the parameters Kr .. gamma, the
+contact law (RESISTANCE, SPRING, STOP) and has_decoupler (1.0 / 0.0), and derived ones that the
+step's inner loops multiply by instead of dividing (the elimination of `_solve` measured 15 -> 6
+ns per call): a = 1 + C1/C2, Ap/C2, 1/Ii, 1/C1, 1/Id, 1/Ad, 1/gap, E gamma/gap, 1/C2 and the
+stop's time constant tau = 2 gamma sqrt(Id Ad gap / E) [s].
 State y = (P1, Qi, Qd, xd); P2 = (Ap x - C1 P1) / C2 (the invariant C1 P1 + C2 P2 - Ap x = 0).
 """
 
@@ -33,8 +32,10 @@ from hem_cli.core.lp_model import STOP_SMOOTH  # the stop's smoothing length / g
 # sensitivities and harmonics (in-process A/B); results change in the last digits only.
 _FMA = {"contract"}
 GAMMA = 1.0 - math.sqrt(0.5)  # SDIRK2 (Alexander 1977), L-stable, stiffly accurate
+(P_KR, P_AP, P_C1, P_C2, P_II, P_RI1, P_RI2, P_ID, P_RD1, P_RD2, P_AD, P_GAP, P_E, P_EXP, P_LAW, P_HAS_DEC,
+ P_A, P_AP_C2, P_INV_II, P_INV_C1, P_INV_ID, P_INV_AD, P_INV_GAP, P_E_EXP_GAP, P_INV_C2, P_TAU) = range(26)
 NPAR = 26
-RESISTANCE, SPRING, STOP = 0.0, 1.0, 2.0  # par[14]
+RESISTANCE, SPRING, STOP = 0.0, 1.0, 2.0  # par[P_LAW]
 
 
 def pack(Kr, Ap, C1, C2, Ii, Ri1, Ri2, Id, Rd1, Rd2, Ad, gap, E, gamma, law, has_decoupler):
@@ -65,20 +66,20 @@ def _upow(u, gam):
 def _rhs(par, x, xdot, y, f, g):
     """f = dy/dt at excitation x, dx/dt and state y; g = (g2, g3, g4) the non-constant Jacobian
     entries (see _solve)."""
-    Ap, iC1, iIi = par[1], par[19], par[18]
-    dP = par[16] * y[0] - par[17] * x
+    Ap, iC1, iIi = par[P_AP], par[P_INV_C1], par[P_INV_II]
+    dP = par[P_A] * y[0] - par[P_AP_C2] * x
     Qi = y[1]
     aQi = abs(Qi)
-    f[1] = (dP - (par[5] + par[6] * aQi) * Qi) * iIi
-    g[0] = (par[5] + 2.0 * par[6] * aQi) * iIi
-    if par[15] == 0.0:
+    f[1] = (dP - (par[P_RI1] + par[P_RI2] * aQi) * Qi) * iIi
+    g[0] = (par[P_RI1] + 2.0 * par[P_RI2] * aQi) * iIi
+    if par[P_HAS_DEC] == 0.0:
         f[0] = (Ap * xdot - Qi) * iC1
         f[2] = 0.0
         f[3] = 0.0
         g[1] = 0.0
         g[2] = 0.0
         return
-    Rd1, Rd2, E, gam, igap, iId = par[8], par[9], par[12], par[13], par[22], par[20]
+    Rd1, Rd2, E, gam, igap, iId = par[P_RD1], par[P_RD2], par[P_E], par[P_EXP], par[P_INV_GAP], par[P_INV_ID]
     Qd = y[2]
     xd = y[3]
     aQd = abs(Qd)
@@ -86,19 +87,19 @@ def _rhs(par, x, xdot, y, f, g):
     Pc = 0.0
     dc = 0.0
     dq = 0.0  # d(contact pressure) / dQd
-    if par[14] == STOP:
+    if par[P_LAW] == STOP:
         # penetration p = |xd| - gap > 0; Pc = sign(xd) (E/gap) ramp(p + tau h(p) dp/dt), see
         # lp_model._stop_pressure (the same law, written out with its derivatives)
-        p = abs(xd) - par[11]
+        p = abs(xd) - par[P_GAP]
         if p > 0.0:
             sg = 1.0 if xd > 0.0 else -1.0
-            eps = STOP_SMOOTH * par[11]
+            eps = STOP_SMOOTH * par[P_GAP]
             e2 = eps * eps
             den = 1.0 / (p * p + e2)
             h = p * p * den
             dh = 2.0 * p * e2 * den * den
-            v = sg * Qd * par[21]
-            q = p + par[25] * h * v
+            v = sg * Qd * par[P_INV_AD]
+            q = p + par[P_TAU] * h * v
             if q > 0.0:
                 k = E * igap
                 if q < eps:
@@ -106,21 +107,21 @@ def _rhs(par, x, xdot, y, f, g):
                 else:
                     R, dR = q - 0.5 * eps, 1.0
                 Pc = sg * k * R
-                dc = k * dR * (1.0 + par[25] * v * dh)
-                dq = k * dR * par[25] * h * par[21]
+                dc = k * dR * (1.0 + par[P_TAU] * v * dh)
+                dq = k * dR * par[P_TAU] * h * par[P_INV_AD]
     elif E > 0.0:
         u = abs(xd) * igap
         ug1 = _upow(u, gam - 1.0) if u > 0.0 else (1.0 if gam == 1.0 else 0.0)
-        if par[14] == SPRING:
+        if par[P_LAW] == SPRING:
             Pc = E * ug1 * (xd * igap)
-            dc = par[23] * ug1
+            dc = par[P_E_EXP_GAP] * ug1
         else:
             Rinf = E * ug1 * u
             sg = 1.0 if xd > 0.0 else (-1.0 if xd < 0.0 else 0.0)
-            dc = par[23] * ug1 * sg * Qd
+            dc = par[P_E_EXP_GAP] * ug1 * sg * Qd
     f[0] = (Ap * xdot - Qi - Qd) * iC1
     f[2] = (dP - (Rd1 + Rd2 * aQd + Rinf) * Qd - Pc) * iId
-    f[3] = Qd * par[21]
+    f[3] = Qd * par[P_INV_AD]
     g[1] = (Rd1 + 2.0 * Rd2 * aQd + Rinf + dq) * iId
     g[2] = dc * iId
 
@@ -131,19 +132,19 @@ def _solve(par, c, g, r, d):
 
     Jf = [[0, -1/C1, -1/C1, 0], [a/Ii, -g2, 0, 0], [a/Id, 0, -g3, -g4], [0, 0, 1/Ad, 0]].
     """
-    ca = c * par[16]
-    cC = c * par[19]
-    cai = ca * par[18]
+    ca = c * par[P_A]
+    cC = c * par[P_INV_C1]
+    cai = ca * par[P_INV_II]
     iD2 = 1.0 / (1.0 + c * g[0])
-    if par[15] == 0.0:
+    if par[P_HAS_DEC] == 0.0:
         d0 = (r[0] - cC * r[1] * iD2) / (1.0 + cC * cai * iD2)
         d[0] = d0
         d[1] = (r[1] + cai * d0) * iD2
         d[2] = r[2]
         d[3] = r[3]
         return
-    cA = c * par[21]
-    cad = ca * par[20]
+    cA = c * par[P_INV_AD]
+    cad = ca * par[P_INV_ID]
     iD3 = 1.0 / (1.0 + c * g[1] + c * cA * g[2])
     r2p = r[2] - c * g[2] * r[3]
     d0 = (r[0] - cC * (r[1] * iD2 + r2p * iD3)) / (1.0 + cC * (cai * iD2 + cad * iD3))
@@ -159,11 +160,11 @@ def _solve_cols(par, c, g, A, out):
     """out[:, j] = (I - c Jf)^-1 A[:, j] for the 4 columns: the elimination of `_solve`, written
     out once more with the pivots shared by the columns (a per-column call of a shared helper
     measured 5-10 % slower per step with sensitivities)."""
-    ca = c * par[16]
-    cC = c * par[19]
-    cai = ca * par[18]
+    ca = c * par[P_A]
+    cC = c * par[P_INV_C1]
+    cai = ca * par[P_INV_II]
     iD2 = 1.0 / (1.0 + c * g[0])
-    if par[15] == 0.0:
+    if par[P_HAS_DEC] == 0.0:
         iden = 1.0 / (1.0 + cC * cai * iD2)
         for j in range(4):
             d0 = (A[0, j] - cC * A[1, j] * iD2) * iden
@@ -172,8 +173,8 @@ def _solve_cols(par, c, g, A, out):
             out[2, j] = A[2, j]
             out[3, j] = A[3, j]
         return
-    cA = c * par[21]
-    cad = ca * par[20]
+    cA = c * par[P_INV_AD]
+    cad = ca * par[P_INV_ID]
     iD3 = 1.0 / (1.0 + c * g[1] + c * cA * g[2])
     cg = c * g[2]
     iden = 1.0 / (1.0 + cC * (cai * iD2 + cad * iD3))
@@ -196,14 +197,14 @@ def _stage(par, x, xdot, B, c, Y, isc, f, g, r, d, tol, maxit):
     of the solution (S differs by 3e-11 relative from S with g re-evaluated at the solution, the
     multipliers by 4e-11, on the benchmark sweep's orbits; a step with sensitivities takes 12 %
     less time without that re-evaluation)."""
-    gap = par[11]
+    gap = par[P_GAP]
     for it in range(maxit):
         _rhs(par, x, xdot, Y, f, g)
         for i in range(4):
             r[i] = B[i] + c * f[i] - Y[i]
         _solve(par, c, g, r, d)
         fac = 1.0
-        if par[15] != 0.0 and abs(d[3]) > 0.1 * gap:
+        if par[P_HAS_DEC] != 0.0 and abs(d[3]) > 0.1 * gap:
             fac = 0.1 * gap / abs(d[3])
         err = 0.0
         for i in range(4):
@@ -221,22 +222,22 @@ def _stage(par, x, xdot, B, c, Y, isc, f, g, r, d, tol, maxit):
 @njit(cache=True, _nrt=False, fastmath=_FMA)
 def _outside(par, y):
     """The plate at or beyond its gap (the force's first form, DESIGN 4.2)."""
-    return par[15] == 0.0 or abs(y[3]) >= par[11]
+    return par[P_HAS_DEC] == 0.0 or abs(y[3]) >= par[P_GAP]
 
 
 @njit(cache=True, _nrt=False, fastmath=_FMA)
 def _force_as(par, Kr, Br, x, xdot, y, outside):
     """Transmitted force F [N] (DESIGN 4.2) at excitation x, dx/dt and state y, in the form for
     a plate outside (True) or inside (False) its gap."""
-    Ap = par[1]
+    Ap = par[P_AP]
     P1 = y[0]
     base = Kr * x + Br * xdot
     if outside:
         return base + Ap * P1
-    Ad = par[10]
-    P2 = (Ap * x - par[2] * P1) * par[24]
+    Ad = par[P_AD]
+    P2 = (Ap * x - par[P_C1] * P1) * par[P_INV_C2]
     Qd = y[2]
-    return base + (Ap - Ad) * (P1 - P2) + Ap * P2 + Ad * (par[8] + par[9] * abs(Qd)) * Qd
+    return base + (Ap - Ad) * (P1 - P2) + Ap * P2 + Ad * (par[P_RD1] + par[P_RD2] * abs(Qd)) * Qd
 
 
 @njit(cache=True, _nrt=False, fastmath=_FMA)
@@ -291,7 +292,7 @@ def _harm_step(par, Kr, Br, X, w, ta, ya, Fa, wa, sa, ca, tb, yb, sb, cb, Fk, yc
     if oa == ob:
         _add_harm(Fk, wa + 0.5 * h, Fa, X, ca, sa)
         return Fb, 0.5 * h
-    gap = par[11]
+    gap = par[P_GAP]
     da = abs(ya[3]) - gap
     db = abs(yb[3]) - gap
     th = da / (da - db) if da != db else 0.5
@@ -396,7 +397,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     re-gridding moves nodes to the contact. Returns max Newton iterations per stage, or -1 when
     64 substeps did not do.
     """
-    Kr = par[0]
+    Kr = par[P_KR]
     y, fp, ya, yc, isc = W[0], W[5], W[9], W[10], W[14]
     for i in range(4):
         y[i] = y0[i]
@@ -530,7 +531,7 @@ def _newton_rows(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_fr
     yacc = np.zeros(4)
     dstep = np.zeros(4)
     G = np.zeros(4)
-    gap = par[11] if par[15] != 0.0 else 1.0
+    gap = par[P_GAP] if par[P_HAS_DEC] != 0.0 else 1.0
     on = rows.shape[0] >= 0  # True and False typed as run-time bools: the march compiles once
     off = not on
     for q in range(rows.shape[0]):
@@ -619,7 +620,7 @@ def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
         its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], off, off,
                             REC[i], yT, S, Fk, tol, W, SW, FW)
         for k in range(NS[i] + 1):
-            F[i, k] = _force(par, par[0], Br[i], X[i], w[i], TG[i, k], REC[i, k])
+            F[i, k] = _force(par, par[P_KR], Br[i], X[i], w[i], TG[i, k], REC[i, k])
 
 
 @njit(cache=True, nogil=True, fastmath=_FMA)
