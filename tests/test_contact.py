@@ -13,7 +13,7 @@ import pytest
 from hem_cli.core.orbits import kernels as K
 from hem_cli.core import orbits as S
 from hem_cli.core.lp_model import _contact, stop_defaults
-from hem_cli.core.sweep import periodic_orbit, simulate, sweep
+from hem_cli.core.sweep import STATES, periodic_orbit, simulate, sweep
 from hem_cli.synthetic import RESISTANCE_CONTACT
 from hem_cli.synthetic.family import family
 from hem_cli.synthetic.measured import true_params
@@ -198,7 +198,7 @@ def test_the_issue_mount_sweeps_with_exit_0(contact, run, tmp_path):
 
     table = pd.read_csv(out)
     assert len(table) == 400 and table["converged"].all()
-    assert set(table["state"]) <= set(S.STATES)
+    assert set(table["state"]) <= set(STATES)
     assert (table["state"] == "centred").mean() > 0.8
 
 
@@ -213,7 +213,7 @@ def test_family_of_mounts_is_answered_everywhere(law):
             r = sweep(p, f, [X])
             assert r.converged.all(), r.warnings
             assert np.all(np.isfinite(r.K_dyn)) and np.all(r.K_dyn > 0)
-            assert set(r.state) <= set(S.STATES)
+            assert set(r.state) <= set(STATES)
 
 
 def test_a_failed_point_is_unknown_and_has_no_number():

@@ -223,10 +223,10 @@ def test_held_orbits_follow_the_adaptive_sweep():
     q = dataclasses.replace(p, Ii=1.02 * p.Ii, Ap=0.99 * p.Ap)
     K1, c1, new = resolve_orbits(q, plan)
     fresh = periodic_orbit(q, HELD_F, X)
-    assert c1.all() and np.array_equal(fresh["centred_unstable"], ~plan.half)
+    assert c1.all() and np.array_equal(fresh.centred_unstable, ~plan.half)
     # centred: grid-level (ktol) agreement; a plate held in its cage sits where the shooting left it
     # (a neutral family of orbits), which moves K* a little more
-    err = np.abs(K1 / fresh["K"] - 1)
+    err = np.abs(K1 / fresh.K - 1)
     np.testing.assert_array_less(err[plan.half], 2e-3)
     np.testing.assert_array_less(err, 5e-3)
     assert np.abs(K1 / K0 - 1).max() > 1e-2  # and it did move
