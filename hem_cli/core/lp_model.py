@@ -258,20 +258,33 @@ def closed_form_stiffness(params: LPParams, frequency_hz, *, force_linear: bool 
         )
     p = params
     w = 2 * np.pi * f
-    s = 1j * w
+    ph = linear_phasors(p, w)
+    rubber = p.Kr + (1j * p.loss_factor * p.Kr if p.loss_factor is not None else 1j * w * p.Br)
+    K = rubber + p.Ap * ph[0]
+    if p.decoupler is not None:  # - Ad dP s Id / Zd, with Qd = dP / Zd
+        K = K - p.decoupler.Ad * 1j * w * p.decoupler.Id * ph[2]
+    return K
+
+
+def linear_phasors(p: LPParams, w) -> list[np.ndarray]:
+    """State phasors (P1, Qi[, Qd, xd]) per unit X of the linear model (`closed_form_stiffness`'s
+    derivation) at angular frequencies w; Ri2, Rd2 and the contact are not in it (the linearised
+    model). Phasor convention: x = Im(X e^{jwt}) = X sin(wt), so a state z(t) = Im(Z e^{jwt})
+    and z(0) = Im(Z)."""
+    s = 1j * np.asarray(w, float)
     Zi = s * p.Ii + p.Ri1
     Y = 1.0 / Zi
     d = p.decoupler
     if d is not None:
         Zd = s * d.Id + d.Rd1
         Y = Y + 1.0 / Zd
-    dP = (p.Ap / p.C1) / (1.0 + Y * (1.0 / p.C1 + 1.0 / p.C2) / s)  # per unit X
+    dP = (p.Ap / p.C1) / (1.0 + Y * (1.0 / p.C1 + 1.0 / p.C2) / s)
     P1 = (p.Ap - Y * dP / s) / p.C1
-    rubber = p.Kr + (1j * p.loss_factor * p.Kr if p.loss_factor is not None else s * p.Br)
-    K = rubber + p.Ap * P1
+    ph = [P1, dP / Zi]
     if d is not None:
-        K = K - d.Ad * dP * s * d.Id / Zd
-    return K
+        Qd = dP / Zd
+        ph += [Qd, Qd / (s * d.Ad)]
+    return ph
 
 
 STOP_SMOOTH = 1e-3  # the stop's smoothing length eps, a fraction of the gap

@@ -13,11 +13,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hem_cli.core.lp_model import LPParams, _check_frequency, _check_positive, closed_form_stiffness, validate_params
+from hem_cli.core.lp_model import (LPParams, _check_frequency, _check_positive, closed_form_stiffness, linear_phasors,
+                                   validate_params)
 from hem_cli.core.orbits import kernels as _k
 from hem_cli.core.orbits import OrbitPlan, orbit_extremes, periodic_orbit, plan_orbits, resolve_orbits  # noqa: F401
 from hem_cli.core.orbits.grids import full_grid
-from hem_cli.core.orbits.model import STAGE_TOL, linear_phasors
+from hem_cli.core.orbits.model import STAGE_TOL
 from hem_cli.errors import InputError
 
 STATES = ("centred", "off-centre", "drifting", "non-periodic", "unknown")

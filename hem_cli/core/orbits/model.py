@@ -1,34 +1,12 @@
-"""The points of an orbit solve in the packed form the kernels take, and the linearised model's
-state phasors (the first guess of every shooting)."""
+"""The points of an orbit solve in the packed form the kernels take, with the linearised model's
+states as the first guess of every shooting."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from hem_cli.core.lp_model import LPParams
+from hem_cli.core.lp_model import LPParams, linear_phasors
 from hem_cli.core.orbits import kernels as _k
-
-def linear_phasors(p: LPParams, w):
-    """Linearised model (Ri2, Rd2, contact dropped, plate free): the state phasors per unit X.
-
-    Phasor convention: x = Im(X e^{jwt}) = X sin(wt), so a state z(t) = Im(Z e^{jwt}) and
-    z(0) = Im(Z).
-    """
-    s = 1j * w
-    Zi = s * p.Ii + p.Ri1
-    Y = 1.0 / Zi
-    d = p.decoupler
-    if d is not None:
-        Zd = s * d.Id + d.Rd1
-        Y = Y + 1.0 / Zd
-    dP = (p.Ap / p.C1) / (1.0 + Y * (1.0 / p.C1 + 1.0 / p.C2) / s)
-    P1 = (p.Ap - Y * dP / s) / p.C1
-    ph = [P1, dP / Zi]
-    if d is not None:
-        Qd = dP / Zd
-        ph += [Qd, Qd / (s * d.Ad)]
-    return ph
-
 
 NHARM = 20
 STAGE_TOL = 1e-12
