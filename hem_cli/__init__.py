@@ -33,6 +33,8 @@ _PUBLIC = {
     "noise_floor": "hem_cli.core.compare",
     # design targets
     "Target": "hem_cli.core.spec", "evaluate": "hem_cli.core.spec",
+    # exports for system simulation
+    "stiffness_table": "hem_cli.export.table", "StiffnessTable": "hem_cli.export.table",
 }
 
 __all__ = ["__version__", *_PUBLIC]

@@ -1,0 +1,104 @@
+"""`hem export table | ss | fmu`: the mount for vehicle and multibody simulation (issue #20).
+
+Each command checks its outputs first (`check_outputs`: never an input, never a folder), calls the
+library in `hem_cli.export`, and writes each file atomically.
+"""
+
+from __future__ import annotations
+
+import shlex
+from typing import List, Optional
+
+import typer
+
+from hem_cli.cli.common import HemGroup, check_outputs, inputs_of, warn
+from hem_cli.cli.sweep import (MAX_POINTS, Spacing, load_model, outside_validated_range, parse_amplitudes,
+                               parse_frequencies, sweep_csv, unconverged_error, write_text_result)
+from hem_cli.errors import InputError
+
+app = typer.Typer(cls=HemGroup, no_args_is_help=True,
+                  help="The mount for system simulation: a stiffness table, linear state-space models, an FMI 2.0 FMU.")
+
+
+def register(root: typer.Typer) -> None:
+    root.add_typer(app, name="export")
+
+
+def _grid(freq: str, points: int, spacing: Spacing, amplitude: List[str], amplitude_points: int):
+    freqs = parse_frequencies(freq, points, spacing)
+    amps = parse_amplitudes(amplitude, amplitude_points)
+    if freqs.size * amps.size > MAX_POINTS:
+        raise InputError(f"{freqs.size} frequencies x {amps.size} amplitudes = {freqs.size * amps.size} points; "
+                         f"at most {MAX_POINTS}", where="--points", hint="split the grid into several runs")
+    return freqs, amps
+
+
+def sweep_command_line(params: str, freq: str, points: int, spacing: Spacing, amplitude: List[str],
+                       amplitude_points: int) -> str:
+    """The `hem sweep` command that computes the same grid (the same frequencies and amplitudes
+    through the same solver, so the same numbers)."""
+    words = ["hem", "sweep", params, "--freq", freq]
+    if ":" in freq:
+        words += ["--points", str(points), "--spacing", spacing.value]
+    for a in amplitude:
+        words += ["--amplitude", a]
+    if any(":" in a for a in amplitude):
+        words += ["--amplitude-points", str(amplitude_points)]
+    return shlex.join(words)
+
+
+@app.command("table")
+def table_command(
+    params: str = typer.Argument(..., help="Parameter set (FILE, or - for stdin)."),
+    freq: str = typer.Option("1:200", "--freq", help="Frequencies: lo:hi (with --points, --spacing) or a list 5,10,20; a bare number is Hz."),
+    points: int = typer.Option(50, "--points", help="Number of frequencies for a lo:hi range."),
+    spacing: Spacing = typer.Option(Spacing.log, "--spacing", help="Spacing of a lo:hi range."),
+    amplitude: Optional[List[str]] = typer.Option(None, "--amplitude", help="Peak amplitude with unit, or a range lo:hi (log-spaced, --amplitude-points); repeatable; default 0.05:2mm."),
+    amplitude_points: int = typer.Option(8, "--amplitude-points", help="Number of amplitudes for a lo:hi amplitude range."),
+    out: Optional[str] = typer.Option(None, "-o", "--out", help="Write the CSV here (atomically); default stdout."),
+    json_out: Optional[str] = typer.Option(None, "--json", help="Also write the grid as JSON, SI units stated per quantity."),
+) -> None:
+    """The complex stiffness over a frequency x amplitude grid, for a multibody bushing.
+
+    The CSV has the columns of hem sweep (frequency [Hz], amplitude [mm], K_storage, K_loss, K_dyn
+    [N/mm], loss_angle [deg], ..., state, converged), amplitude-major, with the hem sweep command
+    line that computes the same grid in its header. --json writes the same grid in SI: axes
+    frequency [Hz] and amplitude [m], and per quantity its unit and values[i][j] at amplitude i,
+    frequency j, plus the equivalent viscous damping K''/(2 pi f) [N*s/m].
+
+    Exit 4 (after writing) where a node did not converge.
+
+    Example: hem export table mount.yaml --freq 1:200 --points 50 --amplitude 0.05:2mm --amplitude-points 8 -o table.csv --json table.json
+    """
+    import json
+
+    from hem_cli.export.table import stiffness_table
+    from hem_cli.params import provenance_record
+
+    check_outputs({"-o/--out": out, "--json": json_out}, {"PARAMS": params})
+    amplitude = list(amplitude or ["0.05:2mm"])
+    freqs, amps = _grid(freq, points, spacing, amplitude, amplitude_points)
+    pset, model = load_model(params)
+    outside_validated_range(freqs)
+    table = stiffness_table(model, freqs, amps)
+    for w in table.result.warnings:
+        warn(w)
+    command = sweep_command_line(params, freq, points, spacing, amplitude, amplitude_points)
+    header = (f"hem export table: K* over {freqs.size} frequencies x {amps.size} amplitudes of {params}, "
+              f"amplitude-major\n# the same grid: {command}")
+    if json_out:
+        from hem_cli.params import write_atomic
+
+        record = provenance_record(_this_command(), inputs=inputs_of(params), method=table.result.method)
+        doc = table.to_document(sweep_commands=[command], provenance=record)
+        write_atomic(json_out, json.dumps(doc, indent=1) + "\n")
+    write_text_result(sweep_csv(table.result, header), out)
+    error = unconverged_error(table.result)
+    if error:
+        raise error
+
+
+def _this_command() -> str:
+    from hem_cli.cli.common import State
+
+    return shlex.join(["hem", *State.argv])
