@@ -35,6 +35,8 @@ _PUBLIC = {
     "Target": "hem_cli.core.spec", "evaluate": "hem_cli.core.spec",
     # exports for system simulation
     "stiffness_table": "hem_cli.export.table", "StiffnessTable": "hem_cli.export.table",
+    "state_space_model": "hem_cli.export.statespace", "fit_state_space": "hem_cli.export.statespace",
+    "StateSpaceFit": "hem_cli.export.statespace",
 }
 
 __all__ = ["__version__", *_PUBLIC]

@@ -102,3 +102,78 @@ def _this_command() -> str:
     from hem_cli.cli.common import State
 
     return shlex.join(["hem", *State.argv])
+
+
+@app.command("ss")
+def ss_command(
+    params: str = typer.Argument(..., help="Parameter set (FILE, or - for stdin)."),
+    amplitude: List[str] = typer.Option(..., "--amplitude", help="Peak amplitude with unit (one model each); repeatable, e.g. --amplitude 0.1mm --amplitude 1mm."),
+    band: str = typer.Option("1:200", "--band", help="Frequency band of the fit, lo:hi (a bare number is Hz)."),
+    points: int = typer.Option(80, "--points", help="Log-spaced frequencies fitted over the band (8..2000); the rule is checked at the midpoints too."),
+    out: Optional[str] = typer.Option(None, "-o", "--out", help="Write the models as JSON here (atomically); default stdout."),
+    mat: Optional[str] = typer.Option(None, "--mat", help="Also write a MATLAB .mat file (models{i}.A, .B, .C, .D, ...)."),
+) -> None:
+    """Linear state-space models (A, B, C, D) per amplitude, fitted to the complex stiffness.
+
+    Inputs u = (x [m], dx/dt [m/s]), output F [N]: dz/dt = A z + B u, F = C z + D u, so that
+    K(s) = D1 + D2 s + C (sI - A)^-1 B1 (K* grows like a spring plus a damper at high frequency).
+    Fit: vector fitting of hem sweep's K* over the band at each amplitude; the order is the
+    smallest (up to 24) whose model is within 1 % in Kd and 0.5 deg in loss angle at every band
+    point (and the midpoints), stable (eigenvalues of A in the left half-plane) and passive (Im
+    K(jw) >= 0 at every frequency: the mount dissipates).
+
+    Where no order meets that (K* of a nonlinear mount can jump where the decoupler plate changes
+    regime, and need not be the response of any linear system), the best model is written, the
+    reason is in its notes, and the exit code is 4.
+
+    Example: hem export ss mount.yaml --amplitude 0.1mm --band 1:50 -o ss.json --mat ss.mat
+    """
+    import json
+
+    from hem_cli.errors import NotTrustworthy
+    from hem_cli.export.statespace import state_space_model
+    from hem_cli.params import provenance_record, write_atomic
+    from hem_cli.units import check_count, parse_frequency_range
+
+    check_outputs({"-o/--out": out, "--mat": mat}, {"PARAMS": params})
+    if mat is not None and not str(mat).endswith(".mat"):
+        raise InputError(f"{mat}: a MATLAB file name ends in .mat", where="--mat")
+    amps = parse_amplitudes(amplitude)
+    lo, hi = parse_frequency_range(band, where="--band")
+    check_count(points, where="--points", lo=8, hi=2000)
+    pset, model = load_model(params)
+    outside_validated_range([lo, hi])
+    fits = [state_space_model(model, float(a), band_hz=(lo, hi), points=points) for a in amps]
+    record = provenance_record(_this_command(), inputs=inputs_of(params), method=fits[0].method.split("; order")[0])
+    doc = {"schema": "hem.state-space/1",
+           "convention": "dz/dt = A z + B u, F = C z + D u, u = [x, dx/dt]; x = X sin(wt) positive in compression, "
+                         "F the force the mount transmits [N]",
+           "models": [fit.to_document() for fit in fits], "provenance": record}
+    if mat:
+        import io
+
+        import numpy as np
+        from scipy.io import savemat
+
+        def struct(fit):
+            return {"A": fit.A, "B": fit.B, "C": fit.C, "D": fit.D, "amplitude": fit.amplitude,
+                    "band": np.array([lo, hi]), "frequency": fit.frequency, "K": fit.K, "K_fit": fit.K_fit,
+                    "kd_error": fit.kd_error, "phase_error_deg": fit.phase_error, "meets_rule": fit.meets_rule,
+                    "inputs": "x [m], xdot [m/s]", "outputs": "F [N]"}
+
+        cells = np.empty(len(fits), dtype=object)
+        for i, fit in enumerate(fits):
+            cells[i] = struct(fit)
+        variables = {"models": cells, "amplitude": np.array([fit.amplitude for fit in fits])}
+        if len(fits) == 1:
+            variables.update(A=fits[0].A, B=fits[0].B, C=fits[0].C, D=fits[0].D)
+        buffer = io.BytesIO()
+        savemat(buffer, variables, do_compression=True)
+        write_atomic(mat, buffer.getvalue())
+    write_text_result(json.dumps(doc, indent=1) + "\n", out)
+    failed = [fit for fit in fits if not fit.meets_rule]
+    if failed:
+        fit = failed[0]
+        raise NotTrustworthy(f"{len(failed)} of {len(fits)} models miss the rule; at {fit.amplitude * 1e3:g} mm: "
+                             + "; ".join(fit.notes), where="export ss",
+                             hint="the best model is written; its kd_error and phase_error_deg say by how much")
