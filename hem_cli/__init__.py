@@ -37,6 +37,7 @@ _PUBLIC = {
     "stiffness_table": "hem_cli.export.table", "StiffnessTable": "hem_cli.export.table",
     "state_space_model": "hem_cli.export.statespace", "fit_state_space": "hem_cli.export.statespace",
     "StateSpaceFit": "hem_cli.export.statespace",
+    "build_fmu": "hem_cli.export.fmu", "FmuBuild": "hem_cli.export.fmu",
 }
 
 __all__ = ["__version__", *_PUBLIC]

@@ -101,7 +101,7 @@ def table_command(
 def _this_command() -> str:
     from hem_cli.cli.common import State
 
-    return shlex.join(["hem", *State.argv])
+    return shlex.join(["hem", "export", *State.argv])  # the export group's words (its parse_args sets them)
 
 
 @app.command("ss")
@@ -177,3 +177,48 @@ def ss_command(
         raise NotTrustworthy(f"{len(failed)} of {len(fits)} models miss the rule; at {fit.amplitude * 1e3:g} mm: "
                              + "; ".join(fit.notes), where="export ss",
                              hint="the best model is written; its kd_error and phase_error_deg say by how much")
+
+
+@app.command("fmu")
+def fmu_command(
+    params: str = typer.Argument(..., help="Parameter set (FILE, or - for stdin)."),
+    out: str = typer.Option(..., "-o", "--out", help="The FMU file to write (atomically), e.g. mount.fmu."),
+    rtol: float = typer.Option(1e-6, "--rtol", help="Relative tolerance of the FMU's integrator (its start value; an FMU parameter)."),
+) -> None:
+    """An FMI 2.0 co-simulation FMU of the nonlinear LP model, with the set's contact law.
+
+    Inputs x [m] (displacement, positive in compression) and xdot [m/s] (its velocity: feed
+    both); outputs F [N] and the internal states P1, P2 [Pa], Qi, Qd [m3/s], xd [m]. Every LP
+    parameter is an FMU parameter with its SI unit and the set's value as start value; the contact
+    law is compiled in. doStep integrates by an L-stable implicit Runge-Kutta method (SDIRK2) with
+    error control, as the stiff contact needs. The C source is generated from the model's
+    equations and compiled with the system C compiler (cc, or $CC) for this platform
+    (binaries/linux64); sources/ ships it for other platforms.
+
+    Example: hem export fmu mount.yaml -o mount.fmu
+    """
+    from hem_cli.export.fmu import build_fmu
+    from hem_cli.params import provenance_record
+    from hem_cli.units import check_number
+
+    check_outputs({"-o/--out": out}, {"PARAMS": params})
+    if out == "-" or not str(out).endswith(".fmu"):
+        raise InputError(f"{out}: an FMU file name ends in .fmu", where=typed_out(), hint="e.g. -o mount.fmu")
+    check_number(rtol, where="--rtol", lo=1e-12, hi=0.01)
+    pset, model = load_model(params)
+    from hem_cli.cli.sweep import mount_name
+
+    record = provenance_record(_this_command(), inputs=inputs_of(params),
+                               method="FMI 2.0 co-simulation, C generated from hem_cli.export.equations, SDIRK2 in doStep",
+                               parameter_provenance={k: dict(v) for k, v in pset.provenance.items()})
+    build = build_fmu(model, out, model_name=mount_name(pset, params), provenance=record, rtol=rtol)
+    import sys
+
+    sys.stderr.write(f"hem: wrote {out}: FMI 2.0 co-simulation, contact {build.contact}, {len(build.parameters)} "
+                     f"parameters, binaries/{build.platform} ({' '.join(build.compiler)})\n")
+
+
+def typed_out() -> str:
+    from hem_cli.cli.common import typed
+
+    return typed(["-o", "--out"])

@@ -1,0 +1,199 @@
+"""The LP model's equations once, as sympy expressions, rendered to C for the FMU.
+
+The same equations as `hem_cli.core.lp_model` (DESIGN 4.2, the module docstring there) and the
+compiled kernels, in the state the FMU integrates, z = (V, Qi[, Qd, xd]):
+
+    V [m^3]     the fluid volume moved from the upper to the lower chamber, dV/dt = Qi + Qd
+    P1 = (Ap x - V) / C1,   P2 = V / C2          (the invariant C1 P1 + C2 P2 - Ap x = 0, gauge zero)
+    Ii dQi/dt = P1 - P2 - (Ri1 + Ri2 |Qi|) Qi
+    Id dQd/dt = P1 - P2 - (Rd1 + Rd2 |Qd| + Rinf) Qd - Pc,     dxd/dt = Qd / Ad
+    F = Kr x + Br dx/dt + Ap P1                                                   |xd| >= gap
+    F = Kr x + Br dx/dt + (Ap - Ad)(P1 - P2) + Ap P2 + Ad (Rd1 + Rd2 |Qd|) Qd     |xd| <  gap
+
+with the contact law's (Rinf, Pc) of `lp_model._contact` / `_stop_pressure`. V rather than P1 is the
+state so that the pressures follow the displacement x itself: only x, never its integral, drives
+the chambers, and dx/dt enters only the rubber's damper. `c_source` renders the right-hand side,
+its analytic Jacobian d(dz/dt)/dz (sympy's derivatives of the same expressions) and the outputs
+(F, P1, P2, Qi, Qd, xd) as C functions over a parameter array p[] in the order of `parameters`.
+A test compiles them and checks them against `lp_model.rhs` and `lp_model.force` to rounding.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from hem_cli.core.lp_model import CONTACT_LAWS, STOP_SMOOTH, LPParams
+
+__all__ = ["Parameter", "parameters", "state_names", "c_source", "OUTPUTS"]
+
+OUTPUTS = ("F", "P1", "P2", "Qi", "Qd", "xd")
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """An FMU parameter: name, SI unit (FMI spelling), description, value from the set."""
+
+    name: str
+    unit: str
+    description: str
+    value: float
+
+
+def parameters(p: LPParams) -> list[Parameter]:
+    """The model's parameters in the order of the C array p[] (the decoupler's only when it has one)."""
+    out = [
+        Parameter("Kr", "N/m", "dynamic rubber stiffness", p.Kr),
+        Parameter("Br", "N.s/m", "rubber viscous damping", p.Br),
+        Parameter("Ap", "m2", "effective pumping area", p.Ap),
+        Parameter("C1", "m5/N", "upper chamber compliance", p.C1),
+        Parameter("C2", "m5/N", "lower chamber compliance", p.C2),
+        Parameter("Ii", "kg/m4", "inertia-track inertance", p.Ii),
+        Parameter("Ri1", "N.s/m5", "inertia-track linear resistance", p.Ri1),
+        Parameter("Ri2", "N.s2/m8", "inertia-track quadratic resistance", p.Ri2),
+    ]
+    d = p.decoupler
+    if d is not None:
+        E_unit = "N.s/m5" if d.contact == "resistance" else "Pa"
+        gamma_text = {"stop": "damping ratio of the stop", "resistance": "exponent of the contact resistance",
+                      "spring": "exponent of the contact spring (odd)"}[d.contact]
+        out += [
+            Parameter("Id", "kg/m4", "decoupler inertance", d.Id),
+            Parameter("Rd1", "N.s/m5", "decoupler linear resistance", d.Rd1),
+            Parameter("Rd2", "N.s2/m8", "decoupler quadratic resistance", d.Rd2),
+            Parameter("Ad", "m2", "decoupler plate area", d.Ad),
+            Parameter("gap", "m", "half free travel of the plate", d.gap),
+            Parameter("E", E_unit, f"contact constant of the {d.contact} law", d.E),
+            Parameter("gamma", "1", gamma_text, d.gamma),
+        ]
+    return out
+
+
+def state_names(has_decoupler: bool) -> tuple[str, ...]:
+    return ("V", "Qi", "Qd", "xd") if has_decoupler else ("V", "Qi")
+
+
+def _equations(contact: str | None):
+    """(symbols, states, x, xdot, derivatives, outputs) as sympy objects; contact None: no decoupler."""
+    import sympy as sp
+
+    def absolute(v):  # Piecewise, so that its derivative is a Piecewise too (not sympy's sign)
+        return sp.Piecewise((v, v >= 0), (-v, True))
+
+    def sign(v):
+        return sp.Piecewise((1, v > 0), (-1, v < 0), (0, True))
+
+    UPow = _upow_class()
+
+    names = ["Kr", "Br", "Ap", "C1", "C2", "Ii", "Ri1", "Ri2"]
+    if contact is not None:
+        names += ["Id", "Rd1", "Rd2", "Ad", "gap", "E", "gamma"]
+    P = dict(zip(names, sp.symbols(names, real=True)))
+    x, xdot = sp.symbols("x xdot", real=True)
+    z = sp.symbols(state_names(contact is not None), real=True)
+    V, Qi = z[0], z[1]
+    P1 = (P["Ap"] * x - V) / P["C1"]
+    P2 = V / P["C2"]
+    dP = P1 - P2
+    dQi = (dP - (P["Ri1"] + P["Ri2"] * absolute(Qi)) * Qi) / P["Ii"]
+    rubber = P["Kr"] * x + P["Br"] * xdot
+    if contact is None:
+        Qd = xd = sp.Integer(0)
+        derivatives = [Qi, dQi]
+        F = rubber + P["Ap"] * P1
+    else:
+        Qd, xd = z[2], z[3]
+        gap, E, gam, Ad, Id = P["gap"], P["E"], P["gamma"], P["Ad"], P["Id"]
+        u = absolute(xd) / gap
+        if contact == "stop":  # lp_model._stop_pressure
+            pen = absolute(xd) - gap
+            eps = STOP_SMOOTH * gap
+            tau = 2 * gam * sp.sqrt(Id * Ad * gap / E)
+            h = pen ** 2 / (pen ** 2 + eps ** 2)
+            q = pen + tau * h * sign(xd) * Qd / Ad
+            ramp = sp.Piecewise((0, q <= 0), (q ** 2 / (2 * eps), q < eps), (q - eps / 2, True))
+            Rinf, Pc = sp.Integer(0), sp.Piecewise((sign(xd) * E / gap * ramp, pen > 0), (0, True))
+        elif contact == "spring":
+            Rinf, Pc = sp.Integer(0), E * sign(xd) * UPow(u, gam)
+        else:
+            Rinf, Pc = E * UPow(u, gam), sp.Integer(0)
+        dQd = (dP - (P["Rd1"] + P["Rd2"] * absolute(Qd) + Rinf) * Qd - Pc) / Id
+        derivatives = [Qi + Qd, dQi, dQd, Qd / Ad]
+        F = sp.Piecewise((rubber + P["Ap"] * P1, absolute(xd) >= gap),
+                         (rubber + (P["Ap"] - Ad) * dP + P["Ap"] * P2 + Ad * (P["Rd1"] + P["Rd2"] * absolute(Qd)) * Qd,
+                          True))
+    outputs = [F, P1, P2, Qi, Qd, xd]
+    return [P[n] for n in names], z, x, xdot, derivatives, outputs
+
+
+_UPOW = None
+
+
+def _upow_class():
+    """u^gamma for u >= 0 as a sympy function whose derivative is gamma u^(gamma - 1) (sympy's own
+    power rule writes gamma u^gamma / u, which is 0/0 at u = 0, where the plate is centred).
+    Printed as C's pow."""
+    global _UPOW
+    if _UPOW is None:
+        import sympy as sp
+
+        class UPow(sp.Function):
+            nargs = 2
+
+            def fdiff(self, argindex=1):
+                u, g = self.args
+                if argindex == 1:
+                    return g * UPow(u, g - 1)
+                return UPow(u, g) * sp.log(u)
+
+        _UPOW = UPow
+    return _UPOW
+
+
+def _ccode(expr) -> str:
+    import sympy as sp
+
+    return sp.ccode(expr, standard="c99", user_functions={"UPow": "pow"})
+
+
+def _c_body(symbols, exprs, target: str) -> str:
+    """C statements assigning target[i] = exprs[i], common subexpressions shared."""
+    import sympy as sp
+
+    replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"), optimizations="basic")
+    lines = [f"    const double {sym} = {_ccode(expr)};" for sym, expr in replacements]
+    lines += [f"    {target}[{i}] = {_ccode(expr)};" for i, expr in enumerate(reduced)]
+    return "\n".join(lines)
+
+
+def c_source(contact: str | None) -> str:
+    """C functions of the model with the given contact law (None: no decoupler)::
+
+        void hem_rhs(const double *p, double x, const double *z, double *dz);        dz/dt
+        void hem_jacobian(const double *p, double x, const double *z, double *J);    J[i*NX + j] = d dz_i / d z_j
+        void hem_outputs(const double *p, double x, double xdot, const double *z, double *y);   y = OUTPUTS
+
+    and #define HEM_NX (states) and HEM_NP (parameters)."""
+    import sympy as sp
+
+    if contact is not None and contact not in CONTACT_LAWS:
+        raise ValueError(f"contact law {contact!r}")
+    params, z, x, xdot, dz, outputs = _equations(contact)
+    unpack_p = "\n".join(f"    const double {s} = p[{i}];" for i, s in enumerate(params))
+    unpack_z = "\n".join(f"    const double {s} = z[{i}];" for i, s in enumerate(z))
+    jac = [sp.diff(f, v) for f in dz for v in z]
+
+    def function(signature, body):
+        return f"{signature}\n{{\n{unpack_p}\n{unpack_z}\n{body}\n}}\n"
+
+    law = "no decoupler" if contact is None else f"decoupler with the {contact} contact law"
+    return (f"/* Generated by hem_cli.export.equations from the LP model's equations ({law}). */\n"
+            f"#define HEM_NX {len(z)}\n#define HEM_NP {len(params)}\n"
+            f"#define HEM_XD {3 if contact is not None else -1}  /* the plate's state, -1: none */\n"
+            f"#define HEM_GAP {12 if contact is not None else -1}  /* gap in p[] */\n"
+            f"#define HEM_AP 2\n\n"
+            + function("static void hem_rhs(const double *p, double x, const double *z, double *dz)",
+                       _c_body(list(z), dz, "dz"))
+            + "\n" + function("static void hem_jacobian(const double *p, double x, const double *z, double *J)",
+                              _c_body(list(z), jac, "J"))
+            + "\n" + function("static void hem_outputs(const double *p, double x, double xdot, const double *z, double *y)",
+                              _c_body(list(z), outputs, "y")))
