@@ -6,7 +6,6 @@ integration of `lp_model.rhs` does."""
 import ctypes
 import dataclasses
 import json
-import shutil
 import subprocess
 import zipfile
 
@@ -97,33 +96,19 @@ def test_generated_c_equals_the_model_to_rounding(case, tmp_path):
 
 
 def run_sine(path, f, X, cycles, steps):
-    """K* = F1/X1 over the last 2 of `cycles` periods of x = X sin(2 pi f t) from rest, run by
-    fmpy's FMU2Slave as a co-simulation master does: set the inputs at t, read F at t, doStep."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
+    """K* = F1/X1 over the last 2 of `cycles` periods of x = X sin(2 pi f t) from rest, by fmpy's
+    simulate_fmu with `steps` communication steps per period (fmpy sets the inputs at t, steps to
+    t + h and reads the outputs there, before it sets the next inputs)."""
+    from fmpy import simulate_fmu
 
-    md = read_model_description(path)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    folder = extract(path)
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName="mount")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    w, h, n = 2 * np.pi * f, 1.0 / (f * steps), cycles * steps
-    t = np.arange(n + 1) * h
-    F = np.empty(n + 1)
-    for k in range(n + 1):
-        fmu.setReal([vr["x"], vr["xdot"]], [X * np.sin(w * t[k]), X * w * np.cos(w * t[k])])
-        F[k] = fmu.getReal([vr["F"]])[0]
-        if k < n:
-            fmu.doStep(currentCommunicationPoint=t[k], communicationStepSize=h)
-    fmu.terminate()
-    fmu.freeInstance()
-    shutil.rmtree(folder, ignore_errors=True)
-    last = slice(n - 2 * steps, n)
-    return 2 * np.mean(F[last] * np.exp(-1j * w * t[last])) / (-1j * X)
+    w, h = 2 * np.pi * f, 1.0 / (f * steps)
+    t = np.arange(cycles * steps + 1) * h
+    signal = np.zeros(t.size, dtype=[("time", float), ("x", float), ("xdot", float)])
+    signal["time"], signal["x"], signal["xdot"] = t, X * np.sin(w * t), X * w * np.cos(w * t)
+    r = simulate_fmu(path, stop_time=t[-1], output_interval=h, input=signal, output=["F"])
+    assert r["time"].size == t.size and np.allclose(r["time"], t, rtol=0, atol=1e-9 * t[-1])
+    last = slice(t.size - 1 - 2 * steps, t.size - 1)
+    return 2 * np.mean(r["F"][last] * np.exp(-1j * w * t[last])) / (-1j * X)
 
 
 CYCLES = {1.0: 4, 10.0: 10, 100.0: 40}  # the transients from rest have decayed (time constants ~20 ms)
@@ -180,7 +165,7 @@ def band_limited(seed=7, rms=1e-3):
 def test_random_displacement_runs_stably(law, tmp_path):
     """fmpy's simulate_fmu (its own input interpolation) over 0.5 s of a band-limited 1 mm rms
     displacement: finite, the plate within its cage's reach, and (resistance law, the cheapest for
-    Radau) the force of a Radau integration of lp_model.rhs within 1 % rms."""
+    Radau) the force of a Radau integration of lp_model.rhs within 0.2 % rms."""
     from fmpy import simulate_fmu
     from scipy.integrate import solve_ivp
 
@@ -204,7 +189,7 @@ def test_random_displacement_runs_stably(law, tmp_path):
                         atol=[1e-3, 1e-3, 1e-12, 1e-12, 1e-10], dense_output=True)
         Y = sol.sol(r["time"])
         F_ref = force(p, 0.0, x(r["time"]), v(r["time"]), Y[0], Y[1], Y[3], Y[4])
-        assert np.sqrt(np.mean((r["F"] - F_ref) ** 2) / np.mean(F_ref ** 2)) < 0.01
+        assert np.sqrt(np.mean((r["F"] - F_ref) ** 2) / np.mean(F_ref ** 2)) < 2e-3
 
 
 def test_cli_writes_a_complete_fmu_whose_sources_build(run, tmp_path):

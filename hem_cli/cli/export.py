@@ -60,11 +60,11 @@ def table_command(
 ) -> None:
     """The complex stiffness over a frequency x amplitude grid, for a multibody bushing.
 
-    The CSV has the columns of hem sweep (frequency [Hz], amplitude [mm], K_storage, K_loss, K_dyn
-    [N/mm], loss_angle [deg], ..., state, converged), amplitude-major, with the hem sweep command
+    The CSV has the columns of hem sweep (frequency \\[Hz], amplitude \\[mm], K_storage, K_loss, K_dyn
+    \\[N/mm], loss_angle \\[deg], ..., state, converged), amplitude-major, with the hem sweep command
     line that computes the same grid in its header. --json writes the same grid in SI: axes
-    frequency [Hz] and amplitude [m], and per quantity its unit and values[i][j] at amplitude i,
-    frequency j, plus the equivalent viscous damping K''/(2 pi f) [N*s/m].
+    frequency \\[Hz] and amplitude \\[m], and per quantity its unit and values\\[i]\\[j] at amplitude i,
+    frequency j, plus the equivalent viscous damping K''/(2 pi f) \\[N*s/m].
 
     Exit 4 (after writing) where a node did not converge.
 
@@ -115,8 +115,9 @@ def ss_command(
 ) -> None:
     """Linear state-space models (A, B, C, D) per amplitude, fitted to the complex stiffness.
 
-    Inputs u = (x [m], dx/dt [m/s]), output F [N]: dz/dt = A z + B u, F = C z + D u, so that
-    K(s) = D1 + D2 s + C (sI - A)^-1 B1 (K* grows like a spring plus a damper at high frequency).
+    Inputs u = (x \\[m], dx/dt \\[m/s]), output F \\[N]: dz/dt = A z + B u, F = C z + D u, so that
+    K(s) = d0 + d1 s + C (sI - A)^-1 b with D = (d0, d1) and B = (b, 0): K* grows like a spring plus
+    a damper at high frequency, so the velocity is an input.
     Fit: vector fitting of hem sweep's K* over the band at each amplitude; the order is the
     smallest (up to 24) whose model is within 1 % in Kd and 0.5 deg in loss angle at every band
     point (and the midpoints), stable (eigenvalues of A in the left half-plane) and passive (Im
@@ -187,8 +188,8 @@ def fmu_command(
 ) -> None:
     """An FMI 2.0 co-simulation FMU of the nonlinear LP model, with the set's contact law.
 
-    Inputs x [m] (displacement, positive in compression) and xdot [m/s] (its velocity: feed
-    both); outputs F [N] and the internal states P1, P2 [Pa], Qi, Qd [m3/s], xd [m]. Every LP
+    Inputs x \\[m] (displacement, positive in compression) and xdot \\[m/s] (its velocity: feed
+    both); outputs F \\[N] and the internal states P1, P2 \\[Pa], Qi, Qd \\[m3/s], xd \\[m]. Every LP
     parameter is an FMU parameter with its SI unit and the set's value as start value; the contact
     law is compiled in. doStep integrates by an L-stable implicit Runge-Kutta method (SDIRK2) with
     error control, as the stiff contact needs. The C source is generated from the model's

@@ -6,10 +6,12 @@
  *     cc -shared -fPIC -O2 -I. model.c -o hem_mount.so -lm
  *
  * Inputs: x [m], the mount's displacement (positive in compression), and xdot [m/s], its
- * velocity. Between the times at which they are set, the inputs are taken as the first-order
- * hold x(t) = x_set + xdot_set (t - t_set), xdot(t) = xdot_set: inside doStep, and for the
- * outputs read before the next set. So feed both, consistently (xdot = dx/dt): the FMU does not
- * differentiate x.
+ * velocity. Between the times at which they are set, the inputs are extrapolated from the last
+ * setting (t_set): xdot(t) = xdot_set + a (t - t_set), x(t) = x_set + xdot_set (t - t_set) +
+ * a (t - t_set)^2 / 2, with a the slope of xdot between its last two settings at different
+ * times (0 until there are two): inside doStep, and for the outputs read before the next
+ * setting (as fmpy's simulate_fmu reads them). So feed both, consistently (xdot = dx/dt): the
+ * FMU never differentiates x.
  *
  * doStep integrates z = (V, Qi, Qd, xd) from the communication point over the step by the
  * 2-stage SDIRK method of Alexander (1977), gamma = 1 - 1/sqrt(2): L-stable and stiffly accurate,
@@ -52,7 +54,8 @@ typedef enum { INSTANTIATED, INITIALISATION, STEPPING, TERMINATED } Phase;
 typedef struct {
     double p[HEM_NP];
     double rtol;
-    double x, xdot, t_set; /* inputs and the time they were set at */
+    double x, xdot, t_set; /* inputs and the time they were last set at */
+    double a, t_xdot;      /* the slope of xdot between its last two settings, the time of the last */
     double z[HEM_NX];
     double t, h;           /* time reached, the step size to try next */
     double scale[HEM_NX];
@@ -75,7 +78,13 @@ static void say(Model *m, fmi2Status status, const char *category, const char *f
     m->cb.logger(m->cb.componentEnvironment, m->name, status, category, "%s", text);
 }
 
-static double input_x(const Model *m, double t) { return m->x + m->xdot * (t - m->t_set); }
+static double input_x(const Model *m, double t)
+{
+    double dt = t - m->t_set;
+    return m->x + dt * (m->xdot + 0.5 * m->a * dt);
+}
+
+static double input_xdot(const Model *m, double t) { return m->xdot + m->a * (t - m->t_set); }
 
 /* In-place LU with partial pivoting of the n x n matrix a (row-major); 0 if singular. */
 static int lu_factor(double *a, int *piv, int n)
@@ -250,7 +259,7 @@ static void defaults(Model *m)
 {
     memcpy(m->p, HEM_START, sizeof m->p);
     m->rtol = HEM_RTOL;
-    m->x = m->xdot = m->t_set = m->t = m->h = 0.0;
+    m->x = m->xdot = m->t_set = m->t = m->h = m->a = m->t_xdot = 0.0;
     m->steps = m->rejected = 0;
     m->phase = INSTANTIATED;
 }
@@ -313,7 +322,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     (void)stopTime;
     if (toleranceDefined && tolerance > 0.0)
         m->rtol = tolerance;
-    m->t = m->t_set = startTime;
+    m->t = m->t_set = m->t_xdot = startTime;
     return fmi2OK;
 }
 
@@ -352,7 +361,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     Model *m = (Model *)c;
     double y[N_OUT];
     if (m->phase == STEPPING || m->phase == TERMINATED)
-        hem_outputs(m->p, input_x(m, m->t), m->xdot, m->z, y);
+        hem_outputs(m->p, input_x(m, m->t), input_xdot(m, m->t), m->z, y);
     else {
         double z0[HEM_NX];
         memset(z0, 0, sizeof z0);
@@ -386,8 +395,12 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (r == VR_X || r == VR_XDOT) {
             if (r == VR_X)
                 m->x = value[i];
-            else
+            else {
+                if (m->phase == STEPPING && m->t > m->t_xdot)
+                    m->a = (value[i] - m->xdot) / (m->t - m->t_xdot);
                 m->xdot = value[i];
+                m->t_xdot = m->t;
+            }
             m->t_set = m->t;
         } else if ((r >= VR_PAR && r < VR_PAR + HEM_NP) || r == VR_RTOL) {
             if (m->phase == STEPPING || m->phase == TERMINATED) {
