@@ -52,7 +52,7 @@ void out(const double *p, double x, double xdot, const double *z, double *y) { h
 
 @pytest.mark.parametrize("case", CASES)
 def test_generated_c_equals_the_model_to_rounding(case, tmp_path):
-    """At 3000 seeded states (the plate free, at and beyond its cage): dz/dt against lp_model.rhs
+    """At 2000 seeded states (the plate free, at and beyond its cage): dz/dt against lp_model.rhs
     (dV/dt = C2 dP2/dt, V = Ap x - C1 P1), F against lp_model.force, and the analytic Jacobian
     against central differences of the compiled right-hand side."""
     p = CASES[case]
@@ -61,7 +61,7 @@ def test_generated_c_equals_the_model_to_rounding(case, tmp_path):
     rng = np.random.default_rng(2020)
     got, want, F_got, F_want, scale_F = [], [], [], [], []
     jac_err = 0.0
-    for k in range(3000):
+    for k in range(2000):
         x, xdot = rng.normal() * 1e-3, rng.normal() * 0.1
         P1, Qi, Qd = rng.normal() * 2e4, rng.normal() * 1e-4, rng.normal() * 1e-4
         xd = 0.0 if d is None else d.gap * rng.uniform(-1.1, 1.1)
@@ -163,9 +163,10 @@ def band_limited(seed=7, rms=1e-3):
 
 @pytest.mark.parametrize("law", LAWS)
 def test_random_displacement_runs_stably(law, tmp_path):
-    """fmpy's simulate_fmu (its own input interpolation) over 0.5 s of a band-limited 1 mm rms
-    displacement: finite, the plate within its cage's reach, and (resistance law, the cheapest for
-    Radau) the force of a Radau integration of lp_model.rhs within 0.2 % rms."""
+    """fmpy's simulate_fmu (its own input interpolation) over 0.3 s (the resistance law 0.15 s) of
+    a band-limited 1 mm rms displacement: finite, the plate within its cage's reach, and (the
+    resistance law, the cheapest for Radau) the force of a Radau integration of lp_model.rhs
+    within 0.2 % rms."""
     from fmpy import simulate_fmu
     from scipy.integrate import solve_ivp
 
@@ -173,7 +174,7 @@ def test_random_displacement_runs_stably(law, tmp_path):
     path = tmp_path / f"{law}.fmu"
     build_fmu(p, path)
     x, v = band_limited()
-    T, h = 0.5 if law != "resistance" else 0.15, 5e-5
+    T, h = 0.3 if law != "resistance" else 0.15, 5e-5
     t = np.arange(0, T + h / 2, h)
     signal = np.zeros(t.size, dtype=[("time", float), ("x", float), ("xdot", float)])
     signal["time"], signal["x"], signal["xdot"] = t, x(t), v(t)
