@@ -21,6 +21,7 @@ A test compiles them and checks them against `lp_model.rhs` and `lp_model.force`
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 from hem_cli.core.lp_model import CONTACT_LAWS, STOP_SMOOTH, LPParams
 
@@ -125,28 +126,23 @@ def _equations(contact: str | None):
     return [P[n] for n in names], z, x, xdot, derivatives, outputs
 
 
-_UPOW = None
-
-
+@lru_cache(maxsize=1)
 def _upow_class():
     """u^gamma for u >= 0 as a sympy function whose derivative is gamma u^(gamma - 1) (sympy's own
     power rule writes gamma u^gamma / u, which is 0/0 at u = 0, where the plate is centred).
     Printed as C's pow."""
-    global _UPOW
-    if _UPOW is None:
-        import sympy as sp
+    import sympy as sp
 
-        class UPow(sp.Function):
-            nargs = 2
+    class UPow(sp.Function):
+        nargs = 2
 
-            def fdiff(self, argindex=1):
-                u, g = self.args
-                if argindex == 1:
-                    return g * UPow(u, g - 1)
-                return UPow(u, g) * sp.log(u)
+        def fdiff(self, argindex=1):
+            u, g = self.args
+            if argindex == 1:
+                return g * UPow(u, g - 1)
+            return UPow(u, g) * sp.log(u)
 
-        _UPOW = UPow
-    return _UPOW
+    return UPow
 
 
 def _ccode(expr) -> str:
@@ -190,7 +186,7 @@ def c_source(contact: str | None) -> str:
             f"#define HEM_NX {len(z)}\n#define HEM_NP {len(params)}\n"
             f"#define HEM_XD {3 if contact is not None else -1}  /* the plate's state, -1: none */\n"
             f"#define HEM_GAP {12 if contact is not None else -1}  /* gap in p[] */\n"
-            f"#define HEM_AP 2\n\n"
+            f"#define HEM_AP 2\n#define HEM_STOP {int(contact == 'stop')}\n\n"
             + function("static void hem_rhs(const double *p, double x, const double *z, double *dz)",
                        _c_body(list(z), dz, "dz"))
             + "\n" + function("static void hem_jacobian(const double *p, double x, const double *z, double *J)",

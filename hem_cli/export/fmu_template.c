@@ -339,6 +339,14 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
         say(m, fmi2Error, "logStatusError", "rtol = %g must be in (0, 0.1)", m->rtol);
         return fmi2Error;
     }
+    /* what the equations divide by (C1, C2, Ii; Id, Ad, gap) must be positive, the stop's E too */
+    int positive[] = {3, 4, 5, HEM_NX > 2 ? 8 : 3, HEM_NX > 2 ? 11 : 3, HEM_NX > 2 ? 12 : 3, HEM_STOP ? 13 : 3};
+    for (size_t i = 0; i < sizeof positive / sizeof positive[0]; i++)
+        if (!(m->p[positive[i]] > 0.0) || !isfinite(m->p[positive[i]])) {
+            say(m, fmi2Error, "logStatusError", "parameter %d (value reference %d) = %g must be positive",
+                positive[i], VR_PAR + positive[i], m->p[positive[i]]);
+            return fmi2Error;
+        }
     initial_state(m);
     m->phase = STEPPING;
     return fmi2OK;
