@@ -33,6 +33,11 @@ _PUBLIC = {
     "noise_floor": "hem_cli.core.compare",
     # design targets
     "Target": "hem_cli.core.spec", "evaluate": "hem_cli.core.spec",
+    # exports for system simulation
+    "stiffness_table": "hem_cli.export.table", "StiffnessTable": "hem_cli.export.table",
+    "state_space_model": "hem_cli.export.statespace", "fit_state_space": "hem_cli.export.statespace",
+    "StateSpaceFit": "hem_cli.export.statespace",
+    "build_fmu": "hem_cli.export.fmu", "FmuBuild": "hem_cli.export.fmu",
 }
 
 __all__ = ["__version__", *_PUBLIC]
