@@ -13,7 +13,7 @@ import typer
 
 from hem_cli.cli.common import HemGroup, check_outputs, inputs_of, warn
 from hem_cli.cli.sweep import (MAX_POINTS, Spacing, load_model, outside_validated_range, parse_amplitudes,
-                               parse_frequencies, sweep_csv, unconverged_error, write_text_result)
+                               parse_frequencies, sweep_csv, sweep_rows, unconverged_error, write_text_result)
 from hem_cli.errors import InputError
 
 app = typer.Typer(cls=HemGroup, no_args_is_help=True,
@@ -73,7 +73,7 @@ def table_command(
     import json
 
     from hem_cli.export.table import stiffness_table
-    from hem_cli.params import provenance_record
+    from hem_cli.params import cavitation_conditions, provenance_record
 
     check_outputs({"-o/--out": out, "--json": json_out}, {"PARAMS": params})
     amplitude = list(amplitude or ["0.05:2mm"])
@@ -92,7 +92,7 @@ def table_command(
         record = provenance_record(_this_command(), inputs=inputs_of(params), method=table.result.method)
         doc = table.to_document(sweep_commands=[command], provenance=record)
         write_atomic(json_out, json.dumps(doc, indent=1) + "\n")
-    write_text_result(sweep_csv(table.result, header), out)
+    write_text_result(sweep_csv(sweep_rows(table.result, *cavitation_conditions(pset)), header), out)
     error = unconverged_error(table.result)
     if error:
         raise error
