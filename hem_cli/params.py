@@ -13,7 +13,6 @@ byte-identical (also when the input and output are the same file).
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import json
 import math
@@ -25,39 +24,18 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from hem_cli import __version__
+from hem_cli.core.parameters import PARAMETERS
 from hem_cli.errors import InputError
+from hem_cli.suggest import closest, suggestion
 from hem_cli.units import DIMENSIONLESS, to_si
 from hem_cli.yamlio import check_schema, key_lines, read_mapping, read_text, read_yaml  # noqa: F401 (re-exported)
 
 SCHEMA = "hem.params/1"
 
-# Dotted key -> canonical SI unit, in the order the file is written. decoupler.E depends on contact.
-QUANTITY_KEYS: dict[str, str] = {
-    "rubber.ogden.mu": "Pa",
-    "rubber.ogden.alpha": DIMENSIONLESS,
-    "rubber.ogden.mu0": "Pa",
-    "rubber.Ks": "N/m",
-    "rubber.dynamic_factor": DIMENSIONLESS,
-    "rubber.Kr": "N/m",
-    "rubber.Br": "N*s/m",
-    "rubber.loss_factor": DIMENSIONLESS,
-    "fluid.density": "kg/m^3",
-    "fluid.viscosity": "Pa*s",
-    "chamber.C1": "m^5/N",
-    "chamber.C2": "m^5/N",
-    "chamber.Ap": "m^2",
-    "inertia_track.Ii": "kg/m^4",
-    "inertia_track.Ri1": "N*s/m^5",
-    "inertia_track.Ri2": "N*s^2/m^8",
-    "decoupler.Id": "kg/m^4",
-    "decoupler.Rd1": "N*s/m^5",
-    "decoupler.Rd2": "N*s^2/m^8",
-    "decoupler.Ad": "m^2",
-    "decoupler.gap": "m",
-    "decoupler.E": "N*s/m^5",
-    "decoupler.gamma": DIMENSIONLESS,
-}
-LIST_KEYS = frozenset({"rubber.ogden.mu", "rubber.ogden.alpha"})
+# Dotted key -> canonical SI unit, in the order the file is written (core.parameters is the table).
+# decoupler.E depends on contact.
+QUANTITY_KEYS: dict[str, str] = {p.key: p.unit for p in PARAMETERS}
+LIST_KEYS = frozenset(p.key for p in PARAMETERS if p.is_list)
 E_UNIT = {"stop": "Pa", "resistance": "N*s/m^5", "spring": "Pa"}
 DEFAULT_CONTACT = "stop"  # a decoupler section that names no contact law (nor E, gamma) gets it
 # Dotted key -> allowed values (None: any text).
@@ -229,11 +207,9 @@ def _did_you_mean(key: str, valid) -> str:
     leaf = key.rsplit(".", 1)[-1]
     # a known leaf under the wrong section first (C1 under rubber -> chamber.C1), then spelling
     moved = [v for v in valid if v.rsplit(".", 1)[-1] == leaf and v != key]
-    close = moved or difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
-    if not close:
-        siblings = [v for v in valid if v.rsplit(".", 1)[0] == key.rsplit(".", 1)[0]]
-        close = difflib.get_close_matches(key, siblings, n=1, cutoff=0.3)
-    return f"did you mean '{close[0]}'?" if close else "the README's The chain names the sections and their keys"
+    siblings = [v for v in valid if v.rsplit(".", 1)[0] == key.rsplit(".", 1)[0]]
+    close = moved[0] if moved else closest(key, valid, cutoff=0.6) or closest(key, siblings, cutoff=0.3)
+    return suggestion(close) or "the README's The chain names the sections and their keys"
 
 
 def _parse_entry(key: str, raw: Any, unit: str, fail) -> Entry:

@@ -16,36 +16,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-POSITIVE = ("rubber.Ks", "rubber.Kr", "chamber.C1", "chamber.C2", "chamber.Ap", "inertia_track.Ii",
-            "decoupler.Id", "decoupler.Ad", "decoupler.gap", "fluid.density", "fluid.viscosity",
-            "rubber.dynamic_factor", "decoupler.gamma")
-NON_NEGATIVE = ("rubber.Br", "rubber.loss_factor", "inertia_track.Ri1", "inertia_track.Ri2",
-                "decoupler.Rd1", "decoupler.Rd2", "decoupler.E")
+from hem_cli.core.parameters import PARAMETERS, keys_with_sign
 
+# Signs and plausible ranges from the parameter table (core.parameters). A set is stricter than
+# the LP model about gamma: an exponent (or damping ratio) of zero is no cage.
+POSITIVE = (*keys_with_sign("positive"), "decoupler.gamma")
+NON_NEGATIVE = tuple(k for k in keys_with_sign("non-negative") if k not in POSITIVE)
 
-# key -> (low, high) [SI, the key's unit in params.QUANTITY_KEYS] of a plausible engine mount.
-PLAUSIBLE = {
-    "rubber.ogden.mu": (0.0, 1e9),  # |mu_n|, Pa (Ogden 1972: 1.2e3..6.3e5)
-    "rubber.ogden.alpha": (1e-2, 1e2),  # |alpha_n| (1.3..5)
-    "rubber.ogden.mu0": (1e4, 1e8),  # Pa: 0.01..100 MPa (rubbers 0.1..10 MPa)
-    "rubber.Ks": (1e3, 1e8),  # N/m: 1 N/mm .. 100 kN/mm
-    "rubber.Kr": (1e3, 1e8),  # N/m (family 2e5..6e5)
-    "rubber.Br": (1e-1, 1e5),  # N s/m (family 100..600)
-    "rubber.loss_factor": (1e-4, 2.0),  # (rubbers 0.05..0.3)
-    "fluid.density": (1e2, 1e4),  # kg/m^3 (water-glycol 1070)
-    "fluid.viscosity": (1e-5, 1e1),  # Pa s (5e-3)
-    "chamber.C1": (1e-13, 1e-7),  # m^5/N (family 1e-10..4e-10; the FE spring 1.7e-11)
-    "chamber.C2": (1e-11, 1e-4),  # m^5/N (family 3e-8..1.2e-6)
-    "chamber.Ap": (1e-5, 1e-1),  # m^2 (family 3e-3..9e-3)
-    "inertia_track.Ii": (1e3, 1e9),  # kg/m^4 (family 1e6..4e6)
-    "inertia_track.Ri1": (1e4, 1e11),  # N s/m^5 (family 2e7..2e8)
-    "inertia_track.Ri2": (0.0, 1e15),  # N s^2/m^8 (family 0..5e11; tiny ones: see _quadratic)
-    "decoupler.Id": (1e1, 1e7),  # kg/m^4 (family 5e3..3e4)
-    "decoupler.Rd1": (1e3, 1e10),  # N s/m^5 (family 1e6..1e7)
-    "decoupler.Rd2": (0.0, 1e14),  # N s^2/m^8 (family 0..2e10)
-    "decoupler.Ad": (1e-6, 1e-1),  # m^2 (family 5e-4..2e-3)
-    "decoupler.gap": (1e-5, 1e-2),  # m: 0.01..10 mm (family 0.3..1.5 mm)
-}
+# key -> (low, high) [SI, the key's unit in params.QUANTITY_KEYS] of |value| for a plausible engine mount.
+PLAUSIBLE = {p.key: p.plausible for p in PARAMETERS if p.plausible is not None}
 # decoupler.E and gamma by contact law (E's unit depends on it: params.E_UNIT).
 PLAUSIBLE_CONTACT = {
     "resistance": {"decoupler.E": (1e4, 1e13), "decoupler.gamma": (1.0, 3e2)},  # N s/m^5; family 1e7..1e10, 5..30

@@ -29,7 +29,7 @@ def parse_bounds(values: List[str] | None, contact: str = "resistance") -> dict[
     """--bounds NAME=LO:HI (units allowed on either end; either end may be empty) -> {short name: (lo, hi)} SI."""
     import math
 
-    from hem_cli.core.calibrate import FREE_KEYS, _name_of
+    from hem_cli.core.calibrate import FREE_KEYS, free_name
     from hem_cli.params import E_UNIT, QUANTITY_KEYS
     from hem_cli.units import parse_option, parse_option_range
 
@@ -39,7 +39,7 @@ def parse_bounds(values: List[str] | None, contact: str = "resistance") -> dict[
         if not sep or ":" not in rng:
             raise InputError(f"'{item}' is not NAME=LO:HI", where="--bounds", hint="e.g. --bounds Ap=10cm^2:90cm^2")
         try:
-            short = _name_of(name)
+            short = free_name(name)
         except InputError as exc:
             raise InputError(exc.what, where="--bounds", hint=exc.hint) from None
         key = FREE_KEYS[short]
@@ -99,14 +99,14 @@ def calibrate_command(
     Stepped: hem calibrate mount.yaml --measured data/measured_stepped.csv --free Ii,Ri1,C1,Ap -o mount.yaml
     """
     from hem_cli.cli.sweep import MAX_POINTS, linear_warning, load_model, read_measured
-    from hem_cli.core.calibrate import FREE_KEYS, SteppedModel, _name_of, calibrate, combine
+    from hem_cli.core.calibrate import FREE_KEYS, SteppedModel, free_name, calibrate, combine
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.units import check_count
 
     check_outputs({"-o/--out": out, "--plot": plot}, {"PARAMS": params, "--measured": measured}, in_place="PARAMS")
     names = split_list(free)
     for n in names:
-        _name_of(n)
+        free_name(n)
     if max_nfev is not None:
         check_count(max_nfev, where="--max-nfev", hi=MAX_NFEV)
     noise_floor = parse_noise(noise)

@@ -2,31 +2,10 @@
 
 from __future__ import annotations
 
-# Engineering units for display; files keep SI.
-DISPLAY_UNITS = {
-    "rubber.ogden.mu": "MPa",
-    "rubber.ogden.alpha": "1",
-    "rubber.ogden.mu0": "MPa",
-    "rubber.Ks": "N/mm",
-    "rubber.dynamic_factor": "1",
-    "rubber.Kr": "N/mm",
-    "rubber.Br": "N*s/m",
-    "rubber.loss_factor": "1",
-    "fluid.density": "kg/m^3",
-    "fluid.viscosity": "mPa*s",
-    "chamber.C1": "mm^5/N",
-    "chamber.C2": "mm^5/N",
-    "chamber.Ap": "mm^2",
-    "inertia_track.Ii": "kg/m^4",
-    "inertia_track.Ri1": "N*s/m^5",
-    "inertia_track.Ri2": "N*s^2/m^8",
-    "decoupler.Id": "kg/m^4",
-    "decoupler.Rd1": "N*s/m^5",
-    "decoupler.Rd2": "N*s^2/m^8",
-    "decoupler.Ad": "mm^2",
-    "decoupler.gap": "mm",
-    "decoupler.gamma": "1",
-}
+from hem_cli.core.parameters import PARAMETERS
+
+# Engineering units for display (core.parameters); files keep SI. decoupler.E: by contact law.
+DISPLAY_UNITS = {p.key: p.display for p in PARAMETERS if p.display is not None}
 
 
 def display_unit(key: str, pset=None) -> str:

@@ -40,6 +40,7 @@ import numpy as np
 
 from hem_cli.core.compare import AmplitudeErrors, MeasuredSweep, amplitude_groups, noise_floor, sweep_errors
 from hem_cli.core.lp_model import LPParams, validate_params
+from hem_cli.core.parameters import by_name
 from hem_cli.errors import InputError
 
 __all__ = [
@@ -52,6 +53,7 @@ __all__ = [
     "SweepModel",
     "SteppedModel",
     "combine",
+    "free_name",
     "get_value",
     "with_values",
     "default_bounds",
@@ -61,16 +63,10 @@ __all__ = [
 F_MIN_HZ = 0.1
 F_MAX_HZ = 1000.0
 
-# Short name -> parameter-set key (DESIGN 2).
-FREE_KEYS: dict[str, str] = {
-    "Kr": "rubber.Kr", "Br": "rubber.Br", "loss_factor": "rubber.loss_factor",
-    "C1": "chamber.C1", "C2": "chamber.C2", "Ap": "chamber.Ap",
-    "Ii": "inertia_track.Ii", "Ri1": "inertia_track.Ri1", "Ri2": "inertia_track.Ri2",
-    "Id": "decoupler.Id", "Rd1": "decoupler.Rd1", "Rd2": "decoupler.Rd2", "Ad": "decoupler.Ad",
-    "gap": "decoupler.gap", "E": "decoupler.E", "gamma": "decoupler.gamma",
-}
-_DECOUPLER = ("Id", "Rd1", "Rd2", "Ad", "gap", "E", "gamma")
-_POSITIVE = ("Kr", "C1", "C2", "Ap", "Ii", "Id", "Ad", "gap")  # the rest are non-negative
+# Short name (the LPParams / Decoupler field) -> parameter-set key (DESIGN 2), from core.parameters.
+FREE_KEYS: dict[str, str] = {name: p.key for name, p in by_name.items()}
+_DECOUPLER = tuple(name for name, p in by_name.items() if p.in_decoupler)
+_POSITIVE = tuple(name for name, p in by_name.items() if p.sign == "positive")  # the rest are non-negative
 _NONLINEAR_ONLY = ("Ri2", "Rd2", "E", "gamma", "gap")  # no effect on the linearised model
 SENSITIVITY_FLOOR = 1e-6
 MAX_REL_STDERR = 0.5
@@ -184,24 +180,24 @@ class CalibrationResult:
 # ------------------------------------------------------------------ parameters by name
 
 
-def _name_of(name: str) -> str:
+def free_name(name: str) -> str:
     name = str(name).strip()
     if name in FREE_KEYS:
         return name
     for short, key in FREE_KEYS.items():
         if name == key:
             return short
-    import difflib
+    from hem_cli.suggest import did_you_mean
 
-    close = difflib.get_close_matches(name, list(FREE_KEYS) + list(FREE_KEYS.values()), n=1, cutoff=0.5)
-    hint = f"did you mean '{close[0]}'? " if close else ""
+    close = did_you_mean(name, list(FREE_KEYS) + list(FREE_KEYS.values()), cutoff=0.5)
+    hint = f"{close} " if close else ""
     raise InputError(f"'{name}' is not a parameter that can be freed", where="--free",
                      hint=f"{hint}one of: {', '.join(FREE_KEYS)}")
 
 
 def get_value(params: LPParams, name: str) -> float | None:
     """The value of parameter `name` (short name or set key); None if absent (no decoupler, no eta)."""
-    name = _name_of(name)
+    name = free_name(name)
     if name in _DECOUPLER:
         return None if params.decoupler is None else float(getattr(params.decoupler, name))
     v = getattr(params, name)
@@ -210,21 +206,21 @@ def get_value(params: LPParams, name: str) -> float | None:
 
 def with_values(params: LPParams, values: Mapping[str, float]) -> LPParams:
     """A copy of `params` with the named parameters replaced."""
-    top = {k: float(v) for k, v in values.items() if _name_of(k) not in _DECOUPLER}
-    dec = {k: float(v) for k, v in values.items() if _name_of(k) in _DECOUPLER}
-    out = replace(params, **{_name_of(k): v for k, v in top.items()})
+    top = {k: float(v) for k, v in values.items() if free_name(k) not in _DECOUPLER}
+    dec = {k: float(v) for k, v in values.items() if free_name(k) in _DECOUPLER}
+    out = replace(params, **{free_name(k): v for k, v in top.items()})
     if dec:
-        out = replace(out, decoupler=replace(out.decoupler, **{_name_of(k): v for k, v in dec.items()}))
+        out = replace(out, decoupler=replace(out.decoupler, **{free_name(k): v for k, v in dec.items()}))
     return out
 
 
-def default_bounds(params: LPParams, name: str, free: Sequence[str] = ()) -> tuple[float, float]:
+def default_bounds(params: LPParams, name: str) -> tuple[float, float]:
     """Physical bounds of `name`: (0, inf) for every parameter, plus Ad < Ap (the plate fits).
 
     Ap > Ad and Ad < Ap use the other's start value (so both may be freed together). The set holds
     no housing area: give the upper limit of Ap with `bounds` (--bounds Ap=:90cm^2).
     """
-    name = _name_of(name)
+    name = free_name(name)
     lo, hi = 0.0, math.inf
     d = params.decoupler
     if name == "Ap" and d is not None:
@@ -412,14 +408,14 @@ def _check_measured(measured: MeasuredSweep, source: str) -> None:
 
 def _make_vars(params: LPParams, free: Sequence[str], bounds: Mapping[str, tuple[float, float]], linear: bool,
                source: str) -> list[_Var]:
-    names = [_name_of(n) for n in free]
+    names = [free_name(n) for n in free]
     if not names:
         raise InputError("no parameter to free", where="--free", hint="e.g. --free Ii,Ri1,C1,Ap")
     dup = [n for n in names if names.count(n) > 1]
     if dup:
         raise InputError(f"'{dup[0]}' is freed twice", where="--free")
     for b in bounds:
-        if _name_of(b) not in names:
+        if free_name(b) not in names:
             raise InputError(f"bounds given for '{b}', which is not freed", where="--bounds",
                              hint=f"add it to --free ({','.join(names)})")
     out = []
@@ -437,8 +433,8 @@ def _make_vars(params: LPParams, free: Sequence[str], bounds: Mapping[str, tuple
         if linear and n in _NONLINEAR_ONLY:
             raise InputError(f"cannot free {n} with --linear: the linearised model does not depend on it",
                              where="--free", hint="drop --linear to calibrate the nonlinear model")
-        lo, hi = default_bounds(params, n, names)
-        given = bounds.get(n) or next((v for k, v in bounds.items() if _name_of(k) == n), None)
+        lo, hi = default_bounds(params, n)
+        given = bounds.get(n) or next((v for k, v in bounds.items() if free_name(k) == n), None)
         if given is not None:
             glo, ghi = float(given[0]), float(given[1])
             if not glo < ghi:

@@ -51,6 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hem_cli.core.parameters import PARAMETERS
 from hem_cli.errors import InputError
 
 __all__ = [
@@ -152,29 +153,29 @@ def _check(name: str, value, *, positive: bool, where: str | None) -> float:
     return v
 
 
+_MODEL_PARAMETERS = tuple(p for p in PARAMETERS if p.name is not None)  # LPParams / Decoupler fields
+
+
 def validate_params(params: LPParams, *, source: str | None = None) -> None:
     """Raise InputError naming the first non-physical parameter.
 
-    Positive: Kr, Ap, C1, C2, Ii, Id, Ad, gap. Non-negative: Br, Ri1, Ri2, loss_factor, Rd1, Rd2, E,
-    gamma. All finite. Spring contact needs gamma an odd integer; Ad must be smaller than Ap.
+    Signs from the parameter table (core.parameters): positive Kr, C1, C2, Ap, Ii, Id, Ad, gap;
+    non-negative Br, loss_factor, Ri1, Ri2, Rd1, Rd2, E, gamma; checked in the table's order. All
+    finite. Spring contact needs gamma an odd integer; Ad must be smaller than Ap.
     """
     if not isinstance(params, LPParams):
         raise InputError(f"expected LPParams, got {type(params).__name__}", where=source)
-    for name in ("Kr", "Ap", "C1", "C2", "Ii"):
-        _check(name, getattr(params, name), positive=True, where=source)
-    for name in ("Br", "Ri1", "Ri2"):
-        _check(name, getattr(params, name), positive=False, where=source)
-    if params.loss_factor is not None:
-        _check("loss_factor", params.loss_factor, positive=False, where=source)
+    for p in _MODEL_PARAMETERS:
+        if not p.in_decoupler and not (p.name == "loss_factor" and params.loss_factor is None):
+            _check(p.name, getattr(params, p.name), positive=p.sign == "positive", where=source)
     d = params.decoupler
     if d is None:
         return
     if not isinstance(d, Decoupler):
         raise InputError(f"decoupler: expected Decoupler, got {type(d).__name__}", where=source)
-    for name in ("Id", "Ad", "gap"):
-        _check(f"decoupler.{name}", getattr(d, name), positive=True, where=source)
-    for name in ("Rd1", "Rd2", "E", "gamma"):
-        _check(f"decoupler.{name}", getattr(d, name), positive=False, where=source)
+    for p in _MODEL_PARAMETERS:
+        if p.in_decoupler:
+            _check(p.key, getattr(d, p.name), positive=p.sign == "positive", where=source)
     if d.contact not in CONTACT_LAWS:
         raise InputError(
             f"decoupler.contact = {d.contact!r}; expected one of {', '.join(CONTACT_LAWS)}",
@@ -218,13 +219,6 @@ def _check_positive(values, what: str, unit: str) -> np.ndarray:
 
 def _check_frequency(frequency_hz) -> np.ndarray:
     return _check_positive(frequency_hz, "frequency", "Hz")
-
-
-def rubber_damping(params: LPParams, omega):
-    """Viscous rubber damping [N s/m] used at angular frequency omega [rad/s]: Br, or eta Kr / w."""
-    if params.loss_factor is None:
-        return np.full_like(np.asarray(omega, dtype=float), params.Br)
-    return params.loss_factor * params.Kr / np.asarray(omega, dtype=float)
 
 
 def closed_form_stiffness(params: LPParams, frequency_hz, *, force_linear: bool = False) -> np.ndarray:
