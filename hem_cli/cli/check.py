@@ -49,9 +49,8 @@ def parse_spec(data, source: str, lines: dict | None = None):
     never guessed; zero needs none): bounds and targets in the quantity's unit (N/mm, deg), a
     tolerance in % (relative) or in the quantity's unit (absolute). Frequencies (at, band) take Hz
     when bare, as everywhere. Errors name `source:line: targets.NAME.KEY`."""
-    import difflib
-
     from hem_cli.core.spec import Target, check_target
+    from hem_cli.suggest import did_you_mean
     from hem_cli.units import parse_range
     from hem_cli.yamlio import check_schema
 
@@ -74,9 +73,8 @@ def parse_spec(data, source: str, lines: dict | None = None):
             raise InputError(f"{prefix}: must be a mapping", where=where(prefix))
         for key in body:
             if key not in TARGET_KEYS:
-                close = difflib.get_close_matches(str(key), TARGET_KEYS, n=1)
                 raise InputError(f"{prefix}.{key}: unknown key", where=where(f"{prefix}.{key}"),
-                                 hint=f"did you mean '{close[0]}'?" if close else f"keys: {', '.join(TARGET_KEYS)}")
+                                 hint=did_you_mean(key, TARGET_KEYS, otherwise=f"keys: {', '.join(TARGET_KEYS)}"))
         quantity = body.get("quantity")
         if not isinstance(quantity, str) or quantity not in UNIT_OF:
             raise InputError(f"{prefix}.quantity: '{quantity}' is not one of {', '.join(UNIT_OF)}",

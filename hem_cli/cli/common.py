@@ -10,7 +10,6 @@ trustworthy, 130 interrupted, 1 internal.
 
 from __future__ import annotations
 
-import difflib
 import errno
 import io
 import os
@@ -27,6 +26,7 @@ from typer._click import exceptions as click_errors  # typer 0.29 vendors click 
 from typer.core import TyperGroup
 
 from hem_cli.errors import HemError, InputError, NotTrustworthy
+from hem_cli.suggest import did_you_mean
 
 
 class Format(str, Enum):
@@ -235,8 +235,7 @@ def _usage_parts(exc, words: list[str]) -> tuple[str | None, str, str | None]:
     if match:
         ctx = getattr(exc, "ctx", None)
         names = list(getattr(ctx.command, "commands", {})) if ctx is not None else []
-        close = difflib.get_close_matches(match.group(1), names, n=1)
-        return match.group(1), "no such command", f"did you mean '{close[0]}'?" if close else None
+        return match.group(1), "no such command", did_you_mean(match.group(1), names)
     match = re.match(r"Got unexpected extra argument(?:s|\(s\))? \((.+)\)", message)
     if match:
         return match.group(1), "unexpected argument" + ("s" if " " in match.group(1) else ""), None

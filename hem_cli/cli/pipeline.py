@@ -23,7 +23,6 @@ no timestamps, so a re-run gives byte-identical files.
 
 from __future__ import annotations
 
-import difflib
 import os
 import re
 import sys
@@ -33,6 +32,7 @@ from pathlib import Path
 import typer
 
 from hem_cli.errors import HemError, InputError, NotTrustworthy
+from hem_cli.suggest import did_you_mean
 
 SCHEMA = "hem.pipeline/1"
 TOP_KEYS = ("pipeline", "params", "steps", "sweeps", "spec")
@@ -147,8 +147,7 @@ def load_plan(config: str) -> Plan:
 
 
 def _hint(name: str, valid) -> str:
-    close = difflib.get_close_matches(name, valid, n=1, cutoff=0.5)
-    return f"did you mean '{close[0]}'?" if close else "one of: " + ", ".join(valid)
+    return did_you_mean(name, valid, cutoff=0.5, otherwise="one of: " + ", ".join(valid))
 
 
 def _step(name: str, command, options: dict, base_dir: Path, where: str) -> Step:

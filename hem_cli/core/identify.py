@@ -52,7 +52,6 @@ for three sines at amplitudes 1:2:3); below 0.25 R1 and R2 are flagged.
 
 from __future__ import annotations
 
-import difflib
 import math
 import os
 from dataclasses import dataclass
@@ -63,6 +62,7 @@ from scipy import stats
 from scipy.signal import savgol_filter
 
 from hem_cli.errors import InputError
+from hem_cli.suggest import did_you_mean
 
 NAMES = {"inertia-track": ("Ii", "Ri1", "Ri2"), "decoupler": ("Id", "Rd1", "Rd2")}
 UNITS = ("kg/m^4", "N*s/m^5", "N*s^2/m^8")
@@ -439,9 +439,8 @@ def identify(records: Sequence[Record], kind: str = "inertia-track", method: str
     fixed = dict(fixed or {})
     for k, v in fixed.items():
         if k not in names:
-            close = difflib.get_close_matches(k, names, n=1)
             raise InputError(f"fixed names unknown parameter {k!r}; {kind} has {', '.join(names)}",
-                             hint=f"did you mean {close[0]!r}?" if close else None)
+                             hint=did_you_mean(k, names))
         if not np.isfinite(v):
             raise InputError(f"fixed value of {k} is not finite: {v!r}")
     if len(fixed) == 3:
