@@ -98,7 +98,8 @@ def calibrate_command(
 
     Stepped: hem calibrate mount.yaml --measured data/measured_stepped.csv --free Ii,Ri1,C1,Ap -o mount.yaml
     """
-    from hem_cli.cli.sweep import MAX_POINTS, linear_warning, load_model, read_measured
+    from hem_cli.cli.lp_input import linear_warning, load_model
+    from hem_cli.cli.sweep_csv import MAX_POINTS, read_measured
     from hem_cli.core.calibrate import FREE_KEYS, SteppedModel, free_name, calibrate, combine
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.units import check_count
@@ -226,7 +227,7 @@ def quality_of(result) -> dict:
 def render_report(result, console, measured_paths) -> None:
     from rich.table import Table
 
-    from hem_cli.cli.sweep import errors_table
+    from hem_cli.cli.render import errors_table
 
     table = Table(title=f"calibration against {', '.join(measured_paths)}: {result.n_points} points, rms residual "
                         f"{100 * result.rms_rel_start:.3g} % -> {100 * result.rms_rel:.3g} %, {result.nfev} model evaluations",

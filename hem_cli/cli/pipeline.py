@@ -135,7 +135,7 @@ def load_plan(config: str) -> Plan:
 
     spec, spec_source = None, None
     if data.get("spec") is not None:
-        from hem_cli.cli.check import load_spec, parse_spec
+        from hem_cli.cli.targets import load_spec, parse_spec
 
         if isinstance(data["spec"], str):
             spec_source = _relative(base_dir, data["spec"])
@@ -310,7 +310,8 @@ def _run_plan(plan: Plan, folder: Path, shown: Path, plots: bool):
             amplitude_file = (csv, amp_argv)
     results = None
     if plan.spec is not None:
-        from hem_cli.cli.check import evaluate_spec, read_sweeps
+        from hem_cli.cli.sweep_csv import read_sweeps
+        from hem_cli.cli.targets import evaluate_spec
 
         mounted = load_params(mount)
         results = evaluate_spec(plan.spec, read_sweeps([str(c) for c, _ in sweep_files]),
@@ -403,7 +404,7 @@ def loss_angle_peak(csv: Path) -> float | None:
     (interpolated between grid points along its amplitude, `core.spec.extremum`)."""
     import numpy as np
 
-    from hem_cli.cli.check import read_sweeps
+    from hem_cli.cli.sweep_csv import read_sweeps
     from hem_cli.core.spec import extremum
 
     s = read_sweeps([str(csv)])

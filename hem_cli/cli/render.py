@@ -64,3 +64,15 @@ def records_table(pset):
 
 def _short(value) -> str:
     return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def errors_table(errors, title: str):
+    from rich.table import Table
+
+    table = Table(title=title, title_justify="left")
+    for column in ("amplitude [mm]", "n", "Kd error mean", "Kd error max", "loss angle error mean", "max"):
+        table.add_column(column, justify="right")
+    for e in errors:
+        table.add_row(f"{e.amplitude * 1e3:g}", str(e.n), f"{100 * e.kd_rel_mean:.2f}%", f"{100 * e.kd_rel_max:.2f}%",
+                      f"{e.phase_abs_mean:.2f} deg", f"{e.phase_abs_max:.2f} deg")
+    return table

@@ -42,7 +42,7 @@ def sweep_summary(csv: Path) -> list[str]:
     centred, and the points not converged."""
     import numpy as np
 
-    from hem_cli.cli.check import read_sweeps
+    from hem_cli.cli.sweep_csv import read_sweeps
     from hem_cli.core.compare import amplitude_groups
     from hem_cli.core.spec import extremum
 
@@ -75,7 +75,7 @@ def amplitude_summary(csv: Path) -> list[str]:
     """Per frequency of an amplitude sweep: Kd and loss angle at each end and the largest step."""
     import numpy as np
 
-    from hem_cli.cli.check import read_sweeps
+    from hem_cli.cli.sweep_csv import read_sweeps
 
     s = read_sweeps([str(csv)])
     f, a, kd, phi, ok = s["frequency"], s["amplitude"], s["K_dyn"], s["loss_angle"], s["converged"]
@@ -133,7 +133,6 @@ def _records_in_step_order(plan, pset) -> list[str]:
 
 def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, results, plots: bool,
                  amplitude_file=None, shown: Path | None = None) -> None:
-    from hem_cli.core.spec import bound_text
     from hem_cli.params import write_atomic
     from hem_cli.sanity import physical_findings
 
@@ -159,18 +158,15 @@ def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, r
     if results is not None:
         out += ["## Design targets", "", "| target | quantity | amplitude | value | bound | margin | result |",
                 "|---|---|---|---:|---|---:|---|"]
-        from hem_cli.cli.check import display_unit
+        from hem_cli.cli.targets import shown
 
         for r in results:
-            unit = display_unit(r.target)
-            k = 1e-3 if unit == "N/mm" else 1.0
-            margin = f"{100 * r.margin:+.3g}%" if r.target.margin_is_relative else f"{r.margin * k:+.4g} {unit}"
+            value, bound, margin = shown(r)
             verdict = "pass" if r.passed else "**FAIL**"
             if r.note:
                 margin, verdict = r.note, "**UNDECIDED**"
-            bound = bound_text(r.target, k, ".4g")
             out.append(f"| {r.target.name} | {r.target.quantity} | {r.target.amplitude * 1e3:g} mm | "
-                       f"{r.value * k:.4g} {unit} @ {r.frequency:.3g} Hz | {bound} | {margin} | {verdict} |")
+                       f"{value} @ {r.frequency:.3g} Hz | {bound} | {margin} | {verdict} |")
         out.append("")
     if plot_files:
         out += ["## Steps", ""]

@@ -8,16 +8,13 @@ from typing import List, Optional
 
 import typer
 
-from hem_cli.cli.common import PlotOption, check_outputs, read_input_set, warn
+from hem_cli.cli.common import PlotOption, check_outputs, warn
+from hem_cli.cli.lp_input import linear_warning, load_model, mount_name
 from hem_cli.cli.protocol import (Direction, DirectionOption, DwellOption, DwellTimeOption, MeasureOption,
                                   ProtocolName, ProtocolOption, StartOffsetOption, protocol_line, protocol_of)
+from hem_cli.cli.sweep_csv import MAX_AMPLITUDE, MAX_POINTS, MIN_AMPLITUDE, SWEEP_COLUMNS, read_measured, sweep_csv, sweep_rows
 from hem_cli.errors import InputError, NotTrustworthy
 
-SWEEP_COLUMNS = ("frequency [Hz]", "amplitude [mm]", "K_storage [N/mm]", "K_loss [N/mm]", "K_dyn [N/mm]",
-                 "loss_angle [deg]", "distortion [-]", "residual [-]", "decoupler_offset [-]", "centred_unstable", "state", "converged")
-MAX_POINTS = 20000  # points (frequencies x amplitudes) in one sweep: its work arrays grow with it
-MIN_AMPLITUDE, MAX_AMPLITUDE = 1e-9, 0.1  # [m] peak amplitudes swept or simulated: an engine mount moves
-# millimetres; below a nanometre the marched test's arithmetic underflows
 MAX_CYCLES = 100  # steady cycles `hem simulate` writes (each up to 8192 samples; the cycles repeat)
 HISTORY_COLUMNS = ("time [s]", "x [mm]", "F [N]", "P1 [kPa]", "P2 [kPa]", "Qi [cm^3/s]", "Qd [cm^3/s]", "xd [mm]")
 
@@ -94,115 +91,6 @@ def outside_validated_range(freqs) -> None:
     if out.size:
         warn(f"{out.size} frequencies outside {lo:g}-{hi:g} Hz (e.g. {out[0]:g} Hz), the band over which the LP "
              "model was validated (Shangguan & Lu 2006): read those results with care")
-
-
-def mount_name(pset, path: str) -> str:
-    """The mount's name for titles: the set's mount.name, else the file's name."""
-    from pathlib import Path
-
-    name = pset.text.get("mount.name")
-    return str(name) if name else Path(str(path)).name
-
-
-def load_model(path: str):
-    from hem_cli.params import lp_params
-    from hem_cli.core.lp_model import validate_params
-
-    pset = read_input_set(path)
-    params = lp_params(pset)
-    validate_params(params, source=path)
-    return pset, params
-
-
-def linear_drops(model) -> list[str]:
-    """The terms of `model` that --linear leaves out (core.lp_model.closed_form_stiffness with
-    force_linear: Ri2 = Rd2 = 0 and no contact at the decoupler's cage), each with its value."""
-    dropped = [f"inertia_track.Ri2 = {model.Ri2:.4g} N*s^2/m^8"] if model.Ri2 else []
-    d = model.decoupler
-    if d is not None:
-        if d.Rd2:
-            dropped.append(f"decoupler.Rd2 = {d.Rd2:.4g} N*s^2/m^8")
-        dropped.append(f"the decoupler's {d.contact} contact (the plate moves freely beyond its "
-                       f"{d.gap * 1e3:.4g} mm gap)")
-    return dropped
-
-
-def linear_warning(model) -> str | None:
-    """The warning --linear gives when the set is not linear, naming what it drops."""
-    dropped = linear_drops(model)
-    if not dropped:
-        return None
-    listed = ", ".join(dropped[:-1]) + (" and " if len(dropped) > 1 else "") + dropped[-1]
-    return (f"--linear drops {listed}: the result is the linearised model's, the same at every amplitude, "
-            "not this mount's")
-
-
-def sweep_rows(result) -> list[tuple]:
-    """Rows of the sweep CSV in its display units (SWEEP_COLUMNS)."""
-    rows = []
-    for i in range(len(result.frequency)):
-        rows.append((result.frequency[i], result.amplitude[i] * 1e3, result.K_storage[i] / 1e3, result.K_loss[i] / 1e3,
-                     result.K_dyn[i] / 1e3, result.loss_angle[i], result.distortion[i], result.residual[i],
-                     result.decoupler_offset[i], bool(result.centred_unstable[i]), str(result.state[i]),
-                     bool(result.converged[i])))
-    return rows
-
-
-def sweep_csv(result, header: str | None = None) -> str:
-    lines = [f"# {header}"] if header else []
-    lines.append(",".join(SWEEP_COLUMNS))
-    for row in sweep_rows(result):
-        *numbers, unstable, state, converged = row
-        lines.append(",".join(f"{v:.10g}" for v in numbers) + f",{str(unstable).lower()},{state},{str(converged).lower()}")
-    return "\n".join(lines) + "\n"
-
-
-def read_measured(path: str, units: dict | None = None):
-    from hem_cli.core.compare import measured_sweep
-    from hem_cli.tables import read_table
-    from hem_cli.units import FREQUENCY_HINT, frequency_limits
-
-    table = read_table(path, units=units, max_rows=MAX_POINTS)  # as many points as a model sweep
-    _, frequency = table.require("frequency")
-    _, amplitude = table.require("amplitude")
-    check_column(table, "frequency", frequency, *frequency_limits(), hint=FREQUENCY_HINT)
-    check_column(table, "amplitude", amplitude, MIN_AMPLITUDE, MAX_AMPLITUDE)
-    if table.has("K_dyn") and table.has("loss_angle"):
-        return measured_sweep(frequency, amplitude, K_dyn=table.get("K_dyn"), loss_angle=table.get("loss_angle"), source=path)
-    if table.has("K_storage") and table.has("K_loss"):
-        return measured_sweep(frequency, amplitude, K_storage=table.get("K_storage"), K_loss=table.get("K_loss"), source=path)
-    raise InputError("needs K_dyn and loss_angle columns, or K_storage and K_loss", where=f"{path}:{table.header_line}",
-                     hint="headers like 'K_dyn [N/mm]', 'loss_angle [deg]'")
-
-
-def check_column(table, name: str, values, lo: float, hi: float, *, hint: str | None = None):
-    """Every value of column `name` [SI] within lo..hi, the rule of the option for the same
-    quantity; InputError naming the file and line of the first that is not, with the values in
-    the column's own unit."""
-    import numpy as np
-
-    from hem_cli.tables import QUANTITIES
-    from hem_cli.units import from_si
-
-    bad = np.flatnonzero((values < lo) | (values > hi))
-    if bad.size:
-        i = int(bad[0])
-        unit = table.units.get(name) or QUANTITIES[name][0]
-        lo_s, hi_s, v_s = (f"{from_si(v, unit):.6g}" for v in (lo, hi, values[i]))
-        raise InputError(f"{name} {v_s} {unit} is outside {lo_s} {unit} .. {hi_s} {unit}",
-                         where=f"{table.path}:{table.line_of(i)}", hint=hint)
-
-
-def errors_table(errors, title: str):
-    from rich.table import Table
-
-    table = Table(title=title, title_justify="left")
-    for column in ("amplitude [mm]", "n", "Kd error mean", "Kd error max", "loss angle error mean", "max"):
-        table.add_column(column, justify="right")
-    for e in errors:
-        table.add_row(f"{e.amplitude * 1e3:g}", str(e.n), f"{100 * e.kd_rel_mean:.2f}%", f"{100 * e.kd_rel_max:.2f}%",
-                      f"{e.phase_abs_mean:.2f} deg", f"{e.phase_abs_max:.2f} deg")
-    return table
 
 
 def write_text_result(text: str, out: Optional[str]) -> None:
@@ -323,6 +211,8 @@ def sweep_command(
         K_model = model_at(model, measured_sweep, linear=linear, protocol=rig).K
         comparison = sweep_errors(K_model, measured_sweep)
         from hem_cli.cli.common import stderr_console
+
+        from hem_cli.cli.render import errors_table
 
         stderr_console().print(errors_table(comparison, f"model vs {measured}"))
     error = unconverged_error(result)

@@ -1,0 +1,155 @@
+"""The sweep CSV, both ways: written by `hem sweep`, read by `hem check`, `hem calibrate --measured`,
+the pipeline and its report.
+
+Columns (SWEEP_COLUMNS, display units in the headers): frequency, amplitude (peak), K_storage,
+K_loss, K_dyn, loss_angle, distortion, residual, decoupler_offset, and the text columns
+centred_unstable, state and converged. A measured sweep has the same quantity columns (any unit
+in its headers, DESIGN section 3): K_dyn and loss_angle, or K_storage and K_loss.
+"""
+
+from __future__ import annotations
+
+from hem_cli.errors import InputError
+
+SWEEP_COLUMNS = ("frequency [Hz]", "amplitude [mm]", "K_storage [N/mm]", "K_loss [N/mm]", "K_dyn [N/mm]",
+                 "loss_angle [deg]", "distortion [-]", "residual [-]", "decoupler_offset [-]", "centred_unstable", "state", "converged")
+MAX_POINTS = 20000  # points (frequencies x amplitudes) in one sweep: its work arrays grow with it
+MIN_AMPLITUDE, MAX_AMPLITUDE = 1e-9, 0.1  # [m] peak amplitudes swept or simulated: an engine mount moves
+# millimetres; below a nanometre the marched test's arithmetic underflows
+
+
+def sweep_rows(result) -> list[tuple]:
+    """Rows of the sweep CSV in its display units (SWEEP_COLUMNS)."""
+    rows = []
+    for i in range(len(result.frequency)):
+        rows.append((result.frequency[i], result.amplitude[i] * 1e3, result.K_storage[i] / 1e3, result.K_loss[i] / 1e3,
+                     result.K_dyn[i] / 1e3, result.loss_angle[i], result.distortion[i], result.residual[i],
+                     result.decoupler_offset[i], bool(result.centred_unstable[i]), str(result.state[i]),
+                     bool(result.converged[i])))
+    return rows
+
+
+def sweep_csv(result, header: str | None = None) -> str:
+    lines = [f"# {header}"] if header else []
+    lines.append(",".join(SWEEP_COLUMNS))
+    for row in sweep_rows(result):
+        *numbers, unstable, state, converged = row
+        lines.append(",".join(f"{v:.10g}" for v in numbers) + f",{str(unstable).lower()},{state},{str(converged).lower()}")
+    return "\n".join(lines) + "\n"
+
+
+def read_measured(path: str, units: dict | None = None):
+    from hem_cli.core.compare import measured_sweep
+    from hem_cli.tables import read_table
+    from hem_cli.units import FREQUENCY_HINT, frequency_limits
+
+    table = read_table(path, units=units, max_rows=MAX_POINTS)  # as many points as a model sweep
+    _, frequency = table.require("frequency")
+    _, amplitude = table.require("amplitude")
+    check_column(table, "frequency", frequency, *frequency_limits(), hint=FREQUENCY_HINT)
+    check_column(table, "amplitude", amplitude, MIN_AMPLITUDE, MAX_AMPLITUDE)
+    if table.has("K_dyn") and table.has("loss_angle"):
+        return measured_sweep(frequency, amplitude, K_dyn=table.get("K_dyn"), loss_angle=table.get("loss_angle"), source=path)
+    if table.has("K_storage") and table.has("K_loss"):
+        return measured_sweep(frequency, amplitude, K_storage=table.get("K_storage"), K_loss=table.get("K_loss"), source=path)
+    raise InputError("needs K_dyn and loss_angle columns, or K_storage and K_loss", where=f"{path}:{table.header_line}",
+                     hint="headers like 'K_dyn [N/mm]', 'loss_angle [deg]'")
+
+
+def check_column(table, name: str, values, lo: float, hi: float, *, hint: str | None = None):
+    """Every value of column `name` [SI] within lo..hi, the rule of the option for the same
+    quantity; InputError naming the file and line of the first that is not, with the values in
+    the column's own unit."""
+    import numpy as np
+
+    from hem_cli.tables import QUANTITIES
+    from hem_cli.units import from_si
+
+    bad = np.flatnonzero((values < lo) | (values > hi))
+    if bad.size:
+        i = int(bad[0])
+        unit = table.units.get(name) or QUANTITIES[name][0]
+        lo_s, hi_s, v_s = (f"{from_si(v, unit):.6g}" for v in (lo, hi, values[i]))
+        raise InputError(f"{name} {v_s} {unit} is outside {lo_s} {unit} .. {hi_s} {unit}",
+                         where=f"{table.path}:{table.line_of(i)}", hint=hint)
+
+SWEEP_QUANTITIES = ("K_dyn", "K_storage", "K_loss", "loss_angle")  # columns of a sweep CSV
+
+
+def read_sweeps(paths: list[str]):
+    """Concatenated sweep columns (SI; loss angle in degrees) from one or more sweep CSVs:
+    frequency, amplitude, converged (True where absent), state ("" where absent),
+    decoupler_offset, and SWEEP_QUANTITIES (nan where absent, and where a point did
+    not converge and has no number)."""
+    import numpy as np
+    import pandas as pd
+
+    from hem_cli.tables import read_table
+
+    columns: dict[str, list] = {k: [] for k in ("frequency", "amplitude", "converged", "state",
+                                                 "decoupler_offset", *SWEEP_QUANTITIES)}
+    for path in paths:
+        table = read_table(path)
+        _, f = table.require("frequency")
+        _, a = table.require("amplitude")
+        ok = flag_column(table, "converged", default=True)
+        columns["frequency"].append(f)
+        columns["amplitude"].append(a)
+        columns["converged"].append(ok)
+        frame = table.frame  # text, and nan offsets (no decoupler): not numbers for get()
+        state = _header(table, "state")
+        columns["state"].append(frame[state].astype(str).str.strip().to_numpy() if state
+                                else np.full(len(f), "", dtype=object))
+        columns["decoupler_offset"].append(
+            pd.to_numeric(frame[table.names["decoupler_offset"]], errors="coerce").to_numpy(dtype=float)
+            if table.has("decoupler_offset") else np.full(len(f), np.nan))
+        for name in SWEEP_QUANTITIES:
+            columns[name].append(_values(table, name, ok) if table.has(name) else np.full(len(f), np.nan))
+    return {k: np.concatenate(v) for k, v in columns.items() if v}
+
+
+def _values(table, name: str, ok):
+    """A quantity column in SI; cells of points not converged may be empty or nan (no number)."""
+    if ok.all():
+        return table.get(name)
+    import numpy as np
+    import pandas as pd
+
+    from hem_cli.tables import QUANTITIES
+    from hem_cli.units import to_si
+
+    col = pd.to_numeric(table.frame[table.names[name]], errors="coerce").to_numpy(dtype=float)  # nan: no number
+    bad = ok & ~np.isfinite(col)
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise InputError(f"column '{table.names[name]}' holds '{table.frame[table.names[name]].iloc[row]}' at a "
+                         "converged point", where=f"{table.path}:{table.line_of(row)}")
+    return to_si(col, table.units.get(name) or "1", QUANTITIES[name][0])
+
+
+def _header(table, name: str):
+    """The header of a sweep CSV's text column `name` (case, spaces and a unit in brackets
+    ignored, as for the other columns), or None."""
+    import re
+
+    headers = [c for c in table.frame.columns if re.sub(r"\[.*\]$", "", str(c)).strip().lower() == name]
+    if len(headers) > 1:
+        raise InputError(f"{len(headers)} {name} columns", where=f"{table.path}:{table.header_line}")
+    return headers[0] if headers else None
+
+
+def flag_column(table, name: str, default: bool):
+    """A true/false column of a sweep CSV as a bool array (default where the column is absent)."""
+    import numpy as np
+
+    header = _header(table, name)
+    if header is None:
+        return np.full(table.n_rows, default)
+    cells = table.frame[header]
+    text = cells.astype(str).str.strip().str.lower()
+    bad = ~text.isin(("true", "false"))
+    if bad.any():
+        row = int(np.flatnonzero(bad.to_numpy())[0])
+        shown = "an empty cell" if cells.isna().iloc[row] else f"'{cells.iloc[row]}'"
+        raise InputError(f"{name} must be true or false, not {shown}", where=f"{table.path}:{table.line_of(row)}")
+    return text.eq("true").to_numpy()
