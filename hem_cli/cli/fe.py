@@ -285,8 +285,8 @@ def fe_stiffness_command(
 
       hem fe stiffness configs/example-spring.yaml --params mount.yaml --stroke 5mm -o mount.yaml
     """
-    from hem_cli.cli.stiffness import (STIFFNESS_OPTIONS, check_dynamics_options, dynamics, method_of, parse_options,
-                                       quality_of, stale_damping, summary_table, updates_of)
+    from hem_cli.cli.stiffness_result import (STIFFNESS_OPTIONS, check_dynamics_options, dynamics, method_of,
+                                              parse_options, quality_of, stale_damping, summary_table, updates_of)
     from hem_cli.core.stiffness import static_stiffness
     from hem_cli.params import merge, provenance_record
 
@@ -397,8 +397,8 @@ def fe_chamber_command(
 
       hem fe chamber configs/example-spring.yaml --params mount.yaml --pressure 0.1MPa --stroke 5mm -o mount.yaml
     """
-    from hem_cli.cli.chamber import (DEFAULT_C2_RATIO, PISTON_OPTIONS, c2_notes, compliance_method, compliance_quality,
-                                     keeps_c2, pressure_window, summary_table)
+    from hem_cli.cli.chamber_result import (DEFAULT_C2_RATIO, PISTON_OPTIONS, c2_notes, compliance_method,
+                                            compliance_quality, keeps_c2, pressure_window, summary_table)
     from hem_cli.core.chamber import chamber_compliance, lower_compliance, piston_area
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.units import check_number

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from enum import Enum
 from typing import List, Optional
 
@@ -10,7 +9,11 @@ import typer
 
 from hem_cli.cli.common import (FormatOption, OutOption, ParamsOption, PlotOption, UnitOption, check_outputs,
                                 command_line, emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
+from hem_cli.cli.stiffness_result import (STIFFNESS_OPTIONS, check_dynamics_options, dynamics, method_of, parse_options,
+                                          quality_of, stale_damping, summary_table, updates_of)
 from hem_cli.errors import InputError
+
+MAX_ROWS = 1_000_000  # rows of a force-displacement record (the fit holds about 200 bytes a row)
 
 
 class Branch(str, Enum):
@@ -21,17 +24,6 @@ class Branch(str, Enum):
 
 def register(app: typer.Typer) -> None:
     app.command("stiffness")(stiffness)
-
-
-# core message fragment -> the option the user typed (rubber_dynamics knows no option names)
-_DYNAMICS_OPTIONS = (
-    ("dynamic factor", "--factor"),
-    ("loss angle", "--loss-angle"),
-    ("loss_angle", "--loss-angle"),
-    ("at_frequency", "--at-frequency"),
-    ("damping", "--damping"),
-    ("loss factor", "--loss-factor"),
-)
 
 
 def stiffness(
@@ -111,183 +103,3 @@ def stiffness(
         plot_stiffness(ks, x, f, plot)
     emit_set(result, out=out, fmt=fmt, summary=lambda console: console.print(summary_table(ks, dyn)))
     gate(failures, "stiffness")
-
-
-def parse_options(window, at, at_force, loss_angle, at_frequency, damping) -> dict:
-    """The stiffness options in SI (window, at [m], at_force [N], phi [rad], freq [Hz], damping [N s/m]).
-
-    Each finite, with a unit of its dimension or a bare number in the unit its help names (m, N,
-    deg, Hz, N*s/m); the loss angle positive, the damping non-negative, the frequency as every
-    frequency in hem (units.parse_frequency)."""
-    from hem_cli.units import parse_frequency, parse_option, parse_option_range
-
-    if at is not None and at_force is not None:
-        raise InputError("give the operating point as --at or --at-force, not both", where="--at/--at-force")
-    if damping is not None and loss_angle is not None:
-        raise InputError("give --damping or --loss-angle (with --at-frequency), not both", where="--damping/--loss-angle")
-    if (loss_angle is None) != (at_frequency is None):
-        raise InputError("--loss-angle and --at-frequency go together: Br = Kr tan(phi) / (2 pi f)",
-                         where="--loss-angle" if at_frequency is None else "--at-frequency",
-                         hint="e.g. --loss-angle 4deg --at-frequency 10Hz")
-
-    def q(text, unit, option, example, bare=None, **rule):  # bare: the documented default unit, if any
-        return parse_option(text, unit, where=option, bare=bare, example=example, **rule) if text is not None else None
-
-    deg = q(loss_angle, "deg", "--loss-angle", "4deg", bare="deg", sign="positive")
-    return {"window": parse_option_range(window, "m", where="--range", bare="m", example="0:8mm") if window is not None else None,
-            "at": q(at, "m", "--at", "2mm"), "at_force": q(at_force, "N", "--at-force", "2000N"),
-            "phi": math.radians(deg) if deg is not None else None,
-            "freq": parse_frequency(at_frequency, where="--at-frequency") if at_frequency is not None else None,
-            "damping": q(damping, "N*s/m", "--damping", "500N*s/m", sign="non-negative")}
-
-
-# core.stiffness argument names in its messages -> the options the user typed
-STIFFNESS_OPTIONS = {"at_force": "--at-force", "(at)": "(--at)"}
-MAX_ROWS = 1_000_000  # rows of a force-displacement record (the fit holds about 200 bytes a row)
-MAX_DYNAMIC_FACTOR = 10.0  # --factor: Kr/Ks of rubber is 1.2..1.6 (a warning outside); above 10 no rubber
-MAX_LOSS_FACTOR = 1.0  # --loss-factor: eta = tan(loss angle) of the rubber; 1 is 45 deg
-
-
-def check_dynamics_options(factor: float, loss_factor: float | None) -> None:
-    """--factor finite and at most MAX_DYNAMIC_FACTOR (its sign is the core's to refuse), --loss-factor
-    finite in 0..MAX_LOSS_FACTOR."""
-    from hem_cli.units import check_number
-
-    check_number(factor, where="--factor", hi=MAX_DYNAMIC_FACTOR)
-    if loss_factor is not None:
-        check_number(loss_factor, where="--loss-factor", lo=0.0, hi=MAX_LOSS_FACTOR)
-
-
-def dynamics(ks, opts: dict, factor: float, loss_factor, command: str):
-    """Kr, Br from Ks (core.rubber_dynamics), its errors relabelled with the option at fault."""
-    from hem_cli.core.stiffness import rubber_dynamics
-
-    try:
-        return rubber_dynamics(ks.Ks, factor=factor, loss_angle=opts["phi"], at_frequency=opts["freq"],
-                               damping=opts["damping"], loss_factor=loss_factor)
-    except InputError as exc:
-        if exc.where:
-            raise
-        option = next((o for frag, o in _DYNAMICS_OPTIONS if frag in exc.what), command)
-        raise InputError(exc.what, where=option, hint=exc.hint) from None
-
-
-def stale_damping(pset, dyn) -> list[str]:
-    """A warning when the set's rubber.Br stays (this run sets none) though Kr changes under it:
-    a Br from a loss angle was Kr tan(phi) / w with the old Kr."""
-    import math
-
-    if dyn.Br is not None or not (pset.has("rubber.Br") and pset.has("rubber.Kr")):
-        return []
-    old = pset.value("rubber.Kr")
-    if math.isclose(old, dyn.Kr, rel_tol=1e-9):
-        return []
-    e = pset.entries["rubber.Br"]
-    return [f"rubber.Br = {e.value:.4g} N*s/m" + (f" (from {e.provenance})" if e.provenance else "")
-            + f" is kept, but Kr changes from {old:.4g} to {dyn.Kr:.4g} N/m under it; give --loss-angle with "
-            "--at-frequency (or --damping) to set Br again"]
-
-
-def updates_of(ks, dyn, opts: dict) -> tuple[dict, dict]:
-    """Parameter-set updates (rubber.*) and why each value without a standard error has none."""
-    from hem_cli.params import entry
-
-    kr_se = dyn.dynamic_factor * ks.Ks_stderr  # Kr = f Ks: Ks's standard error times the factor
-    updates = {
-        "rubber.Ks": entry(ks.Ks, "rubber.Ks", stderr=ks.Ks_stderr),
-        "rubber.dynamic_factor": entry(dyn.dynamic_factor, "rubber.dynamic_factor"),
-        "rubber.Kr": entry(dyn.Kr, "rubber.Kr", stderr=kr_se),
-    }
-    uncertainty = {
-        "rubber.dynamic_factor": "given by --factor, no uncertainty",
-        "rubber.Kr": "Kr = --factor x Ks: Ks's standard error times the factor (the factor has none)",
-    }
-    if dyn.Br is not None:
-        if opts["phi"] is not None:  # Br = Kr tan(phi) / w: Kr's relative error
-            updates["rubber.Br"] = entry(dyn.Br, "rubber.Br", stderr=dyn.Br * kr_se / dyn.Kr)
-            uncertainty["rubber.Br"] = ("Br = Kr tan(--loss-angle) / (2 pi --at-frequency): Kr's relative standard "
-                                        "error (the loss angle and frequency have none)")
-        else:
-            updates["rubber.Br"] = entry(dyn.Br, "rubber.Br")
-            uncertainty["rubber.Br"] = "given by --damping, no uncertainty"
-    if dyn.loss_factor is not None:
-        updates["rubber.loss_factor"] = entry(dyn.loss_factor, "rubber.loss_factor")
-        uncertainty["rubber.loss_factor"] = "given by --loss-factor, no uncertainty"
-    return updates, uncertainty
-
-
-def _mm(lo: float, hi: float) -> str:
-    return f"{lo * 1e3:.6g}..{hi * 1e3:.6g} mm"
-
-
-def method_of(ks, dyn) -> str:
-    lo, hi = ks.window
-    if ks.method == "tangent":
-        text = (f"tangent at {ks.at * 1e3:.6g} mm from a local cubic least-squares fit within {ks.tangent_fit.half_width * 1e3:.3g} mm "
-                f"({ks.n_points} points; standard error with truncation {ks.tangent_fit.truncation * 1e-3:.2g} N/mm), "
-                f"{ks.branch} branch; line over {_mm(lo, hi)} for R^2 and nonlinearity")
-    else:
-        text = f"least-squares line over {_mm(lo, hi)}, {ks.branch} branch"
-    text += f"; Kr = {dyn.dynamic_factor:g} Ks"
-    if dyn.loss_angle is not None:
-        text += f"; Br = Kr tan({math.degrees(dyn.loss_angle):g} deg) / (2 pi {dyn.at_frequency:g} Hz)"
-    return text
-
-
-def quality_of(ks, dyn) -> dict:
-    """Diagnostics in SI (N/m, N, m, J); see hem_cli.core.stiffness.StaticStiffness."""
-    q = {
-        "r2": ks.r2,
-        "nonlinearity": ks.nonlinearity,
-        "n": ks.n_points,
-        "method": ks.method,
-        "branch": ks.branch,
-        "is_loop": ks.is_loop,
-        "window": list(ks.window),
-        "line_slope": ks.line_slope,
-        "line_intercept": ks.line_intercept,
-        "secant": ks.secant,
-        "tangent": ks.tangent,
-    }
-    if ks.at is not None:
-        q["at"] = ks.at
-        q["force_at"] = ks.force_at
-    if ks.hysteresis is not None:
-        h = ks.hysteresis
-        q["hysteresis"] = {"energy": h.energy, "work_loading": h.work_loading, "relative": h.relative,
-                           "max_force_gap": h.max_force_gap, "at_displacement": h.at_displacement}
-    if dyn.loss_angle is not None:
-        q["loss_angle_deg"] = math.degrees(dyn.loss_angle)
-        q["at_frequency"] = dyn.at_frequency
-    return q
-
-
-def summary_table(ks, dyn):
-    from rich.table import Table
-
-    title = f"static stiffness ({ks.method}, {ks.branch} branch, window {_mm(*ks.window)})"
-    table = Table(title=title, title_justify="left")
-    for column in ("quantity", "value", "unit"):
-        table.add_column(column, justify="right" if column == "value" else "left")
-    rows = [
-        ("Ks", f"{ks.Ks * 1e-3:.5g} +- {ks.Ks_stderr * 1e-3:.2g}", "N/mm"),
-        ("R^2 of the line", f"{ks.r2:.5f}", ""),
-        ("nonlinearity", f"{100 * ks.nonlinearity:.2f}", "% of force range"),
-        ("secant", f"{ks.secant * 1e-3:.5g}", "N/mm"),
-        ("tangent", f"{ks.tangent * 1e-3:.5g}", "N/mm"),
-        ("points", str(ks.n_points), ""),
-    ]
-    if ks.at is not None:
-        rows.append(("operating point", f"{ks.at * 1e3:.4g} mm, {ks.force_at:.5g} N", ""))
-    if ks.hysteresis is not None:
-        h = ks.hysteresis
-        rows += [("loop energy", f"{h.energy:.4g} ({100 * h.relative:.2f}% of loading work)", "J/cycle"),
-                 ("max force gap", f"{h.max_force_gap:.4g} at {h.at_displacement * 1e3:.3g} mm", "N")]
-    rows.append(("Kr", f"{dyn.Kr * 1e-3:.5g} (factor {dyn.dynamic_factor:g})", "N/mm"))
-    if dyn.Br is not None:
-        rows.append(("Br", f"{dyn.Br:.5g}", "N*s/m"))
-    if dyn.loss_factor is not None:
-        rows.append(("loss factor", f"{dyn.loss_factor:.4g}", ""))
-    for row in rows:
-        table.add_row(*row)
-    return table
