@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.stats
 
-from hem_cli.core.stiffness import (
+from hem_cli.core.fitstats import (
     check_in_range,
     as_column,
     fit_line,

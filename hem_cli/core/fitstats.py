@@ -1,0 +1,203 @@
+"""Least-squares statistics shared by the fits (Ogden, stiffness, chamber, identification,
+calibration).
+
+- Lines and local tangents: `fit_line` (slope, its standard error from the residual scatter,
+  R^2, nonlinearity) and `local_tangent` (the slope of a local cubic, with its truncation error),
+  with the checks of the columns and windows they are fitted over.
+- From a Jacobian J of the residuals at the optimum and the residual variance s^2:
+  `covariance` s^2 (J^T J)^-1, `standard_errors`, `correlation`, and `scaled_condition`, the
+  condition number of J^T J with the columns of J scaled to unit norm (independent of the
+  parameters' units). `undefined_reason` says why no standard errors can be given.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hem_cli.errors import InputError
+
+
+@dataclass(frozen=True)
+class LineFit:
+    """Least-squares line y = slope x + intercept with diagnostics."""
+
+    slope: float
+    intercept: float
+    slope_stderr: float
+    r2: float
+    nonlinearity: float  # max |y - line| / (max y - min y)
+    n_points: int
+
+
+def as_column(values, name: str, source: str) -> np.ndarray:
+    """1-D float array; InputError on NaN/inf or too few values."""
+    a = np.asarray(values, dtype=float).ravel()
+    if a.size < 3:
+        raise InputError(f"{name} has {a.size} values; need at least 3", where=source)
+    bad = ~np.isfinite(a)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InputError(f"{name} has a non-finite value (NaN or inf) at row {i + 1}", where=source)
+    return a
+
+
+def paired_columns(x, y, xname: str, yname: str, source: str) -> tuple[np.ndarray, np.ndarray]:
+    x = as_column(x, xname, source)
+    y = as_column(y, yname, source)
+    if x.size != y.size:
+        raise InputError(f"{xname} has {x.size} values but {yname} has {y.size}", where=source)
+    if np.ptp(x) == 0:
+        raise InputError(
+            f"{xname} is constant ({x[0]:g}); a slope d{yname}/d{xname} needs varying {xname}",
+            where=source,
+        )
+    if np.ptp(y) == 0:
+        raise InputError(f"{yname} is constant ({y[0]:g}); the slope would be zero", where=source)
+    return x, y
+
+
+def fit_line(x: np.ndarray, y: np.ndarray) -> LineFit:
+    """Least-squares line through (x, y); slope stderr from the residual scatter."""
+    n = x.size
+    xm, ym = x.mean(), y.mean()
+    sxx = float(np.sum((x - xm) ** 2))
+    slope = float(np.sum((x - xm) * (y - ym)) / sxx)
+    intercept = float(ym - slope * xm)
+    res = y - (slope * x + intercept)
+    ss_res = float(np.sum(res**2))
+    ss_tot = float(np.sum((y - ym) ** 2))
+    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else 1.0
+    se = float(np.sqrt(ss_res / (n - 2) / sxx)) if n > 2 else float("nan")
+    yr = float(np.ptp(y))
+    nonlin = float(np.max(np.abs(res)) / yr) if yr > 0 else 0.0
+    return LineFit(slope, intercept, se, r2, nonlin, n)
+
+
+@dataclass(frozen=True)
+class LocalTangent:
+    """Tangent dy/dx at a point from a local polynomial fit (see `local_tangent`).
+
+    slope : dy/dx at the point.
+    stderr : root of the estimated mean squared error of the slope: the fit's variance plus the
+        squared truncation error (the curvature in the window that the cubic does not follow).
+    truncation : the estimated truncation error (>= 0), included in stderr.
+    value : y at the point (the fit's constant term).
+    half_width : the largest |x - at| in the window (x units).
+    n_points : points in the window.
+    """
+
+    slope: float
+    stderr: float
+    truncation: float
+    value: float
+    half_width: float
+    n_points: int
+
+_TANGENT_DEGREE = 3  # local cubic: its slope at the centre of a symmetric window is exact to O(h^4)
+
+_TANGENT_MIN_POINTS = 8  # the degree-5 check fit of the truncation error needs >= 7
+
+
+def _poly_slope(u: np.ndarray, y: np.ndarray, degree: int) -> tuple[float, float, float]:
+    """(slope, slope variance, constant) of a least-squares polynomial in u at u = 0."""
+    A = np.vander(u, degree + 1, increasing=True)
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    res = y - A @ coef
+    dof = u.size - degree - 1
+    var = float(np.sum(res**2)) / dof * float(np.linalg.pinv(A.T @ A)[1, 1]) if dof > 0 else 0.0
+    return float(coef[1]), var, float(coef[0])
+
+
+def local_tangent(x: np.ndarray, y: np.ndarray, at: float, half_width: float | None = None) -> LocalTangent:
+    """Tangent dy/dx at `at` from a local cubic least-squares fit in (x - at).
+
+    The rule: a cubic over the points with |x - at| <= h. The truncation error of its slope s3 is
+    estimated by the change to the slope s5 of a degree-5 fit over the same points: bias^2 =
+    (s5 - s3)^2, whose expectation is the squared truncation error plus Var(s5) - Var(s3) (the
+    variance of the difference of nested least-squares slopes): a cautious estimate, so that the
+    selection below does not favour windows whose noise hides their curvature. The estimated mean
+    squared error of the slope is Var(s3) + bias^2. h is `half_width` if given, else the window of
+    the k nearest points that minimises that error, over k on a geometric ladder from 8 points to
+    all of them (the widest, on ties: on a cubic that is all the points). Fewer than 8 points: one
+    cubic (or lower) fit through all of them and no truncation estimate.
+    """
+    d = np.asarray(x, float) - float(at)
+    y = np.asarray(y, float)
+    order = np.argsort(np.abs(d), kind="stable")
+    n = d.size
+    if half_width is not None:
+        ladder = [int(np.sum(np.abs(d) <= half_width))]
+    else:
+        ladder = sorted({int(k) for k in np.geomspace(min(_TANGENT_MIN_POINTS, n), n, 16).round()})
+    best = None
+    for k in ladder:
+        sel = order[:max(k, min(n, 5))]
+        t = d[sel]
+        scale = float(np.max(np.abs(t))) or 1.0
+        u = t / scale
+        deg = min(_TANGENT_DEGREE, sel.size - 2)
+        s3, v3, y0 = _poly_slope(u, y[sel], deg)
+        bias2 = 0.0
+        if sel.size >= _TANGENT_MIN_POINTS:
+            s5, v5, _ = _poly_slope(u, y[sel], 5)
+            bias2 = (s5 - s3) ** 2
+        mse = v3 + bias2
+        cand = LocalTangent(s3 / scale, float(np.sqrt(mse)) / scale, float(np.sqrt(bias2)) / scale, y0,
+                            scale, int(sel.size))
+        if best is None or cand.stderr <= best.stderr * (1 + 1e-9):
+            best = cand
+    return best
+
+
+def select_window(x: np.ndarray, window, unit_label: str, scale: float, source: str, what: str):
+    """Indices with lo <= x <= hi, the (clipped) window and warnings.
+
+    A window entirely outside the data is an error; one reaching past the data is clipped with a
+    warning. `scale`/`unit_label` only format messages (e.g. 1e3, "mm").
+    """
+    warnings: list[str] = []
+    xmin, xmax = float(x.min()), float(x.max())
+    if window is None:
+        return np.ones(x.size, bool), (xmin, xmax), warnings
+    lo, hi = (float(v) for v in window)
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        raise InputError(f"{what} window {lo}..{hi} is not finite", where=source)
+    if lo > hi:
+        lo, hi = hi, lo
+    if lo == hi:
+        raise InputError(f"{what} window {lo * scale:g}..{hi * scale:g} {unit_label} is empty", where=source)
+    fmt = lambda v: f"{v * scale:g}"  # noqa: E731
+    if hi < xmin or lo > xmax:
+        raise InputError(
+            f"{what} window {fmt(lo)}..{fmt(hi)} {unit_label} is outside the data "
+            f"({fmt(xmin)}..{fmt(xmax)} {unit_label})",
+            where=source,
+        )
+    tol = 1e-9 * (xmax - xmin)
+    if lo < xmin - tol or hi > xmax + tol:
+        warnings.append(
+            f"{what} window {fmt(lo)}..{fmt(hi)} {unit_label} reaches past the data "
+            f"({fmt(xmin)}..{fmt(xmax)} {unit_label}); clipped"
+        )
+        lo, hi = max(lo, xmin), min(hi, xmax)
+    sel = (x >= lo - tol) & (x <= hi + tol)
+    n = int(sel.sum())
+    if n < 3:
+        raise InputError(
+            f"{what} window {fmt(lo)}..{fmt(hi)} {unit_label} holds {n} points; need at least 3",
+            where=source,
+        )
+    if np.ptp(x[sel]) == 0:
+        raise InputError(f"all points in the {what} window have the same value", where=source)
+    return sel, (lo, hi), warnings
+
+
+def check_in_range(v: float, x: np.ndarray, name: str, unit: str, scale: float, source: str) -> None:
+    lo, hi = float(x.min()), float(x.max())
+    if not np.isfinite(v) or v < lo or v > hi:
+        raise InputError(
+            f"{name} = {v * scale:g} {unit} is outside the data range {lo * scale:g}..{hi * scale:g} {unit}",
+            where=source,
+        )
