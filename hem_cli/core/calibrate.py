@@ -38,6 +38,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
+from hem_cli.core import fitstats
 from hem_cli.core.compare import AmplitudeErrors, MeasuredSweep, amplitude_groups, noise_floor, sweep_errors
 from hem_cli.core.lp_model import LPParams, validate_params
 from hem_cli.core.parameters import by_name
@@ -463,18 +464,6 @@ def _residuals(K: np.ndarray, Km: np.ndarray) -> np.ndarray:
     return np.concatenate([r.real, r.imag])
 
 
-def _covariance(J: np.ndarray, s2: float) -> np.ndarray:
-    """s^2 (J^T J)^-1 by SVD; infinite variance along directions with singular value < 1e-10 max."""
-    _, S, Vt = np.linalg.svd(J, full_matrices=False)
-    good = S > 1e-10 * S[0] if S.size and S[0] > 0 else np.zeros(S.size, bool)
-    cov = (Vt[good].T / S[good] ** 2) @ Vt[good] * s2
-    if np.any(~good):
-        null = np.abs(Vt[~good]).max(axis=0) > 1e-6
-        cov[null, :] = np.inf
-        cov[:, null] = np.inf
-    return cov
-
-
 def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
               bounds: Mapping[str, tuple[float, float]] | None = None, linear: bool = False,
               model: Callable[[LPParams], np.ndarray] | None = None, max_nfev: int | None = None,
@@ -819,13 +808,10 @@ def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_s
 
     def summary(J, settled):
         m, n = J.shape
-        s2 = float(r @ r) / max(m - n, 1)
-        cov = _covariance(J, s2)
-        sd_u = np.sqrt(np.clip(np.diag(cov), 0, None))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            corr = cov / np.outer(sd_u, sd_u)
-        corr[~np.isfinite(corr)] = np.nan
-        np.fill_diagonal(corr, 1.0)
+        s2 = fitstats.residual_variance(r, n)
+        cov = fitstats.covariance(J, s2)
+        sd_u = fitstats.standard_errors(cov)
+        corr = fitstats.correlation(cov)
         colnorm = np.linalg.norm(J, axis=0)
         values = {v.name: v.p(float(x)) for v, x in zip(active, u)}
         stderr, rel, sens, at_bound = {}, {}, {}, {}

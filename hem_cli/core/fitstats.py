@@ -201,3 +201,78 @@ def check_in_range(v: float, x: np.ndarray, name: str, unit: str, scale: float, 
             f"{name} = {v * scale:g} {unit} is outside the data range {lo * scale:g}..{hi * scale:g} {unit}",
             where=source,
         )
+
+
+# ---------------------------------------------------------------------------------------------
+# covariance, standard errors and correlation from a Jacobian
+
+
+def residual_variance(residuals, n_params: int) -> float:
+    """s^2 = sum r^2 / (m - n), m residuals and n parameters (at least one degree of freedom)."""
+    r = np.asarray(residuals, float)
+    return float(r @ r) / max(r.size - n_params, 1)
+
+
+def covariance(J: np.ndarray, s2: float, *, rcond: float = 1e-10) -> np.ndarray:
+    """s^2 (J^T J)^-1 by SVD of J; infinite variance along the directions whose singular value is
+    below `rcond` of the largest (the parameters with a weight above 1e-6 in such a direction
+    get inf rows and columns)."""
+    _, S, Vt = np.linalg.svd(J, full_matrices=False)
+    good = S > rcond * S[0] if S.size and S[0] > 0 else np.zeros(S.size, bool)
+    cov = (Vt[good].T / S[good] ** 2) @ Vt[good] * s2
+    if np.any(~good):
+        null = np.abs(Vt[~good]).max(axis=0) > 1e-6
+        cov[null, :] = np.inf
+        cov[:, null] = np.inf
+    return cov
+
+
+def scaled_covariance(J: np.ndarray, s2: float) -> tuple[np.ndarray, np.ndarray]:
+    """(s^2 (J^T J)^-1, (Js^T Js)^-1) with Js = J with its columns scaled to unit norm: the
+    covariance of parameters of very different units (Pa and 1), and the scaled inverse, which
+    gives the correlation also for exact data (s^2 = 0). J must have full column rank
+    (`scaled_condition` finite)."""
+    colnorm = np.linalg.norm(J, axis=0)
+    js = J / colnorm
+    inv = np.linalg.inv(js.T @ js)
+    return s2 * inv / np.outer(colnorm, colnorm), inv
+
+
+def scaled_condition(J: np.ndarray) -> float:
+    """The 2-norm condition number of J^T J with the columns of J scaled to unit norm (inf when a
+    column is zero or J is rank-deficient)."""
+    colnorm = np.linalg.norm(J, axis=0)
+    if np.any(colnorm == 0):
+        return float("inf")
+    sv = np.linalg.svd(J / colnorm, compute_uv=False)
+    return float((sv[0] / sv[-1]) ** 2) if sv[-1] > 0 else float("inf")
+
+
+def standard_errors(cov: np.ndarray) -> np.ndarray:
+    """sqrt of the diagonal of a covariance (negative round-off clipped to 0; inf stays inf)."""
+    return np.sqrt(np.clip(np.diag(cov), 0, None))
+
+
+def correlation(cov: np.ndarray) -> np.ndarray:
+    """The correlation matrix of a covariance (or of any matrix proportional to one): NaN where a
+    variance is zero or infinite, 1 on the diagonal."""
+    sd = standard_errors(cov)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(sd, sd)
+    corr[~np.isfinite(corr)] = np.nan
+    np.fill_diagonal(corr, 1.0)
+    return corr
+
+
+MAX_CONDITION = 1e14  # scaled condition number of J^T J beyond which it counts as singular
+
+
+def undefined_reason(n_residuals: int, n_params: int, condition: float) -> str | None:
+    """Why standard errors cannot be given (None when they can): no degrees of freedom left, or
+    J^T J singular (scaled condition number above MAX_CONDITION)."""
+    if n_residuals - n_params <= 0:
+        return f"{n_residuals} residuals for {n_params} parameters leave no degrees of freedom"
+    if not np.isfinite(condition) or condition > MAX_CONDITION:
+        return f"J^T J is singular (scaled condition number {condition:.3g})"
+    return None
+

@@ -61,6 +61,7 @@ import numpy as np
 from scipy import stats
 from scipy.signal import savgol_filter
 
+from hem_cli.core import fitstats
 from hem_cli.errors import InputError
 from hem_cli.suggest import did_you_mean
 
@@ -561,7 +562,7 @@ def identify(records: Sequence[Record], kind: str = "inertia-track", method: str
             reps[i] = bi if bi is not None else np.nan
         cov = np.cov(reps[np.all(np.isfinite(reps), axis=1)], rowvar=False)
         se_method = f"block bootstrap ({n_blocks} blocks, {n_boot} replicates, seed {seed})"
-    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    se = fitstats.standard_errors(cov)
     dof = max(n_blocks - p, 1)
     tq = float(stats.t.ppf(0.975, dof))
     if n_blocks < 30:
@@ -599,13 +600,10 @@ def identify(records: Sequence[Record], kind: str = "inertia-track", method: str
     # diversity, correlation, flags
     kurt = (q_m4 / q_n) / (q_m2 / q_n) ** 2
     diversity = math.sqrt(max(kurt / 1.5 - 1.0, 0.0))
-    corr = np.full((3, 3), np.nan)
+    corr = np.full((3, 3), np.nan)  # of the physical parameters; NaN rows and columns for fixed ones
     pos = {j: i for i, j in enumerate(free)}
-    for a_ in range(3):
-        for b_ in range(3):
-            if a_ in pos and b_ in pos:
-                i, k = pos[a_], pos[b_]
-                corr[a_, b_] = cov[i, k] / (se[i] * se[k]) if se[i] > 0 and se[k] > 0 else np.nan
+    physical = [j for j in range(3) if j in pos]
+    corr[np.ix_(physical, physical)] = fitstats.correlation(cov)[np.ix_([pos[j] for j in physical], [pos[j] for j in physical])]
     estimates = []
     for j, name in enumerate(names):
         if name in fixed:

@@ -35,6 +35,7 @@ from typing import Literal, Sequence
 import numpy as np
 from scipy.optimize import least_squares
 
+from hem_cli.core import fitstats
 from hem_cli.errors import InputError
 
 Mode = Literal["uniaxial", "biaxial", "shear"]
@@ -595,33 +596,20 @@ def fit_ogden(
     jac = _jacobian_full(theta, s, n) * s.scale  # J of the reported (unscaled) residual
     dof = m - 2 * n
     cov = None
-    colnorm = np.linalg.norm(jac, axis=0)
-    if np.any(colnorm == 0):
-        cond = float("inf")
+    cond = fitstats.scaled_condition(jac)
+    undefined = fitstats.undefined_reason(m, 2 * n, cond)
+    if undefined:
+        identifiable = "" if dof <= 0 else "; the constants are not identifiable from these data"
+        warnings.append(f"no standard errors: {undefined}{identifiable}")
     else:
-        js = jac / colnorm
-        sv = np.linalg.svd(js, compute_uv=False)
-        cond = float((sv[0] / sv[-1]) ** 2) if sv[-1] > 0 else float("inf")
-    if dof <= 0:
-        warnings.append(f"no standard errors: {m} residuals for {2 * n} parameters leave no degrees of freedom")
-    elif not np.isfinite(cond) or cond > 1e14:
-        warnings.append(
-            f"no standard errors: J^T J is singular (scaled condition number {cond:.3g}); "
-            "the constants are not identifiable from these data"
-        )
-    else:
-        s2 = 2.0 * cost / dof
-        js = jac / colnorm
-        inv = np.linalg.inv(js.T @ js)
-        cov = s2 * inv / np.outer(colnorm, colnorm)
-        dinv = np.sqrt(np.abs(np.diag(inv)))
-        corr = inv / np.outer(dinv, dinv)  # independent of s^2, so defined for exact data too
+        cov, inv = fitstats.scaled_covariance(jac, 2.0 * cost / dof)
+        corr = fitstats.correlation(inv)  # independent of s^2, so defined for exact data too
         if cond > 1e10:
             warnings.append(f"standard errors unreliable: scaled condition number of J^T J is {cond:.3g}")
     at_bound = np.isclose(alpha, np.where(alpha > 0, alpha_bound, -alpha_bound)) | np.isclose(
         np.abs(alpha), alpha_min)
     if cov is not None:
-        se = np.sqrt(np.clip(np.diag(cov), 0, None))
+        se = fitstats.standard_errors(cov)
         mu_se = [float(x) for x in se[:n]]
         alpha_se: list[float | None] = [float(x) for x in se[n:]]
         for i in np.flatnonzero(at_bound):
