@@ -9,7 +9,7 @@ import typer
 from hem_cli.cli.common import (FormatOption, OutOption, ParamsOption, PlotOption, UnitOption, check_outputs,
                                 command_line, emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
 from hem_cli.cli.chamber_result import (DEFAULT_C2_RATIO, PISTON_OPTIONS, c2_notes, compliance_method, compliance_quality,
-                                        keeps_c2, pressure_window, summary_table)
+                                        keeps_c2, piston_quality, pressure_window, summary_table)
 from hem_cli.errors import InputError
 
 MAX_ROWS = 1_000_000  # rows of a P-V or piston record (the fits hold about 100 bytes a row)
@@ -142,9 +142,7 @@ def chamber(
     extra_warnings = c2_notes(pset, c2_ratio, "chamber.C2" in updates and c2 is None)
     if ap is not None:
         updates["chamber.Ap"] = entry(ap.Ap, "chamber.Ap", stderr=ap.stderr)
-        quality["Ap"] = {"source": piston, "spread": ap.spread, "scatter": ap.scatter, "trend_p": ap.trend_p,
-                         "slope": ap.slope, "slope_stderr": ap.slope_stderr, "n": ap.n_plateau,
-                         "min_displacement": ap.min_displacement}
+        quality["Ap"] = piston_quality(ap, piston)
         methods.append(f"Ap = mean of V_r/x_r over the plateau |x_r| >= {ap.min_displacement * 1e3:.6g} mm")
     fits = [c for c in (c1, c2) if c is not None]
     if fits:

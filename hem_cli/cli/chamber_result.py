@@ -57,6 +57,13 @@ def compliance_quality(c, source) -> dict:
     return q
 
 
+def piston_quality(ap, source) -> dict:
+    """Diagnostics of a piston-area result in SI (m^2, m); see hem_cli.core.chamber.PistonArea."""
+    return {"source": source, "spread": ap.spread, "scatter": ap.scatter, "trend_p": ap.trend_p,
+            "slope": ap.slope, "slope_stderr": ap.slope_stderr, "n": ap.n_plateau,
+            "min_displacement": ap.min_displacement}
+
+
 def summary_table(c1, c2, ap, updates):
     from rich.table import Table
 

@@ -31,8 +31,6 @@ app = typer.Typer(cls=HemGroup, no_args_is_help=True,
                   help="Finite-element estimates of the rubber spring (felupe, axisymmetric): Ks, C1, Ap.\n\n"
                        "Needs felupe, the \\[fe] extra: pip install 'hem-cli\\[fe]'.")
 
-# a mesh study's finest level above this estimated discretisation error gives a warning
-ERROR_TOLERANCE = 0.02
 MAX_ELEMENTS = 20_000  # elements of one FE mesh: about 1.5 GB of RSS (Q2), 2 minutes a load step
 MAX_STEPS = 1000  # --steps, --pressure-steps: each is a Newton solve on the whole mesh
 MAX_CUTBACKS = 30  # --max-cutbacks: 2^-30 of a load step is far below any meaningful increment
@@ -104,22 +102,6 @@ def check_stroke(x_max: float, text: str, geom) -> None:
                          "outline", where="--stroke", hint="write the unit, e.g. --stroke 5mm")
 
 
-def study_meshes(geom, mesh, levels: int) -> list:
-    """The meshes of a --convergence study, coarse first, each (base size [m], level).
-
-    The finest has --mesh's element size. A named mesh at level L >= levels - 1 is the last of the
-    geometry's own nested levels L-levels+1..L (so the finest IS the --mesh mesh); otherwise the
-    study nests levels 0..levels-1 on base = (--mesh element size) x 2^(levels-1).
-    """
-    from hem_cli.fe.mesh import resolve_mesh
-
-    h, level = resolve_mesh(geom, mesh)
-    if level >= levels - 1:
-        return [(h, k) for k in range(level - levels + 1, level + 1)]
-    base = h / 2**level * 2 ** (levels - 1)
-    return [(base, k) for k in range(levels)]
-
-
 def fe_quality(result) -> dict:
     """Mesh and solver data of one FE run, for the provenance record (SI)."""
     m, c = result.mesh, result.convergence
@@ -140,14 +122,10 @@ def convergence_quality(values, runs) -> dict:
 
 
 def convergence_warnings(study: dict) -> list[str]:
-    out = []
-    for name, q in study.items():
-        if len(q["values"]) >= 3 and q["order_assumed"]:
-            out.append(f"{name} does not converge monotonically over the mesh levels; order 2 assumed")
-        if q["error"] > ERROR_TOLERANCE:
-            out.append(f"{name}: estimated discretisation error {100 * q['error']:.2g}% at the finest mesh "
-                       f"exceeds {100 * ERROR_TOLERANCE:.2g}%; use a finer --mesh")
-    return out
+    from hem_cli.fe.convergence import extrapolation_warnings, richardson
+
+    return [w for name, q in study.items()
+            for w in extrapolation_warnings(name, richardson(q["values"]), advice="; use a finer --mesh")]
 
 
 def print_study(study: dict, units: dict) -> None:
@@ -299,6 +277,7 @@ def fe_stiffness_command(
     check_dynamics_options(factor, loss_factor)
     geom, mu, alpha, pset = _start(geometry, params, needs_cavity=False)
     check_stroke(x_max, stroke, geom)
+    from hem_cli.fe.convergence import study_meshes
     from hem_cli.fe.model import fe_stiffness
 
     meshes = study_meshes(geom, mesh_spec, levels) if convergence else [mesh_spec]
@@ -398,7 +377,8 @@ def fe_chamber_command(
       hem fe chamber configs/example-spring.yaml --params mount.yaml --pressure 0.1MPa --stroke 5mm -o mount.yaml
     """
     from hem_cli.cli.chamber_result import (DEFAULT_C2_RATIO, PISTON_OPTIONS, c2_notes, compliance_method,
-                                            compliance_quality, keeps_c2, pressure_window, summary_table)
+                                            compliance_quality, keeps_c2, piston_quality, pressure_window,
+                                            summary_table)
     from hem_cli.core.chamber import chamber_compliance, lower_compliance, piston_area
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.units import check_number
@@ -416,6 +396,7 @@ def fe_chamber_command(
     win, at_pa, md = pressure_window(window, at, min_displacement)
     geom, mu, alpha, pset = _start(geometry, params, needs_cavity=True)
     check_stroke(x_max, stroke, geom)
+    from hem_cli.fe.convergence import study_meshes
     from hem_cli.fe.model import fe_chamber
 
     meshes = study_meshes(geom, mesh_spec, levels) if convergence else [mesh_spec]
@@ -461,9 +442,7 @@ def fe_chamber_command(
         "r2": c1.r2, "nonlinearity": c1.nonlinearity,
         "C1": compliance_quality(c1, pv_source),
         "C2": {"kept": "from the input set"} if kept else {"ratio": ratio, "C1": c1.C},
-        "Ap": {"source": ap_source, "spread": ap.spread, "scatter": ap.scatter, "trend_p": ap.trend_p,
-               "slope": ap.slope, "slope_stderr": ap.slope_stderr, "n": ap.n_plateau,
-               "min_displacement": ap.min_displacement, "force_route": _force_route(pv)},
+        "Ap": {**piston_quality(ap, ap_source), "force_route": _force_route(pv)},
         "fe": {"pv": fe_quality(pv), "piston": fe_quality(piston)},
     }
     if study:

@@ -105,6 +105,38 @@ def richardson(values, ratio: float = 2.0, assumed_order: float = 2.0) -> Extrap
                         errors=tuple(abs(v - inf) / scale for v in f), assumed=assumed)
 
 
+ERROR_TOLERANCE = 0.02  # a study's finest level above this estimated discretisation error gives a warning
+
+
+def extrapolation_warnings(name: str, ex: Extrapolated, tolerance: float = ERROR_TOLERANCE,
+                           advice: str = "") -> list[str]:
+    """Warnings on the extrapolation of result `name`: an order assumed over 3 or more levels (the
+    values do not converge monotonically), or an estimated error of the finest level above
+    `tolerance` [-] (with `advice` appended, e.g. "; use a finer --mesh")."""
+    out = []
+    if len(ex.values) >= 3 and ex.assumed:
+        out.append(f"{name} does not converge monotonically over the mesh levels; order 2 assumed")
+    if ex.errors[-1] > tolerance:
+        out.append(f"{name}: estimated discretisation error {100 * ex.errors[-1]:.2g}% at the finest mesh "
+                   f"exceeds {100 * tolerance:.2g}%{advice}")
+    return out
+
+
+def study_meshes(geometry: SpringGeometry, mesh, levels: int) -> list[tuple[float, int]]:
+    """The meshes of a study with `levels` nested levels, coarse first, each (base size [m], level).
+
+    The finest has `mesh`'s element size (a name or a size, `mesh.resolve_mesh`). A named mesh at
+    level L >= levels - 1 is the last of the geometry's own nested levels L-levels+1..L (so the
+    finest IS that mesh); otherwise the study nests levels 0..levels-1 on base = (element size) x
+    2^(levels-1).
+    """
+    h, level = resolve_mesh(geometry, mesh)
+    if level >= levels - 1:
+        return [(h, k) for k in range(level - levels + 1, level + 1)]
+    base = h / 2**level * 2 ** (levels - 1)
+    return [(base, k) for k in range(levels)]
+
+
 @dataclass(frozen=True)
 class MeshStudy:
     """Mesh study of Ks, C1, Ap. estimates : SpringEstimate per level; levels : refinement levels;
@@ -120,7 +152,7 @@ class MeshStudy:
 
 
 def fe_convergence(geometry: SpringGeometry, mu, alpha, *, levels=(0, 1, 2), base=None,
-                   tolerance: float = 0.02, **kwargs) -> MeshStudy:
+                   tolerance: float = ERROR_TOLERANCE, **kwargs) -> MeshStudy:
     """Run `fe_spring` on nested meshes (base size h, refined 2^level) and extrapolate.
 
     base : element size [m] of level 0 (default: the geometry's size, i.e. mesh "coarse").
@@ -133,12 +165,6 @@ def fe_convergence(geometry: SpringGeometry, mu, alpha, *, levels=(0, 1, 2), bas
     h = geometry.size if base is None else resolve_mesh(geometry, base)[0]
     est = tuple(fe_spring(geometry, mu, alpha, mesh=(h, k), **kwargs) for k in levels)
     out = {name: richardson([getattr(e, name) for e in est]) for name in ("Ks", "C1", "Ap")}
-    warnings = []
-    for name, ex in out.items():
-        if len(levels) >= 3 and ex.assumed:
-            warnings.append(f"{name} does not converge monotonically over the levels; order 2 assumed")
-        if ex.errors[-1] > tolerance:
-            warnings.append(f"{name}: estimated discretisation error {100 * ex.errors[-1]:.2g}% "
-                            f"at the finest level exceeds {100 * tolerance:.2g}%")
+    warnings = [w for name, ex in out.items() for w in extrapolation_warnings(name, ex, tolerance)]
     return MeshStudy(estimates=est, levels=levels, element_sizes=tuple(h / 2**k for k in levels),
                      warnings=tuple(warnings), **out)
