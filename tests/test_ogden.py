@@ -293,10 +293,17 @@ def test_point_number_when_no_lines():
 
 
 def test_sign_noise_near_one_is_accepted():
+    """Stresses of the wrong sign within 1 % of l = 1 are noise, not a sign error: the fit takes
+    them, and (weighted absolutely, so those few pascals count for little) follows Ogden's curve
+    through the other points to 0.1 % and recovers his mu0 = 0.4225 MPa to 1 %."""
     lam = np.array([0.995, 1.002, 1.5, 2.0, 3.0, 4.0, 5.0])
     p = nominal_stress("uniaxial", lam, OGDEN_MU, OGDEN_ALPHA)
     p[0], p[1] = 50.0, -30.0  # sign flipped by noise right at l ~ 1
-    fit_ogden([LoadCase("uniaxial", lam, p)], n_terms=2)
+    fit = fit_ogden([LoadCase("uniaxial", lam, p)], n_terms=2, weighting="absolute")
+    assert fit.n_points == 7
+    model = nominal_stress("uniaxial", lam[2:], fit.mu, fit.alpha)
+    assert np.max(np.abs(model / p[2:] - 1)) < 1e-3
+    assert fit.mu0 == pytest.approx(0.4225e6, rel=0.01)
 
 
 def test_too_few_points():

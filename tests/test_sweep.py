@@ -70,8 +70,6 @@ def check_against_reference(p, pts, cycles=2):
 
 
 def test_nonlinear_resistance_against_radau():
-    # cage hit at 1 mm, 1 Hz (drifted); free at 0.1 mm, 100 Hz; track loss Ri2 at 200 Hz, 1 mm;
-    # drifted plate at 0.1 mm, 10 Hz and 1 mm, 2 Hz; 0.1 mm, 50 Hz
     # cage hit at 1 mm, 10 and 30 Hz; free at 0.1 mm, 5, 20 and 100 Hz; track loss Ri2 at 200 Hz, 1 mm
     pts = [(10.0, 1e-3), (100.0, 1e-4), (200.0, 1e-3), (5.0, 1e-4), (30.0, 1e-3), (20.0, 1e-4)]
     check_against_reference(mount(), pts)
