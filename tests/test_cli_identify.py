@@ -38,7 +38,8 @@ def _core_records(paths):
 
 def _truth_of(path) -> dict[str, float]:
     """The true values stated in the file's first comment line."""
-    first = open(path).readline()
+    with open(path) as fh:
+        first = fh.readline()
     assert first.startswith("# SYNTHETIC")
     return {k: float(v) for k, v in re.findall(r"(\w+)=([-+0-9.e]+)", first.split("truth")[1].split("(SI)")[0])}
 

@@ -157,7 +157,8 @@ def test_example_sweeps_smooth_except_at_the_drift_boundary(example_sweeps):
     # one run of frequencies (the state changes once, where the centred multiplier crosses the
     # test-length threshold; no isolated centred points inside it), the held offset varies
     # slowly, and Kd and the loss angle have no zig-zag (second differences of neighbours in one
-    # state) -- it was 2.9..5.9 deg at 2.2..3.1 Hz when each point's shooting chose its offset.
+    # state): a shooting that chose each point's offset by itself would jump between held orbits
+    # (by up to 3 deg of loss angle between neighbouring frequencies).
     for r, n_runs in zip(example_sweeps, (1, 2)):
         u = r.centred_unstable
         assert np.count_nonzero(np.diff(u.astype(int))) == n_runs, u.astype(int)

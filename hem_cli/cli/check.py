@@ -23,7 +23,7 @@ def register(app: typer.Typer) -> None:
 def results_table(results):
     from rich.table import Table
 
-    from hem_cli.cli.targets import shown
+    from hem_cli.cli.targets import result_text
 
     table = Table(title="design targets", title_justify="left")
     for column in ("target", "quantity", "amplitude", "where", "value", "bound", "margin", "result"):
@@ -31,7 +31,7 @@ def results_table(results):
     for r in results:
         t = r.target
         where = f"{r.frequency:.4g} Hz" if t.statistic == "at" else f"{t.statistic} over {t.band[0]:g}-{t.band[1]:g} Hz (at {r.frequency:.4g} Hz)"
-        value, bound, margin = shown(r)
+        value, bound, margin = result_text(r)
         if r.note:
             margin = r.note
         table.add_row(t.name, t.quantity, f"{t.amplitude * 1e3:g} mm", where, value, bound, margin,
@@ -56,7 +56,7 @@ def junit_xml(results, spec: str, sweeps: List[str]) -> str:
     (points not converged) an <error>."""
     import xml.etree.ElementTree as ET
 
-    from hem_cli.cli.targets import display_unit, shown
+    from hem_cli.cli.targets import display_unit, result_text
 
     failures = sum(1 for r in results if not r.passed and not r.note)
     errors = sum(1 for r in results if r.note)
@@ -65,7 +65,7 @@ def junit_xml(results, spec: str, sweeps: List[str]) -> str:
     suite = ET.SubElement(suites, "testsuite", name=f"hem check {spec}", tests=str(len(results)),
                           failures=str(failures), errors=str(errors), skipped="0", time="0")
     ET.SubElement(ET.SubElement(suite, "properties"), "property", name="sweeps", value=" ".join(sweeps))
-    for r, (value, bound, margin) in zip(results, (shown(r) for r in results)):
+    for r, (value, bound, margin) in zip(results, (result_text(r) for r in results)):
         bound = f"{bound} {display_unit(r.target)}"
         case = ET.SubElement(suite, "testcase", name=r.target.name, classname=spec, time="0")
         text = (f"{r.target.quantity} ({r.target.statistic}) at {r.target.amplitude * 1e3:g} mm: {value} "

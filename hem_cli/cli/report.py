@@ -158,10 +158,10 @@ def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, r
     if results is not None:
         out += ["## Design targets", "", "| target | quantity | amplitude | value | bound | margin | result |",
                 "|---|---|---|---:|---|---:|---|"]
-        from hem_cli.cli.targets import shown
+        from hem_cli.cli.targets import result_text
 
         for r in results:
-            value, bound, margin = shown(r)
+            value, bound, margin = result_text(r)
             verdict = "pass" if r.passed else "**FAIL**"
             if r.note:
                 margin, verdict = r.note, "**UNDECIDED**"

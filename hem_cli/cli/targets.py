@@ -170,7 +170,7 @@ def evaluate_spec(targets, sweeps: dict, static_stiffness: float | None = None):
     return results
 
 
-def shown(r) -> tuple[str, str, str]:
+def result_text(r) -> tuple[str, str, str]:
     """(value, bound, margin) of a target result as text in display units (`display_unit`): value
     '412.3 N/mm', bound '<= 400' (without the unit), margin '-12.3 N/mm' or '+4.5%' (a relative
     tolerance); 4 significant digits."""
