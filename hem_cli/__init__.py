@@ -19,6 +19,7 @@ _PUBLIC = {
     "dump_params": "hem_cli.params", "lp_params": "hem_cli.params",
     "LPParams": "hem_cli.core.lp_model", "Decoupler": "hem_cli.core.lp_model",
     "closed_form_stiffness": "hem_cli.core.lp_model",
+    "PARAMETERS": "hem_cli.core.parameters", "Parameter": "hem_cli.core.parameters",
     # predictions
     "sweep": "hem_cli.core.sweep", "simulate": "hem_cli.core.sweep", "SweepResult": "hem_cli.core.sweep",
     "History": "hem_cli.core.sweep", "STATES": "hem_cli.core.sweep",

@@ -1,4 +1,5 @@
-"""Shared test helpers: run the CLI in-process and check that files were left alone."""
+"""Shared test helpers: run the CLI in-process and check that files were left alone; the `cli`
+marker on every test that runs the command line."""
 
 from __future__ import annotations
 
@@ -35,3 +36,16 @@ def existing_out(tmp_path):
     path = tmp_path / "mount.yaml"
     path.write_text("schema: hem.params/1\nmount: {name: keep-me}\nchamber:\n  C1: {value: 1.6e-10, unit: m^5/N}\n")
     return path
+
+
+# fixtures and modules that run the command line: their tests are marked `cli`
+CLI_FIXTURES = {"run", "good_run", "runner", "linear_pipeline", "closed_form_sweep", "folder"}
+CLI_MODULES = {"test_help", "test_main_job", "test_hostile_outputs", "test_readme"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        module = item.module.__name__.rsplit(".", 1)[-1] if getattr(item, "module", None) else ""
+        if CLI_FIXTURES & set(item.fixturenames) or module in CLI_MODULES or module.startswith("test_cli_"):
+            item.add_marker(pytest.mark.cli)
+

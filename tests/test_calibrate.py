@@ -314,6 +314,7 @@ def test_nonlinear_recovery_with_fewer_points():
         assert e.determined and abs(e.value / truth - 1) < 0.02 and abs(e.value - truth) < 3 * e.stderr, e
 
 
+@pytest.mark.slow
 def test_example_mount_calibration_reduces_its_errors(run, tmp_path):
     """The example mount (decoupler at its stop), truth perturbed, against data/measured_sweep.csv."""
     from hem_cli.synthetic.measured import true_params, write_examples

@@ -63,6 +63,7 @@ def test_standard_errors_cover_the_truth_linear():
     assert 0.90 <= _coverage(z) <= 0.99
 
 
+@pytest.mark.slow
 def test_standard_errors_cover_the_truth_nonlinear():
     """The nonlinear sweep (quadratic track loss Ri2) at 1 and 3 mm, Ii, Ri1, Ri2 free, 60 draws."""
     true = dataclasses.replace(TRUE, Ri2=M["Ri2"])
@@ -79,6 +80,7 @@ def test_standard_errors_cover_the_truth_nonlinear():
 
 # ------------------------------------------------------------------ honest status
 
+@pytest.mark.slow
 def test_a_fit_far_above_the_noise_exits_4_and_writes_only_with_out(run, tmp_path):
     """The paper's mount (resistance law) cannot follow the example mount's data (stop law): the
     fit ends far above the noise floor, exit 4 naming it and the worst points."""
@@ -108,6 +110,7 @@ def test_noise_option(run, tmp_path):
 
 # ------------------------------------------------------------------ the stepped protocol as the model
 
+@pytest.mark.slow
 def test_stepped_calibration_recovers_the_truth_from_25_percent_off():
     """Stepped rig data (20-cycle dwell, 1 % noise): from Ii x1.25, Ri1 x0.75, C1 x1.3, Ap x0.9 the
     fit reaches the noise floor (rms within 1.5x) and each parameter lands within 3 standard errors."""
@@ -122,6 +125,7 @@ def test_stepped_calibration_recovers_the_truth_from_25_percent_off():
     assert "stepped sine" in r.method and r.start == start
 
 
+@pytest.mark.slow
 def test_cli_stepped_calibration_from_30_percent_off_reads_the_protocol_from_the_file(run, tmp_path):
     """No protocol option: the measured file's '# protocol:' line makes the model the stepped test."""
     from test_calibrate import set_text

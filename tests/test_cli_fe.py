@@ -146,6 +146,7 @@ def test_convergence_records_richardson_values_and_errors(run, params, geom):
 # ------------------------------------------------------------------ pipeline steps
 
 
+@pytest.mark.slow
 def test_pipeline_runs_fe_steps(run, tmp_path):
     (tmp_path / "base.yaml").write_text("schema: hem.params/1\nmount: {name: fe-pipeline}\n" + OGDEN)
     config = tmp_path / "fe.yaml"

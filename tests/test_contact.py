@@ -118,6 +118,7 @@ def test_stop_penetration_over_a_family_of_mounts():
     assert 0.0 < worst < 0.02
 
 
+@pytest.mark.slow
 def test_stop_orbits_against_radau():
     """The plate slamming into its stop (10 Hz, 1 mm: Kd within 4e-6 of Radau rtol 1e-10, which
     takes 28 s here; at 2 Hz 8e-5 in 106 s, left out) and free (0.1 mm)."""
@@ -155,6 +156,7 @@ def long_march(p, f, X, cycles=3000, steps=4096, measure=50):
     return Kc[0], xm[0] / p.decoupler.gap
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law, mount, f, X, state", [
     ("stop", 0, 27.789900185987, 1e-4, "non-periodic"),  # the plate's mean creeping at random
     ("spring", 7, 50.0, 1e-3, "off-centre")])  # approaching an offset no shooting converges to
@@ -175,6 +177,7 @@ ISSUE_MOUNT = dataclasses.replace(EXAMPLE, decoupler=dataclasses.replace(
     EXAMPLE.decoupler, contact="resistance", E=2e9, gamma=9.0, gap=0.4e-3))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("contact", ["resistance", "stop"])
 def test_the_issue_mount_sweeps_with_exit_0(contact, run, tmp_path):
     """The mount of the contact-law issue (resistance E = 2e9 N s/m^5, gamma = 9, gap 0.4 mm, the
@@ -202,6 +205,7 @@ def test_the_issue_mount_sweeps_with_exit_0(contact, run, tmp_path):
     assert (table["state"] == "centred").mean() > 0.8
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", ["stop", "resistance", "spring"])
 def test_family_of_mounts_is_answered_everywhere(law):
     """Four mounts per contact law from a 4-stratum Latin hypercube (every range covered to both

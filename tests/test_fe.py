@@ -77,6 +77,7 @@ def test_pressure_force_equals_projected_area_and_reciprocity(example):
     assert piston.force[-1] > 0  # compressing the mount needs a push
 
 
+@pytest.mark.slow
 def test_example_spring_default_mesh(example):
     est = fe_spring(example, MU, ALPHA)  # mesh "medium"
     assert 200e3 < est.Ks < 400e3 and 3e-3 < est.Ap < 8e-3

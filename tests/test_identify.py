@@ -257,6 +257,7 @@ def test_other_bad_inputs(good):
         identify([Record(good.t, bad, good.q)])
 
 
+@pytest.mark.slow
 def test_write_examples(tmp_path):
     import pandas as pd
 
@@ -277,6 +278,7 @@ def test_write_examples(tmp_path):
         assert abs(e.value - EXAMPLE_MOUNT[e.name]) < 3 * e.stderr
 
 
+@pytest.mark.slow
 def test_synthetic_levels_make_quadratic_terms_matter():
     for kind, lo in (("inertia-track", 0.3), ("decoupler", 0.15)):
         rows = syn.level_summary(kind)

@@ -35,6 +35,7 @@ def test_c2_ratio_replaces_it_with_a_warning(run, measured_c2, tmp_path):
     assert "replaced by 1000 x C1" in res.stderr
 
 
+@pytest.mark.slow
 def test_fe_chamber_keeps_a_measured_c2(run, measured_c2, tmp_path):
     """The issue's case: after hem chamber --lower-pv (C2 1.6e8 mm^5/N), hem fe chamber wrote 1000 x C1(FE)."""
     pytest.importorskip("felupe")

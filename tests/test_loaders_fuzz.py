@@ -152,6 +152,8 @@ TARGETS = st.fixed_dictionaries(
                                             0.1, ".nan", None])})
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.one_of(st.lists(st.sampled_from(SPEC_BITS) | st.text(max_size=4), max_size=30).map("".join),
                  st.dictionaries(st.text(max_size=3), TARGETS, min_size=1, max_size=2).map(

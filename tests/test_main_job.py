@@ -7,6 +7,8 @@ from conftest import ROOT
 from hem_cli.params import load_params
 from hem_cli.tables import read_table
 
+pytestmark = pytest.mark.slow  # one run of the whole chain on the example data (the README's first command)
+
 
 @pytest.fixture(scope="module")
 def main_job(tmp_path_factory):

@@ -69,6 +69,7 @@ def linear_pipeline(tmp_path_factory):
         os.chdir(cwd)
 
 
+@pytest.mark.slow
 def test_pipeline_writes_every_output(linear_pipeline):
     _, out, _ = linear_pipeline
     names = sorted(p.name for p in out.iterdir())
@@ -82,11 +83,13 @@ def test_pipeline_writes_every_output(linear_pipeline):
     assert abs(pset.value("inertia_track.Ii") / 1.9084e6 - 1) < 0.05
 
 
+@pytest.mark.slow
 def test_pipeline_reruns_are_byte_identical(linear_pipeline):
     _, _, (first, second) = linear_pipeline
     assert first == second
 
 
+@pytest.mark.slow
 def test_report_lists_every_parameter_with_provenance(linear_pipeline):
     _, out, _ = linear_pipeline
     report = (out / "report.md").read_text()
@@ -100,6 +103,7 @@ def test_report_lists_every_parameter_with_provenance(linear_pipeline):
     assert "![sweep 1](sweep-1.png)" in report
 
 
+@pytest.mark.slow
 def test_sweep_in_report_matches_hem_sweep(run, linear_pipeline, tmp_path, in_root):
     _, out, _ = linear_pipeline
     again = tmp_path / "again.csv"
@@ -108,6 +112,7 @@ def test_sweep_in_report_matches_hem_sweep(run, linear_pipeline, tmp_path, in_ro
     assert again.read_bytes() == (out / "sweep-1.csv").read_bytes()
 
 
+@pytest.mark.slow
 def test_shell_pipe_gives_the_identical_parameter_set(run, linear_pipeline, in_root):
     config, out, _ = linear_pipeline
     d = ROOT / "data"

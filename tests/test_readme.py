@@ -64,6 +64,7 @@ def test_the_readme_has_its_commands():
     assert any("--protocol stepped" in c for c in COMMANDS)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("line", COMMANDS[1:], ids=[c[:60] for c in COMMANDS[1:]])
 def test_readme_command_runs(line, folder, run, monkeypatch):
     monkeypatch.chdir(folder)

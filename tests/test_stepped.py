@@ -45,6 +45,7 @@ def radau_protocol(p, steps, dwell, measure, start_offset=0.0):
     return np.array(out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("contact", ["stop", "resistance", "spring"])
 def test_stepped_frequency_sweep_equals_radau_of_the_protocol(contact):
     """1 mm, 20 then 60 Hz (the plate at its cage, the second step starting from the first's end
@@ -58,6 +59,7 @@ def test_stepped_frequency_sweep_equals_radau_of_the_protocol(contact):
     np.testing.assert_array_less(np.abs(r.loss_angle - np.degrees(np.angle(K))), 0.1)
 
 
+@pytest.mark.slow
 def test_stepped_amplitude_sweep_is_one_test_and_equals_radau():
     """One frequency, several amplitudes: one test stepping through the amplitudes (down here)."""
     p = mount("stop")
@@ -81,6 +83,7 @@ def test_long_dwell_reaches_the_settled_sweep(X):
     assert (r.state == "centred").all() and (r.residual < 1e-6).all()
 
 
+@pytest.mark.slow
 def test_up_and_down_differ_where_two_stable_states_coexist():
     """Spring contact at 0.1 mm: near 164 Hz the plate's resonance has two stable periodic states;
     a test coming from below stays on the one it was on (Kd ~1.09 kN/mm, 45 deg) and one coming
@@ -186,6 +189,7 @@ def test_protocol_line_errors_name_file_and_line(tmp_path):
     assert read_protocol_line(ok) is None
 
 
+@pytest.mark.slow
 def test_cli_hysteresis_up_and_down_in_one_plot(run, tmp_path):
     """The spring-contact mount stepped up, then down with the up run overlaid (--measured): the
     error table shows the branches apart (over 10 deg at the coexisting states), the plot is written."""

@@ -69,12 +69,14 @@ def check_against_reference(p, pts, cycles=2):
     return o
 
 
+@pytest.mark.slow
 def test_nonlinear_resistance_against_radau():
     # cage hit at 1 mm, 10 and 30 Hz; free at 0.1 mm, 5, 20 and 100 Hz; track loss Ri2 at 200 Hz, 1 mm
     pts = [(10.0, 1e-3), (100.0, 1e-4), (200.0, 1e-3), (5.0, 1e-4), (30.0, 1e-3), (20.0, 1e-4)]
     check_against_reference(mount(), pts)
 
 
+@pytest.mark.slow
 def test_nonlinear_spring_against_radau():
     # (200 Hz, 1 mm) with the spring contact: centred multiplier 2.5 and no drifted orbit found,
     # reported converged=False (a known gap, see report); not in this list
@@ -102,6 +104,7 @@ def five(p, y0):
     return [y0[0], -p.C1 * y0[0] / p.C2, y0[1], y0[2], y0[3]]
 
 
+@pytest.mark.slow
 def test_drifted_orbit_attracts_and_centred_one_repels():
     # 51.19 Hz, 0.1 mm: centred multiplier 1.008 (a test of 1000 cycles drifts); the reported
     # orbit sits at offset 0.63 with multiplier 0.975
@@ -126,6 +129,7 @@ def test_drifted_orbit_attracts_and_centred_one_repels():
     assert off[-1] > off[3] * 1.1
 
 
+@pytest.mark.slow
 def test_low_frequency_plate_held_in_cage():
     # 1.5 Hz, 1 mm: the centred orbit drifts (multiplier ~1.006 on resolved grids); the reported
     # orbit holds the plate beyond the gap (neutral multiplier 1 or just below); Radau keeps it
@@ -255,6 +259,7 @@ def test_held_stiffness_is_smooth_across_the_gap_crossings():
     np.testing.assert_array_less(spread, 0.02)
 
 
+@pytest.mark.slow
 def test_unresolved_contact_is_stepped_through_and_refined():
     """A coarse grid that does not resolve the plate meeting its cage: the march from the
     linearised state does not fail (its failing steps are split into substeps), and the orbit
