@@ -30,7 +30,7 @@ Example
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal, Sequence
+from typing import Sequence
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -38,7 +38,6 @@ from scipy.optimize import least_squares
 from hem_cli.core import fitstats
 from hem_cli.errors import InputError
 
-Mode = Literal["uniaxial", "biaxial", "shear"]
 MODES: tuple[str, ...] = ("uniaxial", "biaxial", "shear")
 # exponent factor k in P = mu (l^(a-1) - l^(-k a - 1)); also the W = mu/a (c1 l^a + c2 l^(-k a) + c0 - 3) weights
 _K = {"uniaxial": 0.5, "biaxial": 2.0, "shear": 1.0}
@@ -228,13 +227,6 @@ def strain_energy(mode: str, stretch, mu, alpha) -> np.ndarray:
     lnl = np.log(np.asarray(stretch, dtype=float))[..., None]
     terms = (c1 * np.exp(alpha * lnl) + c2 * np.exp(-k * alpha * lnl) + c0 - 3.0) / alpha
     return terms @ mu
-
-
-def principal_energy(l1, l2, l3, mu, alpha) -> np.ndarray:
-    """W [Pa] for arbitrary principal stretches (no incompressibility imposed): the Ogden sum."""
-    mu, alpha = _params(mu, alpha)
-    l = [np.asarray(x, dtype=float)[..., None] for x in (l1, l2, l3)]
-    return ((l[0] ** alpha + l[1] ** alpha + l[2] ** alpha - 3.0) / alpha) @ mu
 
 
 def initial_shear_modulus(mu, alpha) -> float:
