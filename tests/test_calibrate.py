@@ -194,7 +194,8 @@ def test_cli_equals_core_and_merges(run, files, tmp_path):
                "--plot", tmp_path / "cal.png"])
     assert res.exit_code == 0, res.stderr
     out = parse_params_text(res.stdout)
-    from hem_cli.cli.sweep import load_model, read_measured
+    from hem_cli.cli.lp_input import load_model
+    from hem_cli.cli.sweep_csv import read_measured
 
     _, p0 = load_model(str(start))
     core = calibrate(p0, read_measured(str(meas)), FREE4 + ["C2"], linear=True)
@@ -313,6 +314,7 @@ def test_nonlinear_recovery_with_fewer_points():
         assert e.determined and abs(e.value / truth - 1) < 0.02 and abs(e.value - truth) < 3 * e.stderr, e
 
 
+@pytest.mark.slow
 def test_example_mount_calibration_reduces_its_errors(run, tmp_path):
     """The example mount (decoupler at its stop), truth perturbed, against data/measured_sweep.csv."""
     from hem_cli.synthetic.measured import true_params, write_examples

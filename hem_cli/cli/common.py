@@ -10,7 +10,6 @@ trustworthy, 130 interrupted, 1 internal.
 
 from __future__ import annotations
 
-import difflib
 import errno
 import io
 import os
@@ -27,6 +26,7 @@ from typer._click import exceptions as click_errors  # typer 0.29 vendors click 
 from typer.core import TyperGroup
 
 from hem_cli.errors import HemError, InputError, NotTrustworthy
+from hem_cli.suggest import did_you_mean
 
 
 class Format(str, Enum):
@@ -235,8 +235,7 @@ def _usage_parts(exc, words: list[str]) -> tuple[str | None, str, str | None]:
     if match:
         ctx = getattr(exc, "ctx", None)
         names = list(getattr(ctx.command, "commands", {})) if ctx is not None else []
-        close = difflib.get_close_matches(match.group(1), names, n=1)
-        return match.group(1), "no such command", f"did you mean '{close[0]}'?" if close else None
+        return match.group(1), "no such command", did_you_mean(match.group(1), names)
     match = re.match(r"Got unexpected extra argument(?:s|\(s\))? \((.+)\)", message)
     if match:
         return match.group(1), "unexpected argument" + ("s" if " " in match.group(1) else ""), None
@@ -501,3 +500,13 @@ ParamsOption = typer.Option(None, "--params", help="Parameter set to merge into 
 FormatOption = typer.Option(Format.auto, "--format", help="auto: a table on a terminal, YAML otherwise.")
 PlotOption = typer.Option(None, "--plot", help="Write a PNG plot to this file.")
 UnitOption = typer.Option(None, "--unit", help="Unit of a column whose header has none, NAME=UNIT (repeatable).")
+
+
+def write_text_result(text: str, out: str | None) -> None:
+    """The text to `out` (atomically) or stdout ('-' or None)."""
+    if out and out != "-":
+        from hem_cli.params import write_atomic
+
+        write_atomic(out, text)
+    else:
+        sys.stdout.write(text)

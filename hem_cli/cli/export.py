@@ -11,9 +11,11 @@ from typing import List, Optional
 
 import typer
 
-from hem_cli.cli.common import HemGroup, check_outputs, inputs_of, warn
-from hem_cli.cli.sweep import (MAX_POINTS, Spacing, load_model, outside_validated_range, parse_amplitudes,
-                               parse_frequencies, sweep_csv, sweep_rows, unconverged_error, write_text_result)
+from hem_cli.cli.common import HemGroup, check_outputs, inputs_of, warn, write_text_result
+from hem_cli.cli.lp_input import load_model
+from hem_cli.cli.sweep_csv import MAX_POINTS, sweep_csv, sweep_rows
+from hem_cli.cli.sweep_grid import (Spacing, outside_validated_range, parse_amplitudes, parse_frequencies,
+                                   unconverged_error)
 from hem_cli.errors import InputError
 
 app = typer.Typer(cls=HemGroup, no_args_is_help=True,
@@ -207,7 +209,7 @@ def fmu_command(
         raise InputError(f"{out}: an FMU file name ends in .fmu", where=typed_out(), hint="e.g. -o mount.fmu")
     check_number(rtol, where="--rtol", lo=1e-12, hi=0.01)
     pset, model = load_model(params)
-    from hem_cli.cli.sweep import mount_name
+    from hem_cli.cli.lp_input import mount_name
 
     record = provenance_record(_this_command(), inputs=inputs_of(params),
                                method="FMI 2.0 co-simulation, C generated from hem_cli.export.equations, SDIRK2 in doStep",

@@ -23,7 +23,6 @@ no timestamps, so a re-run gives byte-identical files.
 
 from __future__ import annotations
 
-import difflib
 import os
 import re
 import sys
@@ -33,6 +32,7 @@ from pathlib import Path
 import typer
 
 from hem_cli.errors import HemError, InputError, NotTrustworthy
+from hem_cli.suggest import did_you_mean
 
 SCHEMA = "hem.pipeline/1"
 TOP_KEYS = ("pipeline", "params", "steps", "sweeps", "spec")
@@ -135,7 +135,7 @@ def load_plan(config: str) -> Plan:
 
     spec, spec_source = None, None
     if data.get("spec") is not None:
-        from hem_cli.cli.check import load_spec, parse_spec
+        from hem_cli.cli.targets import load_spec, parse_spec
 
         if isinstance(data["spec"], str):
             spec_source = _relative(base_dir, data["spec"])
@@ -147,8 +147,7 @@ def load_plan(config: str) -> Plan:
 
 
 def _hint(name: str, valid) -> str:
-    close = difflib.get_close_matches(name, valid, n=1, cutoff=0.5)
-    return f"did you mean '{close[0]}'?" if close else "one of: " + ", ".join(valid)
+    return did_you_mean(name, valid, cutoff=0.5, otherwise="one of: " + ", ".join(valid))
 
 
 def _step(name: str, command, options: dict, base_dir: Path, where: str) -> Step:
@@ -311,7 +310,8 @@ def _run_plan(plan: Plan, folder: Path, shown: Path, plots: bool):
             amplitude_file = (csv, amp_argv)
     results = None
     if plan.spec is not None:
-        from hem_cli.cli.check import evaluate_spec, read_sweeps
+        from hem_cli.cli.sweep_csv import read_sweeps
+        from hem_cli.cli.targets import evaluate_spec
 
         mounted = load_params(mount)
         results = evaluate_spec(plan.spec, read_sweeps([str(c) for c, _ in sweep_files]),
@@ -404,7 +404,7 @@ def loss_angle_peak(csv: Path) -> float | None:
     (interpolated between grid points along its amplitude, `core.spec.extremum`)."""
     import numpy as np
 
-    from hem_cli.cli.check import read_sweeps
+    from hem_cli.cli.sweep_csv import read_sweeps
     from hem_cli.core.spec import extremum
 
     s = read_sweeps([str(csv)])

@@ -2,33 +2,10 @@
 
 from __future__ import annotations
 
-# Engineering units for display; files keep SI.
-DISPLAY_UNITS = {
-    "mount.preload": "N",
-    "rubber.ogden.mu": "MPa",
-    "rubber.ogden.alpha": "1",
-    "rubber.ogden.mu0": "MPa",
-    "rubber.Ks": "N/mm",
-    "rubber.dynamic_factor": "1",
-    "rubber.Kr": "N/mm",
-    "rubber.Br": "N*s/m",
-    "rubber.loss_factor": "1",
-    "fluid.density": "kg/m^3",
-    "fluid.viscosity": "mPa*s",
-    "fluid.vapour_pressure": "kPa",
-    "chamber.C1": "mm^5/N",
-    "chamber.C2": "mm^5/N",
-    "chamber.Ap": "mm^2",
-    "inertia_track.Ii": "kg/m^4",
-    "inertia_track.Ri1": "N*s/m^5",
-    "inertia_track.Ri2": "N*s^2/m^8",
-    "decoupler.Id": "kg/m^4",
-    "decoupler.Rd1": "N*s/m^5",
-    "decoupler.Rd2": "N*s^2/m^8",
-    "decoupler.Ad": "mm^2",
-    "decoupler.gap": "mm",
-    "decoupler.gamma": "1",
-}
+from hem_cli.core.parameters import PARAMETERS
+
+# Engineering units for display (core.parameters); files keep SI. decoupler.E: by contact law.
+DISPLAY_UNITS = {p.key: p.display for p in PARAMETERS if p.display is not None}
 
 
 def display_unit(key: str, pset=None) -> str:
@@ -87,3 +64,15 @@ def records_table(pset):
 
 def _short(value) -> str:
     return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def errors_table(errors, title: str):
+    from rich.table import Table
+
+    table = Table(title=title, title_justify="left")
+    for column in ("amplitude [mm]", "n", "Kd error mean", "Kd error max", "loss angle error mean", "max"):
+        table.add_column(column, justify="right")
+    for e in errors:
+        table.add_row(f"{e.amplitude * 1e3:g}", str(e.n), f"{100 * e.kd_rel_mean:.2f}%", f"{100 * e.kd_rel_max:.2f}%",
+                      f"{e.phase_abs_mean:.2f} deg", f"{e.phase_abs_max:.2f} deg")
+    return table

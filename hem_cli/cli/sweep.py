@@ -8,24 +8,17 @@ from typing import List, Optional
 
 import typer
 
-from hem_cli.cli.common import PlotOption, check_outputs, read_input_set, warn
+from hem_cli.cli.common import PlotOption, check_outputs, warn, write_text_result
+from hem_cli.cli.lp_input import linear_warning, load_model, mount_name
 from hem_cli.cli.protocol import (Direction, DirectionOption, DwellOption, DwellTimeOption, MeasureOption,
                                   ProtocolName, ProtocolOption, StartOffsetOption, protocol_line, protocol_of)
+from hem_cli.cli.sweep_csv import MAX_POINTS, SWEEP_COLUMNS, cavitation_warning, read_measured, sweep_csv, sweep_rows
+from hem_cli.cli.sweep_grid import (Spacing, outside_validated_range, parse_amplitudes, parse_frequencies,
+                                   unconverged_error)
 from hem_cli.errors import InputError, NotTrustworthy
 
-SWEEP_COLUMNS = ("frequency [Hz]", "amplitude [mm]", "K_storage [N/mm]", "K_loss [N/mm]", "K_dyn [N/mm]",
-                 "loss_angle [deg]", "distortion [-]", "residual [-]", "decoupler_offset [-]", "centred_unstable", "state", "converged",
-                 "decoupler_contact [-]", "P1_abs_min [kPa]", "cavitation")
-MAX_POINTS = 20000  # points (frequencies x amplitudes) in one sweep: its work arrays grow with it
-MIN_AMPLITUDE, MAX_AMPLITUDE = 1e-9, 0.1  # [m] peak amplitudes swept or simulated: an engine mount moves
-# millimetres; below a nanometre the marched test's arithmetic underflows
 MAX_CYCLES = 100  # steady cycles `hem simulate` writes (each up to 8192 samples; the cycles repeat)
 HISTORY_COLUMNS = ("time [s]", "x [mm]", "F [N]", "P1 [kPa]", "P2 [kPa]", "Qi [cm^3/s]", "Qd [cm^3/s]", "xd [mm]")
-
-
-class Spacing(str, Enum):
-    log = "log"
-    linear = "linear"
 
 
 class TableFormat(str, Enum):
@@ -38,218 +31,6 @@ class TableFormat(str, Enum):
 def register(app: typer.Typer) -> None:
     app.command("sweep")(sweep_command)
     app.command("simulate")(simulate_command)
-
-
-def parse_frequencies(text: str, points: int, spacing: Spacing):
-    """'1:200' (with --points, --spacing) or '5,10,20' -> array [Hz]; units allowed ('1Hz:200Hz'), a bare
-    number is Hz; each frequency within units.frequency_limits(), and at most MAX_POINTS of them."""
-    import numpy as np
-
-    from hem_cli.units import check_count, parse_frequency, parse_frequency_range, quoted
-
-    check_count(points, where="--points", hi=MAX_POINTS)
-    if ":" in text:
-        lo, hi = parse_frequency_range(text, where="--freq")
-        if points == 1:
-            return np.array([lo])
-        return np.geomspace(lo, hi, points) if spacing == Spacing.log else np.linspace(lo, hi, points)
-    items = [v for v in text.split(",") if v.strip()]
-    if not items:
-        raise InputError(f"{quoted(text)} is not lo:hi or a list f1,f2,...", where="--freq", hint="write e.g. 1:200 or 5,10,20")
-    if len(items) > MAX_POINTS:
-        raise InputError(f"{len(items)} frequencies in the list; at most {MAX_POINTS} in one sweep", where="--freq")
-    return np.array([parse_frequency(v, where="--freq") for v in items])
-
-
-def parse_amplitudes(values: List[str], points: int = 10):
-    """Peak amplitudes X of x = X sin(wt) -> array [m]: each a value with a unit ('1mm', '0.1 mm')
-    or a range lo:hi with a unit ('0.05:2mm'), `points` log-spaced values from lo to hi; each
-    positive, within MIN_AMPLITUDE..MAX_AMPLITUDE."""
-    import numpy as np
-
-    from hem_cli.units import check_count, parse_option, parse_option_range
-
-    check_count(points, where="--amplitude-points", lo=2, hi=MAX_POINTS)
-    rule = dict(where="--amplitude", sign="positive", lo=MIN_AMPLITUDE, hi=MAX_AMPLITUDE,
-                example="--amplitude 1mm or --amplitude 0.05:2mm")
-    out = []
-    for text in values:
-        if ":" in text:
-            out.extend(np.geomspace(*parse_option_range(text, "m", **rule), points))
-        else:
-            out.append(parse_option(text, "m", **rule))
-    return np.array(out)
-
-
-VALIDATED_HZ = (1.0, 200.0)  # the band over which Shangguan & Lu (2006) validate the LP model
-
-
-def outside_validated_range(freqs) -> None:
-    """A warning (not a refusal) for frequencies outside VALIDATED_HZ: the model runs there, but
-    beyond 200 Hz the chambers' and rubber's standing waves, which it lacks, start to matter."""
-    import numpy as np
-
-    f = np.asarray(freqs, float)
-    lo, hi = VALIDATED_HZ
-    out = f[(f < lo) | (f > hi)]
-    if out.size:
-        warn(f"{out.size} frequencies outside {lo:g}-{hi:g} Hz (e.g. {out[0]:g} Hz), the band over which the LP "
-             "model was validated (Shangguan & Lu 2006): read those results with care")
-
-
-def mount_name(pset, path: str) -> str:
-    """The mount's name for titles: the set's mount.name, else the file's name."""
-    from pathlib import Path
-
-    name = pset.text.get("mount.name")
-    return str(name) if name else Path(str(path)).name
-
-
-def load_model(path: str):
-    from hem_cli.params import lp_params
-    from hem_cli.core.lp_model import validate_params
-
-    pset = read_input_set(path)
-    params = lp_params(pset)
-    validate_params(params, source=path)
-    return pset, params
-
-
-def linear_drops(model) -> list[str]:
-    """The terms of `model` that --linear leaves out (core.lp_model.closed_form_stiffness with
-    force_linear: Ri2 = Rd2 = 0 and no contact at the decoupler's cage), each with its value."""
-    dropped = [f"inertia_track.Ri2 = {model.Ri2:.4g} N*s^2/m^8"] if model.Ri2 else []
-    d = model.decoupler
-    if d is not None:
-        if d.Rd2:
-            dropped.append(f"decoupler.Rd2 = {d.Rd2:.4g} N*s^2/m^8")
-        dropped.append(f"the decoupler's {d.contact} contact (the plate moves freely beyond its "
-                       f"{d.gap * 1e3:.4g} mm gap)")
-    return dropped
-
-
-def linear_warning(model) -> str | None:
-    """The warning --linear gives when the set is not linear, naming what it drops."""
-    dropped = linear_drops(model)
-    if not dropped:
-        return None
-    listed = ", ".join(dropped[:-1]) + (" and " if len(dropped) > 1 else "") + dropped[-1]
-    return (f"--linear drops {listed}: the result is the linearised model's, the same at every amplitude, "
-            "not this mount's")
-
-
-def sweep_rows(result, p_static: float = 0.0, vapour: float | None = None) -> list[tuple]:
-    """Rows of the sweep CSV in its display units (SWEEP_COLUMNS): floats, bools and the state.
-    P1_abs_min is the upper chamber's lowest absolute pressure (core.cavitation, with the static
-    pressure p_static), cavitation where it is below the vapour pressure (default water-glycol's)."""
-    import numpy as np
-
-    from hem_cli.core.cavitation import WATER_GLYCOL_VAPOUR_PRESSURE, absolute_minimum
-
-    n = len(result.frequency)
-    nan = np.full(n, np.nan)
-    p_min = absolute_minimum(nan if result.P1_min is None else result.P1_min, p_static)
-    cavitation = p_min < (WATER_GLYCOL_VAPOUR_PRESSURE if vapour is None else vapour)
-    contact = nan if result.decoupler_contact is None else result.decoupler_contact
-    numbers = (result.frequency, result.amplitude * 1e3, result.K_storage / 1e3, result.K_loss / 1e3, result.K_dyn / 1e3,
-               result.loss_angle, result.distortion, result.residual, result.decoupler_offset)
-    return [(*(float(v[i]) for v in numbers), bool(result.centred_unstable[i]), str(result.state[i]),
-             bool(result.converged[i]), float(contact[i]), float(p_min[i] / 1e3), bool(cavitation[i]))
-            for i in range(n)]
-
-
-def _cell(v) -> str:
-    return str(v).lower() if isinstance(v, bool) else v if isinstance(v, str) else f"{v:.10g}"
-
-
-def sweep_csv(rows: list[tuple], header: str | None = None) -> str:
-    """The sweep CSV of `sweep_rows` (a `# header` line first, when given)."""
-    lines = [f"# {header}"] if header else []
-    lines.append(",".join(SWEEP_COLUMNS))
-    lines += [",".join(map(_cell, row)) for row in rows]
-    return "\n".join(lines) + "\n"
-
-
-def cavitation_warning(rows: list[tuple], vapour: float) -> str | None:
-    """The warning for the points of `sweep_rows` where the upper chamber cavitates, or None."""
-    hit = [r for r in rows if r[-1]]
-    if not hit:
-        return None
-    worst = min(hit, key=lambda r: r[-2])
-    where = ", ".join(f"{r[0]:.4g} Hz at {r[1]:g} mm" for r in hit[:4]) + (f" and {len(hit) - 4} more" if len(hit) > 4 else "")
-    return (f"cavitation at {len(hit)} point{'s' * (len(hit) > 1)} ({where}): the upper chamber's absolute pressure falls below the fluid's "
-            f"vapour pressure {vapour / 1e3:.3g} kPa (down to {worst[-2]:.4g} kPa at {worst[0]:.4g} Hz, {worst[1]:g} mm), where "
-            "the LP model's incompressible fluid does not hold: flagged in the cavitation column")
-
-
-def read_measured(path: str, units: dict | None = None):
-    from hem_cli.core.compare import measured_sweep
-    from hem_cli.tables import read_table
-    from hem_cli.units import FREQUENCY_HINT, frequency_limits
-
-    table = read_table(path, units=units, max_rows=MAX_POINTS)  # as many points as a model sweep
-    _, frequency = table.require("frequency")
-    _, amplitude = table.require("amplitude")
-    check_column(table, "frequency", frequency, *frequency_limits(), hint=FREQUENCY_HINT)
-    check_column(table, "amplitude", amplitude, MIN_AMPLITUDE, MAX_AMPLITUDE)
-    if table.has("K_dyn") and table.has("loss_angle"):
-        return measured_sweep(frequency, amplitude, K_dyn=table.get("K_dyn"), loss_angle=table.get("loss_angle"), source=path)
-    if table.has("K_storage") and table.has("K_loss"):
-        return measured_sweep(frequency, amplitude, K_storage=table.get("K_storage"), K_loss=table.get("K_loss"), source=path)
-    raise InputError("needs K_dyn and loss_angle columns, or K_storage and K_loss", where=f"{path}:{table.header_line}",
-                     hint="headers like 'K_dyn [N/mm]', 'loss_angle [deg]'")
-
-
-def check_column(table, name: str, values, lo: float, hi: float, *, hint: str | None = None):
-    """Every value of column `name` [SI] within lo..hi, the rule of the option for the same
-    quantity; InputError naming the file and line of the first that is not, with the values in
-    the column's own unit."""
-    import numpy as np
-
-    from hem_cli.tables import QUANTITIES
-    from hem_cli.units import from_si
-
-    bad = np.flatnonzero((values < lo) | (values > hi))
-    if bad.size:
-        i = int(bad[0])
-        unit = table.units.get(name) or QUANTITIES[name][0]
-        lo_s, hi_s, v_s = (f"{from_si(v, unit):.6g}" for v in (lo, hi, values[i]))
-        raise InputError(f"{name} {v_s} {unit} is outside {lo_s} {unit} .. {hi_s} {unit}",
-                         where=f"{table.path}:{table.line_of(i)}", hint=hint)
-
-
-def errors_table(errors, title: str):
-    from rich.table import Table
-
-    table = Table(title=title, title_justify="left")
-    for column in ("amplitude [mm]", "n", "Kd error mean", "Kd error max", "loss angle error mean", "max"):
-        table.add_column(column, justify="right")
-    for e in errors:
-        table.add_row(f"{e.amplitude * 1e3:g}", str(e.n), f"{100 * e.kd_rel_mean:.2f}%", f"{100 * e.kd_rel_max:.2f}%",
-                      f"{e.phase_abs_mean:.2f} deg", f"{e.phase_abs_max:.2f} deg")
-    return table
-
-
-def write_text_result(text: str, out: Optional[str]) -> None:
-    """The text to `out` (atomically) or stdout ('-' or None)."""
-    if out and out != "-":
-        from hem_cli.params import write_atomic
-
-        write_atomic(out, text)
-    else:
-        sys.stdout.write(text)
-
-
-def unconverged_error(result) -> NotTrustworthy | None:
-    import numpy as np
-
-    bad = np.flatnonzero(~np.asarray(result.converged, bool))
-    if bad.size == 0:
-        return None
-    named = ", ".join(f"{result.frequency[i]:.4g} Hz at {result.amplitude[i] * 1e3:g} mm" for i in bad[:8])
-    more = f" and {bad.size - 8} more" if bad.size > 8 else ""
-    return NotTrustworthy(f"{bad.size} points did not converge: {named}{more}", where="sweep",
-                          hint="their residual column says how far from periodic they are")
 
 
 def sweep_command(
@@ -355,6 +136,8 @@ def sweep_command(
         K_model = model_at(model, measured_sweep, linear=linear, protocol=rig).K
         comparison = sweep_errors(K_model, measured_sweep)
         from hem_cli.cli.common import stderr_console
+
+        from hem_cli.cli.render import errors_table
 
         stderr_console().print(errors_table(comparison, f"model vs {measured}"))
     error = unconverged_error(result)

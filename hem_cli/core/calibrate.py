@@ -38,8 +38,10 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
+from hem_cli.core import fitstats
 from hem_cli.core.compare import AmplitudeErrors, MeasuredSweep, amplitude_groups, noise_floor, sweep_errors
 from hem_cli.core.lp_model import LPParams, validate_params
+from hem_cli.core.parameters import by_name
 from hem_cli.errors import InputError
 
 __all__ = [
@@ -52,6 +54,7 @@ __all__ = [
     "SweepModel",
     "SteppedModel",
     "combine",
+    "free_name",
     "get_value",
     "with_values",
     "default_bounds",
@@ -61,16 +64,10 @@ __all__ = [
 F_MIN_HZ = 0.1
 F_MAX_HZ = 1000.0
 
-# Short name -> parameter-set key (DESIGN 2).
-FREE_KEYS: dict[str, str] = {
-    "Kr": "rubber.Kr", "Br": "rubber.Br", "loss_factor": "rubber.loss_factor",
-    "C1": "chamber.C1", "C2": "chamber.C2", "Ap": "chamber.Ap",
-    "Ii": "inertia_track.Ii", "Ri1": "inertia_track.Ri1", "Ri2": "inertia_track.Ri2",
-    "Id": "decoupler.Id", "Rd1": "decoupler.Rd1", "Rd2": "decoupler.Rd2", "Ad": "decoupler.Ad",
-    "gap": "decoupler.gap", "E": "decoupler.E", "gamma": "decoupler.gamma",
-}
-_DECOUPLER = ("Id", "Rd1", "Rd2", "Ad", "gap", "E", "gamma")
-_POSITIVE = ("Kr", "C1", "C2", "Ap", "Ii", "Id", "Ad", "gap")  # the rest are non-negative
+# Short name (the LPParams / Decoupler field) -> parameter-set key (DESIGN 2), from core.parameters.
+FREE_KEYS: dict[str, str] = {name: p.key for name, p in by_name.items()}
+_DECOUPLER = tuple(name for name, p in by_name.items() if p.in_decoupler)
+_POSITIVE = tuple(name for name, p in by_name.items() if p.sign == "positive")  # the rest are non-negative
 _NONLINEAR_ONLY = ("Ri2", "Rd2", "E", "gamma", "gap")  # no effect on the linearised model
 SENSITIVITY_FLOOR = 1e-6
 MAX_REL_STDERR = 0.5
@@ -184,24 +181,24 @@ class CalibrationResult:
 # ------------------------------------------------------------------ parameters by name
 
 
-def _name_of(name: str) -> str:
+def free_name(name: str) -> str:
     name = str(name).strip()
     if name in FREE_KEYS:
         return name
     for short, key in FREE_KEYS.items():
         if name == key:
             return short
-    import difflib
+    from hem_cli.suggest import did_you_mean
 
-    close = difflib.get_close_matches(name, list(FREE_KEYS) + list(FREE_KEYS.values()), n=1, cutoff=0.5)
-    hint = f"did you mean '{close[0]}'? " if close else ""
+    close = did_you_mean(name, list(FREE_KEYS) + list(FREE_KEYS.values()), cutoff=0.5)
+    hint = f"{close} " if close else ""
     raise InputError(f"'{name}' is not a parameter that can be freed", where="--free",
                      hint=f"{hint}one of: {', '.join(FREE_KEYS)}")
 
 
 def get_value(params: LPParams, name: str) -> float | None:
     """The value of parameter `name` (short name or set key); None if absent (no decoupler, no eta)."""
-    name = _name_of(name)
+    name = free_name(name)
     if name in _DECOUPLER:
         return None if params.decoupler is None else float(getattr(params.decoupler, name))
     v = getattr(params, name)
@@ -210,21 +207,21 @@ def get_value(params: LPParams, name: str) -> float | None:
 
 def with_values(params: LPParams, values: Mapping[str, float]) -> LPParams:
     """A copy of `params` with the named parameters replaced."""
-    top = {k: float(v) for k, v in values.items() if _name_of(k) not in _DECOUPLER}
-    dec = {k: float(v) for k, v in values.items() if _name_of(k) in _DECOUPLER}
-    out = replace(params, **{_name_of(k): v for k, v in top.items()})
+    top = {k: float(v) for k, v in values.items() if free_name(k) not in _DECOUPLER}
+    dec = {k: float(v) for k, v in values.items() if free_name(k) in _DECOUPLER}
+    out = replace(params, **{free_name(k): v for k, v in top.items()})
     if dec:
-        out = replace(out, decoupler=replace(out.decoupler, **{_name_of(k): v for k, v in dec.items()}))
+        out = replace(out, decoupler=replace(out.decoupler, **{free_name(k): v for k, v in dec.items()}))
     return out
 
 
-def default_bounds(params: LPParams, name: str, free: Sequence[str] = ()) -> tuple[float, float]:
+def default_bounds(params: LPParams, name: str) -> tuple[float, float]:
     """Physical bounds of `name`: (0, inf) for every parameter, plus Ad < Ap (the plate fits).
 
     Ap > Ad and Ad < Ap use the other's start value (so both may be freed together). The set holds
     no housing area: give the upper limit of Ap with `bounds` (--bounds Ap=:90cm^2).
     """
-    name = _name_of(name)
+    name = free_name(name)
     lo, hi = 0.0, math.inf
     d = params.decoupler
     if name == "Ap" and d is not None:
@@ -412,14 +409,14 @@ def _check_measured(measured: MeasuredSweep, source: str) -> None:
 
 def _make_vars(params: LPParams, free: Sequence[str], bounds: Mapping[str, tuple[float, float]], linear: bool,
                source: str) -> list[_Var]:
-    names = [_name_of(n) for n in free]
+    names = [free_name(n) for n in free]
     if not names:
         raise InputError("no parameter to free", where="--free", hint="e.g. --free Ii,Ri1,C1,Ap")
     dup = [n for n in names if names.count(n) > 1]
     if dup:
         raise InputError(f"'{dup[0]}' is freed twice", where="--free")
     for b in bounds:
-        if _name_of(b) not in names:
+        if free_name(b) not in names:
             raise InputError(f"bounds given for '{b}', which is not freed", where="--bounds",
                              hint=f"add it to --free ({','.join(names)})")
     out = []
@@ -437,8 +434,8 @@ def _make_vars(params: LPParams, free: Sequence[str], bounds: Mapping[str, tuple
         if linear and n in _NONLINEAR_ONLY:
             raise InputError(f"cannot free {n} with --linear: the linearised model does not depend on it",
                              where="--free", hint="drop --linear to calibrate the nonlinear model")
-        lo, hi = default_bounds(params, n, names)
-        given = bounds.get(n) or next((v for k, v in bounds.items() if _name_of(k) == n), None)
+        lo, hi = default_bounds(params, n)
+        given = bounds.get(n) or next((v for k, v in bounds.items() if free_name(k) == n), None)
         if given is not None:
             glo, ghi = float(given[0]), float(given[1])
             if not glo < ghi:
@@ -465,18 +462,6 @@ def _make_vars(params: LPParams, free: Sequence[str], bounds: Mapping[str, tuple
 def _residuals(K: np.ndarray, Km: np.ndarray) -> np.ndarray:
     r = (K - Km) / np.abs(Km)
     return np.concatenate([r.real, r.imag])
-
-
-def _covariance(J: np.ndarray, s2: float) -> np.ndarray:
-    """s^2 (J^T J)^-1 by SVD; infinite variance along directions with singular value < 1e-10 max."""
-    _, S, Vt = np.linalg.svd(J, full_matrices=False)
-    good = S > 1e-10 * S[0] if S.size and S[0] > 0 else np.zeros(S.size, bool)
-    cov = (Vt[good].T / S[good] ** 2) @ Vt[good] * s2
-    if np.any(~good):
-        null = np.abs(Vt[~good]).max(axis=0) > 1e-6
-        cov[null, :] = np.inf
-        cov[:, null] = np.inf
-    return cov
 
 
 def calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *,
@@ -823,13 +808,10 @@ def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_s
 
     def summary(J, settled):
         m, n = J.shape
-        s2 = float(r @ r) / max(m - n, 1)
-        cov = _covariance(J, s2)
-        sd_u = np.sqrt(np.clip(np.diag(cov), 0, None))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            corr = cov / np.outer(sd_u, sd_u)
-        corr[~np.isfinite(corr)] = np.nan
-        np.fill_diagonal(corr, 1.0)
+        s2 = fitstats.residual_variance(r, n)
+        cov = fitstats.covariance(J, s2)
+        sd_u = fitstats.standard_errors(cov)
+        corr = fitstats.correlation(cov)
         colnorm = np.linalg.norm(J, axis=0)
         values = {v.name: v.p(float(x)) for v, x in zip(active, u)}
         stderr, rel, sens, at_bound = {}, {}, {}, {}

@@ -52,7 +52,6 @@ for three sines at amplitudes 1:2:3); below 0.25 R1 and R2 are flagged.
 
 from __future__ import annotations
 
-import difflib
 import math
 import os
 from dataclasses import dataclass
@@ -62,7 +61,9 @@ import numpy as np
 from scipy import stats
 from scipy.signal import savgol_filter
 
+from hem_cli.core import fitstats
 from hem_cli.errors import InputError
+from hem_cli.suggest import did_you_mean
 
 NAMES = {"inertia-track": ("Ii", "Ri1", "Ri2"), "decoupler": ("Id", "Rd1", "Rd2")}
 UNITS = ("kg/m^4", "N*s/m^5", "N*s^2/m^8")
@@ -439,9 +440,8 @@ def identify(records: Sequence[Record], kind: str = "inertia-track", method: str
     fixed = dict(fixed or {})
     for k, v in fixed.items():
         if k not in names:
-            close = difflib.get_close_matches(k, names, n=1)
             raise InputError(f"fixed names unknown parameter {k!r}; {kind} has {', '.join(names)}",
-                             hint=f"did you mean {close[0]!r}?" if close else None)
+                             hint=did_you_mean(k, names))
         if not np.isfinite(v):
             raise InputError(f"fixed value of {k} is not finite: {v!r}")
     if len(fixed) == 3:
@@ -562,7 +562,7 @@ def identify(records: Sequence[Record], kind: str = "inertia-track", method: str
             reps[i] = bi if bi is not None else np.nan
         cov = np.cov(reps[np.all(np.isfinite(reps), axis=1)], rowvar=False)
         se_method = f"block bootstrap ({n_blocks} blocks, {n_boot} replicates, seed {seed})"
-    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    se = fitstats.standard_errors(cov)
     dof = max(n_blocks - p, 1)
     tq = float(stats.t.ppf(0.975, dof))
     if n_blocks < 30:
@@ -600,13 +600,10 @@ def identify(records: Sequence[Record], kind: str = "inertia-track", method: str
     # diversity, correlation, flags
     kurt = (q_m4 / q_n) / (q_m2 / q_n) ** 2
     diversity = math.sqrt(max(kurt / 1.5 - 1.0, 0.0))
-    corr = np.full((3, 3), np.nan)
+    corr = np.full((3, 3), np.nan)  # of the physical parameters; NaN rows and columns for fixed ones
     pos = {j: i for i, j in enumerate(free)}
-    for a_ in range(3):
-        for b_ in range(3):
-            if a_ in pos and b_ in pos:
-                i, k = pos[a_], pos[b_]
-                corr[a_, b_] = cov[i, k] / (se[i] * se[k]) if se[i] > 0 and se[k] > 0 else np.nan
+    physical = [j for j in range(3) if j in pos]
+    corr[np.ix_(physical, physical)] = fitstats.correlation(cov)[np.ix_([pos[j] for j in physical], [pos[j] for j in physical])]
     estimates = []
     for j, name in enumerate(names):
         if name in fixed:
