@@ -22,7 +22,7 @@ import re
 import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 from hem_cli import __version__
 from hem_cli.errors import InputError
@@ -354,13 +354,17 @@ def provenance_record(command: str, *, inputs=(), method: str, quality: Mapping 
 
 
 def merge(pset: ParameterSet, updates: Mapping[str, Entry], *, record: Mapping | None = None,
-          record_prefix: str | None = None, text: Mapping[str, str] | None = None) -> ParameterSet:
-    """A new set with `updates` (and `text`) replacing what `pset` had; everything else kept.
+          record_prefix: str | None = None, text: Mapping[str, str] | None = None,
+          remove: Iterable[str] = ()) -> ParameterSet:
+    """A new set with `updates` (and `text`) replacing what `pset` had, the keys in `remove`
+    left out (a value this run makes meaningless, e.g. rubber.Br beside a new rubber.loss_factor);
+    everything else kept.
 
     The new values point to one new provenance record `record_prefix-N` (N the smallest free
     number); records that no value points to any more are dropped.
     """
-    entries = {k: v for k, v in pset.entries.items() if k not in updates}
+    gone = set(remove)
+    entries = {k: v for k, v in pset.entries.items() if k not in updates and k not in gone}
     referenced = {e.provenance for e in entries.values() if e.provenance}
     provenance = {rid: r for rid, r in pset.provenance.items() if rid in referenced}
     rid = None

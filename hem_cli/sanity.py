@@ -121,6 +121,12 @@ def physical_findings(pset) -> list[Finding]:
         angle = math.degrees(math.atan(2 * math.pi * 10.0 * v("rubber.Br") / v("rubber.Kr")))
         if not 3.0 <= angle <= 6.0:
             warning("rubber.Br", f"gives a rubber loss angle of {angle:.2f} deg at 10 Hz; 3-6 deg is typical")
+    if pset.has("rubber.loss_factor"):
+        angle = math.degrees(math.atan(v("rubber.loss_factor")))
+        if not 3.0 <= angle <= 6.0:
+            warning("rubber.loss_factor", f"gives a rubber loss angle of {angle:.2f} deg; 3-6 deg is typical")
+        if pset.has("rubber.Br"):
+            warning("rubber.Br", "is not used: the rubber's damping is the hysteretic rubber.loss_factor")
     if pset.has("chamber.C1") and pset.has("chamber.C2") and v("chamber.C1") > 0:
         ratio = v("chamber.C2") / v("chamber.C1")
         if ratio < 10:

@@ -120,20 +120,64 @@ def test_stiffness_tangent_of_issue_cubic(run, tmp_path):
 
 
 def test_damping_from_loss_angle_and_direct(run, ex):
+    """--loss-angle: the hysteretic loss factor tan(phi) (no Br); --damping viscous: the paper's
+    Br = Kr tan(phi) / w (no loss factor); --damping VALUE and --loss-factor as given."""
     files, arrays = ex
     ks = static_stiffness(*arrays["fd"]).Ks
-    pset = _set(run(["stiffness", files["fd"], "--factor", "1.5", "--loss-angle", "4deg", "--at-frequency", "10Hz",
-                     "--loss-factor", "0.07"]))
     kr = 1.5 * ks
+    hyst = _set(run(["stiffness", files["fd"], "--factor", "1.5", "--loss-angle", "4deg", "--at-frequency", "10Hz"]))
+    assert hyst.value("rubber.loss_factor") == pytest.approx(math.tan(math.radians(4)), rel=1e-12)
+    assert not hyst.has("rubber.Br")
+    assert "--loss-angle" in _record(hyst, "rubber.loss_factor")["uncertainty"]["rubber.loss_factor"]
+    assert _record(hyst, "rubber.loss_factor")["quality"]["damping_form"] == "hysteretic"
+    pset = _set(run(["stiffness", files["fd"], "--factor", "1.5", "--loss-angle", "4deg", "--at-frequency", "10Hz",
+                     "--damping", "viscous"]))
     assert pset.value("rubber.Kr") == pytest.approx(kr, rel=1e-12)
     assert pset.value("rubber.Br") == pytest.approx(kr * math.tan(math.radians(4)) / (2 * math.pi * 10), rel=1e-12)
+    assert not pset.has("rubber.loss_factor")
     ks_se = static_stiffness(*arrays["fd"]).Ks_stderr  # propagated: Br / Kr is exact, so their relative errors agree
     assert pset.entries["rubber.Br"].stderr / pset.value("rubber.Br") == pytest.approx(ks_se / ks, rel=1e-9)
-    assert pset.value("rubber.loss_factor") == 0.07
     unc = _record(pset, "rubber.Br")["uncertainty"]
-    assert "--loss-angle" in unc["rubber.Br"] and "rubber.loss_factor" in unc
+    assert "--loss-angle" in unc["rubber.Br"]
     direct = _set(run(["stiffness", files["fd"], "--damping", "0.5kN*s/m"]))
     assert direct.value("rubber.Br") == 500.0
+    eta = _set(run(["stiffness", files["fd"], "--loss-factor", "0.07"]))
+    assert eta.value("rubber.loss_factor") == 0.07 and not eta.has("rubber.Br")
+
+
+def test_one_damping_form_in_the_set(run, ex, tmp_path):
+    """Writing one form of rubber damping drops the other from the set, with a warning naming it
+    (lp_params would otherwise use the loss factor and ignore a new Br)."""
+    files, _ = ex
+    viscous = tmp_path / "v.yaml"
+    assert run(["stiffness", files["fd"], "--loss-angle", "4deg", "--at-frequency", "10Hz", "--damping", "viscous",
+                "-o", viscous]).exit_code == 0
+    res = run(["stiffness", files["fd"], "--loss-angle", "5deg", "--params", viscous, "-o", tmp_path / "h.yaml"])
+    assert res.exit_code == 0, res.stderr
+    hyst = load_params(tmp_path / "h.yaml")
+    assert not hyst.has("rubber.Br") and hyst.value("rubber.loss_factor") == pytest.approx(math.tan(math.radians(5)))
+    assert "rubber.Br = 451.9 N*s/m (from stiffness-1) is dropped" in res.stderr
+    back = run(["stiffness", files["fd"], "--damping", "300N*s/m", "--params", tmp_path / "h.yaml",
+                "-o", tmp_path / "b.yaml"])
+    assert back.exit_code == 0 and "rubber.loss_factor = 0.08749 (from stiffness-1) is dropped" in back.stderr
+    b = load_params(tmp_path / "b.yaml")
+    assert b.value("rubber.Br") == 300.0 and not b.has("rubber.loss_factor")
+
+
+@pytest.mark.parametrize("args, where, what", [
+    (["--damping", "viscous"], "--damping", "--damping viscous says how to read --loss-angle"),
+    (["--loss-angle", "4deg", "--damping", "viscous"], "--at-frequency", "a viscous loss angle needs --at-frequency"),
+    (["--at-frequency", "10Hz"], "--at-frequency", "give --loss-angle too"),
+    (["--loss-angle", "4deg", "--loss-factor", "0.07"], "--loss-factor/--loss-angle", "not both"),
+    (["--damping", "500N*s/m", "--loss-factor", "0.07"], "--loss-factor/--damping", "not both"),
+    (["--damping", "500N*s/m", "--loss-angle", "4deg"], "--damping/--loss-angle", "not both"),
+])
+def test_damping_options_refused(run, ex, tmp_path, args, where, what):
+    files, _ = ex
+    out = tmp_path / "m.yaml"
+    res = run(["stiffness", files["fd"], *args, "-o", out])
+    assert res.exit_code == 3 and res.stderr.startswith(f"hem: error: {where}: ") and what in res.stderr, res.stderr
+    assert not out.exists()
 
 
 def test_factor_outside_range_warns(run, ex):
@@ -307,7 +351,7 @@ def test_stiffness_bad_csv(run, tmp_path, existing_out, label, text, match):
     [
         (["--range", "0:0.06mm"], "holds 2 points; need at least 3", "spring_fd.csv"),
         (["--factor", "0"], "dynamic factor must be positive", "--factor"),
-        (["--loss-angle", "4deg"], "--loss-angle and --at-frequency go together", "--loss-angle"),
+        (["--loss-angle", "4deg", "--damping", "viscous"], "a viscous loss angle needs --at-frequency", "--at-frequency"),
         (["--loss-angle", "4deg", "--at-frequency", "10Hz", "--damping", "500N*s/m"], "not both", "--damping"),
         (["--at", "2mm", "--at-force", "100N"], "not both", "--at"),
         (["--at", "20mm"], "outside the data range", "spring_fd.csv"),

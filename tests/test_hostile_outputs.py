@@ -21,7 +21,7 @@ from conftest import DATA, ROOT, digest
 from hem_cli.params import load_params
 
 FD = DATA / "spring_fd.csv"
-MOUNT = ROOT / "configs" / "shangguan2006.yaml"  # a complete set: sweeps run on it
+MOUNT = ROOT / "configs" / "shangguan2006.yaml"  # a complete set (the paper's viscous rubber): sweeps run on it
 MEASURED = DATA / "measured_sweep.csv"
 
 
@@ -417,7 +417,7 @@ PIPELINE = """\
 pipeline: hem.pipeline/1
 params: {mount}
 steps:
-  - stiffness: {{fd: {fd}, loss-angle: 4deg, at-frequency: 10Hz{extra}}}
+  - stiffness: {{fd: {fd}, loss-angle: 4deg, at-frequency: 10Hz, damping: viscous{extra}}}
 sweeps:
 {sweeps}
 """

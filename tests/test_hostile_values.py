@@ -331,7 +331,7 @@ class TestValuesAtEntry:
         (["--at-force", "1e999N"], "--at-force", "not finite"),
         (["--damping", "-5N*s/m"], "--damping", "'-5N*s/m' must be non-negative"),
         (["--loss-angle", "-4deg", "--at-frequency", "10Hz"], "--loss-angle", "must be positive"),
-        (["--at-frequency", "10Hz"], "--at-frequency", "--loss-angle and --at-frequency go together"),
+        (["--at-frequency", "10Hz"], "--at-frequency", "the frequency of a loss angle; give --loss-angle too"),
     ])
     def test_stiffness_options(self, run, existing_out, args, where, fragment):
         before = digest(existing_out)

@@ -55,8 +55,8 @@ def test_fe_chamber_keeps_a_measured_c2(run, measured_c2, tmp_path):
 
 def test_stiffness_rerun_without_damping_says_br_is_stale(run, tmp_path):
     first = tmp_path / "m.yaml"
-    assert run(["stiffness", DATA / "spring_fd.csv", "--loss-angle", "4deg", "--at-frequency", "10Hz",
-                "-o", first]).exit_code == 0
+    assert run(["stiffness", DATA / "spring_fd.csv", "--loss-angle", "4deg", "--at-frequency", "10Hz", "--damping",
+                "viscous", "-o", first]).exit_code == 0
     out = tmp_path / "m2.yaml"
     res = run(["stiffness", DATA / "spring_fd.csv", "--factor", "1.5", "--params", first, "-o", out])
     assert res.exit_code == 0, res.stderr

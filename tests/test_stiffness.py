@@ -255,12 +255,12 @@ def test_at_force_on_non_monotonic_force():
 # ---- rubber dynamics --------------------------------------------------------------------------
 
 
-def test_br_from_loss_angle():
-    d = rubber_dynamics(KS, factor=1.4, loss_angle=math.radians(4.0), at_frequency=10.0)
+def test_viscous_br_from_loss_angle():
+    d = rubber_dynamics(KS, factor=1.4, loss_angle=math.radians(4.0), at_frequency=10.0, form="viscous")
     assert d.Kr == pytest.approx(1.4 * KS)
     w = 2 * math.pi * 10.0
     assert d.Br == pytest.approx(1.4 * KS * math.tan(math.radians(4.0)) / w, rel=1e-12)
-    assert d.Br == pytest.approx(EXAMPLE_MOUNT["Br"], rel=1e-9)
+    assert d.Br == pytest.approx(EXAMPLE_MOUNT["Br_viscous"], rel=1e-9)
     # the loss angle of Kr + j w Br at that frequency is the one given
     assert math.degrees(math.atan2(w * d.Br, d.Kr)) == pytest.approx(4.0, rel=1e-12)
     assert d.warnings == ()
@@ -274,12 +274,26 @@ def test_factor_warning(factor, warns):
     assert d.Br is None
 
 
-def test_damping_and_loss_factor_recorded():
-    d = rubber_dynamics(KS, damping=500.0, loss_factor=0.08)
-    assert d.Br == 500.0 and d.loss_factor == 0.08 and d.warnings == ()
-    d = rubber_dynamics(KS, loss_angle=math.radians(8.0), at_frequency=10.0, loss_factor=0.2)
-    assert any("3..6 deg" in w for w in d.warnings)
-    assert any("0.052..0.105" in w for w in d.warnings)
+def test_hysteretic_is_the_default_form_of_a_loss_angle():
+    """A loss angle gives the loss factor tan(phi) and no Br; --damping viscous the paper's Br."""
+    d = rubber_dynamics(KS, loss_angle=math.radians(4.0))
+    assert d.form == "hysteretic" and d.Br is None and d.at_frequency is None
+    assert d.loss_factor == pytest.approx(math.tan(math.radians(4.0)), rel=1e-15)
+    assert rubber_dynamics(KS, loss_angle=math.radians(4.0), at_frequency=10.0).loss_factor == d.loss_factor
+    v = rubber_dynamics(KS, loss_angle=math.radians(4.0), at_frequency=10.0, form="viscous")
+    assert v.form == "viscous" and v.loss_factor is None
+    # the two agree at the stated frequency: w Br = eta Kr
+    assert 2 * math.pi * 10.0 * v.Br == pytest.approx(d.loss_factor * d.Kr, rel=1e-12)
+    assert rubber_dynamics(KS).form is None
+
+
+def test_damping_and_loss_factor_given_directly():
+    d = rubber_dynamics(KS, damping=500.0)
+    assert d.Br == 500.0 and d.loss_factor is None and d.form == "viscous" and d.warnings == ()
+    d = rubber_dynamics(KS, loss_factor=0.08)
+    assert d.Br is None and d.loss_factor == 0.08 and d.form == "hysteretic" and d.warnings == ()
+    assert any("3..6 deg" in w for w in rubber_dynamics(KS, loss_angle=math.radians(8.0)).warnings)
+    assert any("0.052..0.105" in w for w in rubber_dynamics(KS, loss_factor=0.2).warnings)
 
 
 @pytest.mark.parametrize(
@@ -289,8 +303,10 @@ def test_damping_and_loss_factor_recorded():
         (dict(factor=-1.4), "dynamic factor must be positive"),
         (dict(loss_angle=0.0, at_frequency=10.0), r"loss angle must be in \(0, 90\)"),
         (dict(loss_angle=math.radians(90.0), at_frequency=10.0), r"loss angle must be in \(0, 90\)"),
-        (dict(loss_angle=math.radians(4.0)), "needs at_frequency"),
-        (dict(loss_angle=math.radians(4.0), at_frequency=10.0, damping=500.0), "not both"),
+        (dict(loss_angle=math.radians(4.0), form="viscous"), "needs at_frequency"),
+        (dict(loss_angle=math.radians(4.0), form="elastic"), "damping form must be one of"),
+        (dict(loss_angle=math.radians(4.0), at_frequency=10.0, damping=500.0), "not loss_angle and damping"),
+        (dict(damping=500.0, loss_factor=0.07), "not damping and loss_factor"),
         (dict(loss_angle=math.radians(4.0), at_frequency=0.0), "at_frequency must be positive"),
         (dict(damping=-1.0), "damping must be non-negative"),
         (dict(loss_factor=-0.1), "loss factor must be non-negative"),

@@ -25,6 +25,7 @@ import typer
 
 from hem_cli.cli.common import (FormatOption, HemGroup, OutOption, ParamsOption, PlotOption, check_outputs,
                                 command_line, emit_set, inputs_of, read_input_set, stderr_console, warn)
+from hem_cli.cli.stiffness import AT_FREQUENCY_HELP, DAMPING_HELP, LOSS_ANGLE_HELP, LOSS_FACTOR_HELP
 from hem_cli.errors import InputError
 
 app = typer.Typer(cls=HemGroup, no_args_is_help=True,
@@ -260,17 +261,17 @@ def fe_stiffness_command(
     at: Optional[str] = typer.Option(None, "--at", help="Ks = tangent at this displacement, e.g. 2mm."),
     at_force: Optional[str] = typer.Option(None, "--at-force", help="Ks = tangent where the curve reaches this force, e.g. 500N."),
     factor: float = typer.Option(1.4, "--factor", help="Dynamic factor, Kr = factor Ks (as hem stiffness)."),
-    loss_angle: Optional[str] = typer.Option(None, "--loss-angle", help="Rubber loss angle, e.g. 5deg; needs --at-frequency: Br = Kr tan(phi) / (2 pi f)."),
-    at_frequency: Optional[str] = typer.Option(None, "--at-frequency", help="Frequency of the loss angle, e.g. 10Hz."),
-    damping: Optional[str] = typer.Option(None, "--damping", help="Viscous damping Br given directly, e.g. 500N*s/m."),
-    loss_factor: Optional[float] = typer.Option(None, "--loss-factor", help="Hysteretic loss factor eta, recorded as rubber.loss_factor."),
+    loss_angle: Optional[str] = typer.Option(None, "--loss-angle", help=LOSS_ANGLE_HELP),
+    at_frequency: Optional[str] = typer.Option(None, "--at-frequency", help=AT_FREQUENCY_HELP),
+    damping: Optional[str] = typer.Option(None, "--damping", help=DAMPING_HELP),
+    loss_factor: Optional[float] = typer.Option(None, "--loss-factor", help=LOSS_FACTOR_HELP),
     params: Optional[str] = ParamsOption,
     out: Optional[str] = OutOption,
     fmt=FormatOption,
     plot: Optional[str] = PlotOption,
 ) -> None:
     """Static stiffness by FE: insert moved axially, housing fixed, chamber at zero pressure;
-    writes rubber.Ks, rubber.dynamic_factor, rubber.Kr (and rubber.Br, as hem stiffness).
+    writes rubber.Ks, rubber.dynamic_factor, rubber.Kr (and the rubber's damping, as hem stiffness).
 
     Material: the set's rubber.ogden (mu, alpha; W = sum mu_n/alpha_n (l1^a_n + l2^a_n + l3^a_n - 3)),
     nearly incompressible with --bulk. The force-displacement curve (F along the stroke, x into
@@ -285,8 +286,8 @@ def fe_stiffness_command(
 
       hem fe stiffness configs/example-spring.yaml --params mount.yaml --stroke 5mm -o mount.yaml
     """
-    from hem_cli.cli.stiffness import (STIFFNESS_OPTIONS, check_dynamics_options, dynamics, method_of, parse_options,
-                                       quality_of, stale_damping, summary_table, updates_of)
+    from hem_cli.cli.stiffness import (STIFFNESS_OPTIONS, check_dynamics_options, dropped_damping, dynamics, method_of,
+                                       parse_options, quality_of, stale_damping, summary_table, updates_of)
     from hem_cli.core.stiffness import static_stiffness
     from hem_cli.params import merge, provenance_record
 
@@ -296,7 +297,7 @@ def fe_stiffness_command(
     _steps(steps, "--steps")
     kwargs = _fe_kwargs(bulk, max_cutbacks, order, levels)
     opts = parse_options(window, at, at_force, loss_angle, at_frequency, damping)
-    check_dynamics_options(factor, loss_factor)
+    check_dynamics_options(factor, loss_factor, opts)
     geom, mu, alpha, pset = _start(geometry, params, needs_cavity=False)
     check_stroke(x_max, stroke, geom)
     from hem_cli.fe.model import fe_stiffness
@@ -318,7 +319,8 @@ def fe_stiffness_command(
     dyn = dynamics(ks, opts, factor, loss_factor, "fe stiffness")
 
     study = {"Ks": convergence_quality([k.Ks for k in fits], runs)} if convergence else None
-    warnings = list(run.warnings) + list(ks.warnings) + list(dyn.warnings) + stale_damping(pset, dyn)
+    dropped, dropped_warnings = dropped_damping(pset, dyn)
+    warnings = list(run.warnings) + list(ks.warnings) + list(dyn.warnings) + stale_damping(pset, dyn) + dropped_warnings
     warnings += convergence_warnings(study) if study else []
     updates, uncertainty = updates_of(ks, dyn, opts)
     uncertainty["rubber.Ks"] = ("the stderr is the least-squares slope's over the FE curve (its nonlinearity), not the "
@@ -340,7 +342,7 @@ def fe_stiffness_command(
         uncertainty=uncertainty,
         **extra,
     )
-    result = merge(pset, updates, record=record, record_prefix="fe-stiffness")
+    result = merge(pset, updates, record=record, record_prefix="fe-stiffness", remove=dropped)
     for w in warnings:
         warn(w)
     if study:

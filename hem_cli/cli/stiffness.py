@@ -33,6 +33,16 @@ _DYNAMICS_OPTIONS = (
     ("loss factor", "--loss-factor"),
 )
 
+# option help shared with `hem fe stiffness`
+LOSS_ANGLE_HELP = ("Rubber loss angle, e.g. 4deg (a bare number is deg): the hysteretic loss factor tan(phi), the same "
+                   "angle at every frequency; with --damping viscous, Br = Kr tan(phi) / (2 pi f) at --at-frequency.")
+AT_FREQUENCY_HELP = ("Frequency the loss angle was measured at, e.g. 10Hz (a bare number is Hz; 0.1 Hz .. 1 kHz): "
+                     "needed with --damping viscous, recorded otherwise.")
+DAMPING_HELP = ("How --loss-angle damps the rubber: hysteretic (the default: rubber.loss_factor) or viscous (the "
+                "paper's rubber.Br, its loss angle growing with frequency); or a viscous Br with its unit, e.g. "
+                "500N*s/m (then no --loss-angle).")
+LOSS_FACTOR_HELP = "Hysteretic loss factor eta (0..1) given directly, as rubber.loss_factor (not with --loss-angle or a Br)."
+
 
 def stiffness(
     ctx: typer.Context,
@@ -42,10 +52,10 @@ def stiffness(
     at_force: Optional[str] = typer.Option(None, "--at-force", help="Ks = tangent where the branch reaches this force, e.g. 2000N."),
     branch: Branch = typer.Option(Branch.loading, "--branch", help="Branch of a test loop: loading, unloading, or the mean of both."),
     factor: float = typer.Option(1.4, "--factor", help="Dynamic factor, Kr = factor Ks (warning outside 1.2..1.6; at most 10)."),
-    loss_angle: Optional[str] = typer.Option(None, "--loss-angle", help="Rubber loss angle, e.g. 5deg (a bare number is deg); needs --at-frequency: Br = Kr tan(phi) / (2 pi f)."),
-    at_frequency: Optional[str] = typer.Option(None, "--at-frequency", help="Frequency of the loss angle, e.g. 10Hz (a bare number is Hz; 0.1 Hz .. 1 kHz)."),
-    damping: Optional[str] = typer.Option(None, "--damping", help="Viscous damping Br given directly, with its unit, e.g. 500N*s/m (not with --loss-angle)."),
-    loss_factor: Optional[float] = typer.Option(None, "--loss-factor", help="Hysteretic loss factor eta (0..1), recorded as rubber.loss_factor for the sweep."),
+    loss_angle: Optional[str] = typer.Option(None, "--loss-angle", help=LOSS_ANGLE_HELP),
+    at_frequency: Optional[str] = typer.Option(None, "--at-frequency", help=AT_FREQUENCY_HELP),
+    damping: Optional[str] = typer.Option(None, "--damping", help=DAMPING_HELP),
+    loss_factor: Optional[float] = typer.Option(None, "--loss-factor", help=LOSS_FACTOR_HELP),
     min_r2: Optional[float] = typer.Option(None, "--min-r2", help="Exit 4 when R^2 of the line is below this (0..1; result still written)."),
     unit: Optional[List[str]] = UnitOption,
     params: Optional[str] = ParamsOption,
@@ -54,14 +64,20 @@ def stiffness(
     plot: Optional[str] = PlotOption,
 ) -> None:
     """Static stiffness Ks of the rubber spring from a force-displacement test; writes rubber.Ks,
-    rubber.dynamic_factor, rubber.Kr and (with --loss-angle or --damping) rubber.Br.
+    rubber.dynamic_factor, rubber.Kr and the rubber's damping (rubber.loss_factor or rubber.Br).
 
     Ks is the slope of a least-squares line F = Ks x + F0 over --range, or the tangent dF/dx at an
     operating point (--at or --at-force, local cubic fit). A test loop (loading out to a
     turning point, then unloading) is recognised: the loading branch is used unless --branch says
-    otherwise, and the loop's hysteresis is reported. Kr = --factor Ks; Br = Kr tan(phi) / (2 pi f)
-    from --loss-angle and --at-frequency, or --damping directly. Kr, and Br from a loss angle,
-    carry no standard error (the record says why).
+    otherwise, and the loop's hysteresis is reported. Kr = --factor Ks; Kr carries Ks's standard
+    error times the factor.
+
+    The rubber's damping: --loss-angle phi gives the hysteretic loss factor eta = tan(phi), the
+    same loss angle at every frequency (rubber.loss_factor; the LP model uses Br = eta Kr / w at
+    each frequency w). With --damping viscous it gives the paper's viscous Br = Kr tan(phi) /
+    (2 pi f) at --at-frequency f (rubber.Br), whose loss angle grows with frequency (README, "hem
+    stiffness"). --damping 500N*s/m gives a viscous Br, --loss-factor an eta directly. The set keeps
+    one form: writing one drops the other, with a warning.
 
     Example:
 
@@ -74,7 +90,7 @@ def stiffness(
 
     check_outputs({"-o/--out": out, "--plot": plot}, {"FD.csv": fd, "--params": params}, in_place="--params")
     opts = parse_options(window, at, at_force, loss_angle, at_frequency, damping)
-    check_dynamics_options(factor, loss_factor)
+    check_dynamics_options(factor, loss_factor, opts)
     if min_r2 is not None:  # NaN would turn the gate off (every comparison with it is false)
         check_number(min_r2, where="--min-r2", lo=0.0, hi=1.0)
     units = parse_units_option(unit)
@@ -89,7 +105,8 @@ def stiffness(
     except InputError as exc:
         raise exc.renamed(STIFFNESS_OPTIONS) from None
     dyn = dynamics(ks, opts, factor, loss_factor, "stiffness")
-    warnings = list(ks.warnings) + list(dyn.warnings) + stale_damping(pset, dyn)
+    dropped, dropped_warnings = dropped_damping(pset, dyn)
+    warnings = list(ks.warnings) + list(dyn.warnings) + stale_damping(pset, dyn) + dropped_warnings
     failures = []
     if min_r2 is not None and ks.r2 < min_r2:
         failures.append(f"R^2 of the line {ks.r2:.4f} < --min-r2 {min_r2}")
@@ -102,7 +119,7 @@ def stiffness(
         warnings=tuple(warnings) + tuple(failures),
         uncertainty=uncertainty,
     )
-    result = merge(pset, updates, record=record, record_prefix="stiffness")
+    result = merge(pset, updates, record=record, record_prefix="stiffness", remove=dropped)
     for w in warnings:
         warn(w)
     if plot:
@@ -114,20 +131,34 @@ def stiffness(
 
 
 def parse_options(window, at, at_force, loss_angle, at_frequency, damping) -> dict:
-    """The stiffness options in SI (window, at [m], at_force [N], phi [rad], freq [Hz], damping [N s/m]).
+    """The stiffness options in SI (window, at [m], at_force [N], phi [rad], freq [Hz], damping
+    [N s/m]) and the damping form a loss angle is read in ("hysteretic" unless --damping viscous).
 
     Each finite, with a unit of its dimension or a bare number in the unit its help names (m, N,
     deg, Hz, N*s/m); the loss angle positive, the damping non-negative, the frequency as every
-    frequency in hem (units.parse_frequency)."""
+    frequency in hem (units.parse_frequency). --damping is a form (hysteretic, viscous: it needs
+    --loss-angle, viscous also --at-frequency) or a viscous Br (not with --loss-angle);
+    --at-frequency needs --loss-angle."""
+    from hem_cli.core.stiffness import DAMPING_FORMS
     from hem_cli.units import parse_frequency, parse_option, parse_option_range
 
+    form = damping.strip().lower() if damping is not None and damping.strip().lower() in DAMPING_FORMS else None
+    if form is not None:
+        damping = None
     if at is not None and at_force is not None:
         raise InputError("give the operating point as --at or --at-force, not both", where="--at/--at-force")
     if damping is not None and loss_angle is not None:
-        raise InputError("give --damping or --loss-angle (with --at-frequency), not both", where="--damping/--loss-angle")
-    if (loss_angle is None) != (at_frequency is None):
-        raise InputError("--loss-angle and --at-frequency go together: Br = Kr tan(phi) / (2 pi f)",
-                         where="--loss-angle" if at_frequency is None else "--at-frequency",
+        raise InputError("give a viscous Br (--damping VALUE) or --loss-angle, not both", where="--damping/--loss-angle",
+                         hint="--damping viscous --loss-angle 4deg --at-frequency 10Hz gives Br from the angle")
+    if form is not None and loss_angle is None:
+        raise InputError(f"--damping {form} says how to read --loss-angle; give --loss-angle too", where="--damping",
+                         hint="e.g. --loss-angle 4deg" + (" --at-frequency 10Hz" if form == "viscous" else "")
+                         + f" --damping {form}")
+    if form == "viscous" and at_frequency is None:
+        raise InputError("a viscous loss angle needs --at-frequency: Br = Kr tan(phi) / (2 pi f)", where="--at-frequency",
+                         hint="e.g. --loss-angle 4deg --at-frequency 10Hz --damping viscous")
+    if at_frequency is not None and loss_angle is None:
+        raise InputError("it is the frequency of a loss angle; give --loss-angle too", where="--at-frequency",
                          hint="e.g. --loss-angle 4deg --at-frequency 10Hz")
 
     def q(text, unit, option, example, bare=None, **rule):  # bare: the documented default unit, if any
@@ -138,7 +169,8 @@ def parse_options(window, at, at_force, loss_angle, at_frequency, damping) -> di
             "at": q(at, "m", "--at", "2mm"), "at_force": q(at_force, "N", "--at-force", "2000N"),
             "phi": math.radians(deg) if deg is not None else None,
             "freq": parse_frequency(at_frequency, where="--at-frequency") if at_frequency is not None else None,
-            "damping": q(damping, "N*s/m", "--damping", "500N*s/m", sign="non-negative")}
+            "damping": q(damping, "N*s/m", "--damping", "500N*s/m", sign="non-negative"),
+            "form": form or "hysteretic"}
 
 
 # core.stiffness argument names in its messages -> the options the user typed
@@ -148,14 +180,18 @@ MAX_DYNAMIC_FACTOR = 10.0  # --factor: Kr/Ks of rubber is 1.2..1.6 (a warning ou
 MAX_LOSS_FACTOR = 1.0  # --loss-factor: eta = tan(loss angle) of the rubber; 1 is 45 deg
 
 
-def check_dynamics_options(factor: float, loss_factor: float | None) -> None:
+def check_dynamics_options(factor: float, loss_factor: float | None, opts: dict | None = None) -> None:
     """--factor finite and at most MAX_DYNAMIC_FACTOR (its sign is the core's to refuse), --loss-factor
-    finite in 0..MAX_LOSS_FACTOR."""
+    finite in 0..MAX_LOSS_FACTOR and (with the parsed `opts`) not with another damping option."""
     from hem_cli.units import check_number
 
     check_number(factor, where="--factor", hi=MAX_DYNAMIC_FACTOR)
     if loss_factor is not None:
         check_number(loss_factor, where="--loss-factor", lo=0.0, hi=MAX_LOSS_FACTOR)
+        if opts is not None and (opts["phi"] is not None or opts["damping"] is not None):
+            other = "--loss-angle" if opts["phi"] is not None else "--damping"
+            raise InputError(f"give the rubber's damping once: --loss-factor or {other}, not both",
+                             where=f"--loss-factor/{other}", hint="--loss-angle 4deg is --loss-factor 0.0699 (tan 4 deg)")
 
 
 def dynamics(ks, opts: dict, factor: float, loss_factor, command: str):
@@ -164,7 +200,7 @@ def dynamics(ks, opts: dict, factor: float, loss_factor, command: str):
 
     try:
         return rubber_dynamics(ks.Ks, factor=factor, loss_angle=opts["phi"], at_frequency=opts["freq"],
-                               damping=opts["damping"], loss_factor=loss_factor)
+                               damping=opts["damping"], loss_factor=loss_factor, form=opts["form"])
     except InputError as exc:
         if exc.where:
             raise
@@ -177,15 +213,35 @@ def stale_damping(pset, dyn) -> list[str]:
     a Br from a loss angle was Kr tan(phi) / w with the old Kr."""
     import math
 
-    if dyn.Br is not None or not (pset.has("rubber.Br") and pset.has("rubber.Kr")):
+    if dyn.form is not None or not (pset.has("rubber.Br") and pset.has("rubber.Kr")):
         return []
     old = pset.value("rubber.Kr")
     if math.isclose(old, dyn.Kr, rel_tol=1e-9):
         return []
     e = pset.entries["rubber.Br"]
     return [f"rubber.Br = {e.value:.4g} N*s/m" + (f" (from {e.provenance})" if e.provenance else "")
-            + f" is kept, but Kr changes from {old:.4g} to {dyn.Kr:.4g} N/m under it; give --loss-angle with "
-            "--at-frequency (or --damping) to set Br again"]
+            + f" is kept, but Kr changes from {old:.4g} to {dyn.Kr:.4g} N/m under it; give --loss-angle "
+            "(hysteretic, or --damping viscous with --at-frequency) or --damping VALUE to set the damping again"]
+
+
+# the rubber's damping forms in a set; the LP model uses rubber.loss_factor where both are present
+_DAMPING_KEYS = {"hysteretic": "rubber.loss_factor", "viscous": "rubber.Br"}
+
+
+def dropped_damping(pset, dyn) -> tuple[list[str], list[str]]:
+    """The set's damping key of the other form than the one this run writes (a set holds one form),
+    and a warning for each that the set had."""
+    if dyn.form is None:
+        return [], []
+    drop = [k for form, k in _DAMPING_KEYS.items() if form != dyn.form and pset.has(k)]
+    new = _DAMPING_KEYS[dyn.form]
+    warnings = []
+    for key in drop:
+        e = pset.entries[key]
+        warnings.append(f"{key} = {e.value:.4g} {'N*s/m' if key == 'rubber.Br' else ''}".rstrip()
+                        + (f" (from {e.provenance})" if e.provenance else "")
+                        + f" is dropped: the rubber's damping is now {dyn.form}, {new}")
+    return drop, warnings
 
 
 def updates_of(ks, dyn, opts: dict) -> tuple[dict, dict]:
@@ -212,7 +268,8 @@ def updates_of(ks, dyn, opts: dict) -> tuple[dict, dict]:
             uncertainty["rubber.Br"] = "given by --damping, no uncertainty"
     if dyn.loss_factor is not None:
         updates["rubber.loss_factor"] = entry(dyn.loss_factor, "rubber.loss_factor")
-        uncertainty["rubber.loss_factor"] = "given by --loss-factor, no uncertainty"
+        uncertainty["rubber.loss_factor"] = ("tan(--loss-angle), no uncertainty (the loss angle has none)"
+                                             if opts["phi"] is not None else "given by --loss-factor, no uncertainty")
     return updates, uncertainty
 
 
@@ -229,8 +286,11 @@ def method_of(ks, dyn) -> str:
     else:
         text = f"least-squares line over {_mm(lo, hi)}, {ks.branch} branch"
     text += f"; Kr = {dyn.dynamic_factor:g} Ks"
-    if dyn.loss_angle is not None:
-        text += f"; Br = Kr tan({math.degrees(dyn.loss_angle):g} deg) / (2 pi {dyn.at_frequency:g} Hz)"
+    if dyn.loss_angle is not None and dyn.form == "viscous":
+        text += f"; viscous Br = Kr tan({math.degrees(dyn.loss_angle):g} deg) / (2 pi {dyn.at_frequency:g} Hz)"
+    elif dyn.loss_angle is not None:
+        text += (f"; hysteretic loss factor = tan({math.degrees(dyn.loss_angle):g} deg), the same loss angle at every "
+                 "frequency" + (f" (given at {dyn.at_frequency:g} Hz)" if dyn.at_frequency is not None else ""))
     return text
 
 
@@ -258,7 +318,9 @@ def quality_of(ks, dyn) -> dict:
                            "max_force_gap": h.max_force_gap, "at_displacement": h.at_displacement}
     if dyn.loss_angle is not None:
         q["loss_angle_deg"] = math.degrees(dyn.loss_angle)
-        q["at_frequency"] = dyn.at_frequency
+        q["damping_form"] = dyn.form
+        if dyn.at_frequency is not None:
+            q["at_frequency"] = dyn.at_frequency
     return q
 
 
@@ -285,9 +347,9 @@ def summary_table(ks, dyn):
                  ("max force gap", f"{h.max_force_gap:.4g} at {h.at_displacement * 1e3:.3g} mm", "N")]
     rows.append(("Kr", f"{dyn.Kr * 1e-3:.5g} (factor {dyn.dynamic_factor:g})", "N/mm"))
     if dyn.Br is not None:
-        rows.append(("Br", f"{dyn.Br:.5g}", "N*s/m"))
+        rows.append(("Br (viscous)", f"{dyn.Br:.5g}", "N*s/m"))
     if dyn.loss_factor is not None:
-        rows.append(("loss factor", f"{dyn.loss_factor:.4g}", ""))
+        rows.append(("loss factor (hysteretic)", f"{dyn.loss_factor:.4g}", ""))
     for row in rows:
         table.add_row(*row)
     return table

@@ -500,16 +500,21 @@ def static_stiffness(
 # dynamic stiffness and damping
 
 
+DAMPING_FORMS = ("hysteretic", "viscous")  # how a loss angle becomes rubber damping (rubber_dynamics)
+
+
 @dataclass(frozen=True)
 class RubberDynamics:
-    """Dynamic rubber parameters.
+    """Dynamic rubber parameters: Kr and one form of rubber damping (or none).
 
     Ks : [N/m] static stiffness given.
     Kr : [N/m] = dynamic_factor * Ks.
-    Br : [N s/m] viscous damping, Kr tan(loss_angle) / (2 pi at_frequency), or `damping` as given;
-        None when neither was given.
-    dynamic_factor : [-]; loss_factor : [-] hysteretic loss factor (None unless given).
-    loss_angle : [rad] and at_frequency : [Hz] as given (None otherwise).
+    Br : [N s/m] viscous damping, Kr tan(loss_angle) / (2 pi at_frequency) (form "viscous"), or
+        `damping` as given; None otherwise.
+    loss_factor : [-] hysteretic loss factor eta, tan(loss_angle) (form "hysteretic") or as given;
+        None otherwise. The LP model then uses Br = eta Kr / w at each excitation frequency w.
+    dynamic_factor : [-]. loss_angle : [rad] and at_frequency : [Hz] as given (None otherwise).
+    form : "hysteretic" (loss_factor set), "viscous" (Br set) or None (no damping given).
     """
 
     Ks: float
@@ -520,6 +525,7 @@ class RubberDynamics:
     loss_angle: float | None
     at_frequency: float | None
     warnings: tuple[str, ...]
+    form: str | None = None
 
 
 def rubber_dynamics(
@@ -530,13 +536,22 @@ def rubber_dynamics(
     at_frequency: float | None = None,
     damping: float | None = None,
     loss_factor: float | None = None,
+    form: str = "hysteretic",
 ) -> RubberDynamics:
-    """Kr = factor * Ks [N/m]; Br = Kr tan(loss_angle) / w, w = 2 pi at_frequency [N s/m].
+    """Kr = factor * Ks [N/m] and the rubber's damping, given in one of three ways.
 
     Ks : [N/m] > 0. factor : [-] > 0 (warning outside 1.2..1.6, the range reported for rubber
-    springs). loss_angle : [rad] in (0, pi/2), needs at_frequency [Hz] > 0 (warning outside
-    3..6 degrees). damping : [N s/m] >= 0 given directly (not with loss_angle). loss_factor : [-]
-    >= 0, recorded for a hysteretic sweep (warning outside tan 3..6 deg = 0.052..0.105).
+    springs). The damping, at most one of:
+    - loss_angle : [rad] in (0, pi/2) (warning outside 3..6 degrees), read by `form`:
+      "hysteretic" (the default): loss factor eta = tan(loss_angle), the same loss angle at every
+      frequency (at_frequency [Hz], where the angle was measured, is only recorded);
+      "viscous" (the paper's): Br = Kr tan(loss_angle) / w, w = 2 pi at_frequency (needed), a
+      rubber loss angle atan(w Br / Kr) that grows with frequency.
+    - damping : [N s/m] >= 0, a viscous Br given directly.
+    - loss_factor : [-] >= 0, a hysteretic eta given directly (warning outside tan 3..6 deg =
+      0.052..0.105).
+    Rubber alone, hysteretic: K* = Kr (1 + j eta), loss angle atan(eta), Kd = Kr sqrt(1 + eta^2) at
+    every frequency; viscous: K* = Kr + j w Br.
     """
     warnings: list[str] = []
     Ks = float(Ks)
@@ -545,40 +560,50 @@ def rubber_dynamics(
     factor = float(factor)
     if not np.isfinite(factor) or factor <= 0:
         raise InputError(f"dynamic factor must be positive, got {factor:g}")
+    if form not in DAMPING_FORMS:
+        raise InputError(f"damping form must be one of {', '.join(DAMPING_FORMS)}, got {form!r}")
     if not 1.2 <= factor <= 1.6:
         warnings.append(f"dynamic factor {factor:g} is outside 1.2..1.6, the range reported for rubber springs")
     Kr = factor * Ks
-    Br = None
-    if loss_angle is not None and damping is not None:
-        raise InputError("give damping or loss_angle (with at_frequency), not both")
+    given = [name for name, v in (("loss_angle", loss_angle), ("damping", damping), ("loss_factor", loss_factor))
+             if v is not None]
+    if len(given) > 1:
+        raise InputError(f"give one of loss_angle, damping, loss_factor for the rubber's damping, not {' and '.join(given)}")
+    Br = eta = used = None
+    fr = None
+    if at_frequency is not None:
+        fr = float(at_frequency)
+        if not np.isfinite(fr) or fr <= 0:
+            raise InputError(f"at_frequency must be positive, got {fr:g} Hz")
     if loss_angle is not None:
         phi = float(loss_angle)
         if not np.isfinite(phi) or not 0 < phi < np.pi / 2:
             raise InputError(f"loss angle must be in (0, 90) deg, got {np.degrees(phi):g} deg")
-        if at_frequency is None:
-            raise InputError("loss_angle needs at_frequency (Br = Kr tan(phi) / (2 pi f))")
-        fr = float(at_frequency)
-        if not np.isfinite(fr) or fr <= 0:
-            raise InputError(f"at_frequency must be positive, got {fr:g} Hz")
         deg = np.degrees(phi)
         if not 3.0 <= deg <= 6.0:
             warnings.append(f"rubber loss angle {deg:g} deg is outside 3..6 deg, the typical range")
-        Br = Kr * np.tan(phi) / (2 * np.pi * fr)
-    elif at_frequency is not None:
+        if form == "viscous":
+            if fr is None:
+                raise InputError("a viscous loss angle needs at_frequency (Br = Kr tan(phi) / (2 pi f))")
+            Br = Kr * np.tan(phi) / (2 * np.pi * fr)
+        else:
+            eta = float(np.tan(phi))
+        used = form
+    elif fr is not None:
         warnings.append("at_frequency is ignored without loss_angle")
     if damping is not None:
         Br = float(damping)
         if not np.isfinite(Br) or Br < 0:
             raise InputError(f"damping must be non-negative, got {Br:g} N*s/m")
+        used = "viscous"
     if loss_factor is not None:
         eta = float(loss_factor)
         if not np.isfinite(eta) or eta < 0:
             raise InputError(f"loss factor must be non-negative, got {eta:g}")
         if not np.tan(np.radians(3)) <= eta <= np.tan(np.radians(6)):
             warnings.append(f"loss factor {eta:g} is outside 0.052..0.105 (tan of 3..6 deg)")
-        loss_factor = eta
+        used = "hysteretic"
     return RubberDynamics(
-        Ks, float(Kr), None if Br is None else float(Br), factor, loss_factor,
-        None if loss_angle is None else float(loss_angle),
-        None if at_frequency is None else float(at_frequency), tuple(warnings),
+        Ks, float(Kr), None if Br is None else float(Br), factor, eta,
+        None if loss_angle is None else float(loss_angle), fr, tuple(warnings), used,
     )
