@@ -34,7 +34,7 @@ from hem_cli.core.sweep import sweep
 from hem_cli.synthetic import EXAMPLE_MOUNT as M
 
 d = Decoupler(M["Id"], M["Rd1"], M["Rd2"], M["Ad"], M["gap"], M["E"], M["gamma"], M["contact"])
-p = LPParams(M["Kr"], M["Br"], M["Ap"], M["C1"], M["C2"], M["Ii"], M["Ri1"], M["Ri2"], decoupler=d)
+p = LPParams(M["Kr"], 0.0, M["Ap"], M["C1"], M["C2"], M["Ii"], M["Ri1"], M["Ri2"], loss_factor=M["loss_factor"], decoupler=d)
 f = np.geomspace(1, 200, 200)
 amps = [1e-3, 1e-4]
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
@@ -90,8 +90,8 @@ with tempfile.TemporaryDirectory() as tmp:
         fh.write("from hem_cli.core.lp_model import Decoupler, LPParams\n"
                  "from hem_cli.synthetic import EXAMPLE_MOUNT as M\n"
                  "d = Decoupler(M['Id'], M['Rd1'], M['Rd2'], M['Ad'], M['gap'], M['E'], M['gamma'], M['contact'])\n"
-                 "p = LPParams(M['Kr'], M['Br'], M['Ap'], M['C1'], M['C2'], M['Ii'], M['Ri1'], M['Ri2'], "
-                 "decoupler=d)\n")
+                 "p = LPParams(M['Kr'], 0.0, M['Ap'], M['C1'], M['C2'], M['Ii'], M['Ri1'], M['Ri2'], "
+                 "loss_factor=M['loss_factor'], decoupler=d)\n")
     env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "cache"), PYTHONPATH=tmp)
     for label in ("cold cache (compile)", "warm cache"):
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,

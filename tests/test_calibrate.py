@@ -18,8 +18,9 @@ from hem_cli.synthetic import EXAMPLE_MOUNT as M
 
 from conftest import digest
 
-# the example mount without decoupler: the DESIGN closed form is its linear model
-TRUE = LPParams(Kr=M["Kr"], Br=M["Br"], Ap=M["Ap"], C1=M["C1"], C2=M["C2"], Ii=M["Ii"], Ri1=M["Ri1"])
+# the example mount without decoupler, with the viscous rubber of the same 4 deg at 10 Hz (so Br can
+# be freed): the DESIGN closed form is its linear model
+TRUE = LPParams(Kr=M["Kr"], Br=M["Br_viscous"], Ap=M["Ap"], C1=M["C1"], C2=M["C2"], Ii=M["Ii"], Ri1=M["Ri1"])
 FREE4 = ["Kr", "Ap", "Ii", "Ri1"]
 FREQ = np.concatenate([np.geomspace(1, 50, 50), np.geomspace(20, 200, 50)])
 AMP = np.repeat([1e-3, 1e-4], 50)
@@ -158,11 +159,13 @@ def test_zero_start_needs_an_upper_bound():
 
 
 def set_text(p: LPParams) -> str:
+    damping = (f"loss_factor: {{value: {p.loss_factor!r}, unit: '1'}}" if p.loss_factor is not None
+               else f"Br: {{value: {p.Br!r}, unit: N*s/m}}")
     return f"""schema: hem.params/1
 mount: {{name: synthetic}}
 rubber:
   Kr: {{value: {p.Kr!r}, unit: N/m}}
-  Br: {{value: {p.Br!r}, unit: N*s/m}}
+  {damping}
 chamber:
   C1: {{value: {p.C1!r}, unit: m^5/N}}
   C2: {{value: {p.C2!r}, unit: m^5/N}}

@@ -101,7 +101,7 @@ def example_set(tmp_path):
     d = p.decoupler
     path = tmp_path / "mount.yaml"
     path.write_text(
-        f"schema: hem.params/1\nrubber: {{Kr: {p.Kr!r} N/m, Br: {p.Br!r} N*s/m}}\n"
+        f"schema: hem.params/1\nrubber: {{Kr: {p.Kr!r} N/m, loss_factor: {p.loss_factor!r}}}\n"
         f"chamber: {{C1: {p.C1!r} m^5/N, C2: {p.C2!r} m^5/N, Ap: {p.Ap!r} m^2}}\n"
         f"inertia_track: {{Ii: {p.Ii!r} kg/m^4, Ri1: {p.Ri1!r} N*s/m^5, Ri2: {p.Ri2!r} N*s^2/m^8}}\n"
         f"decoupler: {{Id: {d.Id!r} kg/m^4, Rd1: {d.Rd1!r} N*s/m^5, Rd2: {d.Rd2!r} N*s^2/m^8, Ad: {d.Ad!r} m^2, "

@@ -181,7 +181,7 @@ def test_the_issue_mount_sweeps_with_exit_0(contact, run, tmp_path):
     example's track and decoupler), 200 frequencies at 1 mm and 0.1 mm: every point answered and
     converged, exit 0, in the resistance form and with the stop (its defaults) instead."""
     d = ISSUE_MOUNT.decoupler
-    body = (f"schema: hem.params/1\nrubber: {{Kr: {EXAMPLE.Kr!r} N/m, Br: {EXAMPLE.Br!r} N*s/m}}\n"
+    body = (f"schema: hem.params/1\nrubber: {{Kr: {EXAMPLE.Kr!r} N/m, loss_factor: {EXAMPLE.loss_factor!r}}}\n"
             f"chamber: {{C1: {EXAMPLE.C1!r} m^5/N, C2: {EXAMPLE.C2!r} m^5/N, Ap: {EXAMPLE.Ap!r} m^2}}\n"
             f"inertia_track: {{Ii: {EXAMPLE.Ii!r} kg/m^4, Ri1: {EXAMPLE.Ri1!r} N*s/m^5, Ri2: {EXAMPLE.Ri2!r} N*s^2/m^8}}\n"
             f"decoupler:\n  Id: {d.Id!r} kg/m^4\n  Rd1: {d.Rd1!r} N*s/m^5\n  Rd2: {d.Rd2!r} N*s^2/m^8\n"

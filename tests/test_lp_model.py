@@ -9,7 +9,7 @@ from hem_cli.synthetic import EXAMPLE_MOUNT as M
 
 
 def track_only(**kw):
-    base = dict(Kr=M["Kr"], Br=M["Br"], Ap=M["Ap"], C1=M["C1"], C2=M["C2"], Ii=M["Ii"], Ri1=M["Ri1"])
+    base = dict(Kr=M["Kr"], Br=M["Br_viscous"], Ap=M["Ap"], C1=M["C1"], C2=M["C2"], Ii=M["Ii"], Ri1=M["Ri1"])
     base.update(kw)
     return LPParams(**base)
 

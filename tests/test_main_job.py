@@ -36,7 +36,8 @@ def test_main_job_succeeds_and_writes_every_output(main_job):
     for png in out.glob("*.png"):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png.name
     pset = load_params(out / "mount.yaml")
-    for key in ("rubber.Kr", "rubber.Br", "chamber.C1", "chamber.C2", "chamber.Ap", "inertia_track.Ii",
+    assert not pset.has("rubber.Br")  # the loss angle gives the hysteretic loss factor
+    for key in ("rubber.Kr", "rubber.loss_factor", "chamber.C1", "chamber.C2", "chamber.Ap", "inertia_track.Ii",
                 "inertia_track.Ri1", "inertia_track.Ri2", "decoupler.Id", "decoupler.Rd1", "decoupler.Rd2"):
         assert pset.has(key) and pset.entries[key].provenance in pset.provenance, key
     report = (out / "report.md").read_text()
@@ -85,3 +86,32 @@ def test_amplitude_sweep_at_the_loss_angle_peak(main_job):
     assert amp.get("K_dyn") == pytest.approx(r.K_dyn, rel=1e-8)
     assert np.all(r.state == "centred") and np.all(np.diff(r.K_dyn) > 0)
     assert "Amplitude sweep at the loss-angle peak" in (out / "report.md").read_text()
+
+
+def test_hysteretic_and_viscous_rubber_at_200_hz(main_job, run, tmp_path):
+    """The README's two rubbers on the example mount at 0.1 mm (its `hem stiffness` section): the
+    pipeline's hysteretic set gives Kd 890 N/mm and 4.3 deg at 200 Hz, the same set made viscous
+    (4 deg at 10 Hz) 1075 N/mm and 34.3 deg; both 406 N/mm and 6.3 deg at 10 Hz. Their K* differ
+    by exactly j (w Br - eta Kr), the rubbers' difference (the fluid does not feel the rubber)."""
+    import math
+
+    _, out = main_job
+    viscous = tmp_path / "viscous.yaml"
+    res = run(["stiffness", ROOT / "data/spring_fd.csv", "--factor", "1.4", "--loss-angle", "4deg", "--at-frequency",
+               "10Hz", "--damping", "viscous", "--params", out / "mount.yaml", "-o", viscous])
+    assert res.exit_code == 0 and "rubber.loss_factor = 0.06993 (from stiffness-1) is dropped" in res.stderr
+    rows = {}
+    for name, path in (("hysteretic", out / "mount.yaml"), ("viscous", viscous)):
+        csv = tmp_path / f"{name}.csv"
+        assert run(["sweep", path, "--freq", "10,200", "--amplitude", "0.1mm", "-o", csv]).exit_code == 0
+        rows[name] = read_table(csv)
+    kd = {k: t.get("K_dyn") / 1e3 for k, t in rows.items()}  # N/mm
+    phi = {k: t.get("loss_angle") for k, t in rows.items()}
+    assert np.round(kd["hysteretic"]).tolist() == [406, 890] and np.round(phi["hysteretic"], 1).tolist() == [6.3, 4.3]
+    assert np.round(kd["viscous"]).tolist() == [406, 1075] and np.round(phi["viscous"], 1).tolist() == [6.3, 34.3]
+    h, v = load_params(out / "mount.yaml"), load_params(viscous)
+    eta, kr, br = h.value("rubber.loss_factor"), h.value("rubber.Kr"), v.value("rubber.Br")
+    assert eta == pytest.approx(math.tan(math.radians(4)), rel=1e-12) and not h.has("rubber.Br")
+    K = {k: t.get("K_storage") + 1j * t.get("K_loss") for k, t in rows.items()}  # SI (N/m)
+    w = 2 * np.pi * np.array([10.0, 200.0])
+    np.testing.assert_allclose(K["viscous"] - K["hysteretic"], 1j * (w * br - eta * kr), atol=1e-4 * 890e3)

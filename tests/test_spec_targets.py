@@ -8,6 +8,7 @@ import pytest
 
 from hem_cli.core.lp_model import closed_form_stiffness
 from hem_cli.core.spec import extremum
+from hem_cli.synthetic import EXAMPLE_MOUNT
 from hem_cli.synthetic.measured import true_params
 
 MOUNT = dataclasses.replace(true_params(), decoupler=None, Ri2=0.0)  # linear: a closed form
@@ -20,7 +21,7 @@ def _phase(f):
 
 def test_peak_between_grid_points():
     """50 log-spaced points over 1-50 Hz put the grid's peak at 6.79 Hz; the true peak (0.001 Hz
-    grid) is at 6.62 Hz: the interpolated one is within 0.5 % of it, its value within 0.02 deg."""
+    grid) is at 6.54 Hz: the interpolated one is within 0.5 % of it, its value within 0.02 deg."""
     coarse = np.geomspace(1, 50, 50)
     f_fine = FINE[np.argmax(_phase(FINE))]
     f_grid = coarse[np.argmax(_phase(coarse))]
@@ -42,10 +43,10 @@ def _sweep_csv(path, f):
     path.write_text("frequency [Hz],amplitude [mm],K_dyn [N/mm],loss_angle [deg],converged\n" + rows)
 
 
-@pytest.mark.parametrize("target, tolerance, code", [("6.6Hz", "0.1Hz", 0), ("6.9Hz", "0.1Hz", 4), ("6.6Hz", "1%", 0),
-                                                     ("6.9 Hz", "2%", 4)])
+@pytest.mark.parametrize("target, tolerance, code", [("6.55Hz", "0.1Hz", 0), ("6.85Hz", "0.1Hz", 4),
+                                                     ("6.55Hz", "1%", 0), ("6.9 Hz", "2%", 4)])
 def test_cli_peak_frequency_target(run, tmp_path, target, tolerance, code):
-    """The grid's peak (6.79 Hz) would pass 6.9 +- 0.1 Hz; the interpolated one (6.61 Hz) does not."""
+    """The grid's peak (6.79 Hz) would pass 6.85 +- 0.1 Hz; the interpolated one (6.54 Hz) does not."""
     sweep = tmp_path / "s.csv"
     _sweep_csv(sweep, np.geomspace(1, 50, 50))
     spec = tmp_path / "spec.yaml"
@@ -61,9 +62,11 @@ def test_cli_peak_frequency_target(run, tmp_path, target, tolerance, code):
 
 
 def test_cli_notch_frequency_and_bare_tolerance(run, tmp_path):
-    """A Kd notch: the softest point of a mount with its track resonance in the band (the closed
-    form with the decoupler, whose notch is at 12.17 Hz on a 0.001 Hz grid)."""
-    full = true_params()
+    """A Kd notch: the softest point in the band of the example mount's linearised model with the
+    paper's viscous rubber (Br of 4 deg at 10 Hz), whose notch is at 12.17 Hz on a 0.001 Hz grid
+    (with the mount's own hysteretic rubber Kd falls all through 5-30 Hz: the notch is made by
+    the viscous rubber's j w Br)."""
+    full = dataclasses.replace(true_params(), loss_factor=None, Br=EXAMPLE_MOUNT["Br_viscous"])
     f = np.geomspace(1, 50, 50)
     K = closed_form_stiffness(full, f, force_linear=True)
     sweep = tmp_path / "s.csv"

@@ -19,7 +19,7 @@ CONTACTS = {"stop": STOP, "resistance": replace(STOP, contact="resistance", **RC
 
 
 def mount(contact="stop", decoupler=True):
-    return LPParams(M["Kr"], M["Br"], M["Ap"], M["C1"], M["C2"], M["Ii"], M["Ri1"], M["Ri2"],
+    return LPParams(M["Kr"], 0.0, M["Ap"], M["C1"], M["C2"], M["Ii"], M["Ri1"], M["Ri2"], loss_factor=M["loss_factor"],
                     decoupler=CONTACTS[contact] if decoupler else None)
 
 

@@ -21,8 +21,8 @@ def mount(decoupler=True, linear=False, contact="resistance"):
             d = Decoupler(M["Id"], M["Rd1"], M["Rd2"], M["Ad"], M["gap"], 2e5, 9.0, "spring")
         else:
             d = Decoupler(M["Id"], M["Rd1"], M["Rd2"], M["Ad"], M["gap"], RC["E"], RC["gamma"], "resistance")
-    return LPParams(M["Kr"], M["Br"], M["Ap"], M["C1"], M["C2"], M["Ii"], M["Ri1"],
-                    0.0 if linear else M["Ri2"], decoupler=d)
+    return LPParams(M["Kr"], 0.0, M["Ap"], M["C1"], M["C2"], M["Ii"], M["Ri1"],
+                    0.0 if linear else M["Ri2"], loss_factor=M["loss_factor"], decoupler=d)
 
 
 @pytest.mark.parametrize("decoupler", [False, True])
@@ -48,7 +48,7 @@ def reference(p, f, X, y0, cycles):
     Y = sol.sol(t)
     x = X * np.sin(w * t)
     Qd, xd = (Y[3], Y[4]) if p.decoupler else (None, None)
-    F = force(p, t, x, X * w * np.cos(w * t), Y[0], Y[1], Qd, xd)
+    F = force(p, t, x, X * w * np.cos(w * t), Y[0], Y[1], Qd, xd, omega=w)
     e = np.exp(-1j * w * t)
     K = np.mean(F * e) / np.mean(x * e)
     end = sol.sol(cycles * T)

@@ -8,6 +8,9 @@ paper prints them (Ks, C1, C2, Ii, Ri1, Id, Rd1); the rest are plausible engine-
   test amplitudes (the paper's printed 0.314 and 47.4 would have no effect at all);
 - Ad * gap = 1e-6 m^3 is larger than the volume pumped at 0.1 mm (Ap X = 8e-7 m^3) and much
   smaller than at 1 mm, so the decoupler is free at small amplitude and hits its cage at large;
+- the rubber is hysteretic (loss factor tan 4 deg, what `hem stiffness --loss-angle 4deg` writes),
+  not the paper's viscous Br (whose loss angle grows with frequency: 54 deg for the rubber alone
+  at 200 Hz, where rubber measures about 4);
 - the cage is the physical stop (contact: stop) with its default constants
   (`lp_model.stop_defaults`: E = 5e7 Pa, gamma = 1).
 `RESISTANCE_CONTACT` holds the constants of the paper's contact form (contact: resistance) that
@@ -18,8 +21,11 @@ EXAMPLE_MOUNT = {
     "Ks": 2.903e5,  # N/m, static stiffness of the rubber spring
     "dynamic_factor": 1.4,  # Kr / Ks
     "Kr": 1.4 * 2.903e5,  # N/m
-    "loss_angle_rubber_deg": 4.0,  # rubber loss angle at 10 Hz, gives Br
-    "Br": 1.4 * 2.903e5 * 0.06992681194351041 / (2 * 3.141592653589793 * 10.0),  # N*s/m, Kr tan(4 deg)/w
+    "loss_angle_rubber_deg": 4.0,  # rubber loss angle, the same at every frequency (hysteretic)
+    "loss_factor": 0.06992681194351041,  # tan(4 deg): hysteretic rubber damping, Br = eta Kr / w at each w
+    # not the truth: the paper's viscous Br with the same 4 deg at 10 Hz, Kr tan(4 deg) / (2 pi 10 Hz),
+    # for the tests of the viscous form
+    "Br_viscous": 1.4 * 2.903e5 * 0.06992681194351041 / (2 * 3.141592653589793 * 10.0),  # N*s/m
     "C1": 1.6e-10,  # m^5/N (1.6e5 mm^5/N)
     "C2": 1.6e-7,  # m^5/N (1000 C1)
     "Ap": 8.0e-3,  # m^2

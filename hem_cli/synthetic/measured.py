@@ -1,7 +1,7 @@
 """A SYNTHETIC "test-rig" dynamic-stiffness sweep of the example mount (for --measured, calibrate).
 
-The nonlinear LP model with the true parameters of EXAMPLE_MOUNT (decoupler with contact:
-stop), at the two usual test regimes, 1-50 Hz at 1 mm and 20-200 Hz at 0.1 mm peak,
+The nonlinear LP model with the true parameters of EXAMPLE_MOUNT (hysteretic rubber, decoupler
+with contact: stop), at the two usual test regimes, 1-50 Hz at 1 mm and 20-200 Hz at 0.1 mm peak,
 25 log-spaced points each, with seeded measurement noise: 1 % (relative, Gaussian) on Kd and
 0.3 deg on the loss angle. `measured_sweep.csv` is the settled state (`core.sweep`);
 `measured_stepped.csv` a stepped-sine test (`core.stepped`, STEPPED: up, 20-cycle dwell, K* over
@@ -32,7 +32,8 @@ def true_params():
     from hem_cli.core.lp_model import Decoupler, LPParams
 
     m = EXAMPLE_MOUNT
-    return LPParams(Kr=m["Kr"], Br=m["Br"], Ap=m["Ap"], C1=m["C1"], C2=m["C2"], Ii=m["Ii"], Ri1=m["Ri1"], Ri2=m["Ri2"],
+    return LPParams(Kr=m["Kr"], Br=0.0, loss_factor=m["loss_factor"], Ap=m["Ap"], C1=m["C1"], C2=m["C2"], Ii=m["Ii"],
+                    Ri1=m["Ri1"], Ri2=m["Ri2"],
                     decoupler=Decoupler(Id=m["Id"], Rd1=m["Rd1"], Rd2=m["Rd2"], Ad=m["Ad"], gap=m["gap"], E=m["E"],
                                         gamma=m["gamma"], contact=m["contact"]))
 
