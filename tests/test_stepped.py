@@ -83,8 +83,8 @@ def test_long_dwell_reaches_the_settled_sweep(X):
 
 def test_up_and_down_differ_where_two_stable_states_coexist():
     """Spring contact at 0.1 mm: near 164 Hz the plate's resonance has two stable periodic states;
-    a test coming from below stays on the one it was on (Kd ~1.09 kN/mm, 45 deg) and one coming
-    from above on the other (1.12 kN/mm, 32 deg). Away from it, up and down agree."""
+    a test coming from below stays on the one it was on (Kd ~0.84 kN/mm, 24 deg at 164 Hz) and one
+    coming from above on the other (0.97 kN/mm, 9 deg). Away from it, up and down agree."""
     p = mount("spring")
     f = np.linspace(150, 200, 26)
     proto = dict(dwell=40, measure=5)
