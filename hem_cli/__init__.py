@@ -27,6 +27,7 @@ _PUBLIC = {
     "fit_ogden": "hem_cli.core.ogden", "static_stiffness": "hem_cli.core.stiffness",
     "rubber_dynamics": "hem_cli.core.stiffness", "chamber_compliance": "hem_cli.core.chamber",
     "piston_area": "hem_cli.core.chamber", "identify": "hem_cli.core.identify",
+    "impedance_spectrum": "hem_cli.core.impedance", "ImpedanceSpectrum": "hem_cli.core.impedance",
     # calibration against a measured sweep
     "calibrate": "hem_cli.core.calibrate", "SteppedModel": "hem_cli.core.calibrate",
     "MeasuredSweep": "hem_cli.core.compare", "measured_sweep": "hem_cli.core.compare",

@@ -44,3 +44,12 @@ def save(fig, path, **kwargs) -> None:
     buffer = io.BytesIO()
     fig.savefig(buffer, format=plot_format(path), **kwargs)
     write_atomic(path, buffer.getvalue())
+
+
+def plain_log_ticks(axis):
+    """Ticks of a log axis at 1, 2, 5 x 10^k, labelled as plain numbers (1, 2, 5, 10, 20, ...)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())

@@ -12,9 +12,7 @@ def plot_calibration(result, measured, path):
     result : core.calibrate.CalibrationResult   measured : core.compare.MeasuredSweep (same rows).
     """
     from hem_cli.core.compare import amplitude_groups
-    from hem_cli.plots import figure, save
-
-    from hem_cli.plots.sweep import _plain_log_ticks
+    from hem_cli.plots import figure, plain_log_ticks, save
 
     fig = figure(figsize=(7, 8))
     a1, a2, a3 = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": (2, 2, 1)})
@@ -34,7 +32,7 @@ def plot_calibration(result, measured, path):
         a3.axhline(100 * result.noise_floor, color="k", ls="--", lw=0.8, label="noise floor")
         a3.legend(fontsize=7)
     a1.set_xscale("log")
-    _plain_log_ticks(a3.xaxis)
+    plain_log_ticks(a3.xaxis)
     a1.set_ylabel("Kd [N/mm]")
     a2.set_ylabel("loss angle [deg]")
     a3.set_ylabel("|residual| [%]")

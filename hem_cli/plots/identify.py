@@ -1,22 +1,26 @@
-"""Plot of an identification: measured and predicted dp over time, and the residual."""
+"""Plot of an identification: measured and predicted dp over time, the residual, and the impedance
+dp/q over frequency, measured against the identified model."""
 
 from __future__ import annotations
 
 
 def plot_identification(result, records, path, *, max_points: int = 20000, zoom: float = 0.25) -> None:
-    """Three panels per record, column-stacked: the whole record (dp measured, raw, light), a zoom
+    """Five panels per record, column-stacked: the whole record (dp measured, raw, light), a zoom
     of `zoom` seconds from its middle (raw, the regression domain's window means, the prediction),
-    and the residual measured - predicted over the zoom, beside the raw signal's scale. Writes
-    `path` (PNG, ...)."""
+    the residual measured - predicted over the zoom, beside the raw signal's scale, and the
+    impedance Z = dp/q over frequency, magnitude and phase, of the record against the identified
+    model by one estimator (core.impedance). Writes `path` (PNG, ...)."""
     from pathlib import Path
 
     import numpy as np
 
-    from hem_cli.plots import figure, save
+    from hem_cli.core.impedance import MIN_COHERENCE, impedance_spectrum
+    from hem_cli.plots import figure, plain_log_ticks, save
 
     n = len(records)
-    fig = figure(figsize=(5.5 * n, 8))
-    axes = fig.subplots(3, n, squeeze=False, gridspec_kw={"height_ratios": [1.4, 2.2, 1.2]})
+    fig = figure(figsize=(5.5 * n, 12.5))
+    axes = fig.subplots(5, n, squeeze=False, gridspec_kw={"height_ratios": [1.4, 2.2, 1.2, 1.8, 1.2]})
+    I, R1, R2 = (e.value for e in result.estimates)
     for i, rec in enumerate(records):
         whole, top, bot = axes[0, i], axes[1, i], axes[2, i]
         t, dp = np.asarray(rec.t, float), np.asarray(rec.dp, float)
@@ -44,7 +48,31 @@ def plot_identification(result, records, path, *, max_points: int = 20000, zoom:
         bot.set_ylabel("residual [kPa]")
         bot.set_xlabel("time [s]")
         top.sharex(bot)
+        mag, phase = axes[3, i], axes[4, i]
+        z = impedance_spectrum(t, dp, rec.q, I, R1, R2, max_frequency=result.max_frequency, source=name)
+        ok, weak = z.coherent, ~z.coherent
+        for ax, val in ((mag, np.abs), (phase, lambda v: np.degrees(np.angle(v)))):
+            ax.plot(z.frequency[ok], val(z.measured[ok]), ".", ms=2.5, color="0.3", label="measured")
+            if weak.any():
+                ax.plot(z.frequency[weak], val(z.measured[weak]), "x", ms=3, color="0.75",
+                        label=f"measured, coherence < {MIN_COHERENCE:g}")
+            ax.plot(z.frequency[ok], val(z.model[ok]), "-", lw=1.1, color="C1", label="identified model")
+            ax.set_xscale("log")
+        mag.set_yscale("log")
+        mag.set_title(f"impedance |dp/q| [N·s/m⁵]: rms misfit {100 * z.rms_error:.2g} % "
+                      f"({z.resolution:.2g} Hz lines, {z.segments} segments)", fontsize=8)
+        mag.set_ylabel("|Z| [N·s/m⁵]")
+        phase.set_title("phase of dp against q [deg] (90: inertance, 0: resistance)", fontsize=8)
+        phase.set_ylabel("phase [deg]")
+        phase.set_xlabel("frequency [Hz]")
+        phase.set_ylim(-5, 95)
+        mag.sharex(phase)
+        plain_log_ticks(phase.xaxis)
+        for ax in (mag, phase):
+            ax.grid(True, which="both", lw=0.3, alpha=0.5)
     axes[1, 0].legend(fontsize=7, loc="upper right")
+    for i in range(n):
+        axes[3, i].legend(fontsize=7, loc="upper left")
     est = ", ".join(f"{e.name} = {e.value:.4g} ± {e.stderr:.2g}" for e in result.estimates)
     fig.suptitle(f"{result.kind} ({result.method}): {est}; R² = {result.r2:.5f}", fontsize=9)
     fig.tight_layout()

@@ -21,7 +21,7 @@ def plot_sweep(result, path, measured=None, direction=None, title=None):
     """
     from matplotlib.lines import Line2D
 
-    from hem_cli.plots import figure, save
+    from hem_cli.plots import figure, plain_log_ticks, save
 
     r = result
     freqs, amps = np.unique(r.frequency), np.unique(r.amplitude)
@@ -89,7 +89,7 @@ def plot_sweep(result, path, measured=None, direction=None, title=None):
         a3.set_ylabel(f"Kd error vs {name} [%]", fontsize="small")
         a3.grid(True, which="both", alpha=0.3)
     a1.set_xscale("log")
-    _plain_log_ticks(axes[-1].xaxis)
+    plain_log_ticks(axes[-1].xaxis)
     a1.set_ylabel("Kd [N/mm]")
     a2.set_ylabel("loss angle [deg]")
     axes[-1].set_xlabel("amplitude (peak) [mm]" if by_amplitude else "frequency [Hz]")
@@ -125,15 +125,6 @@ def _spans(x, flag):
         else:
             i += 1
     return out
-
-
-def _plain_log_ticks(axis):
-    """Ticks of a log axis at 1, 2, 5 x 10^k, labelled as plain numbers (1, 2, 5, 10, 20, ...)."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-
-    axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
-    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-    axis.set_minor_formatter(NullFormatter())
 
 
 def _arrows(ax, x, y, direction, color, every=8):
