@@ -75,7 +75,9 @@ PRODUCERS = {
     "rubber.ogden": "hem fit-ogden --uniaxial U.csv ... writes it",
     "rubber.Ks": "hem stiffness FD.csv writes it",
     "rubber.Kr": "hem stiffness FD.csv writes it",
-    "rubber.Br": "hem stiffness FD.csv --loss-angle 4deg --at-frequency 10Hz writes it",
+    "rubber.Br": ("the rubber needs damping: hem stiffness FD.csv --loss-angle 4deg writes rubber.loss_factor "
+                  "(hysteretic), with --damping viscous --at-frequency 10Hz rubber.Br"),
+    "rubber.loss_factor": "hem stiffness FD.csv --loss-angle 4deg writes it",
     "chamber.C1": "hem chamber --pv PV.csv writes it",
     "chamber.C2": "hem chamber --pv PV.csv writes it (C2 = 1000 C1 unless --lower-pv)",
     "chamber.Ap": "hem chamber --piston AP.csv writes it",
