@@ -102,3 +102,20 @@ def test_validate_names_a_br_the_loss_factor_overrides(run, tmp_path):
     assert "rubber.Br: is not used: the rubber's damping is the hysteretic rubber.loss_factor" in res.stderr
     assert "rubber.loss_factor: gives a rubber loss angle of 11.31 deg" in res.stderr
     assert lp_params(load_params(path)).loss_factor == 0.2
+
+
+def test_calibrate_frees_the_loss_factor():
+    """`calibrate --free loss_factor` on data/measured_sweep.csv (the hysteretic truth, 1 % noise),
+    started at 0.04: recovers tan(4 deg) within 3 standard errors, the fit at the noise floor."""
+    from conftest import DATA
+    from hem_cli.core.calibrate import calibrate
+    from hem_cli.core.compare import measured_sweep
+    from hem_cli.tables import read_table
+
+    t = read_table(DATA / "measured_sweep.csv")
+    m = measured_sweep(t.get("frequency"), t.get("amplitude"), K_dyn=t.get("K_dyn"), loss_angle=t.get("loss_angle"),
+                       source="measured_sweep.csv")
+    r = calibrate(dataclasses.replace(true_params(), loss_factor=0.04), m, ["loss_factor"])
+    (e,) = r.estimates
+    assert e.determined and abs(e.value - ETA) < 3 * e.stderr and e.stderr < 0.05 * ETA
+    assert not r.far_above_noise
