@@ -21,7 +21,7 @@ import re
 import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 from hem_cli import __version__
 from hem_cli.core.parameters import PARAMETERS
@@ -53,7 +53,9 @@ PRODUCERS = {
     "rubber.ogden": "hem fit-ogden --uniaxial U.csv ... writes it",
     "rubber.Ks": "hem stiffness FD.csv writes it",
     "rubber.Kr": "hem stiffness FD.csv writes it",
-    "rubber.Br": "hem stiffness FD.csv --loss-angle 4deg --at-frequency 10Hz writes it",
+    "rubber.Br": ("the rubber needs damping: hem stiffness FD.csv --loss-angle 4deg writes rubber.loss_factor "
+                  "(hysteretic), with --damping viscous --at-frequency 10Hz rubber.Br"),
+    "rubber.loss_factor": "hem stiffness FD.csv --loss-angle 4deg writes it",
     "chamber.C1": "hem chamber --pv PV.csv writes it",
     "chamber.C2": "hem chamber --pv PV.csv writes it (C2 = 1000 C1 unless --lower-pv)",
     "chamber.Ap": "hem chamber --piston AP.csv writes it",
@@ -330,13 +332,17 @@ def provenance_record(command: str, *, inputs=(), method: str, quality: Mapping 
 
 
 def merge(pset: ParameterSet, updates: Mapping[str, Entry], *, record: Mapping | None = None,
-          record_prefix: str | None = None, text: Mapping[str, str] | None = None) -> ParameterSet:
-    """A new set with `updates` (and `text`) replacing what `pset` had; everything else kept.
+          record_prefix: str | None = None, text: Mapping[str, str] | None = None,
+          remove: Iterable[str] = ()) -> ParameterSet:
+    """A new set with `updates` (and `text`) replacing what `pset` had, the keys in `remove`
+    left out (a value this run makes meaningless, e.g. rubber.Br beside a new rubber.loss_factor);
+    everything else kept.
 
     The new values point to one new provenance record `record_prefix-N` (N the smallest free
     number); records that no value points to any more are dropped.
     """
-    entries = {k: v for k, v in pset.entries.items() if k not in updates}
+    gone = set(remove)
+    entries = {k: v for k, v in pset.entries.items() if k not in updates and k not in gone}
     referenced = {e.provenance for e in entries.values() if e.provenance}
     provenance = {rid: r for rid, r in pset.provenance.items() if rid in referenced}
     rid = None

@@ -9,8 +9,9 @@ import typer
 
 from hem_cli.cli.common import (FormatOption, OutOption, ParamsOption, PlotOption, UnitOption, check_outputs,
                                 command_line, emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
-from hem_cli.cli.stiffness_result import (STIFFNESS_OPTIONS, check_dynamics_options, dynamics, method_of, parse_options,
-                                          quality_of, stale_damping, summary_table, updates_of)
+from hem_cli.cli.stiffness_result import (AT_FREQUENCY_HELP, DAMPING_HELP, LOSS_ANGLE_HELP, LOSS_FACTOR_HELP,
+                                          STIFFNESS_OPTIONS, check_dynamics_options, dropped_damping, dynamics, method_of,
+                                          parse_options, quality_of, stale_damping, summary_table, updates_of)
 from hem_cli.errors import InputError
 
 MAX_ROWS = 1_000_000  # rows of a force-displacement record (the fit holds about 200 bytes a row)
@@ -34,10 +35,10 @@ def stiffness(
     at_force: Optional[str] = typer.Option(None, "--at-force", help="Ks = tangent where the branch reaches this force, e.g. 2000N."),
     branch: Branch = typer.Option(Branch.loading, "--branch", help="Branch of a test loop: loading, unloading, or the mean of both."),
     factor: float = typer.Option(1.4, "--factor", help="Dynamic factor, Kr = factor Ks (warning outside 1.2..1.6; at most 10)."),
-    loss_angle: Optional[str] = typer.Option(None, "--loss-angle", help="Rubber loss angle, e.g. 5deg (a bare number is deg); needs --at-frequency: Br = Kr tan(phi) / (2 pi f)."),
-    at_frequency: Optional[str] = typer.Option(None, "--at-frequency", help="Frequency of the loss angle, e.g. 10Hz (a bare number is Hz; 0.1 Hz .. 1 kHz)."),
-    damping: Optional[str] = typer.Option(None, "--damping", help="Viscous damping Br given directly, with its unit, e.g. 500N*s/m (not with --loss-angle)."),
-    loss_factor: Optional[float] = typer.Option(None, "--loss-factor", help="Hysteretic loss factor eta (0..1), recorded as rubber.loss_factor for the sweep."),
+    loss_angle: Optional[str] = typer.Option(None, "--loss-angle", help=LOSS_ANGLE_HELP),
+    at_frequency: Optional[str] = typer.Option(None, "--at-frequency", help=AT_FREQUENCY_HELP),
+    damping: Optional[str] = typer.Option(None, "--damping", help=DAMPING_HELP),
+    loss_factor: Optional[float] = typer.Option(None, "--loss-factor", help=LOSS_FACTOR_HELP),
     min_r2: Optional[float] = typer.Option(None, "--min-r2", help="Exit 4 when R^2 of the line is below this (0..1; result still written)."),
     unit: Optional[List[str]] = UnitOption,
     params: Optional[str] = ParamsOption,
@@ -46,14 +47,20 @@ def stiffness(
     plot: Optional[str] = PlotOption,
 ) -> None:
     """Static stiffness Ks of the rubber spring from a force-displacement test; writes rubber.Ks,
-    rubber.dynamic_factor, rubber.Kr and (with --loss-angle or --damping) rubber.Br.
+    rubber.dynamic_factor, rubber.Kr and the rubber's damping (rubber.loss_factor or rubber.Br).
 
     Ks is the slope of a least-squares line F = Ks x + F0 over --range, or the tangent dF/dx at an
     operating point (--at or --at-force, local cubic fit). A test loop (loading out to a
     turning point, then unloading) is recognised: the loading branch is used unless --branch says
-    otherwise, and the loop's hysteresis is reported. Kr = --factor Ks; Br = Kr tan(phi) / (2 pi f)
-    from --loss-angle and --at-frequency, or --damping directly. Kr, and Br from a loss angle,
-    carry no standard error (the record says why).
+    otherwise, and the loop's hysteresis is reported. Kr = --factor Ks; Kr carries Ks's standard
+    error times the factor.
+
+    The rubber's damping: --loss-angle phi gives the hysteretic loss factor eta = tan(phi), the
+    same loss angle at every frequency (rubber.loss_factor; the LP model uses Br = eta Kr / w at
+    each frequency w). With --damping viscous it gives the paper's viscous Br = Kr tan(phi) /
+    (2 pi f) at --at-frequency f (rubber.Br), whose loss angle grows with frequency (README, "hem
+    stiffness"). --damping 500N*s/m gives a viscous Br, --loss-factor an eta directly. The set keeps
+    one form: writing one drops the other, with a warning.
 
     Example:
 
@@ -66,7 +73,7 @@ def stiffness(
 
     check_outputs({"-o/--out": out, "--plot": plot}, {"FD.csv": fd, "--params": params}, in_place="--params")
     opts = parse_options(window, at, at_force, loss_angle, at_frequency, damping)
-    check_dynamics_options(factor, loss_factor)
+    check_dynamics_options(factor, loss_factor, opts)
     if min_r2 is not None:  # NaN would turn the gate off (every comparison with it is false)
         check_number(min_r2, where="--min-r2", lo=0.0, hi=1.0)
     units = parse_units_option(unit)
@@ -81,7 +88,8 @@ def stiffness(
     except InputError as exc:
         raise exc.renamed(STIFFNESS_OPTIONS) from None
     dyn = dynamics(ks, opts, factor, loss_factor, "stiffness")
-    warnings = list(ks.warnings) + list(dyn.warnings) + stale_damping(pset, dyn)
+    dropped, dropped_warnings = dropped_damping(pset, dyn)
+    warnings = list(ks.warnings) + list(dyn.warnings) + stale_damping(pset, dyn) + dropped_warnings
     failures = []
     if min_r2 is not None and ks.r2 < min_r2:
         failures.append(f"R^2 of the line {ks.r2:.4f} < --min-r2 {min_r2}")
@@ -94,7 +102,7 @@ def stiffness(
         warnings=tuple(warnings) + tuple(failures),
         uncertainty=uncertainty,
     )
-    result = merge(pset, updates, record=record, record_prefix="stiffness")
+    result = merge(pset, updates, record=record, record_prefix="stiffness", remove=dropped)
     for w in warnings:
         warn(w)
     if plot:

@@ -1,6 +1,7 @@
 """The rubber spring's results at the edge, shared by `hem stiffness` and `hem fe stiffness`: the
-stiffness and damping options in SI, Kr and Br from Ks, and a static-stiffness result as
-parameter-set updates (rubber.*) with its method, quality record and summary table."""
+stiffness and damping options in SI, Kr and the rubber's damping (hysteretic loss factor or viscous
+Br) from Ks, and a static-stiffness result as parameter-set updates (rubber.*) with its method,
+quality record and summary table."""
 
 from __future__ import annotations
 
@@ -20,21 +21,52 @@ _DYNAMICS_OPTIONS = (
 )
 
 
+# option help shared with `hem fe stiffness`
+LOSS_ANGLE_HELP = ("Rubber loss angle, e.g. 4deg (a bare number is deg): the hysteretic loss factor tan(phi), the same "
+                   "angle at every frequency; with --damping viscous, Br = Kr tan(phi) / (2 pi f) at --at-frequency.")
+
+
+AT_FREQUENCY_HELP = ("Frequency the loss angle was measured at, e.g. 10Hz (a bare number is Hz; 0.1 Hz .. 1 kHz): "
+                     "needed with --damping viscous, recorded otherwise.")
+
+
+DAMPING_HELP = ("How --loss-angle damps the rubber: hysteretic (the default: rubber.loss_factor) or viscous (the "
+                "paper's rubber.Br, its loss angle growing with frequency); or a viscous Br with its unit, e.g. "
+                "500N*s/m (then no --loss-angle).")
+
+
+LOSS_FACTOR_HELP = "Hysteretic loss factor eta (0..1) given directly, as rubber.loss_factor (not with --loss-angle or a Br)."
+
+
 def parse_options(window, at, at_force, loss_angle, at_frequency, damping) -> dict:
-    """The stiffness options in SI (window, at [m], at_force [N], phi [rad], freq [Hz], damping [N s/m]).
+    """The stiffness options in SI (window, at [m], at_force [N], phi [rad], freq [Hz], damping
+    [N s/m]) and the damping form a loss angle is read in ("hysteretic" unless --damping viscous).
 
     Each finite, with a unit of its dimension or a bare number in the unit its help names (m, N,
     deg, Hz, N*s/m); the loss angle positive, the damping non-negative, the frequency as every
-    frequency in hem (units.parse_frequency)."""
+    frequency in hem (units.parse_frequency). --damping is a form (hysteretic, viscous: it needs
+    --loss-angle, viscous also --at-frequency) or a viscous Br (not with --loss-angle);
+    --at-frequency needs --loss-angle."""
+    from hem_cli.core.stiffness import DAMPING_FORMS
     from hem_cli.units import parse_frequency, parse_option, parse_option_range
 
+    form = damping.strip().lower() if damping is not None and damping.strip().lower() in DAMPING_FORMS else None
+    if form is not None:
+        damping = None
     if at is not None and at_force is not None:
         raise InputError("give the operating point as --at or --at-force, not both", where="--at/--at-force")
     if damping is not None and loss_angle is not None:
-        raise InputError("give --damping or --loss-angle (with --at-frequency), not both", where="--damping/--loss-angle")
-    if (loss_angle is None) != (at_frequency is None):
-        raise InputError("--loss-angle and --at-frequency go together: Br = Kr tan(phi) / (2 pi f)",
-                         where="--loss-angle" if at_frequency is None else "--at-frequency",
+        raise InputError("give a viscous Br (--damping VALUE) or --loss-angle, not both", where="--damping/--loss-angle",
+                         hint="--damping viscous --loss-angle 4deg --at-frequency 10Hz gives Br from the angle")
+    if form is not None and loss_angle is None:
+        raise InputError(f"--damping {form} says how to read --loss-angle; give --loss-angle too", where="--damping",
+                         hint="e.g. --loss-angle 4deg" + (" --at-frequency 10Hz" if form == "viscous" else "")
+                         + f" --damping {form}")
+    if form == "viscous" and at_frequency is None:
+        raise InputError("a viscous loss angle needs --at-frequency: Br = Kr tan(phi) / (2 pi f)", where="--at-frequency",
+                         hint="e.g. --loss-angle 4deg --at-frequency 10Hz --damping viscous")
+    if at_frequency is not None and loss_angle is None:
+        raise InputError("it is the frequency of a loss angle; give --loss-angle too", where="--at-frequency",
                          hint="e.g. --loss-angle 4deg --at-frequency 10Hz")
 
     def q(text, unit, option, example, bare=None, **rule):  # bare: the documented default unit, if any
@@ -45,25 +77,28 @@ def parse_options(window, at, at_force, loss_angle, at_frequency, damping) -> di
             "at": q(at, "m", "--at", "2mm"), "at_force": q(at_force, "N", "--at-force", "2000N"),
             "phi": math.radians(deg) if deg is not None else None,
             "freq": parse_frequency(at_frequency, where="--at-frequency") if at_frequency is not None else None,
-            "damping": q(damping, "N*s/m", "--damping", "500N*s/m", sign="non-negative")}
+            "damping": q(damping, "N*s/m", "--damping", "500N*s/m", sign="non-negative"),
+            "form": form or "hysteretic"}
 
 
 # core.stiffness argument names in its messages -> the options the user typed
 STIFFNESS_OPTIONS = {"at_force": "--at-force", "(at)": "(--at)"}
-
 MAX_DYNAMIC_FACTOR = 10.0  # --factor: Kr/Ks of rubber is 1.2..1.6 (a warning outside); above 10 no rubber
-
 MAX_LOSS_FACTOR = 1.0  # --loss-factor: eta = tan(loss angle) of the rubber; 1 is 45 deg
 
 
-def check_dynamics_options(factor: float, loss_factor: float | None) -> None:
+def check_dynamics_options(factor: float, loss_factor: float | None, opts: dict | None = None) -> None:
     """--factor finite and at most MAX_DYNAMIC_FACTOR (its sign is the core's to refuse), --loss-factor
-    finite in 0..MAX_LOSS_FACTOR."""
+    finite in 0..MAX_LOSS_FACTOR and (with the parsed `opts`) not with another damping option."""
     from hem_cli.units import check_number
 
     check_number(factor, where="--factor", hi=MAX_DYNAMIC_FACTOR)
     if loss_factor is not None:
         check_number(loss_factor, where="--loss-factor", lo=0.0, hi=MAX_LOSS_FACTOR)
+        if opts is not None and (opts["phi"] is not None or opts["damping"] is not None):
+            other = "--loss-angle" if opts["phi"] is not None else "--damping"
+            raise InputError(f"give the rubber's damping once: --loss-factor or {other}, not both",
+                             where=f"--loss-factor/{other}", hint="--loss-angle 4deg is --loss-factor 0.0699 (tan 4 deg)")
 
 
 def dynamics(ks, opts: dict, factor: float, loss_factor, command: str):
@@ -72,7 +107,7 @@ def dynamics(ks, opts: dict, factor: float, loss_factor, command: str):
 
     try:
         return rubber_dynamics(ks.Ks, factor=factor, loss_angle=opts["phi"], at_frequency=opts["freq"],
-                               damping=opts["damping"], loss_factor=loss_factor)
+                               damping=opts["damping"], loss_factor=loss_factor, form=opts["form"])
     except InputError as exc:
         if exc.where:
             raise
@@ -85,15 +120,35 @@ def stale_damping(pset, dyn) -> list[str]:
     a Br from a loss angle was Kr tan(phi) / w with the old Kr."""
     import math
 
-    if dyn.Br is not None or not (pset.has("rubber.Br") and pset.has("rubber.Kr")):
+    if dyn.form is not None or not (pset.has("rubber.Br") and pset.has("rubber.Kr")):
         return []
     old = pset.value("rubber.Kr")
     if math.isclose(old, dyn.Kr, rel_tol=1e-9):
         return []
     e = pset.entries["rubber.Br"]
     return [f"rubber.Br = {e.value:.4g} N*s/m" + (f" (from {e.provenance})" if e.provenance else "")
-            + f" is kept, but Kr changes from {old:.4g} to {dyn.Kr:.4g} N/m under it; give --loss-angle with "
-            "--at-frequency (or --damping) to set Br again"]
+            + f" is kept, but Kr changes from {old:.4g} to {dyn.Kr:.4g} N/m under it; give --loss-angle "
+            "(hysteretic, or --damping viscous with --at-frequency) or --damping VALUE to set the damping again"]
+
+
+# the rubber's damping forms in a set; the LP model uses rubber.loss_factor where both are present
+_DAMPING_KEYS = {"hysteretic": "rubber.loss_factor", "viscous": "rubber.Br"}
+
+
+def dropped_damping(pset, dyn) -> tuple[list[str], list[str]]:
+    """The set's damping key of the other form than the one this run writes (a set holds one form),
+    and a warning for each that the set had."""
+    if dyn.form is None:
+        return [], []
+    drop = [k for form, k in _DAMPING_KEYS.items() if form != dyn.form and pset.has(k)]
+    new = _DAMPING_KEYS[dyn.form]
+    warnings = []
+    for key in drop:
+        e = pset.entries[key]
+        warnings.append(f"{key} = {e.value:.4g} {'N*s/m' if key == 'rubber.Br' else ''}".rstrip()
+                        + (f" (from {e.provenance})" if e.provenance else "")
+                        + f" is dropped: the rubber's damping is now {dyn.form}, {new}")
+    return drop, warnings
 
 
 def updates_of(ks, dyn, opts: dict) -> tuple[dict, dict]:
@@ -120,7 +175,8 @@ def updates_of(ks, dyn, opts: dict) -> tuple[dict, dict]:
             uncertainty["rubber.Br"] = "given by --damping, no uncertainty"
     if dyn.loss_factor is not None:
         updates["rubber.loss_factor"] = entry(dyn.loss_factor, "rubber.loss_factor")
-        uncertainty["rubber.loss_factor"] = "given by --loss-factor, no uncertainty"
+        uncertainty["rubber.loss_factor"] = ("tan(--loss-angle), no uncertainty (the loss angle has none)"
+                                             if opts["phi"] is not None else "given by --loss-factor, no uncertainty")
     return updates, uncertainty
 
 
@@ -137,8 +193,11 @@ def method_of(ks, dyn) -> str:
     else:
         text = f"least-squares line over {_mm(lo, hi)}, {ks.branch} branch"
     text += f"; Kr = {dyn.dynamic_factor:g} Ks"
-    if dyn.loss_angle is not None:
-        text += f"; Br = Kr tan({math.degrees(dyn.loss_angle):g} deg) / (2 pi {dyn.at_frequency:g} Hz)"
+    if dyn.loss_angle is not None and dyn.form == "viscous":
+        text += f"; viscous Br = Kr tan({math.degrees(dyn.loss_angle):g} deg) / (2 pi {dyn.at_frequency:g} Hz)"
+    elif dyn.loss_angle is not None:
+        text += (f"; hysteretic loss factor = tan({math.degrees(dyn.loss_angle):g} deg), the same loss angle at every "
+                 "frequency" + (f" (given at {dyn.at_frequency:g} Hz)" if dyn.at_frequency is not None else ""))
     return text
 
 
@@ -166,7 +225,9 @@ def quality_of(ks, dyn) -> dict:
                            "max_force_gap": h.max_force_gap, "at_displacement": h.at_displacement}
     if dyn.loss_angle is not None:
         q["loss_angle_deg"] = math.degrees(dyn.loss_angle)
-        q["at_frequency"] = dyn.at_frequency
+        q["damping_form"] = dyn.form
+        if dyn.at_frequency is not None:
+            q["at_frequency"] = dyn.at_frequency
     return q
 
 
@@ -193,9 +254,9 @@ def summary_table(ks, dyn):
                  ("max force gap", f"{h.max_force_gap:.4g} at {h.at_displacement * 1e3:.3g} mm", "N")]
     rows.append(("Kr", f"{dyn.Kr * 1e-3:.5g} (factor {dyn.dynamic_factor:g})", "N/mm"))
     if dyn.Br is not None:
-        rows.append(("Br", f"{dyn.Br:.5g}", "N*s/m"))
+        rows.append(("Br (viscous)", f"{dyn.Br:.5g}", "N*s/m"))
     if dyn.loss_factor is not None:
-        rows.append(("loss factor", f"{dyn.loss_factor:.4g}", ""))
+        rows.append(("loss factor (hysteretic)", f"{dyn.loss_factor:.4g}", ""))
     for row in rows:
         table.add_row(*row)
     return table
