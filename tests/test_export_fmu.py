@@ -240,7 +240,33 @@ def test_cli_refusals_exit_3_and_write_nothing(run, tmp_path, monkeypatch):
     hysteretic.write_text(params.read_text().replace("rubber: {", "rubber: {loss_factor: 0.07, "))
     res = run(["export", "fmu", hysteretic, "-o", tmp_path / "eta.fmu"])
     assert res.exit_code == 3 and "loss_factor has no time-domain form" in res.stderr
+    res = run(["export", "fmu", params, "--damping-frequency", "10Hz", "-o", tmp_path / "v.fmu"])
+    assert res.exit_code == 3 and "--damping-frequency" in res.stderr
     monkeypatch.setenv("CC", "no-such-compiler-hem")
     res = run(["export", "fmu", params, "-o", tmp_path / "m.fmu"])
     assert res.exit_code == 3 and "no C compiler" in res.stderr and res.stderr.count("\n") == 2
     assert not list(tmp_path.glob("*.fmu"))
+
+
+def test_a_hysteretic_rubber_exports_its_viscous_equivalent(run, tmp_path):
+    """--damping-frequency f: Br = eta Kr / (2 pi f) as the FMU's start value, whose sine response
+    at f has the hysteretic set's K* (the rubber's part of it is exact at f)."""
+    from fmpy import read_model_description
+
+    from hem_cli.core.lp_model import viscous_equivalent
+
+    eta = 0.07
+    params = write_set(tmp_path / "mount.yaml", EXAMPLE)
+    hysteretic = tmp_path / "eta.yaml"
+    hysteretic.write_text(params.read_text().replace(f"Br: {EXAMPLE.Br!r} N*s/m", f"loss_factor: {eta}"))
+    res = run(["export", "fmu", hysteretic, "--damping-frequency", "20", "-o", tmp_path / "eta.fmu"])
+    assert res.exit_code == 0, res.stderr
+    assert "viscous" in res.stderr
+    md = read_model_description(str(tmp_path / "eta.fmu"))
+    start = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
+    assert start["Br"] == pytest.approx(eta * EXAMPLE.Kr / (2 * np.pi * 20.0), rel=1e-12)
+    hyst = dataclasses.replace(EXAMPLE, Br=0.0, loss_factor=eta)
+    a = sweep(hyst, [20.0], [1e-4])
+    b = sweep(viscous_equivalent(hyst, 20.0), [20.0], [1e-4])
+    assert b.K_dyn[0] == pytest.approx(a.K_dyn[0], rel=1e-6) and b.loss_angle[0] == pytest.approx(a.loss_angle[0], abs=1e-5)
+

@@ -187,6 +187,7 @@ def fmu_command(
     params: str = typer.Argument(..., help="Parameter set (FILE, or - for stdin)."),
     out: str = typer.Option(..., "-o", "--out", help="The FMU file to write (atomically), e.g. mount.fmu."),
     rtol: float = typer.Option(1e-6, "--rtol", help="Relative tolerance of the FMU's integrator (its start value; an FMU parameter)."),
+    damping_frequency: Optional[str] = typer.Option(None, "--damping-frequency", help="For a set with a hysteretic rubber.loss_factor: the frequency at which the FMU's viscous rubber damper Br = eta Kr / (2 pi f) dissipates as much (a bare number is Hz)."),
 ) -> None:
     """An FMI 2.0 co-simulation FMU of the nonlinear LP model, with the set's contact law.
 
@@ -197,6 +198,10 @@ def fmu_command(
     error control, as the stiff contact needs. The C source is generated from the model's
     equations and compiled with the system C compiler (cc, or $CC) for this platform
     (binaries/linux64); sources/ ships it for other platforms.
+
+    A hysteretic rubber (loss factor eta) has no time-domain form for an arbitrary input: with
+    --damping-frequency f the FMU's rubber is the viscous damper Br = eta Kr / (2 pi f), exact for
+    a sine at f (its loss angle grows above f and shrinks below it).
 
     Example: hem export fmu mount.yaml -o mount.fmu
     """
@@ -209,6 +214,17 @@ def fmu_command(
         raise InputError(f"{out}: an FMU file name ends in .fmu", where=typed_out(), hint="e.g. -o mount.fmu")
     check_number(rtol, where="--rtol", lo=1e-12, hi=0.01)
     pset, model = load_model(params)
+    if damping_frequency is not None:
+        from hem_cli.core.lp_model import viscous_equivalent
+        from hem_cli.units import parse_frequency
+
+        f_damp = parse_frequency(damping_frequency, where="--damping-frequency")
+        if model.loss_factor is None:
+            raise InputError("the set's rubber is viscous already (rubber.Br); --damping-frequency is for a hysteretic "
+                             "rubber.loss_factor", where="--damping-frequency", hint="leave it out")
+        model = viscous_equivalent(model, f_damp)
+        warn(f"the FMU's rubber damper is viscous, Br = eta Kr / (2 pi f) = {model.Br:.4g} N*s/m at {f_damp:g} Hz: "
+             "the set's hysteretic rubber at that frequency only")
     from hem_cli.cli.lp_input import mount_name
 
     record = provenance_record(_this_command(), inputs=inputs_of(params),

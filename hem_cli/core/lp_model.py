@@ -197,6 +197,19 @@ def validate_params(params: LPParams, *, source: str | None = None) -> None:
                          where=source)
 
 
+def viscous_equivalent(params: LPParams, frequency_hz: float) -> LPParams:
+    """The set with its hysteretic rubber (loss factor eta) replaced by the viscous damper that
+    dissipates as much at frequency_hz: Br = eta Kr / (2 pi f). Exact for a sine at that
+    frequency; the rubber's loss angle then grows with frequency above it and shrinks below it
+    (atan(eta f' / f) at f'). A set without a loss factor is returned as it is."""
+    if params.loss_factor is None:
+        return params
+    from dataclasses import replace
+
+    f = float(_check_frequency(frequency_hz).ravel()[0])
+    return replace(params, Br=params.loss_factor * params.Kr / (2 * np.pi * f), loss_factor=None)
+
+
 def is_linear(params: LPParams) -> bool:
     """True when the model is linear: Ri2 = 0 and, with a decoupler, Rd2 = 0 and E = 0.
 

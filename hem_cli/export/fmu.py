@@ -175,7 +175,8 @@ def build_fmu(params: LPParams, path, *, model_name: str = "hem mount", provenan
     validate_params(params)
     if params.loss_factor is not None:
         raise InputError("a hysteretic rubber.loss_factor has no time-domain form", where="export fmu",
-                         hint="give the rubber a viscous rubber.Br (hem stiffness --loss-angle ... --at-frequency ...)")
+                         hint="--damping-frequency 10Hz exports the viscous damper that dissipates as much at that "
+                              "frequency (lp_model.viscous_equivalent)")
     if not (0 < rtol < 0.1):
         raise InputError(f"rtol = {rtol:g} must be in (0, 0.1)", where="export fmu")
     folder, suffix = platform_folder()
