@@ -18,7 +18,7 @@ _PUBLIC = {
     "ParameterSet": "hem_cli.params", "load_params": "hem_cli.params", "parse_params_text": "hem_cli.params",
     "dump_params": "hem_cli.params", "lp_params": "hem_cli.params",
     "LPParams": "hem_cli.core.lp_model", "Decoupler": "hem_cli.core.lp_model",
-    "closed_form_stiffness": "hem_cli.core.lp_model",
+    "closed_form_stiffness": "hem_cli.core.lp_model", "viscous_equivalent": "hem_cli.core.lp_model",
     "PARAMETERS": "hem_cli.core.parameters", "Parameter": "hem_cli.core.parameters",
     # predictions
     "sweep": "hem_cli.core.sweep", "simulate": "hem_cli.core.sweep", "SweepResult": "hem_cli.core.sweep",

@@ -1,12 +1,14 @@
 """The mounts the export tests use: the example mount (hem_cli.synthetic.EXAMPLE_MOUNT) with each
-contact law, as LPParams and as a parameter file."""
+contact law, its hysteretic rubber as the viscous damper that dissipates as much at 10 Hz (the
+FMU's time domain has no hysteretic form), as LPParams and as a parameter file."""
 
 import dataclasses
 
+from hem_cli.core.lp_model import viscous_equivalent
 from hem_cli.synthetic import RESISTANCE_CONTACT
 from hem_cli.synthetic.measured import true_params
 
-EXAMPLE = true_params()  # the decoupler at its stop, default constants
+EXAMPLE = viscous_equivalent(true_params(), 10.0)  # the decoupler at its stop, default constants
 LAWS = {
     "stop": EXAMPLE,
     "resistance": dataclasses.replace(EXAMPLE, decoupler=dataclasses.replace(
