@@ -1,0 +1,197 @@
+"""`hem study STUDY.yaml --out DIR`: design studies, sensitivities, uncertainty bands and
+optimisation to targets, in this process, a local pool, or on a Dask cluster (hem_cli.study)."""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+from enum import Enum
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from hem_cli.errors import InputError, NotTrustworthy
+
+
+class ExecutorName(str, Enum):
+    dask = "dask"
+    pool = "pool"
+    serial = "serial"
+
+
+# What a study writes into --out (and the staging files of its atomic writes); nothing else may be there.
+_OWN = (r"journal\.jsonl|results\.(parquet|csv)|curves\.parquet|sensitivity\.csv|report\.md|best-\d+\.yaml"
+        r"|(sensitivity|scatter|pareto|bands)\.png")
+OWN_FILES = re.compile(rf"({_OWN})|\.({_OWN})\.\w+\.tmp")
+BASE_FOLDER = "base"  # where the pipeline of a study whose base is a pipeline config writes its set
+
+
+def register(app: typer.Typer) -> None:
+    app.command("study")(study_command)
+
+
+def _check_folder(folder: Path, inputs: dict[str, str]) -> None:
+    """--out is a folder of this study's own files, holding none of its inputs."""
+    real = Path(os.path.realpath(folder))
+    if real.exists() and not real.is_dir():
+        raise InputError(f"{folder} is a file, not a folder", where="--out")
+    for name, path in inputs.items():
+        if path and real in Path(os.path.realpath(path)).parents:
+            raise InputError(f"{path} ({name}) lies in {folder}/, where the study writes", where="--out",
+                             hint="keep the inputs outside the output folder")
+    if real.is_dir():
+        foreign = sorted(e.name for e in os.scandir(real)
+                         if not ((e.is_file() and OWN_FILES.fullmatch(e.name)) or (e.is_dir() and e.name == BASE_FOLDER)))
+        if foreign:
+            raise InputError(f"{folder}/ holds files hem study does not write ({', '.join(foreign[:3])}"
+                             f"{', ...' if len(foreign) > 3 else ''})", where="--out",
+                             hint="choose a new folder, or the folder of an earlier run of this study")
+    if not real.parent.is_dir():
+        raise InputError(f"folder {folder.parent} does not exist", where="--out", hint=f"create it first: mkdir -p {folder.parent}")
+
+
+def _pipeline_base(config: str, folder: Path):
+    """The set a pipeline config makes: `hem pipeline CONFIG --out DIR/base --no-plots`, once (a
+    re-run reads DIR/base/mount.yaml). Missed design targets (its exit 4) still give the set."""
+    from hem_cli.params import load_params
+
+    mount = folder / BASE_FOLDER / "mount.yaml"
+    if not mount.exists():
+        from hem_cli.cli import app
+
+        folder.mkdir(parents=True, exist_ok=True)
+        sys.stderr.write(f"hem study: making the base set: hem pipeline {config} --out {folder / BASE_FOLDER}\n")
+        try:
+            rc = typer.main.get_command(app).main(["pipeline", config, "--out", str(folder / BASE_FOLDER), "--no-plots"],
+                                                  standalone_mode=False, prog_name="hem")
+        except NotTrustworthy:
+            rc = 0 if mount.exists() else 4
+        if rc not in (None, 0):
+            raise InputError(f"the pipeline of the base failed (exit {rc})", where=config)
+    return load_params(mount)
+
+
+class _Bar:
+    """A rich progress bar on stderr (variants done, rate, ETA), only on a terminal."""
+
+    def __init__(self):
+        self.progress = None
+        if sys.stderr.isatty():
+            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
+                                       TimeRemainingColumn)
+
+            from hem_cli.cli.common import stderr_console
+
+            self.progress = Progress(TextColumn("hem study"), BarColumn(), MofNCompleteColumn(),
+                                     TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"),
+                                     TimeRemainingColumn(), console=stderr_console(), transient=False)
+            self.task = self.progress.add_task("variants", total=None, rate="")
+            self.progress.start()
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.progress is not None:
+            task = self.progress.tasks[0]
+            rate = f"{task.speed:.3g} variants/s" if task.speed else ""
+            self.progress.update(self.task, completed=done, total=total, rate=rate)
+
+    def stop(self) -> None:
+        if self.progress is not None:
+            self.progress.stop()
+
+
+def study_command(
+    study_file: str = typer.Argument(..., metavar="STUDY.yaml", help="Study file (schema hem.study/1)."),
+    out: str = typer.Option(..., "-o", "--out", help="Output folder: results, plots, report.md; a re-run resumes there."),
+    executor: ExecutorName = typer.Option(ExecutorName.dask, "--executor", help="dask: a LocalCluster over the cores (or --scheduler); pool: a local process pool; serial: this process."),
+    workers: Optional[int] = typer.Option(None, "--workers", help="Worker processes of a local cluster or pool (default: every core)."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Run on the Dask cluster of this scheduler, e.g. tcp://HOST:8786 (else the study's dask: block)."),
+    plots: bool = typer.Option(True, "--plots/--no-plots", help="Write the study's PNG plots."),
+) -> None:
+    """Run a design study: many variants of a mount through the pipeline's sweeps.
+
+    A study names a base (a parameter set, or a pipeline config whose steps make it), its sweeps
+    and design targets (a pipeline's, by default), variables (parameter keys such as
+    inertia_track.Ii, or design quantities such as inertia_track.length) with ranges or
+    distributions, and a design: factorial, lhs, sobol, morris, saltelli (Sobol' indices),
+    uncertainty (draws from the set's standard errors and correlations) or optimise (to the
+    spec's targets). Every variant runs the same sweep as hem sweep.
+
+    Writes DIR/results.parquet and results.csv (one row per variant: inputs, responses, status,
+    state counts, time), curves.parquet, the plots, best-N.yaml (the best designs as parameter
+    sets) and report.md with the commands that reproduce them. Finished variants are written to
+    DIR/journal.jsonl as they come: a re-run skips them, so an interrupted study resumes. A failed
+    variant is a row with its error.
+
+    Example: hem study configs/example-study.yaml --out study
+
+    On a cluster: hem study configs/example-study.yaml --out study --scheduler tcp://head:8786
+    """
+    from hem_cli.cli.common import warn
+    from hem_cli.params import load_params  # noqa: F401 (the set loads before any worker starts)
+    from hem_cli.study.executors import make_executor
+    from hem_cli.study.file import load_study
+    from hem_cli.study.runner import run_study
+    from hem_cli.units import check_count
+
+    if workers is not None:
+        check_count(workers, where="--workers", hi=4096)
+    folder = Path(out)
+    study = load_study(study_file)
+    _check_folder(folder, {"STUDY.yaml": study_file, "base:": study.base_source, "spec:": study.spec_source})
+    if study.meta.get("pipeline"):
+        study = load_study(study_file, base_set=_pipeline_base(study.meta["pipeline"], folder))
+    scheduler = scheduler or study.scheduler
+    if scheduler and not re.match(r"^(tcp|tls|inproc|ucx)://\S+$", scheduler):
+        raise InputError(f"'{scheduler}' is not a scheduler address", where="--scheduler", hint="e.g. tcp://HOST:8786")
+    folder.mkdir(exist_ok=True)
+    command = " ".join(["hem", "study", study_file, "--out", out] + (["--scheduler", scheduler] if scheduler else []))
+    bar = _Bar()
+    pool = None
+    try:
+        pool = make_executor(executor.value, workers, scheduler)
+        result = run_study(study, folder, pool, progress=bar)
+    except OSError as exc:
+        if scheduler and not isinstance(exc, (FileNotFoundError, PermissionError)):
+            raise InputError(f"no Dask scheduler reached at {scheduler} ({exc})", where="--scheduler") from None
+        raise
+    finally:
+        bar.stop()
+        if pool is not None:
+            pool.close()
+    written = _write(result, folder, command, plots)
+    failed = sum(r["status"] == "failed" for r in result.rows)
+    undecided = sum(r["status"] == "not-converged" for r in result.rows)
+    sys.stderr.write(f"hem study: {len(result.rows)} variants ({result.ran} run, {result.reused} from the journal) in "
+                     f"{result.elapsed:.1f} s on {result.workers} {result.executor} workers; wrote "
+                     + ", ".join(str(folder / n) for n in written) + "\n")
+    if undecided:
+        warn(f"{undecided} variants have sweep points that did not converge (status not-converged; "
+             "their responses there are nan)")
+    if failed:
+        warn(f"{failed} of {len(result.rows)} variants failed (status failed, column error; see {folder / 'report.md'})")
+        if failed == len(result.rows):
+            raise NotTrustworthy("every variant failed", where=study_file, hint=f"see {folder / 'results.csv'}")
+
+
+def _write(result, folder: Path, command: str, plots: bool) -> list[str]:
+    from hem_cli.study import outputs, report
+
+    written = outputs.write_tables(result, folder)
+    best = outputs.write_best(result, folder, command)
+    pngs = []
+    if plots:
+        from hem_cli.study import plots as study_plots
+
+        if result.indices and study_plots.plot_sensitivity(result.study, result.indices, folder / "sensitivity.png"):
+            pngs.append("sensitivity.png")
+        if study_plots.plot_scatter(result.study, result.rows, folder / "scatter.png"):
+            pngs.append("scatter.png")
+        if result.pareto and study_plots.plot_pareto(result.study, result.rows, result.pareto, folder / "pareto.png"):
+            pngs.append("pareto.png")
+        if result.study.design.method == "uncertainty" and study_plots.plot_bands(
+                result.study, outputs.curves_frame(result.study, result.rows), folder / "bands.png"):
+            pngs.append("bands.png")
+    report.write_report(result, folder, best, pngs, command)
+    return written + best + pngs + ["report.md"]

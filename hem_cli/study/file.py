@@ -1,0 +1,464 @@
+"""Reading a study file (schema hem.study/1) into a `Study`, checked before anything runs.
+
+    study: hem.study/1
+    base: ../out/mount.yaml            # a parameter set, or a pipeline config (its steps make the set)
+    sweeps:                            # as a pipeline's sweeps; default: the pipeline config's
+      - {freq: "1:50", points: 50, amplitude: 1mm}
+    spec: example-spec.yaml            # design targets (a file, or inline targets:); default: the pipeline's
+    responses: {kd_at: [1Hz, 100Hz]}   # Kd at these frequencies, at every amplitude whose sweep covers them
+    geometry:                          # the base design, for design quantities (study.geometry)
+      inertia_track: {length: 110 mm, area: 60 mm^2, bends: 2, flow: laminar}
+      decoupler: {plate_mass: 13 g, plate_area: 1000 mm^2}
+    variables:                         # a range with units, a distribution, or stderr (the set's)
+      inertia_track.length: "80:140 mm"
+      inertia_track.Ri1: {range: "5e7:2e8 N*s/m^5", scale: log}
+      decoupler.gap: {distribution: normal, mean: 1 mm, sd: 0.05 mm}
+      rubber.Kr: stderr
+    design: {method: sobol, n: 64, seed: 1}
+    dask: {scheduler: "tcp://head:8786", batch: 8}
+
+Paths are relative to the study file. Units are never guessed: a range or a mean without a unit
+is refused unless the quantity is dimensionless; a bare frequency is Hz, as everywhere.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import math
+from pathlib import Path
+
+from hem_cli.errors import InputError
+from hem_cli.study.spec import DESIGNS, DISTRIBUTIONS, SENSES, Design, Study, SweepPlan, Variable
+
+SCHEMA = "hem.study/1"
+TOP_KEYS = ("study", "base", "sweeps", "spec", "responses", "geometry", "variables", "design", "dask")
+VARIABLE_KEYS = ("range", "scale", "levels", "distribution", "mean", "sd")
+DESIGN_KEYS = ("method", "n", "seed", "levels", "objectives", "constraints", "generations")
+TRACK_GEOMETRY_KEYS = ("length", "area", "bends", "flow", "entry_loss", "exit_loss", "bend_loss", "friction_factor")
+DECOUPLER_GEOMETRY_KEYS = ("plate_mass", "plate_area")
+MAX_VARIANTS = 10**6
+MAX_SAMPLES = 2**20
+
+
+def _hint(name: str, valid) -> str:
+    close = difflib.get_close_matches(str(name), list(valid), n=1, cutoff=0.5)
+    return f"did you mean '{close[0]}'?" if close else "one of: " + ", ".join(valid)
+
+
+def load_study(path: str, *, base_set=None) -> Study:
+    """The study in `path`, every key checked (unknown keys, units, ranges, designs, objectives).
+
+    base_set : the ParameterSet to use when `base:` is a pipeline config (the set its steps make:
+    the caller runs them, `hem_cli.cli.study`); without it, such a study is read with an empty
+    base, enough to check the file."""
+    from hem_cli.yamlio import check_schema, read_mapping, read_text
+
+    text = read_text(path, "study")
+    data, lines = read_mapping(text, path, "study", f"with study: {SCHEMA}, base:, variables: and design:")
+
+    def where(key: str) -> str:
+        return f"{path}:{lines[key]}" if key in lines else path
+
+    for key in data:
+        if key not in TOP_KEYS:
+            raise InputError(f"{key}: unknown key", where=where(str(key)), hint=_hint(key, TOP_KEYS))
+    check_schema(data.get("study", SCHEMA), SCHEMA, key="study", where=where("study"))
+    folder = Path(path).resolve().parent
+    digest = hashlib.sha256(text.encode())
+
+    # -- base: a parameter set, or a pipeline config (its sweeps and spec are the defaults)
+    if not data.get("base"):
+        raise InputError("needs base: a parameter set (or a pipeline config)", where=path,
+                         hint="add e.g. base: ../out/mount.yaml")
+    base_path = _relative(folder, data["base"])
+    base_text = read_text(base_path, "base of the study")
+    digest.update(base_text.encode())
+    plan = None
+    if _is_pipeline(base_text, base_path):
+        from hem_cli.cli.pipeline import load_plan
+
+        plan = load_plan(base_path)
+        from hem_cli.params import ParameterSet
+
+        base = base_set if base_set is not None else ParameterSet()
+    else:
+        from hem_cli.params import parse_params_text
+
+        base = parse_params_text(base_text, source=base_path, empty_ok=False)
+
+    # -- sweeps and spec
+    if data.get("sweeps") is not None:
+        if not isinstance(data["sweeps"], list) or not data["sweeps"]:
+            raise InputError("sweeps: a list of sweeps ({freq, points, amplitude})", where=where("sweeps"))
+        sweeps = tuple(_sweep(_sweep_argv(e, f"sweeps[{i}]", where(f"sweeps[{i}]")), where(f"sweeps[{i}]"))
+                       for i, e in enumerate(data["sweeps"], start=1))
+    elif plan is not None and plan.sweeps:
+        sweeps = tuple(_sweep(list(argv), f"{base_path}: sweeps[{i}]") for i, argv in enumerate(plan.sweeps, start=1))
+    else:
+        raise InputError("needs sweeps: what each variant runs", where=path,
+                         hint='add sweeps: [{freq: "1:50", points: 50, amplitude: 1mm}]')
+    spec, spec_source = (), None
+    if data.get("spec") is not None:
+        from hem_cli.cli.check import load_spec, parse_spec
+
+        if isinstance(data["spec"], str):
+            spec_source = _relative(folder, data["spec"])
+            spec = tuple(load_spec(spec_source))
+            digest.update(Path(spec_source).read_bytes())
+        else:
+            spec_source = f"{path} (spec:)"
+            spec = tuple(parse_spec(data["spec"], path, {k[5:]: n for k, n in lines.items() if k.startswith("spec.")}))
+    elif plan is not None and plan.spec is not None:
+        spec, spec_source = tuple(plan.spec), plan.spec_source
+    _check_spec_covered(spec, sweeps, spec_source)
+
+    kd_at = _responses(data.get("responses"), where)
+    geometry_raw = data.get("geometry") or {}
+    if not isinstance(geometry_raw, dict):
+        raise InputError("geometry: a mapping (inertia_track:, decoupler:)", where=where("geometry"))
+    design = _design(data.get("design"), where)
+    variables = _variables(data.get("variables"), base, design, where)
+    geometry = _geometry(geometry_raw, variables, base, where)
+    scheduler, batch = _dask(data.get("dask"), where)
+    study = Study(source=path, base=base, base_source=base_path, variables=variables, design=design,
+                  sweeps=sweeps, spec=spec, spec_source=spec_source, kd_at=kd_at, geometry=geometry,
+                  scheduler=scheduler, batch=batch, fingerprint=digest.hexdigest()[:16],
+                  meta={"pipeline": base_path if plan is not None else None})
+    _check_objectives(study, where)
+    return study
+
+
+def _relative(folder: Path, value) -> str:
+    import os
+
+    p = Path(str(value))
+    return os.path.relpath(p if p.is_absolute() else folder / p)
+
+
+def _is_pipeline(text: str, source: str) -> bool:
+    from hem_cli.yamlio import read_yaml
+
+    data, _ = read_yaml(text, source)
+    return isinstance(data, dict) and "pipeline" in data
+
+
+def _sweep_argv(entry, label: str, where: str) -> list[str]:
+    """A study's sweep entry (a pipeline's form) as `hem sweep` options."""
+    from hem_cli.cli.pipeline import SWEEP_KEYS
+
+    if not isinstance(entry, dict):
+        raise InputError(f"{label}: a mapping (freq, points, amplitude, ...)", where=where)
+    argv: list[str] = []
+    for key, value in entry.items():
+        if key not in SWEEP_KEYS:
+            raise InputError(f"{label}.{key}: unknown key", where=where, hint=_hint(key, SWEEP_KEYS))
+        if key == "linear":
+            if not isinstance(value, bool):
+                raise InputError(f"{label}.linear: true or false, not '{value}'", where=where)
+            argv += ["--linear"] if value else []
+            continue
+        for v in value if isinstance(value, list) else [value]:
+            argv += [f"--{key}", str(v)]
+    return argv
+
+
+def _sweep(argv: list[str], where: str) -> SweepPlan:
+    """A SweepPlan from `hem sweep` options, parsed by that command's own option parser and
+    value checks (`hem_cli.cli.sweep`), so a study's sweep is exactly the command's."""
+    import typer
+
+    from hem_cli.cli import app
+    from hem_cli.cli.sweep import MAX_POINTS, parse_amplitudes, parse_frequencies
+
+    command = typer.main.get_command(app).commands["sweep"]
+    try:
+        ctx = command.make_context("sweep", ["-", *argv], resilient_parsing=False)
+    except Exception as exc:
+        raise InputError(f"{getattr(exc, 'message', None) or exc}", where=where) from None
+    p = ctx.params
+    if p.get("protocol") is not None and str(getattr(p["protocol"], "value", p["protocol"])) != "settled":
+        raise InputError("a study runs settled (periodic steady state) sweeps only", where=where)
+    try:
+        freqs = parse_frequencies(p["freq"], p["points"], p["spacing"])
+        amps = parse_amplitudes(p["amplitude"] or ["1mm", "0.1mm"], p["amplitude_points"])
+    except InputError as exc:
+        raise InputError(exc.what, where=f"{where}: {exc.where}", hint=exc.hint) from None
+    if freqs.size * amps.size > MAX_POINTS:
+        raise InputError(f"{freqs.size * amps.size} points; at most {MAX_POINTS} in one sweep", where=where)
+    return SweepPlan(freqs, amps, bool(p["linear"]), tuple(argv))
+
+
+def _check_spec_covered(spec, sweeps, source) -> None:
+    """Every target reads points the sweeps have (an amplitude, a frequency inside): evaluated on
+    the sweeps' grid with dummy values, so the error is the one `hem check` gives."""
+    import numpy as np
+
+    from hem_cli.core.spec import evaluate
+
+    if not spec:
+        return
+    f = np.concatenate([np.tile(s.frequencies, s.amplitudes.size) for s in sweeps])
+    a = np.concatenate([np.repeat(s.amplitudes, s.frequencies.size) for s in sweeps])
+    for target in spec:
+        try:
+            evaluate(target, f, a, np.ones(f.size))
+        except InputError as exc:
+            raise InputError(f"{exc.where}: {exc.what}", where=f"{source}: the study's sweeps",
+                             hint="add a sweep that covers the target, or leave the target out") from None
+
+
+def _responses(raw, where) -> tuple[float, ...]:
+    from hem_cli.units import parse_frequency
+
+    if raw is None:
+        return ()
+    if not isinstance(raw, dict):
+        raise InputError("responses: a mapping (kd_at: [1Hz, 100Hz])", where=where("responses"))
+    for key in raw:
+        if key != "kd_at":
+            raise InputError(f"responses.{key}: unknown key", where=where(f"responses.{key}"), hint="kd_at")
+    values = raw.get("kd_at") or []
+    values = values if isinstance(values, list) else [values]
+    return tuple(parse_frequency(v, where=f"{where('responses.kd_at')}: responses.kd_at") for v in values)
+
+
+def _count(raw, key: str, where, lo: int, hi: int) -> int:
+    if isinstance(raw, bool) or not isinstance(raw, int):
+        raise InputError(f"{key}: '{raw}' is not a whole number", where=where)
+    if not lo <= raw <= hi:
+        raise InputError(f"{key}: {raw} is outside {lo}..{hi:,}", where=where)
+    return raw
+
+
+def _design(raw, where) -> Design:
+    at = where("design")
+    if not isinstance(raw, dict) or "method" not in raw:
+        raise InputError("needs design: {method: ..., n: ..., seed: ...}", where=at,
+                         hint="methods: " + ", ".join(DESIGNS))
+    for key in raw:
+        if key not in DESIGN_KEYS:
+            raise InputError(f"design.{key}: unknown key", where=where(f"design.{key}"), hint=_hint(key, DESIGN_KEYS))
+    method = str(raw["method"])
+    if method not in DESIGNS:
+        raise InputError(f"design.method: '{method}' is not a design", where=where("design.method"),
+                         hint=_hint(method, DESIGNS))
+    if "seed" not in raw and method != "factorial":
+        raise InputError("design.seed: needed, so that the study is reproducible", where=at, hint="add seed: 1")
+    seed = _count(raw.get("seed", 0), "design.seed", where("design.seed"), 0, 2**32 - 1)
+    n = 0
+    if method != "factorial":
+        if "n" not in raw:
+            raise InputError(f"design.n: needed for {method}", where=at,
+                             hint={"saltelli": "n: the base sample N (N (d + 2) variants; a power of 2)",
+                                   "morris": "n: the number of trajectories r (r (d + 1) variants)",
+                                   "optimise": "n: the population size"}.get(method, "n: the number of variants"))
+        n = _count(raw["n"], "design.n", where("design.n"), 2 if method in ("morris", "optimise") else 1, MAX_SAMPLES)
+        if method in ("saltelli", "sobol") and n & (n - 1):
+            raise InputError(f"design.n: {n} is not a power of 2 (Sobol' sequences balance only there)",
+                             where=where("design.n"), hint=f"n: {1 << (n.bit_length() - 1)} or {1 << n.bit_length()}")
+    levels = _count(raw.get("levels", 3 if method == "factorial" else 4), "design.levels", where("design.levels"), 2, 1000)
+    generations = _count(raw.get("generations", 10), "design.generations", where("design.generations"), 1, 10000)
+    objectives = _objectives(raw.get("objectives"), where("design.objectives"))
+    constraints = raw.get("constraints") or []
+    if not isinstance(constraints, list) or not all(isinstance(c, str) for c in constraints):
+        raise InputError("design.constraints: a list of responses that must be >= 0 (spec margins)",
+                         where=where("design.constraints"))
+    if method != "optimise" and (objectives or constraints):
+        raise InputError("design.objectives and constraints go with method: optimise", where=at)
+    return Design(method, n, seed, levels, objectives, tuple(constraints), generations)
+
+
+def _objectives(raw, where: str) -> tuple[tuple[str, str], ...]:
+    """['peak_loss_angle@1mm max', {kd@100Hz@0.1mm: min}] -> (name, sense) pairs."""
+    if raw is None:
+        return ()
+    items = raw if isinstance(raw, list) else [raw]
+    out = []
+    for item in items:
+        if isinstance(item, dict) and len(item) == 1:
+            (name, sense), = item.items()
+        elif isinstance(item, str) and len(item.split()) == 2:
+            name, sense = item.split()
+        else:
+            raise InputError(f"design.objectives: '{item}' is not 'RESPONSE max' or 'RESPONSE min'", where=where)
+        if str(sense) not in SENSES:
+            raise InputError(f"design.objectives: '{sense}' is not max or min", where=where)
+        out.append((str(name), str(sense)))
+    return tuple(out)
+
+
+def _variables(raw, base, design: Design, where) -> tuple[Variable, ...]:
+    """The variables; for an uncertainty design without any, every scalar value of the set that
+    has a standard error."""
+    from hem_cli.params import LIST_KEYS, QUANTITY_KEYS
+    from hem_cli.study.geometry import QUANTITIES
+
+    if raw is None and design.method == "uncertainty":
+        raw = {k: "stderr" for k, e in base.entries.items() if k not in LIST_KEYS and e.stderr}
+        if not raw:
+            raise InputError("the base set has no standard errors to draw from", where=where("base"),
+                             hint="give variables: with distributions")
+    if not isinstance(raw, dict) or not raw:
+        raise InputError("needs variables: {name: range or distribution}", where=where("variables"),
+                         hint='e.g. variables: {inertia_track.Ii: "1.5e6:2.5e6 kg/m^4"}')
+    known = [k for k in QUANTITY_KEYS if k not in LIST_KEYS] + list(QUANTITIES)
+    out = []
+    for name, body in raw.items():
+        name = str(name)
+        at = where(f"variables.{name}")
+        label = f"variables.{name}"
+        if name in LIST_KEYS:
+            raise InputError(f"{label}: a list of values (the Ogden constants) is not a variable", where=at)
+        if name in QUANTITIES:
+            kind, unit = "geometry", QUANTITIES[name][0]
+        elif name in QUANTITY_KEYS:
+            kind, unit = "parameter", _unit_of(name, base)
+        else:
+            raise InputError(f"{label}: not a parameter key or design quantity", where=at, hint=_hint(name, known))
+        out.append(_variable(name, kind, unit, body, base, design, label, at))
+    if design.method == "uncertainty":
+        for v in out:
+            if v.bounded:
+                raise InputError(f"variables.{v.name}: an uncertainty study draws from distributions, not ranges",
+                                 where=where(f"variables.{v.name}"), hint="write stderr, or a normal distribution")
+    elif design.method in ("factorial", "morris", "optimise"):
+        for v in out:
+            if not v.bounded:
+                raise InputError(f"variables.{v.name}: design {design.method} needs a range lo:hi",
+                                 where=where(f"variables.{v.name}"), hint=f"write e.g. {v.name}: \"lo:hi UNIT\"")
+    return tuple(out)
+
+
+def _unit_of(key: str, base) -> str:
+    from hem_cli.params import DEFAULT_CONTACT, E_UNIT, QUANTITY_KEYS
+
+    if key == "decoupler.E":
+        return E_UNIT[base.text.get("decoupler.contact", DEFAULT_CONTACT)]
+    return QUANTITY_KEYS[key]
+
+
+def _variable(name, kind, unit, body, base, design, label, at) -> Variable:
+    from hem_cli.units import parse_quantity, parse_range
+
+    if isinstance(body, str) and body.strip() == "stderr":
+        entry = base.entries.get(name) if kind == "parameter" else None
+        if entry is None or not entry.stderr:
+            raise InputError(f"{label}: the base set has no standard error for it", where=at,
+                             hint="give a distribution: {distribution: normal, mean: ..., sd: ...}")
+        return Variable(name, unit, kind, "normal", mean=float(entry.value), sd=float(entry.stderr))
+    if isinstance(body, str):
+        body = {"range": body}
+    if not isinstance(body, dict):
+        raise InputError(f"{label}: a range 'lo:hi UNIT', stderr, or a mapping (range, distribution, ...)", where=at)
+    for key in body:
+        if key not in VARIABLE_KEYS:
+            raise InputError(f"{label}.{key}: unknown key", where=at, hint=_hint(key, VARIABLE_KEYS))
+    levels = None if body.get("levels") is None else _count(body["levels"], f"{label}.levels", at, 2, 1000)
+    distribution = str(body.get("distribution", "uniform"))
+    if distribution not in DISTRIBUTIONS:
+        raise InputError(f"{label}.distribution: '{distribution}' is not one of {', '.join(DISTRIBUTIONS)}", where=at)
+    scale = str(body.get("scale", "linear"))
+    if scale not in ("linear", "log"):
+        raise InputError(f"{label}.scale: '{scale}' is not linear or log", where=at)
+    if distribution in ("uniform", "loguniform"):
+        if "range" not in body:
+            raise InputError(f"{label}: needs range: 'lo:hi UNIT'", where=at)
+        lo, hi = parse_range(str(body["range"]), unit, where=f"{at}: {label}.range")
+        if (scale == "log" or distribution == "loguniform") and not lo > 0:
+            raise InputError(f"{label}: a log scale needs a positive range", where=at)
+        return Variable(name, unit, kind, "loguniform" if scale == "log" else distribution, low=lo, high=hi, levels=levels)
+    if "mean" not in body or "sd" not in body:
+        raise InputError(f"{label}: a {distribution} distribution needs mean and sd", where=at)
+    mean = parse_quantity(body["mean"], unit, where=f"{at}: {label}.mean")
+    sd = parse_quantity(body["sd"], unit if distribution == "normal" else "1", where=f"{at}: {label}.sd")
+    if not sd > 0 or (distribution == "lognormal" and not mean > 0):
+        raise InputError(f"{label}: sd must be positive (and a lognormal's median too)", where=at)
+    return Variable(name, unit, kind, distribution, mean=mean, sd=sd, levels=levels)
+
+
+def _geometry(raw: dict, variables, base, where):
+    """The Geometry of the design quantities the variables name (None when they name none),
+    calibrated against the base set (study.geometry.calibrated)."""
+    from hem_cli.study.geometry import DECOUPLER_KEYS, FLOWS, QUANTITIES, TRACK_KEYS, TrackModel, calibrated
+    from hem_cli.units import parse_quantity
+
+    for key in raw:
+        if key not in ("inertia_track", "decoupler"):
+            raise InputError(f"geometry.{key}: unknown key", where=where(f"geometry.{key}"),
+                             hint="geometry has inertia_track: and decoupler:")
+    parts = {v.name.split(".")[0] for v in variables if v.kind == "geometry"}
+    derived = {"inertia_track": TRACK_KEYS, "decoupler": DECOUPLER_KEYS}
+    values: dict[str, float] = {}
+    track = TrackModel()
+    for part in parts:
+        body = raw.get(part)
+        at = where(f"geometry.{part}")
+        if not isinstance(body, dict):
+            raise InputError(f"geometry.{part}: needed for the {part} variables (the base design)", where=where("geometry")
+                             if "geometry" in raw else where("variables"),
+                             hint=f"add geometry: {{{part}: {{...}}}} (README, Design studies)")
+        keys = TRACK_GEOMETRY_KEYS if part == "inertia_track" else DECOUPLER_GEOMETRY_KEYS
+        for key in body:
+            if key not in keys:
+                raise InputError(f"geometry.{part}.{key}: unknown key", where=at, hint=_hint(key, keys))
+        for key in keys:
+            name = f"{part}.{key}"
+            if name in QUANTITIES:
+                if key not in body:
+                    raise InputError(f"geometry.{part}: needs {key}", where=at)
+                values[name] = parse_quantity(body[key], QUANTITIES[name][0], where=f"{at}: geometry.{name}")
+        if part == "inertia_track":
+            flow = str(body.get("flow", "laminar"))
+            if flow not in FLOWS:
+                raise InputError(f"geometry.inertia_track.flow: '{flow}' is not laminar or turbulent", where=at)
+            losses = {k: parse_quantity(body[k], "1", where=f"{at}: geometry.inertia_track.{k}")
+                      for k in ("entry_loss", "exit_loss", "bend_loss") if k in body}
+            f = body.get("friction_factor")
+            if flow == "turbulent" and f is None:
+                raise InputError("geometry.inertia_track: flow turbulent needs friction_factor (Darcy f)", where=at,
+                                 hint="about 0.02-0.05 for a smooth channel at Re 1e4-1e5 (Moody chart)")
+            track = TrackModel(flow, **losses, friction_factor=None if f is None else
+                               parse_quantity(f, "1", where=f"{at}: geometry.inertia_track.friction_factor"))
+        for v in variables:
+            if v.kind == "parameter" and v.name in derived[part]:
+                raise InputError(f"variables.{v.name}: also set by the {part} geometry variables", where=where(
+                    f"variables.{v.name}"), hint="vary either the parameter or the geometry, not both")
+    if not parts:
+        return None
+    density = viscosity = math.nan
+    if "inertia_track" in parts:
+        density, viscosity = base.require("fluid.density"), base.require("fluid.viscosity")
+    identified = {k: float(e.value) for k, e in base.entries.items() if not isinstance(e.value, tuple)}
+    return calibrated(values, density, viscosity, track, identified)
+
+
+def _dask(raw, where) -> tuple[str | None, int | None]:
+    if raw is None:
+        return None, None
+    if not isinstance(raw, dict):
+        raise InputError("dask: a mapping (scheduler: tcp://HOST:8786, batch: N)", where=where("dask"))
+    for key in raw:
+        if key not in ("scheduler", "batch"):
+            raise InputError(f"dask.{key}: unknown key", where=where(f"dask.{key}"), hint="scheduler, batch")
+    batch = None if raw.get("batch") is None else _count(raw["batch"], "dask.batch", where("dask.batch"), 1, 10000)
+    scheduler = raw.get("scheduler")
+    return (None if scheduler is None else str(scheduler)), batch
+
+
+def _check_objectives(study: Study, where) -> None:
+    from hem_cli.study.responses import response_names
+
+    names = response_names(study)
+    design = study.design
+    for name, _ in design.objectives:
+        if name not in names:
+            raise InputError(f"design.objectives: '{name}' is not a response of this study",
+                             where=where("design.objectives"), hint=_hint(name, names))
+    for name in design.constraints:
+        if name not in names:
+            raise InputError(f"design.constraints: '{name}' is not a response of this study",
+                             where=where("design.constraints"), hint=_hint(name, names))
+    if design.method == "optimise" and not design.objectives and not study.spec:
+        raise InputError("design optimise needs objectives, or a spec (the worst margin is then maximised)",
+                         where=where("design"))
