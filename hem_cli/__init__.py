@@ -33,6 +33,11 @@ _PUBLIC = {
     "noise_floor": "hem_cli.core.compare",
     # design targets
     "Target": "hem_cli.core.spec", "evaluate": "hem_cli.core.spec",
+    # design studies (extra [study] for Dask, SALib and pymoo)
+    "load_study": "hem_cli.study.file", "Study": "hem_cli.study.spec", "run_study": "hem_cli.study.runner",
+    "StudyResult": "hem_cli.study.runner", "SerialExecutor": "hem_cli.study.executors",
+    "PoolExecutor": "hem_cli.study.executors", "DaskExecutor": "hem_cli.study.executors",
+    "track_parameters": "hem_cli.study.geometry", "decoupler_parameters": "hem_cli.study.geometry",
 }
 
 __all__ = ["__version__", *_PUBLIC]

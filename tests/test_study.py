@@ -352,3 +352,40 @@ design:
                        & (feasible["inertia_track.Ri1 [N*s/m^5]"] == pset.value("inertia_track.Ri1"))].iloc[0]
         x, y = row["peak_loss_angle@1mm [deg]"], row["kd@100Hz@0.1mm [N/mm]"]
         assert not np.any((a >= x) & (b <= y) & ((a > x) | (b < y)))  # nothing evaluated is better in both
+
+
+def test_a_pipeline_config_as_base_gives_its_set_sweeps_and_spec(tmp_path, run):
+    shutil.copy(MOUNT, tmp_path / "mount.yaml")
+    (tmp_path / "pipeline.yaml").write_text(
+        "pipeline: hem.pipeline/1\nparams: mount.yaml\nsweeps:\n"
+        '  - {freq: "1:50", points: 6, amplitude: 1mm, linear: true}\n'
+        '  - {freq: "20:200", points: 6, amplitude: 0.1mm, linear: true}\n'
+        f"spec: {SPEC}\n")
+    path = tmp_path / "study.yaml"
+    path.write_text("study: hem.study/1\nbase: pipeline.yaml\nvariables: {rubber.Kr: '350:450 N/mm'}\n"
+                    "design: {method: lhs, n: 2, seed: 1}\n")
+    out = tmp_path / "out"
+    r = run(["study", path, "--out", out, "--executor", "serial", "--no-plots"])
+    assert r.exit_code == 0, r.stderr
+    from hem_cli.params import load_params
+
+    made = load_params(out / "base" / "mount.yaml")  # the pipeline's set (no steps: the starting set)
+    assert made.value("inertia_track.Ii") == load_params(MOUNT).value("inertia_track.Ii")
+    table = pd.read_parquet(out / "results.parquet")
+    assert "margin:kd-100hz-0.1mm [N/mm]" in table.columns  # the pipeline's spec
+    assert (table["n_centred"] == 12).all()  # its two 6-point sweeps
+    again = run(["study", path, "--out", out, "--executor", "serial", "--no-plots"])  # resumes: no pipeline run
+    assert again.exit_code == 0 and "making the base set" not in again.stderr and "0 run, 3 from the journal" in again.stderr
+
+
+def test_the_readmes_study_file_reads(tmp_path):
+    import re
+
+    from hem_cli.study.file import load_study
+
+    text = re.search(r"```yaml\n(study: hem\.study/1.*?)```", (ROOT / "README.md").read_text(), re.S).group(1)
+    text = text.replace("base: ../out/mount.yaml", f"base: {MOUNT}").replace("spec: example-spec.yaml", f"spec: {SPEC}")
+    (tmp_path / "study.yaml").write_text(text)
+    study = load_study(str(tmp_path / "study.yaml"))
+    assert study.names == ("inertia_track.length", "chamber.C1", "decoupler.gap", "rubber.Kr")
+    assert study.scheduler == "tcp://head:8786" and study.batch == 8 and study.design.n == 256

@@ -67,7 +67,9 @@ def _pipeline_base(config: str, folder: Path):
             rc = typer.main.get_command(app).main(["pipeline", config, "--out", str(folder / BASE_FOLDER), "--no-plots"],
                                                   standalone_mode=False, prog_name="hem")
         except NotTrustworthy:
-            rc = 0 if mount.exists() else 4
+            rc = 4
+        if rc == 4 and mount.exists():  # missed targets: the set is made all the same
+            rc = 0
         if rc not in (None, 0):
             raise InputError(f"the pipeline of the base failed (exit {rc})", where=config)
     return load_params(mount)
@@ -145,7 +147,6 @@ def study_command(
     scheduler = scheduler or study.scheduler
     if scheduler and not re.match(r"^(tcp|tls|inproc|ucx)://\S+$", scheduler):
         raise InputError(f"'{scheduler}' is not a scheduler address", where="--scheduler", hint="e.g. tcp://HOST:8786")
-    folder.mkdir(exist_ok=True)
     command = " ".join(["hem", "study", study_file, "--out", out] + (["--scheduler", scheduler] if scheduler else []))
     bar = _Bar()
     pool = None
@@ -164,7 +165,7 @@ def study_command(
     failed = sum(r["status"] == "failed" for r in result.rows)
     undecided = sum(r["status"] == "not-converged" for r in result.rows)
     sys.stderr.write(f"hem study: {len(result.rows)} variants ({result.ran} run, {result.reused} from the journal) in "
-                     f"{result.elapsed:.1f} s on {result.workers} {result.executor} workers; wrote "
+                     f"{result.elapsed:.1f} s on {result.workers} {result.executor} worker{'s' if result.workers > 1 else ''}; wrote "
                      + ", ".join(str(folder / n) for n in written) + "\n")
     if undecided:
         warn(f"{undecided} variants have sweep points that did not converge (status not-converged; "

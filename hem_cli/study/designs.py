@@ -132,19 +132,27 @@ def _draws(study) -> np.ndarray:
 def analyse(study, sample_: Sample, outputs: dict[str, np.ndarray]) -> dict[str, dict]:
     """Sensitivity indices of each response for a Morris or Saltelli design (others: {}).
 
-    Responses with any nan (a failed or undecided variant) are analysed without them only where
-    the method allows (it does not: such responses are left out, with the reason).
-    saltelli -> {response: {"S1", "S1_conf", "ST", "ST_conf"} (arrays over the variables)};
-    morris -> {response: {"mu_star", "mu_star_conf", "sigma"}}; conf: 95 % bootstrap half-widths."""
+    Both samples come in blocks: a Morris trajectory (d + 1 variants), a Saltelli base point with
+    its d + 2 cross combinations. A variant without a value (failed, or a response that reads a
+    point not converged) takes its whole block out of that response's analysis; `dropped` says
+    how many blocks went. saltelli -> {response: {"S1", "S1_conf", "ST", "ST_conf"}} (arrays over
+    the variables); morris -> {response: {"mu_star", "mu_star_conf", "sigma"}}; conf: the 95 %
+    bootstrap half-widths SALib gives. A response that does not vary, or that too few blocks
+    have, is {"skipped": why}."""
     d = study.design
     if d.method not in ("saltelli", "morris"):
         return {}
+    dim = len(study.variables)
+    size = dim + (2 if d.method == "saltelli" else 1)
     out = {}
     for name, y in outputs.items():
         y = np.asarray(y, float)
-        if np.isnan(y).any():
-            out[name] = {"skipped": f"{int(np.isnan(y).sum())} variants without a value"}
+        complete = np.isfinite(y.reshape(-1, size)).all(axis=1)
+        keep = np.repeat(complete, size)
+        if complete.sum() < max(2, complete.size // 2):
+            out[name] = {"skipped": f"{int((~np.isfinite(y)).sum())} variants without a value"}
             continue
+        y = y[keep]
         if np.ptp(y) == 0:
             out[name] = {"skipped": "the same value in every variant"}
             continue
@@ -156,6 +164,7 @@ def analyse(study, sample_: Sample, outputs: dict[str, np.ndarray]) -> dict[str,
         else:
             from SALib.analyze import morris
 
-            r = morris.analyze(problem(study), sample_.unit, y, num_levels=d.levels, seed=d.seed)
+            r = morris.analyze(problem(study), sample_.unit[keep], y, num_levels=d.levels, seed=d.seed)
             out[name] = {k: np.asarray(r[k], float) for k in ("mu_star", "mu_star_conf", "sigma")}
+        out[name]["dropped"] = int((~complete).sum())
     return out

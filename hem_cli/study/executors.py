@@ -51,8 +51,9 @@ class SerialExecutor:
     def run(self, study, batches):
         from hem_cli.study.variant import run_variant
 
-        for batch in batches:
-            yield [run_variant(study, i, v, single_thread=False) for i, v in batch]
+        for batch in batches:  # row by row: nothing is in flight but the one variant
+            for i, v in batch:
+                yield [run_variant(study, i, v, single_thread=False)]
 
     def close(self) -> None:
         pass
@@ -143,7 +144,7 @@ class DaskExecutor:
                 client = Client(scheduler, timeout="30s")
             else:
                 self._cluster = LocalCluster(n_workers=workers or cores(), threads_per_worker=1, processes=True,
-                                             dashboard_address=None, silence_logs=logging.ERROR)
+                                             dashboard_address=":0", silence_logs=logging.ERROR)
                 client = Client(self._cluster)
         self.client = client
         self.scheduler = scheduler

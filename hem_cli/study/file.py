@@ -26,6 +26,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import math
+import os
 from pathlib import Path
 
 from hem_cli.errors import InputError
@@ -64,8 +65,7 @@ def load_study(path: str, *, base_set=None) -> Study:
         if key not in TOP_KEYS:
             raise InputError(f"{key}: unknown key", where=where(str(key)), hint=_hint(key, TOP_KEYS))
     check_schema(data.get("study", SCHEMA), SCHEMA, key="study", where=where("study"))
-    folder = Path(path).resolve().parent
-    digest = hashlib.sha256(text.encode())
+    folder = Path(os.path.abspath(path)).parent  # as named: a linked folder keeps its own neighbours
 
     # -- base: a parameter set, or a pipeline config (its sweeps and spec are the defaults)
     if not data.get("base"):
@@ -73,7 +73,6 @@ def load_study(path: str, *, base_set=None) -> Study:
                          hint="add e.g. base: ../out/mount.yaml")
     base_path = _relative(folder, data["base"])
     base_text = read_text(base_path, "base of the study")
-    digest.update(base_text.encode())
     plan = None
     if _is_pipeline(base_text, base_path):
         from hem_cli.cli.pipeline import load_plan
@@ -105,7 +104,6 @@ def load_study(path: str, *, base_set=None) -> Study:
         if isinstance(data["spec"], str):
             spec_source = _relative(folder, data["spec"])
             spec = tuple(load_spec(spec_source))
-            digest.update(Path(spec_source).read_bytes())
         else:
             spec_source = f"{path} (spec:)"
             spec = tuple(parse_spec(data["spec"], path, {k[5:]: n for k, n in lines.items() if k.startswith("spec.")}))
@@ -123,15 +121,25 @@ def load_study(path: str, *, base_set=None) -> Study:
     scheduler, batch = _dask(data.get("dask"), where)
     study = Study(source=path, base=base, base_source=base_path, variables=variables, design=design,
                   sweeps=sweeps, spec=spec, spec_source=spec_source, kd_at=kd_at, geometry=geometry,
-                  scheduler=scheduler, batch=batch, fingerprint=digest.hexdigest()[:16],
+                  scheduler=scheduler, batch=batch, fingerprint=fingerprint(base, variables, design, sweeps, spec, kd_at,
+                                                                            geometry),
                   meta={"pipeline": base_path if plan is not None else None})
     _check_objectives(study, where)
     return study
 
 
-def _relative(folder: Path, value) -> str:
-    import os
+def fingerprint(base, variables, design, sweeps, spec, kd_at, geometry) -> str:
+    """A digest of what decides a study's rows: the base set, the variables, the design, the
+    sweeps, the targets, the responses and the geometry (not the file's text: a study moved or
+    commented keeps its journal; the executor and batch size do not count)."""
+    from hem_cli.params import dump_params
 
+    parts = [dump_params(base, header="-"), repr(variables), repr(design), repr([s.argv for s in sweeps]),
+             repr(spec), repr(kd_at), repr(geometry)]
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:16]
+
+
+def _relative(folder: Path, value) -> str:
     p = Path(str(value))
     return os.path.relpath(p if p.is_absolute() else folder / p)
 

@@ -95,7 +95,9 @@ def sensitivity_frame(study, indices):
         if "skipped" in ix:
             continue
         for j, variable in enumerate(study.names):
-            rows.append({"response": name, "variable": variable, **{k: float(v[j]) for k, v in ix.items()}})
+            rows.append({"response": name, "variable": variable,
+                         **{k: float(v[j]) for k, v in ix.items() if k != "dropped"},
+                         "blocks_dropped": ix["dropped"]})
     return pd.DataFrame(rows)
 
 

@@ -6,7 +6,8 @@
   variants left out;
 - pareto.png: the first two objectives of an optimisation, every evaluation and the Pareto set;
 - bands.png (uncertainty design): Kd and loss angle over frequency per sweep amplitude, the
-  median and the 5-95 % band over the variants.
+  median and the 5-95 % band over the variants, and the band's width relative to the median
+  (the example mount's is about 1 % wide: a line at full scale).
 """
 
 from __future__ import annotations
@@ -21,11 +22,15 @@ def headline(study, rows) -> list[str]:
     margin (those with a value in some variant), at most MAX_PANELS."""
     from hem_cli.study.responses import response_names
 
-    names = response_names(study)
-    ranked = ([n for n in names if n.startswith("peak_loss_angle")] + [n for n in names if n.startswith("kd@")]
-              + [n for n in names if n == "min_margin"] + [n for n in names if n.startswith("notch_kd")])
-    have = [n for n in ranked if any(np.isfinite(r.get(n, np.nan)) for r in rows)]
+    have = [n for n in _ranked(response_names(study)) if any(np.isfinite(r.get(n, np.nan)) for r in rows)]
     return have[:MAX_PANELS]
+
+
+def _ranked(names) -> list[str]:
+    """Response names, the headline ones first (loss-angle peaks, Kd at frequencies, worst margin)."""
+    first = ([n for n in names if n.startswith("peak_loss_angle")] + [n for n in names if n.startswith("kd@")]
+              + [n for n in names if n == "min_margin"])
+    return first + [n for n in names if n not in first]
 
 
 def _label(study, name: str) -> str:
@@ -39,7 +44,7 @@ def plot_sensitivity(study, indices, path) -> bool:
     """Bars of the indices (module docstring); False when no response could be analysed."""
     from hem_cli.plots import figure, save
 
-    shown = [n for n in indices if "skipped" not in indices[n]][:MAX_PANELS]
+    shown = [n for n in _ranked(list(indices)) if "skipped" not in indices[n]][:MAX_PANELS]
     if not shown:
         return False
     names = list(study.names)
@@ -120,8 +125,8 @@ def plot_bands(study, curves, path) -> bool:
 
     if curves.empty:
         return False
-    fig = figure(figsize=(7.5, 7), constrained_layout=True)
-    a1, a2 = fig.subplots(2, 1, sharex=True)
+    fig = figure(figsize=(7.5, 9), constrained_layout=True)
+    a1, a2, a3 = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": (2, 2, 1.2)})
     n = curves["variant"].nunique()
     for k, plan in enumerate(study.sweeps, start=1):
         for amp in plan.amplitudes * 1e3:
@@ -135,10 +140,13 @@ def plot_bands(study, curves, path) -> bool:
                 line, = ax.plot(q.index, q[0.5], label=f"{amp:g} mm (median)")
                 ax.fill_between(q.index, q[0.05], q[0.95], color=line.get_color(), alpha=0.25,
                                 label=f"{amp:g} mm (5-95 %)")
+                if column.startswith("K_dyn"):  # a narrow band, readable: its width relative to the median
+                    a3.plot(q.index, 100 * (q[0.95] - q[0.05]) / q[0.5], color=line.get_color(), label=f"{amp:g} mm Kd")
     a1.set_ylabel("Kd [N/mm]")
     a2.set_ylabel("loss angle [deg]")
-    a2.set_xlabel("frequency [Hz]")
-    a2.set_xscale("log")
+    a3.set_ylabel("Kd 5-95 % width\n/ median [%]")
+    a3.set_xlabel("frequency [Hz]")
+    a3.set_xscale("log")
     a1.legend(fontsize=8)
     a1.set_title(f"uncertainty: {n} draws from the set's standard errors and correlations", fontsize=10)
     save(fig, path, dpi=110)

@@ -14,7 +14,8 @@ def _number(x, digits: int = 4) -> str:
 
 
 def reproduce(study, best_file: str, stem: str) -> list[str]:
-    """The commands that reproduce a best design's sweeps and check its targets."""
+    """The commands that reproduce a best design's sweeps (into STEM-sweep-K.csv in the working
+    folder: the study's folder holds only what a study writes) and check its targets."""
     lines, csvs = [], []
     for k, plan in enumerate(study.sweeps, start=1):
         csv = f"{stem}-sweep-{k}.csv"
@@ -52,8 +53,10 @@ def write_report(result, folder, best_files: list[str], plots: list[str], comman
            f"- design: {d.method}" + (f", n = {d.n}" if d.n else "") + f", seed {d.seed}; variables: "
            + ", ".join(f"`{v.name}` ({_describe(v)})" for v in study.variables),
            f"- variants: {len(rows)} ({status['ok']} ok, {status['not-converged']} with points not converged, "
-           f"{status['failed']} failed); run now {result.ran}, found in the journal {result.reused}",
-           f"- executor: {result.executor} ({result.workers} workers); {result.elapsed:.1f} s"
+           f"{status['failed']} failed); run now {result.ran}, found in the journal {result.reused} "
+           "(counts with the base design)",
+           f"- executor: {result.executor} ({result.workers} worker{'s' if result.workers > 1 else ''}); "
+           f"{result.elapsed:.1f} s"
            + (f"; a variant takes {np.median(times):.3g} s (median) on one core" if times else ""),
            ""]
     if study.geometry is not None:
@@ -71,15 +74,18 @@ def write_report(result, folder, best_files: list[str], plots: list[str], comman
                 out.append(f"- `{name}`: not analysed ({result.indices[name]['skipped']})")
                 continue
             kind = "ST" if "ST" in result.indices[name] else "mu*"
+            dropped = result.indices[name]["dropped"]
             out.append(f"- `{name}` [{units[name]}], by {kind}: " + ", ".join(
-                f"`{v}` {x:.3g} ± {c:.2g}" for v, x, c in ranked[:4]))
+                f"`{v}` {x:.3g} ± {c:.2g}" for v, x, c in ranked[:4])
+                + (f" ({dropped} {'trajectories' if kind == 'mu*' else 'base samples'} without a value left out)"
+                   if dropped else ""))
         out.append("")
     if result.best:
         by_variant = {r["variant"]: r for r in rows}
         out += ["## Best designs", "",
                 "Ranked by " + ("the Pareto set of the objectives" if result.pareto else
                                 "the objective" if d.method == "optimise" and d.objectives else
-                                "the worst relative margin (min_margin, margin / |bound| over the spec's targets)")
+                                "the worst relative margin (min_margin: margin / |bound|, the smallest over the spec's targets)")
                 + ". Each is a parameter set; the commands reproduce its sweeps and check its targets.", ""]
         heads = [v.name for v in study.variables] + [n for n in units if n.startswith("margin:") or n == "min_margin"
                                                      or n in dict(d.objectives)]
@@ -93,7 +99,7 @@ def write_report(result, folder, best_files: list[str], plots: list[str], comman
         out.append("")
         for variant, file in zip(result.best, best_files):
             out += [f"`{file}` (variant {variant}):", "", "```sh",
-                    *reproduce(study, str(Path(folder) / file), str(Path(folder) / Path(file).stem)), "```", ""]
+                    *reproduce(study, str(Path(folder) / file), f"{Path(folder).name}-{Path(file).stem}"), "```", ""]
     failed = [r for r in rows if r["status"] == "failed"]
     if failed:
         out += ["## Failed variants", ""] + [f"- variant {r['variant']}: {r['error']}" for r in failed[:10]]

@@ -34,11 +34,10 @@ class Journal:
         if self.path.exists():
             self._read(header)
         else:
+            from hem_cli.params import write_atomic
+
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            with open(self.path, "w", encoding="utf-8") as fh:
-                fh.write(json.dumps(header) + "\n")
-                fh.flush()
-                os.fsync(fh.fileno())
+            write_atomic(self.path, json.dumps(header) + "\n")  # a kill leaves no half header
 
     def _read(self, header: dict) -> None:
         with open(self.path, encoding="utf-8") as fh:
@@ -51,20 +50,20 @@ class Journal:
             raise InputError(f"{self.path} is not a study journal", where="--out",
                              hint="give an empty or new folder")
         if first.get("study") != header["study"]:
-            raise InputError(f"{self.path.parent} holds the results of another study (or of this file before an edit)",
+            raise InputError(f"{self.path.parent} holds the results of another study (another base, "
+                             "variables, design, sweeps or targets)",
                              where="--out", hint="give another --out, or remove the folder to start again")
-        for i, line in enumerate(lines[1:], start=2):
+        # every line but the last ends with a newline; a last one that does not was cut by a kill
+        for i, line in enumerate(lines[1:-1], start=2):
             if not line.strip():
                 continue
             try:
                 row = json.loads(line)
             except json.JSONDecodeError:
-                if i >= len(lines) - 1:  # the last line, cut by a kill while it was written
-                    break
                 raise InputError(f"line {i} is not JSON", where=str(self.path),
                                  hint="the journal was edited; remove the folder to start again") from None
             self.rows[row["key"]] = row
-        if lines and lines[-1].strip():  # a partial last line: cut it off before appending
+        if len(lines) > 1 and lines[-1]:  # cut it off before appending
             with open(self.path, "w", encoding="utf-8") as fh:
                 fh.write("\n".join(lines[:-1]) + "\n")
 
