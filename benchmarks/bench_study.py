@@ -49,6 +49,7 @@ def study_file(folder: Path, base: Path, n: int, seed: int) -> Path:
              "variables:"]
     lines += [f'  {k}: "{0.8 * p.value(k):.6g}:{1.2 * p.value(k):.6g} {u}"' for k, u in keys.items()]
     lines.append(f"design: {{method: lhs, n: {n}, seed: {seed}}}")
+    lines.append("dask: {batch: 2}")  # small batches: the last tasks do not leave a worker idle
     path = folder / f"study-{n}-{seed}.yaml"
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -102,7 +103,8 @@ def main() -> None:
     for i, v in enumerate(values):
         run_variant(study, i, v)
     single = a.n / (time.perf_counter() - t0)
-    print(f"single process (one core): {single:.2f} variants/s ({1e3 / single:.0f} ms per variant)")
+    print(f"single process (one core): {single:.2f} variants/s ({1e3 / single:.0f} ms per variant); "
+          f"load average {os.getloadavg()[0]:.1f}")
 
     for name, make in (("pool", lambda: PoolExecutor(W)), ("dask LocalCluster", lambda: DaskExecutor(W))):
         t0 = time.perf_counter()
@@ -119,9 +121,12 @@ def main() -> None:
         memory = rss_of(pids)
         ex.close()
         rate = (a.n + 1) / wall
-        print(f"{name}, {W} workers: {rate:.2f} variants/s, efficiency {rate / (W * single):.2f} of {W} x single; "
-              f"start-up {startup:.1f} s; overhead {1e3 * max(W * wall - own, 0) / (a.n + 1):.1f} ms per variant "
-              f"(of {1e3 * own / (a.n + 1):.0f} ms); worker RSS {max(memory):.0f} MB")
+        per = own / (a.n + 1)  # a variant's own time in the workers (longer than alone when cores are shared)
+        print(f"{name}, {W} workers: {rate:.2f} variants/s, efficiency {rate / (W * single):.2f} of {W} x single "
+              f"({rate * per / W:.2f} of what the workers' own variant times allow: {1e3 * per:.0f} ms each, against "
+              f"{1e3 / single:.0f} ms alone); start-up {startup:.1f} s; overhead "
+              f"{1e3 * max(W * wall - own, 0) / (a.n + 1):.1f} ms per variant; worker RSS {max(memory):.0f} MB; "
+              f"load average {os.getloadavg()[0]:.1f}")
 
     if a.big:
         ex = DaskExecutor(W)

@@ -124,14 +124,13 @@ def study_command(
     state counts, time), curves.parquet, the plots, best-N.yaml (the best designs as parameter
     sets) and report.md with the commands that reproduce them. Finished variants are written to
     DIR/journal.jsonl as they come: a re-run skips them, so an interrupted study resumes. A failed
-    variant is a row with its error.
+    variant is a row with its error (a warning; exit 4 only when every variant failed).
 
     Example: hem study configs/example-study.yaml --out study
 
     On a cluster: hem study configs/example-study.yaml --out study --scheduler tcp://head:8786
     """
     from hem_cli.cli.common import warn
-    from hem_cli.params import load_params  # noqa: F401 (the set loads before any worker starts)
     from hem_cli.study.executors import make_executor
     from hem_cli.study.file import load_study
     from hem_cli.study.runner import run_study

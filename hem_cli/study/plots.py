@@ -92,7 +92,9 @@ def plot_scatter(study, rows, path) -> bool:
             if j == 0:
                 ax.set_ylabel(_label(study, name), fontsize=8)
             ax.tick_params(labelsize=7)
-    fig.suptitle(f"{len(ok)} variants ({study.design.method})", fontsize=11)
+    more = len(study.variables) - len(variables)
+    fig.suptitle(f"{len(ok)} variants ({study.design.method})" + (f"; the first {len(variables)} variables of "
+                                                                  f"{len(study.variables)}" if more else ""), fontsize=11)
     save(fig, path, dpi=100)
     return True
 
