@@ -336,7 +336,7 @@ def test_unknown_parameter_set_schema(run, tmp_path):
     params.write_text("schema: hem.params/7\n")
     _refused(run(["params", "validate", params]), f"{params}:1", "schema: 'hem.params/7' is not a schema this version reads",
              "a parameter set has schema: hem.params/1; known schemas: hem.params/1 (parameter set), hem.spec/1 (spec), "
-             "hem.pipeline/1 (pipeline config), hem.spring/1 (spring geometry)")
+             "hem.pipeline/1 (pipeline config), hem.spring/1 (spring geometry), hem.study/1 (study)")
 
 
 def test_unknown_spec_schema_lists_the_known_ones(run, tmp_path, sweep):

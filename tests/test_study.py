@@ -362,7 +362,8 @@ def test_a_pipeline_config_as_base_gives_its_set_sweeps_and_spec(tmp_path, run):
         '  - {freq: "20:200", points: 6, amplitude: 0.1mm, linear: true}\n'
         f"spec: {SPEC}\n")
     path = tmp_path / "study.yaml"
-    path.write_text("study: hem.study/1\nbase: pipeline.yaml\nvariables: {rubber.Kr: '350:450 N/mm'}\n"
+    path.write_text("study: hem.study/1\nbase: pipeline.yaml\nvariables: {inertia_track.length: '90:130 mm'}\n"
+                    "geometry: {inertia_track: {length: 110 mm, area: 60 mm^2, bends: 2}}\n"  # fluid: from the set
                     "design: {method: lhs, n: 2, seed: 1}\n")
     out = tmp_path / "out"
     r = run(["study", path, "--out", out, "--executor", "serial", "--no-plots"])

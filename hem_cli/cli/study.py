@@ -132,17 +132,20 @@ def study_command(
     """
     from hem_cli.cli.common import warn
     from hem_cli.study.executors import make_executor
-    from hem_cli.study.file import load_study
+    from hem_cli.study.file import base_pipeline, load_study
     from hem_cli.study.runner import run_study
     from hem_cli.units import check_count
 
     if workers is not None:
         check_count(workers, where="--workers", hi=4096)
     folder = Path(out)
-    study = load_study(study_file)
+    pipeline = base_pipeline(study_file)
+    base_set = None
+    if pipeline is not None:  # the set its steps make, once, before the study is read against it
+        _check_folder(folder, {"STUDY.yaml": study_file, "base:": pipeline})
+        base_set = _pipeline_base(pipeline, folder)
+    study = load_study(study_file, base_set=base_set)
     _check_folder(folder, {"STUDY.yaml": study_file, "base:": study.base_source, "spec:": study.spec_source})
-    if study.meta.get("pipeline"):
-        study = load_study(study_file, base_set=_pipeline_base(study.meta["pipeline"], folder))
     scheduler = scheduler or study.scheduler
     if scheduler and not re.match(r"^(tcp|tls|inproc|ucx)://\S+$", scheduler):
         raise InputError(f"'{scheduler}' is not a scheduler address", where="--scheduler", hint="e.g. tcp://HOST:8786")

@@ -51,8 +51,7 @@ def load_study(path: str, *, base_set=None) -> Study:
     """The study in `path`, every key checked (unknown keys, units, ranges, designs, objectives).
 
     base_set : the ParameterSet to use when `base:` is a pipeline config (the set its steps make:
-    the caller runs them, `hem_cli.cli.study`); without it, such a study is read with an empty
-    base, enough to check the file."""
+    the caller runs them, `hem_cli.cli.study`; `base_pipeline` says whether it must)."""
     from hem_cli.yamlio import check_schema, read_mapping, read_text
 
     text = read_text(path, "study")
@@ -126,6 +125,18 @@ def load_study(path: str, *, base_set=None) -> Study:
                   meta={"pipeline": base_path if plan is not None else None})
     _check_objectives(study, where)
     return study
+
+
+def base_pipeline(path: str) -> str | None:
+    """The pipeline config a study's `base:` names (relative to the working folder), or None when
+    its base is a parameter set: the caller runs that pipeline for the set before `load_study`."""
+    from hem_cli.yamlio import read_mapping, read_text
+
+    data, _ = read_mapping(read_text(path, "study"), path, "study", f"with study: {SCHEMA}, base:, variables: and design:")
+    if not isinstance(data.get("base"), str):
+        return None
+    base_path = _relative(Path(os.path.abspath(path)).parent, data["base"])
+    return base_path if _is_pipeline(read_text(base_path, "base of the study"), base_path) else None
 
 
 def fingerprint(base, variables, design, sweeps, spec, kd_at, geometry) -> str:
