@@ -40,6 +40,11 @@ _PUBLIC = {
     "state_space_model": "hem_cli.export.statespace", "fit_state_space": "hem_cli.export.statespace",
     "StateSpaceFit": "hem_cli.export.statespace",
     "build_fmu": "hem_cli.export.fmu", "FmuBuild": "hem_cli.export.fmu",
+    # design studies (extra [study] for Dask, SALib and pymoo)
+    "load_study": "hem_cli.study.file", "Study": "hem_cli.study.spec", "run_study": "hem_cli.study.runner",
+    "StudyResult": "hem_cli.study.runner", "SerialExecutor": "hem_cli.study.executors",
+    "PoolExecutor": "hem_cli.study.executors", "DaskExecutor": "hem_cli.study.executors",
+    "track_parameters": "hem_cli.study.geometry", "decoupler_parameters": "hem_cli.study.geometry",
 }
 
 __all__ = ["__version__", *_PUBLIC]
