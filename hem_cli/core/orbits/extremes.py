@@ -18,8 +18,9 @@ def orbit_extremes(mod: OrbitModel, Y0, TG, NS, half) -> tuple[np.ndarray, np.nd
     The time at the stop is integrated with |xd| - gap linear within each step."""
     n = mod.f.size
     p1_min, contact = np.full(n, np.nan), np.full(n, np.nan)
+    order = np.argsort(NS, kind="stable")  # batches of similar step counts: no padding to the longest grid
     for b in range(0, n, _EXTREMES_BATCH):
-        i = np.arange(b, min(n, b + _EXTREMES_BATCH))
+        i = order[b:b + _EXTREMES_BATCH]
         ns = np.asarray(NS[i], np.int64)
         tg = np.ascontiguousarray(TG[i, :int(ns.max()) + 1])
         REC, _, its = _k.record(mod.par, mod.X[i], mod.w[i], mod.Br[i], np.ascontiguousarray(Y0[i]),
