@@ -526,6 +526,10 @@ def cavitation_conditions(pset: ParameterSet) -> tuple[float, float]:
 
     vapour = pset.value("fluid.vapour_pressure", WATER_GLYCOL_VAPOUR_PRESSURE)
     preload = pset.value("mount.preload", 0.0)
+    for key, v in (("fluid.vapour_pressure", vapour), ("mount.preload", preload)):
+        if not (v >= 0 and v < float("inf")):
+            raise InputError(f"must not be negative (is {v:g})", where=key,
+                             hint="hem params validate lists every such value")
     if not preload:
         return 0.0, vapour
     Ks = pset.value("rubber.Ks") or pset.require("rubber.Kr")

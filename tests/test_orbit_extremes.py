@@ -123,3 +123,15 @@ def test_kd_over_amplitude_is_continuous_through_the_decoupler_closing():
         assert r.decoupler_contact[np.argmax(dk)] > 0 and r.decoupler_contact[0] == 0
     assert 0.40 < steps[1.05] / steps[1.10] < 0.60
     assert steps[1.10] < 0.10
+
+
+@pytest.mark.parametrize("entry", ["fluid: {vapour_pressure: -2 kPa}", "mount: {preload: -1 kN}"])
+def test_a_negative_vapour_pressure_or_preload_is_refused(run, tmp_path, entry):
+    path, _ = example_set(tmp_path)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(path.read_text() + entry + "\n")
+    for argv in (["sweep", bad, "--freq", "10", "--amplitude", "1mm", "-o", tmp_path / "s.csv"],
+                 ["simulate", bad, "--freq", "10", "--amplitude", "1mm", "-o", tmp_path / "h.csv"]):
+        res = run(argv)
+        assert res.exit_code == 3 and "must not be negative" in res.stderr and not (tmp_path / argv[-1].name).exists()
+

@@ -90,6 +90,7 @@ def sweep_command(
                          hint="split the sweep into several runs")
     measured_sweep = read_measured(measured) if measured else None
     pset, model = load_model(params)
+    p_static, vapour = cavitation_conditions(pset)
     outside_validated_range(freqs)  # a warning, once the input is known to be good
     dropped = linear_warning(model) if linear else None
     if dropped:
@@ -97,7 +98,6 @@ def sweep_command(
     result = sweep(model, freqs, amps, linear=linear) if rig is None else stepped_sweep(model, freqs, amps, rig)
     for w in result.warnings:
         warn(w)
-    p_static, vapour = cavitation_conditions(pset)
     rows = sweep_rows(result, p_static, vapour)
     cavitation = cavitation_warning(rows, vapour)
     if cavitation:
@@ -175,11 +175,11 @@ def simulate_command(
                          hint="write e.g. --amplitude 1mm; hem sweep takes ranges")
     X = float(X[0])
     pset, model = load_model(params)
+    p_static, vapour = cavitation_conditions(pset)
     outside_validated_range([f])
     history = simulate(model, f, X, cycles=cycles)
     for w in history.warnings:
         warn(w)
-    p_static, vapour = cavitation_conditions(pset)
     lowest = absolute_minimum(history.P1.min(), p_static)
     if lowest < vapour:
         warn(f"cavitation: the upper chamber's absolute pressure falls to {lowest / 1e3:.4g} kPa, below the fluid's vapour "
