@@ -180,8 +180,9 @@ def ss_command(
         raise NotTrustworthy(f"{len(failed)} of {len(fits)} models miss the rule; at {fit.amplitude * 1e3:g} mm: "
                              + "; ".join(fit.notes), where="export ss",
                              hint="the best model is written; its kd_error and phase_error_deg say by how much"
-                             + ("; a hysteretic rubber's constant loss angle is no rational function: fit a viscous "
-                                "set (hem stiffness --damping viscous)" if model.loss_factor is not None else ""))
+                             + ("; a hysteretic rubber (constant loss angle at constant storage) is not causal, so no "
+                                "stable linear model follows it over a wide band: fit a narrower band or a viscous set "
+                                "(hem stiffness --damping viscous)" if model.loss_factor is not None else ""))
 
 
 @app.command("fmu")
