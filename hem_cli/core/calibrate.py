@@ -33,7 +33,7 @@ standing waves (the chambers are no longer lumped) that the LP model does not ha
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
@@ -562,8 +562,8 @@ def _calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *
     fit = best = None  # best: the pass with the lowest cost of the adaptive sweep
     replans = 0
 
-    def finalized(f):  # a pass's summary with the errors from a finite-difference Jacobian
-        return {**f["finalize"](), **{k: f[k] for k in ("K_adaptive", "points_ok", "cost_adaptive")}}
+    def finalized(f: FitPass) -> FitPass:  # a pass's summary with the errors from a finite-difference Jacobian
+        return replace(f.finalize(), K_adaptive=f.K_adaptive, points_ok=f.points_ok, cost_adaptive=f.cost_adaptive)
 
     robust = hold  # first pass (nonlinear): robust loss, see the docstring
     short = hold  # passes on decisions still changing: a few iterations, then re-take them
@@ -579,18 +579,18 @@ def _calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *
                    xtol=max(tol, HELD_XTOL) if hold else tol, least_squares=least_squares, robust=robust,
                    broyden=hold, excluded=(lambda: np.tile(~model.usable, 2)) if hold else None,
                    exploratory=short)
-        current.update(fit["values"])
+        current.update(fit.values)
         if hold:  # the adaptive sweep at the fitted values, and grids re-taken there
             nfev[0] += 1
-            K_adapt = model.hold(fit["params"])
+            K_adapt = model.hold(fit.params)
             r_adapt = _residuals(K_adapt, Km)
-            fit.update(K_adaptive=K_adapt, points_ok=model.converged.copy(),
-                       cost_adaptive=0.5 * float(r_adapt @ r_adapt))
-            gap = math.sqrt(np.mean(np.abs((K_adapt - fit["K"]) / Km) ** 2))
+            fit = replace(fit, K_adaptive=K_adapt, points_ok=model.converged.copy(),
+                          cost_adaptive=0.5 * float(r_adapt @ r_adapt))
+            gap = math.sqrt(np.mean(np.abs((K_adapt - fit.K) / Km) ** 2))
             if robust:
                 robust = False
                 continue
-            worse = best is not None and fit["cost_adaptive"] >= best["cost_adaptive"]
+            worse = best is not None and fit.cost_adaptive >= best.cost_adaptive
             if not worse:
                 best = fit
             if worse:
@@ -602,20 +602,20 @@ def _calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *
                 if replans < MAX_REPLANS:
                     replans += 1
                     continue
-                flips = int(np.sum(np.abs(K_adapt / best["K_adaptive"] - 1) > 0.05))
-                fit = dict(finalized(best), converged=True, status=1,
+                flips = int(np.sum(np.abs(K_adapt / best.K_adaptive - 1) > 0.05))
+                fit = replace(finalized(best), converged=True, status=1,
                            message="re-taking the held orbit decisions no longer lowers the cost; the best "
                                    "pass is kept")
-                current.update(fit["values"])
+                current.update(fit.values)
                 warnings.append(f"the fitted parameters sit where {flips} measured points change between the "
                                 f"centred and the drifted orbit; of the passes, the one with the lowest cost "
                                 f"of the adaptive sweep is reported")
-            elif gap > 0.25 * fit["noise"] and replans < MAX_REPLANS:
+            elif gap > 0.25 * fit.noise and replans < MAX_REPLANS:
                 # held decisions (centred or drifted orbit, grids) taken far from here: fit again
                 # on the new ones before judging which parameters the data determine
                 replans += 1
                 continue
-            elif short and not fit["settled"]:  # the decisions have settled: fit to convergence on them
+            elif short and not fit.settled:  # the decisions have settled: fit to convergence on them
                 short = False
                 continue
             elif short:  # and the short pass had converged in effect: its errors, by differences
@@ -627,11 +627,11 @@ def _calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *
         if zero:
             drop = zero
         else:  # one at a time: of a correlated pair only the worse member goes
-            drop = [max(flagged, key=lambda n: (flagged[n][0] != "corr", fit["rel"][n]))]
+            drop = [max(flagged, key=lambda n: (flagged[n][0] != "corr", fit.rel[n]))]
         best = None
         for n in drop:
             held[n] = flagged[n][1]
-            held_stats[n] = (fit["stderr"][n], fit["sens"][n])
+            held_stats[n] = (fit.stderr[n], fit.sens[n])
             current[n] = next(v.start for v in variables if v.name == n)
     if fit is None:  # every parameter held: the start is the answer
         final = with_values(params, {v.name: v.start for v in variables})
@@ -641,12 +641,12 @@ def _calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *
         corr = np.zeros((0, 0))
         stderr, sens, atb = {}, {}, {}
     else:
-        final = fit["params"]
-        K_final = fit.get("K_adaptive", fit["K"])
-        conv, status, message = fit["converged"], fit["status"], fit["message"]
-        names = tuple(fit["names"])
-        corr = fit["corr"]
-        stderr, sens, atb = fit["stderr"], fit["sens"], fit["at_bound"]
+        final = fit.params
+        K_final = fit.K if fit.K_adaptive is None else fit.K_adaptive
+        conv, status, message = fit.converged, fit.status, fit.message
+        names = tuple(fit.names)
+        corr = fit.corr
+        stderr, sens, atb = fit.stderr, fit.sens, fit.at_bound
         if not conv:
             warnings.append(f"least squares stopped without converging after {nfev[0]} model evaluations: {message}")
 
@@ -678,7 +678,7 @@ def _calibrate(params: LPParams, measured: MeasuredSweep, free: Sequence[str], *
         if fit is None:
             model.hold(final)  # the flags of the final parameters
         else:
-            model.converged = fit["points_ok"]
+            model.converged = fit.points_ok
         model.release()
     if isinstance(model, SweepModel) and not model.linear:
         bad = np.flatnonzero(~model.converged)
@@ -727,6 +727,38 @@ def _by_continuation(params, measured, free, model: SteppedModel, *, bounds, max
                    method=f"continuation: the settled fit ({pre.nfev} evaluations, rms {100 * pre.rms_rel:.3g} %), "
                           f"then {res.method}",
                    warnings=res.warnings)
+
+
+@dataclass(frozen=True)
+class FitPass:
+    """One least-squares pass of `_fit`: the fitted values (by name) and the parameters at them, the
+    model's K* there, the Jacobian J of the scaled residuals in the scaled variables u with its
+    column norms, the correlation, per name the standard error, relative error, sensitivity and
+    whether it sits on a bound, the solver's converged / status / message, the residual noise, and
+    settled (a Gauss-Newton step would lower the cost by < 0.1 %). A pass that used Broyden's
+    Jacobian gets its errors from a finite-difference one by `finalize()`. Held orbits add the
+    adaptive sweep at the fitted values: K_adaptive, points_ok, cost_adaptive."""
+
+    values: dict
+    params: LPParams
+    K: np.ndarray
+    J: np.ndarray
+    corr: np.ndarray
+    names: tuple
+    stderr: dict
+    rel: dict
+    sens: dict
+    at_bound: dict
+    colnorm: np.ndarray
+    converged: bool
+    status: int
+    message: str
+    noise: float
+    settled: bool
+    finalize: Callable[[], "FitPass"] = field(repr=False, compare=False, default=None)
+    K_adaptive: np.ndarray | None = None
+    points_ok: np.ndarray | None = None
+    cost_adaptive: float | None = None
 
 
 def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_step, tol, least_squares,
@@ -822,15 +854,14 @@ def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_s
             sens[v.name] = float(colnorm[k] / math.sqrt(m))
             at_bound[v.name] = bool(np.isclose(u[k], lo[k], rtol=0, atol=1e-6) or np.isclose(u[k], hi[k], rtol=0, atol=1e-6))
         K = np.asarray(Km + (r[:Km.size] + 1j * r[Km.size:]) * np.abs(Km))
-        out = {"values": values, "params": P, "K": K, "J": J, "corr": corr, "names": [v.name for v in active],
-               "stderr": stderr, "rel": rel, "sens": sens, "at_bound": at_bound, "colnorm": colnorm,
-               "converged": sol.status > 0 or settled, "status": sol.status,
-               "message": ("converged in effect (a Gauss-Newton step would lower the cost by < 0.1 %)"
-                           if settled and sol.status <= 0 else sol.message),
-               "noise": math.sqrt(s2), "settled": settled}
-        # the errors from a finite-difference Jacobian (the summary of a pass reported in the end)
-        out["finalize"] = lambda: summary(jac(u, fresh=True), settled)
-        return out
+        return FitPass(values=values, params=P, K=K, J=J, corr=corr, names=tuple(v.name for v in active),
+                       stderr=stderr, rel=rel, sens=sens, at_bound=at_bound, colnorm=colnorm,
+                       converged=sol.status > 0 or settled, status=sol.status,
+                       message=("converged in effect (a Gauss-Newton step would lower the cost by < 0.1 %)"
+                                if settled and sol.status <= 0 else sol.message),
+                       noise=math.sqrt(s2), settled=settled,
+                       # the errors from a finite-difference Jacobian (the summary of a pass reported in the end)
+                       finalize=lambda: summary(jac(u, fresh=True), settled))
 
     if not (robust or exploratory):
         return summary(jac(u, fresh=True), False)
@@ -845,33 +876,33 @@ def _fit(params, active, current, *, held_values, evaluate, Km, max_nfev, diff_s
     return summary(J, settled)
 
 
-def _diagnose(active, fit, N) -> dict[str, tuple[str, str]]:
+def _diagnose(active, fit: FitPass, N) -> dict[str, tuple[str, str]]:
     """{name: (kind, reason)} of the parameters the data cannot determine (kind zero|stderr|corr)."""
-    colnorm = fit["colnorm"]
+    colnorm = fit.colnorm
     top = colnorm.max() if colnorm.size else 0.0
     out: dict[str, tuple[str, str]] = {}
     names = [v.name for v in active]
-    Jn = fit["J"] / np.where(colnorm > 0, colnorm, 1.0)
+    Jn = fit.J / np.where(colnorm > 0, colnorm, 1.0)
     weak = np.linalg.svd(Jn, full_matrices=False)[2][-1]  # the least determined direction
     for k, v in enumerate(active):
         n = v.name
-        pct = 100 * 0.1 * fit["sens"][n]  # rms relative change of K* for a 10 % change (log scaling)
+        pct = 100 * 0.1 * fit.sens[n]  # rms relative change of K* for a 10 % change (log scaling)
         if top == 0 or colnorm[k] <= SENSITIVITY_FLOOR * top:
             out[n] = ("zero", f"the curve does not depend on it: a 10 % change moves K* by {pct:.2g} % rms")
             continue
-        if fit["at_bound"][n]:
+        if fit.at_bound[n]:
             continue
-        rel = fit["rel"][n]
+        rel = fit.rel[n]
         if not rel <= MAX_REL_STDERR:
-            alone = fit["noise"] / colnorm[k]  # its stderr if it were the only free parameter (in u)
+            alone = fit.noise / colnorm[k]  # its stderr if it were the only free parameter (in u)
             partners = [names[j] for j in np.flatnonzero(np.abs(weak) > 0.1) if j != k]
             if alone < 0.25 * rel and partners:
                 why = (f"its effect on K* ({pct:.2g} % rms per 10 % change) is nearly matched by "
                        f"{', '.join(partners)}: only a combination is determined")
             else:
-                why = f"a 10 % change moves K* by only {pct:.2g} % rms against {100 * fit['noise']:.2g} % noise"
+                why = f"a 10 % change moves K* by only {pct:.2g} % rms against {100 * fit.noise:.2g} % noise"
             out[n] = ("stderr", f"relative standard error {100 * rel:.3g} % > {100 * MAX_REL_STDERR:.0f} %: {why}")
-    corr = fit["corr"]
+    corr = fit.corr
     for i in range(len(names)):
         for j in range(len(names)):
             if i != j and names[i] not in out and np.isfinite(corr[i, j]) and abs(corr[i, j]) > MAX_CORRELATION:
