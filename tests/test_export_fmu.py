@@ -20,6 +20,8 @@ from hem_cli.core.sweep import sweep
 from hem_cli.export.equations import c_source, parameters
 from hem_cli.export.fmu import build_fmu
 
+pytestmark = pytest.mark.slow  # each test compiles an FMU and runs it through fmpy
+
 pytest.importorskip("fmpy")
 NO_DECOUPLER = dataclasses.replace(EXAMPLE, decoupler=None)
 CASES = {**LAWS, "none": NO_DECOUPLER}

@@ -26,6 +26,7 @@ def radau_cycle(p, f, X, y0):
     return Y[0], Y[4]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("f, X", [(10.0, 0.2e-3), (10.0, 1e-3), (30.0, 0.1e-3)])
 def test_extremes_equal_an_independent_integrator(f, X):
     p = true_params()

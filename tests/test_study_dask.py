@@ -11,6 +11,8 @@ import pytest
 
 from test_study import SWEEPS, results, write_study
 
+pytestmark = pytest.mark.slow  # real Dask worker processes: seconds each
+
 distributed = pytest.importorskip("distributed")
 
 BODY = SWEEPS.replace("points: 8", "points: 6") + """variables:
