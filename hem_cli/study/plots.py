@@ -87,6 +87,10 @@ def plot_scatter(study, rows, path) -> bool:
             ax.plot([r[v.name] for r in ok], y, ".", ms=3, alpha=0.7)
             if v.distribution == "loguniform":
                 ax.set_xscale("log")
+            else:  # few ticks in a narrow column (SI values such as 350000 N/m are long)
+                from matplotlib.ticker import MaxNLocator
+
+                ax.xaxis.set_major_locator(MaxNLocator(3))
             if i == len(responses) - 1:
                 ax.set_xlabel(f"{v.name} [{v.unit}]", fontsize=8)
             if j == 0:
