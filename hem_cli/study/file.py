@@ -117,11 +117,12 @@ def load_study(path: str, *, base_set=None) -> Study:
     design = _design(data.get("design"), where)
     variables = _variables(data.get("variables"), base, design, where)
     geometry = _geometry(geometry_raw, variables, base, where)
+    spring = _spring(geometry_raw.get("spring"), variables, base, folder, where)
     scheduler, batch = _dask(data.get("dask"), where)
     study = Study(source=path, base=base, base_source=base_path, variables=variables, design=design,
                   sweeps=sweeps, spec=spec, spec_source=spec_source, kd_at=kd_at, geometry=geometry,
-                  scheduler=scheduler, batch=batch, fingerprint=fingerprint(base, variables, design, sweeps, spec, kd_at,
-                                                                            geometry),
+                  spring=spring, scheduler=scheduler, batch=batch, fingerprint=fingerprint(base, variables, design, sweeps, spec, kd_at,
+                                                                            geometry, spring),
                   meta={"pipeline": base_path if plan is not None else None})
     _check_objectives(study, where)
     return study
@@ -139,14 +140,14 @@ def base_pipeline(path: str) -> str | None:
     return base_path if _is_pipeline(read_text(base_path, "base of the study"), base_path) else None
 
 
-def fingerprint(base, variables, design, sweeps, spec, kd_at, geometry) -> str:
+def fingerprint(base, variables, design, sweeps, spec, kd_at, geometry, spring=None) -> str:
     """A digest of what decides a study's rows: the base set, the variables, the design, the
     sweeps, the targets, the responses and the geometry (not the file's text: a study moved or
     commented keeps its journal; the executor and batch size do not count)."""
     from hem_cli.params import dump_params
 
     parts = [dump_params(base, header="-"), repr(variables), repr(design), repr([s.argv for s in sweeps]),
-             repr(spec), repr(kd_at), repr(geometry)]
+             repr(spec), repr(kd_at), repr(geometry)] + ([] if spring is None else [repr(spring)])
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:16]
 
 
@@ -313,6 +314,7 @@ def _variables(raw, base, design: Design, where) -> tuple[Variable, ...]:
     has a standard error."""
     from hem_cli.params import LIST_KEYS, QUANTITY_KEYS
     from hem_cli.study.geometry import QUANTITIES
+    from hem_cli.study.spring import PREFIX as SPRING_PREFIX
 
     if raw is None and design.method == "uncertainty":
         raw = {k: "stderr" for k, e in base.entries.items() if k not in LIST_KEYS and e.stderr}
@@ -332,6 +334,8 @@ def _variables(raw, base, design: Design, where) -> tuple[Variable, ...]:
             raise InputError(f"{label}: a list of values (the Ogden constants) is not a variable", where=at)
         if name in QUANTITIES:
             kind, unit = "geometry", QUANTITIES[name][0]
+        elif name.startswith(SPRING_PREFIX):  # an entry of the spring geometry file (checked in _spring)
+            kind, unit = "spring", "m"
         elif name in QUANTITY_KEYS:
             kind, unit = "parameter", _unit_of(name, base)
         else:
@@ -404,9 +408,9 @@ def _geometry(raw: dict, variables, base, where):
     from hem_cli.units import parse_quantity
 
     for key in raw:
-        if key not in ("inertia_track", "decoupler"):
+        if key not in ("inertia_track", "decoupler", "spring"):
             raise InputError(f"geometry.{key}: unknown key", where=where(f"geometry.{key}"),
-                             hint="geometry has inertia_track: and decoupler:")
+                             hint="geometry has inertia_track:, decoupler: and spring:")
     parts = {v.name.split(".")[0] for v in variables if v.kind == "geometry"}
     derived = {"inertia_track": TRACK_KEYS, "decoupler": DECOUPLER_KEYS}
     values: dict[str, float] = {}
@@ -451,6 +455,38 @@ def _geometry(raw: dict, variables, base, where):
         density, viscosity = base.require("fluid.density"), base.require("fluid.viscosity")
     identified = {k: float(e.value) for k, e in base.entries.items() if not isinstance(e.value, tuple)}
     return calibrated(values, density, viscosity, track, identified)
+
+
+def _spring(raw, variables, base, folder: Path, where):
+    """The Spring (study.spring) of the `spring.` variables, its base FE run and calibrated
+    against the base set; None when the study varies none (a geometry.spring file is then unused)."""
+    from hem_cli.study.spring import KEYS, calibrated_spring
+
+    names = [v.name for v in variables if v.kind == "spring"]
+    if not names:
+        return None
+    if not isinstance(raw, str) or not raw:
+        at = where("geometry.spring") if raw is not None else where(f"variables.{names[0]}")
+        raise InputError(f"variables.{names[0]}: needs geometry.spring, the base spring geometry (a hem.spring/1 file)",
+                         where=at, hint="add geometry: {spring: example-spring.yaml} (README, Design studies)")
+    for v in variables:
+        if v.kind == "parameter" and v.name in KEYS:
+            raise InputError(f"variables.{v.name}: also set by the spring geometry variables", where=where(
+                f"variables.{v.name}"), hint="vary either the parameter or the spring geometry, not both")
+    source = _relative(folder, raw)
+    from hem_cli.fe.geometry import geometry_from_dict
+    from hem_cli.study.spring import entries
+    from hem_cli.yamlio import read_mapping, read_text
+
+    doc, lines = read_mapping(read_text(source, "spring geometry"), source, "spring geometry",
+                              "with schema: hem.spring/1 and conical: or polygon:")
+    geometry_from_dict(doc, source=source, lines=lines).require_cavity()  # its own errors first, as hem fe gives them
+    known = entries(doc)
+    for name in names:
+        if name not in known:
+            raise InputError(f"variables.{name}: not a length entry of the spring geometry {source}",
+                             where=where(f"variables.{name}"), hint=_hint(name, known))
+    return calibrated_spring(source, names, base, where=where("geometry.spring"))
 
 
 def _dask(raw, where) -> tuple[str | None, int | None]:

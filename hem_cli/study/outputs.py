@@ -27,16 +27,16 @@ def columns(study) -> dict[str, str]:
     from hem_cli.core.sweep import STATES
     from hem_cli.params import QUANTITY_KEYS
     from hem_cli.study.responses import response_units
-    from hem_cli.study.variant import parameter_values
+    from hem_cli.study.spring import KEYS as SPRING_KEYS
 
     out = {"variant": "variant", "key": "key"}
     for v in study.variables:
         out[v.name] = f"{v.name} [{v.unit}]"
-    if study.geometry is not None:
-        base = [v.mean if v.low is None else v.low for v in study.variables]
-        for k in parameter_values(study, base):
-            if k not in study.names:
-                out[f"set:{k}"] = f"set:{k} [{QUANTITY_KEYS[k]}]"
+    derived = [] if study.geometry is None else list(study.geometry.parameters({}))
+    derived += [] if study.spring is None else list(SPRING_KEYS)  # without an FE run
+    for k in derived:
+        if k not in study.names:
+            out[f"set:{k}"] = f"set:{k} [{QUANTITY_KEYS[k]}]"
     out.update({k: f"{k} [{u}]" for k, u in response_units(study).items()})
     out.update({k: k for k in STATUS_COLUMNS})
     out.update({f"n_{s}": f"n_{s}" for s in STATES})

@@ -63,6 +63,12 @@ def write_report(result, folder, best_files: list[str], plots: list[str], comman
         out += ["Design quantities map to parameters by the formulas of the README (Design studies), scaled by "
                 "calibration factors against the base set (identified / formula at the base design): "
                 + ", ".join(f"`{k}` x {f:.4g}" for k, f in study.geometry.factors.items()) + ".", ""]
+    if study.spring is not None:
+        from hem_cli.study.spring import MESH
+
+        out += [f"The spring geometry `{study.spring.source}` maps to parameters by FE (`hem fe`, mesh {MESH}), scaled "
+                "by calibration factors against the base set (identified / FE at the base geometry): "
+                + ", ".join(f"`{k}` x {f:.4g}" for k, f in study.spring.factors.items()) + ".", ""]
     if study.spec and result.base:
         out += [f"The base design's worst relative margin (min_margin) on `{study.spec_source}`: "
                 f"{_number(result.base.get('min_margin'))}.", ""]

@@ -188,11 +188,13 @@ def run_study(study, folder, executor, progress=None) -> StudyResult:
 
 def base_values(study) -> list[float]:
     """The variables' values of the base design: a parameter's value in the base set, a design
-    quantity's in the geometry: block; else the middle of its range (the mean of its distribution)."""
+    quantity's in the geometry: block (a spring entry's in its file); else the middle of its range (the mean of its distribution)."""
     out = []
     for v in study.variables:
         if v.kind == "geometry":
             out.append(float(study.geometry.base[v.name]))
+        elif v.kind == "spring":
+            out.append(float(study.spring.base[v.name]))
         elif study.base.has(v.name):
             out.append(float(study.base.value(v.name)))
         else:

@@ -3,7 +3,8 @@ dataclasses, SI values, nothing of YAML.
 
 A study runs variants of a base parameter set through the pipeline's sweeps. A variant sets some
 variables: parameter keys of the set (`inertia_track.Ii`, hem_cli.params.QUANTITY_KEYS) or design
-quantities (`inertia_track.length`, hem_cli.study.geometry.QUANTITIES) that map to parameter keys.
+quantities (`inertia_track.length`, hem_cli.study.geometry.QUANTITIES; the spring geometry's
+`spring.conical.rise`, hem_cli.study.spring, through the FE) that map to parameter keys.
 The design says which variants: sampled (factorial, lhs, sobol), for sensitivity (morris,
 saltelli), drawn from the set's uncertainty (uncertainty), or searched (optimise).
 """
@@ -23,7 +24,8 @@ SENSES = ("max", "min")
 class Variable:
     """One input of a study, in SI (`unit`).
 
-    kind : "parameter" (a key of the set) or "geometry" (a design quantity)
+    kind : "parameter" (a key of the set), "geometry" (a design quantity) or "spring" (an entry
+        of the spring geometry file, study.spring)
     distribution : uniform or loguniform over [low, high] (a range), normal (mean, sd) or
         lognormal (median `mean`, log-sd `sd`); the unit cube maps onto it by its inverse CDF
     levels : points of a full factorial design along this variable (None: the design's)
@@ -92,7 +94,8 @@ class Study:
     """A design study. base : the ParameterSet every variant starts from (`base_source` its file);
     sweeps : what each variant runs; spec : design targets (core.spec.Target) or None; kd_at :
     frequencies [Hz] where Kd is a response; geometry : study.geometry.Geometry for design
-    quantities, or None; scheduler : a Dask scheduler address or None; batch : variants per task
+    quantities, or None; spring : study.spring.Spring for the spring geometry's entries
+    (`spring.conical.rise`), or None; scheduler : a Dask scheduler address or None; batch : variants per task
     (None: chosen from the count)."""
 
     source: str
@@ -105,6 +108,7 @@ class Study:
     spec_source: str | None = None
     kd_at: tuple[float, ...] = ()
     geometry: object | None = None
+    spring: object | None = None
     scheduler: str | None = None
     batch: int | None = None
     fingerprint: str = ""

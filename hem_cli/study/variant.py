@@ -27,12 +27,14 @@ def variant_key(values) -> str:
 
 def parameter_values(study, values) -> dict[str, float]:
     """Parameter key -> SI value that a variant sets: its parameter variables, and the keys its
-    design quantities map to (study.geometry)."""
-    out, geometry = {}, {}
+    design quantities map to (study.geometry) and its spring entries (study.spring, an FE run)."""
+    out, geometry, spring = {}, {}, {}
     for v, x in zip(study.variables, values):
-        (geometry if v.kind == "geometry" else out)[v.name] = float(x)
+        {"geometry": geometry, "spring": spring}.get(v.kind, out)[v.name] = float(x)
     if geometry:
         out.update(study.geometry.parameters(geometry))
+    if spring:
+        out.update(study.spring.parameters(spring))
     return out
 
 
