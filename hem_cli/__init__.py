@@ -45,6 +45,7 @@ _PUBLIC = {
     "StudyResult": "hem_cli.study.runner", "SerialExecutor": "hem_cli.study.executors",
     "PoolExecutor": "hem_cli.study.executors", "DaskExecutor": "hem_cli.study.executors",
     "track_parameters": "hem_cli.study.geometry", "decoupler_parameters": "hem_cli.study.geometry",
+    "spring_estimates": "hem_cli.study.spring",
 }
 
 __all__ = ["__version__", *_PUBLIC]

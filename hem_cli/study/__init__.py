@@ -2,6 +2,7 @@
 
 - `spec`: what a study is (Study, Variable, Design, SweepPlan); `file`: reading hem.study/1;
 - `geometry`: design quantities (track length, area, bends; plate mass, area) -> LP parameters;
+- `spring`: the rubber spring geometry's entries -> Ks, Kr, C1, Ap by the FE of `hem fe`;
 - `designs`: the variants of a sampled design, and the sensitivity indices (SALib);
 - `optimise`: differential evolution (one objective) or NSGA-II (several);
 - `variant`: one variant's set, sweeps and row; `responses`: the named quantities of a row;

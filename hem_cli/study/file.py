@@ -9,6 +9,8 @@
     geometry:                          # the base design, for design quantities (study.geometry)
       inertia_track: {length: 110 mm, area: 60 mm^2, bends: 2, flow: laminar}
       decoupler: {plate_mass: 13 g, plate_area: 1000 mm^2}
+      spring: example-spring.yaml      # a hem.spring/1 file: variables spring.conical.rise, ... (study.spring,
+                                       # by FE; they set rubber.Ks, Kr, chamber.C1, Ap)
     variables:                         # a range with units, a distribution, or stderr (the set's)
       inertia_track.length: "80:140 mm"
       inertia_track.Ri1: {range: "5e7:2e8 N*s/m^5", scale: log}
