@@ -254,6 +254,7 @@ design: {method: factorial}
     assert "2 of 4 variants failed" in r.stderr
 
 
+@pytest.mark.slow
 def test_saltelli_indices_find_what_moves_the_loss_angle_and_what_cannot(tmp_path, run):
     path = write_study(tmp_path, LINEAR + """variables:
   rubber.Ks: "250:330 N/mm"
@@ -275,6 +276,7 @@ design: {method: saltelli, n: 64, seed: 4}
     assert "What moves the responses" in (out / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_uncertainty_bands_hold_the_base_curve(tmp_path, run):
     from hem_cli.core.sweep import sweep
     from hem_cli.params import load_params, lp_params

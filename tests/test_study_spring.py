@@ -12,6 +12,8 @@ import pytest
 
 from conftest import ROOT
 
+pytestmark = pytest.mark.slow  # finite-element runs: seconds each
+
 pytest.importorskip("felupe")
 
 MOUNT = ROOT / "tests" / "fixtures" / "study-mount.yaml"
