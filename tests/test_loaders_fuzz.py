@@ -51,6 +51,8 @@ from hem_cli.fe.geometry import geometry_from_dict, load_geometry  # noqa: E402
 from hem_cli.units import parse_quantity, parse_range  # noqa: E402
 from hem_cli.yamlio import decode, read_yaml  # noqa: E402
 
+pytestmark = pytest.mark.slow  # hypothesis draws hundreds of inputs per test
+
 SPEC_BITS = ["spec", "targets", "kd", "quantity", "K_dyn", "loss_angle", "K_loss", "statistic", "max", "min", "at",
              "band", "amplitude", "target", "tolerance", ": ", "\n  ", "\n    ", "{", "}", "[", "]", ", ", "1mm", "10Hz",
              "4:15Hz", "10%", "0", "400 N/mm", "25deg", "-5%", "0 N/mm", "1e400", ".nan", "&a ", "*a", "<<: ", "!!str ",
