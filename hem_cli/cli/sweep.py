@@ -58,7 +58,10 @@ def sweep_command(
     Kd = |K*|, loss angle = atan2(Im K*, Re K*) in degrees. The state a long test settles to is
     reported: the columns state (centred, off-centre, drifting, non-periodic), decoupler_offset
     (mean xd / gap) and converged say what each point is; where no stable periodic state exists,
-    the reading of a marched test.
+    the reading of a marched test. decoupler_contact is the fraction of the period the plate is at
+    its stop; P1_abs_min the upper chamber's lowest absolute pressure, and cavitation (warned) where
+    it falls below the fluid's vapour pressure (fluid.vapour_pressure, default 1.8 kPa; the static
+    pressure of a mount.preload counted).
 
     --protocol stepped instead marches a stepped-sine rig test: from rest, each step dwelling
     --dwell cycles (or --dwell-time) and carrying its state to the next, K* over the last
