@@ -13,7 +13,8 @@ import pytest
 from hem_cli.core.orbits import kernels as K
 from hem_cli.core import orbits as S
 from hem_cli.core.lp_model import _contact, stop_defaults
-from hem_cli.core.sweep import STATES, periodic_orbit, simulate, sweep
+from hem_cli.core.orbits import periodic_orbit
+from hem_cli.core.sweep import STATES, simulate, sweep
 from hem_cli.synthetic import RESISTANCE_CONTACT
 from hem_cli.synthetic.family import family
 from hem_cli.synthetic.measured import true_params

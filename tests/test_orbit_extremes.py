@@ -9,8 +9,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from hem_cli.core.cavitation import ATMOSPHERE, absolute_minimum, cavitates, static_pressure
-from hem_cli.core.lp_model import LPParams, rhs
-from hem_cli.core.sweep import periodic_orbit, sweep
+from hem_cli.core.lp_model import rhs
+from hem_cli.core.orbits import periodic_orbit
+from hem_cli.core.sweep import sweep
 from hem_cli.synthetic.measured import true_params
 from test_cli_sweep import example_set
 

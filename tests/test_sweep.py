@@ -5,7 +5,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from hem_cli.core.lp_model import Decoupler, LPParams, closed_form_stiffness, force, rhs
-from hem_cli.core.sweep import periodic_orbit, simulate, sweep
+from hem_cli.core.orbits import periodic_orbit
+from hem_cli.core.sweep import simulate, sweep
 from hem_cli.errors import InputError
 from hem_cli.synthetic import EXAMPLE_MOUNT as M, RESISTANCE_CONTACT as RC
 
@@ -266,7 +267,6 @@ def test_unresolved_contact_is_stepped_through_and_refined():
     refined from 64 steps per period agrees with the Radau reference."""
     from hem_cli.core import orbits as S
     from hem_cli.core.orbits.grids import uniform_grids
-    from hem_cli.core.orbits.shooting import floquet, newton
 
     p = mount()
     mod = S.OrbitModel(p, np.array([2.0, 7.77]), np.array([1e-3, 1e-3]))

@@ -16,7 +16,7 @@ import numpy as np
 from hem_cli.core.lp_model import (LPParams, _check_frequency, _check_positive, closed_form_stiffness, linear_phasors,
                                    validate_params)
 from hem_cli.core.orbits import kernels as _k
-from hem_cli.core.orbits import OrbitPlan, orbit_extremes, periodic_orbit, plan_orbits, resolve_orbits  # noqa: F401
+from hem_cli.core.orbits import orbit_extremes, periodic_orbit
 from hem_cli.core.orbits.grids import full_grid
 from hem_cli.core.orbits.model import STAGE_TOL
 from hem_cli.errors import InputError
@@ -24,8 +24,7 @@ from hem_cli.errors import InputError
 STATES = ("centred", "off-centre", "drifting", "non-periodic", "unknown")
 
 
-__all__ = ["STATES", "SweepResult", "History", "OrbitPlan", "sweep", "simulate", "periodic_orbit", "plan_orbits",
-           "resolve_orbits"]
+__all__ = ["STATES", "SweepResult", "History", "sweep", "simulate"]
 
 
 @dataclass(frozen=True)
