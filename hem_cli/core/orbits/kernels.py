@@ -683,6 +683,117 @@ def error_grids(REC, TG, NS, SC, ns, ok, out, ratio):
         out[j, m] = t[m]
 
 
+@njit(cache=True, _nrt=False, fastmath=_FMA)
+def _march_adaptive(par, X, w, Br, T, y, sc, cycles, rtol, h0, Fk, tol, W, SW, FW, tg):
+    """March `cycles` periods T from y (updated in place) by SDIRK2 with local error control, and
+    add to Fk (2, K+2) the trapezoidal-rule integrals of F e^{-j m w t} and x e^{-j w t} (as
+    `_march_one`, not divided by the span) over the accepted steps' nodes.
+
+    The local error is estimated against the embedded first-order solution y + h f(Y1) (Y1 the
+    first stage), filtered by (I - gamma h J)^-1 (stiff, decaying components not over-estimated),
+    in the max norm of e_i / (rtol sc_i); a step is accepted when that is <= 1, and the next
+    sized by h (0.9 / err)^(1/2), within 0.2..4 times; a step whose stage Newton fails is tried
+    again at a quarter of its size. Every cycle starts from t = 0 with the first step h0 and
+    ends on t = T, so its steps are a function of its initial state alone: a stable periodic
+    orbit without contact repeats to rounding; with the plate on its stop, steps rejected near
+    the impact make the cycle map piecewise continuous, and the cycles repeat to 1e-6..1e-4 of
+    the state scales at rtol 1e-3 (tests). tg, where tg.shape[0] > 1: the last cycle's node times (its grid; failing, -1,
+    when it has more steps than tg has room for). Returns the accepted steps, or -1 when a step
+    fell below 1e-9 T.
+    """
+    Kr = par[P_KR]
+    fp, ya, yc, isc = W[5], W[9], W[10], W[14]
+    y0s, fp0 = W[12], W[13]
+    d, g = W[8], W[6]
+    for i in range(4):
+        isc[i] = 1.0 / (rtol * sc[i])
+    Xw = X * w
+    S = SW[2]
+    sa, ca = 0.0, 1.0  # sin, cos of w t at t = 0
+    _rhs(par, 0.0, Xw, y, fp, g)
+    Fa = _force(par, Kr, Br, X, w, 0.0, y)
+    wa = 0.0
+    hmin = 1e-9 * T
+    steps = 0
+    e = W[7]
+    grid = tg.shape[0] > 1
+    for cyc in range(cycles):
+        t = 0.0
+        h = min(h0, T)
+        nc = 0
+        if grid:
+            tg[0] = 0.0
+        while t < T:
+            last = h >= (T - t) * (1.0 - 1e-12)
+            hs = T - t if last else h
+            for i in range(4):
+                y0s[i] = y[i]
+                fp0[i] = fp[i]
+                ya[i] = y[i]
+            it = _step(par, X, w, t, hs, sa, ca, y, fp, S, False, isc, tol, W, SW)
+            if it < 0:
+                h = 0.25 * hs
+                if h < hmin:
+                    return -1
+                continue
+            # y_new - (y + h k1), k1 = (Y1 - y) / (gamma h): the first-order solution's difference
+            Y1 = W[1]
+            for i in range(4):
+                e[i] = y[i] - y0s[i] - (Y1[i] - y0s[i]) / GAMMA
+            _solve(par, GAMMA * hs, g, e, d)
+            err = 0.0
+            for i in range(4):
+                err = max(err, abs(d[i]) * isc[i])
+            if not (err <= 1.0):
+                for i in range(4):
+                    y[i] = y0s[i]
+                    fp[i] = fp0[i]
+                h = hs * max(0.2, 0.9 / math.sqrt(err)) if err < 1e300 else 0.25 * hs
+                if h < hmin:
+                    return -1
+                continue
+            tb = T if last else t + hs
+            sb, cb = W[11, 0], W[11, 1]
+            Fa, wa = _harm_step(par, Kr, Br, X, w, t, ya, Fa, wa, sa, ca, tb, y, sb, cb, Fk, yc)
+            sa, ca = sb, cb
+            steps += 1
+            nc += 1
+            if grid and cyc == cycles - 1:
+                if nc >= tg.shape[0]:
+                    return -1
+                tg[nc] = tb
+            grow = min(4.0, 0.9 / math.sqrt(err)) if err > 0.0 else 4.0
+            if not last or hs >= h:
+                h = hs * max(0.2, grow)
+            t = tb
+        sa, ca = 0.0, 1.0  # the next cycle from t = 0 (the same node)
+    _add_harm(Fk, wa, Fa, X, ca, sa)  # the last node
+    return steps
+
+
+@njit(cache=True, nogil=True, fastmath=_FMA)
+def _adaptive_rows(par, X, w, Br, T, Y0, SC, cycles, rtol, h0, tol, rows, yT, Fk, steps, TG):
+    """`march_adaptive` for the points rows, serially, into the preallocated outputs."""
+    W = np.empty((15, 4))
+    SW = np.zeros((3, 4, 4))
+    FW = np.zeros(Fk.shape[1:])
+    Fl = np.zeros(Fk.shape[1:])
+    y = np.zeros(4)
+    for q in range(rows.shape[0]):
+        i = rows[q]
+        for k in range(4):
+            y[k] = Y0[i, k]
+        Fl[:, :] = 0.0
+        steps[i] = _march_adaptive(par, X[i], w[i], Br[i], T[i], y, SC[i], cycles[i], rtol, h0[i],
+                                   Fl, tol, W, SW, FW, TG[i])
+        for k in range(4):
+            yT[i, k] = y[k]
+        span = cycles[i] * T[i]
+        for a in range(2):
+            for m in range(Fl.shape[1]):
+                Fk[i, a, m] = Fl[a, m] / span
+
+
 # Points are shared out over a small pool of Python threads running the nogil kernels above,
 # rather than numba's parallel runtime: a numba parallel launch cost ~48 ms per call on a loaded
 # 2-core machine (OpenMP layer), and the sweep makes hundreds of calls on a few points each.
@@ -741,6 +852,29 @@ def march(par, X, w, Br, Y0, SC, TG, NS, sens, spec, nharm, tol, reps=None):
                                                      yT, S, Fk, its))
     return yT, S, Fk, its
 
+
+
+def march_adaptive(par, X, w, Br, T, Y0, SC, cycles, rtol, h0, nharm, tol, grid=0):
+    """March every point i from Y0[i] over cycles[i] periods T[i] with local error control
+    (`_march_adaptive`: scaled tolerance rtol, first step of each cycle h0[i]). Returns yT
+    (n, 4), Fk (n, 2, nharm+2) (the means over the cycles, as in `march`) and steps (n,)
+    (accepted steps; -1 = failed); with grid > 0 also TG (n, grid + 1), the last cycle's node
+    times per point (its adapted grid; zeros after the last node, and the point failed where it
+    took more than grid steps), and NS (n,) its steps."""
+    n = X.shape[0]
+    cycles = np.ascontiguousarray(cycles, dtype=np.int64)
+    yT = np.zeros((n, 4))
+    Fk = np.zeros((n, 2, nharm + 2))
+    steps = np.zeros(n, dtype=np.int64)
+    TG = np.zeros((n, grid + 1 if grid else 1))
+    work = cycles * 256  # steps, roughly: for sharing the points out over the threads
+    _run_split(_adaptive_rows, work, lambda rows: (par, X, w, Br, np.ascontiguousarray(T, dtype=float), Y0, SC, cycles,
+                                                   float(rtol), np.ascontiguousarray(h0, dtype=float), float(tol), rows,
+                                                   yT, Fk, steps, TG))
+    if grid:
+        NS = np.where(steps >= 0, np.argmax(TG, axis=1), -1)
+        return yT, Fk, steps, TG, NS
+    return yT, Fk, steps
 
 def newton(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_from, nharm, stol):
     """Newton shooting per point (see `shooting.newton`), the points shared out over the threads

@@ -3,7 +3,7 @@ runs it, and polished to a periodic orbit where it reaches one."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -12,8 +12,12 @@ from hem_cli.core.orbits.model import OrbitModel
 from hem_cli.core.orbits.shooting import kstar, solve_points
 
 _TEST_CHUNK = 50  # cycles per march of the marched test; K* is measured over the last chunk
-_TEST_CHECK = 10  # cycles marched again on twice the steps, for the grid error
-_TEST_STEPS = (1024, 2048)  # uniform steps per period (clip of the centred orbit's count)
+_TEST_CHECK = 10  # cycles marched again to a tighter tolerance, for the time-stepping error
+_TEST_TOL = 10.0  # the march's local error tolerance, in units of ktol (see marched_test)
+_TEST_CHECK_TOL = 0.25  # ... of _TEST_CHECK_TOL times the test's tolerance
+_TEST_RETRIES = 2  # times the last chunk is marched again at that tolerance where the check fails
+_TEST_FIRST_STEP = 256  # the first step of each cycle: this fraction of the period
+_RECORD_STEPS = (2048, 4096)  # uniform steps per period of the grids a reading's extremes are recorded on
 _PERIODIC = 1e-6  # scaled change of the states over the measured cycles: periodic below this
 IRREGULAR = 1e-3  # ... of P1, Qi, Qd: a motion that is not periodic above this
 
@@ -22,8 +26,10 @@ IRREGULAR = 1e-3  # ... of P1, Qi, Qd: a motion that is not periodic above this
 class Marched:
     """Readings of marched tests, one row per point: y0 (the state at the start of the measured
     cycles), K (K* over them), dist, res (the scaled change of the states over them), xdm (mean
-    xd), kerr (change of K* on twice the steps), conv, state (STATES), notes, the one-period grids
-    TG, NS of twice the test's steps, and periodic (True where `polish` solved the orbit)."""
+    xd), kerr (change of K* at a quarter of the tolerance), conv, state (STATES), notes, uniform
+    one-period grids TG, NS (twice the centred orbit's steps per period, clipped to
+    _RECORD_STEPS: for recording the reading's extremes), periodic (True where `polish` solved
+    the orbit; TG, NS are then its grids) and y_end (the state at the end of the test)."""
 
     y0: np.ndarray
     K: np.ndarray
@@ -37,17 +43,48 @@ class Marched:
     TG: np.ndarray
     NS: np.ndarray
     periodic: np.ndarray
+    y_end: np.ndarray
 
 
-def marched_test(mod: OrbitModel, idx, yc, steps, ktol, test_cycles, cap):
-    """The state a test of `test_cycles` cycles reaches where no stable periodic orbit was found.
+@dataclass(frozen=True)
+class Chunk:
+    """The first _TEST_CHUNK cycles of marched tests, one row per point: y0 and y the states at
+    their start and end, K (K* over them), dist, xdm (mean xd), ok (the march succeeded)."""
 
-    The test is marched as a rig runs it: from yc (the unstable centred orbit's state, or the
-    linearised solution) with the plate 0.01 gap off centre, on uniform grids of the centred
-    orbit's step count per period clipped to _TEST_STEPS (twice the steps for a chunk whose
-    march fails), _TEST_CHUNK cycles at a time, and K* is read over the last chunk (the first
-    Fourier coefficients of F and x over those cycles: a rig's averaged reading). State, from how
-    the states change over that chunk: "non-periodic" where P1, Qi or Qd do not repeat (scaled
+    y0: np.ndarray
+    y: np.ndarray
+    K: np.ndarray
+    dist: np.ndarray
+    xdm: np.ndarray
+    ok: np.ndarray
+
+    def take(self, rows) -> "Chunk":
+        """The chunks of the given rows (an index or a mask)."""
+        return Chunk(*(getattr(self, f.name)[rows] for f in fields(self)))
+
+
+def first_chunk(mod: OrbitModel, idx, yc, ktol) -> Chunk:
+    """The first chunk of the marched test (see `marched_test`) from yc (the unstable centred
+    orbit's state, or the linearised solution) with the plate 0.01 gap off centre."""
+    y = np.array(yc, float)
+    y[:, 3] += 0.01 * mod.d.gap
+    yT, Fk, _, ok = mod.run_adaptive(idx, y, np.full(idx.size, _TEST_CHUNK), _TEST_TOL * ktol,
+                                     mod.T[idx] / _TEST_FIRST_STEP)
+    return Chunk(y, yT, *kstar(Fk, False), ok)
+
+
+def marched_test(mod: OrbitModel, idx, first: Chunk, steps, ktol, test_cycles, cap):
+    """The state a test of `test_cycles` cycles reaches where no stable periodic orbit was found,
+    going on from its first chunk (`first_chunk`, rows for idx, all ok).
+
+    The test is marched as a rig runs it: from the unstable centred orbit's state (or the
+    linearised solution) with the plate 0.01 gap off centre, by SDIRK2 with local error control
+    (`kernels.march_adaptive`; the plate's impacts get short steps, its free flight long ones)
+    at a tolerance of _TEST_TOL ktol on the embedded first-order estimate (the second-order
+    solution marched is much closer: its readings agree with uniform grids of 4096 steps per
+    period to 2e-4, tests), _TEST_CHUNK cycles at a time, and K* is read over the last chunk
+    (the first Fourier coefficients of F and x over those cycles: a rig's averaged reading).
+    State, from how the states change over that chunk: "non-periodic" where P1, Qi or Qd do not repeat (scaled
     change > IRREGULAR: a plate rattling irregularly or with a slow modulation); "drifting"
     where they repeat but the plate's mean position still moves; else, or where the change is
     less than half that over the chunk before (converging), the test has reached (or is
@@ -56,36 +93,33 @@ def marched_test(mod: OrbitModel, idx, yc, steps, ktol, test_cycles, cap):
     would move by less than ktol / 2 before the end at the rate of the last chunk; for a
     non-periodic motion, where three successive chunk readings agree within 2 ktol (statistically
     steady: the reading fluctuates about that much from chunk to chunk). The first _TEST_CHECK
-    cycles of the last chunk are marched again on twice the steps: kerr is the relative change of
-    their reading, and the point is converged when kerr <= 10 ktol. Returns the `Marched`
+    cycles of the last chunk are marched again to the tolerance and to _TEST_CHECK_TOL of it:
+    kerr is the relative change of their reading; where it exceeds 10 ktol, the last chunk is
+    marched again at _TEST_CHECK_TOL of the tolerance and checked the same way (at most
+    _TEST_RETRIES times), and the point is converged when kerr <= 10 ktol (a step that falls
+    below 1e-9 of the period fails the point). Returns the `Marched`
     readings (periodic False).
     """
     n = idx.size
     gap = mod.d.gap
-    M = np.clip(steps, _TEST_STEPS[0], max(_TEST_STEPS[0], min(_TEST_STEPS[1], cap // 2)))
-    M = M.astype(np.int64)
-    y = np.array(yc, float)
-    y[:, 3] += 0.01 * gap
     total = max(int(test_cycles), 3 * _TEST_CHUNK)
-    ran = np.zeros(n, np.int64)
+    ran = np.full(n, _TEST_CHUNK, np.int64)
+    klast = np.full(n, _TEST_CHUNK, np.int64)  # cycles of the last chunk
     ok = np.ones(n, bool)
+    h = mod.T[idx] / _TEST_FIRST_STEP  # the first step of every cycle
     Kh = np.full((n, 3), np.nan + 0j)  # the last three chunk readings
-    chlast, chprev = np.full(n, np.inf), np.full(n, np.inf)  # P1, Qi, Qd changes over the chunks
-    ystart = y.copy()
-    yend = y.copy()
-    K = np.full(n, np.nan + 0j)
-    dist, xdm = np.full(n, np.nan), np.full(n, np.nan)
+    Kh[:, 2] = first.K
+    chprev = np.full(n, np.inf)  # P1, Qi, Qd changes over the chunks
+    chlast = (np.abs(first.y - first.y0) / mod.sc[idx])[:, :3].max(axis=1)
+    ystart, y, yend = first.y0.copy(), first.y.copy(), first.y.copy()
+    K, dist, xdm = first.K.copy(), first.dist.copy(), first.xdm.copy()
     act = np.arange(n)
     while act.size:
         k = np.minimum(_TEST_CHUNK, total - ran[act])
-        TG, NS = period_grids(mod.T[idx[act]], M[act])
-        yT, _, Fk, good = mod.run(idx[act], y[act], TG, NS, sens=False, spec=True, reps=k)
-        # a chunk whose march failed (a contact the grid does not resolve): again, twice the steps
-        redo = act[~good]
-        M[redo] *= 2
-        ok[redo[M[redo] > cap]] = False
-        redo = redo[M[redo] <= cap]
+        yT, Fk, _, good = mod.run_adaptive(idx[act], y[act], k, _TEST_TOL * ktol, h[act])
+        ok[act[~good]] = False
         act, k, yT, Fk = act[good], k[good], yT[good], Fk[good]
+        klast[act] = k
         Kc, dist[act], xdm[act] = kstar(Fk, False)
         K[act] = Kc
         ystart[act] = y[act]
@@ -100,18 +134,31 @@ def marched_test(mod: OrbitModel, idx, yc, steps, ktol, test_cycles, cap):
         irregular = chlast[act] > IRREGULAR
         left = (total - ran[act]) / _TEST_CHUNK
         steady = np.where(irregular, (d1 < 2 * ktol) & (d2 < 2 * ktol), d1 * left < 0.5 * ktol)
-        act = np.sort(np.concatenate([act[(left > 0) & ~(steady & np.isfinite(d1))], redo]))
-    # the last chunk (from ystart to yend): its first _TEST_CHECK cycles again, on twice the
-    # steps too
+        act = act[(left > 0) & ~(steady & np.isfinite(d1))]
+    # the last chunk (from ystart to yend): its first _TEST_CHECK cycles again, to the tolerance
+    # and to a quarter of it; where they differ by more than 10 ktol, the chunk again at a
+    # quarter of the tolerance (at most _TEST_RETRIES times)
     g0 = ok.copy()
-    Kc = []
-    for m in (M, 2 * M):
-        TG, NS = period_grids(mod.T[idx], m)
-        _, _, Fk, good = mod.run(idx, ystart, TG, NS, sens=False, spec=True, nharm=1,
-                                 reps=np.full(n, _TEST_CHECK))
-        Kc.append(kstar(Fk, False)[0])
-        g0 &= good
-    kerr = np.abs(Kc[1] - Kc[0]) / np.abs(Kc[1])
+    kerr = np.full(n, np.nan)
+    r = _TEST_TOL * ktol
+    todo = np.arange(n)
+    for retry in range(_TEST_RETRIES + 1):
+        if retry:
+            yT, Fk, _, good = mod.run_adaptive(idx[todo], ystart[todo], klast[todo], r, h[todo])
+            g0[todo] &= good
+            K[todo], dist[todo], xdm[todo] = kstar(Fk, False)
+            yend[todo] = yT
+        Kc = []
+        for rc in (r, _TEST_CHECK_TOL * r):
+            _, Fk, _, good = mod.run_adaptive(idx[todo], ystart[todo], np.full(todo.size, _TEST_CHECK),
+                                              rc, h[todo], nharm=1)
+            Kc.append(kstar(Fk, False)[0])
+            g0[todo] &= good
+        kerr[todo] = np.abs(Kc[1] - Kc[0]) / np.abs(Kc[1])
+        todo = todo[g0[todo] & (kerr[todo] > 10 * ktol)]
+        if todo.size == 0:
+            break
+        r *= _TEST_CHECK_TOL
     conv = ok & g0 & (kerr <= 10 * ktol)
     ch = np.abs(yend - ystart)[:, :mod.ns] / mod.sc[idx, :mod.ns]
     res = ch.max(axis=1)
@@ -125,23 +172,29 @@ def marched_test(mod: OrbitModel, idx, yc, steps, ktol, test_cycles, cap):
     res = np.where(ok & g0, res, np.nan)
     notes = np.array([f"no stable periodic orbit found: the state a {total}-cycle test reaches "
                       f"({s}; {r} cycles marched)" for s, r in zip(state, ran)], dtype=object)
-    notes[~conv] = [f"marched test failed (K* changed by {e:.2g} on twice the steps)" if e == e else
-                    "marched test failed (its steps did not converge, even on 16 times the steps)"
+    notes[~conv] = [f"marched test failed (K* changed by {e:.2g} at a quarter of the tolerance)"
+                    if e == e else "marched test failed (a step fell below 1e-9 of the period)"
                     for e in kerr[~conv]]
-    TG1, NS1 = period_grids(mod.T[idx], 2 * M)
+    M = np.clip(2 * steps, _RECORD_STEPS[0], max(_RECORD_STEPS[0], min(_RECORD_STEPS[1], cap)))
+    TG1, NS1 = period_grids(mod.T[idx], M)
     return Marched(y0=ystart, K=K, dist=dist, res=res, xdm=xdm, kerr=kerr, conv=conv, state=state,
-                   notes=notes, TG=TG1, NS=NS1, periodic=np.zeros(n, bool))
+                   notes=notes, TG=TG1, NS=NS1, periodic=np.zeros(n, bool), y_end=yend)
 
 
 def polish(mod: OrbitModel, idx, o, tol, ktol, thr, nmax):
-    """Where a marched test (the `Marched` o of the points idx, updated in place) reached
-    a periodic state or drifts slowly towards one: that orbit, solved by full-period shooting
-    from the test's last state (adapted, refined grids) and reported when it is stable."""
+    """Where a marched test (the `Marched` o of the points idx, updated in place) reached a
+    periodic state or drifts slowly towards one: that orbit, solved by full-period shooting from
+    the test's last state (on the grid of one cycle of the error-controlled march from there,
+    re-gridded once and refined) and reported where it is stable."""
     j = np.flatnonzero(np.isin(o.state, ("centred", "off-centre", "drifting")) & o.conv)
     if j.size == 0:
         return
-    p = solve_points(mod, idx[j], o.y0[j], o.TG[j], o.NS[j], "full", tol, ktol, nmax,
-                      adapt=1)
+    TG, NS, ok = mod.adaptive_grids(idx[j], o.y_end[j], _TEST_TOL * ktol,
+                                    mod.T[idx[j]] / _TEST_FIRST_STEP, nmax)
+    j, TG, NS = j[ok], TG[ok], NS[ok]
+    if j.size == 0:
+        return
+    p = solve_points(mod, idx[j], o.y_end[j], TG, NS, "full", tol, ktol, nmax, adapt=1)
     q = np.flatnonzero(p.conv & (p.mu <= thr))
     g = j[q]
     o.TG = widen(o.TG, p.TG.shape[1])

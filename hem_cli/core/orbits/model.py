@@ -10,6 +10,7 @@ from hem_cli.core.orbits import kernels as _k
 
 NHARM = 20
 STAGE_TOL = 1e-12
+ADAPTIVE_STAGE_TOL = 1e-3  # stage Newton tolerance of the error-controlled march, in units of its tolerance
 
 
 class OrbitModel:
@@ -54,3 +55,24 @@ class OrbitModel:
                                   sens, spec, nharm, STAGE_TOL, reps)
         ok = (its >= 0) & np.all(np.isfinite(yT), axis=1)
         return yT, S, Fk, ok
+
+    def run_adaptive(self, idx, Y0, cycles, rtol, h0, nharm=NHARM):
+        """March the points idx `cycles` periods from Y0 with local error control (see
+        `kernels.march_adaptive`; h0 the first step of each cycle, per point): yT, Fk, steps,
+        ok."""
+        yT, Fk, steps = _k.march_adaptive(self.par, self.X[idx], self.w[idx], self.Br[idx],
+                                             self.T[idx], np.ascontiguousarray(Y0, dtype=float),
+                                             self.sc[idx], cycles, rtol, h0, nharm, ADAPTIVE_STAGE_TOL)
+        ok = (steps >= 0) & np.all(np.isfinite(yT), axis=1)
+        return yT, Fk, steps, ok
+
+    def adaptive_grids(self, idx, Y0, rtol, h0, cap):
+        """The grids of one period that the error-controlled march from Y0 takes (see
+        `run_adaptive`), of at most cap steps: TG (n, L), NS (n,), ok."""
+        yT, _, steps, TG, NS = _k.march_adaptive(self.par, self.X[idx], self.w[idx], self.Br[idx],
+                                                 self.T[idx], np.ascontiguousarray(Y0, dtype=float),
+                                                 self.sc[idx], np.ones(idx.size, np.int64), rtol,
+                                                 h0, 1, ADAPTIVE_STAGE_TOL, grid=int(cap))
+        ok = (steps >= 0) & np.all(np.isfinite(yT), axis=1)
+        L = int(NS[ok].max()) + 1 if ok.any() else 2
+        return np.ascontiguousarray(TG[:, :L]), np.where(ok, NS, 1), ok

@@ -11,8 +11,9 @@ from hem_cli.core.lp_model import LPParams
 from hem_cli.core.orbits.centred import centred_orbits, complex_leading, confirm_stability, recheck_boundary
 from hem_cli.core.orbits.drifted import drifted_orbits
 from hem_cli.core.orbits.grids import coarsen, uniform_grids, widen
-from hem_cli.core.orbits.marched import marched_test, polish, settle
+from hem_cli.core.orbits.marched import first_chunk, marched_test, polish, settle
 from hem_cli.core.orbits.model import OrbitModel
+from hem_cli.core.orbits.resolved import contact_steps, resolved_orbits
 from hem_cli.core.orbits.shooting import solve_points
 from hem_cli.errors import InputError
 
@@ -20,6 +21,7 @@ _RETRY_STEPS = 2048
 _RETRY_MAXIT = 12  # Newton from a settled state converges in a few iterations when it does
 _SETTLE_CYCLES = 10
 _SETTLE_STEPS = 4096
+_RESOLVED_STEPS = 2048  # the fewest steps per period `resolved_orbits` shoots on
 
 
 @dataclass(frozen=True)
@@ -152,7 +154,29 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     ui = np.flatnonzero(state == "") if mod.d is not None else np.zeros(0, np.int64)
     if ui.size:
         ys = np.where(c.conv[ui, None] | unstable[ui, None], c.y0[ui], mod.guess[ui])
-        o = marched_test(mod, ui, ys, 2 * c.NS[ui], ktol, test_cycles, 2 * max_steps)
+        ch = first_chunk(mod, ui, ys, ktol)
+        # a test that comes near the centre: the centred orbit there, on grids that resolve the
+        # plate's impacts, where it is stable (coarser grids can make it look unstable)
+        j = np.flatnonzero(ch.ok & (np.abs(ch.xdm) < 0.02 * mod.d.gap))
+        r = resolved_orbits(mod, ui[j], ch.y[j], "half", rtol, ktol, thr,
+                            contact_steps(mod, ui[j], _RESOLVED_STEPS), 4 * max_steps)
+        q = np.flatnonzero(r.conv & (r.mu <= thr))
+        g = ui[j[q]]
+        y0[g], K[g], dist[g], res[g], xdm[g] = r.y0[q], r.K[q], r.dist[q], r.res[q], r.xdm[q]
+        mu[g], kerr[g], conv[g], periodic[g], unstable[g] = r.mu[q], r.kerr[q], True, True, False
+        state[g], notes[g] = "centred", ""
+        TG = widen(TG, r.TG.shape[1])
+        TG[g] = 0.0
+        TG[g, :r.TG.shape[1]] = r.TG[q]
+        NS[g] = r.NS[q]
+        f = ui[~ch.ok]  # the first chunk failed: no answer
+        conv[f], state[f], res[f], K[f] = False, "unknown", np.nan, np.nan
+        notes[f] = "marched test failed (a step fell below 1e-9 of the period)"
+        rest = ch.ok.copy()
+        rest[j[q]] = False  # the rest: the test goes on
+        ui, ch = ui[rest], ch.take(rest)
+    if ui.size:
+        o = marched_test(mod, ui, ch, 2 * c.NS[ui], ktol, test_cycles, 2 * max_steps)
         polish(mod, ui, o, rtol, ktol, thr, max_steps)
         y0[ui], K[ui], dist[ui], res[ui], xdm[ui] = o.y0, o.K, o.dist, o.res, o.xdm
         mu[ui], kerr[ui], conv[ui], state[ui], notes[ui] = (np.nan, o.kerr, o.conv,
