@@ -159,19 +159,66 @@ def long_march(p, f, X, cycles=3000, steps=4096, measure=50):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("law, mount, f, X, state", [
-    ("stop", 0, 27.789900185987, 1e-4, "non-periodic"),  # the plate's mean creeping at random
-    ("spring", 7, 50.0, 1e-3, "off-centre")])  # approaching an offset no shooting converges to
+    ("stop", 0, 27.789900185987, 1e-4, "non-periodic"),
+    ("spring", 78, 19.182067003011254, 1e-3, "non-periodic"),
+    ("resistance", 98, 1.4906108776881208, 1e-3, "non-periodic")])  # a plate held beyond its gap
 def test_marched_reading_equals_a_long_march(law, mount, f, X, state):
-    """Where no stable periodic orbit is found, the sweep reports the reading of a marched test;
-    it agrees with an independent 3000-cycle march to 0.3 % in Kd and 0.2 deg, and so does the
-    plate's mean position (measured: 0.02 % and 0.06 deg at most)."""
+    """Where no stable periodic orbit is found, the sweep reports the reading of a marched test
+    (error-controlled steps); it agrees with an independent 3000-cycle march on a uniform grid of
+    4096 steps per period to 0.3 % in Kd and 0.2 deg (measured: 0.02 % and 0.04 deg at most), and
+    so does the plate's mean position, except where the resistance law holds the plate beyond its
+    gap: any held position is periodic there, and the plate keeps creeping (1.9 gap after the
+    test's 200 cycles, 2.2 after 3000) with no effect on K*."""
     p = family(100, law)[mount]
     o = periodic_orbit(p, [f], [X])
     assert o.converged[0] and not o.periodic[0] and o.state[0] == state, o.notes
     Kref, offset = long_march(p, f, X)
     assert abs(abs(o.K[0]) / abs(Kref) - 1) < 3e-3
     assert abs(np.degrees(np.angle(o.K[0] / Kref))) < 0.2
-    assert abs(o.offset[0] - offset) < 0.01
+    if law != "resistance":
+        assert abs(o.offset[0] - offset) < 0.01
+
+
+@pytest.mark.slow
+def test_a_stop_orbit_that_coarse_grids_call_rattling_is_resolved():
+    """Stop family mount 32 at 32 Hz, 0.1 mm: on 2048 steps per period the plate rattles (the
+    march's states change by more than 1e-3 per 50 cycles, so a coarse solver reports a
+    non-periodic motion); on 32768 a 300-cycle march repeats to 1e-9. The sweep reports that
+    orbit: centred, periodic, Floquet-stable on resolved grids, and K* equal to the resolved
+    march's to 1e-4 and 0.01 deg."""
+    p = family(100, "stop")[32]
+    f, X = 31.997174392121167, 1e-4
+    o = periodic_orbit(p, [f], [X])
+    assert o.converged[0] and o.periodic[0] and o.state[0] == "centred", o.notes
+    assert o.floquet_max[0] < 1 and o.steps[0] >= 16384
+    mod = S.OrbitModel(p, np.array([f]), np.array([X]))
+    y = mod.guess.copy()
+    y[0, 3] += 0.01 * p.decoupler.gap
+    change = {}
+    for steps, cycles in ((2048, 300), (32768, 300)):
+        TG, NS = S.period_grids(mod.T, np.array([steps]))
+        ym, _, _, ok = mod.run(np.arange(1), y, TG, NS, sens=False, reps=np.array([cycles - 50]))
+        yT, _, Fk, ok2 = mod.run(np.arange(1), ym, TG, NS, sens=False, spec=True, reps=np.array([50]))
+        assert ok[0] and ok2[0]
+        change[steps] = np.max(np.abs(yT - ym)[0, :3] / mod.sc[0, :3])
+    assert change[2048] > 1e-3 and change[32768] < 1e-9
+    Kref = S.kstar(Fk, False)[0][0]
+    assert abs(abs(o.K[0]) / abs(Kref) - 1) < 1e-4
+    assert abs(np.degrees(np.angle(o.K[0] / Kref))) < 0.01
+
+
+@pytest.mark.slow
+def test_a_marched_state_is_polished_to_its_orbit():
+    """Spring family mount 7 at 50 Hz, 1 mm: the marched test approaches an off-centre orbit,
+    which full-period shooting from its last state solves (on the grid of the error-controlled
+    march's last cycle): periodic, off-centre, K* and |offset| equal to a 3000-cycle march's to
+    0.1 % and 0.01 gap."""
+    p = family(100, "spring")[7]
+    o = periodic_orbit(p, [50.0], [1e-3])
+    assert o.converged[0] and o.periodic[0] and o.state[0] == "off-centre", o.notes
+    Kref, offset = long_march(p, 50.0, 1e-3)
+    assert abs(abs(o.K[0]) / abs(Kref) - 1) < 1e-3
+    assert abs(abs(o.offset[0]) - abs(offset)) < 0.01
 
 
 ISSUE_MOUNT = dataclasses.replace(EXAMPLE, decoupler=dataclasses.replace(

@@ -30,13 +30,13 @@ def resolved_orbits(mod: OrbitModel, idx, Y0, mode, tol, ktol, thr, first, cap):
     mode "half" (centred orbits: half-period grids) or "full". Newton (at most _MAXIT
     iterations) from Y0 on `first` steps per period (per point; at most cap / 2), then on twice
     the steps from the last orbit (or from Y0 again where Newton failed; a second failure ends
-    the point's search), until K* has changed
-    by < ktol and the largest multiplier has settled: a stable one once its change is less than
-    its distance from thr (the changes shrink at least twofold per doubling, fourfold for
-    SDIRK2's second order), an unstable one within half that and 5 % (as in
-    `centred.confirm_stability`: spurious multipliers of a coarse grid fall slowly); up to cap
-    steps per period. A stop's impact lasts tens of microseconds: on 2048 steps per period its
-    orbits look unstable or chaotic (multipliers of 10..1e4) and settle at 0.7..0.95 on 16384.
+    the point's search), until K* has changed by < ktol and the stability verdict has settled:
+    stable on two grids in a row (an under-resolved impact overstates the multipliers: they fall
+    with refinement, 29 -> 0.93 from 8192 to 32768 steps per period), or unstable with the
+    largest multiplier's change less than half its distance from thr and within 5 % (as in
+    `centred.confirm_stability`: spurious multipliers fall slowly); up to cap steps per period.
+    A stop's impact lasts tens of microseconds: on 2048 steps per period its orbits look
+    unstable or chaotic (multipliers of 10..1e4) and settle at 0.7..0.95 on 16384.
     Returns the `Solved` orbits (conv: converged and settled)."""
     n = idx.size
     half = mode == "half"
@@ -58,7 +58,7 @@ def resolved_orbits(mod: OrbitModel, idx, Y0, mode, tol, ktol, thr, first, cap):
             kerr = np.abs(K2 - K[a]) / np.abs(K2)
             dmu = np.abs(mu2 - mu[a])
             settled = cv & (kerr < ktol) & np.where(
-                mu2 < thr, dmu < np.abs(mu2 - thr), (dmu < 0.5 * np.abs(mu2 - thr)) & (dmu < 0.05 * mu2))
+                mu2 < thr, mu[a] < thr, (dmu < 0.5 * np.abs(mu2 - thr)) & (dmu < 0.05 * mu2))
             j = np.flatnonzero(cv)
             c.store(a[j], TG[j], y0=y2[j], S=S[j], res=r[j], K=K2[j], dist=d2[j], xdm=x2[j],
                     mu=mu2[j], NS=NS[j], kerr=kerr[j], conv=settled[j])
