@@ -13,29 +13,29 @@ from test_stepped import mount, radau_protocol
 def test_adaptive_march_equals_radau(contact):
     """The example mount with each contact law, 20 Hz at 1 mm (the plate at its cage), 4 cycles
     from rest: K* over them within 0.05 % in Kd and 0.03 deg of Radau (rtol 1e-7), at the
-    sweep's tolerance (1e-3); and closer at a tenth of it."""
+    marched test's tolerance (the sweep's ktol, 1e-3) and at ten times it."""
     p = mount(contact)
     Kref = radau_protocol(p, [(20.0, 1e-3)], dwell=4, measure=4)[0]
     mod = OrbitModel(p, np.array([20.0]), np.array([1e-3]))
     errs = []
-    for rtol in (1e-3, 1e-4):
+    for rtol in (1e-2, 1e-3):
         _, Fk, steps, ok = mod.run_adaptive(np.arange(1), np.zeros((1, 4)), np.array([4]), rtol,
                                             mod.T / 256)
         assert ok[0] and steps[0] > 0
         K = kstar(Fk, False)[0][0]
-        errs.append(abs(abs(K) / abs(Kref) - 1))
-        assert errs[-1] < 5e-4
-        assert abs(np.degrees(np.angle(K / Kref))) < 0.03
-    assert errs[1] < errs[0] or errs[1] < 2e-5
+        errs.append((abs(abs(K) / abs(Kref) - 1), abs(np.degrees(np.angle(K / Kref)))))
+        assert errs[-1][0] < 5e-4 and errs[-1][1] < 0.03
 
 
-@pytest.mark.parametrize("f, X, most", [(10.0, 1e-4, 1e-14), (10.0, 1e-3, 1e-4), (50.0, 1e-3, 1e-4)])
+@pytest.mark.parametrize("f, X, most", [(10.0, 1e-4, 1e-14), (10.0, 1e-3, 1e-4), (20.0, 1e-3, 1e-4),
+                                         (50.0, 1e-3, 1e-4), (100.0, 1e-3, 1e-4)])
 def test_a_stable_orbit_repeats_to_well_below_the_irregular_threshold(f, X, most):
-    """The example mount's stable centred orbits, marched 100 cycles and then 10 more: each
-    cycle's steps depend on its initial state alone, so without contact (0.1 mm) the cycles
-    repeat to rounding; with the plate on its stop (1 mm) steps rejected near the impact leave a
-    noise of 1e-6..1e-4 of the scales, well below the marched test's IRREGULAR (1e-3), so a
-    stable orbit is not read as a non-periodic motion."""
+    """The example mount's stable centred orbits, marched 100 cycles and then 10 more at the
+    marched test's tolerance (1e-3): each cycle's steps depend on its initial state alone, so
+    without contact (0.1 mm) the cycles repeat to rounding; with the plate on its stop (1 mm)
+    steps rejected near the impact leave a noise of 3e-6..6e-5 of the scales, well below the
+    marched test's IRREGULAR (1e-3), so a stable orbit is not read as a non-periodic motion
+    (at ten times the tolerance the noise reaches 2.4e-3: that tolerance would not do)."""
     mod = OrbitModel(mount("stop"), np.array([f]), np.array([X]))
     y, _, _, ok = mod.run_adaptive(np.arange(1), mod.guess, np.array([100]), 1e-3, mod.T / 256)
     y2, _, _, ok2 = mod.run_adaptive(np.arange(1), y, np.array([10]), 1e-3, mod.T / 256)

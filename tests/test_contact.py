@@ -159,13 +159,13 @@ def long_march(p, f, X, cycles=3000, steps=4096, measure=50):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("law, mount, f, X, state", [
-    ("stop", 0, 27.789900185987, 1e-4, "non-periodic"),
-    ("spring", 78, 19.182067003011254, 1e-3, "non-periodic"),
+    ("stop", 32, 58.941034051036205, 1e-4, "non-periodic"),
+    ("spring", 78, 19.182067003011254, 1e-3, "centred"),  # reached a periodic state, not polished
     ("resistance", 98, 1.4906108776881208, 1e-3, "non-periodic")])  # a plate held beyond its gap
 def test_marched_reading_equals_a_long_march(law, mount, f, X, state):
     """Where no stable periodic orbit is found, the sweep reports the reading of a marched test
     (error-controlled steps); it agrees with an independent 3000-cycle march on a uniform grid of
-    4096 steps per period to 0.3 % in Kd and 0.2 deg (measured: 0.02 % and 0.04 deg at most), and
+    4096 steps per period to 0.3 % in Kd and 0.2 deg (measured: 0.03 % and 0.04 deg at most), and
     so does the plate's mean position, except where the resistance law holds the plate beyond its
     gap: any held position is periodic there, and the plate keeps creeping (1.9 gap after the
     test's 200 cycles, 2.2 after 3000) with no effect on K*."""
@@ -175,8 +175,8 @@ def test_marched_reading_equals_a_long_march(law, mount, f, X, state):
     Kref, offset = long_march(p, f, X)
     assert abs(abs(o.K[0]) / abs(Kref) - 1) < 3e-3
     assert abs(np.degrees(np.angle(o.K[0] / Kref))) < 0.2
-    if law != "resistance":
-        assert abs(o.offset[0] - offset) < 0.01
+    if law != "resistance":  # either side of the centre: the model is odd-symmetric
+        assert abs(abs(o.offset[0]) - abs(offset)) < 0.01
 
 
 @pytest.mark.slow

@@ -5,7 +5,7 @@ Modules: `kernels` (compiled time stepping and Newton shooting, one point per th
 (the points in the kernels' packed form; the linearised first guess), `grids`, `shooting`
 (Newton on the grids, K*, Floquet multipliers, `solve_points`), `centred` (the symmetric orbits:
 seeds, continuation, stability), `drifted` (off-centre orbits), `marched` (the marched test),
-`resolved` (orbits on grids that resolve a stop's impacts), `solve` (`periodic_orbit`: the
+`resolved` (centred orbits on grids that resolve a stop's impacts), `solve` (`periodic_orbit`: the
 reported orbit per point), `plan` (held orbits for calibration),
 `extremes` (lowest pressure, time at the stop).
 
@@ -61,7 +61,7 @@ threads):
   centre, by SDIRK2 with local error control (`kernels.march_adaptive`: short steps at the
   plate's impacts, long ones between), 50 cycles at a time. Where its first 50 cycles end
   near the centre, the centred orbit is solved from there on uniform grids that resolve a
-  stop's impacts (`resolved.resolved_orbits`, 20 steps per period of the plate on its stop)
+  stop's impacts (`resolved.resolved_centred`, 20 steps per period of the plate on its stop)
   and reported where it is stable: on coarser grids a stop's orbits can look unstable or
   chaotic. Otherwise the test goes on, cut short once its reading settles; K* is read over the last 50
   cycles and the point's state is "drifting" (the plate's mean position still moving) or

@@ -696,10 +696,10 @@ def _march_adaptive(par, X, w, Br, T, y, sc, cycles, rtol, h0, Fk, tol, W, SW, F
     again at a quarter of its size. Every cycle starts from t = 0 with the first step h0 and
     ends on t = T, so its steps are a function of its initial state alone: a stable periodic
     orbit without contact repeats to rounding; with the plate on its stop, steps rejected near
-    the impact make the cycle map piecewise continuous, and the cycles repeat to 1e-6..1e-4 of
-    the state scales at rtol 1e-3 (tests). tg, where tg.shape[0] > 1: the last cycle's node times (its grid; failing, -1,
-    when it has more steps than tg has room for). Returns the accepted steps, or -1 when a step
-    fell below 1e-9 T.
+    the impact make the cycle map jump a little where the state crosses a rejection's threshold,
+    and the cycles repeat to 1e-6..1e-4 of the state scales (tests). tg, where tg.shape[0] > 1:
+    the last cycle's node times (its grid; failing, -1, when it has more steps than tg has room
+    for). Returns the accepted steps, or -1 when a step fell below 1e-9 T.
     """
     Kr = par[P_KR]
     fp, ya, yc, isc = W[5], W[9], W[10], W[14]
@@ -868,9 +868,10 @@ def march_adaptive(par, X, w, Br, T, Y0, SC, cycles, rtol, h0, nharm, tol, grid=
     steps = np.zeros(n, dtype=np.int64)
     TG = np.zeros((n, grid + 1 if grid else 1))
     work = cycles * 256  # steps, roughly: for sharing the points out over the threads
-    _run_split(_adaptive_rows, work, lambda rows: (par, X, w, Br, np.ascontiguousarray(T, dtype=float), Y0, SC, cycles,
-                                                   float(rtol), np.ascontiguousarray(h0, dtype=float), float(tol), rows,
-                                                   yT, Fk, steps, TG))
+    T = np.ascontiguousarray(T, dtype=float)
+    h0 = np.ascontiguousarray(h0, dtype=float)
+    _run_split(_adaptive_rows, work, lambda rows: (par, X, w, Br, T, Y0, SC, cycles, float(rtol), h0,
+                                                   float(tol), rows, yT, Fk, steps, TG))
     if grid:
         NS = np.where(steps >= 0, np.argmax(TG, axis=1), -1)
         return yT, Fk, steps, TG, NS

@@ -13,7 +13,6 @@ from hem_cli.core.orbits.shooting import kstar, solve_points
 
 _TEST_CHUNK = 50  # cycles per march of the marched test; K* is measured over the last chunk
 _TEST_CHECK = 10  # cycles marched again to a tighter tolerance, for the time-stepping error
-_TEST_TOL = 10.0  # the march's local error tolerance, in units of ktol (see marched_test)
 _TEST_CHECK_TOL = 0.25  # ... of _TEST_CHECK_TOL times the test's tolerance
 _TEST_RETRIES = 2  # times the last chunk is marched again at that tolerance where the check fails
 _TEST_FIRST_STEP = 256  # the first step of each cycle: this fraction of the period
@@ -68,7 +67,7 @@ def first_chunk(mod: OrbitModel, idx, yc, ktol) -> Chunk:
     orbit's state, or the linearised solution) with the plate 0.01 gap off centre."""
     y = np.array(yc, float)
     y[:, 3] += 0.01 * mod.d.gap
-    yT, Fk, _, ok = mod.run_adaptive(idx, y, np.full(idx.size, _TEST_CHUNK), _TEST_TOL * ktol,
+    yT, Fk, _, ok = mod.run_adaptive(idx, y, np.full(idx.size, _TEST_CHUNK), ktol,
                                      mod.T[idx] / _TEST_FIRST_STEP)
     return Chunk(y, yT, *kstar(Fk, False), ok)
 
@@ -80,9 +79,10 @@ def marched_test(mod: OrbitModel, idx, first: Chunk, steps, ktol, test_cycles, c
     The test is marched as a rig runs it: from the unstable centred orbit's state (or the
     linearised solution) with the plate 0.01 gap off centre, by SDIRK2 with local error control
     (`kernels.march_adaptive`; the plate's impacts get short steps, its free flight long ones)
-    at a tolerance of _TEST_TOL ktol on the embedded first-order estimate (the second-order
-    solution marched is much closer: its readings agree with uniform grids of 4096 steps per
-    period to 2e-4, tests), _TEST_CHUNK cycles at a time, and K* is read over the last chunk
+    at a tolerance of ktol on the embedded first-order estimate (the second-order solution
+    marched is much closer: its readings agree with uniform grids of 4096 steps per period to
+    2e-4, tests; and a stable orbit with impacts repeats to 1e-4 of the state scales, below
+    IRREGULAR), _TEST_CHUNK cycles at a time, and K* is read over the last chunk
     (the first Fourier coefficients of F and x over those cycles: a rig's averaged reading).
     State, from how the states change over that chunk: "non-periodic" where P1, Qi or Qd do not repeat (scaled
     change > IRREGULAR: a plate rattling irregularly or with a slow modulation); "drifting"
@@ -116,7 +116,7 @@ def marched_test(mod: OrbitModel, idx, first: Chunk, steps, ktol, test_cycles, c
     act = np.arange(n)
     while act.size:
         k = np.minimum(_TEST_CHUNK, total - ran[act])
-        yT, Fk, _, good = mod.run_adaptive(idx[act], y[act], k, _TEST_TOL * ktol, h[act])
+        yT, Fk, _, good = mod.run_adaptive(idx[act], y[act], k, ktol, h[act])
         ok[act[~good]] = False
         act, k, yT, Fk = act[good], k[good], yT[good], Fk[good]
         klast[act] = k
@@ -140,7 +140,7 @@ def marched_test(mod: OrbitModel, idx, first: Chunk, steps, ktol, test_cycles, c
     # quarter of the tolerance (at most _TEST_RETRIES times)
     g0 = ok.copy()
     kerr = np.full(n, np.nan)
-    r = _TEST_TOL * ktol
+    r = ktol
     todo = np.arange(n)
     for retry in range(_TEST_RETRIES + 1):
         if retry:
@@ -189,7 +189,7 @@ def polish(mod: OrbitModel, idx, o, tol, ktol, thr, nmax):
     j = np.flatnonzero(np.isin(o.state, ("centred", "off-centre", "drifting")) & o.conv)
     if j.size == 0:
         return
-    TG, NS, ok = mod.adaptive_grids(idx[j], o.y_end[j], _TEST_TOL * ktol,
+    TG, NS, ok = mod.adaptive_grids(idx[j], o.y_end[j], ktol,
                                     mod.T[idx[j]] / _TEST_FIRST_STEP, nmax)
     j, TG, NS = j[ok], TG[ok], NS[ok]
     if j.size == 0:

@@ -10,7 +10,7 @@ from hem_cli.core.orbits import kernels as _k
 
 NHARM = 20
 STAGE_TOL = 1e-12
-ADAPTIVE_STAGE_TOL = 1e-3  # stage Newton tolerance of the error-controlled march, in units of its tolerance
+ADAPTIVE_STAGE_TOL = 1e-3  # the error-controlled march's stage Newton tolerance / its error tolerance
 
 
 class OrbitModel:
@@ -61,8 +61,8 @@ class OrbitModel:
         `kernels.march_adaptive`; h0 the first step of each cycle, per point): yT, Fk, steps,
         ok."""
         yT, Fk, steps = _k.march_adaptive(self.par, self.X[idx], self.w[idx], self.Br[idx],
-                                             self.T[idx], np.ascontiguousarray(Y0, dtype=float),
-                                             self.sc[idx], cycles, rtol, h0, nharm, ADAPTIVE_STAGE_TOL)
+                                          self.T[idx], np.ascontiguousarray(Y0, dtype=float),
+                                          self.sc[idx], cycles, rtol, h0, nharm, ADAPTIVE_STAGE_TOL)
         ok = (steps >= 0) & np.all(np.isfinite(yT), axis=1)
         return yT, Fk, steps, ok
 

@@ -1,4 +1,4 @@
-"""Periodic orbits on uniform grids fine enough to resolve the plate's impacts on a stop, from
+"""Centred orbits on uniform grids fine enough to resolve the plate's impacts on a stop, from
 states near them (a marched test's): the step count doubled until K* and the stability verdict
 have settled."""
 
@@ -24,12 +24,11 @@ def contact_steps(mod: OrbitModel, idx, floor):
     return np.maximum(int(floor), 2 ** np.ceil(np.log2(need))).astype(np.int64)
 
 
-def resolved_orbits(mod: OrbitModel, idx, Y0, mode, tol, ktol, thr, first, cap):
-    """Periodic orbits from states near them, on uniform grids that resolve the plate's impacts.
+def resolved_centred(mod: OrbitModel, idx, Y0, tol, ktol, thr, first, cap):
+    """Centred orbits from states near them, on uniform grids that resolve the plate's impacts.
 
-    mode "half" (centred orbits: half-period grids) or "full". Newton (at most _MAXIT
-    iterations) from Y0 on `first` steps per period (per point; at most cap / 2), then on twice
-    the steps from the last orbit (or from Y0 again where Newton failed; a second failure ends
+    Half-period Newton shooting (at most _MAXIT iterations) from Y0 on `first` steps per period
+    (per point; at most cap / 2), then on twice the steps from the last orbit (or from Y0 again where Newton failed; a second failure ends
     the point's search), until K* has changed by < ktol and the stability verdict has settled:
     stable on two grids in a row (an under-resolved impact overstates the multipliers: they fall
     with refinement, 29 -> 0.93 from 8192 to 32768 steps per period), or unstable with the
@@ -39,7 +38,6 @@ def resolved_orbits(mod: OrbitModel, idx, Y0, mode, tol, ktol, thr, first, cap):
     unstable or chaotic (multipliers of 10..1e4) and settle at 0.7..0.95 on 16384.
     Returns the `Solved` orbits (conv: converged and settled)."""
     n = idx.size
-    half = mode == "half"
     c = Solved.unsolved(Y0, np.zeros((n, 2)), np.ones(n, np.int64))
     c.kerr[:] = np.inf
     c.notes[:] = "Newton shooting did not converge on resolved grids"
@@ -52,9 +50,9 @@ def resolved_orbits(mod: OrbitModel, idx, Y0, mode, tol, ktol, thr, first, cap):
     while act.size:
         for M in np.unique(m[act]):  # the points on grids of one step count together
             a = act[m[act] == M]
-            TG, NS = uniform_grids(mod.T[idx[a]] * (0.5 if half else 1.0), int(M) // (2 if half else 1))
-            y2, S, r, cv, (K2, d2, x2) = newton(mod, idx[a], y[a], TG, NS, mode, tol, maxit=_MAXIT)
-            mu2 = floquet(S, half, mod.ns)
+            TG, NS = uniform_grids(0.5 * mod.T[idx[a]], int(M) // 2)
+            y2, S, r, cv, (K2, d2, x2) = newton(mod, idx[a], y[a], TG, NS, "half", tol, maxit=_MAXIT)
+            mu2 = floquet(S, True, mod.ns)
             kerr = np.abs(K2 - K[a]) / np.abs(K2)
             dmu = np.abs(mu2 - mu[a])
             settled = cv & (kerr < ktol) & np.where(

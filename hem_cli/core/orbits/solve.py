@@ -13,7 +13,7 @@ from hem_cli.core.orbits.drifted import drifted_orbits
 from hem_cli.core.orbits.grids import coarsen, uniform_grids, widen
 from hem_cli.core.orbits.marched import first_chunk, marched_test, polish, settle
 from hem_cli.core.orbits.model import OrbitModel
-from hem_cli.core.orbits.resolved import contact_steps, resolved_orbits
+from hem_cli.core.orbits.resolved import contact_steps, resolved_centred
 from hem_cli.core.orbits.shooting import solve_points
 from hem_cli.errors import InputError
 
@@ -21,7 +21,7 @@ _RETRY_STEPS = 2048
 _RETRY_MAXIT = 12  # Newton from a settled state converges in a few iterations when it does
 _SETTLE_CYCLES = 10
 _SETTLE_STEPS = 4096
-_RESOLVED_STEPS = 2048  # the fewest steps per period `resolved_orbits` shoots on
+_RESOLVED_STEPS = 2048  # the fewest steps per period `resolved_centred` shoots on
 
 
 @dataclass(frozen=True)
@@ -158,8 +158,8 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
         # a test that comes near the centre: the centred orbit there, on grids that resolve the
         # plate's impacts, where it is stable (coarser grids can make it look unstable)
         j = np.flatnonzero(ch.ok & (np.abs(ch.xdm) < 0.02 * mod.d.gap))
-        r = resolved_orbits(mod, ui[j], ch.y[j], "half", rtol, ktol, thr,
-                            contact_steps(mod, ui[j], _RESOLVED_STEPS), 4 * max_steps)
+        r = resolved_centred(mod, ui[j], ch.y[j], rtol, ktol, thr,
+                             contact_steps(mod, ui[j], _RESOLVED_STEPS), 4 * max_steps)
         q = np.flatnonzero(r.conv & (r.mu <= thr))
         g = ui[j[q]]
         y0[g], K[g], dist[g], res[g], xdm[g] = r.y0[q], r.K[q], r.dist[q], r.res[q], r.xdm[q]
