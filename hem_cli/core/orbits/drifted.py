@@ -9,6 +9,7 @@ from hem_cli.core.orbits.model import OrbitModel
 from hem_cli.core.orbits.shooting import floquet, newton, solve_points
 
 _DRIFT_STEPS = (1024, 2048)
+_START_MAXIT = 12  # Newton iterations per start of the multi-start (15 per continuation)
 
 
 def drifted_orbits(mod: OrbitModel, idx, yc, steps, tol, ktol, nmax, thr, warm=None):
@@ -22,8 +23,11 @@ def drifted_orbits(mod: OrbitModel, idx, yc, steps, tol, ktol, nmax, thr, warm=N
     a neutral set, plate held in its cage, a held position that varies smoothly); it wins if it
     converges to a Floquet-stable orbit (max |mu| <= thr) with mean offset > 0.02 gap. A chain's
     head, or a point whose continuation fails, shoots from y0 = yc + s gap e_xd for s = 0.1, 0.3,
-    0.6, 0.9, 1.2 in turn; the first start (smallest s) that wins is taken (a drift outward from
-    the centre stops at the first stable orbit it meets). Points still without an orbit then
+    0.6, 0.9, 1.2 in turn, _START_MAXIT Newton iterations each; the first start (smallest s)
+    that wins is taken (a drift outward from the centre stops at the first stable orbit it
+    meets; a start that has not converged in those iterations gives way to the next, which on
+    the family benchmark's worst mounts found the same orbits or more in 20 % less time than 25
+    iterations each). Points still without an orbit then
     start from their upper neighbour's, downward along the run (the points still without an
     orbit go to the marched test). warm (n, 4), rows of nan where none: states of drifted orbits
     of a nearby solution, tried first (a winner there skips the search).
@@ -45,7 +49,7 @@ def drifted_orbits(mod: OrbitModel, idx, yc, steps, tol, ktol, nmax, thr, warm=N
     why = np.array(["no stable off-centre orbit found by shooting from +0.1..1.2 gap"] * n,
                    dtype=object)
 
-    def attempt(sel, Y, maxit=25):
+    def attempt(sel, Y, maxit=_START_MAXIT):
         y, S, r, cv, (_, _, xdm) = newton(mod, idx[sel], Y, TG[sel], NS[sel], "full", tol,
                                            maxit=maxit)
         mu = floquet(S, False, mod.ns)

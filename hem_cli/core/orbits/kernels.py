@@ -684,7 +684,7 @@ def error_grids(REC, TG, NS, SC, ns, ok, out, ratio):
 
 
 @njit(cache=True, _nrt=False, fastmath=_FMA)
-def _march_adaptive(par, X, w, Br, T, y, sc, cycles, rtol, h0, Fk, tol, W, SW, FW, tg):
+def _march_adaptive(par, X, w, Br, T, y, sc, cycles, rtol, h0, Fk, tol, W, SW, tg):
     """March `cycles` periods T from y (updated in place) by SDIRK2 with local error control, and
     add to Fk (2, K+2) the trapezoidal-rule integrals of F e^{-j m w t} and x e^{-j w t} (as
     `_march_one`, not divided by the span) over the accepted steps' nodes.
@@ -776,7 +776,6 @@ def _adaptive_rows(par, X, w, Br, T, Y0, SC, cycles, rtol, h0, tol, rows, yT, Fk
     """`march_adaptive` for the points rows, serially, into the preallocated outputs."""
     W = np.empty((15, 4))
     SW = np.zeros((3, 4, 4))
-    FW = np.zeros(Fk.shape[1:])
     Fl = np.zeros(Fk.shape[1:])
     y = np.zeros(4)
     for q in range(rows.shape[0]):
@@ -785,7 +784,7 @@ def _adaptive_rows(par, X, w, Br, T, Y0, SC, cycles, rtol, h0, tol, rows, yT, Fk
             y[k] = Y0[i, k]
         Fl[:, :] = 0.0
         steps[i] = _march_adaptive(par, X[i], w[i], Br[i], T[i], y, SC[i], cycles[i], rtol, h0[i],
-                                   Fl, tol, W, SW, FW, TG[i])
+                                   Fl, tol, W, SW, TG[i])
         for k in range(4):
             yT[i, k] = y[k]
         span = cycles[i] * T[i]
