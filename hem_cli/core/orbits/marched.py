@@ -80,13 +80,14 @@ def marched_test(mod: OrbitModel, idx, first: Chunk, steps, ktol, test_cycles, c
     linearised solution) with the plate 0.01 gap off centre, by SDIRK2 with local error control
     (`kernels.march_adaptive`; the plate's impacts get short steps, its free flight long ones)
     at a tolerance of ktol on the embedded first-order estimate (the second-order solution
-    marched is much closer: its readings agree with uniform grids of 4096 steps per period to
-    2e-4, tests; and a stable orbit with impacts repeats to 1e-4 of the state scales, below
-    IRREGULAR), _TEST_CHUNK cycles at a time, and K* is read over the last chunk
-    (the first Fourier coefficients of F and x over those cycles: a rig's averaged reading).
-    State, from how the states change over that chunk: "non-periodic" where P1, Qi or Qd do not repeat (scaled
-    change > IRREGULAR: a plate rattling irregularly or with a slow modulation); "drifting"
-    where they repeat but the plate's mean position still moves; else, or where the change is
+    marched is much closer: its readings agree with 3000-cycle marches on uniform grids of 4096
+    steps per period to 3e-4, and a stable orbit with impacts repeats to 1e-4 of the state
+    scales, below IRREGULAR; tests), _TEST_CHUNK cycles at a time, and K* is read over the last
+    chunk (the first Fourier coefficients of F and x over those cycles: a rig's averaged
+    reading). State, from how the states change over that chunk: "non-periodic" where P1, Qi or
+    Qd do not repeat (scaled change > IRREGULAR: a plate rattling irregularly or with a slow
+    modulation); "drifting" where they repeat but the plate's mean position still moves; else,
+    or where the change is
     less than half that over the chunk before (converging), the test has reached (or is
     approaching) a periodic state, "off-centre" (mean offset > 0.02 gap) or "centred".
     The test is cut short where its reading can no longer change much: for a drift, where K*

@@ -28,14 +28,14 @@ def resolved_centred(mod: OrbitModel, idx, Y0, tol, ktol, thr, first, cap):
     """Centred orbits from states near them, on uniform grids that resolve the plate's impacts.
 
     Half-period Newton shooting (at most _MAXIT iterations) from Y0 on `first` steps per period
-    (per point; at most cap / 2), then on twice the steps from the last orbit (or from Y0 again where Newton failed; a second failure ends
-    the point's search), until K* has changed by < ktol and the stability verdict has settled:
-    stable on two grids in a row (an under-resolved impact overstates the multipliers: they fall
-    with refinement, 29 -> 0.93 from 8192 to 32768 steps per period), or unstable with the
-    largest multiplier's change less than half its distance from thr and within 5 % (as in
-    `centred.confirm_stability`: spurious multipliers fall slowly); up to cap steps per period.
-    A stop's impact lasts tens of microseconds: on 2048 steps per period its orbits look
-    unstable or chaotic (multipliers of 10..1e4) and settle at 0.7..0.95 on 16384.
+    (per point; at most cap / 2), then on twice the steps from the last orbit (or from Y0 again
+    where Newton failed; a second failure ends the point's search), until K* has changed by
+    < ktol and the stability verdict has settled: stable on two grids in a row (in our
+    measurements an under-resolved impact makes an orbit look unstable, never the reverse: stop
+    family mount 32 at 32 Hz, 0.1 mm has a largest multiplier of 18 on 4096 steps per period, and
+    0.58, 0.35, 0.94 on 8192, 16384, 32768), or unstable with the largest multiplier's change
+    less than half its distance from thr and within 5 % (as in `centred.confirm_stability`:
+    spurious multipliers fall slowly); up to cap steps per period.
     Returns the `Solved` orbits (conv: converged and settled)."""
     n = idx.size
     c = Solved.unsolved(Y0, np.zeros((n, 2)), np.ones(n, np.int64))
