@@ -25,9 +25,9 @@ def drifted_orbits(mod: OrbitModel, idx, yc, steps, tol, ktol, nmax, thr, warm=N
     head, or a point whose continuation fails, shoots from y0 = yc + s gap e_xd for s = 0.1, 0.3,
     0.6, 0.9, 1.2 in turn, _START_MAXIT Newton iterations each; the first start (smallest s)
     that wins is taken (a drift outward from the centre stops at the first stable orbit it
-    meets; a start that has not converged in those iterations gives way to the next, which on
-    the family benchmark's worst mounts found the same orbits or more in 20 % less time than 25
-    iterations each). Points still without an orbit then
+    meets; a start that has not converged in those iterations gives way to the next: on the
+    resistance family, 2547 held orbits in 10000 points against 2559 with 25 iterations, the
+    others answered by marched tests, in about 20 % less time on its worst mounts). Points still without an orbit then
     start from their upper neighbour's, downward along the run (the points still without an
     orbit go to the marched test). warm (n, 4), rows of nan where none: states of drifted orbits
     of a nearby solution, tried first (a winner there skips the search).
