@@ -77,6 +77,16 @@ def widen(TG, L):
     return TG if TG.shape[1] >= L else np.pad(TG, ((0, 0), (0, L - TG.shape[1])))
 
 
+def put_grids(TG, NS, rows, TGs, NSs):
+    """TG, NS with the given rows replaced by the grids TGs, NSs: NS in place, TG in place too
+    where it is wide enough (else a widened copy); returns TG."""
+    TG = widen(TG, TGs.shape[1])
+    TG[rows] = 0.0
+    TG[rows, :TGs.shape[1]] = TGs
+    NS[rows] = NSs
+    return TG
+
+
 def period_grids(T, M):
     """Uniform grids of M[i] steps over one period T[i] per point: TG (n, L), NS (n,)."""
     NS = np.asarray(M, np.int64)

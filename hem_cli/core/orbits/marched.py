@@ -7,7 +7,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from hem_cli.core.orbits.grids import period_grids, widen
+from hem_cli.core.orbits.grids import period_grids, put_grids
 from hem_cli.core.orbits.model import OrbitModel
 from hem_cli.core.orbits.shooting import kstar, solve_points
 
@@ -198,10 +198,8 @@ def polish(mod: OrbitModel, idx, o, tol, ktol, thr, nmax):
     p = solve_points(mod, idx[j], o.y_end[j], TG, NS, "full", tol, ktol, nmax, adapt=1)
     q = np.flatnonzero(p.conv & (p.mu <= thr))
     g = j[q]
-    o.TG = widen(o.TG, p.TG.shape[1])
-    o.TG[g] = 0.0
-    o.TG[g, :p.TG.shape[1]] = p.TG[q]
-    for key in ("y0", "K", "dist", "res", "xdm", "kerr", "NS"):
+    o.TG = put_grids(o.TG, o.NS, g, p.TG[q], p.NS[q])
+    for key in ("y0", "K", "dist", "res", "xdm", "kerr"):
         getattr(o, key)[g] = getattr(p, key)[q]
     o.notes[g] = ""
     o.periodic[g] = True

@@ -10,7 +10,7 @@ import numpy as np
 from hem_cli.core.lp_model import LPParams
 from hem_cli.core.orbits.centred import centred_orbits, complex_leading, confirm_stability, recheck_boundary
 from hem_cli.core.orbits.drifted import drifted_orbits
-from hem_cli.core.orbits.grids import coarsen, uniform_grids, widen
+from hem_cli.core.orbits.grids import coarsen, put_grids, uniform_grids
 from hem_cli.core.orbits.marched import first_chunk, marched_test, polish, settle
 from hem_cli.core.orbits.model import OrbitModel
 from hem_cli.core.orbits.resolved import contact_steps, resolved_centred
@@ -144,10 +144,7 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
         state[g], state[ui[back]] = "off-centre", "centred"
         periodic[g] = periodic[ui[back]] = True
         periodic[ui[~good & ~back]] = False
-        TG = widen(TG, o.TG.shape[1])
-        TG[g] = 0.0
-        TG[g, :o.TG.shape[1]] = o.TG[good]
-        NS[g] = o.NS[good]
+        TG = put_grids(TG, NS, g, o.TG[good], o.NS[good])
         half[g] = False
     # no stable periodic orbit found (or no centred one at all): the state the test reaches, by
     # marching it (from the linearised solution where no centred orbit converged)
@@ -165,10 +162,7 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
         y0[g], K[g], dist[g], res[g], xdm[g] = r.y0[q], r.K[q], r.dist[q], r.res[q], r.xdm[q]
         mu[g], kerr[g], conv[g], periodic[g], unstable[g] = r.mu[q], r.kerr[q], True, True, False
         state[g], notes[g] = "centred", ""
-        TG = widen(TG, r.TG.shape[1])
-        TG[g] = 0.0
-        TG[g, :r.TG.shape[1]] = r.TG[q]
-        NS[g] = r.NS[q]
+        TG = put_grids(TG, NS, g, r.TG[q], r.NS[q])
         f = ui[~ch.ok]  # the first chunk failed: no answer
         conv[f], state[f], res[f], K[f] = False, "unknown", np.nan, np.nan
         notes[f] = "marched test failed (a step fell below 1e-9 of the period)"
@@ -182,10 +176,7 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
         mu[ui], kerr[ui], conv[ui], state[ui], notes[ui] = (np.nan, o.kerr, o.conv,
                                                             o.state, o.notes)
         periodic[ui] = o.periodic
-        TG = widen(TG, o.TG.shape[1])
-        TG[ui] = 0.0
-        TG[ui, :o.TG.shape[1]] = o.TG
-        NS[ui] = o.NS
+        TG = put_grids(TG, NS, ui, o.TG, o.NS)
         half[ui] = False
     state[state == ""] = "centred"  # no decoupler: the only state there is (converged says more)
     offset = xdm / mod.d.gap if mod.d is not None else np.full(n, np.nan)
