@@ -702,8 +702,7 @@ def _march_adaptive(par, X, w, Br, T, y, sc, cycles, rtol, h0, Fk, tol, W, SW, t
     for). Returns the accepted steps, or -1 when a step fell below 1e-9 T.
     """
     Kr = par[P_KR]
-    fp, ya, yc, isc = W[5], W[9], W[10], W[14]
-    y0s, fp0 = W[12], W[13]
+    fp, ya, yc, isc, fp0 = W[5], W[9], W[10], W[14], W[13]  # ya, fp0: the step's start
     d, g = W[8], W[6]
     for i in range(4):
         isc[i] = 1.0 / (rtol * sc[i])
@@ -727,9 +726,8 @@ def _march_adaptive(par, X, w, Br, T, y, sc, cycles, rtol, h0, Fk, tol, W, SW, t
             last = h >= (T - t) * (1.0 - 1e-12)
             hs = T - t if last else h
             for i in range(4):
-                y0s[i] = y[i]
-                fp0[i] = fp[i]
                 ya[i] = y[i]
+                fp0[i] = fp[i]
             it = _step(par, X, w, t, hs, sa, ca, y, fp, S, False, isc, tol, W, SW)
             if it < 0:
                 h = 0.25 * hs
@@ -739,14 +737,14 @@ def _march_adaptive(par, X, w, Br, T, y, sc, cycles, rtol, h0, Fk, tol, W, SW, t
             # y_new - (y + h k1), k1 = (Y1 - y) / (gamma h): the first-order solution's difference
             Y1 = W[1]
             for i in range(4):
-                e[i] = y[i] - y0s[i] - (Y1[i] - y0s[i]) / GAMMA
+                e[i] = y[i] - ya[i] - (Y1[i] - ya[i]) / GAMMA
             _solve(par, GAMMA * hs, g, e, d)
             err = 0.0
             for i in range(4):
                 err = max(err, abs(d[i]) * isc[i])
             if not (err <= 1.0):
                 for i in range(4):
-                    y[i] = y0s[i]
+                    y[i] = ya[i]
                     fp[i] = fp0[i]
                 h = hs * max(0.2, 0.9 / math.sqrt(err)) if err < 1e300 else 0.25 * hs
                 if h < hmin:
@@ -852,7 +850,6 @@ def march(par, X, w, Br, Y0, SC, TG, NS, sens, spec, nharm, tol, reps=None):
     return yT, S, Fk, its
 
 
-
 def march_adaptive(par, X, w, Br, T, Y0, SC, cycles, rtol, h0, nharm, tol, grid=0):
     """March every point i from Y0[i] over cycles[i] periods T[i] with local error control
     (`_march_adaptive`: scaled tolerance rtol, first step of each cycle h0[i]). Returns yT
@@ -875,6 +872,7 @@ def march_adaptive(par, X, w, Br, T, Y0, SC, cycles, rtol, h0, nharm, tol, grid=
         NS = np.where(steps >= 0, np.argmax(TG, axis=1), -1)
         return yT, Fk, steps, TG, NS
     return yT, Fk, steps
+
 
 def newton(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_from, nharm, stol):
     """Newton shooting per point (see `shooting.newton`), the points shared out over the threads
