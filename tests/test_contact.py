@@ -161,6 +161,8 @@ def long_march(p, f, X, cycles=3000, steps=4096, measure=50):
 @pytest.mark.parametrize("law, mount, f, X, state", [
     ("stop", 32, 58.941034051036205, 1e-4, "non-periodic"),
     ("spring", 78, 19.182067003011254, 1e-3, "centred"),  # reached a periodic state, not polished
+    # the centred orbit is unstable (multiplier 1.04) and 9 % softer than the state reached
+    ("spring", 78, 119.27198113718244, 1e-4, "centred"),
     ("resistance", 98, 1.4906108776881208, 1e-3, "non-periodic")])  # a plate held beyond its gap
 def test_marched_reading_equals_a_long_march(law, mount, f, X, state):
     """Where no stable periodic orbit is found, the sweep reports the reading of a marched test

@@ -113,7 +113,8 @@ def sweep(params: LPParams, frequencies_hz, amplitudes_m, *, linear: bool = Fals
     """Dynamic stiffness of the LP model over frequencies x amplitudes (x = X sin(wt), X peak).
 
     linear=False: the nonlinear periodic steady state a long test settles to (module docstring):
-    the centred orbit if it is Floquet-stable, else the drifted stable one.
+    the centred orbit if it is Floquet-stable, else the stable orbit the drift reaches, else
+    the reading of a marched test.
     linear=True: the linearised model (Ri2, Rd2 and the contact dropped, plate free) by its
     closed form (`closed_form_stiffness(force_linear=True)`).
     rtol : periodicity tolerance, max over states of |y(T) - y(0)| / scale (scale = the state's
@@ -159,9 +160,9 @@ def sweep(params: LPParams, frequencies_hz, amplitudes_m, *, linear: bool = Fals
             warns.append(f"{j.size} points {what} (the reading of a {test_cycles:g}-cycle test is "
                          "reported): " + ", ".join(f"{F[i]:.4g} Hz at {A[i] * 1e3:g} mm" for i in j[:6])
                          + (f" and {j.size - 6} more" if j.size > 6 else ""))
-    method = (f"periodic steady state by Newton shooting (centred: half period; drifted: "
-              f"multi-start full period), SDIRK2 L-stable on error-adapted grids, "
-              f"{steps_per_period}..{max_steps} steps/period (doubled until K* changes < {ktol:g}), "
+    method = (f"periodic steady state by Newton shooting (centred: half period; drifted, "
+              f"resistance law: multi-start full period; else marched tests), SDIRK2 L-stable "
+              f"on error-adapted grids, {steps_per_period}..{max_steps} steps/period (doubled until K* changes < {ktol:g}), "
               f"rtol {rtol:g}")
     P1_min, contact = orbit_extremes(o.model, o.y0, o.TG, o.NS, o.half)
     return SweepResult(F, A, K.real, K.imag, np.abs(K), np.degrees(np.arctan2(K.imag, K.real)),

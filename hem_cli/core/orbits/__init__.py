@@ -43,19 +43,20 @@ threads):
 * The state a long test settles to (what `sweep` reports). A test runs `test_cycles` (default
   1000) cycles from an arbitrary small asymmetry. The centred orbit is reported when its largest
   |mu| <= thr = 10^(1/test_cycles), i.e. a small offset grows less than tenfold over the test.
-  Otherwise the plate drifts, and the reported orbit is a Floquet-stable (max |mu| <= thr)
-  orbit with mean offset > 0.02 gap: full-period Newton shooting on all four states,
+  Otherwise the plate drifts. With the resistance law (whose cage holds a plate beyond its gap:
+  a neutral set of held positions, which a march reaches only by creeping without end) the
+  reported orbit is a Floquet-stable (max |mu| <= thr) orbit with mean offset > 0.02 gap, found
+  by a drift search (`drifted.drifted_orbits`): full-period Newton shooting on all four states,
   Phi_T(y0) - y0 = 0. Along a sweep the drifted branch is continued in frequency: started from
   the orbit found at the neighbouring lower frequency of the same amplitude when that one also
   drifts; otherwise (the lowest drifting frequency of a run, or when continuation fails) the first
   stable orbit met moving outward from the centre, started from y_c + s gap e_xd for
   s = 0.1, 0.3, 0.6, 0.9, 1.2 in turn (smallest s wins), then continued downward from the upper
   neighbour's orbit where that found nothing (the marched test below answers the rest); then
-  re-solved on adapted, doubled grids and required to stay stable. If
-  instead the shooting returns to the centred orbit and finds it stable on its uniform grid, the
-  instability was a grid artifact and the centred orbit is reported. Where the centred orbit
+  re-solved on adapted, doubled grids and required to stay stable. Where the centred orbit
   loses stability through a complex pair of multipliers (a modulated motion, no periodic orbit
-  near it), the drift search is skipped.
+  near it), the drift search is skipped. With the stop and spring laws the marched test below
+  finds the state the drift reaches.
 * Where no stable periodic orbit is found (or no centred orbit converged at all), the test is
   marched as a rig runs it (`marched.marched_test`): from the centred state with the plate 0.01 gap off
   centre, by SDIRK2 with local error control (`kernels.march_adaptive`: short steps at the

@@ -33,8 +33,7 @@ def drifted_orbits(mod: OrbitModel, idx, yc, steps, tol, ktol, nmax, thr, warm=N
     of a nearby solution, tried first (a winner there skips the search).
     The winner is re-solved on adapted, doubled grids (solve_points "full") and must stay stable
     and off centre. Returns (the `Solved` orbits of the points idx, converged where a stable
-    off-centre orbit was found; notes why not; returned: the shooting came back to the centred
-    orbit and found it stable on a uniform grid, with multiplier mu_back).
+    off-centre orbit was found; notes why not).
     """
     n = idx.size
     gap = mod.d.gap
@@ -43,8 +42,6 @@ def drifted_orbits(mod: OrbitModel, idx, yc, steps, tol, ktol, nmax, thr, warm=N
     for j in range(n):
         TG[j, :NS[j] + 1] = mod.T[idx[j]] * np.arange(NS[j] + 1) / NS[j]
     found = np.zeros(n, bool)
-    centred = np.zeros(n, bool)
-    mu_c = np.full(n, np.nan)
     ystart = np.array(yc, float)
     why = np.array(["no stable off-centre orbit found by shooting from +0.1..1.2 gap"] * n,
                    dtype=object)
@@ -56,9 +53,6 @@ def drifted_orbits(mod: OrbitModel, idx, yc, steps, tol, ktol, nmax, thr, warm=N
         ok = np.isfinite(xdm)
         win = cv & ok & (mu <= thr) & (xdm > 0.02 * gap)
         found[sel[win]] = True
-        back = cv & ok & (mu <= thr) & (np.abs(xdm) < 1e-3 * gap)
-        centred[sel[back]] = True
-        mu_c[sel[back]] = mu[back]
         ystart[sel[win]] = y[win]
         return win
 
@@ -124,4 +118,4 @@ def drifted_orbits(mod: OrbitModel, idx, yc, steps, tol, ktol, nmax, thr, warm=N
                   f"drifted orbit at offset {off[j]:.3g} has Floquet multiplier {o.mu[j]:.6g} "
                   f"on the refined grid")
     o.conv = o.conv & ~bad
-    return o, why, centred & ~o.conv, mu_c
+    return o, why

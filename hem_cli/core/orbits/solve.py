@@ -1,5 +1,6 @@
 """The reported orbit per point (`periodic_orbit`): centred orbits, their stability, drifted orbits
-where they are unstable, and marched tests where no stable periodic orbit exists."""
+where they are unstable (the resistance law), and marched tests where no stable periodic orbit
+was found."""
 
 from __future__ import annotations
 
@@ -118,32 +119,26 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     notes = np.array([("centred orbit: " + s) if s else "" for s in notes], dtype=object)
     state = np.where(conv, "centred", "").astype(object)
     periodic = conv.copy()  # the reported state is a periodic orbit solved by shooting
-    # a complex pair of multipliers leaving the unit circle (Neimark-Sacker: a plate rattling
-    # with a slow modulation) has no periodic orbit near it: such points go to the marched test
-    torus = unstable & complex_leading(c.S, mod.ns)
-    if mod.d is not None and (unstable & ~torus).any():
-        ui = np.flatnonzero(unstable & ~torus)
-        o, why, returned, mu_back = drifted_orbits(mod, ui, y0[ui], 2 * NS[ui], rtol, ktol, max_steps, thr,
-                                                   None if warm is None else warm[ui])
-        conv[ui] = False
-        state[ui] = ""
+    conv[unstable], periodic[unstable], state[unstable] = False, False, ""
+    # the resistance law's cage holds the plate beyond its gap: a neutral set of held positions,
+    # which a march reaches only by creeping without end; the drift search shoots for them. (With
+    # the other laws the marched test reaches the state the drift goes to, and polishes it.)
+    # A complex pair of multipliers leaving the unit circle (Neimark-Sacker: a plate rattling
+    # with a slow modulation) has no periodic orbit near it: such points go to the marched test.
+    ui = np.zeros(0, np.int64)
+    if mod.d is not None and mod.d.contact == "resistance":
+        ui = np.flatnonzero(unstable & ~complex_leading(c.S, mod.ns))
+    if ui.size:
+        o, why = drifted_orbits(mod, ui, y0[ui], 2 * NS[ui], rtol, ktol, max_steps, thr,
+                                None if warm is None else warm[ui])
         good = o.conv
         for j in np.flatnonzero(~good):
             notes[ui[j]] = f"centred orbit unstable (multiplier {mu[ui[j]]:.6g}); {why[j]}"
-        # no stable off-centre orbit, and the full-period shooting on a uniform grid returned to
-        # the centred orbit and found it stable: its instability was a grid artifact
-        back = ~good & returned
-        unstable[ui[back]] = False
-        conv[ui[back]] = True
-        mu[ui[back]] = mu_back[back]
-        notes[ui[back]] = ""
         g = ui[good]
         y0[g], K[g], dist[g], res[g], xdm[g] = (o.y0[good], o.K[good], o.dist[good],
                                                 o.res[good], o.xdm[good])
         mu[g], kerr[g], conv[g] = o.mu[good], o.kerr[good], True
-        state[g], state[ui[back]] = "off-centre", "centred"
-        periodic[g] = periodic[ui[back]] = True
-        periodic[ui[~good & ~back]] = False
+        state[g], periodic[g] = "off-centre", True
         TG = put_grids(TG, NS, g, o.TG[good], o.NS[good])
         half[g] = False
     # no stable periodic orbit found (or no centred one at all): the state the test reaches, by
