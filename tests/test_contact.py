@@ -260,7 +260,9 @@ def test_the_issue_mount_sweeps_with_exit_0(contact, run, tmp_path):
 def test_family_of_mounts_is_answered_everywhere(law):
     """Four mounts per contact law from a 4-stratum Latin hypercube (every range covered to both
     ends), the pipeline's two sweeps: every point answered (a converged number and a state), no
-    crash. (The benchmark runs 100 mounts per law: 29999 of 30000 points.)"""
+    crash, and every periodic orbit reported Floquet-stable over the 1000-cycle test (at 3 stop
+    and 6 spring points of these mounts the centred orbit is unstable, and the state a test
+    reaches is another). The benchmark runs 100 mounts per law: 30000 of 30000 points."""
     f1, f2 = np.geomspace(1, 50, 50), np.geomspace(20, 200, 50)
     for p in family(4, law, seed=14):
         for f, X in ((f1, 1e-3), (f2, 1e-4)):
@@ -268,6 +270,8 @@ def test_family_of_mounts_is_answered_everywhere(law):
             assert r.converged.all(), r.warnings
             assert np.all(np.isfinite(r.K_dyn)) and np.all(r.K_dyn > 0)
             assert set(r.state) <= set(STATES)
+            mu = r.floquet_max[np.isfinite(r.floquet_max)]
+            assert np.all(mu <= 10 ** (1 / 1000)), mu.max()
 
 
 def test_a_failed_point_is_unknown_and_has_no_number():
