@@ -119,7 +119,8 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     notes = np.array([("centred orbit: " + s) if s else "" for s in notes], dtype=object)
     state = np.where(conv, "centred", "").astype(object)
     periodic = conv.copy()  # the reported state is a periodic orbit solved by shooting
-    conv[unstable], periodic[unstable], state[unstable] = False, False, ""
+    if mod.d is not None:  # without a decoupler the centred orbit is the only state there is
+        conv[unstable], periodic[unstable], state[unstable] = False, False, ""
     # the resistance law's cage holds the plate beyond its gap: a neutral set of held positions,
     # which a march reaches only by creeping without end; the drift search shoots for them. (With
     # the other laws the marched test reaches the state the drift goes to, and polishes it.)
