@@ -29,9 +29,7 @@ from __future__ import annotations
 import csv
 import itertools
 import math
-import os
 import re
-import stat
 from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -292,17 +290,12 @@ def _mib(n_bytes: int) -> str:
 
 def _file_size(path: str) -> int:
     """Size in bytes of a regular file no larger than MAX_FILE_BYTES; InputError otherwise."""
+    from hem_cli.files import regular_file
+
     try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        raise InputError("file not found", where=path) from None
+        info = regular_file(path, "CSV file", why="; hem reads a CSV file more than once")
     except OSError as exc:
         raise InputError(f"cannot read: {exc.strerror}", where=path) from None
-    if stat.S_ISDIR(info.st_mode):
-        raise InputError("is a directory, not a CSV file", where=path)
-    if not stat.S_ISREG(info.st_mode):
-        raise InputError("is not a regular file (a pipe or a device); hem reads a CSV file more than once",
-                         where=path, hint="write it to a file first")
     if info.st_size > MAX_FILE_BYTES:
         raise InputError(f"the file is {_mib(info.st_size)}; hem reads CSV files up to {_mib(MAX_FILE_BYTES)}",
                          where=path, hint="split it into shorter files, or drop the columns hem does not use")

@@ -33,16 +33,15 @@ SCHEMAS = {"hem.params/1": "parameter set", "hem.spec/1": "spec", "hem.pipeline/
 def read_text(path: str | Path, what: str) -> str:
     """The UTF-8 text of the file a user named as a `what` ("parameter set", "spec", ...).
     Other OSErrors (permission denied, I/O) propagate: the CLI maps them to exit 3 in one place."""
+    from hem_cli.files import regular_file
+
     where = str(path)
+    regular_file(path, what)  # a FIFO without a writer would block the open below forever
     try:
         with open(path, "rb") as fh:
             raw = fh.read(MAX_BYTES + 1)
-    except FileNotFoundError:
+    except FileNotFoundError:  # removed since the check
         raise InputError(f"{what} not found", where=where) from None
-    except IsADirectoryError:
-        raise InputError(f"is a directory, not a {what}", where=where) from None
-    except ValueError:  # a NUL in the path
-        raise InputError(f"is not a valid path for a {what}", where=repr(where)) from None
     if len(raw) > MAX_BYTES:
         raise _too_large(where, what)
     return decode(raw, where, what)
@@ -67,13 +66,35 @@ def decode(raw: bytes, where: str, what: str) -> str:
                          hint="save the file as UTF-8") from None
 
 
+# The YAML 1.2 core schema's plain scalars (https://yaml.org/spec/1.2.2/#1032-tag-resolution), in
+# place of PyYAML's YAML 1.1 ones: there `1:50` is the sexagesimal 110, `6:46:00` 24360, `010` the
+# octal 8, `0x10` 16, `1_000` 1000, `yes`/`no`/`on`/`off` booleans and `2026-01-01` a date. Here those
+# are text (the range `1:50` goes to the range parser; `yes` is not a boolean, a date not a date),
+# and `0x10`/`0o17` are text too (not numbers: hem's values are decimal); `1e5` is a float.
+_CORE_SCALARS = (
+    ("tag:yaml.org,2002:bool", r"^(?:true|True|TRUE|false|False|FALSE)$", "tTfF"),
+    ("tag:yaml.org,2002:int", r"^[-+]?[0-9]+$", "-+0123456789"),
+    ("tag:yaml.org,2002:float", r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
+                                r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$", "-+.0123456789"),
+    ("tag:yaml.org,2002:null", r"^(?:~|null|Null|NULL|)$", ["~", "n", "N", ""]),
+    ("tag:yaml.org,2002:merge", r"^(?:<<)$", "<"),  # only so that a merge key is refused by name
+)
+
+
 @lru_cache(maxsize=1)
 def _strict_loader():
-    """A SafeLoader class that refuses anchors, aliases, merge keys and duplicate keys."""
+    """A SafeLoader class on the YAML 1.2 core schema (`_CORE_SCALARS`) that refuses anchors,
+    aliases, merge keys and duplicate keys."""
+    import re
+
     import yaml
 
     class StrictLoader(yaml.SafeLoader):
         paths: dict[int, str] = {}  # id(mapping node) -> its dotted path + ".", for messages
+        yaml_implicit_resolvers: dict = {}
+
+        def construct_yaml_int(self, node):
+            return int(self.construct_scalar(node), 10)  # '010' is ten (1.1: octal eight)
 
         def compose_node(self, parent, index):
             event = self.peek_event()
@@ -100,6 +121,9 @@ def _strict_loader():
                 seen[key] = key_node.start_mark.line + 1
             return super().construct_mapping(node, deep)
 
+    for tag, pattern, first in _CORE_SCALARS:
+        StrictLoader.add_implicit_resolver(tag, re.compile(pattern), list(first))
+    StrictLoader.add_constructor("tag:yaml.org,2002:int", StrictLoader.construct_yaml_int)
     return StrictLoader
 
 
