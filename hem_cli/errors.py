@@ -2,6 +2,9 @@
 
 Core functions may raise these (raising is not printing or exiting): `InputError` for data a
 user must fix (exit 3), `NotTrustworthy` for a result that was computed but fails a check (exit 4).
+Each class has the `label` its one-line message starts with (`hem: LABEL: <where>: <what>`): exit 4
+says what failed, "not trustworthy" only for a computation that is not (no convergence, a quality
+gate), "failed" for design targets missed, "differ" for two sets that differ.
 """
 
 
@@ -9,6 +12,7 @@ class HemError(Exception):
     """Base class. `where` names the file, line or key; `hint` says what to do."""
 
     exit_code = 1
+    label = "error"
 
     def __init__(self, what: str, *, where: str | None = None, hint: str | None = None):
         super().__init__(what)
@@ -41,3 +45,17 @@ class NotTrustworthy(HemError):
     """Computed but not trustworthy: no convergence, a failed quality gate (exit 4)."""
 
     exit_code = 4
+    label = "not trustworthy"
+
+
+class TargetsMissed(NotTrustworthy):
+    """A trustworthy result that misses its design targets (`hem check`, a pipeline's spec): exit 4,
+    `hem: failed: ...`."""
+
+    label = "failed"
+
+
+class Differ(NotTrustworthy):
+    """Two inputs compared and found different (`hem params diff`): exit 4, `hem: differ: ...`."""
+
+    label = "differ"

@@ -148,7 +148,7 @@ def test_check_never_passes_a_point_that_did_not_converge(run, tmp_path):
     """A target that reads a non-converged point is UNDECIDED and fails (exit 4), though its
     number would pass; the same sweep with the point converged passes."""
     spec = tmp_path / "spec.yaml"
-    spec.write_text("targets:\n  kd: {quantity: K_dyn, statistic: max, band: '1:20Hz', amplitude: 1mm, max: 500 N/mm}\n")
+    spec.write_text("spec: hem.spec/1\ntargets:\n  kd: {quantity: K_dyn, statistic: max, band: '1:20Hz', amplitude: 1mm, max: 500 N/mm}\n")
     head = ",".join(COLUMNS.split(","))
     rows = ["1,1,400,10,400.1,1.4,0,0,0,false,centred,true", "10,1,420,20,420.5,2.7,0,0,0,false,centred,{}",
             "20,1,450,30,451,3.8,0,0,0,false,centred,true"]
@@ -177,7 +177,7 @@ BAD_10HZ = "10,1,777,20,777,2.7,0,0,0,false,unknown,false"
                                     COLUMNS.replace(",converged", ",converged [-]"), COLUMNS.replace(",", ", ")])
 def test_check_reads_the_converged_column_as_the_others(run, tmp_path, header):
     spec = tmp_path / "spec.yaml"
-    spec.write_text("targets:\n  kd: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, max: 900 N/mm}\n")
+    spec.write_text("spec: hem.spec/1\ntargets:\n  kd: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, max: 900 N/mm}\n")
     rows = [ROWS[0], BAD_10HZ, ROWS[2]]
     if ", " in header:
         rows = [r.replace(",", ", ") for r in rows]
@@ -185,16 +185,16 @@ def test_check_reads_the_converged_column_as_the_others(run, tmp_path, header):
     assert res.exit_code == 4 and "UNDECIDED" in res.stdout, (res.stdout, res.stderr)
 
 
-def test_check_undecided_whatever_the_order_of_duplicate_points(run, tmp_path):
-    """The same point in two sweeps, one copy not converged: the target reading it is undecided,
+def test_check_refuses_duplicate_points_whatever_their_order(run, tmp_path):
+    """The same point in two sweeps, one copy not converged: refused (which would a target read?),
     whichever file comes first."""
     spec = tmp_path / "spec.yaml"
-    spec.write_text("targets:\n  kd: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, max: 900 N/mm}\n")
+    spec.write_text("spec: hem.spec/1\ntargets:\n  kd: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, max: 900 N/mm}\n")
     good = check_csv(tmp_path / "good.csv", ROWS)
     bad = check_csv(tmp_path / "bad.csv", [BAD_10HZ])
     for files in ((good, bad), (bad, good)):
         res = run(["check", *files, "--spec", spec])
-        assert res.exit_code == 4 and "UNDECIDED" in res.stdout, res.stderr
+        assert res.exit_code == 3 and "2 rows at 10 Hz and 1 mm" in res.stderr, res.stderr
 
 
 def test_check_takes_a_failed_point_without_a_number(run, tmp_path):
@@ -203,7 +203,7 @@ def test_check_takes_a_failed_point_without_a_number(run, tmp_path):
     import json
 
     spec = tmp_path / "spec.yaml"
-    spec.write_text("targets:\n  kd: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, max: 900 N/mm}\n")
+    spec.write_text("spec: hem.spec/1\ntargets:\n  kd: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, max: 900 N/mm}\n")
     nan_row = "10,1,nan,nan,nan,nan,nan,nan,nan,false,unknown,false"
     res = run(["check", check_csv(tmp_path / "s.csv", [ROWS[0], nan_row, ROWS[2]]), "--spec", spec, "--format", "json"])
     assert res.exit_code == 4, res.stderr

@@ -168,6 +168,7 @@ def test_bad_config_exits_3(run, tmp_path, in_root, edit, match):
 # ------------------------------------------------------------------ hem check
 
 SPEC = """\
+spec: hem.spec/1
 targets:
   peak:  {{quantity: loss_angle, statistic: max, band: "2:20Hz", amplitude: 1mm, min: {peak_min}}}
   kd100: {{quantity: K_dyn, at: 40Hz, amplitude: 1mm, max: {kd_max}}}
@@ -224,12 +225,12 @@ def test_check_passes_and_fails_per_target(run, tmp_path, closed_form_sweep):
 @pytest.mark.parametrize(
     "spec,match",
     [
-        ("targets:\n  a: {quantity: K_dyn, at: 1Hz, amplitude: 0.5mm, max: 1 N/mm}\n", "no sweep points at amplitude 0.5 mm"),
-        ("targets:\n  a: {quantity: K_dyn, at: 500Hz, amplitude: 1mm, max: 1 N/mm}\n", "outside the sweep"),
-        ("targets:\n  a: {quantity: Kdyn, at: 1Hz, amplitude: 1mm, max: 1 N/mm}\n", "is not one of"),
-        ("targets:\n  a: {quantity: K_dyn, at: 1Hz, amplitude: 1mm, maxx: 1 N/mm}\n", "did you mean 'max'"),
-        ("targets:\n  a: {quantity: K_dyn, at: 1Hz, amplitude: 1mm}\n", "needs a bound"),
-        ("targets:\n  a: {quantity: K_dyn, at: 1Hz, amplitude: 1mm, max: 1 N}\n", "dimension"),
+        ("spec: hem.spec/1\ntargets:\n  a: {quantity: K_dyn, at: 1Hz, amplitude: 0.5mm, max: 1 N/mm}\n", "no sweep points at amplitude 0.5 mm"),
+        ("spec: hem.spec/1\ntargets:\n  a: {quantity: K_dyn, at: 500Hz, amplitude: 1mm, max: 1 N/mm}\n", "outside the sweep"),
+        ("spec: hem.spec/1\ntargets:\n  a: {quantity: Kdyn, at: 1Hz, amplitude: 1mm, max: 1 N/mm}\n", "is not one of"),
+        ("spec: hem.spec/1\ntargets:\n  a: {quantity: K_dyn, at: 1Hz, amplitude: 1mm, maxx: 1 N/mm}\n", "did you mean 'max'"),
+        ("spec: hem.spec/1\ntargets:\n  a: {quantity: K_dyn, at: 1Hz, amplitude: 1mm}\n", "needs a bound"),
+        ("spec: hem.spec/1\ntargets:\n  a: {quantity: K_dyn, at: 1Hz, amplitude: 1mm, max: 1 N}\n", "dimension"),
     ],
 )
 def test_check_bad_spec_exits_3(run, tmp_path, closed_form_sweep, spec, match):

@@ -50,7 +50,7 @@ def test_cli_peak_frequency_target(run, tmp_path, target, tolerance, code):
     sweep = tmp_path / "s.csv"
     _sweep_csv(sweep, np.geomspace(1, 50, 50))
     spec = tmp_path / "spec.yaml"
-    spec.write_text("targets:\n  peak: {quantity: loss_angle, statistic: max_frequency, band: '1:50Hz', "
+    spec.write_text("spec: hem.spec/1\ntargets:\n  peak: {quantity: loss_angle, statistic: max_frequency, band: '1:50Hz', "
                     f"amplitude: 1mm, target: {target}, tolerance: {tolerance}}}\n")
     result = run(["check", sweep, "--spec", spec, "--format", "json"])
     assert result.exit_code == code, result.stderr
@@ -73,7 +73,7 @@ def test_cli_notch_frequency_and_bare_tolerance(run, tmp_path):
     sweep.write_text("frequency [Hz],amplitude [mm],K_dyn [N/mm],loss_angle [deg]\n"
                      + "".join(f"{x:.10g},1,{abs(k) / 1e3:.10g},{np.degrees(np.angle(k)):.10g}\n" for x, k in zip(f, K)))
     spec = tmp_path / "spec.yaml"
-    spec.write_text("targets:\n  notch: {quantity: K_dyn, statistic: min_frequency, band: '5:30Hz', amplitude: 1mm, "
+    spec.write_text("spec: hem.spec/1\ntargets:\n  notch: {quantity: K_dyn, statistic: min_frequency, band: '5:30Hz', amplitude: 1mm, "
                     "min: 11Hz, max: 13Hz}\n")
     result = run(["check", sweep, "--spec", spec, "--format", "json"])
     assert result.exit_code == 0, result.stderr
@@ -81,7 +81,7 @@ def test_cli_notch_frequency_and_bare_tolerance(run, tmp_path):
 
     fine = FINE[np.argmin(np.abs(closed_form_stiffness(full, FINE, force_linear=True)))]
     assert json.loads(result.stdout)[0]["value"] == pytest.approx(fine, rel=5e-3)
-    spec.write_text("targets:\n  notch: {quantity: K_dyn, statistic: min_frequency, band: '5:30Hz', amplitude: 1mm, "
+    spec.write_text("spec: hem.spec/1\ntargets:\n  notch: {quantity: K_dyn, statistic: min_frequency, band: '5:30Hz', amplitude: 1mm, "
                     "target: 12Hz, tolerance: 1}\n")
     result = run(["check", sweep, "--spec", spec])
     assert result.exit_code == 3 and "has no unit" in result.stderr
@@ -106,7 +106,7 @@ def test_junit_report_is_valid_and_carries_each_target(run, tmp_path):
     sweep.write_text("frequency [Hz],amplitude [mm],K_dyn [N/mm],loss_angle [deg],converged\n" + "".join(
         f"{x:.10g},1,{abs(k) / 1e3:.10g},{np.degrees(np.angle(k)):.10g},{c}\n" for x, k, c in zip(f, K, ok)))
     spec = tmp_path / "spec.yaml"
-    spec.write_text("targets:\n"
+    spec.write_text("spec: hem.spec/1\ntargets:\n"
                     "  peak: {quantity: loss_angle, statistic: max_frequency, band: '4:50Hz', amplitude: 1mm, "
                     "target: 6.6Hz, tolerance: 0.1Hz}\n"
                     "  kd-40hz: {quantity: K_dyn, at: 40Hz, amplitude: 1mm, max: 100 N/mm}\n"
@@ -146,7 +146,7 @@ def test_dynamic_to_static_ratio_needs_ks_and_equals_kd_over_ks(run, tmp_path):
     mount = tmp_path / "m.yaml"
     mount.write_text(f"schema: hem.params/1\nrubber: {{Ks: {ks} N/m}}\n")
     spec = tmp_path / "spec.yaml"
-    spec.write_text("targets:\n  ratio: {quantity: dynamic_ratio, at: 20Hz, amplitude: 1mm, max: 2.5}\n")
+    spec.write_text("spec: hem.spec/1\ntargets:\n  ratio: {quantity: dynamic_ratio, at: 20Hz, amplitude: 1mm, max: 2.5}\n")
     result = run(["check", sweep, "--spec", spec, "--params", mount, "--format", "json"])
     kd20 = np.abs(closed_form_stiffness(MOUNT, np.array([20.0])))[0]
     doc = json.loads(result.stdout)[0]

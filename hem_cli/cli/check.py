@@ -1,4 +1,6 @@
-"""`hem check`: design targets on a sweep, pass/fail, exit 4 when any target is missed."""
+"""`hem check`: design targets on a sweep, pass/fail, exit 4 when any target is missed (or read at
+points not converged, UNDECIDED, or where the upper chamber cavitates, CAVITATION, unless the spec
+allows it)."""
 
 from __future__ import annotations
 
@@ -8,7 +10,7 @@ from typing import List, Optional
 
 import typer
 
-from hem_cli.errors import NotTrustworthy
+from hem_cli.errors import TargetsMissed
 
 
 class CheckFormat(str, Enum):
@@ -23,7 +25,7 @@ def register(app: typer.Typer) -> None:
 def results_table(results):
     from rich.table import Table
 
-    from hem_cli.cli.targets import result_text
+    from hem_cli.cli.targets import display_unit, result_text
 
     table = Table(title="design targets", title_justify="left")
     for column in ("target", "quantity", "amplitude", "where", "value", "bound", "margin", "result"):
@@ -34,8 +36,12 @@ def results_table(results):
         value, bound, margin = result_text(r)
         if r.note:
             margin = r.note
-        table.add_row(t.name, t.quantity, f"{t.amplitude * 1e3:g} mm", where, value, bound, margin,
-                      "pass" if r.passed else ("UNDECIDED" if r.note else "FAIL"))
+        table.add_row(t.name, t.quantity, f"{t.amplitude * 1e3:g} mm", where, value,
+                      f"{bound} {display_unit(t)}".rstrip(), margin, r.verdict)
+    notes = [f"{r.target.name}: {r.cavitation}" + (" (allow_cavitation: true)" if r.target.allow_cavitation else "")
+             for r in results if r.cavitation]
+    if notes:
+        table.caption, table.caption_justify = "\n".join(notes), "left"
     return table
 
 
@@ -52,8 +58,9 @@ def static_stiffness_of(params: Optional[str]) -> float | None:
 def junit_xml(results, spec: str, sweeps: List[str]) -> str:
     """The results as a JUnit XML report (the Ant/Jenkins form that GitLab, Jenkins and GitHub
     read): one <testsuite name="hem check SPEC">, one <testcase> per target (classname the spec's
-    name); a missed target has a <failure> with the value, bound and margin, an undecided one
-    (points not converged) an <error>."""
+    name); a missed target has a <failure> with the value, bound and margin, one read at cavitating
+    points (not allowed) a <failure> of type "cavitation", an undecided one (points not converged)
+    an <error>."""
     import xml.etree.ElementTree as ET
 
     from hem_cli.cli.targets import display_unit, result_text
@@ -70,8 +77,13 @@ def junit_xml(results, spec: str, sweeps: List[str]) -> str:
         case = ET.SubElement(suite, "testcase", name=r.target.name, classname=spec, time="0")
         text = (f"{r.target.quantity} ({r.target.statistic}) at {r.target.amplitude * 1e3:g} mm: {value} "
                 f"(at {r.frequency:.4g} Hz), bound {bound}, margin {margin}")
+        if r.cavitation:
+            text += f"; {r.cavitation}" + (" (allowed)" if r.target.allow_cavitation else "")
         if r.note:
             ET.SubElement(case, "error", message=f"undecided: {r.note}", type="undecided").text = text
+        elif r.verdict == "CAVITATION":
+            ET.SubElement(case, "failure", message=f"{value}: {r.cavitation}; allow_cavitation: true in the spec "
+                          "to accept it", type="cavitation").text = text
         elif not r.passed:
             ET.SubElement(case, "failure", message=f"{value}: bound {bound} missed by {margin}",
                           type="target missed").text = text
@@ -90,8 +102,13 @@ def check_command(
 ) -> None:
     """Check design targets on a sweep: pass/fail table with margins; exit 4 when any target is missed.
 
+    A target read at points not converged is UNDECIDED, one read where the upper chamber cavitates
+    (the sweep's cavitation column) is CAVITATION: both fail, unless allow_cavitation: true (for
+    the spec, or in a target) accepts the latter. Two rows at one frequency and amplitude are refused.
+
     Example spec:
 
+      spec: hem.spec/1
       targets:
         peak-loss-angle: {quantity: loss_angle, statistic: max, band: "8:15Hz", amplitude: 1mm, min: 40deg}
         peak-frequency: {quantity: loss_angle, statistic: max_frequency, band: "1:50Hz", amplitude: 1mm, target: 6.5Hz, tolerance: 0.5Hz}
@@ -122,7 +139,7 @@ def check_command(
 
         doc = [{"target": r.target.name, "quantity": r.target.quantity, "value": number(r.value),
                 "frequency": r.frequency, "bound": r.bound, "margin": number(r.margin), "passed": r.passed,
-                "note": r.note} for r in results]
+                "note": r.note, "cavitation": r.cavitation, "result": r.verdict} for r in results]
         sys.stdout.write(json.dumps(doc, indent=1) + "\n")
     else:
         from rich.console import Console
@@ -131,6 +148,9 @@ def check_command(
     failed = [r.target.name for r in results if not r.passed]
     if failed:
         undecided = sum(1 for r in results if r.note)
-        raise NotTrustworthy(f"{len(failed)} of {len(results)} targets missed"
-                             + (f" ({undecided} undecided)" if undecided else "") + f": {', '.join(failed)}",
-                             where=spec)
+        cavitating = sum(1 for r in results if r.verdict == "CAVITATION")
+        why = [f"{undecided} undecided"] * bool(undecided) + [f"{cavitating} at cavitating points"] * bool(cavitating)
+        raise TargetsMissed(f"{len(failed)} of {len(results)} targets missed"
+                            + (f" ({', '.join(why)})" if why else "") + f": {', '.join(failed)}", where=spec,
+                            hint="allow_cavitation: true in the spec accepts values read where the model cavitates"
+                            if cavitating else None)

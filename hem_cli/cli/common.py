@@ -42,7 +42,7 @@ class State:
 
 
 def _print_error(exc: HemError) -> None:
-    label = "error" if exc.exit_code != 4 else "not trustworthy"
+    label = exc.label if exc.exit_code == 4 else "error"  # exit 4 says what failed (errors.py)
     sys.stderr.write(f"hem: {label}: {_one_line(str(exc))}\n")
     if exc.hint:
         sys.stderr.write(f"hint: {_one_line(exc.hint)}\n")

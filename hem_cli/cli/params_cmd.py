@@ -7,7 +7,7 @@ import sys
 import typer
 
 from hem_cli.cli.common import HemGroup, load_input_set, read_input_set
-from hem_cli.errors import InputError, NotTrustworthy
+from hem_cli.errors import Differ, InputError, NotTrustworthy
 
 app = typer.Typer(cls=HemGroup, help="Show, validate and compare parameter sets.", no_args_is_help=True)
 
@@ -100,5 +100,5 @@ def diff(
             va, vb = f"{shown(va, ua)} {ua}", f"{shown(vb, ub)} {ub}"
         sys.stdout.write(f"{key}: {va} -> {vb} ({why})\n")
     if rows:
-        raise NotTrustworthy(f"{len(rows)} values differ beyond rtol {rtol:g}", where=f"{a} vs {b}")
+        raise Differ(f"{len(rows)} {'value differs' if len(rows) == 1 else 'values differ'} beyond rtol {rtol:g}", where=f"{a} vs {b}")
     sys.stdout.write(f"no differences beyond rtol {rtol:g}\n")

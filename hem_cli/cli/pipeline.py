@@ -256,7 +256,9 @@ def pipeline_command(
     if results is not None:
         failed = [r.target.name for r in results if not r.passed]
         if failed:
-            raise NotTrustworthy(f"{len(failed)} of {len(results)} design targets missed: {', '.join(failed)}",
+            from hem_cli.errors import TargetsMissed
+
+            raise TargetsMissed(f"{len(failed)} of {len(results)} design targets missed: {', '.join(failed)}",
                                  where=plan.spec_source, hint=f"see {folder / 'report.md'}")
 
 

@@ -106,7 +106,7 @@ SWEEP_QUANTITIES = ("K_dyn", "K_storage", "K_loss", "loss_angle")  # columns of 
 def read_sweeps(paths: list[str]):
     """Concatenated sweep columns (SI; loss angle in degrees) from one or more sweep CSVs:
     frequency, amplitude, converged (True where absent), state ("" where absent), cavitation
-    (False where absent), decoupler_offset, and SWEEP_QUANTITIES (nan where absent, and where a point did
+    (False where absent), decoupler_offset, row (`file:line` of each), and SWEEP_QUANTITIES (nan where absent, and where a point did
     not converge and has no number)."""
     import numpy as np
     import pandas as pd
@@ -114,7 +114,7 @@ def read_sweeps(paths: list[str]):
     from hem_cli.tables import read_table
 
     columns: dict[str, list] = {k: [] for k in ("frequency", "amplitude", "converged", "state", "cavitation",
-                                                 "decoupler_offset", *SWEEP_QUANTITIES)}
+                                                 "decoupler_offset", "row", *SWEEP_QUANTITIES)}
     for path in paths:
         table = read_table(path)
         _, f = table.require("frequency")
@@ -122,6 +122,7 @@ def read_sweeps(paths: list[str]):
         ok = flag_column(table, "converged", default=True)
         columns["frequency"].append(f)
         columns["amplitude"].append(a)
+        columns["row"].append(np.array([f"{path}:{line}" for line in table.lines()], dtype=object))
         columns["converged"].append(ok)
         columns["cavitation"].append(flag_column(table, "cavitation", default=False))
         frame = table.frame  # text, and nan offsets (no decoupler): not numbers for get()

@@ -8,13 +8,15 @@ from hem_cli.errors import InputError
 
 SPEC_SCHEMA = "hem.spec/1"
 
-TARGET_KEYS = ("quantity", "statistic", "amplitude", "band", "at", "min", "max", "target", "tolerance")
+TARGET_KEYS = ("quantity", "statistic", "amplitude", "band", "at", "min", "max", "target", "tolerance",
+               "allow_cavitation")
+SPEC_KEYS = ("spec", "targets", "allow_cavitation")
 
 UNIT_OF = {"K_dyn": "N/m", "K_storage": "N/m", "K_loss": "N/m", "loss_angle": "deg", "dynamic_ratio": "1"}
 
 SHOW_UNIT = {"K_dyn": "N/mm", "K_storage": "N/mm", "K_loss": "N/mm", "loss_angle": "deg", "dynamic_ratio": ""}
 
-SPEC_START = "with targets: {name: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, max: 400 N/mm}}"
+SPEC_START = "with spec: hem.spec/1 and targets: {name: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, max: 400 N/mm}}"
 
 
 def load_spec(path: str):
@@ -25,18 +27,22 @@ def load_spec(path: str):
 
 
 def load_spec_text(text: str, source: str):
-    """Targets from spec YAML text: {spec: hem.spec/1, targets: {name: {...}}}."""
+    """Targets from spec YAML text: {spec: hem.spec/1, targets: {name: {...}}}; a spec file states
+    its schema."""
     from hem_cli.yamlio import read_mapping
 
     data, lines = read_mapping(text, source, "spec", SPEC_START)
-    return parse_spec(data, source, lines)
+    return parse_spec(data, source, lines, schema_required=True)
 
 
-def parse_spec(data, source: str, lines: dict | None = None):
+def parse_spec(data, source: str, lines: dict | None = None, *, schema_required: bool = False):
     """Targets from a parsed spec. Every bound, target and tolerance carries its unit (units are
     never guessed; zero needs none): bounds and targets in the quantity's unit (N/mm, deg), a
     tolerance in % (relative) or in the quantity's unit (absolute). Frequencies (at, band) take Hz
-    when bare, as everywhere. Errors name `source:line: targets.NAME.KEY`."""
+    when bare, as everywhere. `allow_cavitation: true` (the spec's default for its targets, or a
+    target's own) lets a target pass on points where the upper chamber cavitates. A spec file
+    states `spec: hem.spec/1` (`schema_required`); a spec block inside a pipeline config or a
+    study is covered by that file's schema. Errors name `source:line: targets.NAME.KEY`."""
     from hem_cli.core.spec import Target, check_target
     from hem_cli.suggest import did_you_mean
     from hem_cli.units import parse_range
@@ -51,9 +57,14 @@ def parse_spec(data, source: str, lines: dict | None = None):
         raise InputError("a spec is a mapping with targets: {name: {quantity, amplitude, ...}}", where=source,
                          hint=f"a spec starts {SPEC_START}")
     for key in data:
-        if key not in ("spec", "targets"):
-            raise InputError(f"{key}: unknown key", where=where(str(key)), hint="a spec has spec: and targets:")
+        if key not in SPEC_KEYS:
+            raise InputError(f"{key}: unknown key", where=where(str(key)),
+                             hint=did_you_mean(key, SPEC_KEYS, otherwise="a spec has spec:, targets: and allow_cavitation:"))
+    if schema_required and "spec" not in data:
+        raise InputError(f"has no spec: {SPEC_SCHEMA} line: hem reads a spec that says it is one", where=source,
+                         hint=f"add the line 'spec: {SPEC_SCHEMA}' at the top")
     check_schema(data.get("spec", SPEC_SCHEMA), SPEC_SCHEMA, key="spec", where=where("spec"))
+    allow_all = _flag(data, "allow_cavitation", False, where)
     targets = []
     for name, body in data["targets"].items():
         prefix = f"targets.{name}"
@@ -82,13 +93,24 @@ def parse_spec(data, source: str, lines: dict | None = None):
         tolerance, relative = _tolerance(body.get("tolerance"), unit, where, f"{prefix}.tolerance")
         target = Target(name=str(name), quantity=quantity, statistic=str(statistic), amplitude=q("amplitude", "m"),
                         band=band, at=q("at", "Hz"), min=q("min", unit), max=q("max", unit), target=q("target", unit),
-                        tolerance=tolerance, relative=relative)
+                        tolerance=tolerance, relative=relative,
+                        allow_cavitation=_flag(body, "allow_cavitation", allow_all, where, prefix))
         try:
             check_target(target)
         except InputError as exc:
             raise InputError(f"{prefix}: {exc.what}", where=where(prefix), hint=exc.hint) from None
         targets.append(target)
     return targets
+
+
+def _flag(body: dict, key: str, default: bool, where, prefix: str = "") -> bool:
+    """A true/false key of a spec or a target (YAML true/false only: 'yes' is text)."""
+    if key not in body:
+        return default
+    if not isinstance(body[key], bool):
+        name = f"{prefix}.{key}" if prefix else key
+        raise InputError(f"{name}: '{body[key]}' is not true or false", where=where(name))
+    return body[key]
 
 
 def _spec_value(raw, unit: str, quantity: str, where, key: str) -> float:
@@ -149,11 +171,13 @@ def _is_bare(raw) -> bool:
 
 def evaluate_spec(targets, sweeps: dict, static_stiffness: float | None = None):
     """The targets on sweep columns (read_sweeps); dynamic_ratio targets need the static
-    stiffness Ks [N/m] (the set's rubber.Ks)."""
+    stiffness Ks [N/m] (the set's rubber.Ks). Two rows at one frequency and amplitude are refused
+    (`refuse_repeated_points`): which one would a target read?"""
     import numpy as np
 
     from hem_cli.core.spec import evaluate
 
+    refuse_repeated_points(sweeps)
     results = []
     for t in targets:
         if t.quantity == "dynamic_ratio":
@@ -166,8 +190,31 @@ def evaluate_spec(targets, sweeps: dict, static_stiffness: float | None = None):
         if np.isnan(values).all():
             raise InputError(f"the sweep has no {t.quantity} column", where=t.name)
         results.append(evaluate(t, sweeps["frequency"], sweeps["amplitude"], values,
-                                converged=sweeps["converged"]))
+                                converged=sweeps["converged"], cavitation=sweeps.get("cavitation")))
     return results
+
+
+def refuse_repeated_points(sweeps: dict) -> None:
+    """InputError naming the rows (`file:line`, read_sweeps' "row") when two rows of the sweep CSVs
+    are at one frequency and amplitude (to 1e-9 and 1e-6 relative, the amplitude match of a target)."""
+    import numpy as np
+
+    f = np.asarray(sweeps["frequency"], float)
+    a = np.asarray(sweeps["amplitude"], float)
+    key = np.stack([np.round(np.log(f) / 1e-9), np.round(np.log(a) / 1e-6)], axis=1)
+    _, first, counts = np.unique(key, axis=0, return_index=True, return_counts=True)
+    if (counts == 1).all():
+        return
+    i = int(np.sort(first[counts > 1])[0])
+    same = np.flatnonzero((key == key[i]).all(axis=1))
+    rows = sweeps.get("row", np.array([f"row {k + 1}" for k in range(f.size)]))
+    places = [str(r) for r in rows[same]]
+    path = places[0].rsplit(":", 1)[0]
+    others = ["the same line again: the file is given twice" if p == places[0] else
+              f"line {p.rsplit(':', 1)[1]}" if p.rsplit(":", 1)[0] == path else p for p in places[1:]]
+    raise InputError(f"{len(same)} rows at {f[i]:.6g} Hz and {a[i] * 1e3:.6g} mm (also {', '.join(others)}): "
+                     "a sweep has one row per frequency and amplitude", where=places[0],
+                     hint="remove the repeated rows, or give each file once")
 
 
 def result_text(r) -> tuple[str, str, str]:

@@ -10,11 +10,14 @@ reduced by a statistic:
 - `at` a frequency, interpolated linearly in log frequency between the neighbouring points.
 and compares it with a bound: `min` (value >= min), `max` (value <= max) or `target` with a
 `tolerance`, relative (|value / target - 1| <= tolerance; a zero target has none) or absolute in
-the quantity's unit (|value - target| <= tolerance); no tolerance is an exact target. The margin
-is how far the value is inside its bound, in the quantity's unit (negative when the target is
-missed); for a relative tolerance it is the tolerance left, relative.
+the quantity's unit (|value - target| <= tolerance); a target always has its tolerance (0 for an
+exact one), min <= max, and either `at` or `band`. The margin is how far the value is inside its
+bound, in the quantity's unit (negative when the target is missed); for a relative tolerance it is
+the tolerance left, relative.
 Amplitudes match a sweep amplitude to 1e-6 relative; a target at an amplitude or frequency the
-sweep does not cover is an input error, never a silent pass.
+sweep does not cover is an input error, never a silent pass. A target that reads a point not
+converged is undecided; one that reads a point where the upper chamber cavitates (the LP model's
+incompressible fluid does not hold there) fails unless it has `allow_cavitation`.
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ class Target:
     target: float | None = None
     tolerance: float | None = None  # with target: relative, or absolute in the quantity's unit
     relative: bool = True  # the tolerance is relative (given in %)
+    allow_cavitation: bool = False  # a value read at cavitating points may pass
 
     @property
     def reads_frequency(self) -> bool:
@@ -64,6 +68,19 @@ class TargetResult:
     margin: float
     bound: str  # e.g. ">= 40", "<= 3.5e5", "= 3e5 +- 10%"
     note: str = ""  # why a target is not decided (points it reads did not converge)
+    cavitation: str = ""  # the cavitating points it reads, if any (a failure unless allowed)
+
+    @property
+    def verdict(self) -> str:
+        """pass, FAIL, UNDECIDED (points not converged) or CAVITATION (read where the model does not
+        hold); 'pass, cavitates' where cavitation is allowed."""
+        if self.note:
+            return "UNDECIDED"
+        if self.cavitation and not self.target.allow_cavitation:
+            return "CAVITATION"
+        if not self.passed:
+            return "FAIL"
+        return "pass, cavitates" if self.cavitation else "pass"
 
 
 def extremum(frequency, values, kind: str) -> tuple[float, float]:
@@ -82,23 +99,26 @@ def extremum(frequency, values, kind: str) -> tuple[float, float]:
     return float(f[i]), float(v[i])
 
 
-def evaluate(target: Target, frequency, amplitude, values, converged=None) -> TargetResult:
+def evaluate(target: Target, frequency, amplitude, values, converged=None, cavitation=None) -> TargetResult:
     """Evaluate one target on sweep columns (frequency [Hz], amplitude [m], the quantity's values).
 
     converged : bool per point (None: all). A target that reads a point not converged (one in
     its band, or a neighbour of its `at` frequency) is not decided: it fails, with value nan and
     a note, since the number is not trustworthy.
+    cavitation : bool per point (None: none). A target that reads a cavitating point fails, with
+    its value and margin and the points named, unless target.allow_cavitation.
     """
     ok = np.ones(len(frequency), bool) if converged is None else np.asarray(converged, bool)
+    cav = np.zeros(len(frequency), bool) if cavitation is None else np.asarray(cavitation, bool)
     frequency, amplitude, values = (np.asarray(a, dtype=float) for a in (frequency, amplitude, values))
     rows = np.flatnonzero(np.isclose(amplitude, target.amplitude, rtol=1e-6, atol=0.0))
     if rows.size == 0:
         have = ", ".join(f"{a * 1e3:g} mm" for a in np.unique(amplitude))
         raise InputError(f"no sweep points at amplitude {target.amplitude * 1e3:g} mm (the sweep has {have})",
                          where=target.name)
-    f, v, good = frequency[rows], values[rows], ok[rows]
+    f, v, good, cavitates = frequency[rows], values[rows], ok[rows], cav[rows]
     order = np.argsort(f)
-    f, v, good = f[order], v[order], good[order]
+    f, v, good, cavitates = f[order], v[order], good[order], cavitates[order]
     if target.statistic == "at":
         if not f[0] <= target.at <= f[-1]:
             raise InputError(f"{target.at:g} Hz is outside the sweep ({f[0]:g}..{f[-1]:g} Hz)", where=target.name)
@@ -130,7 +150,11 @@ def evaluate(target: Target, frequency, amplitude, values, converged=None) -> Ta
         if target.max is not None:
             margins.append(target.max - value)
         margin = min(margins)
-    return TargetResult(target, value, where_f, margin >= 0, float(margin), bound_text(target))
+    hit = used & cavitates
+    cavitation = (f"read at {hit.sum()} cavitating point(s) ({', '.join(f'{x:.4g} Hz' for x in f[hit][:4])}), "
+                  "where the LP model does not hold") if hit.any() else ""
+    passed = margin >= 0 and (not cavitation or target.allow_cavitation)
+    return TargetResult(target, value, where_f, passed, float(margin), bound_text(target), cavitation=cavitation)
 
 
 def bound_text(target: Target, scale: float = 1.0, spec: str = "g") -> str:
@@ -159,6 +183,9 @@ def check_target(target: Target) -> None:
         raise InputError(f"unknown statistic '{target.statistic}'; one of {', '.join(STATISTICS)}", where=target.name)
     if target.statistic == "at" and target.at is None:
         raise InputError("statistic 'at' needs at: FREQUENCY", where=target.name)
+    if target.at is not None and target.band is not None:
+        raise InputError("has both at: and band:; give at: for the value at one frequency, or band: (with "
+                         "statistic: max, min, max_frequency or min_frequency) for one over a band", where=target.name)
     if target.statistic not in ("at",) and target.band is None:
         raise InputError(f"statistic '{target.statistic}' needs band: lo:hi", where=target.name)
     if target.target is None and target.min is None and target.max is None:
@@ -167,6 +194,13 @@ def check_target(target: Target) -> None:
         raise InputError("give either target (with tolerance) or min/max, not both", where=target.name)
     if target.tolerance is not None and target.target is None:
         raise InputError("tolerance goes with target: give target too, or use min/max", where=target.name)
+    if target.target is not None and target.tolerance is None:
+        raise InputError("target needs a tolerance: a computed value never equals a number exactly",
+                         where=target.name, hint="add e.g. tolerance: 10% (relative) or an absolute one in the "
+                         "quantity's unit; tolerance: 0 only if you mean it")
+    if target.min is not None and target.max is not None and target.min > target.max:
+        raise InputError("min is above max: no value can pass", where=target.name,
+                         hint="swap min and max")
     if target.tolerance is not None and not target.tolerance >= 0:
         raise InputError("tolerance must not be negative", where=target.name)
     if target.margin_is_relative and target.target == 0:
