@@ -256,3 +256,38 @@ def test_params_that_differ_say_differ(run, tmp_path):
     assert result.exit_code == 4
     assert result.stderr == f"hem: differ: {SHANGGUAN} vs {other}: 1 value differs beyond rtol 1e-09\n"
     assert "rubber.Kr: 406.42 N/mm -> 410 N/mm" in result.stdout
+
+
+# ------------------------------------------------------------- options named as typed
+
+
+@pytest.mark.parametrize("options,where,hint", [
+    (["--measure", "1000000000"], "--measure", "fewer --measure cycles"),
+    (["--dwell-time", "1e9s"], "--dwell-time", "a shorter --dwell-time"),
+    (["--dwell", "100000000"], "--dwell", "a shorter --dwell"),
+    (["--measure", "100000000", "--dwell", "100000000"], "--dwell", "a shorter --dwell"),
+])
+def test_a_stepped_test_too_long_names_the_option_typed(run, tmp_path, options, where, hint):
+    out = tmp_path / "s.csv"
+    result = run(["sweep", SHANGGUAN, "--protocol", "stepped", *options, "--freq", "10", "--amplitude", "1mm",
+                  "-o", out])
+    refused(result, where, "the test would march up to", f"hint: {hint}")
+    assert not out.exists()
+
+
+def test_a_stepped_test_too_long_by_its_points_names_points(run):
+    refused(run(["sweep", SHANGGUAN, "--protocol", "stepped", "--freq", "1:100", "--points", "20000",
+                 "--amplitude", "1mm"]), "--points", "the test would march up to 4.1e+09 steps")
+
+
+def test_calibrate_names_the_protocol_option_typed(run, tmp_path, existing_out):
+    before = digest(existing_out)
+    refused(run(["calibrate", SHANGGUAN, "--measured", DATA / "measured_sweep.csv", "--free", "Ii", "--protocol",
+                 "stepped", "--measure", "100000000", "-o", existing_out]), "--measure", "the test would march")
+    assert digest(existing_out) == before
+
+
+@pytest.mark.parametrize("freq,item", [("10,20,", "item 3 of 3"), ("10,,20", "item 2 of 3"), (",10", "item 1 of 2")])
+def test_a_stray_comma_in_a_frequency_list_is_refused(run, freq, item):
+    refused(run(["sweep", SHANGGUAN, "--freq", freq, "--amplitude", "1mm"]), "--freq",
+            f"'{freq}' has an empty item ({item})")

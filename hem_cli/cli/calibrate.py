@@ -9,7 +9,8 @@ import typer
 from hem_cli.cli.common import (FormatOption, OutOption, PlotOption, UnitOption, check_outputs, command_line,
                                 emit_set, existing_file, inputs_of, parse_units_option, stderr_console, warn)
 from hem_cli.cli.protocol import (Direction, DirectionOption, DwellOption, DwellTimeOption, MeasureOption,
-                                  ProtocolName, StartOffsetOption, protocol_of, read_protocol_line)
+                                  ProtocolName, StartOffsetOption, length_named_as_typed, protocol_of,
+                                  read_protocol_line)
 from hem_cli.errors import InputError, NotTrustworthy
 
 
@@ -128,8 +129,9 @@ def calibrate_command(
 
     dropped = linear_warning(model) if linear else None
     data = combine(sweeps)
-    result = calibrate(model, data, names, bounds=given_bounds, linear=linear, max_nfev=max_nfev, noise=noise_floor,
-                       model=None if rig is None else SteppedModel(data, rig))
+    with length_named_as_typed(rig, dwell, dwell_time, measure, float(max(data.frequency)), "--measured"):
+        result = calibrate(model, data, names, bounds=given_bounds, linear=linear, max_nfev=max_nfev,
+                           noise=noise_floor, model=None if rig is None else SteppedModel(data, rig))
 
     for w in ((dropped,) if dropped else ()) + tuple(result.warnings):
         warn(w)

@@ -13,6 +13,7 @@ which `hem calibrate` reads back from a measured file (a rig's export may carry 
 from __future__ import annotations
 
 import re
+from contextlib import contextmanager
 from enum import Enum
 from typing import Optional
 
@@ -70,6 +71,29 @@ def protocol_of(name: ProtocolName, direction: Optional[Direction], dwell: Optio
     if "dwell" not in kw and "measure" in kw:
         kw["dwell"] = max(Protocol.dwell, kw["measure"])
     return Protocol(**kw)
+
+
+@contextmanager
+def length_named_as_typed(rig, dwell: Optional[int], dwell_time: Optional[str], measure: Optional[int],
+                          top_frequency: float, grid_option: str = "--points"):
+    """Run a stepped test; when it would march more steps than the core allows (its error names
+    --dwell), name the option that made it long, as the user typed it: --dwell-time where the time
+    sets the dwell at the top frequency, --measure when the dwell follows it (no --dwell given),
+    --dwell when given, else the grid (`grid_option`)."""
+    try:
+        yield
+    except InputError as exc:
+        if rig is None or exc.where != "--dwell" or not exc.what.startswith("the test would march"):
+            raise
+        if dwell_time is not None and rig.dwell_time * top_frequency > rig.dwell:
+            option, hint = "--dwell-time", "a shorter --dwell-time, or fewer points"
+        elif measure is not None and dwell is None:
+            option, hint = "--measure", "fewer --measure cycles, or fewer points"
+        elif dwell is not None:
+            option, hint = "--dwell", "a shorter --dwell, or fewer points"
+        else:
+            option, hint = grid_option, "fewer points, or a shorter --dwell"
+        raise InputError(exc.what, where=option, hint=hint) from None
 
 
 def protocol_line(protocol) -> str:

@@ -11,7 +11,8 @@ import typer
 from hem_cli.cli.common import PlotOption, check_outputs, warn, write_text_result
 from hem_cli.cli.lp_input import linear_warning, load_model, mount_name
 from hem_cli.cli.protocol import (Direction, DirectionOption, DwellOption, DwellTimeOption, MeasureOption,
-                                  ProtocolName, ProtocolOption, StartOffsetOption, protocol_line, protocol_of)
+                                  ProtocolName, ProtocolOption, StartOffsetOption, length_named_as_typed,
+                                  protocol_line, protocol_of)
 from hem_cli.cli.sweep_csv import MAX_POINTS, SWEEP_COLUMNS, cavitation_warning, read_measured, sweep_csv, sweep_rows
 from hem_cli.cli.sweep_grid import (Spacing, outside_validated_range, parse_amplitudes, parse_frequencies,
                                    unconverged_error)
@@ -98,7 +99,8 @@ def sweep_command(
     dropped = linear_warning(model) if linear else None
     if dropped:
         warn(dropped)
-    result = sweep(model, freqs, amps, linear=linear) if rig is None else stepped_sweep(model, freqs, amps, rig)
+    with length_named_as_typed(rig, dwell, dwell_time, measure, float(freqs.max())):
+        result = sweep(model, freqs, amps, linear=linear) if rig is None else stepped_sweep(model, freqs, amps, rig)
     for w in result.warnings:
         warn(w)
     rows = sweep_rows(result, p_static, vapour)

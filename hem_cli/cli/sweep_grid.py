@@ -31,9 +31,13 @@ def parse_frequencies(text: str, points: int, spacing: Spacing):
         if points == 1:
             return np.array([lo])
         return np.geomspace(lo, hi, points) if spacing == Spacing.log else np.linspace(lo, hi, points)
-    items = [v for v in text.split(",") if v.strip()]
-    if not items:
+    items = text.split(",")
+    if not text.strip():
         raise InputError(f"{quoted(text)} is not lo:hi or a list f1,f2,...", where="--freq", hint="write e.g. 1:200 or 5,10,20")
+    empty = [i for i, v in enumerate(items, 1) if not v.strip()]
+    if empty:
+        raise InputError(f"{quoted(text)} has an empty item (item {empty[0]} of {len(items)}): a stray comma?",
+                         where="--freq", hint="write the frequencies as 5,10,20")
     if len(items) > MAX_POINTS:
         raise InputError(f"{len(items)} frequencies in the list; at most {MAX_POINTS} in one sweep", where="--freq")
     return np.array([parse_frequency(v, where="--freq") for v in items])
