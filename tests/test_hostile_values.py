@@ -366,8 +366,8 @@ class TestValuesAtEntry:
         refused(run(["identify", "decoupler", DATA / "decoupler_level1.csv", "--mass", "-1kg"]), "--mass",
                 "'-1kg' must be positive")
 
-    @pytest.mark.parametrize("bounds,fragment", [("Ri1=-1e8:1e9", "'-1e8' must be non-negative"),
-                                                 ("Ri1=1e7:1e999", "'1e999' is not finite"),
+    @pytest.mark.parametrize("bounds,fragment", [("Ri1=-1e8:1e9 N*s/m^5", "must be non-negative"),
+                                                 ("Ri1=1e7:1e999 N*s/m^5", "'1e999 N*s/m^5' is not finite"),
                                                  ("Ri1=1mm:2mm", "dimension")])
     def test_calibrate_bounds(self, run, bounds, fragment):
         refused(run(["calibrate", SHANGGUAN, "--measured", DATA / "measured_sweep.csv", "--free", "Ri1", "--linear",

@@ -291,3 +291,30 @@ def test_calibrate_names_the_protocol_option_typed(run, tmp_path, existing_out):
 def test_a_stray_comma_in_a_frequency_list_is_refused(run, freq, item):
     refused(run(["sweep", SHANGGUAN, "--freq", freq, "--amplitude", "1mm"]), "--freq",
             f"'{freq}' has an empty item ({item})")
+
+
+# ------------------------------------------------------------- units never guessed
+
+
+@pytest.mark.parametrize("bounds,hint", [("Ap=0.001:0.02", "--bounds Ap=0.001 m^2:0.02 m^2"),
+                                         ("Ap=0.001:", "--bounds Ap=0.001 m^2:"),
+                                         ("Ii=:1e7", "--bounds Ii=:1e7 kg/m^4")])
+def test_calibrate_bounds_without_a_unit_are_refused(run, existing_out, bounds, hint):
+    before = digest(existing_out)
+    name = bounds.split("=")[0]
+    refused(run(["calibrate", SHANGGUAN, "--measured", DATA / "measured_sweep.csv", "--free", name, "--bounds", bounds,
+                 "-o", existing_out]), "--bounds", f"'{bounds}' has no unit", f"hint: write it with its unit, e.g. {hint}")
+    assert digest(existing_out) == before
+
+
+def test_calibrate_bounds_with_units_and_dimensionless_ones_are_read():
+    from hem_cli.cli.calibrate import parse_bounds
+
+    got = parse_bounds(["Ap=10cm^2:0.02 m^2", "Ri1=0:1e9 N*s/m^5", "gamma=1:9"])
+    assert got["Ap"] == pytest.approx((1e-3, 0.02)) and got["Ri1"] == (0.0, 1e9) and got["gamma"] == (1.0, 9.0)
+
+
+def test_fe_bulk_modulus_without_a_unit_is_refused(run, tmp_path):
+    pytest.importorskip("felupe")
+    refused(run(["fe", "stiffness", ROOT / "configs/example-spring.yaml", "--params", STUDY_MOUNT, "--bulk", "2e9"]),
+            "--bulk", "'2e9' has no unit", "hint: write it with its unit, e.g. --bulk 2e9 Pa or --bulk 2GPa")

@@ -27,12 +27,13 @@ def split_list(values: List[str] | None) -> list[str]:
 
 
 def parse_bounds(values: List[str] | None, contact: str = "resistance") -> dict[str, tuple[float, float]]:
-    """--bounds NAME=LO:HI (units allowed on either end; either end may be empty) -> {short name: (lo, hi)} SI."""
+    """--bounds NAME=LO:HI (a unit on hi applies to a bare lo; either end may be empty) -> {short name:
+    (lo, hi)} SI. A dimensional bound without a unit is refused: units are never guessed."""
     import math
 
     from hem_cli.core.calibrate import FREE_KEYS, free_name
     from hem_cli.params import E_UNIT, QUANTITY_KEYS
-    from hem_cli.units import parse_option, parse_option_range
+    from hem_cli.units import DIMENSIONLESS, parse_option, parse_option_range
 
     out: dict[str, tuple[float, float]] = {}
     for item in split_list(values):
@@ -46,14 +47,22 @@ def parse_bounds(values: List[str] | None, contact: str = "resistance") -> dict[
         key = FREE_KEYS[short]
         unit = E_UNIT[contact] if key == "decoupler.E" else QUANTITY_KEYS[key]
         lo_s, hi_s = (s.strip() for s in rng.split(":", 1))
-        rule = dict(where=f"--bounds {short}", bare=unit, sign="non-negative", example=f"{short}=LO:HI with units")
-        if lo_s and hi_s:
-            lo, hi = parse_option_range(rng, unit, **rule)
-        else:  # an open end: 0 below, no limit above
-            lo = parse_option(lo_s, unit, **rule) if lo_s else 0.0
-            hi = parse_option(hi_s, unit, **rule) if hi_s else math.inf
-            if not lo < hi:
-                raise InputError(f"range '{rng}' is empty: lo must be below hi", where=rule["where"])
+        rule = dict(where=f"--bounds {short}", sign="non-negative", example=f"{short}=LO:HI with units",
+                    bare=DIMENSIONLESS if unit == DIMENSIONLESS else None)  # units are never guessed
+        try:
+            if lo_s and hi_s:
+                lo, hi = parse_option_range(rng, unit, **rule)
+            else:  # an open end: 0 below, no limit above
+                lo = parse_option(lo_s, unit, **rule) if lo_s else 0.0
+                hi = parse_option(hi_s, unit, **rule) if hi_s else math.inf
+        except InputError as exc:
+            if not exc.what.endswith("has no unit"):
+                raise
+            raise InputError(f"'{item}' has no unit", where="--bounds",
+                             hint=f"write it with its unit, e.g. --bounds {short}="
+                                  f"{lo_s and f'{lo_s} {unit}'}:{hi_s and f'{hi_s} {unit}'}") from None
+        if not lo < hi:
+            raise InputError(f"range '{rng}' is empty: lo must be below hi", where=rule["where"])
         out[short] = (lo, hi)
     return out
 

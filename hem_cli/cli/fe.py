@@ -202,7 +202,13 @@ def _fe_kwargs(bulk: Optional[str], max_cutbacks: int, order: int, levels: int) 
     check_count(levels, where="--levels", lo=2, hi=3)
     kwargs = {"max_cutbacks": check_count(max_cutbacks, where="--max-cutbacks", lo=0, hi=MAX_CUTBACKS), "order": order}
     if bulk is not None:
-        kwargs["bulk"] = parse_option(bulk, "Pa", where="--bulk", bare="Pa", sign="positive", example="2GPa")
+        try:  # a bare number is refused: units are never guessed
+            kwargs["bulk"] = parse_option(bulk, "Pa", where="--bulk", sign="positive", example="--bulk 2GPa")
+        except InputError as exc:
+            if not exc.what.endswith("has no unit"):
+                raise
+            raise InputError(exc.what, where="--bulk", hint=f"write it with its unit, e.g. --bulk {bulk} Pa or "
+                             "--bulk 2GPa") from None
     return kwargs
 
 
