@@ -318,3 +318,64 @@ def test_fe_bulk_modulus_without_a_unit_is_refused(run, tmp_path):
     pytest.importorskip("felupe")
     refused(run(["fe", "stiffness", ROOT / "configs/example-spring.yaml", "--params", STUDY_MOUNT, "--bulk", "2e9"]),
             "--bulk", "'2e9' has no unit", "hint: write it with its unit, e.g. --bulk 2e9 Pa or --bulk 2GPa")
+
+
+# ------------------------------------------------------------- measured data
+
+
+def _measured_copy(tmp_path, edit=None, extra_line=None):
+    lines = (DATA / "measured_sweep.csv").read_text().splitlines()
+    if edit:
+        number, text = edit
+        lines[number - 1] = text
+    if extra_line:
+        lines.append(lines[extra_line - 1])
+    path = tmp_path / "m.csv"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("command", ["calibrate", "sweep"])
+def test_a_negative_measured_dynamic_stiffness_is_refused_at_read(run, tmp_path, existing_out, command):
+    path = _measured_copy(tmp_path, (4, "1.17704,1,-400,10.2104"))
+    before = digest(existing_out)
+    args = (["calibrate", SHANGGUAN, "--measured", path, "--free", "Ii", "-o", existing_out] if command == "calibrate"
+            else ["sweep", SHANGGUAN, "--freq", "10", "--measured", path])
+    refused(run(args), f"{path}:4", "K_dyn [N/mm] = -400: the dynamic stiffness |K*| must be positive")
+    assert digest(existing_out) == before
+
+
+def test_a_zero_dynamic_stiffness_from_storage_and_loss_is_refused(run, tmp_path):
+    path = tmp_path / "m.csv"
+    path.write_text("frequency [Hz],amplitude [mm],K_storage [N/mm],K_loss [N/mm]\n1,1,400,40\n2,1,0,0\n3,1,420,50\n")
+    refused(run(["calibrate", SHANGGUAN, "--measured", path, "--free", "Ii"]), f"{path}:3",
+            "K_storage [N/mm] = 0, K_loss [N/mm] = 0: the dynamic stiffness |K*| must be positive")
+
+
+def test_a_measured_file_given_twice_is_refused(run, tmp_path, existing_out):
+    before = digest(existing_out)
+    path = DATA / "measured_sweep.csv"
+    refused(run(["calibrate", SHANGGUAN, "--measured", path, "--measured", path, "--free", "Ii", "-o", existing_out]),
+            str(path), "is given twice as --measured", "a copy carries no noise information")
+    assert digest(existing_out) == before
+
+
+def test_a_copied_measured_row_is_refused_naming_both_lines(run, tmp_path):
+    path = _measured_copy(tmp_path, extra_line=7)
+    last = len(path.read_text().splitlines())
+    refused(run(["calibrate", SHANGGUAN, "--measured", path, "--free", "Ii"]), f"{path}:{last}",
+            "the same point exactly as line 7 (frequency, amplitude and K*)")
+
+
+def test_a_noise_floor_of_exact_copies_is_no_estimate_not_zero():
+    import numpy as np
+
+    from hem_cli.core.compare import measured_sweep, noise_floor
+
+    f = np.array([10.0, 10.0, 20.0, 30.0])
+    m = measured_sweep(f, np.full(4, 1e-3), K_dyn=np.array([4e5, 4e5, 4.2e5, 4.4e5]), loss_angle=np.full(4, 10.0))
+    floor = noise_floor(m)
+    assert np.isnan(floor.value) and "exact copies" in floor.method
+    smooth = measured_sweep(np.array([10.0, 20.0, 30.0, 40.0]), np.full(4, 1e-3), K_dyn=np.full(4, 4e5),
+                            loss_angle=np.full(4, 10.0))
+    assert np.isnan(noise_floor(smooth).value) and "no scatter" in noise_floor(smooth).method

@@ -109,7 +109,7 @@ def calibrate_command(
     Stepped: hem calibrate mount.yaml --measured data/measured_stepped.csv --free Ii,Ri1,C1,Ap -o mount.yaml
     """
     from hem_cli.cli.lp_input import linear_warning, load_model
-    from hem_cli.cli.sweep_csv import MAX_POINTS, read_measured
+    from hem_cli.cli.sweep_csv import MAX_POINTS, read_measured, refuse_exact_copies
     from hem_cli.core.calibrate import FREE_KEYS, SteppedModel, free_name, calibrate, combine
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.units import check_count
@@ -125,6 +125,7 @@ def calibrate_command(
     for path in measured:
         existing_file(path, "--measured")
     sweeps = [read_measured(path, units) for path in measured]
+    refuse_exact_copies(measured, sweeps)
     rig = fit_protocol(measured, protocol, direction, dwell, dwell_time, measure, start_offset)
     if rig is not None and linear:
         raise InputError("the linear closed form has no test protocol", where="--linear",

@@ -66,6 +66,8 @@ def cavitation_warning(rows: list[tuple], vapour: float) -> str | None:
 
 
 def read_measured(path: str, units: dict | None = None):
+    import numpy as np
+
     from hem_cli.core.compare import measured_sweep
     from hem_cli.tables import read_table
     from hem_cli.units import FREQUENCY_HINT, frequency_limits
@@ -76,11 +78,64 @@ def read_measured(path: str, units: dict | None = None):
     check_column(table, "frequency", frequency, *frequency_limits(), hint=FREQUENCY_HINT)
     check_column(table, "amplitude", amplitude, MIN_AMPLITUDE, MAX_AMPLITUDE)
     if table.has("K_dyn") and table.has("loss_angle"):
-        return measured_sweep(frequency, amplitude, K_dyn=table.get("K_dyn"), loss_angle=table.get("loss_angle"), source=path)
+        kd = table.get("K_dyn")
+        _positive(table, "K_dyn", kd)
+        return measured_sweep(frequency, amplitude, K_dyn=kd, loss_angle=table.get("loss_angle"), source=path)
     if table.has("K_storage") and table.has("K_loss"):
-        return measured_sweep(frequency, amplitude, K_storage=table.get("K_storage"), K_loss=table.get("K_loss"), source=path)
+        storage, loss = table.get("K_storage"), table.get("K_loss")
+        _positive(table, "K_storage and K_loss", np.hypot(storage, loss))
+        return measured_sweep(frequency, amplitude, K_storage=storage, K_loss=loss, source=path)
     raise InputError("needs K_dyn and loss_angle columns, or K_storage and K_loss", where=f"{path}:{table.header_line}",
                      hint="headers like 'K_dyn [N/mm]', 'loss_angle [deg]'")
+
+
+def _positive(table, name: str, magnitude) -> None:
+    """The dynamic stiffness |K*| of every measured row is positive (a magnitude; a sign goes into the
+    loss angle); InputError naming the file and line of the first that is not."""
+    import numpy as np
+
+    bad = np.flatnonzero(~(magnitude > 0))
+    if bad.size:
+        i = int(bad[0])
+        cells = ", ".join(f"{table.names[n]} = {table.frame[table.names[n]].iloc[i]:g}" for n in name.split(" and "))
+        raise InputError(f"{cells}: the dynamic stiffness |K*| must be positive (a phase goes into the loss angle)",
+                         where=f"{table.path}:{table.line_of(i)}")
+
+
+def refuse_exact_copies(paths: list[str], sweeps: list) -> None:
+    """InputError when two measured rows (in one file, or in two: a file given twice) are the same
+    point exactly: frequency, amplitude and K*. A measurement repeated on a rig never comes out
+    bit-identical, so such a row is a copy, and a copy carries no noise information (it would make
+    the noise floor of repeated points zero)."""
+    import os
+
+    import numpy as np
+
+    from hem_cli.tables import read_table
+
+    for k, path in enumerate(paths):
+        for other in paths[:k]:
+            if os.path.samefile(path, other):
+                raise InputError(f"is given twice as --measured{'' if path == other else f' (as {other} too)'}: its "
+                                 "rows would count as exact repeats, and a copy carries no noise information",
+                                 where=path, hint="give each measured file once")
+    owner = np.concatenate([np.full(len(m.frequency), k) for k, m in enumerate(sweeps)])
+    index = np.concatenate([np.arange(len(m.frequency)) for m in sweeps])
+    rows = np.column_stack([np.concatenate([m.frequency for m in sweeps]), np.concatenate([m.amplitude for m in sweeps]),
+                            np.concatenate([m.K.real for m in sweeps]), np.concatenate([m.K.imag for m in sweeps])])
+    _, inverse, counts = np.unique(rows, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    repeated = np.flatnonzero(counts[inverse] > 1)
+    if repeated.size == 0:
+        return
+    a, b = np.flatnonzero(inverse == inverse[repeated[0]])[:2]
+
+    def line(k):
+        return read_table(paths[owner[k]]).line_of(int(index[k]))
+
+    first = f"line {line(a)}" if owner[a] == owner[b] else f"{paths[owner[a]]}:{line(a)}"
+    raise InputError(f"the same point exactly as {first} (frequency, amplitude and K*): a copied row carries no "
+                     "noise information", where=f"{paths[owner[b]]}:{line(b)}", hint="remove the copied row")
 
 
 def check_column(table, name: str, values, lo: float, hi: float, *, hint: str | None = None):

@@ -85,6 +85,8 @@ def noise_floor(measured: MeasuredSweep, stated: float | None = None) -> NoiseFl
     component; the median of |d|^2 (robust to the resonances' curvature) over 6 ln 2 (median
     over mean of a chi-square with 2 dof, times 2) estimates the noise variance of |r|. Needs 3
     or more points per amplitude; a noise of 1 % on Kd and 0.3 deg gives 1.13 %.
+    An estimate of zero (exact copies of rows as repeats, or data without scatter) says nothing
+    about the noise: it is reported as no estimate (nan), never as a floor of 0.
     """
     if stated is not None:
         return NoiseFloor(float(stated), "stated (--noise)")
@@ -98,6 +100,8 @@ def noise_floor(measured: MeasuredSweep, stated: float | None = None) -> NoiseFl
         mean = np.array([u[group == g].mean() for g in range(counts.size)])
         ss = float(np.sum(np.abs(u - mean[group]) ** 2))
         dof = int(np.sum(counts - 1))
+        if ss == 0:
+            return NoiseFloor(float("nan"), "no estimate (the repeated points are exact copies; give --noise)")
         return NoiseFloor(float(np.sqrt(ss / dof)), f"scatter of {dof + np.sum(counts > 1)} repeated points")
     q = []
     for rows in amplitude_groups(a):
@@ -107,6 +111,9 @@ def noise_floor(measured: MeasuredSweep, stated: float | None = None) -> NoiseFl
     if not q:
         return NoiseFloor(float("nan"), "no estimate (fewer than 3 points per amplitude; give --noise)")
     q = np.concatenate(q)
+    if np.median(q) == 0:
+        return NoiseFloor(float("nan"), "no estimate (the data have no scatter between neighbouring frequencies; "
+                          "give --noise)")
     return NoiseFloor(float(np.sqrt(np.median(q) / (6 * np.log(2)))),
                       f"second differences along frequency ({q.size} of them)")
 
