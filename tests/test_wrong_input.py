@@ -379,3 +379,33 @@ def test_a_noise_floor_of_exact_copies_is_no_estimate_not_zero():
     smooth = measured_sweep(np.array([10.0, 20.0, 30.0, 40.0]), np.full(4, 1e-3), K_dyn=np.full(4, 4e5),
                             loss_angle=np.full(4, 10.0))
     assert np.isnan(noise_floor(smooth).value) and "no scatter" in noise_floor(smooth).method
+
+
+# ------------------------------------------------------------- a failing compiler
+
+
+@pytest.mark.parametrize("cc,status", [("/bin/false", "exit status 1"), ("/bin/true", "exit status 0 but no binary")])
+def test_a_failing_compiler_is_bad_input_naming_it(run, tmp_path, monkeypatch, cc, status):
+    pytest.importorskip("fmpy")
+    from export_mounts import EXAMPLE, write_set
+
+    params = write_set(tmp_path / "mount.yaml", EXAMPLE)
+    out = tmp_path / "m.fmu"
+    out.write_bytes(b"an old fmu")
+    monkeypatch.setenv("CC", cc)
+    refused(run(["export", "fmu", params, "-o", out]), "export fmu", f"the C compiler {cc} failed ({status})",
+            "hint: set CC to a working C compiler")
+    assert out.read_bytes() == b"an old fmu"
+
+
+def test_a_compiler_that_cannot_run_is_bad_input(run, tmp_path, monkeypatch):
+    pytest.importorskip("fmpy")
+    from export_mounts import EXAMPLE, write_set
+
+    params = write_set(tmp_path / "mount.yaml", EXAMPLE)
+    fake = tmp_path / "cc"
+    fake.write_text("not a program\n")
+    fake.chmod(0o755)  # executable, but no interpreter line: exec fails
+    monkeypatch.setenv("CC", str(fake))
+    refused(run(["export", "fmu", params, "-o", tmp_path / "m.fmu"]), "export fmu", f"the C compiler {fake}")
+    assert not (tmp_path / "m.fmu").exists()

@@ -203,9 +203,18 @@ def build_fmu(params: LPParams, path, *, model_name: str = "hem mount", provenan
             shutil.copyfile(headers / h, tmp / h)
         binary = tmp / (MODEL_IDENTIFIER + suffix)
         command = (cc, *CFLAGS, "-I", str(tmp), str(tmp / "model.c"), "-o", str(binary), "-lm")
-        done = subprocess.run(command, capture_output=True, text=True)
+        try:
+            done = subprocess.run(command, capture_output=True, text=True)
+        except OSError as exc:  # not an executable, permission denied
+            raise InputError(f"the C compiler {cc} could not be run: {exc.strerror}", where="export fmu",
+                             hint="set CC to a working C compiler (gcc, clang)") from None
         if done.returncode != 0 or not binary.is_file():
-            raise RuntimeError(f"the FMU's C source did not compile ({' '.join(command)}):\n{done.stderr[-2000:]}")
+            # the source is hem's own and compiles with gcc and clang: the compiler (CC) is what failed
+            said = next((line.strip() for line in reversed(done.stderr.splitlines()) if line.strip()), "")
+            status = f"exit status {done.returncode}" if done.returncode != 0 else "exit status 0 but no binary"
+            raise InputError(f"the C compiler {cc} failed ({status})" + (f": {said[:200]}" if said else ""),
+                             where="export fmu", hint="set CC to a working C compiler (gcc, clang); the command "
+                             f"was: {' '.join(command[:1])} {' '.join(CFLAGS)} ... -lm")
         buffer = io.BytesIO()
         with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as z:
             def add(name, data):
