@@ -409,3 +409,90 @@ def test_a_compiler_that_cannot_run_is_bad_input(run, tmp_path, monkeypatch):
     monkeypatch.setenv("CC", str(fake))
     refused(run(["export", "fmu", params, "-o", tmp_path / "m.fmu"]), "export fmu", f"the C compiler {fake}")
     assert not (tmp_path / "m.fmu").exists()
+
+
+# ------------------------------------------------------------- tables for people
+
+
+@pytest.fixture(scope="module")
+def sweep_rows_2mm():
+    """Rows of the example mount's sweep at 2 mm (cavitating from about 7 Hz) and 0.1 mm."""
+    import numpy as np
+
+    from hem_cli.cli.sweep_csv import sweep_rows
+    from hem_cli.core.sweep import sweep
+    from hem_cli.params import cavitation_conditions, load_params, lp_params
+
+    pset = load_params(STUDY_MOUNT)
+    result = sweep(lp_params(pset), np.geomspace(4, 15, 4), np.array([2e-3, 1e-4]))
+    return sweep_rows(result, *cavitation_conditions(pset))
+
+
+def _rendered(renderable, width: int) -> str:
+    import io
+
+    from rich.console import Console
+
+    console = Console(width=width, file=io.StringIO(), record=True)
+    console.print(renderable)
+    return console.export_text()
+
+
+@pytest.mark.parametrize("width,headers", [
+    (80, ["f [Hz]", "X [mm]", "Kd [N/mm]", "loss angle [deg]", "state", "flags"]),
+    (160, ["f [Hz]", "X [mm]", "Kd [N/mm]", "loss angle [deg]", "K' [N/mm]", "K'' [N/mm]", "state", "offset [gap]",
+           "contact [-]", "P1 min [kPa]", "residual [-]", "flags"]),
+])
+def test_the_sweep_table_is_readable_at_its_width(sweep_rows_2mm, width, headers):
+    from hem_cli.cli.render import sweep_table
+
+    rows = list(sweep_rows_2mm)
+    rows[1] = rows[1][:11] + (False,) + rows[1][12:]  # one point not converged: its flag must show
+    text = _rendered(sweep_table(rows, "sweep of mount.yaml (nonlinear)", width), width)
+    lines = text.splitlines()
+    assert max(len(line.rstrip()) for line in lines) <= width
+    header = next(line for line in lines if "f [Hz]" in line)
+    assert [h.strip() for h in header.strip("┃ ").split("┃")] == headers
+    body = [[c.strip() for c in line.strip("│ ").split("│")] for line in lines if line.startswith("│")]
+    first = [cells for cells in body if cells[0]]  # the first line of each row (a flag may wrap)
+    assert len(first) == len(rows)
+    for cells, row in zip(first, rows):  # the numbers are the CSV's, to 4 digits
+        assert cells[:4] == [f"{row[0]:.4g}", f"{row[1]:.4g}", f"{row[4]:.4g}", f"{row[5]:.4g}"]
+        assert cells[headers.index("state")] == row[10]
+    flags = " ".join(" ".join(cells[-1] for cells in body[i:i + 3]) for i in range(len(body)))
+    assert "NOT CONVERGED" in flags and "cavitates" in flags
+    assert sum(row[14] for row in rows) == sum("cavitates" in cells[-1] for cells in body) >= 2
+
+
+def test_hem_sweep_on_a_terminal_of_80_columns(run, monkeypatch):
+    import io
+
+    from rich.console import Console
+
+    monkeypatch.setenv("COLUMNS", "80")
+    assert Console(file=io.StringIO()).width == 80
+    result = run(["sweep", STUDY_MOUNT, "--freq", "4:15", "--points", "4", "--amplitude", "2mm", "--format", "table"])
+    assert result.exit_code == 0, result.stderr
+    assert max(len(line) for line in result.stdout.splitlines()) <= 80
+    assert "loss angle [deg]" in result.stdout and "…" not in result.stdout and "cavitates" in result.stdout
+
+
+def test_check_shows_the_bound_with_its_unit(run, tmp_path):
+    sweep = _sweep_csv(tmp_path / "s.csv", ["5,1,400,20", "10,1,420,30", "20,1,450,25"])
+    spec = _spec(tmp_path / "spec.yaml", "  peak: {quantity: loss_angle, statistic: max, band: '4:25Hz', amplitude: 1mm, "
+                 "min: 25deg}\n  kd: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, target: 410 N/mm, tolerance: 5%}\n")
+    result = run(["check", sweep, "--spec", spec])
+    assert result.exit_code == 0, result.stderr
+    assert re.search(r"│ >= 25 deg +│", result.stdout) and re.search(r"│ = 410 \+- 5% N/mm +│", result.stdout)
+
+
+def test_calibrate_tables_carry_units(run, tmp_path):
+    result = run(["calibrate", STUDY_MOUNT, "--measured", DATA / "measured_sweep.csv", "--free", "Ap,Kr", "--linear",
+                  "--max-nfev", "20", "-o", tmp_path / "cal.yaml"])
+    assert result.exit_code in (0, 4), result.stderr
+    from hem_cli.params import load_params
+
+    start = load_params(STUDY_MOUNT).value("chamber.Ap")
+    assert f"{start * 1e6:.6g} mm^2" in result.stderr  # Ap in mm^2, as hem params show has it
+    assert re.search(r"│ +Kr │ +[0-9.]+ N/mm │ +[0-9.]+ N/mm │ +[0-9.]+ N/mm │", result.stderr)
+    assert re.search(r"│ +1 mm │ +25 │", result.stderr) and re.search(r"│ +0\.1 mm │ +25 │", result.stderr)

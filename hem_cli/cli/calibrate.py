@@ -146,7 +146,7 @@ def calibrate_command(
     for w in ((dropped,) if dropped else ()) + tuple(result.warnings):
         warn(w)
     console = stderr_console()
-    render_report(result, console, measured)
+    render_report(result, console, measured, pset)
     if plot:
         from hem_cli.plots.calibrate import plot_calibration
 
@@ -236,10 +236,14 @@ def quality_of(result) -> dict:
     }
 
 
-def render_report(result, console, measured_paths) -> None:
+def render_report(result, console, measured_paths, pset=None) -> None:
+    """The calibration's tables on `console`: each parameter before and after with its standard
+    error, in the parameter's display unit (that of `hem params show`; decoupler.E by the contact
+    law of `pset`), the correlations, and the residuals and errors per amplitude."""
     from rich.table import Table
 
-    from hem_cli.cli.render import errors_table
+    from hem_cli.cli.render import display_unit, errors_table, shown
+    from hem_cli.core.calibrate import FREE_KEYS
 
     table = Table(title=f"calibration against {', '.join(measured_paths)}: {result.n_points} points, rms residual "
                         f"{100 * result.rms_rel_start:.3g} % -> {100 * result.rms_rel:.3g} %, {result.nfev} model evaluations",
@@ -248,9 +252,12 @@ def render_report(result, console, measured_paths) -> None:
         table.add_column(column, justify="right")
     for e in result.estimates:
         status = ("ok" + (" (at bound)" if e.at_bound else "")) if e.determined else "undetermined: held"
-        se = "-" if e.stderr != e.stderr else f"{e.stderr:.3g}"
+        unit = display_unit(FREE_KEYS[e.name], pset)
+        suffix = "" if unit in ("1", "") else f" {unit}"
+        se = "-" if e.stderr != e.stderr else f"{shown(e.stderr, unit, 3)}{suffix}"
         rel = "-" if e.stderr != e.stderr else f"{100 * e.rel_stderr:.3g} %"
-        table.add_row(e.name, f"{e.start:.6g}", f"{e.value:.6g}", se, rel, status)
+        table.add_row(e.name, f"{shown(e.start, unit, 6)}{suffix}", f"{shown(e.value, unit, 6)}{suffix}", se, rel,
+                      status)
     console.print(table)
     for e in result.undetermined:
         console.print(f"{e.name} cannot be determined: {e.reason}")
@@ -263,10 +270,10 @@ def render_report(result, console, measured_paths) -> None:
             corr.add_row(n, *[f"{x:+.3f}" for x in row])
         console.print(corr)
     res = Table(title="residuals |K_model - K_meas| / |K_meas| per amplitude", title_justify="left")
-    for column in ("amplitude [mm]", "n", "rms before", "rms after", "max after"):
+    for column in ("amplitude", "n", "rms before", "rms after", "max after"):
         res.add_column(column, justify="right")
     for r in result.residuals:
-        res.add_row(f"{r.amplitude * 1e3:g}", str(r.n), f"{100 * r.rms_before:.3g} %", f"{100 * r.rms_after:.3g} %",
+        res.add_row(f"{r.amplitude * 1e3:g} mm", str(r.n), f"{100 * r.rms_before:.3g} %", f"{100 * r.rms_after:.3g} %",
                     f"{100 * r.max_after:.3g} %")
     console.print(res)
     console.print(errors_table(result.errors_before, "errors before calibration"))

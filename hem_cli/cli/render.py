@@ -70,9 +70,58 @@ def errors_table(errors, title: str):
     from rich.table import Table
 
     table = Table(title=title, title_justify="left")
-    for column in ("amplitude [mm]", "n", "Kd error mean", "Kd error max", "loss angle error mean", "max"):
+    for column in ("amplitude", "n", "Kd error mean", "Kd error max", "loss angle error mean", "max"):
         table.add_column(column, justify="right")
     for e in errors:
-        table.add_row(f"{e.amplitude * 1e3:g}", str(e.n), f"{100 * e.kd_rel_mean:.2f}%", f"{100 * e.kd_rel_max:.2f}%",
+        table.add_row(f"{e.amplitude * 1e3:g} mm", str(e.n), f"{100 * e.kd_rel_mean:.2f}%", f"{100 * e.kd_rel_max:.2f}%",
                       f"{e.phase_abs_mean:.2f} deg", f"{e.phase_abs_max:.2f} deg")
+    return table
+
+
+# The terminal table of `hem sweep`: (header with its unit, cell of a `sweep_csv.sweep_rows` row).
+# The first five and the flags always show; the others join, in this order, as the width allows
+# (the CSV keeps every column).
+_SWEEP_ALWAYS = (("f [Hz]", lambda r: f"{r[0]:.4g}"), ("X [mm]", lambda r: f"{r[1]:.4g}"),
+                 ("Kd [N/mm]", lambda r: f"{r[4]:.4g}"), ("loss angle [deg]", lambda r: f"{r[5]:.4g}"),
+                 ("state", lambda r: r[10]))
+_SWEEP_MORE = (("K' [N/mm]", lambda r: f"{r[2]:.4g}"), ("K'' [N/mm]", lambda r: f"{r[3]:.4g}"),
+               ("P1 min [kPa]", lambda r: f"{r[13]:.4g}"), ("offset [gap]", lambda r: f"{r[8]:.3g}"),
+               ("contact [-]", lambda r: f"{r[12]:.3g}"), ("residual [-]", lambda r: f"{r[7]:.3g}"),
+               ("distortion [-]", lambda r: f"{r[6]:.3g}"))
+_SWEEP_ORDER = ("f [Hz]", "X [mm]", "Kd [N/mm]", "loss angle [deg]", "K' [N/mm]", "K'' [N/mm]", "state",
+                "offset [gap]", "contact [-]", "P1 min [kPa]", "residual [-]", "distortion [-]", "flags")
+
+
+def _flags(row) -> str:
+    """What a reader must not miss about a point: not converged, cavitation, an unstable centred orbit."""
+    return ", ".join(word for word, on in (("NOT CONVERGED", not row[11]), ("cavitates", row[14]),
+                                          ("centre unstable", row[9])) if on)
+
+
+def sweep_table(rows, title: str, width: int):
+    """The sweep as a rich table that fits `width` columns of text: frequency, amplitude, Kd, loss
+    angle, state and flags always; K', K'', P1 min, decoupler offset, contact, residual and
+    distortion as space allows. Units in the headers."""
+    from rich.table import Table
+    from rich.text import Text
+
+    def columns_width(columns):  # rich's: 1 space either side and a rule between columns
+        return 1 + sum(3 + max([len(h)] + [len(cell(r)) for r in rows]) for h, cell in columns)
+
+    flags = ("flags", _flags)
+    chosen = list(_SWEEP_ALWAYS)
+    room = width - columns_width(chosen + [("flags", lambda r: _flags(r)[:16])])  # longer flags may wrap
+    for column in _SWEEP_MORE:
+        extra = columns_width([column]) - 1
+        if extra <= room:
+            chosen.append(column)
+            room -= extra
+    chosen.append(flags)
+    chosen.sort(key=lambda c: _SWEEP_ORDER.index(c[0]))
+    table = Table(title=title, title_justify="left")
+    for header, _ in chosen:
+        table.add_column(Text(header), justify="left" if header in ("state", "flags") else "right",
+                         no_wrap=header != "flags")
+    for row in rows:
+        table.add_row(*(cell(row) for _, cell in chosen))
     return table

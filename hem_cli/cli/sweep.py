@@ -122,15 +122,11 @@ def sweep_command(
         write_text_result(json.dumps(doc, indent=1) + "\n", out)
     elif resolved == TableFormat.table and not out:
         from rich.console import Console
-        from rich.table import Table
 
-        table = Table(title=f"sweep of {params} ({result.method})", title_justify="left")
-        for column in SWEEP_COLUMNS:
-            table.add_column(column, justify="right")
-        for row in rows:
-            table.add_row(*[f"{v:.4g}" for v in row[:9]], "yes" if row[9] else "", row[10], "yes" if row[11] else "NO",
-                          f"{row[12]:.3g}", f"{row[13]:.4g}", "YES" if row[14] else "")
-        Console().print(table)
+        from hem_cli.cli.render import sweep_table
+
+        console = Console()
+        console.print(sweep_table(rows, f"sweep of {params} ({result.method})", console.width))
     else:
         write_text_result(sweep_csv(rows, None if rig is None else protocol_line(rig)), out)
 
