@@ -232,8 +232,8 @@ def _parse_entry(key: str, raw: Any, unit: str, fail) -> Entry:
         m = re.fullmatch(r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*", value)
         number, text_unit = (m.group(1), m.group(2)) if m else (value, "")
         if given_unit is not None and text_unit:
-            if not re.match(r"[^\W\d_]|%", text_unit):  # '6:46:00' (YAML 1.1's sexagesimal), '1,5'
-                fail(key, f"'{value}' is not a number")
+            if not re.match(r"[^\W\d_]|%", text_unit) or re.fullmatch(r"\s*[-+]?0[xob][0-9a-f_]+\s*", value, re.I):
+                fail(key, f"'{value}' is not a number")  # '6:46:00', '0x10': YAML 1.1 numbers, text in 1.2
             fail(key, "has a unit both in the value and in unit:")
         given_unit = text_unit.strip() or given_unit
         value = _number(key, number, fail)

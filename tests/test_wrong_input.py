@@ -67,13 +67,14 @@ def test_yaml_scalars_follow_the_core_schema_not_yaml_1_1():
     assert yaml.safe_load("a: 1:50")["a"] == 110  # PyYAML's own loader is left as it is
 
 
-def test_a_sexagesimal_looking_value_is_not_24360(run, tmp_path):
+@pytest.mark.parametrize("value", ["6:46:00", "0x10"])
+def test_a_yaml_1_1_number_is_not_read_as_one(run, tmp_path, value):
     params = tmp_path / "m.yaml"
     text = SHANGGUAN.read_text()
-    params.write_text(re.sub(r"Kr: \{value: [^,]*,", "Kr: {value: 6:46:00,", text))
+    params.write_text(re.sub(r"Kr: \{value: [^,]*,", f"Kr: {{value: {value},", text))
     line = next(i for i, s in enumerate(params.read_text().splitlines(), 1) if "Kr:" in s)
     before = digest(params)
-    refused(run(["params", "validate", params]), f"{params}:{line}", "rubber.Kr: '6:46:00' is not a number")
+    refused(run(["params", "validate", params]), f"{params}:{line}", f"rubber.Kr: '{value}' is not a number")
     assert digest(params) == before
 
 

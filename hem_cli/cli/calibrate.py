@@ -125,7 +125,6 @@ def calibrate_command(
     for path in measured:
         existing_file(path, "--measured")
     sweeps = [read_measured(path, units) for path in measured]
-    refuse_exact_copies(measured, sweeps)
     rig = fit_protocol(measured, protocol, direction, dwell, dwell_time, measure, start_offset)
     if rig is not None and linear:
         raise InputError("the linear closed form has no test protocol", where="--linear",
@@ -133,6 +132,7 @@ def calibrate_command(
     if sum(len(m.frequency) for m in sweeps) > MAX_POINTS:
         raise InputError(f"{sum(len(m.frequency) for m in sweeps)} measured points in all; at most {MAX_POINTS}, "
                          "as in one model sweep", where="--measured", hint="calibrate against fewer points")
+    refuse_exact_copies(measured, sweeps)
     pset, model = load_model(params)
     contact = model.decoupler.contact if model.decoupler is not None else "resistance"
     given_bounds = parse_bounds(bounds, contact)
