@@ -197,7 +197,7 @@ def simulate(params: LPParams, frequency_hz: float, amplitude_m: float, cycles: 
     t1 = TG[0, :m + 1]
     t = np.concatenate([t1[:-1] + k * T for k in range(int(cycles))] + [[cycles * T]])
     TGc = np.ascontiguousarray(t[None, :])
-    REC, Fv, its = _k.record(mod.par, mod.X, mod.w, mod.Br, np.ascontiguousarray(o.y0),
+    REC, Fv, its = _k.record(mod.par, mod.X, mod.w, mod.Kr, mod.Br, np.ascontiguousarray(o.y0),
                              mod.sc, TGc, np.array([t.size - 1], dtype=np.int64), STAGE_TOL)
     rec, Fv = REC[0], Fv[0]
     p = params

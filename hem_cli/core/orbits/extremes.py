@@ -23,8 +23,8 @@ def orbit_extremes(mod: OrbitModel, Y0, TG, NS, half) -> tuple[np.ndarray, np.nd
         i = order[b:b + _EXTREMES_BATCH]
         ns = np.asarray(NS[i], np.int64)
         tg = np.ascontiguousarray(TG[i, :int(ns.max()) + 1])
-        REC, _, its = _k.record(mod.par, mod.X[i], mod.w[i], mod.Br[i], np.ascontiguousarray(Y0[i]),
-                                mod.sc[i], tg, ns, STAGE_TOL)
+        REC, _, its = _k.record(mod.par, mod.X[i], mod.w[i], mod.Kr[i], mod.Br[i],
+                                np.ascontiguousarray(Y0[i]), mod.sc[i], tg, ns, STAGE_TOL)
         on = np.arange(tg.shape[1])[None, :] <= ns[:, None]
         P1 = REC[:, :, 0]
         lo = np.where(on, P1, np.inf).min(axis=1)

@@ -12,6 +12,9 @@ step's inner loops multiply by instead of dividing (the elimination of `_solve` 
 ns per call): a = 1 + C1/C2, Ap/C2, 1/Ii, 1/C1, 1/Id, 1/Ad, 1/gap, E gamma/gap, 1/C2 and the
 stop's time constant tau = 2 gamma sqrt(Id Ad gap / E) [s].
 State y = (P1, Qi, Qd, xd); P2 = (Ap x - C1 P1) / C2 (the invariant C1 P1 + C2 P2 - Ap x = 0).
+The rubber's force Kr x + Br dx/dt takes Kr and Br per point (arrays next to X and w), not from
+`par`: a rubber whose stiffness depends on frequency (a Maxwell chain, a loss factor) has, in the
+periodic steady state, the storage stiffness K'(w) and the damping K''(w) / w of its point.
 """
 
 from __future__ import annotations
@@ -383,7 +386,7 @@ def _copy_march(y, fp, S, Fk, y2, fp2, S2, Fk2, sens, spec):
 
 
 @njit(cache=True, _nrt=False, fastmath=_FMA)
-def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, tol, W, SW, FW):
+def _march_one(par, X, w, Kr, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, tol, W, SW, FW):
     """March nsteps SDIRK2 steps over the time grid tg[0..nsteps] from y0. Writes yT, S (the
     sensitivity dy/dy0, if sens), and, if spec, Fk (2, K+2): the trapezoidal-rule means over
     [tg[0], tg[nsteps]] of F e^{-j m w t}, m = 0..K, and in column K+1 of x e^{-j w t} (real,
@@ -397,7 +400,6 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     re-gridding moves nodes to the contact. Returns max Newton iterations per stage, or -1 when
     64 substeps did not do.
     """
-    Kr = par[P_KR]
     y, fp, ya, yc, isc = W[0], W[5], W[9], W[10], W[14]
     for i in range(4):
         y[i] = y0[i]
@@ -482,7 +484,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
 
 
 @njit(cache=True, nogil=True, fastmath=_FMA)
-def _march_rows(par, X, w, Br, Y0, SC, TG, NS, reps, sens, spec, tol, rows, yT, S, Fk, its):
+def _march_rows(par, X, w, Kr, Br, Y0, SC, TG, NS, reps, sens, spec, tol, rows, yT, S, Fk, its):
     """`march` for the points rows, serially, into the preallocated outputs (no GIL held).
     S and Fk, updated every step, are accumulated in this thread's own arrays and copied out
     per point: in the shared outputs, rows of points on different threads share cache lines."""
@@ -501,7 +503,7 @@ def _march_rows(par, X, w, Br, Y0, SC, TG, NS, reps, sens, spec, tol, rows, yT, 
         Fa[:, :] = 0.0
         worst = 0
         for _ in range(reps[i]):
-            it = _march_one(par, X[i], w[i], Br[i], y, SC[i], TG[i], NS[i], sens, spec,
+            it = _march_one(par, X[i], w[i], Kr[i], Br[i], y, SC[i], TG[i], NS[i], sens, spec,
                             dummy, yT[i], Sl, Fl, tol, W, SW, FW)
             if it < 0:
                 worst = -1
@@ -516,7 +518,7 @@ def _march_rows(par, X, w, Br, Y0, SC, TG, NS, reps, sens, spec, tol, rows, yT, 
 
 
 @njit(cache=True, nogil=True, fastmath=_FMA)
-def _newton_rows(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_from, stol, rows,
+def _newton_rows(par, X, w, Kr, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_from, stol, rows,
                  Y, S_out, res, Fk_out, conv):
     """`newton` for the points rows, each solved to the end before the next (no GIL held)."""
     dummy = np.zeros((1, 4))
@@ -547,7 +549,7 @@ def _newton_rows(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_fr
         have = False  # the last accepted march computed the harmonics
         for _ in range(maxit):
             want = rlast < spec_from
-            its = _march_one(par, X[i], w[i], Br[i], y, SC[i], TG[i], NS[i], on, want, dummy,
+            its = _march_one(par, X[i], w[i], Kr[i], Br[i], y, SC[i], TG[i], NS[i], on, want, dummy,
                              yT, S, Fk, stol, W, SW, FW)
             r = 0.0
             for k in range(ns):
@@ -598,7 +600,7 @@ def _newton_rows(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_fr
             rbase = r
             lam = 1.0
         if not have and res[i] < np.inf:  # K* of the last accepted iterate: that march again
-            _march_one(par, X[i], w[i], Br[i], yacc, SC[i], TG[i], NS[i], off, on, dummy,
+            _march_one(par, X[i], w[i], Kr[i], Br[i], yacc, SC[i], TG[i], NS[i], off, on, dummy,
                        yT, S, Fk, stol, W, SW, FW)
             Fk_out[i] = Fk
         for k in range(4):
@@ -606,7 +608,7 @@ def _newton_rows(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_fr
 
 
 @njit(cache=True, nogil=True, fastmath=_FMA)
-def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
+def _record_rows(par, X, w, Kr, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
     """`record` for the points rows, serially, into the preallocated outputs (no GIL held)."""
     yT = np.zeros(4)
     S = np.zeros((4, 4))
@@ -617,10 +619,10 @@ def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
     off = rows.shape[0] < 0  # False, typed as a run-time bool: the march compiles once, not twice
     for q in range(rows.shape[0]):
         i = rows[q]
-        its[i] = _march_one(par, X[i], w[i], Br[i], Y0[i], SC[i], TG[i], NS[i], off, off,
+        its[i] = _march_one(par, X[i], w[i], Kr[i], Br[i], Y0[i], SC[i], TG[i], NS[i], off, off,
                             REC[i], yT, S, Fk, tol, W, SW, FW)
         for k in range(NS[i] + 1):
-            F[i, k] = _force(par, par[P_KR], Br[i], X[i], w[i], TG[i, k], REC[i, k])
+            F[i, k] = _force(par, Kr[i], Br[i], X[i], w[i], TG[i, k], REC[i, k])
 
 
 @njit(cache=True, nogil=True, fastmath=_FMA)
@@ -684,7 +686,7 @@ def error_grids(REC, TG, NS, SC, ns, ok, out, ratio):
 
 
 @njit(cache=True, _nrt=False, fastmath=_FMA)
-def _march_adaptive(par, X, w, Br, T, y, sc, cycles, rtol, h0, Fk, tol, W, SW, tg):
+def _march_adaptive(par, X, w, Kr, Br, T, y, sc, cycles, rtol, h0, Fk, tol, W, SW, tg):
     """March `cycles` periods T from y (updated in place) by SDIRK2 with local error control, and
     add to Fk (2, K+2) the trapezoidal-rule integrals of F e^{-j m w t} and x e^{-j w t} (as
     `_march_one`, not divided by the span) over the accepted steps' nodes.
@@ -701,7 +703,6 @@ def _march_adaptive(par, X, w, Br, T, y, sc, cycles, rtol, h0, Fk, tol, W, SW, t
     the last cycle's node times (its grid; failing, -1, when it has more steps than tg has room
     for). Returns the accepted steps, or -1 when a step fell below 1e-9 T.
     """
-    Kr = par[P_KR]
     fp, ya, yc, isc, fp0 = W[5], W[9], W[10], W[14], W[13]  # ya, fp0: the step's start
     d, g = W[8], W[6]
     for i in range(4):
@@ -770,7 +771,7 @@ def _march_adaptive(par, X, w, Br, T, y, sc, cycles, rtol, h0, Fk, tol, W, SW, t
 
 
 @njit(cache=True, nogil=True, fastmath=_FMA)
-def _adaptive_rows(par, X, w, Br, T, Y0, SC, cycles, rtol, h0, tol, rows, yT, Fk, steps, TG):
+def _adaptive_rows(par, X, w, Kr, Br, T, Y0, SC, cycles, rtol, h0, tol, rows, yT, Fk, steps, TG):
     """`march_adaptive` for the points rows, serially, into the preallocated outputs."""
     W = np.empty((15, 4))
     SW = np.zeros((3, 4, 4))
@@ -781,7 +782,7 @@ def _adaptive_rows(par, X, w, Br, T, Y0, SC, cycles, rtol, h0, tol, rows, yT, Fk
         for k in range(4):
             y[k] = Y0[i, k]
         Fl[:, :] = 0.0
-        steps[i] = _march_adaptive(par, X[i], w[i], Br[i], T[i], y, SC[i], cycles[i], rtol, h0[i],
+        steps[i] = _march_adaptive(par, X[i], w[i], Kr[i], Br[i], T[i], y, SC[i], cycles[i], rtol, h0[i],
                                    Fl, tol, W, SW, TG[i])
         for k in range(4):
             yT[i, k] = y[k]
@@ -833,7 +834,7 @@ def _run_split(fn, NS, args):
         fu.result()
 
 
-def march(par, X, w, Br, Y0, SC, TG, NS, sens, spec, nharm, tol, reps=None):
+def march(par, X, w, Kr, Br, Y0, SC, TG, NS, sens, spec, nharm, tol, reps=None):
     """March every point i from Y0[i] over its time grid TG[i, 0..NS[i]], reps[i] times in a row
     (default once; a grid of one period marched reps times is reps cycles). Returns yT (n, 4),
     S (n, 4, 4) (of the last repetition), Fk (n, 2, nharm+2) (the means over all repetitions),
@@ -844,13 +845,13 @@ def march(par, X, w, Br, Y0, SC, TG, NS, sens, spec, nharm, tol, reps=None):
     S = np.zeros((n, 4, 4))
     Fk = np.zeros((n, 2, nharm + 2))
     its = np.zeros(n, dtype=np.int64)
-    _run_split(_march_rows, NS * reps, lambda rows: (par, X, w, Br, Y0, SC, TG, NS, reps,
+    _run_split(_march_rows, NS * reps, lambda rows: (par, X, w, Kr, Br, Y0, SC, TG, NS, reps,
                                                      bool(sens), bool(spec), float(tol), rows,
                                                      yT, S, Fk, its))
     return yT, S, Fk, its
 
 
-def march_adaptive(par, X, w, Br, T, Y0, SC, cycles, rtol, h0, nharm, tol, grid=0):
+def march_adaptive(par, X, w, Kr, Br, T, Y0, SC, cycles, rtol, h0, nharm, tol, grid=0):
     """March every point i from Y0[i] over cycles[i] periods T[i] with local error control
     (`_march_adaptive`: scaled tolerance rtol, first step of each cycle h0[i]). Returns yT
     (n, 4), Fk (n, 2, nharm+2) (the means over the cycles, as in `march`) and steps (n,)
@@ -866,7 +867,7 @@ def march_adaptive(par, X, w, Br, T, Y0, SC, cycles, rtol, h0, nharm, tol, grid=
     work = cycles * 256  # steps, roughly: for sharing the points out over the threads
     T = np.ascontiguousarray(T, dtype=float)
     h0 = np.ascontiguousarray(h0, dtype=float)
-    _run_split(_adaptive_rows, work, lambda rows: (par, X, w, Br, T, Y0, SC, cycles, float(rtol), h0,
+    _run_split(_adaptive_rows, work, lambda rows: (par, X, w, Kr, Br, T, Y0, SC, cycles, float(rtol), h0,
                                                    float(tol), rows, yT, Fk, steps, TG))
     if grid:
         NS = np.where(steps >= 0, np.argmax(TG, axis=1), -1)
@@ -874,7 +875,7 @@ def march_adaptive(par, X, w, Br, T, Y0, SC, cycles, rtol, h0, nharm, tol, grid=
     return yT, Fk, steps
 
 
-def newton(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_from, nharm, stol):
+def newton(par, X, w, Kr, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_from, nharm, stol):
     """Newton shooting per point (see `shooting.newton`), the points shared out over the threads
     and each solved to the end by one thread: Y (n, 4), S (n, 4, 4), residual (n,), Fk (n, 2,
     nharm+2) of the last accepted iterate (nan where none), converged (n,)."""
@@ -884,19 +885,19 @@ def newton(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_from, nh
     res = np.full(n, np.inf)
     Fk = np.full((n, 2, nharm + 2), np.nan)
     conv = np.zeros(n, dtype=np.bool_)
-    _run_split(_newton_rows, NS, lambda rows: (par, X, w, Br, Y0, SC, TG, NS, float(sgn), int(ns),
+    _run_split(_newton_rows, NS, lambda rows: (par, X, w, Kr, Br, Y0, SC, TG, NS, float(sgn), int(ns),
                                                float(tol), int(maxit), r0, float(spec_from),
                                                float(stol), rows, Y, S, res, Fk, conv))
     return Y, S, res, Fk, conv
 
 
-def record(par, X, w, Br, Y0, SC, TG, NS, tol):
+def record(par, X, w, Kr, Br, Y0, SC, TG, NS, tol):
     """States REC (n, L, 4) and forces F (n, L) at the grid times TG[i, k], k = 0..NS[i]
     (L = TG.shape[1]; entries past NS[i] are zero), and its (n,) as in `march`."""
     n, L = TG.shape
     REC = np.zeros((n, L, 4))
     F = np.zeros((n, L))
     its = np.zeros(n, dtype=np.int64)
-    _run_split(_record_rows, NS, lambda rows: (par, X, w, Br, Y0, SC, TG, NS, float(tol), rows,
+    _run_split(_record_rows, NS, lambda rows: (par, X, w, Kr, Br, Y0, SC, TG, NS, float(tol), rows,
                                                REC, F, its))
     return REC, F, its

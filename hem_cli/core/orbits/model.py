@@ -25,7 +25,9 @@ class OrbitModel:
         self.X = np.ascontiguousarray(amp, dtype=float)
         self.w = 2 * np.pi * self.f
         self.T = 1.0 / self.f
+        # the rubber per point: Kr x + Br dx/dt (a loss factor eta: Br = eta Kr / w)
         Br = p.Br if p.loss_factor is None else p.loss_factor * p.Kr / self.w
+        self.Kr = np.ascontiguousarray(np.broadcast_to(p.Kr, self.f.shape), dtype=float)
         self.Br = np.ascontiguousarray(np.broadcast_to(Br, self.f.shape), dtype=float)
         if d is None:
             dec = [1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0, 0.0, 0.0]
@@ -49,7 +51,7 @@ class OrbitModel:
     def run(self, idx, Y0, TG, NS, sens=True, spec=False, nharm=NHARM, reps=None):
         """March the points idx over their grids (TG, NS rows for idx; reps times in a row, see
         `kernels.march`): yT, S, Fk, ok."""
-        yT, S, Fk, its = _k.march(self.par, self.X[idx], self.w[idx], self.Br[idx],
+        yT, S, Fk, its = _k.march(self.par, self.X[idx], self.w[idx], self.Kr[idx], self.Br[idx],
                                   np.ascontiguousarray(Y0), self.sc[idx],
                                   np.ascontiguousarray(TG), np.ascontiguousarray(NS, dtype=np.int64),
                                   sens, spec, nharm, STAGE_TOL, reps)
@@ -60,8 +62,9 @@ class OrbitModel:
         """March the points idx `cycles` periods from Y0 with local error control (see
         `kernels.march_adaptive`; h0 the first step of each cycle, per point): yT, Fk, steps,
         ok."""
-        yT, Fk, steps = _k.march_adaptive(self.par, self.X[idx], self.w[idx], self.Br[idx],
-                                          self.T[idx], np.ascontiguousarray(Y0, dtype=float),
+        yT, Fk, steps = _k.march_adaptive(self.par, self.X[idx], self.w[idx], self.Kr[idx],
+                                          self.Br[idx], self.T[idx],
+                                          np.ascontiguousarray(Y0, dtype=float),
                                           self.sc[idx], cycles, rtol, h0, nharm, ADAPTIVE_STAGE_TOL)
         ok = (steps >= 0) & np.all(np.isfinite(yT), axis=1)
         return yT, Fk, steps, ok
@@ -69,8 +72,9 @@ class OrbitModel:
     def adaptive_grids(self, idx, Y0, rtol, h0, cap):
         """The grids of one period that the error-controlled march from Y0 takes (see
         `run_adaptive`), of at most cap steps: TG (n, L), NS (n,), ok."""
-        yT, _, steps, TG, NS = _k.march_adaptive(self.par, self.X[idx], self.w[idx], self.Br[idx],
-                                                 self.T[idx], np.ascontiguousarray(Y0, dtype=float),
+        yT, _, steps, TG, NS = _k.march_adaptive(self.par, self.X[idx], self.w[idx], self.Kr[idx],
+                                                 self.Br[idx], self.T[idx],
+                                                 np.ascontiguousarray(Y0, dtype=float),
                                                  self.sc[idx], np.ones(idx.size, np.int64), rtol,
                                                  h0, 1, ADAPTIVE_STAGE_TOL, grid=int(cap))
         ok = (steps >= 0) & np.all(np.isfinite(yT), axis=1)
