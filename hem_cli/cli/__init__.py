@@ -85,4 +85,4 @@ _reflow_all(app)
 
 
 def main() -> None:
-    app()
+    app(prog_name="hem")  # also as `python -m hem_cli`: provenance and usage name the command hem

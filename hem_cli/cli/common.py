@@ -15,6 +15,7 @@ import io
 import os
 import re
 import shlex
+import stat
 import sys
 import traceback
 from enum import Enum
@@ -38,6 +39,7 @@ class Format(str, Enum):
 
 class State:
     debug = False
+    nested = False  # in a command that another runs (a pipeline's step): HemErrors go to the caller
     argv: list[str] = []  # the words of the command line, to name an option as the user typed it
 
 
@@ -70,8 +72,12 @@ class HemGroup(TyperGroup):
         return super().parse_args(ctx, args)
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
-        if not standalone_mode:  # a nested run (hem pipeline's steps): the caller reports
-            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        if not standalone_mode:  # a nested run (hem pipeline's steps): the caller reports its errors
+            nested, State.nested = State.nested, True
+            try:
+                return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+            finally:
+                State.nested = nested
         _prepare_streams()
         words = list(sys.argv[1:] if args is None else args)
         try:
@@ -84,8 +90,6 @@ class HemGroup(TyperGroup):
         except typer.Abort:  # end of input at a prompt
             sys.stderr.write("hem: error: aborted\n")
             code = 1
-        except BrokenPipeError:
-            code = _quiet_stdout()
         except OSError as exc:
             _print_error(environment_error(exc))
             code = 3
@@ -98,21 +102,23 @@ class HemGroup(TyperGroup):
         try:
             return super().invoke(ctx)
         except HemError as exc:
+            if State.nested:  # the caller names where it ran (hem pipeline: the step) in one line
+                raise
             if State.debug:
                 traceback.print_exc()
             _print_error(exc)
             raise typer.Exit(exc.exit_code) from None
-        except BrokenPipeError:  # the reader went away (hem ... | head): not a failure
-            raise typer.Exit(_quiet_stdout()) from None
         except OSError as exc:
             if State.debug:
                 traceback.print_exc()
+            if State.nested:
+                raise environment_error(exc) from None
             _print_error(environment_error(exc))
             raise typer.Exit(3) from None
         except (typer.Exit, typer.Abort, KeyboardInterrupt):
             raise
         except Exception as exc:
-            if _is_click_exception(exc):
+            if _is_click_exception(exc) or State.nested:
                 raise
             if State.debug:
                 traceback.print_exc()
@@ -137,6 +143,10 @@ _OS_HINTS = {
     errno.ENOTDIR: "a part of the path is a file, not a folder",
     errno.ENOENT: "check the path",
     errno.EBADF: "a standard stream is closed (>&- or <&-): leave it open, or use a file",
+    errno.ELOOP: "the path is a loop of symbolic links: fix or remove the link",
+    errno.ENAMETOOLONG: "give a shorter name",
+    errno.EPIPE: "the reader of the pipe went away",
+    errno.EINVAL: "give a regular file or a new path (-o - writes to stdout, which may be a pipe)",
 }
 
 
@@ -164,47 +174,63 @@ class ClosedStream(io.TextIOBase):
         return False
 
 
-class NamedStream:
-    """Wraps stdout so that an OSError of writing it (a full disk) names it: `<stdout>`."""
+class ReaderStream:
+    """Wraps stdout or stderr, whose reader may go away (`hem ... | head`, `2>&1 | grep -m1 .`).
+
+    A broken pipe is not a failure of the command: from then on what is written to the stream is
+    dropped (its descriptor goes to /dev/null, so that the flush at exit stays quiet) and the
+    command runs on to write every file it names, with the exit code it would have had. Nothing,
+    rich's Console included (its `on_broken_pipe` exits 1), sees the BrokenPipeError. Another
+    OSError of writing stdout (a full disk) is raised naming the stream, `<stdout>`; on stderr,
+    where there is nowhere left to report, it is dropped like a broken pipe.
+    """
 
     def __init__(self, stream, name: str):
-        self.stream, self.name = stream, name
+        self.stream, self.name, self.gone = stream, name, False
 
     def __getattr__(self, attr):
         return getattr(self.stream, attr)
 
     def write(self, text):
+        if self.gone:
+            return len(text)
         try:
             return self.stream.write(text)
         except OSError as exc:
-            raise OSError(exc.errno, exc.strerror, self.name) from exc
+            return self._failed(exc, len(text))
 
     def flush(self):
+        if self.gone:
+            return None
         try:
             return self.stream.flush()
         except OSError as exc:
+            return self._failed(exc, None)
+
+    def _failed(self, exc: OSError, result):
+        if exc.errno != errno.EPIPE and self.name == "<stdout>":
             raise OSError(exc.errno, exc.strerror, self.name) from exc
+        self.gone = True
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), self.stream.fileno())
+        except (OSError, ValueError, AttributeError, io.UnsupportedOperation):
+            pass
+        return result
 
 
 def _prepare_streams() -> None:
-    """Closed standard streams get stand-ins (an error when used, not a crash), stdout a name."""
+    """Closed standard streams get stand-ins (an error when used, not a crash); stdout and stderr
+    are wrapped (`ReaderStream`: a reader that goes away is not a failure, stdout has a name)."""
     if sys.stdin is None:
         sys.stdin = ClosedStream("<stdin>")
     if sys.stdout is None:
         sys.stdout = ClosedStream("<stdout>")
-    elif not isinstance(sys.stdout, (ClosedStream, NamedStream)):
-        sys.stdout = NamedStream(sys.stdout, "<stdout>")
+    elif not isinstance(sys.stdout, (ClosedStream, ReaderStream)):
+        sys.stdout = ReaderStream(sys.stdout, "<stdout>")
     if sys.stderr is None:  # nowhere to report: discard, the exit code still tells
         sys.stderr = open(os.devnull, "w")
-
-
-def _quiet_stdout() -> int:
-    """After a broken pipe: point stdout at /dev/null so the flush at exit stays quiet; exit 0."""
-    try:
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-    except (OSError, ValueError, AttributeError):
-        pass
-    return 0
+    elif not isinstance(sys.stderr, ReaderStream):
+        sys.stderr = ReaderStream(sys.stderr, "<stderr>")
 
 
 # ------------------------------------------------------------- usage errors (exit 2)
@@ -377,34 +403,41 @@ def check_outputs(outputs: Mapping[str, object], inputs: Mapping[str, object], *
     in_place: the input that -o/--out may name: a parameter-producing command updates its --params
       set in place (the set is read whole before the atomic write). No other output may be an input.
 
-    Checked: an output is not a directory; its folder exists and is writable; a plot's extension
-    is a format matplotlib writes; no two outputs are one file; no output is an existing input
-    file (compared as files, so symlinks, ./x and x, and hard links are all caught). An existing
-    special file (/dev/null) may be written: there is nothing in it to lose.
+    Checked: an output is a regular file or a new path (`params.output_target`: not a directory,
+    a named pipe, a block device or a socket; a loop of symbolic links is refused, a link is
+    followed); its folder (a dangling link's: where the file would go) exists and is writable; a
+    plot's extension is a format matplotlib writes; no two outputs are one file; no output is an
+    existing input file (compared as files, so symlinks, ./x and x, and hard links are all
+    caught). An existing character device (/dev/null) may be written: there is nothing in it to lose.
     """
+    from hem_cli.params import output_target
+
     read = [(name, st) for name, path in _each(inputs) if (st := _stat_input(path)) is not None]
     seen: dict[str, str] = {}
     for key, path in _each(outputs):
         if path == "-":
             continue
         option, p = typed(key.split("/")), Path(path)
-        if p.is_dir():
+        try:
+            target, st = output_target(path)
+        except InputError as exc:
+            raise InputError(exc.what, where=option, hint=exc.hint) from None
+        except IsADirectoryError:
             raise InputError(f"{path} is a folder, not a file", where=option,
-                             hint=f"give {option} a file name (e.g. {p / ('plot.png' if key == '--plot' else 'NAME')})")
-        special = p.exists() and not p.is_file()
+                             hint=f"give {option} a file name (e.g. {p / ('plot.png' if key == '--plot' else 'NAME')})") from None
+        except OSError as exc:
+            raise InputError(f"{path}: {environment_error(exc).what}", where=option, hint=_OS_HINTS.get(exc.errno)) from None
+        special = st is not None and not stat.S_ISREG(st.st_mode)
         if not special:
-            folder = Path(os.path.realpath(p)).parent
-            if not folder.is_dir():
-                raise InputError(f"folder {p.parent} does not exist", where=option, hint=f"create it first: mkdir -p {p.parent}")
+            folder = os.path.dirname(target) or "."
             if not os.access(folder, os.W_OK):
-                raise InputError(f"folder {p.parent} is not writable", where=option, hint=_OS_HINTS[errno.EACCES])
-        if p.is_file():
-            st = os.stat(p)
+                raise InputError(f"folder {folder} is not writable", where=option, hint=_OS_HINTS[errno.EACCES])
+        if st is not None and not special:
             for name, input_st in read:
                 if os.path.samestat(st, input_st) and not (key == "-o/--out" and name == in_place):
                     raise InputError(f"{path} is an input of this command ({name}); an input is never overwritten",
                                      where=option, hint="write the result to another file")
-        real = os.path.realpath(p)
+        real = os.path.realpath(target)
         if real in seen and not special:
             raise InputError(f"{path} is also the file of {seen[real]}", where=option, hint="give each output its own file")
         seen[real] = option

@@ -202,16 +202,20 @@ def _step(name: str, command, options: dict, base_dir: Path, where: str) -> Step
 
 
 def _run(argv: list[str], label: str) -> None:
-    """Run one hem command in this process; map its exit code to our errors, naming the step."""
-    from hem_cli.cli.common import State
+    """Run one hem command in this process (a nested run: its errors come here, not to stderr);
+    its error is raised again as one error naming the step, `label: <where>: <what>`."""
+    from hem_cli.cli.common import State, _is_click_exception
 
     debug = State.debug
     try:
         rc = _root_command().main(argv + (["--debug"] if debug else []), standalone_mode=False, prog_name="hem")
-    except HemError:
+    except HemError as exc:
+        exc.what, exc.where = str(exc), label
         raise
-    except Exception as exc:  # usage errors of a misconfigured step
-        raise InputError(f"{label}: {getattr(exc, 'message', None) or exc}") from None
+    except Exception as exc:
+        if not _is_click_exception(exc):  # a bug: hem's own report of it (exit 1)
+            raise
+        raise InputError(f"{label}: {getattr(exc, 'message', None) or exc}") from None  # a misconfigured step
     finally:
         State.debug = debug
     if rc == 130:
@@ -249,7 +253,8 @@ def pipeline_command(
         mount, sweep_files, results = _run_plan(plan, partial, folder, plots)
     except HemError as exc:
         kept = f"what the steps before it wrote is in {folder.with_name(folder.name + '.partial')}"
-        exc.hint = exc.hint or (f"{folder} is as it was; {kept}" if existed else f"{folder} is not made; {kept}")
+        note = f"{folder} is as it was; {kept}" if existed else f"{folder} is not made; {kept}"
+        exc.hint = f"{exc.hint}; {note}" if exc.hint and not isinstance(exc, NotTrustworthy) else note
         raise
     _swap_in(partial, Path(os.path.realpath(folder)))
     sys.stderr.write(f"hem pipeline: wrote {folder / mount.name}, {len(sweep_files)} sweeps and {folder / 'report.md'}\n")
@@ -325,14 +330,18 @@ def _staging(plan: Plan, folder: Path) -> Path:
     """Check --out before anything runs and make its staging folder DIR.partial, empty; return it.
 
     A run replaces the whole of DIR (and of DIR.partial), so they may hold only files a run
-    writes, no input of the plan may lie in them, and DIR may not hold the working directory.
-    A DIR.partial of an earlier run that failed or was killed is removed here.
+    writes (no symbolic link, no folder), no input of the plan may lie in them, and DIR may not
+    hold the working directory. A DIR.partial of an earlier run that failed or was killed is
+    removed here; a run killed between the two renames of `_swap_in` (DIR absent, its old files
+    in .DIR.replaced) first gets its old DIR back.
     """
     import shutil
 
     real = Path(os.path.realpath(folder))
     if real.exists() and not real.is_dir():
         raise InputError(f"{folder} is a file, not a folder", where="--out")
+    if not real.exists() and _replaced(real).is_dir() and not _replaced(real).is_symlink():
+        os.replace(_replaced(real), real)
     if Path.cwd() == real or real in Path.cwd().parents:
         raise InputError(f"{folder} holds the working directory; a run replaces the whole folder", where="--out",
                          hint="give a folder of its own, e.g. --out out")
@@ -342,8 +351,15 @@ def _staging(plan: Plan, folder: Path) -> Path:
             if place == Path(os.path.realpath(value)) or place in Path(os.path.realpath(value)).parents:
                 raise InputError(f"{value} ({name}) lies in {place.name}/, which a run replaces", where="--out",
                                  hint="keep the inputs outside the output folder, or choose another --out")
-        foreign = sorted(e.name for e in os.scandir(place) if not (e.is_file() and OWN_FILES.fullmatch(e.name))) \
-            if place.is_dir() else []
+        if place.is_symlink() or (os.path.lexists(place) and not place.is_dir()):
+            raise InputError(f"{place} is a {'symbolic link' if place.is_symlink() else 'file'}, where a run "
+                             "makes its folder", where="--out", hint="move it away, or choose another --out")
+        entries = list(os.scandir(place)) if place.is_dir() else []
+        links = sorted(e.name for e in entries if e.is_symlink())
+        if links:
+            raise InputError(f"{place.name}/{links[0]} is a symbolic link; a run replaces the whole folder and "
+                             "writes no link", where="--out", hint="move the link away, or choose another --out")
+        foreign = sorted(e.name for e in entries if not (e.is_file(follow_symlinks=False) and OWN_FILES.fullmatch(e.name)))
         if foreign:
             raise InputError(f"{place.name}/ holds files hem pipeline does not write ({', '.join(foreign[:3])}"
                              f"{', ...' if len(foreign) > 3 else ''}); a run replaces the whole folder", where="--out",
@@ -382,17 +398,45 @@ def _plan_paths(plan: Plan):
 
 def _swap_in(partial: Path, real: Path) -> None:
     """Put the finished staging folder in the place of DIR: DIR is renamed aside, the staging
-    folder renamed to DIR, the old one removed. Between the two renames (microseconds) DIR is
-    absent and its old contents are in .DIR.replaced (the next run removes it)."""
+    folder renamed to DIR, the old one removed. Ctrl-C waits until both renames are done; a kill
+    between them (microseconds) leaves DIR absent and its old contents in .DIR.replaced, which
+    the next run puts back (`_staging`)."""
     import shutil
 
-    if real.exists():
-        old = _replaced(real)
-        os.replace(real, old)
-        os.replace(partial, real)
-        shutil.rmtree(old)
-    else:
-        os.replace(partial, real)
+    with _deferred_interrupt():
+        if real.exists():
+            old = _replaced(real)
+            os.replace(real, old)
+            os.replace(partial, real)
+        else:
+            os.replace(partial, real)
+            return
+    shutil.rmtree(old)
+
+
+class _deferred_interrupt:
+    """SIGINT (Ctrl-C) held until the block ends, then raised as KeyboardInterrupt (main thread only)."""
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        self.caught, self.previous = False, None
+        if threading.current_thread() is threading.main_thread():
+            self.previous = signal.signal(signal.SIGINT, self._hold)
+        return self
+
+    def _hold(self, signum, frame):
+        self.caught = True
+
+    def __exit__(self, *exc):
+        import signal
+
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+        if self.caught and exc[0] is None:
+            raise KeyboardInterrupt
+        return False
 
 
 AMPLITUDE_RANGE = "0.05:2mm"

@@ -26,6 +26,8 @@ _OWN = (r"journal\.jsonl|results\.(parquet|csv)|curves\.parquet|sensitivity\.csv
         r"|(sensitivity|scatter|pareto|bands)\.png")
 OWN_FILES = re.compile(rf"({_OWN})|\.({_OWN})\.\w+\.tmp")
 BASE_FOLDER = "base"  # where the pipeline of a study whose base is a pipeline config writes its set
+STAGING = ".outputs."  # the prefix of the folder in --out that a run writes its outputs into first
+OWN_FOLDERS = re.compile(rf"{BASE_FOLDER}|{re.escape(STAGING)}\w+")
 
 
 def register(app: typer.Typer) -> None:
@@ -42,8 +44,13 @@ def _check_folder(folder: Path, inputs: dict[str, str]) -> None:
             raise InputError(f"{path} ({name}) lies in {folder}/, where the study writes", where="--out",
                              hint="keep the inputs outside the output folder")
     if real.is_dir():
-        foreign = sorted(e.name for e in os.scandir(real)
-                         if not ((e.is_file() and OWN_FILES.fullmatch(e.name)) or (e.is_dir() and e.name == BASE_FOLDER)))
+        entries = list(os.scandir(real))
+        links = sorted(e.name for e in entries if e.is_symlink())
+        if links:
+            raise InputError(f"{folder / links[0]} is a symbolic link; a study writes its own files in {folder}/, "
+                             "never through a link", where="--out", hint="remove the link, or choose a new folder")
+        foreign = sorted(e.name for e in entries if not ((e.is_file(follow_symlinks=False) and OWN_FILES.fullmatch(e.name))
+                                                         or (e.is_dir(follow_symlinks=False) and OWN_FOLDERS.fullmatch(e.name))))
         if foreign:
             raise InputError(f"{folder}/ holds files hem study does not write ({', '.join(foreign[:3])}"
                              f"{', ...' if len(foreign) > 3 else ''})", where="--out",
@@ -179,6 +186,27 @@ def study_command(
 
 
 def _write(result, folder: Path, command: str, plots: bool) -> list[str]:
+    """Every output into a new staging folder in DIR, then each renamed into DIR: a rename
+    replaces the name (a link put there after the check included) and never writes through it,
+    so no file outside DIR is ever written; a kill leaves each output whole or as it was (the
+    next run removes a staging folder left behind). The names written."""
+    import shutil
+    import tempfile
+
+    for stale in folder.iterdir():
+        if stale.name.startswith(STAGING) and OWN_FOLDERS.fullmatch(stale.name) and not stale.is_symlink() and stale.is_dir():
+            shutil.rmtree(stale)
+    staging = Path(tempfile.mkdtemp(prefix=STAGING, dir=folder))
+    try:
+        names = _write_into(result, staging, folder, command, plots)
+        for name in names:
+            os.replace(staging / name, folder / name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return names
+
+
+def _write_into(result, folder: Path, shown: Path, command: str, plots: bool) -> list[str]:
     from hem_cli.study import outputs, report
 
     written = outputs.write_tables(result, folder)
@@ -196,5 +224,5 @@ def _write(result, folder: Path, command: str, plots: bool) -> list[str]:
         if result.study.design.method == "uncertainty" and study_plots.plot_bands(
                 result.study, outputs.curves_frame(result.study, result.rows), folder / "bands.png"):
             pngs.append("bands.png")
-    report.write_report(result, folder, best, pngs, command)
+    report.write_report(result, folder, best, pngs, command, shown=shown)
     return written + best + pngs + ["report.md"]

@@ -38,7 +38,8 @@ def ranking(study, indices, name: str) -> list[tuple[str, float, float]]:
     return [(study.names[j], float(ix[key][j]), float(conf[j])) for j in order]
 
 
-def write_report(result, folder, best_files: list[str], plots: list[str], command: str) -> None:
+def write_report(result, folder, best_files: list[str], plots: list[str], command: str, shown=None) -> None:
+    """report.md into `folder`; it names the files as in `shown` (default `folder`), where they will be."""
     from hem_cli.params import write_atomic
     from hem_cli.study.responses import response_units
 
@@ -105,7 +106,7 @@ def write_report(result, folder, best_files: list[str], plots: list[str], comman
         out.append("")
         for variant, file in zip(result.best, best_files):
             out += [f"`{file}` (variant {variant}):", "", "```sh",
-                    *reproduce(study, str(Path(folder) / file), f"{Path(folder).name}-{Path(file).stem}"), "```", ""]
+                    *reproduce(study, str(Path(shown or folder) / file), f"{Path(shown or folder).name}-{Path(file).stem}"), "```", ""]
     failed = [r for r in rows if r["status"] == "failed"]
     if failed:
         out += ["## Failed variants", ""] + [f"- variant {r['variant']}: {r['error']}" for r in failed[:10]]
