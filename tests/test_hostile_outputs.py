@@ -564,3 +564,312 @@ def test_dash_output_is_stdout_not_a_file(run, tmp_path, monkeypatch, fd):
     result = run(["sweep", MOUNT, "--freq", "10", "--amplitude", "1mm", "-o", "-"])
     assert result.exit_code == 0, result.stderr
     assert result.stdout.startswith("frequency [Hz],") and not (tmp_path / "-").exists()
+
+
+# ------------------------------------------------------------------ links, pipes and temporaries (issue 27)
+
+
+def _within(seconds):
+    """Fail, rather than hang, if the block takes longer (an open of a FIFO waits for a reader)."""
+    import contextlib
+    import signal
+
+    @contextlib.contextmanager
+    def alarm():
+        def hung(signum, frame):
+            raise AssertionError(f"still running after {seconds} s")
+
+        previous = signal.signal(signal.SIGALRM, hung)
+        signal.alarm(seconds)
+        try:
+            yield
+        finally:
+            signal.alarm(0)
+            signal.signal(signal.SIGALRM, previous)
+
+    return alarm()
+
+
+@pytest.mark.parametrize("option", ["-o", "--plot"])
+def test_o_a_fifo_without_a_reader_is_refused_at_once(run, fd, tmp_path, option):
+    fifo = tmp_path / "out.fifo"
+    os.mkfifo(fifo)
+    with _within(20):
+        _refused(run(["stiffness", fd, option, fifo]), option, "is a named pipe (FIFO), not a regular file")
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+
+
+def test_sweep_o_a_fifo_is_refused_before_the_sweep(run, tmp_path):
+    fifo = tmp_path / "sweep.csv"
+    os.mkfifo(fifo)
+    with _within(20):
+        _refused(run(["sweep", MOUNT, "--freq", "10", "-o", fifo]), "-o", "named pipe (FIFO)")
+
+
+def test_o_a_symlink_loop_is_refused(run, fd, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    os.symlink("loop2.csv", "loop.csv")
+    os.symlink("loop.csv", "loop2.csv")
+    result = run(["stiffness", fd, "-o", "loop.csv"])
+    _refused(result, "-o", "loop.csv: too many levels of symbolic links")
+    assert _errors(result)[1] == "hint: the path is a loop of symbolic links: fix or remove the link"
+    assert os.readlink("loop.csv") == "loop2.csv" and os.readlink("loop2.csv") == "loop.csv"
+
+
+def test_write_atomic_refuses_a_symlink_loop(tmp_path):
+    from hem_cli.params import write_atomic
+
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    with pytest.raises(OSError) as caught:
+        write_atomic(tmp_path / "a", "x")
+    assert caught.value.errno == errno.ELOOP and caught.value.filename == str(tmp_path / "a")
+    assert (tmp_path / "a").is_symlink() and _no_temp_files(tmp_path)
+
+
+def test_o_a_dangling_link_names_the_folder_it_points_into(run, fd, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    os.mkdir("here")
+    os.symlink("../missing/m.yaml", "here/m.yaml")
+    result = run(["stiffness", fd, "-o", "here/m.yaml"])
+    missing = os.path.join(os.path.realpath(tmp_path), "missing")
+    _refused(result, "-o", f"folder {missing} does not exist (here/m.yaml is a link to ../missing/m.yaml)")
+    assert _errors(result)[1] == f"hint: create it first: mkdir -p {missing}"
+
+
+def test_o_a_dangling_link_into_a_folder_makes_the_file_it_names(run, fd, tmp_path):
+    link = tmp_path / "m.yaml"
+    link.symlink_to(tmp_path / "made.yaml")
+    assert run(["stiffness", fd, "-o", link]).exit_code == 0
+    assert link.is_symlink() and load_params(tmp_path / "made.yaml").has("rubber.Ks")
+
+
+def test_o_a_255_byte_name_is_written(run, fd, tmp_path):
+    name = "m" * 250 + ".yaml"
+    assert len(name.encode()) == 255
+    result = run(["stiffness", fd, "-o", tmp_path / name])
+    assert result.exit_code == 0, result.stderr
+    assert load_params(tmp_path / name).has("rubber.Ks") and _no_temp_files(tmp_path)
+
+
+def test_temporary_names_fit_the_limit_and_stay_recognisable():
+    """`.NAME.` + 8 random + `.tmp` within 255 bytes; a long name keeps its start and a digest."""
+    from hem_cli.params import temp_prefix
+
+    assert temp_prefix("m.yaml") == ".m.yaml."
+    for name in ("m" * 242 + ".yaml", "é" * 127, "m" * 255):
+        prefix = temp_prefix(name)
+        assert len(os.fsencode(prefix)) + 8 + len(".tmp") <= 255 and prefix.startswith(".") and prefix.endswith(".")
+        assert name.startswith(prefix[1:prefix.rindex("~")]) and len(os.fsencode(prefix)) > 240
+    assert temp_prefix("a" * 255) != temp_prefix("a" * 254 + "b")  # the digest tells them apart
+
+
+def _stale(folder, name, random="k1ll3d_x"):
+    path = folder / f".{name}.{random}.tmp"
+    path.write_text("half a file")
+    return path
+
+
+def test_the_next_write_sweeps_its_own_stale_temporaries(run, fd, tmp_path):
+    mine = [_stale(tmp_path, "m.yaml"), _stale(tmp_path, "m.yaml", "a1b2c3d4")]
+    others = [_stale(tmp_path, "other.yaml"), tmp_path / ".m.yaml.backup.tmp", tmp_path / ".m.yaml.k1ll3d_x.tmp.keep",
+              tmp_path / "m.yaml.k1ll3d_x.tmp"]
+    for path in others[1:]:
+        path.write_text("not hem's")
+    assert run(["stiffness", fd, "-o", tmp_path / "m.yaml"]).exit_code == 0
+    assert not any(p.exists() for p in mine) and all(p.exists() for p in others)
+
+
+def test_a_temporary_that_a_live_writer_holds_is_not_swept(tmp_path):
+    """Two writers of one file: the second leaves the first's temporary (it holds a lock on it)."""
+    import fcntl
+
+    from hem_cli.params import write_atomic
+
+    live = _stale(tmp_path, "m.yaml")
+    with open(live) as held:
+        fcntl.flock(held.fileno(), fcntl.LOCK_EX)
+        write_atomic(tmp_path / "m.yaml", "new")
+        assert live.exists()
+    write_atomic(tmp_path / "m.yaml", "newer")
+    assert not live.exists() and (tmp_path / "m.yaml").read_text() == "newer"
+
+
+def test_a_write_killed_with_sigkill_is_swept_by_the_next_one(run, fd, tmp_path):
+    """SIGKILL while the temporary is being written (here: in fsync) leaves it beside the intact
+    old file; the next write of that output removes it."""
+    import signal
+    import time
+
+    out = tmp_path / "m.yaml"
+    out.write_text("old contents")
+    child = subprocess.Popen([sys.executable, "-c",
+                              "import os, sys, time\n"
+                              "os.fsync = lambda fd: time.sleep(120)\n"
+                              "from hem_cli.params import write_atomic\n"
+                              "write_atomic(sys.argv[1], 'new contents')\n", str(out)], env=_env())
+    try:
+        deadline = time.time() + 60
+        while not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")] and time.time() < deadline:
+            time.sleep(0.05)
+    finally:
+        child.send_signal(signal.SIGKILL)
+        child.wait()
+    left = [p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+    assert len(left) == 1 and left[0].startswith(".m.yaml.") and out.read_text() == "old contents"
+    assert run(["stiffness", fd, "-o", out]).exit_code == 0
+    assert _no_temp_files(tmp_path) and load_params(out).has("rubber.Ks")
+
+
+# study folders: a study writes its own files into --out, never through a link
+
+
+STUDY = """\
+study: hem.study/1
+base: mount.yaml
+sweeps:
+  - {freq: "1:50", points: 3, amplitude: 1mm, linear: true}
+variables: {rubber.Kr: '350:450 N/mm'}
+design: {method: lhs, n: 2, seed: 1}
+"""
+
+
+@pytest.fixture
+def study(tmp_path):
+    _copy(ROOT / "tests" / "fixtures" / "study-mount.yaml", tmp_path / "mount.yaml")
+    (tmp_path / "study.yaml").write_text(STUDY)
+    return tmp_path / "study.yaml"
+
+
+@pytest.mark.parametrize("name, target", [("results.csv", "mount.yaml"), ("best-1.yaml", "study.yaml"),
+                                          ("journal.jsonl", "mount.yaml"), ("report.md", "nowhere.md")])
+def test_study_out_holding_a_link_is_refused(run, study, tmp_path, name, target):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / name).symlink_to(tmp_path / target)
+    before = {p.name: digest(p) for p in tmp_path.iterdir() if p.is_file()}
+    result = run(["study", study, "--out", out, "--executor", "serial"])
+    _refused(result, "--out", f"{out / name} is a symbolic link; a study writes its own files in {out}/, never through a link")
+    assert {p.name: digest(p) for p in tmp_path.iterdir() if p.is_file()} == before
+    assert sorted(p.name for p in out.iterdir()) == [name] and not (tmp_path / "nowhere.md").exists()
+
+
+def test_study_outputs_replace_a_link_made_while_it_runs(run, study, tmp_path, monkeypatch):
+    """A link put into --out after the check (while the variants run): the outputs are renamed
+    into place, so the link is replaced and the file it named is untouched."""
+    import hem_cli.study.runner
+
+    out = tmp_path / "o"
+    real = hem_cli.study.runner.run_study
+
+    def linking(study_, folder, *args, **kwargs):
+        result = real(study_, folder, *args, **kwargs)
+        (out / "results.csv").symlink_to(tmp_path / "mount.yaml")
+        (out / "report.md").symlink_to(tmp_path / "study.yaml")
+        return result
+
+    monkeypatch.setattr(hem_cli.study.runner, "run_study", linking)
+    before = digest(tmp_path / "mount.yaml"), digest(study)
+    result = run(["study", study, "--out", out, "--executor", "serial", "--no-plots"])
+    assert result.exit_code == 0, result.stderr
+    assert (digest(tmp_path / "mount.yaml"), digest(study)) == before
+    assert not (out / "results.csv").is_symlink() and (out / "results.csv").read_text().startswith("variant,key,")
+    assert not (out / "report.md").is_symlink() and "# Design study" in (out / "report.md").read_text()
+    assert sorted(p.name for p in out.iterdir()) == ["curves.parquet", "journal.jsonl", "report.md", "results.csv",
+                                                     "results.parquet"]
+
+
+def test_study_rerun_removes_a_staging_folder_a_kill_left(run, study, tmp_path):
+    out = tmp_path / "o"
+    assert run(["study", study, "--out", out, "--executor", "serial", "--no-plots"]).exit_code == 0
+    (out / ".outputs.k1ll3d").mkdir()
+    (out / ".outputs.k1ll3d" / "results.csv").write_text("half")
+    assert run(["study", study, "--out", out, "--executor", "serial", "--no-plots"]).exit_code == 0
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+# pipeline folders: links, the swap, one error line, a broken pipe that is not a reader's
+
+
+def test_pipeline_out_holding_a_link_is_refused(run, old_out, tmp_path):
+    (old_out / "mount.yaml").unlink()
+    (old_out / "mount.yaml").symlink_to(MOUNT)
+    before = digest(MOUNT)
+    _refused(run(["pipeline", _pipeline(tmp_path), "--out", old_out]), "--out",
+             "out/mount.yaml is a symbolic link; a run replaces the whole folder and writes no link")
+    assert digest(MOUNT) == before and (old_out / "mount.yaml").is_symlink()
+
+
+def test_pipeline_partial_a_link_is_refused(run, tmp_path):
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "mount.yaml").write_text("mine")
+    (tmp_path / "out.partial").symlink_to(elsewhere)
+    _refused(run(["pipeline", _pipeline(tmp_path), "--out", tmp_path / "out"]), "--out",
+             "out.partial is a symbolic link, where a run makes its folder")
+    assert (elsewhere / "mount.yaml").read_text() == "mine"
+
+
+def test_pipeline_step_failure_is_one_error_line(run, tmp_path):
+    result = run(["pipeline", _pipeline(tmp_path, fd=tmp_path / "no_such.csv"), "--out", tmp_path / "out"])
+    assert result.exit_code == 3
+    errors = [line for line in _errors(result) if not line.startswith("hint: ")]
+    assert errors == [f"hem: error: {tmp_path / 'pipe.yaml'}: step 1 (stiffness): {os.path.relpath(tmp_path / 'no_such.csv')}: "
+                      "file not found"], result.stderr
+    assert len(_errors(result)) == 2
+
+
+def test_pipeline_step_not_trustworthy_is_one_line(run, tmp_path):
+    result = run(["pipeline", _pipeline(tmp_path, extra=", min-r2: 0.99999999"), "--out", tmp_path / "out"])
+    assert result.exit_code == 4
+    first, *rest = _errors(result)
+    assert first.startswith(f"hem: not trustworthy: {tmp_path / 'pipe.yaml'}: step 1 (stiffness): ")
+    assert rest == [f"hint: {tmp_path / 'out'} is not made; what the steps before it wrote is in {tmp_path / 'out'}.partial"]
+
+
+def test_a_broken_pipe_that_is_no_reader_of_ours_fails_the_step(run, old_out, tmp_path, monkeypatch):
+    """A BrokenPipeError from inside a command (a pipe to a worker, say) is no reader quitting:
+    exit 3, and a pipeline keeps its old folder (it used to exit 0 with only DIR.partial)."""
+    import hem_cli.core.sweep
+
+    def broken(*args, **kwargs):
+        raise BrokenPipeError(errno.EPIPE, "Broken pipe")
+
+    monkeypatch.setattr(hem_cli.core.sweep, "sweep", broken)
+    before = _digests(old_out)
+    result = run(["pipeline", _pipeline(tmp_path), "--out", old_out, "--no-plots"])
+    assert result.exit_code == 3 and _errors(result)[0].endswith("sweep 1: broken pipe"), result.stderr
+    assert _digests(old_out) == before
+    result = run(["sweep", MOUNT, "--freq", "10"])
+    assert result.exit_code == 3 and _errors(result) == ["hem: error: broken pipe", "hint: the reader of the pipe went away"]
+
+
+def test_pipeline_ctrl_c_between_the_renames_of_the_swap_waits(run, old_out, tmp_path, monkeypatch):
+    """SIGINT while DIR is renamed aside: the staging folder still takes its place, then exit 130."""
+    import signal
+
+    import hem_cli.cli.pipeline
+
+    real = os.replace
+
+    def replace(src, dst):
+        real(src, dst)
+        if str(dst) == str(tmp_path / ".out.replaced"):  # DIR renamed aside; the staging folder is next
+            signal.raise_signal(signal.SIGINT)
+
+    monkeypatch.setattr(hem_cli.cli.pipeline.os, "replace", replace)
+    result = run(["pipeline", _pipeline(tmp_path, sweeps=1), "--out", old_out, "--no-plots"])
+    monkeypatch.undo()
+    assert result.exit_code == 130 and _errors(result)[-1] == "hem: error: interrupted", result.stderr
+    assert sorted(p.name for p in old_out.iterdir()) == ["amplitude.csv", "mount.yaml", "report.md", "sweep-1.csv"]
+    assert not (tmp_path / "out.partial").exists()
+
+
+def test_pipeline_killed_between_the_renames_gets_its_folder_back(run, old_out, tmp_path):
+    """A kill between the two renames left DIR absent and its files in .DIR.replaced: the next
+    run puts them back first, so a run that then fails leaves DIR as it was."""
+    before = _digests(old_out)
+    os.replace(old_out, tmp_path / ".out.replaced")
+    result = run(["pipeline", _pipeline(tmp_path, fd=tmp_path / "no_such.csv"), "--out", old_out])
+    assert result.exit_code == 3
+    assert _digests(old_out) == before and not (tmp_path / ".out.replaced").exists()
