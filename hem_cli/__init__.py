@@ -46,6 +46,12 @@ _PUBLIC = {
     "PoolExecutor": "hem_cli.study.executors", "DaskExecutor": "hem_cli.study.executors",
     "track_parameters": "hem_cli.study.geometry", "decoupler_parameters": "hem_cli.study.geometry",
     "spring_estimates": "hem_cli.study.spring",
+    # the fluid path from its drawing (extra [fe]: scikit-fem)
+    "load_track": "hem_cli.fe.drawings", "load_decoupler": "hem_cli.fe.drawings",
+    "section_mesh": "hem_cli.fe.section_mesh", "section_impedance": "hem_cli.fe.section",
+    "track_impedance": "hem_cli.fe.track", "fit_track": "hem_cli.fe.track", "TrackFit": "hem_cli.fe.track",
+    "decoupler_parts": "hem_cli.fe.decoupler", "fit_decoupler": "hem_cli.fe.decoupler",
+    "DecouplerFit": "hem_cli.fe.decoupler",
 }
 
 __all__ = ["__version__", *_PUBLIC]

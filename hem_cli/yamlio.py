@@ -27,7 +27,8 @@ from hem_cli.errors import InputError
 MAX_BYTES = 2**20
 # Every schema this version reads, and what a file of it is.
 SCHEMAS = {"hem.params/1": "parameter set", "hem.spec/1": "spec", "hem.pipeline/1": "pipeline config",
-           "hem.spring/1": "spring geometry", "hem.study/1": "study"}
+           "hem.spring/1": "spring geometry", "hem.study/1": "study",
+           "hem.track/1": "track drawing", "hem.decoupler/1": "decoupler drawing"}
 
 
 def read_text(path: str | Path, what: str) -> str:

@@ -1,4 +1,9 @@
-"""`hem fe stiffness|chamber`: the rig tests of the rubber spring done by FE (extra [fe], felupe).
+"""`hem fe stiffness|chamber|track|decoupler`: FE estimates from drawings (extra [fe]).
+
+`fe track` and `fe decoupler` solve the oscillating duct flow on their cross-sections
+(`hem_cli.fe.section`, scikit-fem) and fit the LP constants (`hem_cli.fe.track`, `.decoupler`).
+The rest of this docstring is about `fe stiffness|chamber`: the rig tests of the rubber spring
+done by FE (felupe).
 
 Each command runs the FE load case of `hem_cli.fe` on the spring's geometry YAML with the set's
 `rubber.ogden` constants, writes the curve a rig would record as CSV, and then evaluates it with
@@ -29,8 +34,9 @@ from hem_cli.cli.stiffness_result import AT_FREQUENCY_HELP, DAMPING_HELP, LOSS_A
 from hem_cli.errors import InputError
 
 app = typer.Typer(cls=HemGroup, no_args_is_help=True,
-                  help="Finite-element estimates of the rubber spring (felupe, axisymmetric): Ks, C1, Ap.\n\n"
-                       "Needs felupe, the \\[fe] extra: pip install 'hem-cli\\[fe]'.")
+                  help="Finite-element estimates from drawings: the rubber spring (felupe, axisymmetric): Ks, C1, Ap; "
+                       "the inertia track and the decoupler (scikit-fem, on their sections): Ii, Ri1, Ri2, Id, Rd1, Rd2.\n\n"
+                       "Needs the \\[fe] extra: pip install 'hem-cli\\[fe]'.")
 
 MAX_ELEMENTS = 20_000  # elements of one FE mesh: about 1.5 GB of RSS (Q2), 2 minutes a load step
 MAX_STEPS = 1000  # --steps, --pressure-steps: each is a Newton solve on the whole mesh
@@ -494,3 +500,315 @@ def fe_chamber_command(
 def _force_route(pv) -> float:
     """Ap [m^2] by reciprocity: force on the held insert per chamber pressure (final step)."""
     return float(pv.force[-1] / pv.pressure[-1])
+
+
+# ------------------------------------------------------------- hem fe track / decoupler (scikit-fem)
+
+
+SECTION_MESH_HELP = "Section mesh: coarse, medium or fine (each halves the element sizes; medium: 0.1 % against the closed forms)."
+MAX_POINTS = 2000  # --points of --impedance: each is one sparse solve
+
+
+def _fluid(pset) -> tuple[float, float]:
+    """fluid.density [kg/m^3] and fluid.viscosity [Pa*s] of the set."""
+    for key in ("fluid.density", "fluid.viscosity"):
+        if not pset.has(key):
+            raise InputError("missing", where=key, hint="set the fluid in the parameter set, e.g. fluid: {density: "
+                             "1070 kg/m^3, viscosity: 5 mPa*s}")
+    rho, mu = pset.require("fluid.density"), pset.require("fluid.viscosity")
+    if not (rho > 0 and mu > 0):
+        raise InputError("must be positive", where="fluid.density" if not rho > 0 else "fluid.viscosity")
+    return rho, mu
+
+
+def _section_level(mesh: str) -> str:
+    from hem_cli.fe.section_mesh import LEVELS
+
+    if mesh not in LEVELS:
+        raise InputError(f"unknown mesh '{mesh}'", where="--mesh", hint=f"use {', '.join(LEVELS)}")
+    return mesh
+
+
+def _band_options(band: Optional[str], at: Optional[str]):
+    from hem_cli.units import parse_frequency, parse_frequency_range
+
+    if band is not None and at is not None:
+        raise InputError("give --band or --at, not both", where="--at")
+    return (parse_frequency_range(band, where="--band") if band else None,
+            parse_frequency(at, where="--at") if at else None)
+
+
+def _impedance_grid(freq: str, points: int):
+    import numpy as np
+
+    from hem_cli.units import check_count, parse_frequency_range
+
+    lo, hi = parse_frequency_range(freq, where="--freq")
+    check_count(points, where="--points", lo=2, hi=MAX_POINTS)
+    return np.linspace(lo, hi, points)
+
+
+def _scikit_fem() -> None:
+    try:
+        import skfem  # noqa: F401
+    except ImportError:
+        raise InputError("scikit-fem is not installed", hint="pip install 'hem-cli[fe]'") from None
+
+
+def _fit_quality(fit, *, kind: str) -> dict:
+    return {"band": list(fit.band), "fit": "relative least squares of R + i w I to Z(w), equal weight per frequency"
+            if fit.band[1] > fit.band[0] else "at one frequency", "misfit": fit.misfit, "kind": kind}
+
+
+@app.command("track")
+def fe_track_command(
+    ctx: typer.Context,
+    track: str = typer.Argument(..., metavar="TRACK.yaml", help="Inertia-track drawing (schema hem.track/1), e.g. configs/example-track.yaml."),
+    band: Optional[str] = typer.Option(None, "--band", help="Fit Ii and Ri1 over this band lo:hi, e.g. 5:20Hz (default: [f_t/2, 2 f_t] around the track's resonance with the set's C1, C2)."),
+    at: Optional[str] = typer.Option(None, "--at", help="Ii and Ri1 of Z(w) at this one frequency, e.g. 10Hz."),
+    stroke: str = typer.Option("1mm", "--stroke", help="Displacement amplitude whose peak track velocity decides laminar or turbulent wall friction (needs chamber.C1, C2, Ap), e.g. 1mm."),
+    velocity: Optional[str] = typer.Option(None, "--velocity", help="Peak mean track velocity for that check instead of --stroke, e.g. 2.5m/s."),
+    impedance: Optional[str] = typer.Option(None, "--impedance", help="Write R(w), I(w) of the duct itself (no end corrections, no minor losses) to this CSV."),
+    freq: str = typer.Option("1:200", "--freq", help="Frequency range lo:hi of --impedance and --plot (a bare number is Hz)."),
+    points: int = typer.Option(50, "--points", help=f"Frequencies of --impedance and --plot, evenly spaced (2..{MAX_POINTS})."),
+    mesh: str = typer.Option("medium", "--mesh", help=SECTION_MESH_HELP),
+    params: Optional[str] = ParamsOption,
+    out: Optional[str] = OutOption,
+    fmt=FormatOption,
+    plot: Optional[str] = PlotOption,
+) -> None:
+    """Inertia track by FE on its cross-section; writes inertia_track.Ii, Ri1, Ri2.
+
+    Oscillating laminar flow on the section (P2 triangles, scikit-fem, the mesh graded to the
+    Stokes layer of the highest frequency): -mu lap(u) + i w rho u = G, u = 0 on the wall,
+    Q = integral of u, Z'(w) = G/Q, so R(w) = Re Z' L and I(w) = Im Z' L / w, with the set's
+    fluid.density and fluid.viscosity. Ri1 and the duct's inertance are fitted to Z(w) over
+    --band (default: around the track's resonance with the set's C1 and C2) or taken at --at;
+    Ii adds an end correction of 0.8216 equivalent radii per open end. Ri2 = rho sum(K) / (2 A^2)
+    from the drawing's entry, exit and bend loss coefficients, plus turbulent wall friction
+    where the peak velocity at --stroke (or --velocity) makes the flow turbulent. The provenance
+    record states the band, the fit's misfit, the velocity and Reynolds numbers, and what the
+    constant LP parameters miss of Z(w) over 1-50 Hz.
+
+    Example:
+
+      hem fe track configs/example-track.yaml --params mount.yaml --impedance Z.csv --plot Z.png -o mount.yaml
+    """
+    import numpy as np
+
+    from hem_cli.params import entry, merge, provenance_record
+    from hem_cli.units import parse_option
+
+    check_outputs({"-o/--out": out, "--plot": plot, "--impedance": impedance}, {"TRACK.yaml": track, "--params": params},
+                  in_place="--params")
+    level = _section_level(mesh)
+    fit_band, at_f = _band_options(band, at)
+    grid = _impedance_grid(freq, points)
+    x = parse_option(stroke, "m", where="--stroke", sign="positive", example="1mm")
+    v = parse_option(velocity, "m/s", where="--velocity", sign="positive", example="2.5m/s") if velocity else None
+    _scikit_fem()
+    from hem_cli.fe.drawings import load_track
+    from hem_cli.fe.track import Drive, fit_track, lp_form_error, track_impedance
+
+    drawing = load_track(track)
+    pset = read_input_set(params)
+    rho, mu = _fluid(pset)
+    chambers = {k: pset.value(f"chamber.{k}") for k in ("C1", "C2", "Ap")}
+    if fit_band is None and at_f is None and (chambers["C1"] is None or chambers["C2"] is None):
+        raise InputError("no fit band: the set has no chamber.C1 and C2 for the track's resonance", where="--band",
+                         hint="give --band 5:20Hz or --at 10Hz, or a set with the chambers (hem chamber writes them)")
+    drive = None
+    warnings = []
+    if v is None:
+        if None in chambers.values():
+            missing = [k for k, val in chambers.items() if val is None]
+            warnings.append(f"no chamber.{missing[0]} in the set: the peak track velocity is unknown, the flow is "
+                            "taken as laminar (give --velocity, or a set with C1, C2 and Ap)")
+        else:
+            drive = Drive(chambers["C1"], chambers["C2"], chambers["Ap"], x)
+    fit = fit_track(drawing, rho, mu, band=fit_band, at=at_f, C1=chambers["C1"], C2=chambers["C2"],
+                    velocity=v, drive=drive, level=level)
+    lp_loss = lp_form_error(drawing, fit, rho, mu, level=level)
+    if fit.misfit > 0.1:
+        warnings.append(f"constant Ii, Ri1 miss Z(w) by up to {100 * fit.misfit:.3g} % over the band "
+                        f"{fit.band[0]:.4g}-{fit.band[1]:.4g} Hz: the LP model holds the track only roughly there")
+    if fit.turbulent:
+        warnings.append(f"the flow is turbulent at its peak velocity {fit.velocity:.3g} m/s (Re {fit.reynolds:.4g}, "
+                        f"Stokes-layer Re {fit.reynolds_stokes:.4g}): Ri2 holds the turbulent wall friction "
+                        "quasi-steadily (Blasius)")
+    sec = drawing.section
+    if fit.velocity is None:
+        velocity_from = "none given: laminar assumed"
+    elif drive is not None:
+        velocity_from = (f"the LP model's peak track velocity at a {x * 1e3:.4g} mm stroke over the band (harmonic balance, "
+                         "decoupler blocked)")
+    else:
+        velocity_from = "--velocity"
+    updates = {"inertia_track.Ii": entry(fit.Ii, "inertia_track.Ii", stderr=fit.se_Ii),
+               "inertia_track.Ri1": entry(fit.Ri1, "inertia_track.Ri1", stderr=fit.se_Ri1),
+               "inertia_track.Ri2": entry(fit.Ri2, "inertia_track.Ri2")}
+    form = "the spread of the constant-parameter form over the band (least squares), not a discretisation error"
+    uncertainty = {"inertia_track.Ii": form if fit.band[1] > fit.band[0] else "one frequency: no fit, no stderr",
+                   "inertia_track.Ri1": form if fit.band[1] > fit.band[0] else "one frequency: no fit, no stderr",
+                   "inertia_track.Ri2": "loss coefficients from handbook tables (about 20 %), no stderr"}
+    quality = {
+        **_fit_quality(fit, kind="inertia track"), "band_from": fit.band_from, "f_t": fit.f_t,
+        "section": sec.describe(), "area": sec.area, "hydraulic_diameter": sec.hydraulic_diameter,
+        "length": drawing.length, "length_from": drawing.length_from,
+        "I_duct": fit.I_duct, "I_rho_L_over_A": rho * drawing.length / sec.area,
+        "end_correction": {"per_end": fit.end_length, "ends": 2, "Ii_added": fit.I_ends,
+                           "rule": "0.8216 sqrt(A/pi) per flanged open end (Norris & Sheng 1989)"},
+        "Ri2": {"minor": fit.Ri2_minor, "friction": fit.Ri2_friction, "K_entry": drawing.K_entry,
+                "K_exit": drawing.K_exit, "K_bends": [b.K for b in drawing.bends], "K_total": fit.K_total},
+        "flow": {"velocity": fit.velocity, "velocity_from": velocity_from, "reynolds": fit.reynolds,
+                 "reynolds_stokes": fit.reynolds_stokes, "turbulent": fit.turbulent},
+        "lp_form_error": lp_loss,
+        "mesh": {"level": level, "elements": fit.impedance.elements, "dofs": fit.impedance.dofs,
+                 "wall_size": fit.impedance.wall_size, "element": "P2 triangles (scikit-fem)"},
+    }
+    extra = {}
+    curve = None
+    if impedance or plot:
+        curve = track_impedance(drawing, grid, rho, mu, level=level)
+    if impedance:
+        write_csv(impedance, "frequency [Hz],R [N*s/m^5],I [kg/m^4]", (curve.frequency, curve.R, curve.I),
+                  f"FE (scikit-fem, P2, {level} mesh, {curve.elements} elements) of {drawing.name}: {sec.describe()}, "
+                  f"length {drawing.length * 1e3:.6g} mm; the duct itself, no end corrections or minor losses; computed, "
+                  "not measured")
+        extra["data"] = inputs_of(impedance)
+    record = provenance_record(
+        command_line(ctx),
+        inputs=inputs_of(track),
+        method=(f"oscillating laminar flow on the section ({sec.describe()}) by FE, P2 triangles, {level} mesh; "
+                f"Z = Z' L, L = {drawing.length * 1e3:.6g} mm ({drawing.length_from}); fluid {rho:.6g} kg/m^3, "
+                f"{mu * 1e3:.6g} mPa*s; Ri1, I_duct fitted over {fit.band_from}; Ii = I_duct + 2 end corrections; "
+                f"Ri2 = rho sum(K)/(2 A^2) (K = {fit.K_total:.4g}) + turbulent wall friction where turbulent"),
+        quality=quality,
+        warnings=tuple(warnings),
+        uncertainty=uncertainty,
+        **extra,
+    )
+    result = merge(pset, updates, record=record, record_prefix="fe-track")
+    for w in warnings:
+        warn(w)
+    if plot:
+        from hem_cli.plots.fe import plot_impedance
+
+        plot_impedance(curve.frequency, curve.R, curve.I, plot, R_fit=fit.Ri1, I_fit=fit.I_duct, band=fit.band,
+                       title=f"{drawing.name}: {sec.describe()}, L = {drawing.length * 1e3:.4g} mm")
+
+    def summary(console):
+        from rich.table import Table
+
+        table = Table(title=f"hem fe track {drawing.name}", title_justify="left")
+        for c in ("parameter", "value", "unit", "note"):
+            table.add_column(c)
+        table.add_row("Ii", f"{fit.Ii:.5g}", "kg/m^4", f"duct {fit.I_duct:.4g} + ends {fit.I_ends:.4g}")
+        table.add_row("Ri1", f"{fit.Ri1:.5g}", "N*s/m^5", f"fit over {fit.band[0]:.4g}-{fit.band[1]:.4g} Hz")
+        table.add_row("Ri2", f"{fit.Ri2:.5g}", "N*s^2/m^8", f"minor losses K = {fit.K_total:.3g}"
+                      + (f", turbulent friction {fit.Ri2_friction:.3g}" if fit.turbulent else ""))
+        console.print(table)
+
+    emit_set(result, out=out, fmt=fmt, summary=summary)
+
+
+@app.command("decoupler")
+def fe_decoupler_command(
+    ctx: typer.Context,
+    decoupler: str = typer.Argument(..., metavar="DECOUPLER.yaml", help="Decoupler drawing (schema hem.decoupler/1), e.g. configs/example-decoupler.yaml."),
+    band: Optional[str] = typer.Option(None, "--band", help="Fit Id and Rd1 over this band lo:hi (default 20:200Hz)."),
+    at: Optional[str] = typer.Option(None, "--at", help="Id and Rd1 of Z_d(w) at this one frequency, e.g. 100Hz."),
+    mesh: str = typer.Option("medium", "--mesh", help=SECTION_MESH_HELP),
+    params: Optional[str] = ParamsOption,
+    out: Optional[str] = OutOption,
+    fmt=FormatOption,
+    plot: Optional[str] = PlotOption,
+) -> None:
+    """Decoupler by FE on its holes and rim leak; writes decoupler.Id, Rd1, Rd2, Ad and gap.
+
+    The plate's impedance i w m / Ad^2 in parallel with the rim leak (the annular clearance, a duct
+    of the plate's thickness), in series with each grid's holes (short circular ducts of the grid's
+    thickness plus end corrections, in parallel): Z_d = Z_p + grids Z_h (1 + Z_p / Z_l), the ducts'
+    Z from the same section solver as `hem fe track`, the set's fluid. Id and Rd1 are fitted to
+    Z_d over --band (or taken at --at); Rd2 from the holes' entry and exit loss coefficients; Ad
+    and gap from the drawing. The set's contact law, E and gamma are kept.
+
+    Example:
+
+      hem fe decoupler configs/example-decoupler.yaml --params mount.yaml --plot Zd.png -o mount.yaml
+    """
+    import numpy as np
+
+    from hem_cli.params import entry, merge, provenance_record
+
+    check_outputs({"-o/--out": out, "--plot": plot}, {"DECOUPLER.yaml": decoupler, "--params": params}, in_place="--params")
+    level = _section_level(mesh)
+    fit_band, at_f = _band_options(band, at)
+    _scikit_fem()
+    from hem_cli.fe.decoupler import DEFAULT_BAND, fit_decoupler
+    from hem_cli.fe.drawings import load_decoupler
+
+    drawing = load_decoupler(decoupler)
+    pset = read_input_set(params)
+    rho, mu = _fluid(pset)
+    fit = fit_decoupler(drawing, rho, mu, band=fit_band or DEFAULT_BAND, at=at_f, level=level)
+    warnings = []
+    if fit.misfit > 0.1:
+        warnings.append(f"constant Id, Rd1 miss Z_d(w) by up to {100 * fit.misfit:.3g} % over the band")
+    updates = {"decoupler.Id": entry(fit.Id, "decoupler.Id", stderr=fit.se_Id),
+               "decoupler.Rd1": entry(fit.Rd1, "decoupler.Rd1", stderr=fit.se_Rd1),
+               "decoupler.Rd2": entry(fit.Rd2, "decoupler.Rd2"),
+               "decoupler.Ad": entry(fit.Ad, "decoupler.Ad"),
+               "decoupler.gap": entry(fit.gap, "decoupler.gap")}
+    one = fit.band[1] == fit.band[0]
+    form = "one frequency: no fit, no stderr" if one else "the spread of the constant-parameter form over the band"
+    uncertainty = {"decoupler.Id": form, "decoupler.Rd1": form,
+                   "decoupler.Rd2": "loss coefficients from handbook tables (about 20 %), no stderr",
+                   "decoupler.Ad": "from the drawing", "decoupler.gap": "from the drawing"}
+    quality = {
+        **_fit_quality(fit, kind="decoupler"),
+        "plate": {"mass": drawing.plate_mass, "mass_from": drawing.mass_from, "area": drawing.plate_area,
+                  "Id_plate": fit.Id_plate},
+        "holes": {"count": drawing.holes, "diameter": drawing.hole_diameter, "grid_thickness": drawing.grid_thickness,
+                  "grids": drawing.grids, "open_area": drawing.hole_area, "K_entry": drawing.K_entry,
+                  "K_exit": drawing.K_exit, "end_correction_per_face": 0.8216 * drawing.hole_diameter / 2},
+        "leak": {"rim_clearance": drawing.rim_clearance, "R_leak_steady": fit.R_leak,
+                 "largest_flow_fraction": fit.leak_fraction,
+                 "note": "the leak while the plate rests on a grid is not in the LP model (its contact law blocks the branch)"},
+        "mesh": {"level": level, "elements": fit.parts.elements, "element": "P2 triangles (scikit-fem)"},
+    }
+    record = provenance_record(
+        command_line(ctx),
+        inputs=inputs_of(decoupler),
+        method=(f"Z_d = Z_p + {drawing.grids} Z_h (1 + Z_p/Z_l): plate i w m/Ad^2, holes and rim leak by FE on their "
+                f"sections (P2, {level} mesh); fluid {rho:.6g} kg/m^3, {mu * 1e3:.6g} mPa*s; Id, Rd1 "
+                + (f"at {fit.band[0]:.6g} Hz" if one else f"fitted over {fit.band[0]:.6g}-{fit.band[1]:.6g} Hz")
+                + f"; Rd2 = grids (K_entry + K_exit) rho / (2 (n A_hole)^2); Ad, gap from the drawing"),
+        quality=quality,
+        warnings=tuple(warnings),
+        uncertainty=uncertainty,
+    )
+    result = merge(pset, updates, record=record, record_prefix="fe-decoupler")
+    for w in warnings:
+        warn(w)
+    if plot:
+        from hem_cli.fe.decoupler import decoupler_parts
+        from hem_cli.plots.fe import plot_impedance
+
+        lo, hi = (fit.band[0] / 4, fit.band[1] * 2) if not one else (fit.band[0] / 4, fit.band[0] * 4)
+        parts = decoupler_parts(drawing, np.linspace(lo, hi, 60), rho, mu, level=level)
+        w = 2 * np.pi * parts.frequency
+        plot_impedance(parts.frequency, parts.total.real, parts.total.imag / w, plot, R_fit=fit.Rd1, I_fit=fit.Id,
+                       band=fit.band, title=f"{drawing.name}: Z_d(w) of plate, holes and rim leak", I_label="I_d(w)")
+
+    def summary(console):
+        from rich.table import Table
+
+        table = Table(title=f"hem fe decoupler {drawing.name}", title_justify="left")
+        for c in ("parameter", "value", "unit"):
+            table.add_column(c)
+        for key, unit in (("Id", "kg/m^4"), ("Rd1", "N*s/m^5"), ("Rd2", "N*s^2/m^8"), ("Ad", "m^2"), ("gap", "m")):
+            table.add_row(key, f"{getattr(fit, key):.5g}", unit)
+        console.print(table)
+
+    emit_set(result, out=out, fmt=fmt, summary=summary)

@@ -1,4 +1,4 @@
-"""Optional finite-element estimates of the rubber spring (extra [fe]: felupe, tensortrax).
+"""Optional finite-element estimates from drawings (extra [fe]: felupe, tensortrax, scikit-fem).
 
 Importable without felupe: the FE functions are loaded lazily, and `require_felupe()` raises
 `InputError` with an install hint when felupe is missing. Submodules:
@@ -6,6 +6,10 @@ Importable without felupe: the FE functions are loaded lazily, and `require_felu
 - mesh     : quad meshes of the outline, no felupe
 - model    : felupe model, `fe_stiffness`, `fe_chamber`
 - convergence : mesh study with Richardson extrapolation of Ks, C1, Ap
+- drawings : the track's and the decoupler's drawings (YAML -> TrackDrawing, DecouplerDrawing)
+- section_mesh, section : duct cross-sections, their meshes, and Z'(w) of the oscillating flow on
+  them (scikit-fem); closed_forms : the Womersley, rectangle, annulus and slot references
+- track, decoupler : Z(w) of the track and the decoupler, and their LP constants
 """
 
 from __future__ import annotations
@@ -20,6 +24,11 @@ _LAZY = {
     "felupe_ogden_parameters": "model",
     "fe_spring": "convergence", "fe_convergence": "convergence", "SpringEstimate": "convergence",
     "MeshStudy": "convergence",
+    "load_track": "drawings", "load_decoupler": "drawings", "TrackDrawing": "drawings",
+    "DecouplerDrawing": "drawings",
+    "section_mesh": "section_mesh", "section_impedance": "section",
+    "track_impedance": "track", "fit_track": "track", "TrackFit": "track",
+    "decoupler_parts": "decoupler", "fit_decoupler": "decoupler", "DecouplerFit": "decoupler",
 }
 
 __all__ = ["require_felupe", *_LAZY]

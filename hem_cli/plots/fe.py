@@ -34,3 +34,33 @@ def plot_deformed(result, path, *, scale: float = 1.0, title: str | None = None)
     ax.set_title(title or f"{result.kind}: {last}" + (f" (x{scale:g})" if scale != 1 else ""))
     fig.tight_layout()
     save(fig, path, dpi=120)
+
+
+def plot_impedance(frequency, R, I, path, *, R_fit: float | None = None, I_fit: float | None = None,
+                   band=None, title: str = "duct impedance", I_label: str = "I(w)") -> None:
+    """R(w) [N*s/m^5] and I(w) [kg/m^4] over frequency [Hz] (`hem fe track|decoupler --plot`), with
+    the LP model's constants (dashed) and the band they were fitted over (shaded)."""
+    import numpy as np
+
+    from hem_cli.plots import figure, save
+
+    f = np.asarray(frequency, dtype=float)
+    fig = figure(figsize=(6, 6))
+    ax_r, ax_i = fig.subplots(2, 1, sharex=True)
+    ax_r.plot(f, np.asarray(R), color="C0", label="R(w), section solver")
+    ax_i.plot(f, np.asarray(I), color="C1", label=f"{I_label}, section solver")
+    for ax, value, name in ((ax_r, R_fit, "Ri1"), (ax_i, I_fit, "inertia")):
+        if value is not None:
+            ax.axhline(value, color="k", ls="--", lw=1, label=f"LP constant {name} = {value:.4g}")
+        if band is not None and band[1] > band[0]:
+            ax.axvspan(band[0], band[1], color="0.9", zorder=0, label="fit band")
+        elif band is not None:
+            ax.axvline(band[0], color="0.6", lw=1, label=f"at {band[0]:.4g} Hz")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    ax_r.set_ylabel("R [N s/m^5]")
+    ax_i.set_ylabel("I [kg/m^4]")
+    ax_i.set_xlabel("frequency [Hz]")
+    ax_r.set_title(title)
+    fig.tight_layout()
+    save(fig, path, dpi=120)
