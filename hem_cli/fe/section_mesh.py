@@ -417,7 +417,12 @@ def _polygon(poly: np.ndarray, wall: float, core: float):
         tri = tri[:, _inside(pts[:, tri].mean(axis=1), poly)]
         x, y = pts[0, tri], pts[1, tri]
         covered = 0.5 * np.abs((x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]))
+        tri = tri[:, covered > 1e-9 * core**2]  # slivers of collinear wall points (qhull keeps some)
         if abs(covered.sum() - area) <= 1e-9 * area:
+            used = np.unique(tri)
+            index = np.full(pts.shape[1], -1)
+            index[used] = np.arange(used.size)
+            pts, tri = pts[:, used], index[tri]
             break
         spacing /= 2  # a boundary segment Delaunay missed: split every segment and retry
     else:
