@@ -815,7 +815,7 @@ def test_pipeline_step_failure_is_one_error_line(run, tmp_path):
     assert result.exit_code == 3
     errors = [line for line in _errors(result) if not line.startswith("hint: ")]
     assert errors == [f"hem: error: {tmp_path / 'pipe.yaml'}: step 1 (stiffness): {os.path.relpath(tmp_path / 'no_such.csv')}: "
-                      "file not found"], result.stderr
+                      "CSV file not found"], result.stderr
     assert len(_errors(result)) == 2
 
 
