@@ -334,9 +334,13 @@ def test_unknown_geometry_schema(tmp_path):
 def test_unknown_parameter_set_schema(run, tmp_path):
     params = tmp_path / "m.yaml"
     params.write_text("schema: hem.params/7\n")
+    from hem_cli.yamlio import SCHEMAS
+
+    assert list(SCHEMAS)[:5] == ["hem.params/1", "hem.spec/1", "hem.pipeline/1", "hem.spring/1", "hem.study/1"]
     _refused(run(["params", "validate", params]), f"{params}:1", "schema: 'hem.params/7' is not a schema this version reads",
              "a parameter set has schema: hem.params/1; known schemas: hem.params/1 (parameter set), hem.spec/1 (spec), "
-             "hem.pipeline/1 (pipeline config), hem.spring/1 (spring geometry), hem.study/1 (study)")
+             "hem.pipeline/1 (pipeline config), hem.spring/1 (spring geometry), hem.study/1 (study)"
+             + "".join(f", {s} ({k})" for s, k in list(SCHEMAS.items())[5:]))
 
 
 def test_unknown_spec_schema_lists_the_known_ones(run, tmp_path, sweep):
