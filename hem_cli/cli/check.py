@@ -122,11 +122,13 @@ def check_command(
     """
     from hem_cli.cli.common import check_outputs
     from hem_cli.cli.sweep_csv import read_sweeps
-    from hem_cli.cli.targets import evaluate_spec, load_spec
+    from hem_cli.cli.targets import evaluate_spec, load_spec, refuse_repeated_points
 
     check_outputs({"--junit": junit}, {"SWEEP": list(sweeps), "--spec": spec, "--params": params})
     targets = load_spec(spec)
-    results = evaluate_spec(targets, read_sweeps(sweeps), static_stiffness_of(params))
+    columns = read_sweeps(sweeps)
+    refuse_repeated_points(columns)
+    results = evaluate_spec(targets, columns, static_stiffness_of(params))
     if junit:
         from hem_cli.params import write_atomic
 

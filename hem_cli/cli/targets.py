@@ -171,13 +171,13 @@ def _is_bare(raw) -> bool:
 
 def evaluate_spec(targets, sweeps: dict, static_stiffness: float | None = None):
     """The targets on sweep columns (read_sweeps); dynamic_ratio targets need the static
-    stiffness Ks [N/m] (the set's rubber.Ks). Two rows at one frequency and amplitude are refused
-    (`refuse_repeated_points`): which one would a target read?"""
+    stiffness Ks [N/m] (the set's rubber.Ks). `hem check` first refuses two rows at one frequency
+    and amplitude (`refuse_repeated_points`: which one would a target read?); a pipeline's own
+    sweeps may overlap (the model at one point twice)."""
     import numpy as np
 
     from hem_cli.core.spec import evaluate
 
-    refuse_repeated_points(sweeps)
     results = []
     for t in targets:
         if t.quantity == "dynamic_ratio":
