@@ -423,7 +423,9 @@ def dump_params(pset: ParameterSet, *, header: str | None = None) -> str:
     """YAML text of the set; load_params(dump_params(s)) == s."""
     import yaml
 
-    class Dumper(yaml.SafeDumper):
+    from hem_cli.yamlio import safe_dumper
+
+    class Dumper(safe_dumper()):
         pass
 
     def flow_dict(dumper, data):

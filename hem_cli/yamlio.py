@@ -128,6 +128,22 @@ def _strict_loader():
     return StrictLoader
 
 
+def safe_dumper():
+    """A SafeDumper class that quotes every string either YAML 1.1 or the 1.2 core schema would
+    read as something else ('1:50', 'yes' for 1.1; '1e5' for 1.2), so that hem's own files read
+    back the same in hem (`read_yaml`) and in other YAML tools."""
+    import re
+
+    import yaml
+
+    class Dumper(yaml.SafeDumper):
+        pass
+
+    for tag, pattern, first in _CORE_SCALARS:
+        Dumper.add_implicit_resolver(tag, re.compile(pattern), list(first))
+    return Dumper
+
+
 class _Refused(Exception):
     def __init__(self, what: str, mark, hint: str):
         super().__init__(what)

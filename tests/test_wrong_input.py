@@ -497,3 +497,20 @@ def test_calibrate_tables_carry_units(run, tmp_path):
     assert f"{start * 1e6:.6g} mm^2" in result.stderr  # Ap in mm^2, as hem params show has it
     assert re.search(r"│ +Kr │ +[0-9.]+ N/mm │ +[0-9.]+ N/mm │ +[0-9.]+ N/mm │", result.stderr)
     assert re.search(r"│ +1 mm │ +25 │", result.stderr) and re.search(r"│ +0\.1 mm │ +25 │", result.stderr)
+
+
+def test_hems_own_yaml_reads_back_the_same_in_hem_and_in_yaml_1_1():
+    import yaml
+
+    from hem_cli.params import dump_params, load_params, parse_params_text
+    from hem_cli.yamlio import read_yaml
+
+    pset = load_params(SHANGGUAN)
+    text = SHANGGUAN.read_text().replace("name: shangguan2006", "name: '1:50'")
+    tricky = parse_params_text(re.sub(r"description: [^\n]*", "description: '1e5'", text, count=1), source="t.yaml")
+    assert tricky.text["mount.name"] == "1:50" and tricky.text["mount.description"] == "1e5"
+    dumped = dump_params(tricky)
+    assert parse_params_text(dumped, source="d.yaml") == tricky
+    assert "'1:50'" in dumped and "'1e5'" in dumped  # quoted: YAML 1.1 and 1.2 would read numbers
+    assert yaml.safe_load(dumped) == read_yaml(dumped, "d.yaml")[0]
+    assert parse_params_text(dump_params(pset), source="p.yaml") == pset
