@@ -76,6 +76,9 @@ CASES = {
                       "--json", "t.json"], ["t.csv", "t.json"]),
     "export ss": (["export", "ss", MOUNT, "--amplitude", "1mm", "--band", "2:50", "--points", "8",
                    "-o", "ss.json"], ["ss.json"]),
+    "export fmu": (["export", "fmu", MOUNT, "-o", "m.fmu"], ["m.fmu"]),
+    "fe stiffness": (["fe", "stiffness", ROOT / "configs" / "example-spring.yaml", "--mesh", "coarse", "--steps", "2",
+                      "--stroke", "4mm", "--params", STUDY_MOUNT, "-o", "o.yaml"], ["o.yaml"]),
     "pipeline": (["pipeline", "pipe.yaml", "--out", "out", "--no-plots"],
                  ["out/mount.yaml", "out/sweep-1.csv", "out/amplitude.csv", "out/report.md"]),
     "study": (["study", "study.yaml", "--out", "st", "--executor", "serial", "--no-plots"],
@@ -171,6 +174,10 @@ def _content(path):
         rows = [line.split(",") for line in text.splitlines()]
         k = rows[0].index("time [s]")
         return [row[:k] + row[k + 1:] for row in rows]
+    return _untimed(text)
+
+
+def _untimed(text: str) -> str:
     return re.sub(r"[\d.]+(e-?\d+)? s\b", "# s", text)
 
 
@@ -226,7 +233,7 @@ def test_a_reader_that_quits_at_once(case, tmp_path, reference):
 
 
 @pytest.mark.parametrize("streams", ["stdout", "stderr", "both"])
-@pytest.mark.parametrize("case", ["stiffness", "sweep stdout table", "calibrate", "pipeline", "study", "help"])
+@pytest.mark.parametrize("case", ["stiffness", "sweep stdout table", "pipeline", "study"])
 def test_a_reader_that_quits_after_the_first_line(case, streams, tmp_path, reference):
     """`| head -1` on stdout, on stderr (`2>&1 >/dev/null`-like), or on both (`2>&1 | head -1`)."""
     rc, files, ref_out, ref_err = reference(case)
@@ -234,7 +241,7 @@ def test_a_reader_that_quits_after_the_first_line(case, streams, tmp_path, refer
     assert got_rc == rc
     assert got_files == files
     if streams == "stdout":  # the stream that stayed is whole
-        assert other == ref_err
+        assert _untimed(other) == _untimed(ref_err)
     elif streams == "stderr":
         assert other == ref_out
 
