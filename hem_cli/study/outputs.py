@@ -1,4 +1,6 @@
 """The files of a finished study, made from its rows (every write atomic, params.write_atomic).
+`hem study` writes them into a new staging folder and renames each into --out (cli.study._write),
+so that no write goes through a link there.
 
 - results.parquet and results.csv: one row per variant, in variant order, the same columns:
   variant, key, the inputs [SI unit], the parameters design quantities set (`set:KEY [unit]`),
