@@ -695,7 +695,8 @@ def fe_track_command(
         from hem_cli.plots.fe import plot_impedance
 
         plot_impedance(curve.frequency, curve.R, curve.I, plot, R_fit=fit.Ri1, I_fit=fit.I_duct, band=fit.band,
-                       title=f"{drawing.name}: {sec.describe()}, L = {drawing.length * 1e3:.4g} mm")
+                       title=f"{drawing.name}: {sec.describe()}, L = {drawing.length * 1e3:.4g} mm",
+                       names=("Ri1", "I_duct (Ii without end corrections)"))
 
     def summary(console):
         from rich.table import Table
@@ -799,7 +800,8 @@ def fe_decoupler_command(
         parts = decoupler_parts(drawing, np.linspace(lo, hi, 60), rho, mu, level=level)
         w = 2 * np.pi * parts.frequency
         plot_impedance(parts.frequency, parts.total.real, parts.total.imag / w, plot, R_fit=fit.Rd1, I_fit=fit.Id,
-                       band=fit.band, title=f"{drawing.name}: Z_d(w) of plate, holes and rim leak", I_label="I_d(w)")
+                       band=fit.band, title=f"{drawing.name}: Z_d(w) of plate, holes and rim leak", I_label="I_d(w)",
+                       names=("Rd1", "Id"))
 
     def summary(console):
         from rich.table import Table

@@ -37,7 +37,8 @@ def plot_deformed(result, path, *, scale: float = 1.0, title: str | None = None)
 
 
 def plot_impedance(frequency, R, I, path, *, R_fit: float | None = None, I_fit: float | None = None,
-                   band=None, title: str = "duct impedance", I_label: str = "I(w)") -> None:
+                   band=None, title: str = "duct impedance", I_label: str = "I(w)",
+                   names: tuple[str, str] = ("Ri1", "inertia")) -> None:
     """R(w) [N*s/m^5] and I(w) [kg/m^4] over frequency [Hz] (`hem fe track|decoupler --plot`), with
     the LP model's constants (dashed) and the band they were fitted over (shaded)."""
     import numpy as np
@@ -49,7 +50,7 @@ def plot_impedance(frequency, R, I, path, *, R_fit: float | None = None, I_fit: 
     ax_r, ax_i = fig.subplots(2, 1, sharex=True)
     ax_r.plot(f, np.asarray(R), color="C0", label="R(w), section solver")
     ax_i.plot(f, np.asarray(I), color="C1", label=f"{I_label}, section solver")
-    for ax, value, name in ((ax_r, R_fit, "Ri1"), (ax_i, I_fit, "inertia")):
+    for ax, value, name in ((ax_r, R_fit, names[0]), (ax_i, I_fit, names[1])):
         if value is not None:
             ax.axhline(value, color="k", ls="--", lw=1, label=f"LP constant {name} = {value:.4g}")
         if band is not None and band[1] > band[0]:
