@@ -11,7 +11,8 @@ import typer
 from hem_cli.cli.common import PlotOption, check_outputs, warn, write_text_result
 from hem_cli.cli.lp_input import linear_warning, load_model, mount_name
 from hem_cli.cli.protocol import (Direction, DirectionOption, DwellOption, DwellTimeOption, MeasureOption,
-                                  ProtocolName, ProtocolOption, StartOffsetOption, protocol_line, protocol_of)
+                                  ProtocolName, ProtocolOption, StartOffsetOption, length_named_as_typed,
+                                  protocol_line, protocol_of)
 from hem_cli.cli.sweep_csv import MAX_POINTS, SWEEP_COLUMNS, cavitation_warning, read_measured, sweep_csv, sweep_rows
 from hem_cli.cli.sweep_grid import (Spacing, outside_validated_range, parse_amplitudes, parse_frequencies,
                                    unconverged_error)
@@ -98,7 +99,8 @@ def sweep_command(
     dropped = linear_warning(model) if linear else None
     if dropped:
         warn(dropped)
-    result = sweep(model, freqs, amps, linear=linear) if rig is None else stepped_sweep(model, freqs, amps, rig)
+    with length_named_as_typed(rig, dwell, dwell_time, measure, float(freqs.max())):
+        result = sweep(model, freqs, amps, linear=linear) if rig is None else stepped_sweep(model, freqs, amps, rig)
     for w in result.warnings:
         warn(w)
     rows = sweep_rows(result, p_static, vapour)
@@ -120,15 +122,11 @@ def sweep_command(
         write_text_result(json.dumps(doc, indent=1) + "\n", out)
     elif resolved == TableFormat.table and not out:
         from rich.console import Console
-        from rich.table import Table
 
-        table = Table(title=f"sweep of {params} ({result.method})", title_justify="left")
-        for column in SWEEP_COLUMNS:
-            table.add_column(column, justify="right")
-        for row in rows:
-            table.add_row(*[f"{v:.4g}" for v in row[:9]], "yes" if row[9] else "", row[10], "yes" if row[11] else "NO",
-                          f"{row[12]:.3g}", f"{row[13]:.4g}", "YES" if row[14] else "")
-        Console().print(table)
+        from hem_cli.cli.render import sweep_table
+
+        console = Console()
+        console.print(sweep_table(rows, f"sweep of {params} ({result.method})", console.width))
     else:
         write_text_result(sweep_csv(rows, None if rig is None else protocol_line(rig)), out)
 
