@@ -141,7 +141,8 @@ design: {method: factorial, levels: 2}
     assert s.values.shape == (6, 2)
     assert sorted(set(s.values[:, 0])) == pytest.approx([3e5, 4e5, 5e5])
     assert sorted(set(s.values[:, 1])) == pytest.approx([5e7, 2e8])
-    path.write_text(path.read_text().replace("design: {method: factorial, levels: 2}", "design: {method: lhs, n: 10, seed: 3}"))
+    path.write_text(path.read_text().replace("design: {method: factorial, levels: 2}", "design: {method: lhs, n: 10, seed: 3}")
+                    .replace('{range: "300:500 N/mm", levels: 3}', '"300:500 N/mm"'))  # levels: a factorial's only
     s = sample(load_study(str(path)))
     for j in range(2):  # one point in each tenth of every axis
         assert sorted(np.floor(s.unit[:, j] * 10).astype(int)) == list(range(10))
@@ -153,7 +154,7 @@ def test_uncertainty_draws_have_the_sets_standard_errors_and_correlations(tmp_pa
     from hem_cli.study.designs import sample
     from hem_cli.study.file import load_study
 
-    path = write_study(tmp_path, LINEAR + """variables: {inertia_track.Ii: stderr, inertia_track.Ri1: stderr, inertia_track.Ri2: stderr, rubber.Kr: stderr}
+    path = write_study(tmp_path, SWEEPS + """variables: {inertia_track.Ii: stderr, inertia_track.Ri1: stderr, inertia_track.Ri2: stderr, rubber.Kr: stderr}
 design: {method: uncertainty, n: 4000, seed: 2}
 """)
     study = load_study(str(path))
@@ -256,8 +257,8 @@ design: {method: factorial}
 
 @pytest.mark.slow
 def test_saltelli_indices_find_what_moves_the_loss_angle_and_what_cannot(tmp_path, run):
+    # (a variable that cannot move anything, rubber.Ks here, is refused: test_hostile_study.py)
     path = write_study(tmp_path, LINEAR + """variables:
-  rubber.Ks: "250:330 N/mm"
   inertia_track.Ii: "1.5e6:2.3e6 kg/m^4"
   chamber.C2: "1e8:2e8 mm^5/N"
 design: {method: saltelli, n: 64, seed: 4}
@@ -267,8 +268,7 @@ design: {method: saltelli, n: 64, seed: 4}
     assert r.exit_code == 0, r.stderr
     ix = pd.read_csv(out / "sensitivity.csv")
     peak = ix[ix["response"] == "peak_loss_angle@1mm"].set_index("variable")
-    assert abs(peak.loc["rubber.Ks", "ST"]) <= peak.loc["rubber.Ks", "ST_conf"] + 1e-9  # Ks is not in the LP model
-    assert peak.loc["inertia_track.Ii", "ST"] > 0.1 and peak.loc["inertia_track.Ii", "ST"] > 2 * peak.loc["rubber.Ks", "ST"]
+    assert peak.loc["inertia_track.Ii", "ST"] > 0.1
     notch = ix[ix["response"] == "notch_frequency@1mm"].set_index("variable")
     assert notch.loc["inertia_track.Ii", "S1"] > 0.8  # the track's resonance: f ~ 1 / sqrt(Ii C1 C2 / (C1 + C2))
     assert notch.loc["chamber.C2", "ST"] < 0.05  # C2 = 1000 C1: the series compliance is C1's

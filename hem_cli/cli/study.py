@@ -3,9 +3,12 @@ optimisation to targets, in this process, a local pool, or on a Dask cluster (he
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
+import signal
 import sys
+import threading
 from enum import Enum
 from pathlib import Path
 from typing import Optional
@@ -24,7 +27,7 @@ class ExecutorName(str, Enum):
 # What a study writes into --out (and the staging files of its atomic writes); nothing else may be there.
 _OWN = (r"journal\.jsonl|results\.(parquet|csv)|curves\.parquet|sensitivity\.csv|report\.md|best-\d+\.yaml"
         r"|(sensitivity|scatter|pareto|bands)\.png")
-OWN_FILES = re.compile(rf"({_OWN})|\.({_OWN})\.\w+\.tmp")
+OWN_FILES = re.compile(rf"({_OWN})|\.({_OWN})\.\w+\.tmp|\.hem-study\.lock")
 BASE_FOLDER = "base"  # where the pipeline of a study whose base is a pipeline config writes its set
 
 
@@ -75,6 +78,47 @@ def _pipeline_base(config: str, folder: Path):
     return load_params(mount)
 
 
+class _Interrupt:
+    """Ctrl-C during a study ends it the same way every time: exit 130 and one line (HemGroup).
+
+    The first SIGINT raises KeyboardInterrupt in the main thread and is remembered; where Python
+    cannot raise it (in a finaliser, "Exception ignored ..."), `check`, at the next batch, raises
+    it again, and the ignored exception is not printed. Later ones are only remembered, so that
+    stopping the workers is not cut short."""
+
+    def __init__(self):
+        self.hit = False
+        self._active = threading.current_thread() is threading.main_thread()
+
+    def __enter__(self):
+        if self._active:
+            self._handler = signal.signal(signal.SIGINT, self._handle)
+            self._hook = sys.unraisablehook
+            sys.unraisablehook = self._unraisable
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._active:
+            signal.signal(signal.SIGINT, self._handler)
+            sys.unraisablehook = self._hook
+
+    def _handle(self, signum, frame) -> None:
+        if not self.hit:
+            from hem_cli.study.executors import silence_distributed
+
+            self.hit = True
+            silence_distributed()
+            raise KeyboardInterrupt
+
+    def _unraisable(self, info) -> None:
+        if not (self.hit and isinstance(info.exc_value, KeyboardInterrupt)):
+            self._hook(info)
+
+    def check(self) -> None:
+        if self.hit:
+            raise KeyboardInterrupt
+
+
 class _Bar:
     """A rich progress bar on stderr (variants done, rate, ETA), only on a terminal."""
 
@@ -123,51 +167,73 @@ def study_command(
     Writes DIR/results.parquet and results.csv (one row per variant: inputs, responses, status,
     state counts, time), curves.parquet, the plots, best-N.yaml (the best designs as parameter
     sets) and report.md with the commands that reproduce them. Finished variants are written to
-    DIR/journal.jsonl as they come: a re-run skips them, so an interrupted study resumes. A failed
-    variant is a row with its error (a warning; exit 4 only when every variant failed).
+    DIR/journal.jsonl as they come: a re-run skips them, so an interrupted study resumes (a row
+    that is not as hem wrote it runs again, with a warning). One run at a time: a second run into
+    the same DIR is refused. A failed variant is a row with its error (a warning; exit 4 only when
+    every variant failed). Ctrl-C stops the workers and exits 130; the journal keeps what finished.
 
     Example: hem study configs/example-study.yaml --out study
 
     On a cluster: hem study configs/example-study.yaml --out study --scheduler tcp://head:8786
     """
+    if workers is not None:
+        from hem_cli.units import check_count
+
+        check_count(workers, where="--workers", hi=4096)
+    with _Interrupt() as interrupt:
+        _study(study_file, Path(out), executor, workers, scheduler, plots, interrupt)
+
+
+def _study(study_file: str, folder: Path, executor: ExecutorName, workers, scheduler, plots: bool,
+           interrupt: _Interrupt) -> None:
     from hem_cli.cli.common import warn
     from hem_cli.study.executors import make_executor
-    from hem_cli.study.file import base_pipeline, load_study
-    from hem_cli.study.runner import run_study
-    from hem_cli.units import check_count
+    from hem_cli.study.file import DASK_ADDRESS, base_pipeline, load_study
+    from hem_cli.study.runner import folder_lock, run_study
 
-    if workers is not None:
-        check_count(workers, where="--workers", hi=4096)
-    folder = Path(out)
     pipeline = base_pipeline(study_file)
+    lock = contextlib.ExitStack()
     base_set = None
-    if pipeline is not None:  # the set its steps make, once, before the study is read against it
-        _check_folder(folder, {"STUDY.yaml": study_file, "base:": pipeline})
-        base_set = _pipeline_base(pipeline, folder)
-    study = load_study(study_file, base_set=base_set)
-    _check_folder(folder, {"STUDY.yaml": study_file, "base:": study.base_source, "spec:": study.spec_source})
-    scheduler = scheduler or study.scheduler
-    if scheduler and not re.match(r"^(tcp|tls|inproc|ucx)://\S+$", scheduler):
-        raise InputError(f"'{scheduler}' is not a scheduler address", where="--scheduler", hint="e.g. tcp://HOST:8786")
-    command = " ".join(["hem", "study", study_file, "--out", out] + (["--scheduler", scheduler] if scheduler else []))
-    bar = _Bar()
-    pool = None
-    try:
-        pool = make_executor(executor.value, workers, scheduler)
-        result = run_study(study, folder, pool, progress=bar)
-    except OSError as exc:
-        if scheduler and not isinstance(exc, (FileNotFoundError, PermissionError)):
-            raise InputError(f"no Dask scheduler reached at {scheduler} ({exc})", where="--scheduler") from None
-        raise
-    finally:
-        bar.stop()
-        if pool is not None:
-            pool.close()
-    written = _write(result, folder, command, plots)
+    with lock:
+        if pipeline is not None:  # the set its steps make, once, before the study is read against it
+            _check_folder(folder, {"STUDY.yaml": study_file, "base:": pipeline})
+            lock.enter_context(folder_lock(folder))
+            base_set = _pipeline_base(pipeline, folder)
+        study = load_study(study_file, base_set=base_set)
+        _check_folder(folder, {"STUDY.yaml": study_file, "base:": study.base_source, "spec:": study.spec_source})
+        where = "--scheduler"
+        if scheduler and not re.match(DASK_ADDRESS, scheduler):
+            raise InputError(f"'{scheduler}' is not a scheduler address", where=where, hint="e.g. tcp://HOST:8786")
+        if not scheduler and study.scheduler:
+            scheduler, where = study.scheduler, study.meta["scheduler_where"]
+        lock.enter_context(folder_lock(folder))
+        out = str(folder)
+        command = " ".join(["hem", "study", study_file, "--out", out] + (["--scheduler", scheduler] if scheduler else []))
+        bar = _Bar()
+        pool = None
+
+        def progress(done: int, total: int) -> None:
+            interrupt.check()
+            bar(done, total)
+
+        try:
+            pool = make_executor(executor.value, workers, scheduler)
+            result = run_study(study, folder, pool, progress=progress, warn=warn)
+            interrupt.check()
+        except OSError as exc:
+            if scheduler and not isinstance(exc, (FileNotFoundError, PermissionError)):
+                raise InputError(f"no Dask scheduler reached at {scheduler} ({exc})", where=where) from None
+            raise
+        finally:
+            bar.stop()
+            if pool is not None:
+                pool.close(interrupted=interrupt.hit)
+        written = _write(result, folder, command, plots)
+        interrupt.check()
     failed = sum(r["status"] == "failed" for r in result.rows)
     undecided = sum(r["status"] == "not-converged" for r in result.rows)
-    sys.stderr.write(f"hem study: {len(result.rows)} variants ({result.ran} run, {result.reused} from the journal) in "
-                     f"{result.elapsed:.1f} s on {result.workers} {result.executor} worker{'s' if result.workers > 1 else ''}; wrote "
+    sys.stderr.write(f"hem study: {len(result.rows)} variants ({_counts(result)}) in {result.elapsed:.1f} s on "
+                     f"{result.workers} {result.executor} worker{'s' if result.workers > 1 else ''}; wrote "
                      + ", ".join(str(folder / n) for n in written) + "\n")
     if undecided:
         warn(f"{undecided} variants have sweep points that did not converge (status not-converged; "
@@ -176,6 +242,12 @@ def study_command(
         warn(f"{failed} of {len(result.rows)} variants failed (status failed, column error; see {folder / 'report.md'})")
         if failed == len(result.rows):
             raise NotTrustworthy("every variant failed", where=study_file, hint=f"see {folder / 'results.csv'}")
+
+
+def _counts(result) -> str:
+    """'38 run, 0 from the journal, 2 duplicates' (the base design among them)."""
+    dup = f", {result.duplicates} duplicate{'s' * (result.duplicates != 1)} of others (computed once)" if result.duplicates else ""
+    return f"{result.ran} run, {result.reused} from the journal{dup}"
 
 
 def _write(result, folder: Path, command: str, plots: bool) -> list[str]:

@@ -41,7 +41,8 @@ import numpy as np
 from hem_cli.core import fitstats
 from hem_cli.core.compare import AmplitudeErrors, MeasuredSweep, amplitude_groups, noise_floor, sweep_errors
 from hem_cli.core.lp_model import LPParams, validate_params
-from hem_cli.core.parameters import by_name
+from hem_cli.core.parameters import by_key, by_name
+from hem_cli.core.relevance import inactive
 from hem_cli.errors import InputError
 
 __all__ = [
@@ -68,7 +69,6 @@ F_MAX_HZ = 1000.0
 FREE_KEYS: dict[str, str] = {name: p.key for name, p in by_name.items()}
 _DECOUPLER = tuple(name for name, p in by_name.items() if p.in_decoupler)
 _POSITIVE = tuple(name for name, p in by_name.items() if p.sign == "positive")  # the rest are non-negative
-_NONLINEAR_ONLY = ("Ri2", "Rd2", "E", "gamma", "gap")  # no effect on the linearised model
 SENSITIVITY_FLOOR = 1e-6
 MAX_REL_STDERR = 0.5
 MAX_CORRELATION = 0.99
@@ -425,15 +425,15 @@ def _make_vars(params: LPParams, free: Sequence[str], bounds: Mapping[str, tuple
         if start is None:
             what = "the set has no decoupler" if n in _DECOUPLER else "rubber.loss_factor is not in the set"
             raise InputError(f"cannot free {n}: {what}", where="--free", hint=f"give {FREE_KEYS[n]} a start value")
-        if n == "Br" and params.loss_factor is not None:
-            raise InputError("cannot free Br: the rubber uses rubber.loss_factor, so Br has no effect",
-                             where="--free", hint="free loss_factor instead")
+        idle = inactive(params, FREE_KEYS[n], linear=linear)
+        if idle is not None:
+            instead = [by_key[k].name or k for k in idle.instead]
+            raise InputError(f"cannot free {n}: {idle.why}", where="--free",
+                             hint=f"free {', '.join(instead)} instead" if instead else
+                             "drop --linear to calibrate the nonlinear model" if linear else None)
         if n == "gamma" and params.decoupler is not None and params.decoupler.contact == "spring":
             raise InputError("cannot free gamma with the spring contact: it must stay an odd integer",
                              where="--free")
-        if linear and n in _NONLINEAR_ONLY:
-            raise InputError(f"cannot free {n} with --linear: the linearised model does not depend on it",
-                             where="--free", hint="drop --linear to calibrate the nonlinear model")
         lo, hi = default_bounds(params, n)
         given = bounds.get(n) or next((v for k, v in bounds.items() if free_name(k) == n), None)
         if given is not None:

@@ -12,11 +12,19 @@ failed rows.
 - PoolExecutor(workers): concurrent.futures.ProcessPoolExecutor, spawned processes.
 - DaskExecutor(workers | scheduler): dask.distributed, on a LocalCluster of `workers` processes
   with one thread each, or on the cluster whose scheduler is at `scheduler` (tcp://HOST:8786).
+
+Ctrl-C: a terminal sends SIGINT to its whole foreground process group, hem's workers included.
+The local workers never see it (`workers_ignore_sigint`: started with SIGINT blocked, which they
+inherit; `_ignore_sigint` in each worker besides), so the signal reaches hem alone, which stops
+them (`close(interrupted=True)`: at once, without waiting for the variants in flight).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
+import threading
 
 
 def cores() -> int:
@@ -25,6 +33,47 @@ def cores() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
         return os.cpu_count() or 1
+
+
+@contextlib.contextmanager
+def sigint_blocked():
+    """SIGINT held off in this (the main) thread for the block (a journal write, stopping the
+    workers): a signal that comes meanwhile is delivered at its end. Elsewhere, nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+@contextlib.contextmanager
+def workers_ignore_sigint():
+    """Processes started in the block, and by the threads started in it, never see SIGINT: it is
+    blocked in this (the main) thread, and a thread or a process inherits the mask of the thread
+    that starts it (across exec too). A SIGINT for hem that comes meanwhile is not lost: another
+    thread takes it, and hem's handler runs when the block ends."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()  # now: starting it unblocks SIGINT in the thread that does
+    with sigint_blocked():
+        yield
+
+
+def _ignore_sigint() -> None:
+    """In a worker process's main thread: SIGINT ignored (hem, which gets it too, stops it)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def dask_setup(worker) -> None:
+    """distributed's preload hook, run in each worker process this module is preloaded into."""
+    _ignore_sigint()
 
 
 def failed_rows(study, batch, why: str) -> list[dict]:
@@ -55,7 +104,7 @@ class SerialExecutor:
             for i, v in batch:
                 yield [run_variant(study, i, v, single_thread=False)]
 
-    def close(self) -> None:
+    def close(self, interrupted: bool = False) -> None:
         pass
 
 
@@ -64,6 +113,7 @@ _POOL_STUDY = None
 
 def _pool_init(study) -> None:
     global _POOL_STUDY
+    _ignore_sigint()
     _POOL_STUDY = study
 
 
@@ -101,7 +151,8 @@ class PoolExecutor:
         pending = list(batches)
         tries = {}
         while pending:
-            futures = {self._pool.submit(_pool_batch, b): b for b in pending}
+            with workers_ignore_sigint():  # workers start at a submit
+                futures = {self._pool.submit(_pool_batch, b): b for b in pending}
             pending = []
             broken = False
             for future in as_completed(futures):
@@ -120,15 +171,26 @@ class PoolExecutor:
                 self.close()
                 self._start(study)
 
-    def close(self) -> None:
+    def close(self, interrupted: bool = False) -> None:
+        """Stop the pool: after the variants in flight, or (interrupted) at once."""
         if self._pool is not None:
-            self._pool.shutdown(cancel_futures=True)
-            self._pool = None
+            pool, self._pool = self._pool, None
+            if interrupted:
+                processes = list((getattr(pool, "_processes", None) or {}).values())
+                pool.shutdown(wait=False, cancel_futures=True)
+                for process in processes:
+                    process.terminate()
+                for process in processes:
+                    process.join(5)
+            else:
+                pool.shutdown(cancel_futures=True)
 
 
 class DaskExecutor:
     """dask.distributed: a LocalCluster of `workers` processes (one thread each), or the cluster
-    of the scheduler at `scheduler`. `client` may be given instead (a test's own cluster)."""
+    of the scheduler at `scheduler`. `client` may be given instead (a test's own cluster). The
+    local cluster logs only what is critical: a variant's error is its row's, a lost worker's
+    batch runs again, and what distributed says of either is not the user's to act on."""
 
     name = "dask"
 
@@ -143,9 +205,11 @@ class DaskExecutor:
             if scheduler:
                 client = Client(scheduler, timeout="30s")
             else:
-                self._cluster = LocalCluster(n_workers=workers or cores(), threads_per_worker=1, processes=True,
-                                             dashboard_address=":0", silence_logs=logging.ERROR)
-                client = Client(self._cluster)
+                with workers_ignore_sigint():
+                    self._cluster = LocalCluster(n_workers=workers or cores(), threads_per_worker=1, processes=True,
+                                                 dashboard_address=":0", silence_logs=logging.CRITICAL,
+                                                 preload=[__name__])
+                    client = Client(self._cluster)
         self.client = client
         self.scheduler = scheduler
 
@@ -172,15 +236,30 @@ class DaskExecutor:
                     yield future.result()
                 future.release()
         finally:
-            for future in futures:
-                future.cancel()
-            shared.release()
+            with sigint_blocked():
+                self.client.cancel(list(futures))
+                shared.release()
 
-    def close(self) -> None:
-        if self._own:
-            self.client.close()
+    def close(self, interrupted: bool = False) -> None:
+        """Close the client (and the local cluster); interrupted: quietly, without waiting long
+        for the variants in flight (what the scheduler says of the workers it loses is not news)."""
+        if not self._own:
+            return
+        if interrupted:
+            silence_distributed()
+        with sigint_blocked():
+            self.client.close(timeout=5 if interrupted else "10s")
             if self._cluster is not None:
-                self._cluster.close()
+                self._cluster.close(timeout=5 if interrupted else None)
+
+
+def silence_distributed() -> None:
+    """No more log lines from distributed (nor its tornado and asyncio loops) in this process: on
+    Ctrl-C, what it says of the work it loses is not news."""
+    import logging
+
+    for name in ("distributed", "tornado", "asyncio"):
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
 
 
 def make_executor(kind: str, workers: int | None = None, scheduler: str | None = None):

@@ -25,28 +25,41 @@ is refused unless the quantity is dimensionless; a bare frequency is Hz, as ever
 
 from __future__ import annotations
 
-import difflib
+import dataclasses
 import hashlib
 import math
 import os
+import re
 from pathlib import Path
 
 from hem_cli.errors import InputError
 from hem_cli.study.spec import DESIGNS, DISTRIBUTIONS, SENSES, Design, Study, SweepPlan, Variable
+from hem_cli.suggest import did_you_mean
 
 SCHEMA = "hem.study/1"
 TOP_KEYS = ("study", "base", "sweeps", "spec", "responses", "geometry", "variables", "design", "dask")
 VARIABLE_KEYS = ("range", "scale", "levels", "distribution", "mean", "sd")
 DESIGN_KEYS = ("method", "n", "seed", "levels", "objectives", "constraints", "generations")
+# design method -> the design keys it reads (besides method); any other is refused
+DESIGN_USES: dict[str, tuple[str, ...]] = {
+    "factorial": ("levels",),
+    "lhs": ("n", "seed"),
+    "sobol": ("n", "seed"),
+    "morris": ("n", "seed", "levels"),
+    "saltelli": ("n", "seed"),
+    "uncertainty": ("n", "seed"),
+    "optimise": ("n", "seed", "objectives", "constraints", "generations"),
+}
 TRACK_GEOMETRY_KEYS = ("length", "area", "bends", "flow", "entry_loss", "exit_loss", "bend_loss", "friction_factor")
 DECOUPLER_GEOMETRY_KEYS = ("plate_mass", "plate_area")
 MAX_VARIANTS = 10**6
 MAX_SAMPLES = 2**20
+MAX_VARIANT_POINTS = 20_000  # sweep points of one variant, over all its sweeps (one hem sweep's cap)
+DASK_ADDRESS = r"^(tcp|tls|inproc|ucx)://\S+$"
 
 
 def _hint(name: str, valid) -> str:
-    close = difflib.get_close_matches(str(name), list(valid), n=1, cutoff=0.5)
-    return f"did you mean '{close[0]}'?" if close else "one of: " + ", ".join(valid)
+    return did_you_mean(str(name), list(valid), cutoff=0.5, otherwise="one of: " + ", ".join(valid))
 
 
 def load_study(path: str, *, base_set=None) -> Study:
@@ -65,7 +78,10 @@ def load_study(path: str, *, base_set=None) -> Study:
     for key in data:
         if key not in TOP_KEYS:
             raise InputError(f"{key}: unknown key", where=where(str(key)), hint=_hint(key, TOP_KEYS))
-    check_schema(data.get("study", SCHEMA), SCHEMA, key="study", where=where("study"))
+    if "study" not in data:
+        raise InputError(f"needs study: {SCHEMA} (the schema of a study file)", where=path,
+                         hint=f"add study: {SCHEMA} as its first line")
+    check_schema(data["study"], SCHEMA, key="study", where=where("study"))
     folder = Path(os.path.abspath(path)).parent  # as named: a linked folder keeps its own neighbours
 
     # -- base: a parameter set, or a pipeline config (its sweeps and spec are the defaults)
@@ -111,6 +127,11 @@ def load_study(path: str, *, base_set=None) -> Study:
     elif plan is not None and plan.spec is not None:
         spec, spec_source = tuple(plan.spec), plan.spec_source
     _check_spec_covered(spec, sweeps, spec_source)
+    points = sum(s.frequencies.size * s.amplitudes.size for s in sweeps)
+    if points > MAX_VARIANT_POINTS:
+        raise InputError(f"{points:,} sweep points per variant; at most {MAX_VARIANT_POINTS:,} over all sweeps",
+                         where=where("sweeps") if data.get("sweeps") is not None else base_path,
+                         hint="fewer points or amplitudes per sweep, or fewer sweeps")
 
     kd_at = _responses(data.get("responses"), where)
     geometry_raw = data.get("geometry") or {}
@@ -125,8 +146,20 @@ def load_study(path: str, *, base_set=None) -> Study:
                   sweeps=sweeps, spec=spec, spec_source=spec_source, kd_at=kd_at, geometry=geometry,
                   spring=spring, scheduler=scheduler, batch=batch, fingerprint=fingerprint(base, variables, design, sweeps, spec, kd_at,
                                                                             geometry, spring),
-                  meta={"pipeline": base_path if plan is not None else None})
+                  meta={"pipeline": base_path if plan is not None else None,
+                        "scheduler_where": f"{where('dask.scheduler')}: dask.scheduler"})
     _check_objectives(study, where)
+    idle = _inactive(study)
+    if idle and data.get("variables") is None:  # an uncertainty design's own choice: those that act
+        variables = tuple(v for v in variables if v.name not in idle)
+        if not variables:
+            raise InputError("none of the base set's values with a standard error acts on the variants",
+                             where=where("base"), hint="give variables: with distributions")
+        study = dataclasses.replace(study, variables=variables, fingerprint=fingerprint(
+            base, variables, design, sweeps, spec, kd_at, geometry, spring))
+    elif idle:
+        name, (what, hint) = next(iter(idle.items()))
+        raise InputError(f"variables.{name}: {what}", where=where(f"variables.{name}"), hint=hint)
     return study
 
 
@@ -259,13 +292,22 @@ def _design(raw, where) -> Design:
     if not isinstance(raw, dict) or "method" not in raw:
         raise InputError("needs design: {method: ..., n: ..., seed: ...}", where=at,
                          hint="methods: " + ", ".join(DESIGNS))
-    for key in raw:
-        if key not in DESIGN_KEYS:
-            raise InputError(f"design.{key}: unknown key", where=where(f"design.{key}"), hint=_hint(key, DESIGN_KEYS))
     method = str(raw["method"])
     if method not in DESIGNS:
         raise InputError(f"design.method: '{method}' is not a design", where=where("design.method"),
                          hint=_hint(method, DESIGNS))
+    uses = DESIGN_USES[method]
+    for key in raw:
+        if key == "method" or key in uses:
+            continue
+        if key in DESIGN_KEYS:
+            users = [m for m, keys in DESIGN_USES.items() if key in keys]
+            raise InputError(f"design.{key}: design {method} does not use it (it reads {', '.join(uses)})",
+                             where=where(f"design.{key}"), hint=f"leave it out; {key} is for method "
+                             + " or ".join(users))
+        raise InputError(f"design.{key}: unknown key", where=where(f"design.{key}"),
+                         hint=did_you_mean(str(key), uses, cutoff=0.5, otherwise=f"design {method} reads "
+                                           + ", ".join(uses)))
     if "seed" not in raw and method != "factorial":
         raise InputError("design.seed: needed, so that the study is reproducible", where=at, hint="add seed: 1")
     seed = _count(raw.get("seed", 0), "design.seed", where("design.seed"), 0, 2**32 - 1)
@@ -380,6 +422,9 @@ def _variable(name, kind, unit, body, base, design, label, at) -> Variable:
     for key in body:
         if key not in VARIABLE_KEYS:
             raise InputError(f"{label}.{key}: unknown key", where=at, hint=_hint(key, VARIABLE_KEYS))
+    if "levels" in body and design.method != "factorial":
+        raise InputError(f"{label}.levels: design {design.method} does not use it (a factorial design's points "
+                         "along this variable)", where=at, hint="leave it out, or use design: {method: factorial}")
     levels = None if body.get("levels") is None else _count(body["levels"], f"{label}.levels", at, 2, 1000)
     distribution = str(body.get("distribution", "uniform"))
     if distribution not in DISTRIBUTIONS:
@@ -433,7 +478,11 @@ def _geometry(raw: dict, variables, base, where):
             if name in QUANTITIES:
                 if key not in body:
                     raise InputError(f"geometry.{part}: needs {key}", where=at)
-                values[name] = parse_quantity(body[key], QUANTITIES[name][0], where=f"{at}: geometry.{name}")
+                at_key = where(f"geometry.{name}")
+                values[name] = parse_quantity(body[key], QUANTITIES[name][0], where=f"{at_key}: geometry.{name}")
+                if not (values[name] >= 0 if key == "bends" else values[name] > 0):
+                    raise InputError(f"geometry.{name}: {body[key]} is not {'non-negative' if key == 'bends' else 'positive'}",
+                                     where=at_key, hint=f"the base design's {QUANTITIES[name][1]}")
         if part == "inertia_track":
             flow = str(body.get("flow", "laminar"))
             if flow not in FLOWS:
@@ -501,6 +550,9 @@ def _dask(raw, where) -> tuple[str | None, int | None]:
             raise InputError(f"dask.{key}: unknown key", where=where(f"dask.{key}"), hint="scheduler, batch")
     batch = None if raw.get("batch") is None else _count(raw["batch"], "dask.batch", where("dask.batch"), 1, 10000)
     scheduler = raw.get("scheduler")
+    if scheduler is not None and not re.match(DASK_ADDRESS, str(scheduler)):
+        raise InputError(f"dask.scheduler: '{scheduler}' is not a scheduler address", where=where("dask.scheduler"),
+                         hint="e.g. tcp://HOST:8786")
     return (None if scheduler is None else str(scheduler)), batch
 
 
@@ -520,3 +572,70 @@ def _check_objectives(study: Study, where) -> None:
     if design.method == "optimise" and not design.objectives and not study.spec:
         raise InputError("design optimise needs objectives, or a spec (the worst margin is then maximised)",
                          where=where("design"))
+
+
+# keys outside the LP model that a study reads: the cavitation count's static pressure and vapour
+# pressure (params.cavitation_conditions), and Ks for dynamic_ratio targets and that pressure
+CAVITATION_KEYS = ("mount.preload", "fluid.vapour_pressure")
+
+
+def _inactive(study: Study) -> dict[str, tuple[str, str]]:
+    """Variable name -> (why, hint) for each variable that has no effect on the variants
+    (hem_cli.core.relevance, the rule `hem calibrate --free` applies), judged on the model of the
+    base design: the base set with every variable at its base value (a decoupler key merged only
+    into a set that has one). A design quantity acts when one of the keys it sets does."""
+    from hem_cli.core.parameters import by_key
+    from hem_cli.core.relevance import inactive
+    from hem_cli.params import entry, lp_params, merge
+    from hem_cli.study.runner import base_values
+    from hem_cli.study.variant import parameter_values
+
+    base = study.base
+    at_base = parameter_values(study, base_values(study))
+    updates = {k: entry(v, k) for k, v in at_base.items() if base.has_decoupler or not k.startswith("decoupler.")}
+    try:
+        model = lp_params(merge(base, updates))
+    except InputError as exc:
+        raise InputError(f"the base design is not a complete model: {exc.what}", hint=exc.hint,
+                         where=study.base_source + (f": {exc.where}" if exc.where else "")) from None
+    linear = all(s.linear for s in study.sweeps)
+    preload = base.value("mount.preload", 0.0) > 0 or "mount.preload" in study.names
+
+    def why(key: str):
+        """(why, hint) for a parameter key that does not act, else None."""
+        if by_key[key].name is not None:
+            idle = inactive(model, key, linear=linear)
+            if idle is None:
+                return None
+            hint = (f"vary {', '.join(idle.instead)} instead" if idle.instead else
+                    "a study of linear sweeps reads the linearised model: add a nonlinear sweep, or leave it out"
+                    if linear and "linearised" in idle.why else "leave it out")
+            return idle.why, hint
+        if key in CAVITATION_KEYS:
+            return None
+        if key == "rubber.Ks":
+            if preload or any(t.quantity == "dynamic_ratio" for t in study.spec):
+                return None
+            return ("rubber.Ks has no effect here: the LP model reads Kr, and Ks only enters a dynamic_ratio "
+                    "target or the static pressure under mount.preload", "vary rubber.Kr instead")
+        return (f"the LP model does not read {key}, so it has no effect",
+                "vary a parameter of the model (hem params show lists them) or a design quantity")
+
+    out = {}
+    for v in study.variables:
+        keys = [v.name] if v.kind == "parameter" else [k for k in _derived(v) if k in at_base]
+        reasons = [why(k) for k in keys]
+        if keys and all(r is not None for r in reasons):
+            what, hint = reasons[0]
+            out[v.name] = (what if v.kind == "parameter" else f"it sets {', '.join(keys)}, and {what}", hint)
+    return out
+
+
+def _derived(variable: Variable) -> list[str]:
+    """The parameter keys a design quantity or spring entry sets."""
+    from hem_cli.study.geometry import DECOUPLER_KEYS, TRACK_KEYS
+    from hem_cli.study.spring import KEYS as SPRING_KEYS
+
+    if variable.kind == "spring":
+        return list(SPRING_KEYS)
+    return list(TRACK_KEYS if variable.name.startswith("inertia_track.") else DECOUPLER_KEYS)
