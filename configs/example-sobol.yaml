@@ -1,5 +1,7 @@
 # The Sobol' study of the example mount: the eight parameters a Morris screening of all thirteen
 # ranks first (README, Design studies), each +-20 % of out/mount.yaml; N = 256 (2560 variants).
+# The rubber's damping is its loss factor: out/mount.yaml's rubber is hysteretic, so rubber.Br
+# would have no effect (and is refused); the README's table was measured when it was viscous.
 #   python benchmarks/bench_study.py --sobol      (runs it with seeds 1 and 2 and compares them)
 study: hem.study/1
 base: ../out/mount.yaml
@@ -10,7 +12,7 @@ spec: example-spec.yaml
 responses: {kd_at: [100Hz]}
 variables:
   rubber.Kr: "324857:487285 N/m"
-  rubber.Br: "361.539:542.309 N*s/m"
+  rubber.loss_factor: "0.0559415:0.0839122"
   chamber.C1: "1.28118e-10:1.92177e-10 m^5/N"
   chamber.Ap: "0.00639338:0.00959007 m^2"
   inertia_track.Ri1: "8.16349e+07:1.22452e+08 N*s/m^5"

@@ -238,6 +238,10 @@ def _study(study_file: str, folder: Path, executor: ExecutorName, workers, sched
     if undecided:
         warn(f"{undecided} variants have sweep points that did not converge (status not-converged; "
              "their responses there are nan)")
+    cavitating = sum(1 for r in result.rows if r.get("n_cavitating"))
+    if cavitating:
+        warn(f"{cavitating} of {len(result.rows)} variants have sweep points where the upper chamber cavitates "
+             "(column n_cavitating): the LP model's incompressible fluid does not hold there")
     if failed:
         warn(f"{failed} of {len(result.rows)} variants failed (status failed, column error; see {folder / 'report.md'})")
         if failed == len(result.rows):

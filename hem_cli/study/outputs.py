@@ -24,10 +24,10 @@ STATUS_COLUMNS = ("status", "error")
 
 def columns(study) -> dict[str, str]:
     """Row key -> column header (with its unit), in the results' order."""
-    from hem_cli.core.sweep import STATES
     from hem_cli.params import QUANTITY_KEYS
     from hem_cli.study.responses import response_units
     from hem_cli.study.spring import KEYS as SPRING_KEYS
+    from hem_cli.study.variant import count_names
 
     out = {"variant": "variant", "key": "key"}
     for v in study.variables:
@@ -39,8 +39,7 @@ def columns(study) -> dict[str, str]:
             out[f"set:{k}"] = f"set:{k} [{QUANTITY_KEYS[k]}]"
     out.update({k: f"{k} [{u}]" for k, u in response_units(study).items()})
     out.update({k: k for k in STATUS_COLUMNS})
-    out.update({f"n_{s}": f"n_{s}" for s in STATES})
-    out["n_not_converged"] = "n_not_converged"
+    out.update({k: k for k in count_names()})
     out["time"] = "time [s]"
     return out
 

@@ -53,8 +53,11 @@ def write_report(result, folder, best_files: list[str], plots: list[str], comman
            f"- design: {d.method}" + (f", n = {d.n}" if d.n else "") + f", seed {d.seed}; variables: "
            + ", ".join(f"`{v.name}` ({_describe(v)})" for v in study.variables),
            f"- variants: {len(rows)} ({status['ok']} ok, {status['not-converged']} with points not converged, "
-           f"{status['failed']} failed); run now {result.ran}, found in the journal {result.reused} "
-           "(counts with the base design)",
+           f"{status['failed']} failed); run now {result.ran}, found in the journal {result.reused}, "
+           f"duplicates of another variant {result.duplicates} (counts with the base design)",
+           f"- cavitation: {sum(1 for r in rows if r.get('n_cavitating'))} variants have sweep points where the upper "
+           "chamber's absolute pressure falls below the fluid's vapour pressure (column n_cavitating; the LP model's "
+           "incompressible fluid does not hold there)",
            f"- executor: {result.executor} ({result.workers} worker{'s' if result.workers > 1 else ''}); "
            f"{result.elapsed:.1f} s"
            + (f"; a variant takes {np.median(times):.3g} s (median) on one core" if times else ""),

@@ -5,7 +5,9 @@ A row (a plain dict, JSON-ready) holds: variant (its index), key (a digest of it
 the inputs (variable name -> SI value), the parameter keys a design quantity set (`set:KEY`),
 the responses (hem_cli.study.responses), status ("ok"; "not-converged" when a sweep point did
 not converge: the responses that read it are nan; "failed" with `error`), the count of sweep
-points in each state (`n_centred`, `n_off-centre`, ...; `n_not_converged`), the seconds the
+points in each state (`n_centred`, `n_off-centre`, ...; `n_not_converged`), of those where the
+upper chamber cavitates (`n_cavitating`: its absolute pressure below the fluid's vapour pressure,
+core.cavitation with the set's preload and vapour pressure, as `hem sweep`'s cavitation column), the seconds the
 variant took (`time`), and its curves (Kd [N/mm] and loss angle [deg] per sweep point, for the
 band plots; the study writes them to curves.parquet, not to the results table).
 """
@@ -18,6 +20,13 @@ import time
 import numpy as np
 
 _THREADS_SET = False
+
+
+def count_names() -> tuple[str, ...]:
+    """The point counts of a row: one per state (core.sweep.STATES), not converged, cavitating."""
+    from hem_cli.core.sweep import STATES
+
+    return tuple(f"n_{s}" for s in STATES) + ("n_not_converged", "n_cavitating")
 
 
 def variant_key(values) -> str:
@@ -59,9 +68,10 @@ def _one_thread() -> None:
 
 def run_variant(study, index: int, values, *, single_thread: bool = True) -> dict:
     """The row of one variant (module docstring); a failure is a row with its error, not a raise."""
+    from hem_cli.core.cavitation import cavitates
     from hem_cli.core.lp_model import validate_params
     from hem_cli.core.sweep import STATES, sweep
-    from hem_cli.params import lp_params
+    from hem_cli.params import cavitation_conditions, lp_params
     from hem_cli.study.responses import response_names, responses
 
     if single_thread:
@@ -69,7 +79,7 @@ def run_variant(study, index: int, values, *, single_thread: bool = True) -> dic
     start = time.perf_counter()
     row: dict = {"variant": int(index), "key": variant_key(values)}
     row.update({v.name: float(x) for v, x in zip(study.variables, values)})
-    counts = dict.fromkeys([f"n_{s}" for s in STATES] + ["n_not_converged"], 0)
+    counts = dict.fromkeys(count_names(), 0)
     try:
         derived = parameter_values(study, values)
         row.update({f"set:{k}": v for k, v in derived.items() if k not in study.names})
@@ -78,10 +88,12 @@ def run_variant(study, index: int, values, *, single_thread: bool = True) -> dic
         validate_params(model, source=f"variant {index}")
         results = [sweep(model, s.frequencies, s.amplitudes, linear=s.linear) for s in study.sweeps]
         row.update(responses(study, results, pset.value("rubber.Ks")))
+        p_static, vapour = cavitation_conditions(pset)
         for r in results:
             for s in STATES:
                 counts[f"n_{s}"] += int(np.sum(r.state == s))
             counts["n_not_converged"] += int(np.sum(~np.asarray(r.converged, bool)))
+            counts["n_cavitating"] += int(np.sum(cavitates(r.P1_min, p_static, vapour)))
         row["status"] = "ok" if counts["n_not_converged"] == 0 else "not-converged"
         row["error"] = ""
         row["curves"] = [{"K_dyn": (r.K_dyn * 1e-3).tolist(), "loss_angle": r.loss_angle.tolist(),
