@@ -159,7 +159,8 @@ def long_march(p, f, X, cycles=3000, steps=4096, measure=50):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("law, mount, f, X, state", [
-    ("stop", 32, 58.941034051036205, 1e-4, "non-periodic"),
+    # rattling for 150 cycles, then repeating to 1e-3 (a periodic state no shooting converges to)
+    ("stop", 32, 58.941034051036205, 1e-4, "centred"),
     ("spring", 78, 19.182067003011254, 1e-3, "centred"),  # reached a periodic state, not polished
     # the centred orbit is unstable (multiplier 1.04) and 9 % softer than the state reached
     ("spring", 78, 119.27198113718244, 1e-4, "centred"),
@@ -167,7 +168,7 @@ def long_march(p, f, X, cycles=3000, steps=4096, measure=50):
 def test_marched_reading_equals_a_long_march(law, mount, f, X, state):
     """Where no stable periodic orbit is found, the sweep reports the reading of a marched test
     (error-controlled steps); it agrees with an independent 3000-cycle march on a uniform grid of
-    4096 steps per period to 0.3 % in Kd and 0.2 deg (measured: 0.05 % and 0.04 deg at most), and
+    4096 steps per period to 0.3 % in Kd and 0.2 deg (measured: 0.05 % and 0.05 deg at most), and
     so does the plate's mean position, except where the resistance law holds the plate beyond its
     gap: any held position is periodic there, and the plate keeps creeping (1.9 gap after the
     test's 200 cycles, 2.2 after 3000) with no effect on K*."""

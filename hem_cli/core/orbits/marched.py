@@ -90,16 +90,18 @@ def marched_test(mod: OrbitModel, idx, first: Chunk, steps, ktol, test_cycles, c
     or where the change is
     less than half that over the chunk before (converging), the test has reached (or is
     approaching) a periodic state, "off-centre" (mean offset > 0.02 gap) or "centred".
-    The test is cut short where its reading can no longer change much: for a drift, where K*
-    would move by less than ktol / 2 before the end at the rate of the last chunk; for a
-    non-periodic motion, where three successive chunk readings agree within 2 ktol (statistically
-    steady: the reading fluctuates about that much from chunk to chunk). The first _TEST_CHECK
-    cycles of the last chunk are marched again to the tolerance and to _TEST_CHECK_TOL of it:
-    kerr is the relative change of their reading; where it exceeds 10 ktol, the last chunk is
-    marched again at _TEST_CHECK_TOL of the tolerance and checked the same way (at most
-    _TEST_RETRIES times), and the point is converged when kerr <= 10 ktol (a step that falls
-    below 1e-9 of the period fails the point). Returns the `Marched`
-    readings (periodic False).
+    A drift is cut short where its K* would move by less than ktol / 2 before the end at the
+    rate of the last chunk; a non-periodic motion runs the whole test (readings that agree are
+    not enough: on resistance-law mounts a plate rattling near the centre gives three chunk
+    readings within 0.2 % and then escapes to a held position, 0.5 deg away, hundreds of cycles
+    later; a test). The first _TEST_CHECK cycles of the last chunk are marched again to the
+    tolerance and to _TEST_CHECK_TOL of it: kerr is the relative change of their reading; where
+    it exceeds 10 ktol, the last chunk is marched again at _TEST_CHECK_TOL of the tolerance and
+    checked the same way (at most _TEST_RETRIES times). The point is converged when kerr <= 10
+    ktol (a step that falls below 1e-9 of the period fails the point) and its reading has
+    settled: a non-periodic motion's last three chunk readings within 2 ktol (statistically
+    steady: the reading fluctuates about that much from chunk to chunk), a drift's reading moved
+    by less than ktol over the last chunk. Returns the `Marched` readings (periodic False).
     """
     n = idx.size
     gap = mod.d.gap
@@ -129,12 +131,14 @@ def marched_test(mod: OrbitModel, idx, first: Chunk, steps, ktol, test_cycles, c
         ran[act] += k
         Kh[act] = np.column_stack([Kh[act, 1:], Kc])
         d1 = np.abs(Kh[act, 2] - Kh[act, 1]) / np.abs(Kh[act, 2])
-        d2 = np.abs(Kh[act, 1] - Kh[act, 0]) / np.abs(Kh[act, 2])
         ch = np.abs(yT - ystart[act]) / mod.sc[idx[act]]
         chprev[act], chlast[act] = chlast[act], ch[:, :3].max(axis=1)
-        irregular = chlast[act] > IRREGULAR
         left = (total - ran[act]) / _TEST_CHUNK
-        steady = np.where(irregular, (d1 < 2 * ktol) & (d2 < 2 * ktol), d1 * left < 0.5 * ktol)
+        # a drift is cut short where its reading can no longer move much before the end at the
+        # rate of the last chunk; a motion that does not repeat runs the whole test (a plate
+        # rattling near the centre with steady readings can escape to a held position after
+        # hundreds of cycles)
+        steady = (chlast[act] <= IRREGULAR) & (d1 * left < 0.5 * ktol)
         act = act[(left > 0) & ~(steady & np.isfinite(d1))]
     # the last chunk (from ystart to yend): its first _TEST_CHECK cycles again, to the tolerance
     # and to a quarter of it; where they differ by more than 10 ktol, the chunk again at a
@@ -160,13 +164,21 @@ def marched_test(mod: OrbitModel, idx, first: Chunk, steps, ktol, test_cycles, c
         if todo.size == 0:
             break
         r *= _TEST_CHECK_TOL
-    conv = ok & g0 & (kerr <= 10 * ktol)
     ch = np.abs(yend - ystart)[:, :mod.ns] / mod.sc[idx, :mod.ns]
     res = ch.max(axis=1)
     # a motion that does not repeat yet but converges (its change over the last chunk less than
     # half that over the one before) is approaching a periodic state
     converging = chlast < 0.5 * chprev
-    state = np.where((ch[:, :3].max(axis=1) > IRREGULAR) & ~converging, "non-periodic",
+    repeats = ch[:, :3].max(axis=1) <= IRREGULAR
+    # the reading has settled where a motion that does not repeat has the whole test's last three
+    # chunk readings within 2 ktol (statistically steady), and a drift moved it by less than ktol
+    # over the last chunk (a motion converging to a periodic state too: `polish` may yet solve
+    # its orbit); else it is no number to trust
+    d1 = np.abs(Kh[:, 2] - Kh[:, 1]) / np.abs(Kh[:, 2])
+    spread = np.maximum(d1, np.abs(Kh[:, 1] - Kh[:, 0]) / np.abs(Kh[:, 2]))
+    unsettled = np.where(repeats, (res > _PERIODIC) & ~(d1 <= ktol), ~(spread < 2 * ktol))
+    conv = ok & g0 & (kerr <= 10 * ktol) & ~unsettled
+    state = np.where(~repeats & ~converging, "non-periodic",
                      np.where((res > _PERIODIC) & ~converging, "drifting",
                               np.where(np.abs(xdm) > 0.02 * gap, "off-centre", "centred")))
     state = np.where(ok & g0, state, "unknown").astype(object)
@@ -176,6 +188,11 @@ def marched_test(mod: OrbitModel, idx, first: Chunk, steps, ktol, test_cycles, c
     notes[~conv] = [f"marched test failed (K* changed by {e:.2g} at a quarter of the tolerance)"
                     if e == e else "marched test failed (a step fell below 1e-9 of the period)"
                     for e in kerr[~conv]]
+    u = np.flatnonzero(unsettled & ok & g0 & (kerr <= 10 * ktol))
+    notes[u] = [f"marched test not settled after {total} cycles: " + (
+        f"a motion that does not repeat (residual {res[j]:.2g}) whose last three {_TEST_CHUNK}-cycle "
+        f"readings differ by {spread[j]:.2g}" if not repeats[j] else
+        f"a drift whose reading moved by {d1[j]:.2g} over the last {_TEST_CHUNK} cycles") for j in u]
     M = np.clip(2 * steps, _RECORD_STEPS[0], max(_RECORD_STEPS[0], min(_RECORD_STEPS[1], cap)))
     TG1, NS1 = period_grids(mod.T[idx], M)
     return Marched(y0=ystart, K=K, dist=dist, res=res, xdm=xdm, kerr=kerr, conv=conv, state=state,
@@ -186,8 +203,9 @@ def polish(mod: OrbitModel, idx, o, tol, ktol, thr, nmax):
     """Where a marched test (the `Marched` o of the points idx, updated in place) reached a
     periodic state or drifts slowly towards one: that orbit, solved by full-period shooting from
     the test's last state (on the grid of one cycle of the error-controlled march from there,
-    re-gridded once and refined) and reported where it is stable."""
-    j = np.flatnonzero(np.isin(o.state, ("centred", "off-centre", "drifting")) & o.conv)
+    re-gridded once and refined) and reported where it is stable (converged, also where the
+    test's reading had not settled)."""
+    j = np.flatnonzero(np.isin(o.state, ("centred", "off-centre", "drifting")) & (o.kerr <= 10 * ktol))
     if j.size == 0:
         return
     TG, NS, ok = mod.adaptive_grids(idx[j], o.y_end[j], ktol,
@@ -202,7 +220,7 @@ def polish(mod: OrbitModel, idx, o, tol, ktol, thr, nmax):
     for key in ("y0", "K", "dist", "res", "xdm", "kerr"):
         getattr(o, key)[g] = getattr(p, key)[q]
     o.notes[g] = ""
-    o.periodic[g] = True
+    o.periodic[g], o.conv[g] = True, True
     o.state[g] = np.where(np.abs(p.xdm[q]) > 0.02 * mod.d.gap, "off-centre", "centred")
 
 
