@@ -101,6 +101,34 @@ def test_up_and_down_differ_where_two_stable_states_coexist():
     np.testing.assert_array_less(np.abs(up.K_dyn / down.K_dyn - 1)[apart], 1e-3)
 
 
+# resistance family mount 2 (not tuned on) with the paper's contact (E = 2e9 N s/m^5, gamma 9, gap
+# 0.4 mm): `--protocol stepped --direction up --dwell 20 --measure 5 --start-offset 0.05 --freq 1:3
+# --points 9 --amplitude 1mm`. The plate creeps from 0.02 to 1.0 gap over the test. Reference, computed
+# once: the same protocol on uniform grids of 32768 and 65536 steps per period (check=False), Richardson-
+# extrapolated (65536 steps alone is within 0.0004 deg; 16384 within 0.02). Kd [N/m], loss angle [deg].
+CREEP_KD = [463793.3, 462804.07, 461607.37, 460213.45, 458713.35, 457249.56, 456138.53, 456377.54, 460432.2]
+CREEP_DEG = [3.9698, 4.7012, 5.5966, 6.7034, 8.085, 9.8276, 12.1022, 15.3161, 19.829]
+
+
+@pytest.mark.slow
+def test_step_control_checks_the_state_a_creeping_plate_hands_on():
+    """The step doubling compares each whole test with one on twice the steps that carries its own
+    states, K* and the state handed to the next step (plate position, pressure): where the plate
+    creeps, the drift's time-stepping error is carried from step to step, which a check of the
+    measured cycles' K* from a shared start does not see (it kept 2048 steps, 0.65 deg low at 3 Hz).
+    Within 0.1 deg and 0.1 % of the reference (measured: 0.03 deg, 0.006 %), converged."""
+    from hem_cli.synthetic.family import family
+
+    q = family(100, "resistance")[2]
+    q = replace(q, decoupler=replace(q.decoupler, contact="resistance", E=2e9, gamma=9.0, gap=0.4e-3))
+    proto = Protocol(direction="up", dwell=20, measure=5, start_offset=0.05)
+    r = stepped_sweep(q, np.geomspace(1, 3, 9), [1e-3], proto)
+    assert r.converged.all(), r.warnings
+    assert r.decoupler_offset[0] < 0.05 and r.decoupler_offset[-1] > 0.9  # the plate creeps out
+    np.testing.assert_array_less(np.abs(r.loss_angle - CREEP_DEG), 0.1)
+    np.testing.assert_array_less(np.abs(r.K_dyn / CREEP_KD - 1), 1e-3)
+
+
 def test_without_decoupler():
     p = mount(decoupler=False)
     r = stepped_sweep(p, [5.0, 50.0], [1e-3], Protocol(dwell=60))

@@ -74,6 +74,38 @@ def sweep_summary(csv: Path) -> list[str]:
     return rows
 
 
+def cavitation_warnings(label: str, csv: Path, vapour: float) -> list[str]:
+    """Warning lines (markdown list items) for the points of a sweep CSV whose cavitation column
+    is true: how many, where (per amplitude: count and frequencies) and the lowest absolute
+    pressure (the P1_abs_min column [kPa]); none where no point cavitates."""
+    import numpy as np
+    import pandas as pd
+
+    from hem_cli.cli.sweep_csv import _header, flag_column
+    from hem_cli.tables import read_table
+
+    table = read_table(str(csv))
+    boil = flag_column(table, "cavitation", default=False)
+    if not boil.any():
+        return []
+    f, a = table.require("frequency")[1][boil], table.require("amplitude")[1][boil]
+    header = _header(table, "p1_abs_min")
+    p = (pd.to_numeric(table.frame[header], errors="coerce").to_numpy(dtype=float)[boil] if header
+         else np.full(f.size, np.nan))
+    where = []
+    for X in np.unique(a):
+        g = np.sort(f[a == X])
+        freqs = ", ".join(f"{x:.3g}" for x in g) if g.size <= 6 else f"{g[0]:.3g}..{g[-1]:.3g}"
+        where.append(f"{X * 1e3:g} mm: {g.size} point{'s' * (g.size > 1)} at {freqs} Hz")
+    lowest = ""
+    if np.isfinite(p).any():
+        k = int(np.nanargmin(p))
+        lowest = f"; lowest absolute pressure {p[k]:.3g} kPa (at {f[k]:.3g} Hz, {a[k] * 1e3:g} mm)"
+    return [f"- cavitation in {label} (`{csv.name}`): {boil.sum()} of {boil.size} points ({'; '.join(where)}){lowest}, "
+            f"below the fluid's vapour pressure {vapour / 1e3:.3g} kPa: the fluid boils there, and the LP model's "
+            "incompressible fluid does not hold (the numbers at those points are not what the mount does)"]
+
+
 def amplitude_summary(csv: Path) -> list[str]:
     """Per frequency of an amplitude sweep: Kd and loss angle at each end and the largest step."""
     import numpy as np
@@ -136,7 +168,7 @@ def _records_in_step_order(plan, pset) -> list[str]:
 
 def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, results, plots: bool,
                  amplitude_file=None, shown: Path | None = None) -> None:
-    from hem_cli.params import write_atomic
+    from hem_cli.params import cavitation_conditions, write_atomic
     from hem_cli.sanity import physical_findings
 
     name = pset.text.get("mount.name", "mount")
@@ -179,6 +211,11 @@ def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, r
     for rid, record in sorted(pset.provenance.items()):
         warnings += [f"- `{rid}`: {w}" for w in record.get("warnings", [])]
     warnings += [f"- {f.level}: `{f.key}` {f.message}" for f in physical_findings(pset)]
+    vapour = cavitation_conditions(pset)[1]
+    for k, (csv, _) in enumerate(sweep_files, start=1):
+        warnings += cavitation_warnings(f"sweep {k}", csv, vapour)
+    if amplitude_file is not None:
+        warnings += cavitation_warnings("the amplitude sweep", amplitude_file[0], vapour)
     out += ["## Warnings", "", *(warnings or ["None."]), ""]
     out += ["## Provenance", "", "| id | command | method | inputs (sha256) |", "|---|---|---|---|"]
     for rid, record in sorted(pset.provenance.items()):

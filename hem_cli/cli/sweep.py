@@ -109,7 +109,7 @@ def sweep_command(
         from hem_cli.plots.sweep import plot_sweep
 
         plot_sweep(result, plot, measured=measured_sweep, direction=None if rig is None else rig.direction,
-                   title=mount_name(pset, params))
+                   title=mount_name(pset, params), cavitation=[row[-1] for row in rows])
     resolved = fmt
     if fmt == TableFormat.auto:
         resolved = TableFormat.csv if (out and out != "-") or not sys.stdout.isatty() else TableFormat.table

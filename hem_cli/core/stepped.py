@@ -22,10 +22,13 @@ Each point reports, besides K*:
   cycles (a transient not yet decayed, or a plate rattling irregularly), "drifting" where only
   the plate still moves by more than that (its mean position creeping), else "off-centre"
   (offset > 0.02) or "centred";
-* k_change : the measured cycles marched again on twice the steps from the same state, the
-  relative change of K*. The tests are marched on uniform grids of `steps_per_period` steps per
-  period (SDIRK2, as `sweep`), doubled for a whole test while any of its points changes by more
-  than ktol, up to max_steps; converged where k_change <= 10 ktol and every march succeeded.
+* k_change : the step's dwell marched again on twice the steps from the state it inherits, the
+  relative change of K*; with it the scaled change of the state at the dwell's end (the plate's
+  offset, the pressures and flows the next step inherits: where the plate creeps, its drift over
+  the dwell carries the time-stepping error from step to step). The tests are marched on uniform
+  grids of `steps_per_period` steps per period (SDIRK2, as `sweep`), doubled for a whole test
+  while any of its points changes by more than ktol (K* or end state), up to max_steps;
+  converged where both are <= 10 ktol and every march succeeded.
 
 A stepped result is what a rig measures with that protocol; `sweep`'s (the settled protocol) is
 the limit of a long dwell. They differ where the plate creeps (the dwell ends before the drift
@@ -111,13 +114,25 @@ def _march(mod: OrbitModel, idx, y, M, cycles, spec, nharm=20):
     return mod.run(idx, y, TG, NS, sens=False, spec=spec, nharm=nharm, reps=cycles)
 
 
-def _run_tests(mod: OrbitModel, tests, M, protocol: Protocol, gap: float, check: bool = True):
+def _dwell(mod: OrbitModel, idx, y0, M, pre, meas: int, nharm=20):
+    """One step's dwell at the points idx from the states y0 on M[i] steps per period: pre[i]
+    cycles, then `meas` measured ones. Returns (the states at the start of the measured cycles,
+    at their end, the spectra of the measured cycles, ok)."""
+    y1, ok = np.array(y0, float), np.ones(idx.size, bool)
+    m = pre > 0
+    if m.any():
+        y1[m], _, _, ok[m] = _march(mod, idx[m], y1[m], M[m], pre[m], False)
+    yT, _, Fk, okT = _march(mod, idx, y1, M, np.full(idx.size, meas), True, nharm=nharm)
+    return y1, yT, Fk, ok & okT
+
+
+def _run_tests(mod: OrbitModel, tests, M, protocol: Protocol, gap: float):
     """One pass of the protocol over the tests (rows of `tests`, M steps per period each)."""
     nt, nsteps = tests.shape
     n = mod.f.size
     out = dict(K=np.full(n, np.nan + 0j), dist=np.full(n, np.nan), res=np.full(n, np.nan),
-               xdm=np.full(n, np.nan), ch=np.full(n, np.nan), kerr=np.full(n, np.nan),
-               ok=np.zeros(n, bool), y1=np.zeros((n, 4)))
+               xdm=np.full(n, np.nan), ch=np.full(n, np.nan), ok=np.zeros(n, bool), y1=np.zeros((n, 4)),
+               yend=np.zeros((n, 4)))
     y = np.zeros((nt, 4))
     if mod.d is not None:
         y[:, 3] = protocol.start_offset * gap
@@ -129,29 +144,33 @@ def _run_tests(mod: OrbitModel, tests, M, protocol: Protocol, gap: float, check:
             break
         idx = tests[rows, k]
         pre = protocol.cycles(mod.f[idx]) - meas
-        y1, ok1 = y[rows].copy(), np.ones(rows.size, bool)
-        m = pre > 0
-        if m.any():
-            y1[m], _, _, ok1[m] = _march(mod, idx[m], y1[m], M[rows[m]], pre[m], False)
-        reps = np.full(idx.size, meas)
-        yT, _, Fk, ok2 = _march(mod, idx, y1, M[rows], reps, True)
+        y1, yT, Fk, good = _dwell(mod, idx, y[rows], M[rows], pre, meas)
         K, dist, xdm = kstar(Fk, False)
-        K2, ok3 = K, True
-        if check:
-            _, _, Fk2, ok3 = _march(mod, idx, y1, 2 * M[rows], reps, True, nharm=1)
-            K2 = kstar(Fk2, False)[0]
-        good = ok1 & ok2 & ok3
         change = np.abs(yT - y1) / mod.sc[idx]
         out["K"][idx], out["dist"][idx], out["xdm"][idx] = K, dist, xdm
         out["res"][idx] = change[:, :mod.ns].max(axis=1)
         out["ch"][idx] = change[:, :3].max(axis=1) if mod.d is not None else out["res"][idx]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            out["kerr"][idx] = np.abs(K2 - K) / np.abs(K2)
         out["ok"][idx] = good
-        out["y1"][idx] = y1
+        out["y1"][idx], out["yend"][idx] = y1, yT
         y[rows] = yT
         alive[rows[~good]] = False  # a failed march ends its test (its later points: not run)
     return out
+
+
+def _changes(mod: OrbitModel, o, o2, pts):
+    """Changes from pass o to pass o2 (twice the steps) at the points pts: K* (relative) and the
+    state each step hands on at the end of its dwell: max of the plate's position change / gap
+    and the upper-chamber pressure's change as a force, Ap |dP1| / (|K*| X)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        K, K2 = o["K"][pts], o2["K"][pts]
+        kerr = np.abs(K2 - K) / np.abs(K2)
+        dy = np.abs(o2["yend"][pts] - o["yend"][pts])
+        serr = mod.p.Ap * dy[:, 0] / (np.abs(K2) * mod.X[pts])
+        if mod.d is not None:
+            serr = np.maximum(serr, dy[:, 3] / mod.d.gap)
+    bad = ~(o["ok"][pts] & o2["ok"][pts])
+    kerr[bad], serr[bad] = np.nan, np.nan
+    return kerr, serr
 
 
 def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Protocol = Protocol(), *,
@@ -179,21 +198,24 @@ def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Prot
     gap = mod.d.gap if mod.d is not None else 1.0
     tests = _tests(f.size, a.size, F, A, protocol.direction)
     M = np.full(tests.shape[0], N, np.int64)
-    o = _run_tests(mod, tests, M, protocol, gap, check)
-    while check:  # a whole test again on twice the steps while one of its readings is off
-        worse = np.array([np.any(~o["ok"][t] | ~(o["kerr"][t] <= ktol)) for t in tests])
-        redo = np.flatnonzero(worse & (2 * M <= cap))
-        if redo.size == 0:
-            break
-        M[redo] *= 2
-        o2 = _run_tests(mod, tests[redo], M[redo], protocol, gap)
-        pts = tests[redo].ravel()
+    o = _run_tests(mod, tests, M, protocol, gap)
+    kerr, serr = np.zeros(F.size), np.zeros(F.size)
+    todo = np.arange(tests.shape[0]) if check else np.zeros(0, np.int64)
+    while todo.size:  # each test again on twice the steps, each carrying its own states
+        o2 = _run_tests(mod, tests[todo], 2 * M[todo], protocol, gap)
+        pts = tests[todo].ravel()
+        kerr[pts], serr[pts] = _changes(mod, o, o2, pts)
+        o["ok"][pts] &= o2["ok"][pts]
+        worse = np.array([np.any(~(kerr[t] <= ktol) | ~(serr[t] <= ktol)) for t in tests[todo]])
+        todo = todo[worse & (2 * M[todo] <= cap)]  # these go on from the finer pass
+        pts = tests[todo].ravel()
         for key in o:
             o[key][pts] = o2[key][pts]
+        M[todo] *= 2
     point_steps = np.empty(F.size, np.int64)
     point_steps[tests.ravel()] = np.repeat(M, tests.shape[1])
-    K, ok, kerr = o["K"], o["ok"], o["kerr"]
-    conv = ok & (kerr <= 10 * ktol)
+    K, ok = o["K"], o["ok"]
+    conv = ok & (kerr <= 10 * ktol) & (serr <= 10 * ktol)
     has_plate = mod.d is not None
     offset = o["xdm"] / gap if has_plate else np.full(F.size, np.nan)
     state = np.where(o["ch"] > IRREGULAR, "non-periodic",
@@ -205,10 +227,11 @@ def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Prot
     warns = []
     for i in np.flatnonzero(~conv):
         why = ("a march failed (its steps did not converge), so the test stopped here" if not ok[i]
-               else f"K* changed by {kerr[i]:.2g} on twice the steps ({point_steps[i]} per period)")
+               else f"K* changed by {kerr[i]:.2g} and the state handed on by {serr[i]:.2g} on twice "
+                    f"the steps ({point_steps[i]} per period)")
         warns.append(f"not converged at {F[i]:g} Hz, {A[i] * 1e3:g} mm: {why}")
     method = (f"{protocol.describe()}; SDIRK2 L-stable on uniform grids of {N}..{cap} steps/period "
-              f"(doubled per test until K* of the measured cycles changes < {ktol:g})")
+              f"(doubled per test until K* of the measured cycles and each step's end state change < {ktol:g})")
     P1_min, contact = orbit_extremes(mod, o["y1"], *period_grids(mod.T, point_steps), np.zeros(F.size, bool))
     bad = ~ok
     P1_min[bad], contact[bad] = np.nan, np.nan

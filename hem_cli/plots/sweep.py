@@ -3,7 +3,7 @@
 import numpy as np
 
 
-def plot_sweep(result, path, measured=None, direction=None, title=None):
+def plot_sweep(result, path, measured=None, direction=None, title=None, cavitation=None):
     """Kd [N/mm] and loss angle [deg] of a sweep, in the layout its grid calls for:
 
     - over frequency (log axis), one curve per amplitude (the usual sweep);
@@ -18,16 +18,19 @@ def plot_sweep(result, path, measured=None, direction=None, title=None):
     direction of a stepped test), with a panel of the Kd error per amplitude [%] where its
     points match the sweep's. direction : "up" or "down" for a stepped test: arrowheads along
     the curves in the order the test stepped. title : the mount's name, for the title.
+    cavitation : bool per point (the sweep CSV's cavitation column), or None: those points are
+    marked with red triangles (CAVITATION_MARK), on curves and maps, with a legend entry.
     """
     from matplotlib.lines import Line2D
 
     from hem_cli.plots import figure, plain_log_ticks, save
 
     r = result
+    boil = np.zeros(r.frequency.size, bool) if cavitation is None else np.asarray(cavitation, bool)
     freqs, amps = np.unique(r.frequency), np.unique(r.amplitude)
     full = freqs.size * amps.size == r.frequency.size
     if full and freqs.size >= 3 and amps.size >= 3:
-        save(_map(r, freqs, amps), path, dpi=120)
+        save(_map(r, freqs, amps, boil), path, dpi=120)
         return
     by_amplitude = amps.size > freqs.size
     overlay = measured is not None and not by_amplitude
@@ -62,6 +65,11 @@ def plot_sweep(result, path, measured=None, direction=None, title=None):
             marks.add("bad")
             a1.plot(x[bad], kd[bad], "kx")
             a2.plot(x[bad], phi[bad], "kx")
+        hot = boil[m][order]
+        if hot.any():
+            marks.add("cavitation")
+            a1.plot(x[hot], kd[hot], gid="cavitation", **CAVITATION_MARK)
+            a2.plot(x[hot], phi[hot], gid="cavitation", **CAVITATION_MARK)
     if overlay:
         from pathlib import Path
 
@@ -102,11 +110,18 @@ def plot_sweep(result, path, measured=None, direction=None, title=None):
     if "bad" in marks:
         handles.append(Line2D([], [], marker="x", ls="", color="k"))
         labels.append("not converged")
+    if "cavitation" in marks:
+        handles.append(Line2D([], [], **CAVITATION_MARK))
+        labels.append(CAVITATION_LABEL)
     what = f"{freqs[0]:.4g} Hz" if by_amplitude and freqs.size == 1 else ", ".join(f"{a * 1e3:g} mm" for a in amps[:6])
     a1.set_title(f"{title + ': ' if title else ''}Kd and loss angle, {what}", fontsize="medium")
     fig.legend(handles, labels, loc="lower center", ncol=min(3, len(labels)), fontsize="small", frameon=False)
     fig.tight_layout(rect=(0, 0.04 + 0.025 * ((len(labels) - 1) // 3), 1, 1))
     save(fig, path, dpi=120)
+
+
+CAVITATION_MARK = dict(marker="v", ms=7, mfc="none", mec="tab:red", mew=1.2, ls="none")
+CAVITATION_LABEL = "cavitation (P1 below the vapour pressure)"
 
 
 def _spans(x, flag):
@@ -136,7 +151,7 @@ def _arrows(ax, x, y, direction, color, every=8):
                     arrowprops=dict(arrowstyle="-|>", color=color, lw=0, mutation_scale=12))
 
 
-def _map(r, freqs, amps):
+def _map(r, freqs, amps, boil):
     """Filled contours of Kd and the loss angle over (frequency, amplitude), log axes."""
     from hem_cli.plots import figure
 
@@ -157,12 +172,15 @@ def _map(r, freqs, amps):
         ax.plot(r.frequency[other], r.amplitude[other] * 1e3, "o", ms=3, mfc="w", mec="k", mew=0.5,
                 ls="none", label="not the centred periodic state")
         ax.plot(r.frequency[~ok], r.amplitude[~ok] * 1e3, "rx", label="not converged")
+        if boil.any():
+            ax.plot(r.frequency[boil], r.amplitude[boil] * 1e3, gid="cavitation", label=CAVITATION_LABEL,
+                    **CAVITATION_MARK)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("frequency [Hz]")
         ax.set_title(title)
     axes[0].set_ylabel("amplitude (peak) [mm]")
-    marked = (r.converged & (r.state != "centred")).any() or (~r.converged).any()
+    marked = (r.converged & (r.state != "centred")).any() or (~r.converged).any() or boil.any()
     if marked:  # below the maps, where it hides no data
         fig.legend(*axes[1].get_legend_handles_labels(), loc="lower center", ncol=2, fontsize="small")
     fig.tight_layout(rect=(0, 0.07 if marked else 0, 1, 1))
