@@ -54,6 +54,7 @@ ConvergenceOption = typer.Option(False, "--convergence", help="Mesh study: run -
 LevelsOption = typer.Option(2, "--levels", help="Mesh levels of --convergence: 2 or 3 (element size halved each).")
 BulkOption = typer.Option(None, "--bulk", help="Bulk modulus of the rubber, e.g. 2GPa (default: the FE core's 2 GPa, nu ~ 0.4999).")
 OrderOption = typer.Option(2, "--order", help="Element order: 2 = nine-node quads Q2/P0, 1 = four-node Q1/P0.")
+PreloadOption = typer.Option(None, "--preload", help="Static load the mount carries, e.g. 2000N (default: the set's mount.preload, if any): the results are the tangents at the static deflection under it (found on a stiffness run that passes it).")
 CutbacksOption = typer.Option(6, "--max-cutbacks", help=f"Halvings of a failed load increment before giving up (exit 4); 0..{MAX_CUTBACKS}.")
 
 
@@ -170,8 +171,12 @@ def write_csv(path: str, header: str, columns, comment: str) -> None:
 
 def _describe(result, geom) -> str:
     m = result.mesh
-    return (f"FE (felupe) of {geom.name}: {m.element}, element size {m.element_size * 1e3:.4g} mm, "
+    text = (f"FE (felupe) of {geom.name}: {m.element}, element size {m.element_size * 1e3:.4g} mm, "
             f"{m.nodes} nodes, {m.elements} elements, bulk modulus {result.bulk_modulus / 1e9:.4g} GPa")
+    if result.preload_displacement:
+        text += (f", from the insert held at its static deflection {result.preload_displacement * 1e3:.6g} mm "
+                 f"carrying {result.preload_force:.6g} N (the preload); values are changes from that state")
+    return text
 
 
 def _plot_scale(result, geom) -> float:
@@ -225,6 +230,22 @@ def _positive_load(text: str, unit: str, where: str, example: str) -> float:
     return parse_option(text, unit, where=where, bare=unit, sign="non-zero", example=example)
 
 
+def _preload(text: Optional[str], pset) -> tuple[Optional[float], Optional[str]]:
+    """(preload [N], where it came from): --preload, else the set's mount.preload, else None."""
+    from hem_cli.units import parse_option
+
+    if text is not None:
+        return parse_option(text, "N", where="--preload", sign="non-zero", example="2000N"), "--preload"
+    value = pset.value("mount.preload")
+    return (float(value), "mount.preload") if value else (None, None)
+
+
+def _preload_quality(preload: float, source: str, x0: float) -> dict:
+    return {"force": preload, "from": source, "static_deflection": x0,
+            "method": "static deflection x0 where the FE stiffness curve (p = 0) carries the preload (PCHIP), "
+                      "then the load case from the insert held at x0; results are tangents there"}
+
+
 def _steps(value: int, where: str) -> int:
     from hem_cli.units import check_count
 
@@ -246,6 +267,7 @@ def fe_stiffness_command(
     bulk: Optional[str] = BulkOption,
     order: int = OrderOption,
     max_cutbacks: int = CutbacksOption,
+    preload: Optional[str] = PreloadOption,
     csv: Optional[str] = typer.Option(None, "--csv", help="Write the force-displacement curve here (default: next to -o as STEM-fe-stiffness.csv; none with stdout)."),
     window: Optional[str] = typer.Option(None, "--range", help="Displacement window lo:hi of the least-squares line, e.g. 0:2mm (default: the whole stroke)."),
     at: Optional[str] = typer.Option(None, "--at", help="Ks = tangent at this displacement, e.g. 2mm."),
@@ -271,6 +293,8 @@ def fe_stiffness_command(
     --convergence also the Richardson-extrapolated Ks and the estimated discretisation error.
     --plot FILE.png: the deformed section over the undeformed mesh; FILE-curves.png: the curve.
     A Newton failure after --max-cutbacks halvings exits 4 naming the load step.
+    With --preload (or the set's mount.preload) Ks is the tangent at the static deflection under
+    that load, found on a stiffness run that passes it (--stroke, --range, --at, --at-force unused).
 
     Example:
 
@@ -290,17 +314,28 @@ def fe_stiffness_command(
     opts = parse_options(window, at, at_force, loss_angle, at_frequency, damping)
     check_dynamics_options(factor, loss_factor, opts)
     geom, mu, alpha, pset = _start(geometry, params, needs_cavity=False)
-    check_stroke(x_max, stroke, geom)
+    load, load_from = _preload(preload, pset)
+    if load is not None:
+        if window or at or at_force:
+            raise InputError("a preload is the operating point: give --preload or --range/--at/--at-force, not both",
+                             where=load_from, hint="Ks at the preload is the tangent at its static deflection")
+        opts["at_force"] = load
+    else:
+        check_stroke(x_max, stroke, geom)
     from hem_cli.fe.convergence import study_meshes
-    from hem_cli.fe.model import fe_stiffness
+    from hem_cli.fe.model import fe_stiffness, static_deflection
 
     meshes = study_meshes(geom, mesh_spec, levels) if convergence else [mesh_spec]
     check_meshes(geom, meshes)
     csv_path = default_csv(out, csv, "fe-stiffness")
     source = csv_path or f"{geometry} (FE)"
-    runs, fits = [], []
+    runs, fits, x0 = [], [], None
     for m in meshes:
-        run = fe_stiffness(geom, mu, alpha, x_max, mesh=m, steps=steps, **kwargs)
+        if load is not None:
+            x0, run = static_deflection(geom, mu, alpha, load, mesh=m, steps=steps, **kwargs)
+            x_max = float(run.displacement[-1])
+        else:
+            run = fe_stiffness(geom, mu, alpha, x_max, mesh=m, steps=steps, **kwargs)
         runs.append(run)
         try:
             fits.append(static_stiffness(run.displacement, run.force, window=opts["window"], at=opts["at"],
@@ -318,6 +353,8 @@ def fe_stiffness_command(
     uncertainty["rubber.Ks"] = ("the stderr is the least-squares slope's over the FE curve (its nonlinearity), not the "
                                 "discretisation error" + ("; see quality.convergence" if study else "; run with --convergence"))
     quality = {**quality_of(ks, dyn), "fe": fe_quality(run)}
+    if load is not None:
+        quality["preload"] = _preload_quality(load, load_from, x0)
     if study:
         quality["convergence"] = study
     extra = {}
@@ -328,7 +365,9 @@ def fe_stiffness_command(
     record = provenance_record(
         command_line(ctx),
         inputs=inputs_of(geometry),
-        method=f"{_describe(run, geom)}; stroke {x_max * 1e3:.6g} mm in {steps} steps; Ks: " + method_of(ks, dyn),
+        method=f"{_describe(run, geom)}; stroke {x_max * 1e3:.6g} mm in {steps} steps; "
+               + (f"preload {load:.6g} N ({load_from}) at the static deflection {x0 * 1e3:.6g} mm; " if load is not None else "")
+               + "Ks: " + method_of(ks, dyn),
         quality=quality,
         warnings=tuple(warnings),
         uncertainty=uncertainty,
@@ -365,6 +404,7 @@ def fe_chamber_command(
     bulk: Optional[str] = BulkOption,
     order: int = OrderOption,
     max_cutbacks: int = CutbacksOption,
+    preload: Optional[str] = PreloadOption,
     pv_csv: Optional[str] = typer.Option(None, "--pv-csv", help="Write the P-V curve here (default: next to -o as STEM-fe-pv.csv; none with stdout)."),
     piston_csv: Optional[str] = typer.Option(None, "--piston-csv", help="Write the piston curve here (default: next to -o as STEM-fe-piston.csv)."),
     window: Optional[str] = typer.Option(None, "--range", help="Pressure window lo:hi of the line for C1, e.g. 0:50kPa (default: all steps)."),
@@ -386,6 +426,8 @@ def fe_chamber_command(
     --mesh, --convergence (Richardson values and errors of C1 and Ap in the provenance record's
     quality, a table on stderr) and exit 4 on a Newton failure as for `hem fe stiffness`.
     --plot FILE.png: the section deformed by the pressure; FILE-curves.png: the P-V and Ap curves.
+    With --preload (or the set's mount.preload) both runs start from the insert held at the static
+    deflection under that load, so C1 and Ap are those of the preloaded shape.
 
     Example:
 
@@ -411,18 +453,21 @@ def fe_chamber_command(
     win, at_pa, md = pressure_window(window, at, min_displacement)
     geom, mu, alpha, pset = _start(geometry, params, needs_cavity=True)
     check_stroke(x_max, stroke, geom)
+    load, load_from = _preload(preload, pset)
     from hem_cli.fe.convergence import study_meshes
-    from hem_cli.fe.model import fe_chamber
+    from hem_cli.fe.model import fe_chamber, static_deflection
 
     meshes = study_meshes(geom, mesh_spec, levels) if convergence else [mesh_spec]
     check_meshes(geom, meshes)
     pv_path = default_csv(out, pv_csv, "fe-pv")
     ap_path = default_csv(out, piston_csv, "fe-piston")
     pv_source, ap_source = pv_path or f"{geometry} (FE P-V)", ap_path or f"{geometry} (FE piston)"
-    pvs, pistons, c1s, aps = [], [], [], []
+    pvs, pistons, c1s, aps, x0 = [], [], [], [], 0.0
     for m in meshes:
+        if load is not None:
+            x0, _ = static_deflection(geom, mu, alpha, load, mesh=m, steps=steps, **kwargs)
         pv, piston = fe_chamber(geom, mu, alpha, pressure=p_max, stroke=x_max, mesh=m, steps=pressure_steps,
-                                piston_steps=steps, **kwargs)
+                                piston_steps=steps, preload_displacement=x0, **kwargs)
         pvs.append(pv)
         pistons.append(piston)
         c1s.append(chamber_compliance(pv.pressure, pv.volume, window=win, at=at_pa, source=pv_source))
@@ -460,6 +505,8 @@ def fe_chamber_command(
         "Ap": {**piston_quality(ap, ap_source), "force_route": _force_route(pv)},
         "fe": {"pv": fe_quality(pv), "piston": fe_quality(piston)},
     }
+    if load is not None:
+        quality["preload"] = _preload_quality(load, load_from, x0)
     if study:
         quality["convergence"] = study
     warnings = list(pv.warnings) + list(piston.warnings) + list(c1.warnings) + list(ap.warnings)
@@ -475,7 +522,7 @@ def fe_chamber_command(
                   "computed, not measured")
     if pv_path or ap_path:
         extra["data"] = inputs_of(pv_path, ap_path)
-    methods = [f"{_describe(pv, geom)}",
+    methods = [f"{_describe(pv, geom)}" + (f" (preload from {load_from})" if load is not None else ""),
                f"P-V run 0..{p_max * 1e-3:.6g} kPa in {pressure_steps} steps, insert held; C1 " + compliance_method(c1, None),
                f"piston run 0..{x_max * 1e3:.6g} mm in {steps} steps at zero pressure; Ap = mean of V_r/x_r over "
                f"|x_r| >= {ap.min_displacement * 1e3:.6g} mm",
@@ -820,3 +867,74 @@ def fe_decoupler_command(
         console.print(table)
 
     emit_set(result, out=out, fmt=fmt, summary=summary)
+
+
+# ------------------------------------------------------------- hem fe preload
+
+
+MAX_PRELOADS = 20  # --points of hem fe preload: each is four FE runs
+
+
+@app.command("preload")
+def fe_preload_command(
+    ctx: typer.Context,
+    geometry: str = GeometryArgument,
+    preload: str = typer.Option("0:2000N", "--preload", help="Preload range lo:hi, e.g. 0:2000N (compression > 0)."),
+    points: int = typer.Option(3, "--points", help=f"Preloads, evenly spaced over the range (2..{MAX_PRELOADS})."),
+    pressure: str = typer.Option("50kPa", "--pressure", help="Final pressure of each P-V run, e.g. 50kPa."),
+    stroke: str = typer.Option("1mm", "--stroke", help="Insert displacement of each piston run from the static deflection (small: Ap about the preload), e.g. 1mm."),
+    steps: int = typer.Option(8, "--steps", help=f"Load steps of the stiffness and piston runs (1..{MAX_STEPS})."),
+    pressure_steps: int = typer.Option(5, "--pressure-steps", help=f"Load steps of the P-V runs (1..{MAX_STEPS})."),
+    mesh: str = MeshOption,
+    bulk: Optional[str] = BulkOption,
+    order: int = OrderOption,
+    max_cutbacks: int = CutbacksOption,
+    csv: Optional[str] = typer.Option(None, "--csv", help="Write the table here (default: stdout)."),
+    params: Optional[str] = ParamsOption,
+    plot: Optional[str] = PlotOption,
+) -> None:
+    """Ks, C1 and Ap of the spring over its preload: a table (CSV) and a plot.
+
+    For each preload the static deflection x0 where the FE stiffness curve (p = 0) carries it, Ks =
+    the tangent dF/dx there, and C1 (line over the P-V run) and Ap (mean V/x over the piston run)
+    from the insert held at x0: the values `hem fe stiffness --preload` and `hem fe chamber
+    --preload` write into a set. Columns: preload [N], deflection [mm], Ks [N/mm], C1 [mm^5/N],
+    Ap [mm^2], a `# FE ...` comment line first. The set (--params) gives rubber.ogden only.
+
+    Example:
+
+      hem fe preload configs/example-spring.yaml --params mount.yaml --preload 0:2000N --points 3 --plot preload.png
+    """
+    import numpy as np
+
+    from hem_cli.units import check_count, parse_option_range
+
+    check_outputs({"--csv": csv, "--plot": plot}, {"GEOMETRY.yaml": geometry, "--params": params})
+    lo, hi = parse_option_range(preload, "N", where="--preload", example="0:2000N")
+    check_count(points, where="--points", lo=2, hi=MAX_PRELOADS)
+    p_max = _positive_load(pressure, "Pa", "--pressure", "50kPa")
+    x_max = _positive_load(stroke, "m", "--stroke", "4mm")
+    mesh_spec = parse_mesh(mesh)
+    _steps(steps, "--steps")
+    _steps(pressure_steps, "--pressure-steps")
+    kwargs = _fe_kwargs(bulk, max_cutbacks, order, 2)
+    geom, mu, alpha, pset = _start(geometry, params, needs_cavity=True)
+    check_stroke(x_max, stroke, geom)
+    check_meshes(geom, [mesh_spec])
+    from hem_cli.fe.preload import preload_table
+
+    table = preload_table(geom, mu, alpha, np.linspace(lo, hi, points), mesh=mesh_spec, steps=steps, pressure=p_max,
+                          pressure_steps=pressure_steps, stroke=x_max, **kwargs)
+    header = "preload [N],deflection [mm],Ks [N/mm],C1 [mm^5/N],Ap [mm^2]"
+    columns = (table.preload, table.deflection * 1e3, table.Ks * 1e-3, table.C1 * 1e15, table.Ap * 1e6)
+    comment = (f"FE (felupe) of {geom.name}: Ks, C1, Ap at the static deflection under each preload; P-V runs to "
+               f"{p_max * 1e-3:.6g} kPa, piston runs of {x_max * 1e3:.6g} mm from it; computed, not measured")
+    if csv:
+        write_csv(csv, header, columns, comment)
+    else:
+        rows = "".join(",".join(format(float(v), ".10g") for v in row) + "\n" for row in zip(*columns))
+        typer.echo(f"# {comment}\n{header}\n{rows}", nl=False)
+    if plot:
+        from hem_cli.plots.fe import plot_preload
+
+        plot_preload(table, plot, title=f"{geom.name}: Ks, C1, Ap over preload")

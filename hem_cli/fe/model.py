@@ -47,6 +47,8 @@ from hem_cli.fe.mesh import QuadMesh, _tag_points as _on_edges, build_mesh
 
 DEFAULT_BULK = 2.0e9  # Pa
 DEFAULT_ORDER = 2  # quad9 Q2/P0; order=1 gives quad4 Q1/P0
+PRELOAD_STEPS = 4  # load steps from the unloaded spring to its static deflection
+PRELOAD_MARGIN = 1.1  # the first stiffness run of `static_deflection` goes to this times preload / k0
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,9 @@ class FEResult:
     points : (n, 2) [m] undeformed mesh points (r, z); cells : (m, 4); final_displacement : (n, 2)
         [m] (u_r, u_z) at the last step, for plots.
     insert_face_radius : [m] r_A (wetted insert face pi r_A^2); cavity_outer_radius : [m].
+    preload_displacement [m], preload_force [N] : the preloaded state the run started from (insert
+        at x0 carrying F0, p = 0); the arrays are then changes from that state (x - x0, F - F0,
+        V - V(x0)), so the same evaluation gives the tangent values at the preload.
     """
 
     kind: str
@@ -99,6 +104,8 @@ class FEResult:
     final_displacement: np.ndarray
     insert_face_radius: float
     warnings: tuple[str, ...] = ()
+    preload_displacement: float = 0.0
+    preload_force: float = 0.0
 
     @property
     def displaced_volume(self) -> np.ndarray:
@@ -274,12 +281,15 @@ class _Model:
         return force, self._volume(self.displacement_rz()) - self.V0, float(np.sum(f[self.dof_housing_z]))
 
     def run(self, kind: str, x_max: float, p_max: float, steps: int, max_cutbacks: int,
-            maxiter: int = 12) -> FEResult:
-        """Ramp (x, p) = lam (x_max, p_max), lam = 1/steps .. 1, with cut-backs."""
+            maxiter: int = 12, base: float = 0.0) -> FEResult:
+        """Ramp (x, p) = (base + lam x_max, lam p_max), lam = 1/steps .. 1, with cut-backs; `base`
+        [m] is an insert displacement the model already holds (a previous run to it, `preload`),
+        and the results are changes from that state."""
         fem = self.fem
         self.maxiter = maxiter
         t0 = time.perf_counter()
         lam, iters, cutbacks = 0.0, [], 0
+        ref = self.measure(0.0) if base else (0.0, 0.0, 0.0)
         out = [(0.0, 0.0, 0.0, 0.0, 0.0)]
         targets = [k / steps for k in range(1, steps + 1)]
         for k, target in enumerate(targets, start=1):
@@ -292,7 +302,7 @@ class _Model:
                 try:
                     with warnings.catch_warnings(), np.errstate(all="ignore"):
                         warnings.simplefilter("ignore")  # singular or NaN trials are caught below
-                        iters.append(self._solve(trial * x_max, trial * p_max))
+                        iters.append(self._solve(base + trial * x_max, trial * p_max))
                     lam = trial
                     if halvings and lam < target - 1e-12:
                         inc = min(2 * inc, target - lam)
@@ -314,7 +324,7 @@ class _Model:
                             hint="a smaller stroke or pressure, a finer mesh, or check the Ogden constants "
                                  "(Drucker-stable in the strain range?)") from None
             force, vol, hf = self.measure(lam * p_max)
-            out.append((lam * x_max, lam * p_max, force, vol, hf))
+            out.append((lam * x_max, lam * p_max, force - ref[0], vol - ref[1], hf - ref[2]))
         a = np.array(out)
         log = ConvergenceLog(iterations=tuple(iters), cutbacks=cutbacks, steps=steps,
                              seconds=time.perf_counter() - t0)
@@ -325,7 +335,7 @@ class _Model:
                         housing_force=a[:, 4], mesh=self.info(), convergence=log, bulk_modulus=self.bulk,
                         points=self.rz.copy(), cells=self.qm.cells.copy(),
                         final_displacement=self.displacement_rz(), insert_face_radius=self.r_a,
-                        warnings=notes)
+                        warnings=notes, preload_displacement=float(base), preload_force=float(ref[0]))
 
 
 def _check_load(value: float, name: str, unit: str, scale: float) -> float:
@@ -358,18 +368,66 @@ def fe_stiffness(geometry: SpringGeometry, mu, alpha, stroke: float = 4e-3, *, m
 
 def fe_chamber(geometry: SpringGeometry, mu, alpha, pressure: float = 50e3, stroke: float = 4e-3, *,
                mesh="medium", steps: int = 5, piston_steps: int = 8, bulk: float = DEFAULT_BULK,
-               max_cutbacks: int = 6, order: int = DEFAULT_ORDER) -> tuple[FEResult, FEResult]:
+               max_cutbacks: int = 6, order: int = DEFAULT_ORDER, preload_displacement: float = 0.0,
+               preload_steps: int = PRELOAD_STEPS) -> tuple[FEResult, FEResult]:
     """Upper-chamber FE tests: (pv, piston).
 
     pv : insert held, housing fixed, the cavity pressurised 0 .. pressure [Pa]; pressure [Pa] and
         volume [m^3] (C1 = dV/dp), and the force on the held insert (Ap = dF/dp, reciprocity).
     piston : p = 0, insert moved 0 .. stroke [m]; displacement [m] and displaced_volume [m^3]
         (Ap = dV_r/dx).
+    preload_displacement : [m] x0, the static deflection under the mount's preload
+        (`static_deflection`): both tests start from the insert moved to x0 in `preload_steps`
+        steps (p = 0), so C1 and Ap are those of the preloaded shape.
     """
     pressure = _check_load(pressure, "pressure", "kPa", 1e3)
     stroke = _check_load(stroke, "stroke", "mm", 1e-3)
-    model = _Model(geometry, mu, alpha, mesh, bulk, needs_cavity=True, order=order)
-    pv = model.run("pressure", 0.0, pressure, _check_steps(steps), max_cutbacks)
-    model = _Model(geometry, mu, alpha, mesh, bulk, needs_cavity=True, order=order)
-    piston = model.run("piston", stroke, 0.0, _check_steps(piston_steps), max_cutbacks)
+    x0 = float(preload_displacement)
+    if not math.isfinite(x0):
+        raise InputError(f"preload displacement must be finite, got {x0}")
+
+    def model():
+        m = _Model(geometry, mu, alpha, mesh, bulk, needs_cavity=True, order=order)
+        if x0:
+            m.run("preload", x0, 0.0, _check_steps(preload_steps), max_cutbacks)
+        return m
+
+    pv = model().run("pressure", 0.0, pressure, _check_steps(steps), max_cutbacks, base=x0)
+    piston = model().run("piston", stroke, 0.0, _check_steps(piston_steps), max_cutbacks, base=x0)
     return pv, piston
+
+
+def static_deflection(geometry: SpringGeometry, mu, alpha, preload: float, *, mesh="medium", steps: int = 8,
+                      bulk: float = DEFAULT_BULK, max_cutbacks: int = 6, order: int = DEFAULT_ORDER,
+                      ) -> tuple[float, FEResult]:
+    """(x0 [m], the stiffness run): the insert displacement at which the spring carries `preload`
+    [N] (compression > 0) at zero chamber pressure, and the stiffness run of `steps` steps that
+    passes it, through which Ks is the tangent at F = preload (`static_stiffness(at_force=)`).
+
+    A one-step probe at 1 mm gives the initial stiffness k0; the run goes to PRELOAD_MARGIN
+    preload / k0 and, while it falls short of the preload, 1.2 times further (at most 8 times: a
+    softening spring needs more than preload / k0); x0 interpolates the curve monotonically (PCHIP
+    of x over F)."""
+    from scipy.interpolate import PchipInterpolator
+
+    preload = _check_load(preload, "preload", "N", 1.0)
+    sign = 1.0 if preload > 0 else -1.0
+    probe = fe_stiffness(geometry, mu, alpha, sign * 1e-3, mesh=mesh, steps=1, bulk=bulk,
+                         max_cutbacks=max_cutbacks, order=order)
+    k0 = probe.force[-1] / probe.displacement[-1]
+    if not k0 > 0:
+        raise InputError("the spring has no positive initial stiffness", where=geometry.name)
+    x_run = PRELOAD_MARGIN * preload / k0
+    for _ in range(8):
+        run = fe_stiffness(geometry, mu, alpha, x_run, mesh=mesh, steps=steps, bulk=bulk,
+                           max_cutbacks=max_cutbacks, order=order)
+        if abs(run.force[-1]) >= abs(preload):
+            break
+        x_run *= 1.2
+    else:
+        raise NotTrustworthy(f"the spring carries {abs(run.force[-1]):.4g} N at {abs(x_run) * 1e3:.4g} mm, less than "
+                             f"the preload {abs(preload):.4g} N", where=geometry.name)
+    f, x = sign * run.force, sign * run.displacement
+    if np.any(np.diff(f) <= 0):
+        raise NotTrustworthy("the force-displacement curve is not monotonic up to the preload", where=geometry.name)
+    return sign * float(PchipInterpolator(f, x)(abs(preload))), run

@@ -65,3 +65,26 @@ def plot_impedance(frequency, R, I, path, *, R_fit: float | None = None, I_fit: 
     ax_r.set_title(title)
     fig.tight_layout()
     save(fig, path, dpi=120)
+
+
+def plot_preload(table, path, *, title: str = "spring over preload") -> None:
+    """Ks [N/mm], C1 [mm^5/N] and Ap [mm^2] over preload [N] (`hem fe preload --plot`)."""
+    import numpy as np
+
+    from hem_cli.plots import figure, save
+
+    f = np.asarray(table.preload)
+    fig = figure(figsize=(6, 7))
+    axes = fig.subplots(3, 1, sharex=True)
+    for ax, values, label, color in ((axes[0], table.Ks * 1e-3, "Ks [N/mm]", "C0"),
+                                     (axes[1], table.C1 * 1e15, "C1 [mm^5/N]", "C1"),
+                                     (axes[2], table.Ap * 1e6, "Ap [mm^2]", "C2")):
+        ax.plot(f, values, "o-", color=color)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    for x, y, d in zip(f, table.Ks * 1e-3, table.deflection * 1e3):
+        axes[0].annotate(f"x0 = {d:.3g} mm", (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    axes[-1].set_xlabel("preload [N]")
+    axes[0].set_title(title)
+    fig.tight_layout()
+    save(fig, path, dpi=120)
