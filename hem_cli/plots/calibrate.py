@@ -14,7 +14,7 @@ def plot_calibration(result, measured, path):
     from hem_cli.core.compare import amplitude_groups
     from hem_cli.plots import figure, plain_log_ticks, save
 
-    fig = figure(figsize=(7, 8))
+    fig = figure(figsize=(7, 8), dpi=120)
     a1, a2, a3 = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": (2, 2, 1)})
     for k, rows in enumerate(amplitude_groups(np.asarray(measured.amplitude, float))):
         rows = rows[np.argsort(measured.frequency[rows])]
@@ -43,4 +43,4 @@ def plot_calibration(result, measured, path):
     a1.grid(True, which="both", alpha=0.3)
     a2.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
-    save(fig, path, dpi=120)
+    save(fig, path)

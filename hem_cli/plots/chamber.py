@@ -22,7 +22,7 @@ def plot_chamber(compliance, pressure, volume, piston_result, x, V, path, lower=
               if pieces[k] is not None and (k == "ap" or pieces[k][0] is not None)]
     if not panels:
         raise ValueError("plot_chamber needs a compliance or a piston result")
-    fig = figure(figsize=(6.0 * len(panels), 4.4))
+    fig = figure(figsize=(6.0 * len(panels), 4.4), dpi=110)
     axes = fig.subplots(1, len(panels), squeeze=False)
     for ax, panel in zip(axes[0], panels):
         if panel in ("pv", "lower"):
@@ -34,14 +34,14 @@ def plot_chamber(compliance, pressure, volume, piston_result, x, V, path, lower=
             ax.axvspan(lo * 1e-3, hi * 1e-3, color="C0", alpha=0.08, label="window")
             ps = np.linspace(lo, hi, 50)
             ax.plot(ps * 1e-3, (c.line_slope * ps + c.line_intercept) * 1e9, "C0-",
-                    label=f"line {c.line_slope * 1e15:.4g} mm$^5$/N, R$^2$ = {c.r2:.4f}")
+                    label=f"line {c.line_slope * 1e15:.4g} mm⁵/N, R² = {c.r2:.4f}")
             if c.method == "tangent":
                 span = 0.15 * (p.max() - p.min())
                 pt = np.linspace(c.at - span, c.at + span, 20)
                 ax.plot(pt * 1e-3, (c.volume_at + c.C * (pt - c.at)) * 1e9, "C3-", lw=2,
                         label=f"tangent at {c.at * 1e-3:.3g} kPa")
-            ax.set(xlabel="pressure [kPa]", ylabel="volume change [mm$^3$]",
-                   title=f"{name} = {c.C * 1e15:.4g} mm$^5$/N ({c.method})")
+            ax.set(xlabel="pressure [kPa]", ylabel="volume change [mm³]",
+                   title=f"{name} = {c.C * 1e15:.4g} mm⁵/N ({c.method})")
         else:
             a = piston_result
             xx = np.asarray(x, dtype=float)
@@ -55,13 +55,13 @@ def plot_chamber(compliance, pressure, volume, piston_result, x, V, path, lower=
             md = a.min_displacement * 1e3
             for s in (-1, 1):
                 ax.axvspan(s * md, s * xm, color="C0", alpha=0.08)
-            ax.axhline(a.Ap * 1e6, color="C0", label=f"Ap = {a.Ap * 1e6:.4g} mm$^2$ (spread {100 * a.spread:.1f}%)")
+            ax.axhline(a.Ap * 1e6, color="C0", label=f"Ap = {a.Ap * 1e6:.4g} mm² (spread {100 * a.spread:.1f}%)")
             # points near x = 0 amplify the noise of V: keep the axis on the plateau's scale
             top = max(float(ap[plateau].max()), a.Ap) * 1e6
             ax.set_ylim(0.5 * a.Ap * 1e6, top + 0.2 * a.Ap * 1e6)
-            ax.set(xlabel="top displacement x$_r$ [mm]", ylabel="Ap(x) = V$_r$/x$_r$ [mm$^2$]",
+            ax.set(xlabel="top displacement x_r [mm]", ylabel="Ap(x) = V_r/x_r [mm²]",
                    title="equivalent piston area")
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    save(fig, path, dpi=110)
+    save(fig, path)

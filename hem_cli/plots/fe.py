@@ -17,7 +17,7 @@ def plot_deformed(result, path, *, scale: float = 1.0, title: str | None = None)
     pts = np.asarray(result.points) * 1e3
     u = np.asarray(result.final_displacement) * 1e3 * scale
     cells = np.asarray(result.cells)
-    fig = figure(figsize=(5, 5))
+    fig = figure(figsize=(5, 5), dpi=120)
     ax = fig.subplots()
     ax.add_collection(PolyCollection(pts[cells], facecolors="none", edgecolors="0.75", linewidths=0.5))
     ax.add_collection(PolyCollection((pts + u)[cells], facecolors=(0.2, 0.4, 0.8, 0.25),
@@ -33,4 +33,4 @@ def plot_deformed(result, path, *, scale: float = 1.0, title: str | None = None)
     last = f"x = {result.displacement[-1] * 1e3:.3g} mm, p = {result.pressure[-1] / 1e3:.3g} kPa"
     ax.set_title(title or f"{result.kind}: {last}" + (f" (x{scale:g})" if scale != 1 else ""))
     fig.tight_layout()
-    save(fig, path, dpi=120)
+    save(fig, path)

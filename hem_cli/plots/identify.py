@@ -4,34 +4,40 @@ dp/q over frequency, measured against the identified model."""
 from __future__ import annotations
 
 
-def plot_identification(result, records, path, *, max_points: int = 20000, zoom: float = 0.25) -> None:
-    """Five panels per record, column-stacked: the whole record (dp measured, raw, light), a zoom
+def plot_identification(result, records, path, *, zoom: float = 0.25) -> None:
+    """Three panels per record, column-stacked: the whole record (dp measured, raw, light), a zoom
     of `zoom` seconds from its middle (raw, the regression domain's window means, the prediction),
-    the residual measured - predicted over the zoom, beside the raw signal's scale, and the
-    impedance Z = dp/q over frequency, magnitude and phase, of the record against the identified
-    model by one estimator (core.impedance). Writes `path` (PNG, ...)."""
+    the residual measured - predicted over the zoom, beside the raw signal's scale; below, across
+    the columns, the impedance Z = dp/q over frequency, magnitude and phase, of every record (one
+    colour each) against the identified model by one estimator (core.impedance). The whole record
+    is drawn decimated to the figure's pixel columns (every peak kept, plots.decimate). Writes
+    `path` (PNG, ...)."""
     from pathlib import Path
 
     import numpy as np
+    from matplotlib.ticker import MaxNLocator
 
     from hem_cli.core.impedance import MIN_COHERENCE, impedance_spectrum
-    from hem_cli.plots import figure, plain_log_ticks, save
+    from hem_cli.plots import figure, plain_log_ticks, plot_long, save
 
     n = len(records)
-    fig = figure(figsize=(5.5 * n, 12.5))
-    axes = fig.subplots(5, n, squeeze=False, gridspec_kw={"height_ratios": [1.4, 2.2, 1.2, 1.8, 1.2]})
+    fig = figure(figsize=(5.5 * n, 12.5), dpi=100)
+    grid = fig.add_gridspec(5, n, height_ratios=[1.4, 2.2, 1.2, 2.0, 1.3])
+    mag = fig.add_subplot(grid[3, :])
+    phase = fig.add_subplot(grid[4, :], sharex=mag)
     I, R1, R2 = (e.value for e in result.estimates)
     for i, rec in enumerate(records):
-        whole, top, bot = axes[0, i], axes[1, i], axes[2, i]
+        whole = fig.add_subplot(grid[0, i])
+        bot = fig.add_subplot(grid[2, i])
+        top = fig.add_subplot(grid[1, i], sharex=bot)
         t, dp = np.asarray(rec.t, float), np.asarray(rec.dp, float)
-        step = max(1, t.size // max_points)
-        whole.plot(t[::step], dp[::step] / 1e3, color="0.6", lw=0.5)
+        plot_long(whole, t, dp / 1e3, color="0.6", lw=0.5, rasterized=True)
         mid = 0.5 * (t[0] + t[-1])
         lo, hi = mid - 0.5 * zoom, mid + 0.5 * zoom
         whole.axvspan(lo, hi, color="C0", alpha=0.15)
+        whole.xaxis.set_major_locator(MaxNLocator(5, steps=[1, 2, 5, 10]))
         name = Path(str(getattr(rec, "source", f"record {i + 1}"))).name
-        whole.set_title(f"{name}: dp [kPa] over {t[-1] - t[0]:.3g} s",
-                        fontsize=9)
+        whole.set_title(f"{name}: dp [kPa] over {t[-1] - t[0]:.3g} s", fontsize=9)
         whole.set_xlabel("time [s]", fontsize=8)
         raw = (t >= lo) & (t <= hi)
         top.plot(t[raw], dp[raw] / 1e3, color="0.7", lw=0.6, label="dp measured (raw)")
@@ -45,35 +51,39 @@ def plot_identification(result, records, path, *, max_points: int = 20000, zoom:
             bot.set_title(f"residual [kPa] (the raw dp spans {scale:.3g} kPa here)", fontsize=8)
         top.set_title(f"zoom {lo:.3g}-{hi:.3g} s: dp [kPa]", fontsize=8)
         top.set_ylabel("dp [kPa]")
+        top.tick_params(labelbottom=False)
         bot.set_ylabel("residual [kPa]")
         bot.set_xlabel("time [s]")
-        top.sharex(bot)
-        mag, phase = axes[3, i], axes[4, i]
+        bot.xaxis.set_major_locator(MaxNLocator(6))
+        if i == 0:
+            top.legend(fontsize=7, loc="upper right")
         z = impedance_spectrum(t, dp, rec.q, I, R1, R2, max_frequency=result.max_frequency, source=name)
         ok, weak = z.coherent, ~z.coherent
+        color = f"C{i % 10}"
         for ax, val in ((mag, np.abs), (phase, lambda v: np.degrees(np.angle(v)))):
-            ax.plot(z.frequency[ok], val(z.measured[ok]), ".", ms=2.5, color="0.3", label="measured")
+            ax.plot(z.frequency[ok], val(z.measured[ok]), ".", ms=2.5, color=color,
+                    label=f"{name} measured: rms misfit {100 * z.rms_error:.2g} % "
+                          f"({z.resolution:.2g} Hz lines, {z.segments} segments)")
             if weak.any():
-                ax.plot(z.frequency[weak], val(z.measured[weak]), "x", ms=3, color="0.75",
-                        label=f"measured, coherence < {MIN_COHERENCE:g}")
-            ax.plot(z.frequency[ok], val(z.model[ok]), "-", lw=1.1, color="C1", label="identified model")
-            ax.set_xscale("log")
-        mag.set_yscale("log")
-        mag.set_title(f"impedance |dp/q| [N·s/m⁵]: rms misfit {100 * z.rms_error:.2g} % "
-                      f"({z.resolution:.2g} Hz lines, {z.segments} segments)", fontsize=8)
-        mag.set_ylabel("|Z| [N·s/m⁵]")
-        phase.set_title("phase of dp against q [deg] (90: inertance, 0: resistance)", fontsize=8)
-        phase.set_ylabel("phase [deg]")
-        phase.set_xlabel("frequency [Hz]")
-        phase.set_ylim(-5, 95)
-        mag.sharex(phase)
-        plain_log_ticks(phase.xaxis)
-        for ax in (mag, phase):
-            ax.grid(True, which="both", lw=0.3, alpha=0.5)
-    axes[1, 0].legend(fontsize=7, loc="upper right")
-    for i in range(n):
-        axes[3, i].legend(fontsize=7, loc="upper left")
+                ax.plot(z.frequency[weak], val(z.measured[weak]), "x", ms=3, color=color, alpha=0.4,
+                        label=f"{name}, coherence < {MIN_COHERENCE:g}")
+            ax.plot(z.frequency[ok], val(z.model[ok]), "-", lw=1.1, color=color, alpha=0.8,
+                    label=f"{name} identified model")
+    mag.set_xscale("log")
+    mag.set_yscale("log")
+    mag.set_title("impedance |dp/q| [N·s/m⁵] of each record (markers) against the identified model (lines)",
+                  fontsize=8)
+    mag.set_ylabel("|Z| [N·s/m⁵]")
+    mag.tick_params(labelbottom=False)
+    mag.legend(fontsize=7, loc="upper left", ncol=max(1, min(n, 3)))
+    phase.set_title("phase of dp against q [deg] (90: inertance, 0: resistance)", fontsize=8)
+    phase.set_ylabel("phase [deg]")
+    phase.set_xlabel("frequency [Hz]")
+    phase.set_ylim(-5, 95)
+    plain_log_ticks(phase.xaxis)
+    for ax in (mag, phase):
+        ax.grid(True, which="both", lw=0.3, alpha=0.5)
     est = ", ".join(f"{e.name} = {e.value:.4g} ± {e.stderr:.2g}" for e in result.estimates)
     fig.suptitle(f"{result.kind} ({result.method}): {est}; R² = {result.r2:.5f}", fontsize=9)
     fig.tight_layout()
-    save(fig, path, dpi=100)
+    save(fig, path)

@@ -19,16 +19,14 @@ def plot_ogden_fit(fit, cases, path) -> None:
 
     from hem_cli.core.ogden import nominal_stress
 
-    fig = figure(figsize=(6.4, 6.0))
-    gs = fig.add_gridspec(2, 1, height_ratios=(3, 1.2), hspace=0.08)
-    ax = fig.add_subplot(gs[0])
-    axr = fig.add_subplot(gs[1], sharex=ax)
+    fig = figure(figsize=(6.4, 6.0), dpi=110)
+    ax, axr = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": (3, 1.2)})
     relative = fit.weighting == "relative"
     for i, case in enumerate(cases):
         color = f"C{i}"
         lam, p = np.asarray(case.stretch, float), np.asarray(case.stress, float)
         q = next((c for c in fit.cases if c.source == case.source and c.mode == case.mode), None)
-        extra = f", R$^2$ = {q.r2:.4f}, rms {100 * q.rms_rel:.1f}%" if q is not None else ""
+        extra = f", R² = {q.r2:.4f}, rms {100 * q.rms_rel:.1f}%" if q is not None else ""
         ax.plot(lam, p * 1e-6, "o", ms=4, mfc="none", color=color,
                 label=f"{_LABEL.get(case.mode, case.mode)} ({case.source}){extra}")
         lo, hi = min(lam.min(), 1.0), max(lam.max(), 1.0)
@@ -49,4 +47,5 @@ def plot_ogden_fit(fit, cases, path) -> None:
     axr.axhline(0.0, color="0.4", lw=0.8)
     axr.set(xlabel="stretch [1]", ylabel="residual [%]" if relative else "residual [MPa]")
     axr.grid(alpha=0.3)
-    save(fig, path, dpi=110, bbox_inches="tight")
+    fig.tight_layout(h_pad=0.4)
+    save(fig, path)

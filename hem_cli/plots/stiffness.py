@@ -15,14 +15,14 @@ def plot_stiffness(result, displacement, force, path) -> None:
 
     x = np.asarray(displacement, dtype=float)
     f = np.asarray(force, dtype=float)
-    fig = figure(figsize=(6.4, 4.4))
+    fig = figure(figsize=(6.4, 4.4), dpi=110)
     ax = fig.subplots()
     ax.plot(x * 1e3, f, ".", ms=3, color="0.35", label="data")
     lo, hi = result.window
     ax.axvspan(lo * 1e3, hi * 1e3, color="C0", alpha=0.08, label="window")
     xs = np.linspace(lo, hi, 50)
     ax.plot(xs * 1e3, result.line_slope * xs + result.line_intercept, "C0-",
-            label=f"line {result.line_slope * 1e-3:.4g} N/mm, R$^2$ = {result.r2:.4f}")
+            label=f"line {result.line_slope * 1e-3:.4g} N/mm, R² = {result.r2:.4f}")
     if result.method == "tangent":
         span = 0.15 * (x.max() - x.min())
         xt = np.linspace(result.at - span, result.at + span, 20)
@@ -36,4 +36,4 @@ def plot_stiffness(result, displacement, force, path) -> None:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    save(fig, path, dpi=110)
+    save(fig, path)

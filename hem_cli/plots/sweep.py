@@ -27,11 +27,11 @@ def plot_sweep(result, path, measured=None, direction=None, title=None):
     freqs, amps = np.unique(r.frequency), np.unique(r.amplitude)
     full = freqs.size * amps.size == r.frequency.size
     if full and freqs.size >= 3 and amps.size >= 3:
-        save(_map(r, freqs, amps), path, dpi=120)
+        save(_map(r, freqs, amps), path)
         return
     by_amplitude = amps.size > freqs.size
     overlay = measured is not None and not by_amplitude
-    fig = figure(figsize=(7.5, 8.5 if overlay else 7))
+    fig = figure(figsize=(7.5, 8.5 if overlay else 7), dpi=120)
     axes = fig.subplots(3 if overlay else 2, 1, sharex=True,
                         gridspec_kw={"height_ratios": (2, 2, 1) if overlay else (1, 1)})
     a1, a2 = axes[0], axes[1]
@@ -106,7 +106,7 @@ def plot_sweep(result, path, measured=None, direction=None, title=None):
     a1.set_title(f"{title + ': ' if title else ''}Kd and loss angle, {what}", fontsize="medium")
     fig.legend(handles, labels, loc="lower center", ncol=min(3, len(labels)), fontsize="small", frameon=False)
     fig.tight_layout(rect=(0, 0.04 + 0.025 * ((len(labels) - 1) // 3), 1, 1))
-    save(fig, path, dpi=120)
+    save(fig, path)
 
 
 def _spans(x, flag):
@@ -140,7 +140,7 @@ def _map(r, freqs, amps):
     """Filled contours of Kd and the loss angle over (frequency, amplitude), log axes."""
     from hem_cli.plots import figure
 
-    fig = figure(figsize=(11, 4.5))
+    fig = figure(figsize=(11, 4.5), dpi=120)
     axes = fig.subplots(1, 2, sharey=True)
     Fg, Ag = np.meshgrid(freqs, amps * 1e3)
     kd = np.full(Fg.shape, np.nan)
@@ -175,7 +175,7 @@ def plot_history(history, path, gap=None):
     from hem_cli.plots import figure, save
 
     h = history
-    fig = figure(figsize=(11, 10))
+    fig = figure(figsize=(11, 10), dpi=110)
     grid = fig.add_gridspec(7, 2, width_ratios=(1.6, 1))
     t = h.t * 1e3
     series = (("x [mm]", h.x * 1e3), ("F [N]", h.F), ("P1 [kPa]", h.P1 / 1e3), ("P2 [kPa]", h.P2 / 1e3),
@@ -203,4 +203,4 @@ def plot_history(history, path, gap=None):
     fig.suptitle(f"{h.frequency:g} Hz, {h.amplitude * 1e3:g} mm peak: Kd {abs(h.K) / 1e3:.4g} N/mm, loss angle "
                  f"{np.degrees(np.angle(h.K)):.3g} deg, state {h.state}")
     fig.tight_layout()
-    save(fig, path, dpi=110)
+    save(fig, path)
