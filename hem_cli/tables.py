@@ -165,7 +165,6 @@ class Table:
         The array is new on every call (never a view of the table), so the caller may change it in place.
         """
         import numpy as np
-        import pandas as pd
 
         if name not in self.names:
             return None
@@ -180,6 +179,8 @@ class Table:
             )
         if _is_arrow(self.data):
             return self._get_arrow(header, unit, target)
+        import pandas as pd  # a file with text or comments inside: read by pandas
+
         col = self.data[header]
         if not pd.api.types.is_numeric_dtype(col) or pd.api.types.is_bool_dtype(col):
             values = self._coerce(col, header)
@@ -229,7 +230,7 @@ class Table:
         out = np.empty(len(column))
         i = 0
         for chunk in column.chunks:
-            raw = chunk.to_numpy(zero_copy_only=False)
+            raw = _float64_view(chunk)
             part = out[i:i + raw.size]
             if factor == 1.0:
                 part[...] = raw
@@ -242,6 +243,15 @@ class Table:
                 raise InputError(f"column '{header}' holds {shown}", where=f"{self.path}:{self.line_of(row)}")
             i += raw.size
         return out
+
+
+def _float64_view(chunk):
+    """The values of a float64 pyarrow array without nulls as a read-only numpy view of its data
+    buffer (no copy; unlike Array.to_numpy, which imports pandas, half a second of a command's
+    start)."""
+    import numpy as np
+
+    return np.frombuffer(chunk.buffers()[1], dtype=np.float64, count=len(chunk), offset=8 * chunk.offset)
 
 
 def read_table(path: str | Path, *, units: Mapping[str, str] | None = None, max_rows: int | None = None) -> Table:
@@ -444,8 +454,6 @@ def _read_frame(path: str, size: int, header_line: int, header: list[str], max_r
     file could break a limit: its rows where its size allows more than `_row_limit` of them (a
     row of n columns takes at least max(n, 2) bytes), its lines before pandas reads it.
     """
-    import pandas as pd
-
     counted = size + 1 > _row_limit(len(header), max_rows) * max(len(header), 2)
     if counted:
         _check_values(path, size, header_line, len(header), max_rows)
@@ -454,6 +462,8 @@ def _read_frame(path: str, size: int, header_line: int, header: list[str], max_r
         return table
     if not counted:
         _check_values(path, size, header_line, len(header), max_rows)
+    import pandas as pd  # only where pyarrow's all-numbers read does not serve
+
     n_comment = header_line - 1
     try:
         frame = pd.read_csv(path, skiprows=n_comment, engine="pyarrow")

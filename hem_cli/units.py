@@ -30,8 +30,27 @@ EXAMPLE_UNIT = {"m": "mm", "Pa": "kPa", "N/m": "N/mm", "m^2": "mm^2", "m^5/N": "
 
 
 @lru_cache(maxsize=1)
+def _pint():
+    """The pint module, imported without its dask integration: pint imports dask whenever it is
+    installed (0.2 s of every command's start; the study extra installs it), and hem never gives
+    pint a dask array. A process that has imported dask already (a study's workers) keeps it."""
+    import sys
+
+    hidden = "dask" not in sys.modules
+    if hidden:
+        sys.modules["dask"] = None  # importlib.util.find_spec("dask") is None: pint's HAS_DASK is False
+    try:
+        import pint
+    finally:
+        if hidden and sys.modules.get("dask", 0) is None:
+            del sys.modules["dask"]
+    return pint
+
+
+@lru_cache(maxsize=1)
 def registry():
-    import pint
+    """pint's UnitRegistry, built once per process (its parsed definitions cached on disk)."""
+    pint = _pint()
 
     try:  # the parsed definitions are cached on disk: 0.2 s -> 0.03 s for every later run
         ureg = pint.UnitRegistry(cache_folder=":auto:")
@@ -51,7 +70,7 @@ def normalise_unit(unit: str) -> str:
 @lru_cache(maxsize=512)
 def _factor(unit: str, target: str) -> float:
     """Factor f with value_in_target = f * value_in_unit; raises InputError on a bad unit."""
-    import pint
+    pint = _pint()
 
     ureg = registry()
     try:

@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.stats
 
 from hem_cli.core.fitstats import (
     check_in_range,
@@ -186,7 +185,9 @@ def piston_area(displacement, volume, *, min_displacement: float = 2e-3, source:
     if deg == 3 and n > 4:
         rss0 = float(np.sum(res**2))
         F = ((rss0 - rss1) / 2) / (rss1 / (n - 3)) if rss1 > 0 else np.inf
-        trend_p = float(scipy.stats.f.sf(F, 2, n - 3))
+        from scipy.special import fdtrc  # scipy.stats.f.sf's own function, without importing scipy.stats (1 s)
+
+        trend_p = float(fdtrc(2, n - 3, F))
     scatter = float(np.sqrt(np.mean((vp / xp - trend) ** 2)) / ap)
     warnings: list[str] = []
     if spread > 0.02 and not trend_p >= 0.01:

@@ -58,8 +58,6 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from scipy import stats
-from scipy.signal import savgol_filter
 
 from hem_cli.core import fitstats
 from hem_cli.errors import InputError
@@ -209,6 +207,8 @@ def flow_from_displacement(t, x, p1, Ap: float, C1: float, *, sg_window: int | N
     if sg_window is None:
         dx, dp1 = np.gradient(x, dt), np.gradient(p1, dt)
     else:
+        from scipy.signal import savgol_filter
+
         dx = savgol_filter(x, sg_window, 3, deriv=1, delta=dt)
         dp1 = savgol_filter(p1, sg_window, 3, deriv=1, delta=dt)
     return Ap * dx - C1 * dp1
@@ -371,6 +371,8 @@ def _design(t, dp, q, dt, method, window_samples):
         sl = slice(h, n - h)
         po = min(3, w - 1)
         qq = np.abs(q) * q
+        from scipy.signal import savgol_filter
+
         # the same low-pass on every column keeps the equation consistent in the filter's band
         cols = [savgol_filter(q, w, po, deriv=1, delta=dt)] + [savgol_filter(f, w, po) for f in (q, qq, dp)]
         a = np.stack([c[sl] for c in cols])
@@ -564,7 +566,9 @@ def identify(records: Sequence[Record], kind: str = "inertia-track", method: str
         se_method = f"block bootstrap ({n_blocks} blocks, {n_boot} replicates, seed {seed})"
     se = fitstats.standard_errors(cov)
     dof = max(n_blocks - p, 1)
-    tq = float(stats.t.ppf(0.975, dof))
+    from scipy.special import stdtrit  # scipy.stats.t.ppf's own function, without importing scipy.stats (1 s)
+
+    tq = float(stdtrit(dof, 0.975))
     if n_blocks < 30:
         warns.append(f"only {n_blocks} blocks for the standard errors: they are rough (use longer records)")
 
