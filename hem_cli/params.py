@@ -44,6 +44,7 @@ TEXT_KEYS: dict[str, tuple[str, ...] | None] = {
     "mount.description": None,
     "rubber.ogden.convention": ("ogden", "abaqus"),
     "decoupler.contact": ("stop", "resistance", "spring"),
+    "chamber.cavitation": ("flag", "model"),
 }
 ENTRY_FIELDS = ("value", "unit", "stderr", "provenance", "note")
 SECTION_ORDER = ("schema", "mount", "rubber", "fluid", "chamber", "inertia_track", "decoupler", "provenance")
@@ -492,8 +493,12 @@ def lp_params(pset: ParameterSet):
     Defaults: Ri2 = Rd2 = 0 when absent (a linear track or decoupler); Br = 0 when only a
     hysteretic rubber.loss_factor is given. Without any decoupler key the model has no decoupler.
     The stop contact (the default law) takes E and gamma from `lp_model.stop_defaults` (from Ap
-    and C1) where the set gives neither; the other laws need both.
+    and C1) where the set gives neither; the other laws need both. `chamber.cavitation: model`
+    gives the model the upper chamber's gas-vapour bubble (`core.cavitation.Cavitation`: gas
+    volume chamber.gas_volume, default 0.1 cm^3 at atmospheric; the vapour and static pressures
+    of `cavitation_conditions`); `flag` (the default) only flags cavitation.
     """
+    from hem_cli.core.cavitation import DEFAULT_GAS_VOLUME, Cavitation
     from hem_cli.core.lp_model import Decoupler, LPParams, stop_defaults
 
     loss_factor = pset.value("rubber.loss_factor")
@@ -511,10 +516,16 @@ def lp_params(pset: ParameterSet):
             Id=pset.require("decoupler.Id"), Rd1=pset.require("decoupler.Rd1"), Rd2=pset.value("decoupler.Rd2", 0.0),
             Ad=pset.require("decoupler.Ad"), gap=pset.require("decoupler.gap"), E=E, gamma=gamma, contact=contact,
         )
+    cavitation = None
+    if pset.text.get("chamber.cavitation", "flag") == "model":
+        p_static, vapour = cavitation_conditions(pset)
+        cavitation = Cavitation(gas_volume=pset.value("chamber.gas_volume", DEFAULT_GAS_VOLUME),
+                                vapour_pressure=vapour, static_pressure=p_static)
     return LPParams(
         Kr=pset.require("rubber.Kr"), Br=br, Ap=pset.require("chamber.Ap"), C1=pset.require("chamber.C1"),
         C2=pset.require("chamber.C2"), Ii=pset.require("inertia_track.Ii"), Ri1=pset.require("inertia_track.Ri1"),
         Ri2=pset.value("inertia_track.Ri2", 0.0), loss_factor=loss_factor, decoupler=decoupler,
+        cavitation=cavitation,
     )
 
 

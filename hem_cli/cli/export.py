@@ -94,7 +94,7 @@ def table_command(
         record = provenance_record(_this_command(), inputs=inputs_of(params), method=table.result.method)
         doc = table.to_document(sweep_commands=[command], provenance=record)
         write_atomic(json_out, json.dumps(doc, indent=1) + "\n")
-    write_text_result(sweep_csv(sweep_rows(table.result, *cavitation_conditions(pset)), header), out)
+    write_text_result(sweep_csv(sweep_rows(table.result, *cavitation_conditions(pset), model.cavitation is not None), header), out)
     error = unconverged_error(table.result)
     if error:
         raise error

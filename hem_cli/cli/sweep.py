@@ -101,8 +101,9 @@ def sweep_command(
     result = sweep(model, freqs, amps, linear=linear) if rig is None else stepped_sweep(model, freqs, amps, rig)
     for w in result.warnings:
         warn(w)
-    rows = sweep_rows(result, p_static, vapour)
-    cavitation = cavitation_warning(rows, vapour)
+    modelled = model.cavitation is not None
+    rows = sweep_rows(result, p_static, vapour, modelled)
+    cavitation = cavitation_warning(rows, vapour, modelled)
     if cavitation:
         warn(cavitation)
     if plot:  # the plot first, the result last: a failure leaves no result without its plot
@@ -164,7 +165,7 @@ def simulate_command(
 
     Example: hem simulate mount.yaml --freq 10 --amplitude 1mm --cycles 3 -o history.csv --plot history.png
     """
-    from hem_cli.core.cavitation import absolute_minimum
+    from hem_cli.core.cavitation import absolute_minimum, cavity_pressure
     from hem_cli.core.sweep import simulate
     from hem_cli.params import cavitation_conditions
     from hem_cli.units import check_count, parse_frequency
@@ -184,7 +185,12 @@ def simulate_command(
     for w in history.warnings:
         warn(w)
     lowest = absolute_minimum(history.P1.min(), p_static)
-    if lowest < vapour:
+    if model.cavitation is not None:
+        if lowest < cavity_pressure(vapour, p_static):
+            warn(f"cavitation: the upper chamber's gas-vapour bubble grows to over ten times its volume at rest (absolute "
+                 f"pressure down to {lowest / 1e3:.4g} kPa, vapour pressure {vapour / 1e3:.3g} kPa), modelled "
+                 "(chamber.cavitation: model)")
+    elif lowest < vapour:
         warn(f"cavitation: the upper chamber's absolute pressure falls to {lowest / 1e3:.4g} kPa, below the fluid's vapour "
              f"pressure {vapour / 1e3:.3g} kPa, where the LP model's incompressible fluid does not hold (P1 in the CSV is "
              f"gauge, relative to the static pressure {p_static / 1e3:.3g} kPa over atmospheric)")

@@ -21,18 +21,21 @@ MIN_AMPLITUDE, MAX_AMPLITUDE = 1e-9, 0.1  # [m] peak amplitudes swept or simulat
 # millimetres; below a nanometre the marched test's arithmetic underflows
 
 
-def sweep_rows(result, p_static: float = 0.0, vapour: float | None = None) -> list[tuple]:
+def sweep_rows(result, p_static: float = 0.0, vapour: float | None = None, modelled: bool = False) -> list[tuple]:
     """Rows of the sweep CSV in its display units (SWEEP_COLUMNS): floats, bools and the state.
     P1_abs_min is the upper chamber's lowest absolute pressure (core.cavitation, with the static
-    pressure p_static), cavitation where it is below the vapour pressure (default water-glycol's)."""
+    pressure p_static), cavitation where it is below the vapour pressure (default water-glycol's),
+    or for a set with the cavitation model (modelled) where its bubble holds a cavity
+    (`core.cavitation.cavity_pressure`)."""
     import numpy as np
 
-    from hem_cli.core.cavitation import WATER_GLYCOL_VAPOUR_PRESSURE, absolute_minimum
+    from hem_cli.core.cavitation import WATER_GLYCOL_VAPOUR_PRESSURE, absolute_minimum, cavitates
 
     n = len(result.frequency)
     nan = np.full(n, np.nan)
-    p_min = absolute_minimum(nan if result.P1_min is None else result.P1_min, p_static)
-    cavitation = p_min < (WATER_GLYCOL_VAPOUR_PRESSURE if vapour is None else vapour)
+    P1_min = nan if result.P1_min is None else result.P1_min
+    p_min = absolute_minimum(P1_min, p_static)
+    cavitation = cavitates(P1_min, p_static, WATER_GLYCOL_VAPOUR_PRESSURE if vapour is None else vapour, modelled)
     contact = nan if result.decoupler_contact is None else result.decoupler_contact
     numbers = (result.frequency, result.amplitude * 1e3, result.K_storage / 1e3, result.K_loss / 1e3, result.K_dyn / 1e3,
                result.loss_angle, result.distortion, result.residual, result.decoupler_offset)
@@ -53,13 +56,18 @@ def sweep_csv(rows: list[tuple], header: str | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
-def cavitation_warning(rows: list[tuple], vapour: float) -> str | None:
+def cavitation_warning(rows: list[tuple], vapour: float, modelled: bool = False) -> str | None:
     """The warning for the points of `sweep_rows` where the upper chamber cavitates, or None."""
     hit = [r for r in rows if r[-1]]
     if not hit:
         return None
     worst = min(hit, key=lambda r: r[-2])
     where = ", ".join(f"{r[0]:.4g} Hz at {r[1]:g} mm" for r in hit[:4]) + (f" and {len(hit) - 4} more" if len(hit) > 4 else "")
+    if modelled:
+        return (f"cavitation at {len(hit)} point{'s' * (len(hit) > 1)} ({where}): the upper chamber's gas-vapour bubble "
+                f"grows to over ten times its volume at rest (absolute pressure down to {worst[-2]:.4g} kPa at "
+                f"{worst[0]:.4g} Hz, {worst[1]:g} mm; vapour pressure {vapour / 1e3:.3g} kPa), modelled "
+                "(chamber.cavitation: model): flagged in the cavitation column")
     return (f"cavitation at {len(hit)} point{'s' * (len(hit) > 1)} ({where}): the upper chamber's absolute pressure falls "
             f"below the fluid's vapour pressure {vapour / 1e3:.3g} kPa (down to {worst[-2]:.4g} kPa at {worst[0]:.4g} Hz, "
             f"{worst[1]:g} mm), where the LP model's incompressible fluid does not hold: flagged in the cavitation column")

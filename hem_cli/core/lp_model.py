@@ -37,6 +37,12 @@ The sum C1 P1 + C2 P2 - Ap x is conserved by the equations (its time derivative 
 the mean pressure level, which the periodic problem leaves free; this module sets it to zero
 (mean gauge pressure level zero), so P2 = (Ap x - C1 P1) / C2 and the state is (P1, Qi[, Qd, xd]).
 
+Cavitation (`cavitation`, a `core.cavitation.Cavitation`; None: the flag only): a gas-vapour bubble
+in the upper chamber adds its compliance C_g(P1) to C1 and its released volume dV(P1) to the
+invariant (`core.cavitation`):
+    (C1 + C_g(P1)) dP1/dt = Ap dx/dt - Qi - Qd,     C1 P1 - dV(P1) + C2 P2 - Ap x = 0.
+The model is then not odd-symmetric in x (the bubble grows under tension only).
+
 Rubber damping: viscous `Br` by default. With `loss_factor` (eta) the rubber is hysteretic instead
 (Br is then ignored): in the time domain it is realised per excitation frequency as the equivalent
 viscous damper Br_eq = eta Kr / w, which is exact for the first harmonic, so F1/X1 contains
@@ -51,10 +57,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hem_cli.core.cavitation import Cavitation, gas_release
 from hem_cli.core.parameters import PARAMETERS
 from hem_cli.errors import InputError
 
 __all__ = [
+    "Cavitation",
     "Decoupler",
     "LPParams",
     "CONTACT_LAWS",
@@ -64,6 +72,7 @@ __all__ = [
     "is_linear",
     "rhs",
     "force",
+    "lower_pressure",
 ]
 
 
@@ -125,6 +134,8 @@ class LPParams:
     Ri2 : float [N s^2/m^8]  inertia-track quadratic resistance (Ri2 |Qi| Qi)
     loss_factor : float or None [-]  hysteretic rubber loss factor eta (replaces Br)
     decoupler : Decoupler or None  (None: no decoupler, Qd = 0)
+    cavitation : Cavitation or None  the upper chamber's gas-vapour bubble (None: none, the
+        cavitation is only flagged)
     """
 
     Kr: float
@@ -137,6 +148,7 @@ class LPParams:
     Ri2: float = 0.0
     loss_factor: float | None = None
     decoupler: Decoupler | None = None
+    cavitation: Cavitation | None = None
 
 
 def _check(name: str, value, *, positive: bool, where: str | None) -> float:
@@ -161,13 +173,23 @@ def validate_params(params: LPParams, *, source: str | None = None) -> None:
 
     Signs from the parameter table (core.parameters): positive Kr, C1, C2, Ap, Ii, Id, Ad, gap;
     non-negative Br, loss_factor, Ri1, Ri2, Rd1, Rd2, E, gamma; checked in the table's order. All
-    finite. Spring contact needs gamma an odd integer; Ad must be smaller than Ap.
+    finite. Spring contact needs gamma an odd integer; Ad must be smaller than Ap. A cavitation
+    model needs a positive gas volume and a vapour pressure below the static absolute pressure.
     """
     if not isinstance(params, LPParams):
         raise InputError(f"expected LPParams, got {type(params).__name__}", where=source)
     for p in _MODEL_PARAMETERS:
         if not p.in_decoupler and not (p.name == "loss_factor" and params.loss_factor is None):
             _check(p.name, getattr(params, p.name), positive=p.sign == "positive", where=source)
+    cav = params.cavitation
+    if cav is not None:
+        if not isinstance(cav, Cavitation):
+            raise InputError(f"cavitation: expected Cavitation, got {type(cav).__name__}", where=source)
+        _check("chamber.gas_volume", cav.gas_volume, positive=True, where=source)
+        _check("fluid.vapour_pressure", cav.vapour_pressure, positive=False, where=source)
+        if not (math.isfinite(cav.static_pressure) and cav.s0 > 0):
+            raise InputError(f"fluid.vapour_pressure = {cav.vapour_pressure:g} Pa is not below the upper chamber's "
+                             f"absolute pressure at rest, {cav.s0 + cav.vapour_pressure:g} Pa", where=source)
     d = params.decoupler
     if d is None:
         return
@@ -211,12 +233,14 @@ def viscous_equivalent(params: LPParams, frequency_hz: float) -> LPParams:
 
 
 def is_linear(params: LPParams) -> bool:
-    """True when the model is linear: Ri2 = 0 and, with a decoupler, Rd2 = 0 and E = 0.
+    """True when the model is linear: Ri2 = 0, no cavitation model and, with a decoupler, Rd2 = 0
+    and E = 0.
 
     (The force formula still switches at |xd| = gap; the closed form assumes |xd| < gap.)
     """
     d = params.decoupler
-    return params.Ri2 == 0 and (d is None or (d.Rd2 == 0 and d.E == 0))
+    return (params.Ri2 == 0 and params.cavitation is None
+            and (d is None or (d.Rd2 == 0 and d.E == 0)))
 
 
 def _check_positive(values, what: str, unit: str) -> np.ndarray:
@@ -239,7 +263,8 @@ def closed_form_stiffness(params: LPParams, frequency_hz, *, force_linear: bool 
 
     Valid only for the linear model: Ri2 = 0 and, with a decoupler, Rd2 = 0 and E = 0 (no contact),
     with the plate free (|xd| < gap) throughout; raises InputError otherwise, unless
-    `force_linear` is set, in which case Ri2, Rd2 and the contact are dropped (the linearised model).
+    `force_linear` is set, in which case Ri2, Rd2 and the contact are dropped and a cavitation
+    model's bubble enters with its compliance at rest, C1 + C_g(0) (the linearised model).
 
     Derivation, phasors x = X e^{jwt} (s = jw), with the track impedance Zi = s Ii + Ri1 and the
     decoupler impedance Zd = s Id + Rd1 in parallel, admittance Y = 1/Zi + 1/Zd (Y = 1/Zi without
@@ -260,7 +285,7 @@ def closed_form_stiffness(params: LPParams, frequency_hz, *, force_linear: bool 
     f = _check_frequency(frequency_hz)
     if not force_linear and not is_linear(params):
         raise InputError(
-            "closed_form_stiffness: the model is nonlinear (Ri2, Rd2 or contact E non-zero)",
+            "closed_form_stiffness: the model is nonlinear (Ri2, Rd2 or contact E non-zero, or cavitation)",
             hint="use sweep(); or force_linear=True for the linearised model",
         )
     p = params
@@ -276,22 +301,32 @@ def closed_form_stiffness(params: LPParams, frequency_hz, *, force_linear: bool 
 def linear_phasors(p: LPParams, w) -> list[np.ndarray]:
     """State phasors (P1, Qi[, Qd, xd]) per unit X of the linear model (`closed_form_stiffness`'s
     derivation) at angular frequencies w; Ri2, Rd2 and the contact are not in it (the linearised
-    model). Phasor convention: x = Im(X e^{jwt}) = X sin(wt), so a state z(t) = Im(Z e^{jwt})
-    and z(0) = Im(Z)."""
+    model; a cavitation model's bubble by its compliance at rest, in C1). Phasor convention:
+    x = Im(X e^{jwt}) = X sin(wt), so a state z(t) = Im(Z e^{jwt}) and z(0) = Im(Z)."""
     s = 1j * np.asarray(w, float)
+    C1 = p.C1 if p.cavitation is None else p.C1 + p.cavitation.rest_compliance()
     Zi = s * p.Ii + p.Ri1
     Y = 1.0 / Zi
     d = p.decoupler
     if d is not None:
         Zd = s * d.Id + d.Rd1
         Y = Y + 1.0 / Zd
-    dP = (p.Ap / p.C1) / (1.0 + Y * (1.0 / p.C1 + 1.0 / p.C2) / s)
-    P1 = (p.Ap - Y * dP / s) / p.C1
+    dP = (p.Ap / C1) / (1.0 + Y * (1.0 / C1 + 1.0 / p.C2) / s)
+    P1 = (p.Ap - Y * dP / s) / C1
     ph = [P1, dP / Zi]
     if d is not None:
         Qd = dP / Zd
         ph += [Qd, Qd / (s * d.Ad)]
     return ph
+
+
+def lower_pressure(params: LPParams, x, P1):
+    """P2 [Pa] from the invariant C1 P1 - dV(P1) + C2 P2 - Ap x = 0 (dV = 0 without a cavitation
+    model: the mean gauge pressure level zero), elementwise."""
+    V = params.Ap * np.asarray(x, float) - params.C1 * np.asarray(P1, float)
+    if params.cavitation is not None:
+        V = V + gas_release(params.cavitation, P1)[0]
+    return V / params.C2
 
 
 STOP_SMOOTH = 1e-3  # the stop's smoothing length eps, a fraction of the gap
@@ -334,6 +369,7 @@ def rhs(params: LPParams, t, state, X: float, omega: float, full: bool = False):
     """Right-hand side dy/dt, y = (P1, P2, Qi[, Qd, xd]) with all five states (for reference runs).
 
     x = X sin(omega t). With full=False the function is the plain ODE used by solve_ivp checks.
+    With a cavitation model the upper chamber's compliance is C1 + C_g(P1) (module docstring).
     """
     p = params
     y = np.asarray(state, dtype=float)
@@ -350,7 +386,8 @@ def rhs(params: LPParams, t, state, X: float, omega: float, full: bool = False):
         dQd = (dP - (d.Rd1 + d.Rd2 * abs(Qd) + Rinf) * Qd - Pc) / d.Id
         dxd = Qd / d.Ad
         Q = Qi + Qd
-    out = [(p.Ap * xdot - Q) / p.C1, Q / p.C2, (dP - (p.Ri1 + p.Ri2 * abs(Qi)) * Qi) / p.Ii]
+    C1 = p.C1 if p.cavitation is None else p.C1 + gas_release(p.cavitation, P1)[1]
+    out = [(p.Ap * xdot - Q) / C1, Q / p.C2, (dP - (p.Ri1 + p.Ri2 * abs(Qi)) * Qi) / p.Ii]
     if d is not None:
         out += [dQd, dxd]
     return np.array(out)

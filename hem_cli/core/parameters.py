@@ -77,6 +77,9 @@ PARAMETERS: tuple[Parameter, ...] = (
               plausible=(1e-11, 1e-4)),  # family 3e-8..1.2e-6
     Parameter("chamber.Ap", "m^2", "mm^2", "positive", "effective pumping area", name="Ap",
               plausible=(1e-5, 1e-1)),  # family 3e-3..9e-3
+    Parameter("chamber.gas_volume", "m^3", "mm^3", "positive", "free gas in the upper chamber at atmospheric "
+              "pressure, for chamber.cavitation: model (core.cavitation; default 0.1 cm^3)",
+              plausible=(1e-10, 1e-4)),  # 0.1 mm^3 .. 100 cm^3 (the default 1e-7)
     Parameter("inertia_track.Ii", "kg/m^4", "kg/m^4", "positive", "inertia-track inertance", name="Ii",
               plausible=(1e3, 1e9)),  # family 1e6..4e6
     Parameter("inertia_track.Ri1", "N*s/m^5", "N*s/m^5", "non-negative", "inertia-track linear resistance",

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hem_cli.core.lp_model import (LPParams, _check_frequency, _check_positive, closed_form_stiffness, linear_phasors,
-                                   validate_params)
+                                   lower_pressure, validate_params)
 from hem_cli.core.orbits import kernels as _k
 from hem_cli.core.orbits import orbit_extremes, periodic_orbit
 from hem_cli.core.orbits.grids import full_grid
@@ -203,7 +203,7 @@ def simulate(params: LPParams, frequency_hz: float, amplitude_m: float, cycles: 
     p = params
     x = a[0] * np.sin(mod.w[0] * t)
     P1 = rec[:, 0]
-    P2 = (p.Ap * x - p.C1 * P1) / p.C2
+    P2 = lower_pressure(p, x, P1)
     conv = bool(o.converged[0]) and its[0] >= 0
     warns = () if conv else (f"not converged at {f[0]:g} Hz, {a[0] * 1e3:g} mm: "
                              f"{o.notes[0] or 'periodicity residual %.3g' % o.residual[0]}",)

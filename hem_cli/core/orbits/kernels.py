@@ -10,8 +10,12 @@ Packed parameters `par` (float64[NPAR], made by `pack`), indexed by the P_* cons
 contact law (RESISTANCE, SPRING, STOP) and has_decoupler (1.0 / 0.0), and derived ones that the
 step's inner loops multiply by instead of dividing (the elimination of `_solve` measured 15 -> 6
 ns per call): a = 1 + C1/C2, Ap/C2, 1/Ii, 1/C1, 1/Id, 1/Ad, 1/gap, E gamma/gap, 1/C2 and the
-stop's time constant tau = 2 gamma sqrt(Id Ad gap / E) [s].
-State y = (P1, Qi, Qd, xd); P2 = (Ap x - C1 P1) / C2 (the invariant C1 P1 + C2 P2 - Ap x = 0).
+stop's time constant tau = 2 gamma sqrt(Id Ad gap / E) [s]; then the cavitation model's flag
+(1.0 / 0.0) and constants G [Pa m^3], s0 [Pa], eps [Pa] (`core.cavitation`).
+State y = (P1, Qi, Qd, xd); P2 = (Ap x - C1 P1) / C2 (the invariant C1 P1 + C2 P2 - Ap x = 0), or
+with the cavitation model P2 = (Ap x - C1 P1 + dV(P1)) / C2 and the upper chamber's compliance
+C1 + C_g(P1) (`_gas`): the Jacobian then has a non-zero (0, 0) entry and P1-dependent 1/C1 and a
+entries, carried in g[3..5] (`_rhs`, `_solve`).
 """
 
 from __future__ import annotations
@@ -33,17 +37,21 @@ from hem_cli.core.lp_model import STOP_SMOOTH  # the stop's smoothing length / g
 _FMA = {"contract"}
 GAMMA = 1.0 - math.sqrt(0.5)  # SDIRK2 (Alexander 1977), L-stable, stiffly accurate
 (P_KR, P_AP, P_C1, P_C2, P_II, P_RI1, P_RI2, P_ID, P_RD1, P_RD2, P_AD, P_GAP, P_E, P_EXP, P_LAW, P_HAS_DEC,
- P_A, P_AP_C2, P_INV_II, P_INV_C1, P_INV_ID, P_INV_AD, P_INV_GAP, P_E_EXP_GAP, P_INV_C2, P_TAU) = range(26)
-NPAR = 26
+ P_A, P_AP_C2, P_INV_II, P_INV_C1, P_INV_ID, P_INV_AD, P_INV_GAP, P_E_EXP_GAP, P_INV_C2, P_TAU,
+ P_CAV, P_CAV_G, P_CAV_S0, P_CAV_EPS) = range(30)
+NPAR = 30
 RESISTANCE, SPRING, STOP = 0.0, 1.0, 2.0  # par[P_LAW]
 
 
-def pack(Kr, Ap, C1, C2, Ii, Ri1, Ri2, Id, Rd1, Rd2, Ad, gap, E, gamma, law, has_decoupler):
-    """The packed parameter array `par` of the kernels (see the module docstring)."""
+def pack(Kr, Ap, C1, C2, Ii, Ri1, Ri2, Id, Rd1, Rd2, Ad, gap, E, gamma, law, has_decoupler,
+         cavitation=None):
+    """The packed parameter array `par` of the kernels (see the module docstring); cavitation:
+    a `core.cavitation.Cavitation`, or None (no bubble)."""
     base = [Kr, Ap, C1, C2, Ii, Ri1, Ri2, Id, Rd1, Rd2, Ad, gap, E, gamma, law, has_decoupler]
     derived = [1.0 + C1 / C2, Ap / C2, 1.0 / Ii, 1.0 / C1, 1.0 / Id, 1.0 / Ad, 1.0 / gap,
                E * gamma / gap, 1.0 / C2, 2.0 * gamma * math.sqrt(Id * Ad * gap / E) if E > 0 else 0.0]
-    return np.array(base + derived, dtype=float)
+    cav = [0.0, 0.0, 1.0, 1.0] if cavitation is None else [1.0, cavitation.G, cavitation.s0, cavitation.eps]
+    return np.array(base + derived + cav, dtype=float)
 
 
 @njit(cache=True, _nrt=False, fastmath=_FMA)
@@ -63,11 +71,37 @@ def _upow(u, gam):
 
 
 @njit(cache=True, _nrt=False, fastmath=_FMA)
+def _seff(s, eps):
+    """(s_eff, r) of `core.cavitation` (the smooth positive part of s = p1 - p_v)."""
+    r = math.sqrt(s * s + 4.0 * eps * eps)
+    if s >= 0.0:
+        return 0.5 * (s + r), r
+    return 2.0 * eps * eps / (r - s), r
+
+
+@njit(cache=True, _nrt=False, fastmath=_FMA)
+def _gas(par, P1):
+    """(dV, C_g, dC_g/dP1) of the cavitation model at P1: `core.cavitation.gas_release`."""
+    G, s0, eps = par[P_CAV_G], par[P_CAV_S0], par[P_CAV_EPS]
+    se, r = _seff(s0 + P1, eps)
+    se0, _ = _seff(s0, eps)
+    return G / se - G / se0, G / (se * r), -2.0 * G / (r * r * r)
+
+
+@njit(cache=True, _nrt=False, fastmath=_FMA)
 def _rhs(par, x, xdot, y, f, g):
     """f = dy/dt at excitation x, dx/dt and state y; g = (g2, g3, g4) the non-constant Jacobian
-    entries (see _solve)."""
+    entries, and with the cavitation model g[3..5] = 1 / (C1 + C_g), a + C_g / C2 and the
+    (0, 0) entry df0/dP1 (see _solve)."""
     Ap, iC1, iIi = par[P_AP], par[P_INV_C1], par[P_INV_II]
     dP = par[P_A] * y[0] - par[P_AP_C2] * x
+    cav = par[P_CAV] != 0.0
+    if cav:
+        dV, Cg, dCg = _gas(par, y[0])
+        dP -= dV * par[P_INV_C2]
+        iC1 = 1.0 / (par[P_C1] + Cg)
+        g[3] = iC1
+        g[4] = par[P_A] + Cg * par[P_INV_C2]
     Qi = y[1]
     aQi = abs(Qi)
     f[1] = (dP - (par[P_RI1] + par[P_RI2] * aQi) * Qi) * iIi
@@ -78,6 +112,8 @@ def _rhs(par, x, xdot, y, f, g):
         f[3] = 0.0
         g[1] = 0.0
         g[2] = 0.0
+        if cav:
+            g[5] = -f[0] * dCg * iC1
         return
     Rd1, Rd2, E, gam, igap, iId = par[P_RD1], par[P_RD2], par[P_E], par[P_EXP], par[P_INV_GAP], par[P_INV_ID]
     Qd = y[2]
@@ -124,20 +160,34 @@ def _rhs(par, x, xdot, y, f, g):
     f[3] = Qd * par[P_INV_AD]
     g[1] = (Rd1 + 2.0 * Rd2 * aQd + Rinf + dq) * iId
     g[2] = dc * iId
+    if cav:
+        g[5] = -f[0] * dCg * iC1
+
+
+@njit(cache=True, _nrt=False, fastmath=_FMA)
+def _fluid_jac(par, g):
+    """(a, 1/C1, j00) of the Jacobian: the constants (j00 = 0), or with the cavitation model the
+    P1-dependent entries g[4], g[3], g[5] that `_rhs` left (see _solve)."""
+    if par[P_CAV] != 0.0:
+        return g[4], g[3], g[5]
+    return par[P_A], par[P_INV_C1], 0.0
 
 
 @njit(cache=True, _nrt=False, fastmath=_FMA)
 def _solve(par, c, g, r, d):
     """Solve (I - c Jf) d = r, with Jf the Jacobian of f (sparsity eliminated by hand):
 
-    Jf = [[0, -1/C1, -1/C1, 0], [a/Ii, -g2, 0, 0], [a/Id, 0, -g3, -g4], [0, 0, 1/Ad, 0]].
+    Jf = [[j00, -1/C1, -1/C1, 0], [a/Ii, -g2, 0, 0], [a/Id, 0, -g3, -g4], [0, 0, 1/Ad, 0]],
+    j00 = 0 and a, C1 constant without the cavitation model (`_fluid_jac`).
     """
-    ca = c * par[P_A]
-    cC = c * par[P_INV_C1]
+    a, iC1, j00 = _fluid_jac(par, g)
+    one = 1.0 - c * j00
+    ca = c * a
+    cC = c * iC1
     cai = ca * par[P_INV_II]
     iD2 = 1.0 / (1.0 + c * g[0])
     if par[P_HAS_DEC] == 0.0:
-        d0 = (r[0] - cC * r[1] * iD2) / (1.0 + cC * cai * iD2)
+        d0 = (r[0] - cC * r[1] * iD2) / (one + cC * cai * iD2)
         d[0] = d0
         d[1] = (r[1] + cai * d0) * iD2
         d[2] = r[2]
@@ -147,7 +197,7 @@ def _solve(par, c, g, r, d):
     cad = ca * par[P_INV_ID]
     iD3 = 1.0 / (1.0 + c * g[1] + c * cA * g[2])
     r2p = r[2] - c * g[2] * r[3]
-    d0 = (r[0] - cC * (r[1] * iD2 + r2p * iD3)) / (1.0 + cC * (cai * iD2 + cad * iD3))
+    d0 = (r[0] - cC * (r[1] * iD2 + r2p * iD3)) / (one + cC * (cai * iD2 + cad * iD3))
     d2 = (r2p + cad * d0) * iD3
     d[0] = d0
     d[1] = (r[1] + cai * d0) * iD2
@@ -160,12 +210,14 @@ def _solve_cols(par, c, g, A, out):
     """out[:, j] = (I - c Jf)^-1 A[:, j] for the 4 columns: the elimination of `_solve`, written
     out once more with the pivots shared by the columns (a per-column call of a shared helper
     measured 5-10 % slower per step with sensitivities)."""
-    ca = c * par[P_A]
-    cC = c * par[P_INV_C1]
+    a, iC1, j00 = _fluid_jac(par, g)
+    one = 1.0 - c * j00
+    ca = c * a
+    cC = c * iC1
     cai = ca * par[P_INV_II]
     iD2 = 1.0 / (1.0 + c * g[0])
     if par[P_HAS_DEC] == 0.0:
-        iden = 1.0 / (1.0 + cC * cai * iD2)
+        iden = 1.0 / (one + cC * cai * iD2)
         for j in range(4):
             d0 = (A[0, j] - cC * A[1, j] * iD2) * iden
             out[0, j] = d0
@@ -177,7 +229,7 @@ def _solve_cols(par, c, g, A, out):
     cad = ca * par[P_INV_ID]
     iD3 = 1.0 / (1.0 + c * g[1] + c * cA * g[2])
     cg = c * g[2]
-    iden = 1.0 / (1.0 + cC * (cai * iD2 + cad * iD3))
+    iden = 1.0 / (one + cC * (cai * iD2 + cad * iD3))
     for j in range(4):
         r2p = A[2, j] - cg * A[3, j]
         d0 = (A[0, j] - cC * (A[1, j] * iD2 + r2p * iD3)) * iden
@@ -235,7 +287,10 @@ def _force_as(par, Kr, Br, x, xdot, y, outside):
     if outside:
         return base + Ap * P1
     Ad = par[P_AD]
-    P2 = (Ap * x - par[P_C1] * P1) * par[P_INV_C2]
+    V = Ap * x - par[P_C1] * P1
+    if par[P_CAV] != 0.0:
+        V += _gas(par, P1)[0]
+    P2 = V * par[P_INV_C2]
     Qd = y[2]
     return base + (Ap - Ad) * (P1 - P2) + Ap * P2 + Ad * (par[P_RD1] + par[P_RD2] * abs(Qd)) * Qd
 
@@ -388,7 +443,7 @@ def _march_one(par, X, w, Br, y0, sc, tg, nsteps, sens, spec, rec, yT, S, Fk, to
     sensitivity dy/dy0, if sens), and, if spec, Fk (2, K+2): the trapezoidal-rule means over
     [tg[0], tg[nsteps]] of F e^{-j m w t}, m = 0..K, and in column K+1 of x e^{-j w t} (real,
     imaginary parts), with Fk[1, 0] = mean xd;
-    rec (nsteps + 1, 4) the states when rec.shape[0] > 1. W (15, 4), SW (3, 4, 4) and FW (the
+    rec (nsteps + 1, 4) the states when rec.shape[0] > 1. W (15, 8), SW (3, 4, 4) and FW (the
     shape of Fk): work space.
 
     A step whose stage Newton fails (a contact the grid does not resolve: the plate would cross
@@ -487,7 +542,7 @@ def _march_rows(par, X, w, Br, Y0, SC, TG, NS, reps, sens, spec, tol, rows, yT, 
     S and Fk, updated every step, are accumulated in this thread's own arrays and copied out
     per point: in the shared outputs, rows of points on different threads share cache lines."""
     dummy = np.zeros((1, 4))
-    W = np.empty((15, 4))
+    W = np.empty((15, 8))
     SW = np.empty((3, 4, 4))
     Sl = np.zeros((4, 4))
     Fl = np.zeros(Fk.shape[1:])
@@ -520,7 +575,7 @@ def _newton_rows(par, X, w, Br, Y0, SC, TG, NS, sgn, ns, tol, maxit, r0, spec_fr
                  Y, S_out, res, Fk_out, conv):
     """`newton` for the points rows, each solved to the end before the next (no GIL held)."""
     dummy = np.zeros((1, 4))
-    W = np.empty((15, 4))
+    W = np.empty((15, 8))
     SW = np.empty((3, 4, 4))
     FW = np.zeros(Fk_out.shape[1:])
     S = np.zeros((4, 4))
@@ -612,7 +667,7 @@ def _record_rows(par, X, w, Br, Y0, SC, TG, NS, tol, rows, REC, F, its):
     S = np.zeros((4, 4))
     Fk = np.zeros((2, 1))
     FW = np.zeros((2, 1))
-    W = np.empty((15, 4))
+    W = np.empty((15, 8))
     SW = np.empty((3, 4, 4))
     off = rows.shape[0] < 0  # False, typed as a run-time bool: the march compiles once, not twice
     for q in range(rows.shape[0]):
@@ -772,7 +827,7 @@ def _march_adaptive(par, X, w, Br, T, y, sc, cycles, rtol, h0, Fk, tol, W, SW, t
 @njit(cache=True, nogil=True, fastmath=_FMA)
 def _adaptive_rows(par, X, w, Br, T, Y0, SC, cycles, rtol, h0, tol, rows, yT, Fk, steps, TG):
     """`march_adaptive` for the points rows, serially, into the preallocated outputs."""
-    W = np.empty((15, 4))
+    W = np.empty((15, 8))
     SW = np.zeros((3, 4, 4))
     Fl = np.zeros(Fk.shape[1:])
     y = np.zeros(4)

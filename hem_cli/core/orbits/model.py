@@ -32,7 +32,7 @@ class OrbitModel:
         else:
             law = {"resistance": _k.RESISTANCE, "spring": _k.SPRING, "stop": _k.STOP}[d.contact]
             dec = [d.Id, d.Rd1, d.Rd2, d.Ad, d.gap, d.E, d.gamma, law, 1.0]
-        self.par = _k.pack(p.Kr, p.Ap, p.C1, p.C2, p.Ii, p.Ri1, p.Ri2, *dec)
+        self.par = _k.pack(p.Kr, p.Ap, p.C1, p.C2, p.Ii, p.Ri1, p.Ri2, *dec, cavitation=p.cavitation)
         ph = linear_phasors(p, self.w)
         n = self.f.size
         self.guess = np.zeros((n, 4))

@@ -70,6 +70,11 @@ def periodic_orbit(params: LPParams, freq, amp, *, steps_per_period=512, rtol=1e
     taken afresh; the result agrees with a cold start to the tolerances (a plate held in its
     cage may settle at another held position).
     """
+    if params.cavitation is not None:  # not odd-symmetric: full-period orbits
+        from hem_cli.core.orbits.cavitating import cavitating_orbit
+
+        return cavitating_orbit(params, freq, amp, steps_per_period=steps_per_period, rtol=rtol, ktol=ktol,
+                                max_steps=max_steps, test_cycles=test_cycles, start=start)
     N = int(steps_per_period)
     if N < 16 or N % 4:
         raise InputError(f"steps_per_period = {N} must be a multiple of 4, >= 16")

@@ -1,0 +1,82 @@
+"""The orbits of a mount with the cavitation model (`lp_model.LPParams.cavitation`): the bubble
+grows under tension only, so the model is not odd-symmetric and its orbits are full-period ones.
+
+Per point: the orbit the mount without the bubble settles to (`solve.periodic_orbit`, the same
+decisions) is the first guess; the orbit with the bubble is solved from there by full-period
+Newton shooting (G = y(T) - y0), re-gridded once and refined until K* changes by less than ktol,
+and reported where it is Floquet-stable (largest |mu| <= 10^(1/test_cycles)). Elsewhere the test
+is marched as in `solve.periodic_orbit` (with a decoupler: `marched.marched_test` and `polish`);
+without a decoupler, from the state 10 marched cycles reach, shot once more on finer grids.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from hem_cli.core.lp_model import LPParams
+from hem_cli.core.orbits.grids import full_grid, put_grids, uniform_grids
+from hem_cli.core.orbits.marched import first_chunk, marched_test, polish, settle
+from hem_cli.core.orbits.model import OrbitModel
+from hem_cli.core.orbits.shooting import solve_points
+
+_SETTLE_CYCLES = 10
+_RETRY_STEPS = 2048
+
+
+def cavitating_orbit(params: LPParams, freq, amp, *, steps_per_period, rtol, ktol, max_steps,
+                     test_cycles, start=None):
+    """`solve.periodic_orbit` for a set with a cavitation model (module docstring); start as
+    there (it warm-starts the orbits without the bubble)."""
+    from hem_cli.core.orbits.solve import Orbits, periodic_orbit
+
+    base = periodic_orbit(replace(params, cavitation=None), freq, amp, steps_per_period=steps_per_period,
+                          rtol=rtol, ktol=ktol, max_steps=max_steps, test_cycles=test_cycles, start=start)
+    mod = OrbitModel(params, base.model.f, base.model.X)
+    n = mod.f.size
+    thr = 10.0 ** (1.0 / test_cycles)
+    TG, NS = base.TG.copy(), base.NS.copy()
+    h = np.flatnonzero(base.half)
+    if h.size:
+        TGf, NSf = full_grid(TG[h], NS[h], mod.T[h])
+        TG = put_grids(TG, NS, h, TGf, NSf)
+    y0 = np.where(np.isfinite(base.y0), base.y0, mod.guess)
+    idx = np.arange(n)
+    s = solve_points(mod, idx, y0, TG, NS, "full", rtol, ktol, max_steps, adapt=1)
+    good = s.conv & (s.mu <= thr)
+    bad = np.flatnonzero(~good)
+    if bad.size and mod.d is None:  # no decoupler: from a settled state, on finer grids
+        ym, okm = settle(mod, bad, y0[bad], _SETTLE_CYCLES, _RETRY_STEPS, 4 * max_steps)
+        TGb, NSb = uniform_grids(mod.T[bad], min(_RETRY_STEPS, max_steps))
+        r = solve_points(mod, bad, np.where(okm[:, None], ym, y0[bad]), TGb, NSb, "full", rtol, ktol,
+                         max_steps)
+        s.merge(r, bad)
+        good = s.conv & (s.mu <= thr)
+    K, dist, res, xdm, mu, kerr = s.K, s.dist, s.res, s.xdm, s.mu, s.kerr
+    y0, TG, NS = s.y0, s.TG, s.NS
+    conv = good.copy()
+    periodic = good.copy()
+    notes = np.array(["" if g else (f"orbit with the bubble unstable (multiplier {m:.6g})" if c else why)
+                      for g, c, m, why in zip(good, s.conv, s.mu, s.notes)], dtype=object)
+    gap = mod.d.gap if mod.d is not None else np.inf
+    state = np.where(np.abs(xdm) > 0.02 * gap, "off-centre", "centred").astype(object)
+    ui = np.flatnonzero(~good) if mod.d is not None else np.zeros(0, np.int64)
+    if ui.size:  # the marched test, from the orbit without the bubble
+        ch = first_chunk(mod, ui, np.where(np.isfinite(base.y0[ui]), base.y0[ui], mod.guess[ui]), ktol)
+        f = ui[~ch.ok]
+        conv[f], state[f], res[f], K[f] = False, "unknown", np.nan, np.nan
+        notes[f] = "marched test failed (a step fell below 1e-9 of the period)"
+        ui, ch = ui[ch.ok], ch.take(ch.ok)
+    if ui.size:
+        o = marched_test(mod, ui, ch, NS[ui], ktol, test_cycles, 2 * max_steps)
+        polish(mod, ui, o, rtol, ktol, thr, max_steps)
+        y0[ui], K[ui], dist[ui], res[ui], xdm[ui] = o.y0, o.K, o.dist, o.res, o.xdm
+        mu[ui], kerr[ui], conv[ui], state[ui], notes[ui] = np.nan, o.kerr, o.conv, o.state, o.notes
+        periodic[ui] = o.periodic
+        TG = put_grids(TG, NS, ui, o.TG, o.NS)
+    offset = xdm / mod.d.gap if mod.d is not None else np.full(n, np.nan)
+    return Orbits(y0=y0, K=K, distortion=dist, residual=res, offset=offset,
+                  centred_unstable=base.centred_unstable, converged=conv, floquet_max=mu, kerr=kerr,
+                  steps=NS.copy(), notes=notes, TG=TG, NS=NS, half=np.zeros(n, bool),
+                  state=state, periodic=periodic, model=mod)
