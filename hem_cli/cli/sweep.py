@@ -203,7 +203,10 @@ def simulate_command(
     if plot:
         from hem_cli.plots.sweep import plot_history
 
-        plot_history(history, plot, gap=None if model.decoupler is None else model.decoupler.gap)
+        from hem_cli.core.cavitation import ATMOSPHERE
+
+        plot_history(history, plot, gap=None if model.decoupler is None else model.decoupler.gap,
+                     vapour_level=vapour - ATMOSPHERE - p_static)
     write_text_result("\n".join(lines) + "\n", out)
     if not history.converged:
         raise NotTrustworthy(f"the periodic state at {f:g} Hz did not converge (residual {history.residual:.3g})", where="simulate")

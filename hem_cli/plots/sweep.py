@@ -169,9 +169,11 @@ def _map(r, freqs, amps):
     return fig
 
 
-def plot_history(history, path, gap=None):
+def plot_history(history, path, gap=None, vapour_level=None):
     """Time histories of one periodic steady state, each quantity on its own axis (x, F, P1, P2,
-    Qi, Qd, xd with the cage at +-gap when given [m]), and the force-displacement loop."""
+    Qi, Qd, xd with the cage at +-gap when given [m]), and the force-displacement loop;
+    vapour_level: the gauge P1 [Pa] at which the upper chamber's absolute pressure is the fluid's
+    vapour pressure, drawn on the P1 axis where given."""
     from hem_cli.plots import figure, save
 
     h = history
@@ -193,6 +195,9 @@ def plot_history(history, path, gap=None):
             for sign in (1, -1):
                 ax.axhline(sign * gap * 1e3, color="k", ls="--", lw=0.8)
             ax.text(t[0], gap * 1e3, " cage (+-gap)", va="bottom", fontsize="x-small")
+        if label.startswith("P1") and vapour_level is not None:
+            ax.axhline(vapour_level / 1e3, color="C3", ls="--", lw=0.8)
+            ax.text(t[0], vapour_level / 1e3, " vapour pressure", va="bottom", fontsize="x-small", color="C3")
     ax.set_xlabel("t [ms]")
     loop = fig.add_subplot(grid[:, 1])
     loop.plot(h.x * 1e3, h.F, lw=1.2)
