@@ -165,6 +165,29 @@ def test_energy_balance_over_a_period(f):
     assert np.trapezoid(h.F * xdot, h.t) == pytest.approx(work, rel=1e-4)
 
 
+def test_stepped_protocol_reads_the_swept_orbit():
+    """The stepped rig protocol (a march from rest, carried from step to step, its own dwell)
+    reaches the sweep's cavitating orbits of the example mount at 2 mm: the same K*."""
+    from hem_cli.core.stepped import Protocol, stepped_sweep
+
+    p = replace(EXAMPLE, cavitation=BUBBLE)
+    f = np.array([8.0, 12.0])
+    st = stepped_sweep(p, f, np.array([2e-3]), Protocol(dwell=40, measure=5))
+    sw = sweep(p, f, [2e-3])
+    assert st.K_dyn == pytest.approx(sw.K_dyn, rel=5e-4)
+    assert st.loss_angle == pytest.approx(sw.loss_angle, abs=0.05)
+    assert np.all(st.P1_min + ATMOSPHERE > WATER_GLYCOL_VAPOUR_PRESSURE)
+
+
+def test_fmu_refuses_the_model(tmp_path):
+    from hem_cli.errors import InputError
+    from hem_cli.export.fmu import build_fmu
+
+    with pytest.raises(InputError, match="cavitation model"):
+        build_fmu(replace(TRACK_ONLY, loss_factor=None, Br=300.0, cavitation=BUBBLE), tmp_path / "m.fmu")
+    assert not (tmp_path / "m.fmu").exists()
+
+
 def _yaml(tmp_path, cavitation, extra=""):
     m = EXAMPLE_MOUNT
     path = tmp_path / "mount.yaml"
@@ -234,3 +257,23 @@ def test_cli_bad_cavitation_input(run, tmp_path, cavitation, extra, match):
     assert r.exit_code == 3, r.stderr
     assert match in r.stderr and r.stderr.startswith("hem: error:")
     assert path.read_bytes() == before
+
+
+def test_cli_chamber_writes_the_cavitation_keys(run, tmp_path):
+    """`hem chamber --cavitation model --gas-volume` alone merges the keys into the set it reads and
+    keeps everything else; the written set gives the model its bubble."""
+    from hem_cli.params import load_params, lp_params
+
+    src = _yaml(tmp_path, "flag")
+    out = tmp_path / "cav.yaml"
+    r = run(["chamber", "--params", src, "--cavitation", "model", "--gas-volume", "50mm^3", "-o", out])
+    assert r.exit_code == 0, r.stderr
+    assert r.stderr == ""
+    p, before = lp_params(load_params(out)), lp_params(load_params(src))
+    assert p.cavitation == Cavitation(gas_volume=5e-8)
+    assert replace(p, cavitation=None) == before
+    for args, match in ((["--cavitation", "bubbles"], "not one of flag, model"),
+                        (["--gas-volume", "5mm"], "--gas-volume"), (["--gas-volume", "-5mm^3"], "--gas-volume")):
+        r = run(["chamber", "--params", src, *args, "-o", out])
+        assert r.exit_code == 3 and match in r.stderr
+    assert lp_params(load_params(out)).cavitation == Cavitation(gas_volume=5e-8)  # left as it was

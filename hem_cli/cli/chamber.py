@@ -52,6 +52,8 @@ def chamber(
     face_area: Optional[str] = typer.Option(None, "--piston-face-area", help="The --pv file gives a piston displacement instead of the volume: V = A S with this face area, with its unit, e.g. 1963mm^2."),
     min_displacement: str = typer.Option("2mm", "--min-displacement", help="Ap plateau: the points with |x_r| >= this, with its unit."),
     c2_ratio: Optional[float] = typer.Option(None, "--c2-ratio", help=f"C2 = ratio x C1 when no --lower-pv is given (positive; default {DEFAULT_C2_RATIO:g})."),
+    cavitation: Optional[str] = typer.Option(None, "--cavitation", help="Write chamber.cavitation: flag (the default: cavitation only flagged) or model (the upper chamber's gas-vapour bubble; README, Cavitation)."),
+    gas_volume: Optional[str] = typer.Option(None, "--gas-volume", help="Write chamber.gas_volume, the cavitation model's free gas at atmospheric pressure, with its unit, e.g. 100mm^3 (default 0.1 cm^3)."),
     min_r2: Optional[float] = typer.Option(None, "--min-r2", help="Exit 4 when R^2 of a P-V line is below this (0..1; result still written)."),
     unit: Optional[List[str]] = UnitOption,
     params: Optional[str] = ParamsOption,
@@ -64,6 +66,9 @@ def chamber(
     C1 = dV/dP of the upper chamber (--pv), the slope of a least-squares line over --range or the
     tangent at --at; volume is the increase of chamber volume under positive pressure. Ap is the
     plateau value of V_r/x_r over |x_r| >= --min-displacement (--piston); dV/dx is reported beside it.
+
+    --cavitation and --gas-volume write the cavitation model's keys (README, Cavitation); they may
+    be given alone, with --params.
 
     C2: measured from --lower-pv (all its points) if given; otherwise C2 = --c2-ratio x C1 (default
     1000) whenever this run measures C1, unless the input set already has a C2 and --c2-ratio is
@@ -82,9 +87,15 @@ def chamber(
 
     check_outputs({"-o/--out": out, "--plot": plot},
                   {"--pv": pv, "--piston": piston, "--lower-pv": lower_pv, "--params": params}, in_place="--params")
-    if pv is None and piston is None and lower_pv is None:
+    if pv is None and piston is None and lower_pv is None and cavitation is None and gas_volume is None:
         raise InputError("give --pv and/or --piston (and optionally --lower-pv)", where="chamber",
                          hint="hem chamber --pv PV.csv --piston AP.csv")
+    from hem_cli.core.cavitation import CAVITATION_MODES
+
+    if cavitation is not None and cavitation not in CAVITATION_MODES:
+        raise InputError(f"'{cavitation}' is not one of {', '.join(CAVITATION_MODES)}", where="--cavitation")
+    gas = (parse_option(gas_volume, "m^3", where="--gas-volume", sign="positive", example="100mm^3")
+           if gas_volume is not None else None)
     if pv is None:
         for name, value in (("--range", window), ("--at", at), ("--piston-face-area", face_area)):
             if value is not None:
@@ -139,7 +150,12 @@ def chamber(
         uncertainty["chamber.C2"] = f"C2 = {ratio:g} x {base_text} (--c2-ratio), no uncertainty"
         quality["C2"] = {"ratio": ratio, "C1": base}
         methods.append(f"C2 = {ratio:g} x {base_text}")
-    extra_warnings = c2_notes(pset, c2_ratio, "chamber.C2" in updates and c2 is None)
+    measured = pv is not None or piston is not None or lower_pv is not None
+    extra_warnings = c2_notes(pset, c2_ratio, "chamber.C2" in updates and c2 is None) if measured else []
+    if gas is not None:
+        updates["chamber.gas_volume"] = entry(gas, "chamber.gas_volume")
+        uncertainty["chamber.gas_volume"] = "given (--gas-volume), no uncertainty"
+        methods.append("gas volume as given (--gas-volume)")
     if ap is not None:
         updates["chamber.Ap"] = entry(ap.Ap, "chamber.Ap", stderr=ap.stderr)
         quality["Ap"] = piston_quality(ap, piston)
@@ -161,7 +177,8 @@ def chamber(
         warnings=tuple(warnings) + tuple(failures),
         **({"uncertainty": uncertainty} if uncertainty else {}),
     )
-    result = merge(pset, updates, record=record, record_prefix="chamber")
+    result = merge(pset, updates, record=record, record_prefix="chamber",
+                   text=None if cavitation is None else {"chamber.cavitation": cavitation})
     for w in warnings:
         warn(w)
     if plot:

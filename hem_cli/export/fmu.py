@@ -173,6 +173,10 @@ def build_fmu(params: LPParams, path, *, model_name: str = "hem mount", provenan
     from hem_cli.params import write_atomic
 
     validate_params(params)
+    if params.cavitation is not None:
+        raise InputError("the FMU's equations do not carry the cavitation model (chamber.cavitation: model)",
+                         where="export fmu", hint="export the set with chamber.cavitation: flag (the default); "
+                                                  "README, Cavitation")
     if params.loss_factor is not None:
         raise InputError("a hysteretic rubber.loss_factor has no time-domain form", where="export fmu",
                          hint="--damping-frequency 10Hz exports the viscous damper that dissipates as much at that "
