@@ -61,6 +61,7 @@ PRODUCERS = {
     "chamber.C1": "hem chamber --pv PV.csv writes it",
     "chamber.C2": "hem chamber --pv PV.csv writes it (C2 = 1000 C1 unless --lower-pv)",
     "chamber.Ap": "hem chamber --piston AP.csv writes it",
+    "chamber.C1_chain": "hem chamber --pv-dynamic PV.csv writes chamber.C1_chain.k and .tau together",
     "inertia_track.Ii": "hem identify inertia-track REC.csv writes it",
     "inertia_track.Ri1": "hem identify inertia-track REC.csv writes it",
     "inertia_track.Ri2": "hem identify inertia-track REC.csv writes it",
@@ -599,10 +600,12 @@ def lp_params(pset: ParameterSet):
     and C1) where the set gives neither; the other laws need both. `chamber.cavitation: model`
     gives the model the upper chamber's gas-vapour bubble (`core.cavitation.Cavitation`: gas
     volume chamber.gas_volume, default 0.1 cm^3 at atmospheric; the vapour and static pressures
-    of `cavitation_conditions`); `flag` (the default) only flags cavitation.
+    of `cavitation_conditions`); `flag` (the default) only flags cavitation. chamber.C1_chain
+    (k and tau) gives the wall its Maxwell chain (`core.wall.WallChain`).
     """
     from hem_cli.core.cavitation import DEFAULT_GAS_VOLUME, Cavitation
     from hem_cli.core.lp_model import Decoupler, LPParams, stop_defaults
+    from hem_cli.core.wall import WallChain
 
     loss_factor = pset.value("rubber.loss_factor")
     br = pset.value("rubber.Br") if pset.has("rubber.Br") or loss_factor is None else 0.0
@@ -619,6 +622,10 @@ def lp_params(pset: ParameterSet):
             Id=pset.require("decoupler.Id"), Rd1=pset.require("decoupler.Rd1"), Rd2=pset.value("decoupler.Rd2", 0.0),
             Ad=pset.require("decoupler.Ad"), gap=pset.require("decoupler.gap"), E=E, gamma=gamma, contact=contact,
         )
+    wall = None
+    if pset.has("chamber.C1_chain.k") or pset.has("chamber.C1_chain.tau"):
+        wall = WallChain(k=pset.require("chamber.C1_chain.k"), tau=pset.require("chamber.C1_chain.tau"))
+        wall.check(where="chamber.C1_chain")
     cavitation = None
     if pset.text.get("chamber.cavitation", "flag") == "model":
         p_static, vapour = cavitation_conditions(pset)
@@ -628,7 +635,7 @@ def lp_params(pset: ParameterSet):
         Kr=pset.require("rubber.Kr"), Br=br, Ap=pset.require("chamber.Ap"), C1=pset.require("chamber.C1"),
         C2=pset.require("chamber.C2"), Ii=pset.require("inertia_track.Ii"), Ri1=pset.require("inertia_track.Ri1"),
         Ri2=pset.value("inertia_track.Ri2", 0.0), loss_factor=loss_factor, decoupler=decoupler,
-        cavitation=cavitation,
+        cavitation=cavitation, wall=wall,
     )
 
 

@@ -43,6 +43,14 @@ invariant (`core.cavitation`):
     (C1 + C_g(P1)) dP1/dt = Ap dx/dt - Qi - Qd,     C1 P1 - dV(P1) + C2 P2 - Ap x = 0.
 The model is then not odd-symmetric in x (the bubble grows under tension only).
 
+The chamber wall (`wall`, a `core.wall.WallChain`; None: the static C1): the wall's volume
+stiffness 1/C1 becomes a Maxwell chain, K_w* = 1/C1 + sum k_j jw tau_j / (1 + jw tau_j), with one
+state a branch (the branch pressures sigma_j, `core.wall`):
+    dP1/dt = (1/C1 + sum k_j)(Ap dx/dt - Qi - Qd) - sum sigma_j / tau_j,
+    d sigma_j/dt = k_j (Ap dx/dt - Qi - Qd) - sigma_j / tau_j,
+    C1 (P1 - sum sigma_j) + C2 P2 - Ap x = 0 (the invariant).
+In the linear model C1 is then the complex compliance 1/K_w*(w). (Not with a cavitation model.)
+
 Rubber damping: viscous `Br` by default. With `loss_factor` (eta) the rubber is hysteretic instead
 (Br is then ignored): in the time domain it is realised per excitation frequency as the equivalent
 viscous damper Br_eq = eta Kr / w, which is exact for the first harmonic, so F1/X1 contains
@@ -58,12 +66,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from hem_cli.core.cavitation import Cavitation, gas_release
+from hem_cli.core.wall import WallChain, chain_compliance
 from hem_cli.core.parameters import PARAMETERS
 from hem_cli.errors import InputError
 
 __all__ = [
     "Cavitation",
     "Decoupler",
+    "WallChain",
     "LPParams",
     "CONTACT_LAWS",
     "stop_defaults",
@@ -136,6 +146,7 @@ class LPParams:
     decoupler : Decoupler or None  (None: no decoupler, Qd = 0)
     cavitation : Cavitation or None  the upper chamber's gas-vapour bubble (None: none, the
         cavitation is only flagged)
+    wall : WallChain or None  the chamber wall's Maxwell chain on 1/C1 (None: the static C1)
     """
 
     Kr: float
@@ -149,6 +160,7 @@ class LPParams:
     loss_factor: float | None = None
     decoupler: Decoupler | None = None
     cavitation: Cavitation | None = None
+    wall: WallChain | None = None
 
 
 def _check(name: str, value, *, positive: bool, where: str | None) -> float:
@@ -181,6 +193,13 @@ def validate_params(params: LPParams, *, source: str | None = None) -> None:
     for p in _MODEL_PARAMETERS:
         if not p.in_decoupler and not (p.name == "loss_factor" and params.loss_factor is None):
             _check(p.name, getattr(params, p.name), positive=p.sign == "positive", where=source)
+    if params.wall is not None:
+        if not isinstance(params.wall, WallChain):
+            raise InputError(f"wall: expected WallChain, got {type(params.wall).__name__}", where=source)
+        params.wall.check(where=source)
+        if params.cavitation is not None:
+            raise InputError("chamber.C1_chain with chamber.cavitation: model is not modelled", where=source,
+                             hint="use one of them (chamber.cavitation: flag keeps the flag)")
     cav = params.cavitation
     if cav is not None:
         if not isinstance(cav, Cavitation):
@@ -305,6 +324,8 @@ def linear_phasors(p: LPParams, w) -> list[np.ndarray]:
     x = Im(X e^{jwt}) = X sin(wt), so a state z(t) = Im(Z e^{jwt}) and z(0) = Im(Z)."""
     s = 1j * np.asarray(w, float)
     C1 = p.C1 if p.cavitation is None else p.C1 + p.cavitation.rest_compliance()
+    if p.wall is not None:  # the wall's complex compliance 1 / K_w*(w)
+        C1 = chain_compliance(p.C1, p.wall, np.asarray(w, float))
     Zi = s * p.Ii + p.Ri1
     Y = 1.0 / Zi
     d = p.decoupler
@@ -322,7 +343,8 @@ def linear_phasors(p: LPParams, w) -> list[np.ndarray]:
 
 def lower_pressure(params: LPParams, x, P1):
     """P2 [Pa] from the invariant C1 P1 - dV(P1) + C2 P2 - Ap x = 0 (dV = 0 without a cavitation
-    model: the mean gauge pressure level zero), elementwise."""
+    model: the mean gauge pressure level zero), elementwise. (With a wall chain the invariant has
+    C1 (P1 - sum sigma_j): `core.wall`.)"""
     V = params.Ap * np.asarray(x, float) - params.C1 * np.asarray(P1, float)
     if params.cavitation is not None:
         V = V + gas_release(params.cavitation, P1)[0]
@@ -369,7 +391,8 @@ def rhs(params: LPParams, t, state, X: float, omega: float, full: bool = False):
     """Right-hand side dy/dt, y = (P1, P2, Qi[, Qd, xd]) with all five states (for reference runs).
 
     x = X sin(omega t). With full=False the function is the plain ODE used by solve_ivp checks.
-    With a cavitation model the upper chamber's compliance is C1 + C_g(P1) (module docstring).
+    With a cavitation model the upper chamber's compliance is C1 + C_g(P1); with a wall chain the
+    state goes on with the branch pressures sigma_j (module docstring).
     """
     p = params
     y = np.asarray(state, dtype=float)
@@ -387,10 +410,18 @@ def rhs(params: LPParams, t, state, X: float, omega: float, full: bool = False):
         dxd = Qd / d.Ad
         Q = Qi + Qd
     C1 = p.C1 if p.cavitation is None else p.C1 + gas_release(p.cavitation, P1)[1]
-    out = [(p.Ap * xdot - Q) / C1, Q / p.C2, (dP - (p.Ri1 + p.Ri2 * abs(Qi)) * Qi) / p.Ii]
+    dV = p.Ap * xdot - Q  # the wall's volume rate
+    dP1 = dV / C1
+    walls = []
+    if p.wall is not None:
+        sig = y[5 if d is not None else 3:]
+        k, tau = np.asarray(p.wall.k), np.asarray(p.wall.tau)
+        walls = list(k * dV - sig / tau)
+        dP1 = dP1 + float(np.sum(walls))
+    out = [dP1, Q / p.C2, (dP - (p.Ri1 + p.Ri2 * abs(Qi)) * Qi) / p.Ii]
     if d is not None:
         out += [dQd, dxd]
-    return np.array(out)
+    return np.array(out + walls)
 
 
 def force(params: LPParams, t, x, xdot, P1, P2, Qd=None, xd=None, omega=None):

@@ -77,6 +77,10 @@ PARAMETERS: tuple[Parameter, ...] = (
               plausible=(1e-11, 1e-4)),  # family 3e-8..1.2e-6
     Parameter("chamber.Ap", "m^2", "mm^2", "positive", "effective pumping area", name="Ap",
               plausible=(1e-5, 1e-1)),  # family 3e-3..9e-3
+    Parameter("chamber.C1_chain.k", "N/m^5", "N/mm^5", "non-negative", "the chamber wall's Maxwell branches on 1/C1 "
+              "(core.wall): K_w* = 1/C1 + sum k_j jw tau_j / (1 + jw tau_j)", is_list=True),
+    Parameter("chamber.C1_chain.tau", "s", "ms", "positive", "the wall branches' relaxation times tau_j",
+              is_list=True),
     Parameter("chamber.gas_volume", "m^3", "mm^3", "positive", "free gas in the upper chamber at atmospheric "
               "pressure, for chamber.cavitation: model (core.cavitation; default 0.1 cm^3)",
               plausible=(1e-10, 1e-4)),  # 0.1 mm^3 .. 100 cm^3 (the default 1e-7)

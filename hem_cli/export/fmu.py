@@ -173,6 +173,9 @@ def build_fmu(params: LPParams, path, *, model_name: str = "hem mount", provenan
     from hem_cli.params import write_atomic
 
     validate_params(params)
+    if params.wall is not None:
+        raise InputError("the FMU's equations do not carry the chamber wall's chain (chamber.C1_chain) yet",
+                         where="export fmu", hint="drop chamber.C1_chain for the static C1")
     if params.cavitation is not None:
         raise InputError("the FMU's equations do not carry the cavitation model (chamber.cavitation: model)",
                          where="export fmu", hint="export the set with chamber.cavitation: flag (the default); "

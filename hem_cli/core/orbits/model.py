@@ -7,6 +7,7 @@ import numpy as np
 
 from hem_cli.core.lp_model import LPParams, linear_phasors
 from hem_cli.core.orbits import kernels as _k
+from hem_cli.errors import InputError
 
 NHARM = 20
 STAGE_TOL = 1e-12
@@ -18,6 +19,10 @@ class OrbitModel:
 
     def __init__(self, params: LPParams, freq: np.ndarray, amp: np.ndarray):
         p = params
+        if p.wall is not None:
+            raise InputError("the nonlinear solver does not carry the chamber wall's chain (chamber.C1_chain) yet",
+                             hint="hem sweep --linear takes it (the closed form with the complex C1); or drop "
+                                  "chamber.C1_chain for the static C1")
         d = p.decoupler
         self.p, self.d = p, d
         self.ns = 2 if d is None else 4
