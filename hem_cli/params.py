@@ -37,6 +37,7 @@ SCHEMA = "hem.params/1"
 # decoupler.E depends on contact.
 QUANTITY_KEYS: dict[str, str] = {p.key: p.unit for p in PARAMETERS}
 LIST_KEYS = frozenset(p.key for p in PARAMETERS if p.is_list)
+SUBSECTIONS = frozenset(k.rsplit(".", 1)[0] for k in QUANTITY_KEYS if k.count(".") >= 2)  # rubber.ogden, ...
 E_UNIT = {"stop": "Pa", "resistance": "N*s/m^5", "spring": "Pa"}
 DEFAULT_CONTACT = "stop"  # a decoupler section that names no contact law (nor E, gamma) gets it
 # Dotted key -> allowed values (None: any text).
@@ -202,7 +203,7 @@ def _walk(prefix: str, body: dict, quantities: dict, text: dict, fail) -> None:
             if not isinstance(value, str) or (allowed and value not in allowed):
                 fail(key, f"'{value}' is not allowed", hint=f"one of: {', '.join(allowed)}" if allowed else "a text value")
             text[key] = value
-        elif key == "rubber.ogden" and isinstance(value, dict):
+        elif key in SUBSECTIONS and isinstance(value, dict):
             _walk(key, value, quantities, text, fail)
         else:
             fail(key, "unknown key", hint=_did_you_mean(key, list(QUANTITY_KEYS) + list(TEXT_KEYS)))

@@ -126,3 +126,65 @@ def test_wall_from_the_rubber_chain_has_the_rubber_loss_angle():
     rubber = K_inf + np.sum(k[None, :] * 1j * w[:, None] * tau / (1 + 1j * w[:, None] * tau), axis=1)
     assert np.angle(chain_stiffness(C1, wall, w)) == pytest.approx(np.angle(rubber), abs=1e-12)
     assert chain_stiffness(C1, wall, 1e-9).real == pytest.approx(1 / C1)
+
+
+def _dynamic_csv(path, f, K, header="frequency [Hz],pressure [kPa],volume [mm^3],phase [deg]"):
+    P = np.full(f.size, 20e3)
+    rows = [f"{a:.10g},{b / 1e3:.10g},{c * 1e9:.12g},{d:.10g}" for a, b, c, d in
+            zip(f, P, P / np.abs(K), np.degrees(np.angle(K)))]
+    path.write_text("# a chamber rig: sine pressure amplitudes and the volume's lag\n" + header + "\n"
+                    + "\n".join(rows) + "\n")
+    return path
+
+
+def test_cli_chamber_fits_the_wall_chain(run, tmp_path):
+    """`hem chamber --pv-dynamic` writes the library's fit (C1 of the set kept), and the written
+    set's linear sweep is the closed form with that chain."""
+    from hem_cli.params import load_params, lp_params
+
+    src = tmp_path / "base.yaml"
+    src.write_text("schema: hem.params/1\nmount: {name: wall}\nchamber:\n  C1: {value: 1.6e-10, unit: m^5/N}\n")
+    f, K, truth = _seeded_data(31)
+    data = _dynamic_csv(tmp_path / "pvf.csv", f, K)
+    out = tmp_path / "out.yaml"
+    r = run(["chamber", "--params", src, "--pv-dynamic", data, "-o", out])
+    assert r.exit_code == 0, r.stderr
+    pset = load_params(out)
+    fit = fit_wall_chain(f, K, C1=C1)
+    assert pset.value("chamber.C1_chain.k") == pytest.approx(fit.chain.k, rel=1e-6, abs=1e-6 / C1)
+    assert pset.value("chamber.C1_chain.tau") == pytest.approx(fit.chain.tau, rel=1e-12)
+    assert pset.value("chamber.C1") == C1
+    assert "chamber.C1_chain.k" in pset.entries and pset.entries["chamber.C1_chain.k"].stderr is not None
+
+
+@pytest.mark.parametrize("header,rows,match", [
+    ("frequency [Hz],pressure [kPa],volume [mm^3]", None, "no phase"),
+    ("frequency [Hz],pressure [kPa],volume [mm^3],phase [deg]", ["10,20,3000,95"], "90 deg"),
+    ("frequency [Hz],pressure [kPa],volume [mm^3],phase [deg]", ["10,20,-3000,5", "20,20,3000,5"], "positive"),
+    ("frequency [Hz],pressure,volume [mm^3],phase [deg]", ["10,20,3000,5", "20,20,3000,5"], "unit"),
+])
+def test_cli_chamber_bad_dynamic_data(run, tmp_path, header, rows, match):
+    data = tmp_path / "pvf.csv"
+    data.write_text(header + "\n" + "\n".join(rows or ["10,20,3000", "20,20,3000"]) + "\n")
+    out = tmp_path / "out.yaml"
+    out.write_text("schema: hem.params/1\nmount: {name: keep-me}\n")
+    before = out.read_bytes()
+    r = run(["chamber", "--pv-dynamic", data, "-o", out])
+    assert r.exit_code == 3, r.stderr
+    assert r.stderr.startswith("hem: error:") and match in r.stderr
+    assert out.read_bytes() == before
+
+
+def test_bundled_dynamic_data_recover_the_synthetic_wall(tmp_path):
+    """data/chamber_pv_dynamic.csv is what synthetic.wall writes, and its fit (C1 given) is within
+    1 % of the true K_w* over 1-200 Hz."""
+    from conftest import ROOT
+    from hem_cli.cli.chamber import read_pv_dynamic
+    from hem_cli.synthetic import wall
+
+    path = ROOT / "data" / "chamber_pv_dynamic.csv"
+    assert wall.write_examples(tmp_path)[0].read_text() == path.read_text()
+    f, K = read_pv_dynamic(str(path), {})
+    fit = fit_wall_chain(f, K, C1=wall.C1)
+    w = 2 * np.pi * np.geomspace(1, 200, 100)
+    assert np.max(np.abs(chain_stiffness(wall.C1, fit.chain, w) / chain_stiffness(wall.C1, wall.TRUTH, w) - 1)) < 0.01

@@ -42,11 +42,34 @@ def read_pv(path: str, units: dict, face_area: float | None = None):
     return pressure, volume_from_piston(stroke, face_area, source=path)
 
 
+def read_pv_dynamic(path: str, units: dict):
+    """(frequency [Hz], K_w* [N/m^5]) from a dynamic P-V CSV: frequency, the pressure and volume
+    amplitudes and the phase by which the pressure leads the volume; K_w* = P/V e^(j phase)."""
+    import numpy as np
+
+    from hem_cli.tables import read_table
+
+    table = read_table(path, units=units, max_rows=MAX_ROWS)
+    _, frequency = table.require("frequency")
+    _, pressure = table.require("pressure", what="pressure amplitude")
+    _, volume = table.require("volume", what="volume amplitude")
+    _, phase = table.require("loss_angle", what="phase (pressure leading volume)")
+    where = f"{path}:{table.header_line}"
+    for name, v in (("frequency", frequency), ("pressure", pressure), ("volume", volume)):
+        if not (np.all(np.isfinite(v)) and np.all(v > 0)):
+            raise InputError(f"every {name} must be positive and finite (amplitudes and frequencies)", where=where)
+    if not (np.all(np.isfinite(phase)) and np.all(np.abs(phase) < 90.0)):  # the table gives degrees
+        raise InputError("every phase must be finite and within +-90 deg (a wall's stiffness P/V has a "
+                         "positive storage part)", where=where, hint="check the phase's unit and sign")
+    return frequency, pressure / volume * np.exp(1j * np.radians(phase))
+
+
 def chamber(
     ctx: typer.Context,
     pv: Optional[str] = typer.Option(None, "--pv", help="Upper-chamber CSV: pressure and volume change (any column order), with units."),
     piston: Optional[str] = typer.Option(None, "--piston", help="Piston CSV at zero chamber pressure: displacement x_r of the spring top and displaced volume V_r."),
     lower_pv: Optional[str] = typer.Option(None, "--lower-pv", help="Lower-chamber CSV (pressure, volume change): C2 measured instead of --c2-ratio."),
+    pv_dynamic: Optional[str] = typer.Option(None, "--pv-dynamic", help="Upper-chamber CSV at several frequencies: frequency, pressure and volume amplitudes and phase (pressure leading volume), with units: fits the wall's chain chamber.C1_chain."),
     window: Optional[str] = typer.Option(None, "--range", help="Pressure window lo:hi of the least-squares line for C1, e.g. 0:50kPa (default: all points; a bare number is Pa)."),
     at: Optional[str] = typer.Option(None, "--at", help="C1 = tangent dV/dP at this pressure, with its unit, e.g. 20kPa (local cubic fit)."),
     face_area: Optional[str] = typer.Option(None, "--piston-face-area", help="The --pv file gives a piston displacement instead of the volume: V = A S with this face area, with its unit, e.g. 1963mm^2."),
@@ -67,6 +90,11 @@ def chamber(
     tangent at --at; volume is the increase of chamber volume under positive pressure. Ap is the
     plateau value of V_r/x_r over |x_r| >= --min-displacement (--piston); dV/dx is reported beside it.
 
+    --pv-dynamic fits the wall's viscoelastic chain (the bulge damping): K_w* = P/V e^(j phase) =
+    1/C1 + sum k_j jw tau_j / (1 + jw tau_j) by nonnegative least squares on fixed log-spaced tau_j
+    (one a decade, a decade beyond the data's band each side), C1 that of --pv, else of the set
+    (else fitted too); writes chamber.C1_chain.k and .tau (README, The chamber wall).
+
     --cavitation and --gas-volume write the cavitation model's keys (README, Cavitation); they may
     be given alone, with --params.
 
@@ -86,8 +114,10 @@ def chamber(
     from hem_cli.units import check_number, parse_option
 
     check_outputs({"-o/--out": out, "--plot": plot},
-                  {"--pv": pv, "--piston": piston, "--lower-pv": lower_pv, "--params": params}, in_place="--params")
-    if pv is None and piston is None and lower_pv is None and cavitation is None and gas_volume is None:
+                  {"--pv": pv, "--piston": piston, "--lower-pv": lower_pv, "--pv-dynamic": pv_dynamic, "--params": params},
+                  in_place="--params")
+    if (pv is None and piston is None and lower_pv is None and pv_dynamic is None and cavitation is None
+            and gas_volume is None):
         raise InputError("give --pv and/or --piston (and optionally --lower-pv)", where="chamber",
                          hint="hem chamber --pv PV.csv --piston AP.csv")
     from hem_cli.core.cavitation import CAVITATION_MODES
@@ -150,6 +180,23 @@ def chamber(
         uncertainty["chamber.C2"] = f"C2 = {ratio:g} x {base_text} (--c2-ratio), no uncertainty"
         quality["C2"] = {"ratio": ratio, "C1": base}
         methods.append(f"C2 = {ratio:g} x {base_text}")
+    wall = None
+    if pv_dynamic is not None:
+        from hem_cli.core.wall import fit_wall_chain
+
+        frequency, K = read_pv_dynamic(pv_dynamic, units)
+        static = c1.C if c1 is not None else pset.value("chamber.C1")
+        wall = fit_wall_chain(frequency, K, C1=static, source=pv_dynamic)
+        updates["chamber.C1_chain.k"] = entry(wall.chain.k, "chamber.C1_chain.k", stderr=wall.k_stderr)
+        updates["chamber.C1_chain.tau"] = entry(wall.chain.tau, "chamber.C1_chain.tau")
+        uncertainty["chamber.C1_chain.tau"] = "fixed log-spaced relaxation times (not fitted)"
+        if static is None:
+            updates["chamber.C1"] = entry(wall.C1, "chamber.C1", stderr=wall.C1_stderr)
+        quality["C1_chain"] = {"rms_rel": wall.rms_rel, "max_rel": wall.max_rel, "n": wall.n,
+                               "band_hz": list(wall.band)}
+        methods.append(f"C1_chain: NNLS of P/V on {len(wall.chain.tau)} fixed tau over "
+                       f"{wall.band[0]:.3g}..{wall.band[1]:.3g} Hz data, C1 "
+                       + ("of this run" if c1 is not None else "of the set" if static is not None else "fitted"))
     measured = pv is not None or piston is not None or lower_pv is not None
     extra_warnings = c2_notes(pset, c2_ratio, "chamber.C2" in updates and c2 is None) if measured else []
     if gas is not None:
@@ -164,14 +211,14 @@ def chamber(
     if fits:
         quality = {"r2": min(c.r2 for c in fits), "nonlinearity": max(c.nonlinearity for c in fits), **quality}
 
-    warnings = [w for r in (c1, c2, ap) if r is not None for w in r.warnings] + extra_warnings
+    warnings = [w for r in (c1, c2, ap, wall) if r is not None for w in r.warnings] + extra_warnings
     failures = []
     if min_r2 is not None:
         failures = [f"{name} R^2 of the line {c.r2:.4f} < --min-r2 {min_r2}"
                     for name, c in (("C1", c1), ("C2", c2)) if c is not None and c.r2 < min_r2]
     record = provenance_record(
         command_line(ctx),
-        inputs=inputs_of(pv, lower_pv, piston),
+        inputs=inputs_of(pv, lower_pv, piston, pv_dynamic),
         method="; ".join(methods),
         quality=quality,
         warnings=tuple(warnings) + tuple(failures),

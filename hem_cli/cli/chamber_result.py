@@ -80,6 +80,10 @@ def summary_table(c1, c2, ap, updates):
             diag = (f"{res.method}, R^2 {res.r2:.5f}, nonlinearity {100 * res.nonlinearity:.2f}%, n {res.n_points}"
                     if res is not None else "from --c2-ratio")
             table.add_row(key.split(".")[1], f"{e.value * 1e15:.5g}", se(e, 1e15), "mm^5/N", diag)
+    if "chamber.C1_chain.k" in updates:
+        k, tau = updates["chamber.C1_chain.k"].value, updates["chamber.C1_chain.tau"].value
+        table.add_row("C1_chain", f"{sum(v > 0 for v in k)} of {len(k)} branches", "-", "N/m^5",
+                      f"sum k {sum(k):.4g}, tau {min(tau):.2g}..{max(tau):.2g} s")
     if ap is not None:
         e = updates["chamber.Ap"]
         table.add_row("Ap", f"{ap.Ap * 1e6:.5g}", se(e, 1e6), "mm^2",
