@@ -67,13 +67,14 @@ def test_yaml_scalars_follow_the_core_schema_not_yaml_1_1():
     assert yaml.safe_load("a: 1:50")["a"] == 110  # PyYAML's own loader is left as it is
 
 
-def test_a_sexagesimal_looking_value_is_not_24360(run, tmp_path):
+@pytest.mark.parametrize("value", ["6:46:00", "0x10"])
+def test_a_yaml_1_1_number_is_not_read_as_one(run, tmp_path, value):
     params = tmp_path / "m.yaml"
     text = SHANGGUAN.read_text()
-    params.write_text(re.sub(r"Kr: \{value: [^,]*,", "Kr: {value: 6:46:00,", text))
+    params.write_text(re.sub(r"Kr: \{value: [^,]*,", f"Kr: {{value: {value},", text))
     line = next(i for i, s in enumerate(params.read_text().splitlines(), 1) if "Kr:" in s)
     before = digest(params)
-    refused(run(["params", "validate", params]), f"{params}:{line}", "rubber.Kr: '6:46:00' is not a number")
+    refused(run(["params", "validate", params]), f"{params}:{line}", f"rubber.Kr: '{value}' is not a number")
     assert digest(params) == before
 
 
@@ -318,3 +319,181 @@ def test_fe_bulk_modulus_without_a_unit_is_refused(run, tmp_path):
     pytest.importorskip("felupe")
     refused(run(["fe", "stiffness", ROOT / "configs/example-spring.yaml", "--params", STUDY_MOUNT, "--bulk", "2e9"]),
             "--bulk", "'2e9' has no unit", "hint: write it with its unit, e.g. --bulk 2e9 Pa or --bulk 2GPa")
+
+
+# ------------------------------------------------------------- measured data
+
+
+def _measured_copy(tmp_path, edit=None, extra_line=None):
+    lines = (DATA / "measured_sweep.csv").read_text().splitlines()
+    if edit:
+        number, text = edit
+        lines[number - 1] = text
+    if extra_line:
+        lines.append(lines[extra_line - 1])
+    path = tmp_path / "m.csv"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("command", ["calibrate", "sweep"])
+def test_a_negative_measured_dynamic_stiffness_is_refused_at_read(run, tmp_path, existing_out, command):
+    path = _measured_copy(tmp_path, (4, "1.17704,1,-400,10.2104"))
+    before = digest(existing_out)
+    args = (["calibrate", SHANGGUAN, "--measured", path, "--free", "Ii", "-o", existing_out] if command == "calibrate"
+            else ["sweep", SHANGGUAN, "--freq", "10", "--measured", path])
+    refused(run(args), f"{path}:4", "K_dyn [N/mm] = -400: the dynamic stiffness |K*| must be positive")
+    assert digest(existing_out) == before
+
+
+def test_a_zero_dynamic_stiffness_from_storage_and_loss_is_refused(run, tmp_path):
+    path = tmp_path / "m.csv"
+    path.write_text("frequency [Hz],amplitude [mm],K_storage [N/mm],K_loss [N/mm]\n1,1,400,40\n2,1,0,0\n3,1,420,50\n")
+    refused(run(["calibrate", SHANGGUAN, "--measured", path, "--free", "Ii"]), f"{path}:3",
+            "K_storage [N/mm] = 0, K_loss [N/mm] = 0: the dynamic stiffness |K*| must be positive")
+
+
+def test_a_measured_file_given_twice_is_refused(run, tmp_path, existing_out):
+    before = digest(existing_out)
+    path = DATA / "measured_sweep.csv"
+    refused(run(["calibrate", SHANGGUAN, "--measured", path, "--measured", path, "--free", "Ii", "-o", existing_out]),
+            str(path), "is given twice as --measured", "a copy carries no noise information")
+    assert digest(existing_out) == before
+
+
+def test_a_copied_measured_row_is_refused_naming_both_lines(run, tmp_path):
+    path = _measured_copy(tmp_path, extra_line=7)
+    last = len(path.read_text().splitlines())
+    refused(run(["calibrate", SHANGGUAN, "--measured", path, "--free", "Ii"]), f"{path}:{last}",
+            "the same point exactly as line 7 (frequency, amplitude and K*)")
+
+
+def test_a_noise_floor_of_exact_copies_is_no_estimate_not_zero():
+    import numpy as np
+
+    from hem_cli.core.compare import measured_sweep, noise_floor
+
+    f = np.array([10.0, 10.0, 20.0, 30.0])
+    m = measured_sweep(f, np.full(4, 1e-3), K_dyn=np.array([4e5, 4e5, 4.2e5, 4.4e5]), loss_angle=np.full(4, 10.0))
+    floor = noise_floor(m)
+    assert np.isnan(floor.value) and "exact copies" in floor.method
+    smooth = measured_sweep(np.array([10.0, 20.0, 30.0, 40.0]), np.full(4, 1e-3), K_dyn=np.full(4, 4e5),
+                            loss_angle=np.full(4, 10.0))
+    assert np.isnan(noise_floor(smooth).value) and "no scatter" in noise_floor(smooth).method
+
+
+# ------------------------------------------------------------- a failing compiler
+
+
+@pytest.mark.parametrize("cc,status", [("/bin/false", "exit status 1"), ("/bin/true", "exit status 0 but no binary")])
+def test_a_failing_compiler_is_bad_input_naming_it(run, tmp_path, monkeypatch, cc, status):
+    pytest.importorskip("fmpy")
+    from export_mounts import EXAMPLE, write_set
+
+    params = write_set(tmp_path / "mount.yaml", EXAMPLE)
+    out = tmp_path / "m.fmu"
+    out.write_bytes(b"an old fmu")
+    monkeypatch.setenv("CC", cc)
+    refused(run(["export", "fmu", params, "-o", out]), "export fmu", f"the C compiler {cc} failed ({status})",
+            "hint: set CC to a working C compiler")
+    assert out.read_bytes() == b"an old fmu"
+
+
+def test_a_compiler_that_cannot_run_is_bad_input(run, tmp_path, monkeypatch):
+    pytest.importorskip("fmpy")
+    from export_mounts import EXAMPLE, write_set
+
+    params = write_set(tmp_path / "mount.yaml", EXAMPLE)
+    fake = tmp_path / "cc"
+    fake.write_text("not a program\n")
+    fake.chmod(0o755)  # executable, but no interpreter line: exec fails
+    monkeypatch.setenv("CC", str(fake))
+    refused(run(["export", "fmu", params, "-o", tmp_path / "m.fmu"]), "export fmu", f"the C compiler {fake}")
+    assert not (tmp_path / "m.fmu").exists()
+
+
+# ------------------------------------------------------------- tables for people
+
+
+@pytest.fixture(scope="module")
+def sweep_rows_2mm():
+    """Rows of the example mount's sweep at 2 mm (cavitating from about 7 Hz) and 0.1 mm."""
+    import numpy as np
+
+    from hem_cli.cli.sweep_csv import sweep_rows
+    from hem_cli.core.sweep import sweep
+    from hem_cli.params import cavitation_conditions, load_params, lp_params
+
+    pset = load_params(STUDY_MOUNT)
+    result = sweep(lp_params(pset), np.geomspace(4, 15, 4), np.array([2e-3, 1e-4]))
+    return sweep_rows(result, *cavitation_conditions(pset))
+
+
+def _rendered(renderable, width: int) -> str:
+    import io
+
+    from rich.console import Console
+
+    console = Console(width=width, file=io.StringIO(), record=True)
+    console.print(renderable)
+    return console.export_text()
+
+
+@pytest.mark.parametrize("width,headers", [
+    (80, ["f [Hz]", "X [mm]", "Kd [N/mm]", "loss angle [deg]", "state", "flags"]),
+    (160, ["f [Hz]", "X [mm]", "Kd [N/mm]", "loss angle [deg]", "K' [N/mm]", "K'' [N/mm]", "state", "offset [gap]",
+           "contact [-]", "P1 min [kPa]", "residual [-]", "flags"]),
+])
+def test_the_sweep_table_is_readable_at_its_width(sweep_rows_2mm, width, headers):
+    from hem_cli.cli.render import sweep_table
+
+    rows = list(sweep_rows_2mm)
+    rows[1] = rows[1][:11] + (False,) + rows[1][12:]  # one point not converged: its flag must show
+    text = _rendered(sweep_table(rows, "sweep of mount.yaml (nonlinear)", width), width)
+    lines = text.splitlines()
+    assert max(len(line.rstrip()) for line in lines) <= width
+    header = next(line for line in lines if "f [Hz]" in line)
+    assert [h.strip() for h in header.strip("┃ ").split("┃")] == headers
+    body = [[c.strip() for c in line.strip("│ ").split("│")] for line in lines if line.startswith("│")]
+    first = [cells for cells in body if cells[0]]  # the first line of each row (a flag may wrap)
+    assert len(first) == len(rows)
+    for cells, row in zip(first, rows):  # the numbers are the CSV's, to 4 digits
+        assert cells[:4] == [f"{row[0]:.4g}", f"{row[1]:.4g}", f"{row[4]:.4g}", f"{row[5]:.4g}"]
+        assert cells[headers.index("state")] == row[10]
+    flags = " ".join(" ".join(cells[-1] for cells in body[i:i + 3]) for i in range(len(body)))
+    assert "NOT CONVERGED" in flags and "cavitates" in flags
+    assert sum(row[14] for row in rows) == sum("cavitates" in cells[-1] for cells in body) >= 2
+
+
+def test_hem_sweep_on_a_terminal_of_80_columns(run, monkeypatch):
+    import io
+
+    from rich.console import Console
+
+    monkeypatch.setenv("COLUMNS", "80")
+    assert Console(file=io.StringIO()).width == 80
+    result = run(["sweep", STUDY_MOUNT, "--freq", "4:15", "--points", "4", "--amplitude", "2mm", "--format", "table"])
+    assert result.exit_code == 0, result.stderr
+    assert max(len(line) for line in result.stdout.splitlines()) <= 80
+    assert "loss angle [deg]" in result.stdout and "…" not in result.stdout and "cavitates" in result.stdout
+
+
+def test_check_shows_the_bound_with_its_unit(run, tmp_path):
+    sweep = _sweep_csv(tmp_path / "s.csv", ["5,1,400,20", "10,1,420,30", "20,1,450,25"])
+    spec = _spec(tmp_path / "spec.yaml", "  peak: {quantity: loss_angle, statistic: max, band: '4:25Hz', amplitude: 1mm, "
+                 "min: 25deg}\n  kd: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, target: 410 N/mm, tolerance: 5%}\n")
+    result = run(["check", sweep, "--spec", spec])
+    assert result.exit_code == 0, result.stderr
+    assert re.search(r"│ >= 25 deg +│", result.stdout) and re.search(r"│ = 410 \+- 5% N/mm +│", result.stdout)
+
+
+def test_calibrate_tables_carry_units(run, tmp_path):
+    result = run(["calibrate", STUDY_MOUNT, "--measured", DATA / "measured_sweep.csv", "--free", "Ap,Kr", "--linear",
+                  "--max-nfev", "20", "-o", tmp_path / "cal.yaml"])
+    assert result.exit_code in (0, 4), result.stderr
+    from hem_cli.params import load_params
+
+    start = load_params(STUDY_MOUNT).value("chamber.Ap")
+    assert f"{start * 1e6:.6g} mm^2" in result.stderr  # Ap in mm^2, as hem params show has it
+    assert re.search(r"│ +Kr │ +[0-9.]+ N/mm │ +[0-9.]+ N/mm │ +[0-9.]+ N/mm │", result.stderr)
+    assert re.search(r"│ +1 mm │ +25 │", result.stderr) and re.search(r"│ +0\.1 mm │ +25 │", result.stderr)
