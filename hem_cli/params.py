@@ -37,6 +37,7 @@ SCHEMA = "hem.params/1"
 # decoupler.E depends on contact.
 QUANTITY_KEYS: dict[str, str] = {p.key: p.unit for p in PARAMETERS}
 LIST_KEYS = frozenset(p.key for p in PARAMETERS if p.is_list)
+SUBSECTIONS = frozenset(k.rsplit(".", 1)[0] for k in QUANTITY_KEYS if k.count(".") >= 2)  # rubber.ogden, ...
 E_UNIT = {"stop": "Pa", "resistance": "N*s/m^5", "spring": "Pa"}
 DEFAULT_CONTACT = "stop"  # a decoupler section that names no contact law (nor E, gamma) gets it
 # Dotted key -> allowed values (None: any text).
@@ -45,6 +46,7 @@ TEXT_KEYS: dict[str, tuple[str, ...] | None] = {
     "mount.description": None,
     "rubber.ogden.convention": ("ogden", "abaqus"),
     "decoupler.contact": ("stop", "resistance", "spring"),
+    "chamber.cavitation": ("flag", "model"),
 }
 ENTRY_FIELDS = ("value", "unit", "stderr", "provenance", "note")
 SECTION_ORDER = ("schema", "mount", "rubber", "fluid", "chamber", "inertia_track", "decoupler", "provenance")
@@ -60,6 +62,7 @@ PRODUCERS = {
     "chamber.C1": "hem chamber --pv PV.csv writes it",
     "chamber.C2": "hem chamber --pv PV.csv writes it (C2 = 1000 C1 unless --lower-pv)",
     "chamber.Ap": "hem chamber --piston AP.csv writes it",
+    "chamber.C1_chain": "hem chamber --pv-dynamic PV.csv writes chamber.C1_chain.k and .tau together",
     "inertia_track.Ii": "hem identify inertia-track REC.csv writes it",
     "inertia_track.Ri1": "hem identify inertia-track REC.csv writes it",
     "inertia_track.Ri2": "hem identify inertia-track REC.csv writes it",
@@ -200,7 +203,7 @@ def _walk(prefix: str, body: dict, quantities: dict, text: dict, fail) -> None:
             if not isinstance(value, str) or (allowed and value not in allowed):
                 fail(key, f"'{value}' is not allowed", hint=f"one of: {', '.join(allowed)}" if allowed else "a text value")
             text[key] = value
-        elif key == "rubber.ogden" and isinstance(value, dict):
+        elif key in SUBSECTIONS and isinstance(value, dict):
             _walk(key, value, quantities, text, fail)
         else:
             fail(key, "unknown key", hint=_did_you_mean(key, list(QUANTITY_KEYS) + list(TEXT_KEYS)))
@@ -595,9 +598,15 @@ def lp_params(pset: ParameterSet):
     Defaults: Ri2 = Rd2 = 0 when absent (a linear track or decoupler); Br = 0 when only a
     hysteretic rubber.loss_factor is given. Without any decoupler key the model has no decoupler.
     The stop contact (the default law) takes E and gamma from `lp_model.stop_defaults` (from Ap
-    and C1) where the set gives neither; the other laws need both.
+    and C1) where the set gives neither; the other laws need both. `chamber.cavitation: model`
+    gives the model the upper chamber's gas-vapour bubble (`core.cavitation.Cavitation`: gas
+    volume chamber.gas_volume, default 0.1 cm^3 at atmospheric; the vapour and static pressures
+    of `cavitation_conditions`); `flag` (the default) only flags cavitation. chamber.C1_chain
+    (k and tau) gives the wall its Maxwell chain (`core.wall.WallChain`).
     """
+    from hem_cli.core.cavitation import DEFAULT_GAS_VOLUME, Cavitation
     from hem_cli.core.lp_model import Decoupler, LPParams, stop_defaults
+    from hem_cli.core.wall import WallChain
 
     loss_factor = pset.value("rubber.loss_factor")
     br = pset.value("rubber.Br") if pset.has("rubber.Br") or loss_factor is None else 0.0
@@ -614,10 +623,20 @@ def lp_params(pset: ParameterSet):
             Id=pset.require("decoupler.Id"), Rd1=pset.require("decoupler.Rd1"), Rd2=pset.value("decoupler.Rd2", 0.0),
             Ad=pset.require("decoupler.Ad"), gap=pset.require("decoupler.gap"), E=E, gamma=gamma, contact=contact,
         )
+    wall = None
+    if pset.has("chamber.C1_chain.k") or pset.has("chamber.C1_chain.tau"):
+        wall = WallChain(k=pset.require("chamber.C1_chain.k"), tau=pset.require("chamber.C1_chain.tau"))
+        wall.check(where="chamber.C1_chain")
+    cavitation = None
+    if pset.text.get("chamber.cavitation", "flag") == "model":
+        p_static, vapour = cavitation_conditions(pset)
+        cavitation = Cavitation(gas_volume=pset.value("chamber.gas_volume", DEFAULT_GAS_VOLUME),
+                                vapour_pressure=vapour, static_pressure=p_static)
     return LPParams(
         Kr=pset.require("rubber.Kr"), Br=br, Ap=pset.require("chamber.Ap"), C1=pset.require("chamber.C1"),
         C2=pset.require("chamber.C2"), Ii=pset.require("inertia_track.Ii"), Ri1=pset.require("inertia_track.Ri1"),
         Ri2=pset.value("inertia_track.Ri2", 0.0), loss_factor=loss_factor, decoupler=decoupler,
+        cavitation=cavitation, wall=wall,
     )
 
 
