@@ -239,6 +239,25 @@ def test_check_fails_a_target_read_where_the_mount_cavitates(run, tmp_path, cavi
     assert result.exit_code == 4 and "1 of 3 targets missed (1 at cavitating points): kd-10hz" in result.stderr
 
 
+def test_the_pipeline_report_names_a_target_read_where_the_mount_cavitates(tmp_path, cavitating_sweep):
+    from types import SimpleNamespace
+
+    from hem_cli.cli.report import write_report
+    from hem_cli.cli.sweep_csv import read_sweeps
+    from hem_cli.cli.targets import evaluate_spec, load_spec
+    from hem_cli.params import load_params
+
+    spec = _spec(tmp_path / "spec.yaml", CAVITATION_SPEC.format(own=""))
+    results = evaluate_spec(load_spec(str(spec)), read_sweeps([str(cavitating_sweep)]))
+    report = tmp_path / "report.md"
+    write_report(report, SimpleNamespace(source="p.yaml", base=None, steps=()), load_params(STUDY_MOUNT),
+                 STUDY_MOUNT, [(cavitating_sweep, ["--freq", "4:15"])], [], results, plots=False)
+    rows = {line.split("|")[1].strip(): line for line in report.read_text().splitlines() if line.startswith("| ")}
+    assert "**CAVITATION**" in rows["peak"] and ">= 20 deg" in rows["peak"] and "5 cavitating point(s)" in rows["peak"]
+    assert "**CAVITATION**" in rows["kd-10hz"] and "<= 1100 N/mm" in rows["kd-10hz"]
+    assert rows["kd-5hz"].rstrip().endswith("| pass |")
+
+
 # ------------------------------------------------------------- wording of exit 4
 
 

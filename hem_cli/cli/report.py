@@ -193,13 +193,16 @@ def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, r
     if results is not None:
         out += ["## Design targets", "", "| target | quantity | amplitude | value | bound | margin | result |",
                 "|---|---|---|---:|---|---:|---|"]
-        from hem_cli.cli.targets import result_text
+        from hem_cli.cli.targets import display_unit, result_text
 
         for r in results:
             value, bound, margin = result_text(r)
-            verdict = "pass" if r.passed else "**FAIL**"
+            bound = f"{bound} {display_unit(r.target)}".rstrip()
+            verdict = r.verdict if r.passed else f"**{r.verdict}**"  # FAIL, UNDECIDED or CAVITATION
             if r.note:
-                margin, verdict = r.note, "**UNDECIDED**"
+                margin = r.note
+            elif r.cavitation:
+                margin = f"{margin}; {r.cavitation}"
             out.append(f"| {r.target.name} | {r.target.quantity} | {r.target.amplitude * 1e3:g} mm | "
                        f"{value} @ {r.frequency:.3g} Hz | {bound} | {margin} | {verdict} |")
         out.append("")
