@@ -52,6 +52,7 @@ _PUBLIC = {
     "track_impedance": "hem_cli.fe.track", "fit_track": "hem_cli.fe.track", "TrackFit": "hem_cli.fe.track",
     "decoupler_parts": "hem_cli.fe.decoupler", "fit_decoupler": "hem_cli.fe.decoupler",
     "DecouplerFit": "hem_cli.fe.decoupler",
+    "static_deflection": "hem_cli.fe.model", "preload_table": "hem_cli.fe.preload",
 }
 
 __all__ = ["__version__", *_PUBLIC]

@@ -34,7 +34,7 @@ from hem_cli.cli.stiffness_result import AT_FREQUENCY_HELP, DAMPING_HELP, LOSS_A
 from hem_cli.errors import InputError
 
 app = typer.Typer(cls=HemGroup, no_args_is_help=True,
-                  help="Finite-element estimates from drawings: the rubber spring (felupe, axisymmetric): Ks, C1, Ap; "
+                  help="Finite-element estimates from drawings: the rubber spring (felupe, axisymmetric): Ks, C1, Ap, also at a preload; "
                        "the inertia track and the decoupler (scikit-fem, on their sections): Ii, Ri1, Ri2, Id, Rd1, Rd2.\n\n"
                        "Needs the \\[fe] extra: pip install 'hem-cli\\[fe]'.")
 
@@ -647,8 +647,6 @@ def fe_track_command(
 
       hem fe track configs/example-track.yaml --params mount.yaml --impedance Z.csv --plot Z.png -o mount.yaml
     """
-    import numpy as np
-
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.units import parse_option
 

@@ -4,7 +4,8 @@ Importable without felupe: the FE functions are loaded lazily, and `require_felu
 `InputError` with an install hint when felupe is missing. Submodules:
 - geometry : the spring's meridian outline (YAML -> SpringGeometry), no felupe
 - mesh     : quad meshes of the outline, no felupe
-- model    : felupe model, `fe_stiffness`, `fe_chamber`
+- model    : felupe model, `fe_stiffness`, `fe_chamber`, `static_deflection` (the spring at a preload)
+- preload  : Ks, C1, Ap over preload
 - convergence : mesh study with Richardson extrapolation of Ks, C1, Ap
 - drawings : the track's and the decoupler's drawings (YAML -> TrackDrawing, DecouplerDrawing)
 - section_mesh, section : duct cross-sections, their meshes, and Z'(w) of the oscillating flow on
@@ -29,6 +30,7 @@ _LAZY = {
     "section_mesh": "section_mesh", "section_impedance": "section",
     "track_impedance": "track", "fit_track": "track", "TrackFit": "track",
     "decoupler_parts": "decoupler", "fit_decoupler": "decoupler", "DecouplerFit": "decoupler",
+    "static_deflection": "model", "preload_table": "preload", "PreloadTable": "preload",
 }
 
 __all__ = ["require_felupe", *_LAZY]
