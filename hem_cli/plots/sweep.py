@@ -3,7 +3,7 @@
 import numpy as np
 
 
-def plot_sweep(result, path, measured=None, direction=None, title=None):
+def plot_sweep(result, path, measured=None, direction=None, title=None, cavitation=None):
     """Kd [N/mm] and loss angle [deg] of a sweep, in the layout its grid calls for:
 
     - over frequency (log axis), one curve per amplitude (the usual sweep);
@@ -18,20 +18,23 @@ def plot_sweep(result, path, measured=None, direction=None, title=None):
     direction of a stepped test), with a panel of the Kd error per amplitude [%] where its
     points match the sweep's. direction : "up" or "down" for a stepped test: arrowheads along
     the curves in the order the test stepped. title : the mount's name, for the title.
+    cavitation : bool per point (the sweep CSV's cavitation column), or None: those points are
+    marked with red triangles (CAVITATION_MARK), on curves and maps, with a legend entry.
     """
     from matplotlib.lines import Line2D
 
     from hem_cli.plots import figure, plain_log_ticks, save
 
     r = result
+    boil = np.zeros(r.frequency.size, bool) if cavitation is None else np.asarray(cavitation, bool)
     freqs, amps = np.unique(r.frequency), np.unique(r.amplitude)
     full = freqs.size * amps.size == r.frequency.size
     if full and freqs.size >= 3 and amps.size >= 3:
-        save(_map(r, freqs, amps), path, dpi=120)
+        save(_map(r, freqs, amps, boil), path)
         return
     by_amplitude = amps.size > freqs.size
     overlay = measured is not None and not by_amplitude
-    fig = figure(figsize=(7.5, 8.5 if overlay else 7))
+    fig = figure(figsize=(7.5, 8.5 if overlay else 7), dpi=120)
     axes = fig.subplots(3 if overlay else 2, 1, sharex=True,
                         gridspec_kw={"height_ratios": (2, 2, 1) if overlay else (1, 1)})
     a1, a2 = axes[0], axes[1]
@@ -62,6 +65,11 @@ def plot_sweep(result, path, measured=None, direction=None, title=None):
             marks.add("bad")
             a1.plot(x[bad], kd[bad], "kx")
             a2.plot(x[bad], phi[bad], "kx")
+        hot = boil[m][order]
+        if hot.any():
+            marks.add("cavitation")
+            a1.plot(x[hot], kd[hot], gid="cavitation", **CAVITATION_MARK)
+            a2.plot(x[hot], phi[hot], gid="cavitation", **CAVITATION_MARK)
     if overlay:
         from pathlib import Path
 
@@ -102,11 +110,18 @@ def plot_sweep(result, path, measured=None, direction=None, title=None):
     if "bad" in marks:
         handles.append(Line2D([], [], marker="x", ls="", color="k"))
         labels.append("not converged")
+    if "cavitation" in marks:
+        handles.append(Line2D([], [], **CAVITATION_MARK))
+        labels.append(CAVITATION_LABEL)
     what = f"{freqs[0]:.4g} Hz" if by_amplitude and freqs.size == 1 else ", ".join(f"{a * 1e3:g} mm" for a in amps[:6])
     a1.set_title(f"{title + ': ' if title else ''}Kd and loss angle, {what}", fontsize="medium")
     fig.legend(handles, labels, loc="lower center", ncol=min(3, len(labels)), fontsize="small", frameon=False)
     fig.tight_layout(rect=(0, 0.04 + 0.025 * ((len(labels) - 1) // 3), 1, 1))
-    save(fig, path, dpi=120)
+    save(fig, path)
+
+
+CAVITATION_MARK = dict(marker="v", ms=7, mfc="none", mec="tab:red", mew=1.2, ls="none")
+CAVITATION_LABEL = "cavitation (P1 below the vapour pressure)"
 
 
 def _spans(x, flag):
@@ -136,11 +151,11 @@ def _arrows(ax, x, y, direction, color, every=8):
                     arrowprops=dict(arrowstyle="-|>", color=color, lw=0, mutation_scale=12))
 
 
-def _map(r, freqs, amps):
+def _map(r, freqs, amps, boil):
     """Filled contours of Kd and the loss angle over (frequency, amplitude), log axes."""
     from hem_cli.plots import figure
 
-    fig = figure(figsize=(11, 4.5))
+    fig = figure(figsize=(11, 4.5), dpi=120)
     axes = fig.subplots(1, 2, sharey=True)
     Fg, Ag = np.meshgrid(freqs, amps * 1e3)
     kd = np.full(Fg.shape, np.nan)
@@ -157,25 +172,30 @@ def _map(r, freqs, amps):
         ax.plot(r.frequency[other], r.amplitude[other] * 1e3, "o", ms=3, mfc="w", mec="k", mew=0.5,
                 ls="none", label="not the centred periodic state")
         ax.plot(r.frequency[~ok], r.amplitude[~ok] * 1e3, "rx", label="not converged")
+        if boil.any():
+            ax.plot(r.frequency[boil], r.amplitude[boil] * 1e3, gid="cavitation", label=CAVITATION_LABEL,
+                    **CAVITATION_MARK)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("frequency [Hz]")
         ax.set_title(title)
     axes[0].set_ylabel("amplitude (peak) [mm]")
-    marked = (r.converged & (r.state != "centred")).any() or (~r.converged).any()
+    marked = (r.converged & (r.state != "centred")).any() or (~r.converged).any() or boil.any()
     if marked:  # below the maps, where it hides no data
         fig.legend(*axes[1].get_legend_handles_labels(), loc="lower center", ncol=2, fontsize="small")
     fig.tight_layout(rect=(0, 0.07 if marked else 0, 1, 1))
     return fig
 
 
-def plot_history(history, path, gap=None):
+def plot_history(history, path, gap=None, vapour_level=None):
     """Time histories of one periodic steady state, each quantity on its own axis (x, F, P1, P2,
-    Qi, Qd, xd with the cage at +-gap when given [m]), and the force-displacement loop."""
+    Qi, Qd, xd with the cage at +-gap when given [m]), and the force-displacement loop;
+    vapour_level: the gauge P1 [Pa] at which the upper chamber's absolute pressure is the fluid's
+    vapour pressure, drawn on the P1 axis where given."""
     from hem_cli.plots import figure, save
 
     h = history
-    fig = figure(figsize=(11, 10))
+    fig = figure(figsize=(11, 10), dpi=110)
     grid = fig.add_gridspec(7, 2, width_ratios=(1.6, 1))
     t = h.t * 1e3
     series = (("x [mm]", h.x * 1e3), ("F [N]", h.F), ("P1 [kPa]", h.P1 / 1e3), ("P2 [kPa]", h.P2 / 1e3),
@@ -193,6 +213,9 @@ def plot_history(history, path, gap=None):
             for sign in (1, -1):
                 ax.axhline(sign * gap * 1e3, color="k", ls="--", lw=0.8)
             ax.text(t[0], gap * 1e3, " cage (+-gap)", va="bottom", fontsize="x-small")
+        if label.startswith("P1") and vapour_level is not None:
+            ax.axhline(vapour_level / 1e3, color="C3", ls="--", lw=0.8)
+            ax.text(t[0], vapour_level / 1e3, " vapour pressure", va="bottom", fontsize="x-small", color="C3")
     ax.set_xlabel("t [ms]")
     loop = fig.add_subplot(grid[:, 1])
     loop.plot(h.x * 1e3, h.F, lw=1.2)
@@ -203,4 +226,4 @@ def plot_history(history, path, gap=None):
     fig.suptitle(f"{h.frequency:g} Hz, {h.amplitude * 1e3:g} mm peak: Kd {abs(h.K) / 1e3:.4g} N/mm, loss angle "
                  f"{np.degrees(np.angle(h.K)):.3g} deg, state {h.state}")
     fig.tight_layout()
-    save(fig, path, dpi=110)
+    save(fig, path)
