@@ -170,11 +170,11 @@ def _map(r, freqs, amps, boil):
         fig.colorbar(cs, ax=ax, label=title)
         other = r.converged & (r.state != "centred")
         ax.plot(r.frequency[other], r.amplitude[other] * 1e3, "o", ms=3, mfc="w", mec="k", mew=0.5,
-                ls="none", label="not the centred periodic state")
-        ax.plot(r.frequency[~ok], r.amplitude[~ok] * 1e3, "rx", label="not converged")
-        if boil.any():
+                ls="none", label="not the centred periodic state" if other.any() else None)
+        ax.plot(r.frequency[~ok], r.amplitude[~ok] * 1e3, "rx", label="not converged" if (~ok).any() else None)
+        if boil.any():  # unclipped: the marks often sit on the map's edge (the largest amplitude)
             ax.plot(r.frequency[boil], r.amplitude[boil] * 1e3, gid="cavitation", label=CAVITATION_LABEL,
-                    **CAVITATION_MARK)
+                    clip_on=False, zorder=3, **CAVITATION_MARK)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("frequency [Hz]")
