@@ -873,3 +873,24 @@ def test_pipeline_killed_between_the_renames_gets_its_folder_back(run, old_out, 
     result = run(["pipeline", _pipeline(tmp_path, fd=tmp_path / "no_such.csv"), "--out", old_out])
     assert result.exit_code == 3
     assert _digests(old_out) == before and not (tmp_path / ".out.replaced").exists()
+
+
+@pytest.mark.parametrize("step, code, first", [
+    ("", 0, "hem: warning: the base's pipeline: {spec}: "),  # its targets missed: the set is made, the study runs
+    ("steps:\n  - stiffness: {{fd: no_such.csv}}\n", 3, "hem: error: {config}: step 1 (stiffness): "),
+])
+def test_study_base_pipeline_failing_is_one_line(run, tmp_path, monkeypatch, step, code, first):
+    """A study whose base is a pipeline config runs that pipeline nested: its failure is one line."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "pipeline.yaml").write_text(
+        f"pipeline: hem.pipeline/1\nparams: {MOUNT}\n" + step.format() +
+        'sweeps:\n  - {freq: "5,10", amplitude: 1mm}\n'
+        "spec: {targets: {kd: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, max: 1 N/mm}}}\n")
+    (tmp_path / "study.yaml").write_text("study: hem.study/1\nbase: pipeline.yaml\n"
+                                         "variables: {rubber.Kr: '350:450 N/mm'}\ndesign: {method: lhs, n: 2, seed: 1}\n")
+    result = run(["study", "study.yaml", "--out", "o", "--executor", "serial", "--no-plots"])
+    assert result.exit_code == code, result.stderr
+    lines = [line for line in _errors(result) if line.startswith("hem: ")]
+    said = [line for line in lines if "warning" in line or "error" in line]
+    assert said[0].startswith(first.format(spec="pipeline.yaml (spec:)", config="pipeline.yaml")), said
+    assert len([line for line in said if line.startswith(("hem: error", "hem: failed", "hem: not trust"))]) == (code != 0)

@@ -70,12 +70,15 @@ def _pipeline_base(config: str, folder: Path):
 
         folder.mkdir(parents=True, exist_ok=True)
         sys.stderr.write(f"hem study: making the base set: hem pipeline {config} --out {folder / BASE_FOLDER}\n")
-        try:
+        try:  # a nested run: its errors come here, one line each (a step's names the step)
             rc = typer.main.get_command(app).main(["pipeline", config, "--out", str(folder / BASE_FOLDER), "--no-plots"],
                                                   standalone_mode=False, prog_name="hem")
-        except NotTrustworthy:
-            rc = 4
-        if rc == 4 and mount.exists():  # missed targets: the set is made all the same
+        except NotTrustworthy as exc:
+            if not mount.exists():
+                raise
+            from hem_cli.cli.common import warn
+
+            warn(f"the base's pipeline: {exc}")  # missed targets: the set is made all the same
             rc = 0
         if rc not in (None, 0):
             raise InputError(f"the pipeline of the base failed (exit {rc})", where=config)
