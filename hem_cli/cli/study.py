@@ -239,7 +239,7 @@ def _study(study_file: str, folder: Path, executor: ExecutorName, workers, sched
         interrupt.check()
     failed = sum(r["status"] == "failed" for r in result.rows)
     undecided = sum(r["status"] == "not-converged" for r in result.rows)
-    sys.stderr.write(f"hem study: {len(result.rows)} variants ({_counts(result)}) in {result.elapsed:.1f} s on "
+    sys.stderr.write(f"hem study: {len(result.rows)} variants and the base design ({_counts(result)}) in {result.elapsed:.1f} s on "
                      f"{result.workers} {result.executor} worker{'s' if result.workers > 1 else ''}; wrote "
                      + ", ".join(str(folder / n) for n in written) + "\n")
     if undecided:
