@@ -17,7 +17,7 @@ def plot_deformed(result, path, *, scale: float = 1.0, title: str | None = None)
     pts = np.asarray(result.points) * 1e3
     u = np.asarray(result.final_displacement) * 1e3 * scale
     cells = np.asarray(result.cells)
-    fig = figure(figsize=(5, 5))
+    fig = figure(figsize=(5, 5), dpi=120)
     ax = fig.subplots()
     ax.add_collection(PolyCollection(pts[cells], facecolors="none", edgecolors="0.75", linewidths=0.5))
     ax.add_collection(PolyCollection((pts + u)[cells], facecolors=(0.2, 0.4, 0.8, 0.25),
@@ -33,7 +33,7 @@ def plot_deformed(result, path, *, scale: float = 1.0, title: str | None = None)
     last = f"x = {result.displacement[-1] * 1e3:.3g} mm, p = {result.pressure[-1] / 1e3:.3g} kPa"
     ax.set_title(title or f"{result.kind}: {last}" + (f" (x{scale:g})" if scale != 1 else ""))
     fig.tight_layout()
-    save(fig, path, dpi=120)
+    save(fig, path)
 
 
 def plot_impedance(frequency, R, I, path, *, R_fit: float | None = None, I_fit: float | None = None,
@@ -46,7 +46,7 @@ def plot_impedance(frequency, R, I, path, *, R_fit: float | None = None, I_fit: 
     from hem_cli.plots import figure, save
 
     f = np.asarray(frequency, dtype=float)
-    fig = figure(figsize=(6, 6))
+    fig = figure(figsize=(6, 6), dpi=120)
     ax_r, ax_i = fig.subplots(2, 1, sharex=True)
     ax_r.plot(f, np.asarray(R), color="C0", label="R(w), section solver")
     ax_i.plot(f, np.asarray(I), color="C1", label=f"{I_label}, section solver")
@@ -64,4 +64,27 @@ def plot_impedance(frequency, R, I, path, *, R_fit: float | None = None, I_fit: 
     ax_i.set_xlabel("frequency [Hz]")
     ax_r.set_title(title)
     fig.tight_layout()
-    save(fig, path, dpi=120)
+    save(fig, path)
+
+
+def plot_preload(table, path, *, title: str = "spring over preload") -> None:
+    """Ks [N/mm], C1 [mm^5/N] and Ap [mm^2] over preload [N] (`hem fe preload --plot`)."""
+    import numpy as np
+
+    from hem_cli.plots import figure, save
+
+    f = np.asarray(table.preload)
+    fig = figure(figsize=(6, 7), dpi=120)
+    axes = fig.subplots(3, 1, sharex=True)
+    for ax, values, label, color in ((axes[0], table.Ks * 1e-3, "Ks [N/mm]", "C0"),
+                                     (axes[1], table.C1 * 1e15, "C1 [mm^5/N]", "C1"),
+                                     (axes[2], table.Ap * 1e6, "Ap [mm^2]", "C2")):
+        ax.plot(f, values, "o-", color=color)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    for x, y, d in zip(f, table.Ks * 1e-3, table.deflection * 1e3):
+        axes[0].annotate(f"x0 = {d:.3g} mm", (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    axes[-1].set_xlabel("preload [N]")
+    axes[0].set_title(title)
+    fig.tight_layout()
+    save(fig, path)
