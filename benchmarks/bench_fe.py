@@ -15,7 +15,7 @@ import numpy as np
 
 from hem_cli.fe.convergence import fe_convergence, fe_spring
 from hem_cli.fe.geometry import load_geometry
-from hem_cli.fe.model import _Model
+from hem_cli.fe.model import SpringModel
 
 MU, ALPHA = (6.3e5, 1.2e3, -1.0e4), (1.3, 5.0, -2.0)  # Ogden (1972), DESIGN convention
 
@@ -40,7 +40,7 @@ def main() -> None:
         t0 = time.perf_counter()
         est = fe_spring(geom, MU, ALPHA, mesh="medium")
         t_fe.append(time.perf_counter() - t0)
-        model = _Model(geom, MU, ALPHA, "medium", 2e9, needs_cavity=True, order=2)
+        model = SpringModel(geom, MU, ALPHA, "medium", 2e9, needs_cavity=True, order=2)
         t0 = time.perf_counter()
         linear_solve(model)
         t_lin.append(time.perf_counter() - t0)

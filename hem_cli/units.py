@@ -311,8 +311,8 @@ def parse_option_range(text, target: str, *, where: str, bare: str | None = None
 
 def frequency_limits() -> tuple[float, float]:
     """[Hz] the one range of every frequency hem takes, on the command line or in a measured sweep:
-    the LP model's (hem_cli.core.calibrate.F_MIN_HZ..F_MAX_HZ, 0.1 Hz .. 1 kHz)."""
-    from hem_cli.core.calibrate import F_MAX_HZ, F_MIN_HZ
+    the LP model's (hem_cli.core.limits.F_MIN_HZ..F_MAX_HZ, 0.1 Hz .. 1 kHz)."""
+    from hem_cli.core.limits import F_MAX_HZ, F_MIN_HZ
 
     return F_MIN_HZ, F_MAX_HZ
 

@@ -198,7 +198,7 @@ def test_cli_equals_core_and_merges(run, files, tmp_path):
     assert res.exit_code == 0, res.stderr
     out = parse_params_text(res.stdout)
     from hem_cli.cli.lp_input import load_model
-    from hem_cli.cli.sweep_csv import read_measured
+    from hem_cli.io.sweep_csv import read_measured
 
     _, p0 = load_model(str(start))
     core = calibrate(p0, read_measured(str(meas)), FREE4 + ["C2"], linear=True)

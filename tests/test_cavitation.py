@@ -212,7 +212,7 @@ chamber:
 def test_cli_sweep_with_the_model(run, tmp_path):
     """`hem sweep` on a set with chamber.cavitation: model writes the library's result; the points
     where the bubble holds a cavity are flagged and warned as modelled."""
-    from hem_cli.cli.sweep_csv import sweep_csv, sweep_rows
+    from hem_cli.io.sweep_csv import sweep_csv, sweep_rows
     from hem_cli.params import load_params, lp_params
 
     path = _yaml(tmp_path, "model", "  gas_volume: {value: 200, unit: mm^3}\n")

@@ -46,7 +46,7 @@ import math  # noqa: E402
 
 import yaml  # noqa: E402
 
-from hem_cli.cli.targets import load_spec_text  # noqa: E402
+from hem_cli.io.targets import load_spec_text  # noqa: E402
 from hem_cli.fe.geometry import geometry_from_dict, load_geometry  # noqa: E402
 from hem_cli.units import parse_quantity, parse_range  # noqa: E402
 from hem_cli.yamlio import decode, read_yaml  # noqa: E402

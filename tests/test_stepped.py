@@ -166,7 +166,7 @@ def test_too_long_a_test_is_refused_before_it_runs():
 
 def test_cli_stepped_sweep_equals_the_library_and_states_its_protocol(run, tmp_path):
     from conftest import ROOT
-    from hem_cli.cli.protocol import read_protocol_line
+    from hem_cli.io.protocol import read_protocol_line
     from hem_cli.params import load_params, lp_params
     from hem_cli.tables import read_table
 
@@ -202,7 +202,7 @@ def test_cli_bad_protocol_options(run, tmp_path, args, where):
 
 
 def test_protocol_line_errors_name_file_and_line(tmp_path):
-    from hem_cli.cli.protocol import read_protocol_line
+    from hem_cli.io.protocol import read_protocol_line
 
     bad = tmp_path / "m.csv"
     bad.write_text("# rig 7\n# protocol: stepped dwell=3 measure=5\nfrequency [Hz]\n")

@@ -173,7 +173,7 @@ def test_check_refuses_a_spec_that_does_not_say_it_is_one(run, tmp_path):
 
 
 def test_bundled_specs_and_configs_state_their_schema():
-    from hem_cli.cli.targets import load_spec
+    from hem_cli.io.targets import load_spec
     from hem_cli.yamlio import read_yaml
 
     for path in sorted((ROOT / "configs").glob("*.yaml")):
@@ -208,7 +208,7 @@ def test_check_fails_a_target_read_where_the_mount_cavitates(run, tmp_path, cavi
     import json
     import xml.etree.ElementTree as ET
 
-    from hem_cli.cli.sweep_csv import read_sweeps
+    from hem_cli.io.sweep_csv import read_sweeps
 
     columns = read_sweeps([str(cavitating_sweep)])
     cavitates = columns["frequency"][columns["cavitation"]]
@@ -243,8 +243,8 @@ def test_the_pipeline_report_names_a_target_read_where_the_mount_cavitates(tmp_p
     from types import SimpleNamespace
 
     from hem_cli.cli.report import write_report
-    from hem_cli.cli.sweep_csv import read_sweeps
-    from hem_cli.cli.targets import evaluate_spec, load_spec
+    from hem_cli.io.sweep_csv import read_sweeps
+    from hem_cli.io.targets import evaluate_spec, load_spec
     from hem_cli.params import load_params
 
     spec = _spec(tmp_path / "spec.yaml", CAVITATION_SPEC.format(own=""))
@@ -439,7 +439,7 @@ def sweep_rows_2mm():
     """Rows of the example mount's sweep at 2 mm (cavitating from about 7 Hz) and 0.1 mm."""
     import numpy as np
 
-    from hem_cli.cli.sweep_csv import sweep_rows
+    from hem_cli.io.sweep_csv import sweep_rows
     from hem_cli.core.sweep import sweep
     from hem_cli.params import cavitation_conditions, load_params, lp_params
 

@@ -8,10 +8,10 @@ import typer
 
 from hem_cli.cli.common import (FormatOption, OutOption, PlotOption, UnitOption, check_outputs, command_line,
                                 emit_set, existing_file, inputs_of, parse_units_option, stderr_console, warn)
-from hem_cli.cli.protocol import (Direction, DirectionOption, DwellOption, DwellTimeOption, MeasureOption,
-                                  ProtocolName, StartOffsetOption, length_named_as_typed, protocol_of,
-                                  read_protocol_line)
+from hem_cli.cli.protocol_options import (DirectionOption, DwellOption, DwellTimeOption, MeasureOption,
+                                          StartOffsetOption)
 from hem_cli.errors import InputError, NotTrustworthy
+from hem_cli.io.protocol import Direction, ProtocolName, length_named_as_typed, protocol_of, read_protocol_line
 
 
 MAX_NFEV = 100_000  # --max-nfev: each evaluation is a sweep of the measured points
@@ -109,7 +109,7 @@ def calibrate_command(
     Stepped: hem calibrate mount.yaml --measured data/measured_stepped.csv --free Ii,Ri1,C1,Ap -o mount.yaml
     """
     from hem_cli.cli.lp_input import linear_warning, load_model
-    from hem_cli.cli.sweep_csv import MAX_POINTS, read_measured, refuse_exact_copies
+    from hem_cli.io.sweep_csv import MAX_POINTS, read_measured, refuse_exact_copies
     from hem_cli.core.calibrate import FREE_KEYS, SteppedModel, free_name, calibrate, combine
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.units import check_count

@@ -25,7 +25,7 @@ def register(app: typer.Typer) -> None:
 def results_table(results):
     from rich.table import Table
 
-    from hem_cli.cli.targets import display_unit, result_text
+    from hem_cli.io.targets import display_unit, result_text
 
     table = Table(title="design targets", title_justify="left")
     for column in ("target", "quantity", "amplitude", "where", "value", "bound", "margin", "result"):
@@ -63,7 +63,7 @@ def junit_xml(results, spec: str, sweeps: List[str]) -> str:
     an <error>."""
     import xml.etree.ElementTree as ET
 
-    from hem_cli.cli.targets import display_unit, result_text
+    from hem_cli.io.targets import display_unit, result_text
 
     failures = sum(1 for r in results if not r.passed and not r.note)
     errors = sum(1 for r in results if r.note)
@@ -121,8 +121,8 @@ def check_command(
     In CI: hem check out/sweep-1.csv --spec configs/example-spec.yaml --junit targets.xml
     """
     from hem_cli.cli.common import check_outputs
-    from hem_cli.cli.sweep_csv import read_sweeps
-    from hem_cli.cli.targets import evaluate_spec, load_spec, refuse_repeated_points
+    from hem_cli.io.sweep_csv import read_sweeps
+    from hem_cli.io.targets import evaluate_spec, load_spec, refuse_repeated_points
 
     check_outputs({"--junit": junit}, {"SWEEP": list(sweeps), "--spec": spec, "--params": params})
     targets = load_spec(spec)

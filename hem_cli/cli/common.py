@@ -118,7 +118,7 @@ class HemGroup(TyperGroup):
         except (typer.Exit, typer.Abort, KeyboardInterrupt):
             raise
         except Exception as exc:
-            if _is_click_exception(exc) or State.nested:
+            if is_click_exception(exc) or State.nested:
                 raise
             if State.debug:
                 traceback.print_exc()
@@ -127,7 +127,7 @@ class HemGroup(TyperGroup):
             raise typer.Exit(1) from None
 
 
-def _is_click_exception(exc: BaseException) -> bool:
+def is_click_exception(exc: BaseException) -> bool:
     return any(cls.__name__ in ("ClickException", "Exit", "Abort") for cls in type(exc).__mro__)
 
 

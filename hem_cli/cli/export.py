@@ -13,10 +13,10 @@ import typer
 
 from hem_cli.cli.common import HemGroup, check_outputs, inputs_of, warn, write_text_result
 from hem_cli.cli.lp_input import load_model
-from hem_cli.cli.sweep_csv import MAX_POINTS, sweep_csv, sweep_rows
-from hem_cli.cli.sweep_grid import (Spacing, outside_validated_range, parse_amplitudes, parse_frequencies,
-                                   unconverged_error)
+from hem_cli.cli.sweep_checks import outside_validated_range, unconverged_error
 from hem_cli.errors import InputError
+from hem_cli.io.sweep_csv import MAX_POINTS, sweep_csv, sweep_rows
+from hem_cli.io.sweep_grid import Spacing, parse_amplitudes, parse_frequencies
 
 app = typer.Typer(cls=HemGroup, no_args_is_help=True,
                   help="The mount for system simulation: a stiffness table, linear state-space models, an FMI 2.0 FMU.")

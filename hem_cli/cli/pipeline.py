@@ -1,18 +1,6 @@
 """`hem pipeline CONFIG.yaml --out DIR`: the whole chain from a config, the product's front door.
 
-A config names the steps in order, each with the options of its command (same names, without the
-leading dashes; positional arguments under the argument's name), the sweep plan and, optionally,
-design targets:
-
-    pipeline: hem.pipeline/1
-    params: example-mount-base.yaml          # optional starting set (paths relative to this file)
-    steps:
-      - fit-ogden: {uniaxial: ../data/treloar1944_uniaxial.csv, terms: 3}
-      - stiffness: {data: ../data/spring_fd.csv, loss-angle: 4deg, at-frequency: 10Hz}
-      - identify inertia-track: {records: [../data/track_level1.csv, ../data/track_level2.csv]}
-    sweeps:
-      - {freq: "1:50", points: 50, amplitude: 1mm}
-    spec: example-spec.yaml                  # or an inline {targets: ...}
+The config (schema hem.pipeline/1: steps, sweeps, spec) is read by `io.plan`.
 
 Each step runs the command itself (the same code path as on the command line) with
 `--params DIR/mount.yaml -o DIR/mount.yaml --plot DIR/<step>.png`, in the staging folder
@@ -26,37 +14,13 @@ from __future__ import annotations
 import os
 import re
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 import typer
 
 from hem_cli.errors import HemError, InputError, NotTrustworthy
-from hem_cli.suggest import did_you_mean
-
-SCHEMA = "hem.pipeline/1"
-TOP_KEYS = ("pipeline", "params", "steps", "sweeps", "spec")
-STEP_COMMANDS = ("fit-ogden", "stiffness", "chamber", "identify inertia-track", "identify decoupler", "calibrate",
-                 "fe stiffness", "fe chamber")
-PATH_OPTIONS = {"uniaxial", "biaxial", "shear", "pv", "piston", "lower_pv", "measured", "geometry"}
-SWEEP_KEYS = ("freq", "points", "spacing", "amplitude", "linear")
-
-
-@dataclass(frozen=True)
-class Step:
-    command: str  # e.g. "identify inertia-track"
-    argv: tuple[str, ...]  # the command's own arguments (no --params/-o/--plot)
-    plot: bool
-
-
-@dataclass(frozen=True)
-class Plan:
-    source: str
-    base: str | None
-    steps: tuple[Step, ...]
-    sweeps: tuple[tuple[str, ...], ...]  # argv of each `hem sweep` after the parameter file
-    spec: object | None  # list of core.spec.Target
-    spec_source: str | None
+from hem_cli.io import plan as io_plan
+from hem_cli.io.plan import Plan
 
 
 def register(app: typer.Typer) -> None:
@@ -69,142 +33,16 @@ def _root_command():
     return typer.main.get_command(app)
 
 
-def _find(group, words: list[str]):
-    command = group
-    for word in words:
-        command = command.commands[word]
-    return command
-
-
-def _relative(base_dir: Path, value) -> str:
-    """A config path (relative to the config file) as a path relative to the working directory."""
-    path = Path(str(value))
-    if not path.is_absolute():
-        path = base_dir / path
-    return os.path.relpath(path)
-
-
 def load_plan(config: str) -> Plan:
-    """The plan of a config file, checked before anything runs: its YAML (`yamlio`: UTF-8, no
-    duplicate keys or aliases, a mapping), schema, keys, steps and their options (each given once)."""
-    from hem_cli.yamlio import check_schema, read_mapping, read_text
-
-    data, lines = read_mapping(read_text(config, "pipeline config"), config, "pipeline config",
-                               f"with pipeline: {SCHEMA} and steps:")
-
-    def where(key: str) -> str:
-        return f"{config}:{lines[key]}" if key in lines else config
-
-    for key in data:
-        if key not in TOP_KEYS:
-            raise InputError(f"{key}: unknown key", where=where(str(key)), hint=_hint(str(key), TOP_KEYS))
-    check_schema(data.get("pipeline", SCHEMA), SCHEMA, key="pipeline", where=where("pipeline"))
-    base_dir = Path(config).resolve().parent
-    base = _relative(base_dir, data["params"]) if data.get("params") else None
-    group = _root_command()
-
-    for key in ("steps", "sweeps"):
-        if data.get(key) is not None and not isinstance(data[key], list):
-            raise InputError(f"{key}: must be a list ('- ...' items)", where=where(key))
-    steps = []
-    for i, item in enumerate(data.get("steps") or [], start=1):
-        at = where(f"steps[{i}]")
-        if not isinstance(item, dict) or len(item) != 1:
-            raise InputError(f"steps[{i}]: each step is one mapping 'command: {{options}}'", where=at)
-        (name, options), = item.items()
-        name = str(name)
-        if name not in STEP_COMMANDS:
-            raise InputError(f"steps[{i}]: unknown step '{name}'", where=at, hint=_hint(name, STEP_COMMANDS))
-        try:
-            command = _find(group, name.split())
-        except KeyError:
-            raise InputError(f"steps[{i}]: '{name}' is not available in this installation",
-                             where=at, hint="the fe steps need pip install 'hem-cli[fe]'") from None
-        steps.append(_step(name, command, options or {}, base_dir, f"{at} steps[{i}] ({name})"))
-
-    sweep_cmd = group.commands["sweep"]
-    sweeps = []
-    for i, entry in enumerate(data.get("sweeps") or [], start=1):
-        at = where(f"sweeps[{i}]")
-        if not isinstance(entry, dict):
-            raise InputError(f"sweeps[{i}]: must be a mapping (freq, points, amplitude, ...)", where=at)
-        for key in entry:
-            if key not in SWEEP_KEYS:
-                raise InputError(f"sweeps[{i}].{key}: unknown key", where=at, hint=_hint(str(key), SWEEP_KEYS))
-        sweeps.append(_step("sweep", sweep_cmd, entry, base_dir, f"{at} sweeps[{i}]").argv)
-
-    spec, spec_source = None, None
-    if data.get("spec") is not None:
-        from hem_cli.cli.targets import load_spec, parse_spec
-
-        if isinstance(data["spec"], str):
-            spec_source = _relative(base_dir, data["spec"])
-            spec = load_spec(spec_source)
-        else:  # inline: its keys' lines are those of the config under spec.
-            spec_source = f"{config} (spec:)"
-            spec = parse_spec(data["spec"], config, {k[5:]: n for k, n in lines.items() if k.startswith("spec.")})
-    return Plan(config, base, tuple(steps), tuple(sweeps), spec, spec_source)
-
-
-def _hint(name: str, valid) -> str:
-    return did_you_mean(name, valid, cutoff=0.5, otherwise="one of: " + ", ".join(valid))
-
-
-def _step(name: str, command, options: dict, base_dir: Path, where: str) -> Step:
-    """argv for a command from config options, checked against the command's own parameters."""
-    if not isinstance(options, dict):
-        raise InputError("options must be a mapping", where=where)
-    arguments = [p for p in command.params if getattr(p, "param_type_name", "") == "argument"]
-    by_name = {}
-    for p in command.params:
-        if getattr(p, "param_type_name", "") == "option":
-            for opt in p.opts:
-                if opt.startswith("--"):
-                    by_name[opt[2:]] = p
-    reserved = {"params", "out", "plot", "format", "help"}
-    argv: list[str] = []
-    for p in arguments:
-        key = p.name
-        if key in options:
-            values = options[key] if isinstance(options[key], list) else [options[key]]
-            argv += [_relative(base_dir, v) if name != "sweep" else str(v) for v in values]
-        elif p.required and name != "sweep":
-            raise InputError(f"needs {key}", where=where, hint=f"add {key}: FILE to the step")
-    known = [a.name for a in arguments] + [k for k in by_name if k not in reserved]
-    given: dict[str, str] = {}  # option -> the key that gave it (loss-angle and loss_angle are one option)
-    for key, value in options.items():
-        key = str(key)
-        if key in [a.name for a in arguments]:
-            continue
-        option_key = key.replace("_", "-")
-        if option_key in reserved or option_key not in by_name:
-            raise InputError(f"'{key}' is not an option of hem {name}", where=where, hint=_hint(key, known))
-        if option_key in given:
-            raise InputError(f"'{key}' and '{given[option_key]}' are the same option --{option_key}", where=where,
-                             hint="give each option once")
-        given[option_key] = key
-        p = by_name[option_key]
-        flag = f"--{option_key}"
-        if isinstance(value, list) and not getattr(p, "multiple", False):
-            raise InputError(f"'{key}' takes one value, not a list", where=where,
-                             hint=f"hem {name} {flag} is not repeatable")
-        if getattr(p, "is_flag", False):
-            if not isinstance(value, bool):
-                raise InputError(f"'{key}' is a flag: true or false, not '{value}'", where=where)
-            if value:
-                argv.append(flag)
-            continue
-        for v in value if isinstance(value, list) else [value]:
-            text = _relative(base_dir, v) if p.name in PATH_OPTIONS else str(v)
-            argv += [flag, text]
-    has_plot = any("--plot" in p.opts for p in command.params if getattr(p, "param_type_name", "") == "option")
-    return Step(name, tuple(argv), has_plot)
+    """The plan of a config file (`io.plan.load_plan`), each step's options checked against its
+    command."""
+    return io_plan.load_plan(config, _root_command())
 
 
 def _run(argv: list[str], label: str) -> None:
     """Run one hem command in this process (a nested run: its errors come here, not to stderr);
     its error is raised again as one error naming the step, `label: <where>: <what>`."""
-    from hem_cli.cli.common import State, _is_click_exception
+    from hem_cli.cli.common import State, is_click_exception
 
     debug = State.debug
     try:
@@ -213,7 +51,7 @@ def _run(argv: list[str], label: str) -> None:
         exc.what, exc.where = str(exc), label
         raise
     except Exception as exc:
-        if not _is_click_exception(exc):  # a bug: hem's own report of it (exit 1)
+        if not is_click_exception(exc):  # a bug: hem's own report of it (exit 1)
             raise
         raise InputError(f"{label}: {getattr(exc, 'message', None) or exc}") from None  # a misconfigured step
     finally:
@@ -317,8 +155,8 @@ def _run_plan(plan: Plan, folder: Path, shown: Path, plots: bool):
             amplitude_file = (csv, amp_argv)
     results = None
     if plan.spec is not None:
-        from hem_cli.cli.sweep_csv import read_sweeps
-        from hem_cli.cli.targets import evaluate_spec
+        from hem_cli.io.sweep_csv import read_sweeps
+        from hem_cli.io.targets import evaluate_spec
 
         mounted = load_params(mount)
         results = evaluate_spec(plan.spec, read_sweeps([str(c) for c, _ in sweep_files]),
@@ -450,7 +288,7 @@ def loss_angle_peak(csv: Path) -> float | None:
     (interpolated between grid points along its amplitude, `core.spec.extremum`)."""
     import numpy as np
 
-    from hem_cli.cli.sweep_csv import read_sweeps
+    from hem_cli.io.sweep_csv import read_sweeps
     from hem_cli.core.spec import extremum
 
     s = read_sweeps([str(csv)])

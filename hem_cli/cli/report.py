@@ -42,7 +42,7 @@ def sweep_summary(csv: Path) -> list[str]:
     centred, and the points not converged."""
     import numpy as np
 
-    from hem_cli.cli.sweep_csv import read_sweeps
+    from hem_cli.io.sweep_csv import read_sweeps
     from hem_cli.core.compare import amplitude_groups
     from hem_cli.core.spec import extremum
 
@@ -81,7 +81,7 @@ def cavitation_warnings(label: str, csv: Path, vapour: float) -> list[str]:
     import numpy as np
     import pandas as pd
 
-    from hem_cli.cli.sweep_csv import _header, flag_column
+    from hem_cli.io.sweep_csv import column_header, flag_column
     from hem_cli.tables import read_table
 
     table = read_table(str(csv))
@@ -89,7 +89,7 @@ def cavitation_warnings(label: str, csv: Path, vapour: float) -> list[str]:
     if not boil.any():
         return []
     f, a = table.require("frequency")[1][boil], table.require("amplitude")[1][boil]
-    header = _header(table, "p1_abs_min")
+    header = column_header(table, "p1_abs_min")
     p = (pd.to_numeric(table.frame[header], errors="coerce").to_numpy(dtype=float)[boil] if header
          else np.full(f.size, np.nan))
     where = []
@@ -110,7 +110,7 @@ def amplitude_summary(csv: Path) -> list[str]:
     """Per frequency of an amplitude sweep: Kd and loss angle at each end and the largest step."""
     import numpy as np
 
-    from hem_cli.cli.sweep_csv import read_sweeps
+    from hem_cli.io.sweep_csv import read_sweeps
 
     s = read_sweeps([str(csv)])
     f, a, kd, phi, ok = s["frequency"], s["amplitude"], s["K_dyn"], s["loss_angle"], s["converged"]
@@ -193,7 +193,7 @@ def write_report(path: Path, plan, pset, mount: Path, sweep_files, plot_files, r
     if results is not None:
         out += ["## Design targets", "", "| target | quantity | amplitude | value | bound | margin | result |",
                 "|---|---|---|---:|---|---:|---|"]
-        from hem_cli.cli.targets import display_unit, result_text
+        from hem_cli.io.targets import display_unit, result_text
 
         for r in results:
             value, bound, margin = result_text(r)

@@ -196,6 +196,7 @@ def study_command(
 
 def _study(study_file: str, folder: Path, executor: ExecutorName, workers, scheduler, plots: bool,
            interrupt: _Interrupt) -> None:
+    from hem_cli.cli import app
     from hem_cli.cli.common import warn
     from hem_cli.study.executors import make_executor
     from hem_cli.study.file import DASK_ADDRESS, base_pipeline, load_study
@@ -209,7 +210,7 @@ def _study(study_file: str, folder: Path, executor: ExecutorName, workers, sched
             _check_folder(folder, {"STUDY.yaml": study_file, "base:": pipeline})
             lock.enter_context(folder_lock(folder))
             base_set = _pipeline_base(pipeline, folder)
-        study = load_study(study_file, base_set=base_set)
+        study = load_study(study_file, base_set=base_set, commands=typer.main.get_command(app))
         _check_folder(folder, {"STUDY.yaml": study_file, "base:": study.base_source, "spec:": study.spec_source})
         where = "--scheduler"
         if scheduler and not re.match(DASK_ADDRESS, scheduler):

@@ -10,13 +10,13 @@ import typer
 
 from hem_cli.cli.common import PlotOption, check_outputs, warn, write_text_result
 from hem_cli.cli.lp_input import linear_warning, load_model, mount_name
-from hem_cli.cli.protocol import (Direction, DirectionOption, DwellOption, DwellTimeOption, MeasureOption,
-                                  ProtocolName, ProtocolOption, StartOffsetOption, length_named_as_typed,
-                                  protocol_line, protocol_of)
-from hem_cli.cli.sweep_csv import MAX_POINTS, SWEEP_COLUMNS, cavitation_warning, read_measured, sweep_csv, sweep_rows
-from hem_cli.cli.sweep_grid import (Spacing, outside_validated_range, parse_amplitudes, parse_frequencies,
-                                   unconverged_error)
+from hem_cli.cli.protocol_options import (DirectionOption, DwellOption, DwellTimeOption, MeasureOption,
+                                          ProtocolOption, StartOffsetOption)
+from hem_cli.cli.sweep_checks import outside_validated_range, unconverged_error
 from hem_cli.errors import InputError, NotTrustworthy
+from hem_cli.io.protocol import Direction, ProtocolName, length_named_as_typed, protocol_line, protocol_of
+from hem_cli.io.sweep_csv import MAX_POINTS, SWEEP_COLUMNS, cavitation_warning, read_measured, sweep_csv, sweep_rows
+from hem_cli.io.sweep_grid import Spacing, parse_amplitudes, parse_frequencies
 
 MAX_CYCLES = 100  # steady cycles `hem simulate` writes (each up to 8192 samples; the cycles repeat)
 HISTORY_COLUMNS = ("time [s]", "x [mm]", "F [N]", "P1 [kPa]", "P2 [kPa]", "Qi [cm^3/s]", "Qd [cm^3/s]", "xd [mm]")

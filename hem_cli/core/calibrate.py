@@ -40,6 +40,7 @@ import numpy as np
 
 from hem_cli.core import fitstats
 from hem_cli.core.compare import AmplitudeErrors, MeasuredSweep, amplitude_groups, noise_floor, sweep_errors
+from hem_cli.core.limits import F_MAX_HZ, F_MIN_HZ
 from hem_cli.core.lp_model import LPParams, validate_params
 from hem_cli.core.parameters import by_key, by_name
 from hem_cli.core.relevance import inactive
@@ -61,9 +62,6 @@ __all__ = [
     "default_bounds",
     "calibrate",
 ]
-
-F_MIN_HZ = 0.1
-F_MAX_HZ = 1000.0
 
 # Short name (the LPParams / Decoupler field) -> parameter-set key (DESIGN 2), from core.parameters.
 FREE_KEYS: dict[str, str] = {name: p.key for name, p in by_name.items()}

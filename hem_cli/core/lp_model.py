@@ -247,7 +247,7 @@ def viscous_equivalent(params: LPParams, frequency_hz: float) -> LPParams:
         return params
     from dataclasses import replace
 
-    f = float(_check_frequency(frequency_hz).ravel()[0])
+    f = float(check_frequency(frequency_hz).ravel()[0])
     return replace(params, Br=params.loss_factor * params.Kr / (2 * np.pi * f), loss_factor=None)
 
 
@@ -262,7 +262,7 @@ def is_linear(params: LPParams) -> bool:
             and (d is None or (d.Rd2 == 0 and d.E == 0)))
 
 
-def _check_positive(values, what: str, unit: str) -> np.ndarray:
+def check_positive(values, what: str, unit: str) -> np.ndarray:
     """A non-empty 1-D float array of positive, finite values; InputError naming the first bad one."""
     v = np.atleast_1d(np.asarray(values, dtype=float))
     if v.ndim != 1 or v.size == 0:
@@ -273,8 +273,8 @@ def _check_positive(values, what: str, unit: str) -> np.ndarray:
     return v
 
 
-def _check_frequency(frequency_hz) -> np.ndarray:
-    return _check_positive(frequency_hz, "frequency", "Hz")
+def check_frequency(frequency_hz) -> np.ndarray:
+    return check_positive(frequency_hz, "frequency", "Hz")
 
 
 def closed_form_stiffness(params: LPParams, frequency_hz, *, force_linear: bool = False) -> np.ndarray:
@@ -301,7 +301,7 @@ def closed_form_stiffness(params: LPParams, frequency_hz, *, force_linear: bool 
     frequency_hz : array [Hz], > 0. Returns complex array, K* = F1/X1, storage = Re, loss = Im.
     """
     validate_params(params)
-    f = _check_frequency(frequency_hz)
+    f = check_frequency(frequency_hz)
     if not force_linear and not is_linear(params):
         raise InputError(
             "closed_form_stiffness: the model is nonlinear (Ri2, Rd2 or contact E non-zero, or cavitation)",

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hem_cli.core.lp_model import LPParams, _check_frequency, _check_positive, validate_params
+from hem_cli.core.lp_model import LPParams, check_frequency, check_positive, validate_params
 from hem_cli.core.orbits import IRREGULAR, OrbitModel, kstar, orbit_extremes, period_grids
 from hem_cli.core.sweep import SweepResult
 from hem_cli.errors import InputError
@@ -182,8 +182,8 @@ def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Prot
     check=False: no march on twice the steps (k_change 0, no step doubling): the tests on
     steps_per_period steps exactly, a smooth function of the parameters (for calibration)."""
     validate_params(params)
-    f = _check_frequency(frequencies_hz)
-    a = _check_positive(amplitudes_m, "amplitude", "m (peak of x)")
+    f = check_frequency(frequencies_hz)
+    a = check_positive(amplitudes_m, "amplitude", "m (peak of x)")
     N, cap = int(steps_per_period), int(max_steps)
     if N < 16 or N % 4 or cap < N:
         raise InputError(f"steps_per_period = {N} must be a multiple of 4, >= 16 and <= max_steps = {cap}")

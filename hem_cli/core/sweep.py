@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hem_cli.core.lp_model import (LPParams, _check_frequency, _check_positive, closed_form_stiffness, linear_phasors,
+from hem_cli.core.lp_model import (LPParams, check_frequency, check_positive, closed_form_stiffness, linear_phasors,
                                    lower_pressure, validate_params)
 from hem_cli.core.orbits import kernels as _k
 from hem_cli.core.orbits import orbit_extremes, periodic_orbit
@@ -104,7 +104,7 @@ class History:
 
 
 def _check_amplitude(amplitudes_m) -> np.ndarray:
-    return _check_positive(amplitudes_m, "amplitude", "m (peak of x)")
+    return check_positive(amplitudes_m, "amplitude", "m (peak of x)")
 
 
 def sweep(params: LPParams, frequencies_hz, amplitudes_m, *, linear: bool = False,
@@ -124,7 +124,7 @@ def sweep(params: LPParams, frequencies_hz, amplitudes_m, *, linear: bool = Fals
     converged False and a warning naming them (their numbers are the last iterate's, or nan).
     """
     validate_params(params)
-    f = _check_frequency(frequencies_hz)
+    f = check_frequency(frequencies_hz)
     a = _check_amplitude(amplitudes_m)
     if not (np.isfinite(rtol) and 0 < rtol < 1e-2):
         raise InputError(f"rtol = {rtol:g} must be in (0, 0.01)")
@@ -181,7 +181,7 @@ def simulate(params: LPParams, frequency_hz: float, amplitude_m: float, cycles: 
     where the plate meets its cage.
     """
     validate_params(params)
-    f = _check_frequency(frequency_hz)
+    f = check_frequency(frequency_hz)
     a = _check_amplitude(amplitude_m)
     if f.size != 1 or a.size != 1:
         raise InputError("simulate: one frequency and one amplitude")

@@ -23,7 +23,7 @@ import numpy as np
 from hem_cli.errors import InputError
 from hem_cli.fe.geometry import SpringGeometry
 from hem_cli.fe.mesh import resolve_mesh
-from hem_cli.fe.model import DEFAULT_BULK, DEFAULT_ORDER, FEResult, _check_load, _check_steps, _Model
+from hem_cli.fe.model import DEFAULT_BULK, DEFAULT_ORDER, FEResult, SpringModel, check_load, check_steps
 
 
 @dataclass(frozen=True)
@@ -54,12 +54,12 @@ def fe_spring(geometry: SpringGeometry, mu, alpha, *, pressure: float = 50e3, st
     import time
 
     t0 = time.perf_counter()
-    pressure = _check_load(pressure, "pressure", "kPa", 1e3)
-    stroke = _check_load(stroke, "stroke", "mm", 1e-3)
-    model = _Model(geometry, mu, alpha, mesh, bulk, needs_cavity=True, order=order)
-    run = model.run("stiffness", stroke, 0.0, _check_steps(steps), max_cutbacks)
-    model = _Model(geometry, mu, alpha, mesh, bulk, needs_cavity=True, order=order)
-    pv = model.run("pressure", 0.0, pressure, _check_steps(pressure_steps), max_cutbacks)
+    pressure = check_load(pressure, "pressure", "kPa", 1e3)
+    stroke = check_load(stroke, "stroke", "mm", 1e-3)
+    model = SpringModel(geometry, mu, alpha, mesh, bulk, needs_cavity=True, order=order)
+    run = model.run("stiffness", stroke, 0.0, check_steps(steps), max_cutbacks)
+    model = SpringModel(geometry, mu, alpha, mesh, bulk, needs_cavity=True, order=order)
+    pv = model.run("pressure", 0.0, pressure, check_steps(pressure_steps), max_cutbacks)
     piston = FEResult(**{**run.__dict__, "kind": "piston"})
     return SpringEstimate(
         Ks=_slope(run.displacement, run.force),

@@ -35,7 +35,7 @@ import math
 from dataclasses import dataclass
 
 from hem_cli.errors import InputError
-from hem_cli.fe.geometry import _length
+from hem_cli.fe.geometry import parse_length
 
 TRACK_SCHEMA = "hem.track/1"
 DECOUPLER_SCHEMA = "hem.decoupler/1"
@@ -133,7 +133,7 @@ class _Doc:
         return value
 
     def length(self, value, key: str, *, positive: bool = True) -> float:
-        x = _length(value, self.at(key))
+        x = parse_length(value, self.at(key))
         if positive and not x > 0:
             raise InputError(f"must be positive, got {x * 1e3:.6g} mm", where=self.at(key))
         if not positive and x < 0:
@@ -196,7 +196,7 @@ def _section(d: _Doc, value):
     for i, p in enumerate(pts):
         if not isinstance(p, (list, tuple)) or len(p) != 2:
             raise InputError(f"point {i} must be [x, y]", where=d.at("section.points"))
-        parsed.append(tuple(_length(v, f"{d.at('section.points')}[{i}]") for v in p))
+        parsed.append(tuple(parse_length(v, f"{d.at('section.points')}[{i}]") for v in p))
     if len(parsed) >= 2 and parsed[0] != parsed[-1]:
         raise InputError(f"the polygon is not closed: its last point {_mm(parsed[-1])} differs from its first "
                          f"{_mm(parsed[0])}", where=d.at("section.points"),

@@ -47,7 +47,7 @@ from hem_cli.errors import InputError
 TAGS = ("insert", "housing", "cavity", "free")
 
 
-def _length(value, where: str) -> float:
+def parse_length(value, where: str) -> float:
     """A length [m] from '25 mm', {value: 25, unit: mm} or 0; a bare number is refused."""
     from hem_cli.units import parse_quantity
 
@@ -59,7 +59,7 @@ def _length(value, where: str) -> float:
     return parse_quantity(value, "m", where=where)
 
 
-def _segments_cross(p1, p2, q1, q2) -> bool:
+def segments_cross(p1, p2, q1, q2) -> bool:
     """Proper or touching intersection of segments p1-p2 and q1-q2 (2-D)."""
 
     def orient(a, b, c):
@@ -131,7 +131,7 @@ class SpringGeometry:
             for j in range(i + 1, n):
                 if j == i + 1 or (i == 0 and j == n - 1):
                     continue  # neighbours share a point
-                if _segments_cross(pts[i], pts[(i + 1) % n], pts[j], pts[(j + 1) % n]):
+                if segments_cross(pts[i], pts[(i + 1) % n], pts[j], pts[(j + 1) % n]):
                     raise InputError(f"the outline intersects itself: edges {i} and {j} cross", where=where)
         area2 = sum(pts[i][0] * pts[(i + 1) % n][1] - pts[(i + 1) % n][0] * pts[i][1] for i in range(n))
         if area2 == 0.0:
@@ -250,7 +250,7 @@ def geometry_from_dict(doc: dict, *, source: str = "<geometry>", lines: dict | N
         if not isinstance(mesh, dict) or set(mesh) - {"size"}:
             raise InputError("'mesh' takes only 'size'", where=f"{source}: mesh")
         if "size" in mesh:
-            size = _length(mesh["size"], at("mesh.size"))
+            size = parse_length(mesh["size"], at("mesh.size"))
     if ("conical" in doc) == ("polygon" in doc):
         raise InputError("give exactly one of 'conical' and 'polygon'", where=source)
     if "conical" in doc:
@@ -264,7 +264,7 @@ def geometry_from_dict(doc: dict, *, source: str = "<geometry>", lines: dict | N
         missing = [k for k in _CONICAL_KEYS if k not in c]
         if missing:
             raise InputError(f"missing '{missing[0]}'", where=f"{source}: conical")
-        vals = {k: _length(c[k], at(f"conical.{k}")) for k in _CONICAL_KEYS}
+        vals = {k: parse_length(c[k], at(f"conical.{k}")) for k in _CONICAL_KEYS}
         return conical_spring(**vals, size=size, name=name)
     poly = doc["polygon"]
     if not isinstance(poly, dict) or "points" not in poly or "tags" not in poly:
@@ -278,7 +278,7 @@ def geometry_from_dict(doc: dict, *, source: str = "<geometry>", lines: dict | N
     for i, p in enumerate(poly["points"]):
         if not isinstance(p, (list, tuple)) or len(p) != 2:
             raise InputError(f"point {i} must be [r, z]", where=at("polygon.points"))
-        pts.append((_length(p[0], f"{at('polygon.points')}[{i}]"), _length(p[1], f"{at('polygon.points')}[{i}]")))
+        pts.append((parse_length(p[0], f"{at('polygon.points')}[{i}]"), parse_length(p[1], f"{at('polygon.points')}[{i}]")))
     tags = [str(t) for t in poly["tags"]]
     if len(pts) >= 2 and math.dist(pts[0], pts[-1]) > 0 and len(tags) == len(pts) - 1:
         raise InputError(

@@ -186,7 +186,7 @@ def _split(points: np.ndarray, cells: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return pts, new
 
 
-def _tag_points(geometry: SpringGeometry, points: np.ndarray) -> np.ndarray:
+def tag_points(geometry: SpringGeometry, points: np.ndarray) -> np.ndarray:
     poly = geometry.array
     a, b = poly, np.roll(poly, -1, axis=0)
     ab = b - a
@@ -233,5 +233,5 @@ def build_mesh(geometry: SpringGeometry, mesh="medium") -> QuadMesh:
     if np.any(area <= 0):
         raise InputError("the mesh has inverted cells (the outline is too distorted for a mapped mesh)",
                          where=geometry.name, hint="describe it as a polygon with more points")
-    return QuadMesh(points=pts, cells=cells, on_edge=_tag_points(geometry, pts), size=h / 2**level,
+    return QuadMesh(points=pts, cells=cells, on_edge=tag_points(geometry, pts), size=h / 2**level,
                     base_size=h, level=level)

@@ -43,7 +43,7 @@ import numpy as np
 from hem_cli.errors import InputError, NotTrustworthy
 from hem_cli.fe import require_felupe
 from hem_cli.fe.geometry import SpringGeometry
-from hem_cli.fe.mesh import QuadMesh, _tag_points as _on_edges, build_mesh
+from hem_cli.fe.mesh import QuadMesh, build_mesh, tag_points as _on_edges
 
 DEFAULT_BULK = 2.0e9  # Pa
 DEFAULT_ORDER = 2  # quad9 Q2/P0; order=1 gives quad4 Q1/P0
@@ -150,7 +150,7 @@ def ogden_umat(mu, alpha):
     return fem.Hyperelastic(fem.ogden, mu=mu_f, alpha=alpha_f)
 
 
-class _Model:
+class SpringModel:
     """The felupe model of one mesh, with a load-stepping Newton driver."""
 
     def __init__(self, geometry: SpringGeometry, mu, alpha, mesh, bulk: float, needs_cavity: bool,
@@ -338,14 +338,14 @@ class _Model:
                         warnings=notes, preload_displacement=float(base), preload_force=float(ref[0]))
 
 
-def _check_load(value: float, name: str, unit: str, scale: float) -> float:
+def check_load(value: float, name: str, unit: str, scale: float) -> float:
     value = float(value)
     if not math.isfinite(value) or value == 0.0:
         raise InputError(f"{name} must be finite and non-zero, got {value / scale:g} {unit}")
     return value
 
 
-def _check_steps(steps: int) -> int:
+def check_steps(steps: int) -> int:
     if int(steps) != steps or steps < 1:
         raise InputError(f"steps must be a positive integer, got {steps}")
     return int(steps)
@@ -361,9 +361,9 @@ def fe_stiffness(geometry: SpringGeometry, mu, alpha, stroke: float = 4e-3, *, m
     "fine" | element size [m]. Returns displacement [m] and force [N] (Ks = dF/dx), and the volume
     the insert displaces (the piston data).
     """
-    stroke = _check_load(stroke, "stroke", "mm", 1e-3)
-    model = _Model(geometry, mu, alpha, mesh, bulk, needs_cavity=False, order=order)
-    return model.run("stiffness", stroke, 0.0, _check_steps(steps), max_cutbacks)
+    stroke = check_load(stroke, "stroke", "mm", 1e-3)
+    model = SpringModel(geometry, mu, alpha, mesh, bulk, needs_cavity=False, order=order)
+    return model.run("stiffness", stroke, 0.0, check_steps(steps), max_cutbacks)
 
 
 def fe_chamber(geometry: SpringGeometry, mu, alpha, pressure: float = 50e3, stroke: float = 4e-3, *,
@@ -380,20 +380,20 @@ def fe_chamber(geometry: SpringGeometry, mu, alpha, pressure: float = 50e3, stro
         (`static_deflection`): both tests start from the insert moved to x0 in `preload_steps`
         steps (p = 0), so C1 and Ap are those of the preloaded shape.
     """
-    pressure = _check_load(pressure, "pressure", "kPa", 1e3)
-    stroke = _check_load(stroke, "stroke", "mm", 1e-3)
+    pressure = check_load(pressure, "pressure", "kPa", 1e3)
+    stroke = check_load(stroke, "stroke", "mm", 1e-3)
     x0 = float(preload_displacement)
     if not math.isfinite(x0):
         raise InputError(f"preload displacement must be finite, got {x0}")
 
     def model():
-        m = _Model(geometry, mu, alpha, mesh, bulk, needs_cavity=True, order=order)
+        m = SpringModel(geometry, mu, alpha, mesh, bulk, needs_cavity=True, order=order)
         if x0:
-            m.run("preload", x0, 0.0, _check_steps(preload_steps), max_cutbacks)
+            m.run("preload", x0, 0.0, check_steps(preload_steps), max_cutbacks)
         return m
 
-    pv = model().run("pressure", 0.0, pressure, _check_steps(steps), max_cutbacks, base=x0)
-    piston = model().run("piston", stroke, 0.0, _check_steps(piston_steps), max_cutbacks, base=x0)
+    pv = model().run("pressure", 0.0, pressure, check_steps(steps), max_cutbacks, base=x0)
+    piston = model().run("piston", stroke, 0.0, check_steps(piston_steps), max_cutbacks, base=x0)
     return pv, piston
 
 
@@ -410,7 +410,7 @@ def static_deflection(geometry: SpringGeometry, mu, alpha, preload: float, *, me
     of x over F)."""
     from scipy.interpolate import PchipInterpolator
 
-    preload = _check_load(preload, "preload", "N", 1.0)
+    preload = check_load(preload, "preload", "N", 1.0)
     sign = 1.0 if preload > 0 else -1.0
     probe = fe_stiffness(geometry, mu, alpha, sign * 1e-3, mesh=mesh, steps=1, bulk=bulk,
                          max_cutbacks=max_cutbacks, order=order)

@@ -147,7 +147,7 @@ def _signed_area(p: np.ndarray) -> float:
 
 def check_simple_polygon(pts, *, where: str) -> None:
     """Refuse a polygon with fewer than 3 points, repeated points, crossing edges or no area."""
-    from hem_cli.fe.geometry import _segments_cross
+    from hem_cli.fe.geometry import segments_cross
 
     n = len(pts)
     if n < 3:
@@ -163,7 +163,7 @@ def check_simple_polygon(pts, *, where: str) -> None:
         for j in range(i + 2, n):
             if i == 0 and j == n - 1:
                 continue
-            if _segments_cross(pts[i], pts[(i + 1) % n], pts[j], pts[(j + 1) % n]):
+            if segments_cross(pts[i], pts[(i + 1) % n], pts[j], pts[(j + 1) % n]):
                 raise InputError(f"the polygon intersects itself: edges {i} and {j} cross", where=where,
                                  hint="list the points in order around the section, each once")
     if abs(_signed_area(np.asarray(pts))) <= 1e-12 * max(abs(v) for p in pts for v in p) ** 2:

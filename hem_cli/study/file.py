@@ -62,11 +62,13 @@ def _hint(name: str, valid) -> str:
     return did_you_mean(str(name), list(valid), cutoff=0.5, otherwise="one of: " + ", ".join(valid))
 
 
-def load_study(path: str, *, base_set=None) -> Study:
+def load_study(path: str, *, base_set=None, commands=None) -> Study:
     """The study in `path`, every key checked (unknown keys, units, ranges, designs, objectives).
 
     base_set : the ParameterSet to use when `base:` is a pipeline config (the set its steps make:
-    the caller runs them, `hem_cli.cli.study`; `base_pipeline` says whether it must)."""
+    the caller runs them, `hem_cli.cli.study`; `base_pipeline` says whether it must).
+    commands : the command tree a pipeline base's steps are checked against (`io.plan.load_plan`;
+    without it only their form is)."""
     from hem_cli.yamlio import check_schema, read_mapping, read_text
 
     text = read_text(path, "study")
@@ -92,9 +94,9 @@ def load_study(path: str, *, base_set=None) -> Study:
     base_text = read_text(base_path, "base of the study")
     plan = None
     if _is_pipeline(base_text, base_path):
-        from hem_cli.cli.pipeline import load_plan
+        from hem_cli.io.plan import load_plan
 
-        plan = load_plan(base_path)
+        plan = load_plan(base_path, commands)
         from hem_cli.params import ParameterSet
 
         base = base_set if base_set is not None else ParameterSet()
@@ -116,7 +118,7 @@ def load_study(path: str, *, base_set=None) -> Study:
                          hint='add sweeps: [{freq: "1:50", points: 50, amplitude: 1mm}]')
     spec, spec_source = (), None
     if data.get("spec") is not None:
-        from hem_cli.cli.targets import load_spec, parse_spec
+        from hem_cli.io.targets import load_spec, parse_spec
 
         if isinstance(data["spec"], str):
             spec_source = _relative(folder, data["spec"])
@@ -200,7 +202,7 @@ def _is_pipeline(text: str, source: str) -> bool:
 
 def _sweep_argv(entry, label: str, where: str) -> list[str]:
     """A study's sweep entry (a pipeline's form) as `hem sweep` options."""
-    from hem_cli.cli.pipeline import SWEEP_KEYS
+    from hem_cli.io.plan import SWEEP_KEYS
 
     if not isinstance(entry, dict):
         raise InputError(f"{label}: a mapping (freq, points, amplitude, ...)", where=where)
@@ -219,22 +221,15 @@ def _sweep_argv(entry, label: str, where: str) -> list[str]:
 
 
 def _sweep(argv: list[str], where: str) -> SweepPlan:
-    """A SweepPlan from `hem sweep` options, parsed by that command's own option parser and
-    value checks (`hem_cli.cli.sweep_grid`), so a study's sweep is exactly the command's."""
-    import typer
+    """A SweepPlan from `hem sweep` grid options, read and checked as that command reads them
+    (`io.sweep_grid`), so a study's sweep is exactly the command's."""
+    from hem_cli.io.sweep_csv import MAX_POINTS
+    from hem_cli.io.sweep_grid import grid_options, parse_amplitudes, parse_frequencies
 
-    from hem_cli.cli import app
-    from hem_cli.cli.sweep_csv import MAX_POINTS
-    from hem_cli.cli.sweep_grid import parse_amplitudes, parse_frequencies
-
-    command = typer.main.get_command(app).commands["sweep"]
     try:
-        ctx = command.make_context("sweep", ["-", *argv], resilient_parsing=False)
-    except Exception as exc:
-        raise InputError(f"{getattr(exc, 'message', None) or exc}", where=where) from None
-    p = ctx.params
-    if p.get("protocol") is not None and str(getattr(p["protocol"], "value", p["protocol"])) != "settled":
-        raise InputError("a study runs settled (periodic steady state) sweeps only", where=where)
+        p = grid_options(argv)
+    except InputError as exc:
+        raise InputError(exc.what, where=where) from None
     try:
         freqs = parse_frequencies(p["freq"], p["points"], p["spacing"])
         amps = parse_amplitudes(p["amplitude"] or ["1mm", "0.1mm"], p["amplitude_points"])

@@ -61,7 +61,7 @@ def generate(seed: int = SEED, kd_noise: float = 0.01, phase_noise_deg: float = 
 
 
 def write_examples(directory) -> list[Path]:
-    from hem_cli.cli.protocol import protocol_line
+    from hem_cli.io.protocol import protocol_line
 
     out = []
     for name, seed, protocol in (("measured_sweep.csv", SEED, None),

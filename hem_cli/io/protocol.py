@@ -1,5 +1,5 @@
-"""The test protocol options that `hem sweep` and `hem calibrate` share, and the sweep CSV's
-protocol line.
+"""The test protocol that `hem sweep` and `hem calibrate` share (their options turned into a
+`core.stepped.Protocol`), and the sweep CSV's protocol line.
 
 --protocol settled (default): the periodic state a long test settles to (`core.sweep`).
 --protocol stepped: a stepped-sine rig test (`core.stepped`), with --direction, --dwell,
@@ -17,8 +17,6 @@ from contextlib import contextmanager
 from enum import Enum
 from typing import Optional
 
-import typer
-
 from hem_cli.errors import InputError
 
 
@@ -31,14 +29,6 @@ class Direction(str, Enum):
     up = "up"
     down = "down"
 
-
-ProtocolOption = typer.Option(ProtocolName.settled, "--protocol",
-                              help="settled: the state a long test settles to; stepped: a stepped-sine rig test (--dwell, --measure, ...).")
-DirectionOption = typer.Option(None, "--direction", help="Stepped: sweep up or down (default up).")
-DwellOption = typer.Option(None, "--dwell", help="Stepped: cycles at each step (default 20).")
-DwellTimeOption = typer.Option(None, "--dwell-time", help="Stepped: seconds at each step, e.g. 2s (the longer of --dwell and this wins).")
-MeasureOption = typer.Option(None, "--measure", help="Stepped: K* over the last M cycles of each dwell (default 5).")
-StartOffsetOption = typer.Option(None, "--start-offset", help="Stepped: plate position at the start, a fraction of the gap (default 0).")
 
 _LINE = re.compile(r"^#\s*protocol:\s*(\S+)(.*)$")
 

@@ -189,7 +189,7 @@ def read_sweeps(paths: list[str]):
         columns["converged"].append(ok)
         columns["cavitation"].append(flag_column(table, "cavitation", default=False))
         frame = table.frame  # text, and nan offsets (no decoupler): not numbers for get()
-        state = _header(table, "state")
+        state = column_header(table, "state")
         columns["state"].append(frame[state].astype(str).str.strip().to_numpy() if state
                                 else np.full(len(f), "", dtype=object))
         columns["decoupler_offset"].append(
@@ -219,7 +219,7 @@ def _values(table, name: str, ok):
     return to_si(col, table.units.get(name) or "1", QUANTITIES[name][0])
 
 
-def _header(table, name: str):
+def column_header(table, name: str):
     """The header of a sweep CSV's text column `name` (case, spaces and a unit in brackets
     ignored, as for the other columns), or None."""
     import re
@@ -234,7 +234,7 @@ def flag_column(table, name: str, default: bool):
     """A true/false column of a sweep CSV as a bool array (default where the column is absent)."""
     import numpy as np
 
-    header = _header(table, name)
+    header = column_header(table, name)
     if header is None:
         return np.full(table.n_rows, default)
     cells = table.frame[header]

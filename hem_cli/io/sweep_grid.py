@@ -1,0 +1,109 @@
+"""The grid of a sweep, as the commands that sweep take it (`--freq`, `--points`, `--spacing`,
+`--amplitude`, `--amplitude-points`, `--linear`) and as a pipeline config or a study writes it
+(`sweeps:` entries, the same options without their dashes). Used by `hem sweep`, `hem simulate`,
+`hem export`, the pipeline plan (`io.plan`) and a study's sweeps (`study.file`)."""
+
+from __future__ import annotations
+
+import re
+from enum import Enum
+from typing import List
+
+from hem_cli.errors import InputError
+from hem_cli.io.sweep_csv import MAX_AMPLITUDE, MAX_POINTS, MIN_AMPLITUDE
+
+
+class Spacing(str, Enum):
+    log = "log"
+    linear = "linear"
+
+
+def parse_frequencies(text: str, points: int, spacing: Spacing):
+    """'1:200' (with --points, --spacing) or '5,10,20' -> array [Hz]; units allowed ('1Hz:200Hz'), a bare
+    number is Hz; each frequency within units.frequency_limits(), and at most MAX_POINTS of them."""
+    import numpy as np
+
+    from hem_cli.units import check_count, parse_frequency, parse_frequency_range, quoted
+
+    check_count(points, where="--points", hi=MAX_POINTS)
+    if ":" in text:
+        lo, hi = parse_frequency_range(text, where="--freq")
+        if points == 1:
+            return np.array([lo])
+        return np.geomspace(lo, hi, points) if spacing == Spacing.log else np.linspace(lo, hi, points)
+    items = text.split(",")
+    if not text.strip():
+        raise InputError(f"{quoted(text)} is not lo:hi or a list f1,f2,...", where="--freq", hint="write e.g. 1:200 or 5,10,20")
+    empty = [i for i, v in enumerate(items, 1) if not v.strip()]
+    if empty:
+        raise InputError(f"{quoted(text)} has an empty item (item {empty[0]} of {len(items)}): a stray comma?",
+                         where="--freq", hint="write the frequencies as 5,10,20")
+    if len(items) > MAX_POINTS:
+        raise InputError(f"{len(items)} frequencies in the list; at most {MAX_POINTS} in one sweep", where="--freq")
+    return np.array([parse_frequency(v, where="--freq") for v in items])
+
+
+def parse_amplitudes(values: List[str], points: int = 10):
+    """Peak amplitudes X of x = X sin(wt) -> array [m]: each a value with a unit ('1mm', '0.1 mm')
+    or a range lo:hi with a unit ('0.05:2mm'), `points` log-spaced values from lo to hi; each
+    positive, within MIN_AMPLITUDE..MAX_AMPLITUDE."""
+    import numpy as np
+
+    from hem_cli.units import check_count, parse_option, parse_option_range
+
+    check_count(points, where="--amplitude-points", lo=2, hi=MAX_POINTS)
+    rule = dict(where="--amplitude", sign="positive", lo=MIN_AMPLITUDE, hi=MAX_AMPLITUDE,
+                example="--amplitude 1mm or --amplitude 0.05:2mm")
+    out = []
+    for text in values:
+        if ":" in text:
+            out.extend(np.geomspace(*parse_option_range(text, "m", **rule), points))
+        else:
+            out.append(parse_option(text, "m", **rule))
+    return np.array(out)
+
+
+# the grid options of `hem sweep` and their defaults (the command's own: a test holds them together)
+GRID_DEFAULTS = {"freq": "1:200", "points": 100, "spacing": Spacing.log, "amplitude": None, "amplitude_points": 10,
+                 "linear": False}
+_WHOLE_NUMBER = re.compile(r"[+-]?[0-9]+(_[0-9]+)*(\.0+)?")
+
+
+def grid_options(argv) -> dict:
+    """The grid options (GRID_DEFAULTS' keys) from the words of a `hem sweep` command line that
+    gives only those (--freq, --points, --spacing, --amplitude (repeatable), --amplitude-points,
+    --linear), read as that command reads them: a repeated option's last value wins, a value of
+    the wrong type is refused in the words the command uses (InputError without `where`)."""
+    words = list(argv)
+    given: dict[str, list[str]] = {}
+    options = {"--" + k.replace("_", "-"): k for k in GRID_DEFAULTS}
+    while words:
+        word = words.pop(0)
+        key = options.get(word)
+        if key is None:
+            raise InputError(f"No such option: {word}")
+        if key == "linear":
+            given.setdefault(key, []).append("true")
+            continue
+        if not words:
+            raise InputError(f"Option '{word}' requires an argument.")
+        given.setdefault(key, []).append(words.pop(0))
+    out = dict(GRID_DEFAULTS)
+    for key, values in given.items():  # converted in the order first given, as the command does
+        value = values[-1]
+        if key == "linear":
+            out[key] = True
+        elif key == "amplitude":
+            out[key] = values
+        elif key == "spacing":
+            if value not in Spacing._value2member_map_:
+                raise InputError(f"Value error, {value!r} is not one of "
+                                 f"{', '.join(repr(s.value) for s in Spacing)}.")
+            out[key] = Spacing(value)
+        elif key in ("points", "amplitude_points"):
+            if not _WHOLE_NUMBER.fullmatch(value.strip()):
+                raise InputError("Input should be a valid integer, unable to parse string as an integer")
+            out[key] = int(value.strip().split(".")[0])
+        else:
+            out[key] = value
+    return out
