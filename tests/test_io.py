@@ -9,7 +9,7 @@ import typer
 from conftest import ROOT
 from hem_cli.errors import InputError
 from hem_cli.io.plan import SWEEP_COMMAND, SWEEP_KEYS, load_plan
-from hem_cli.io.sweep_grid import GRID_DEFAULTS, grid_options
+from hem_cli.io.sweep_options import GRID_DEFAULTS, grid_options
 
 
 def _sweep_command():
