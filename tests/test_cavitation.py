@@ -179,15 +179,6 @@ def test_stepped_protocol_reads_the_swept_orbit():
     assert np.all(st.P1_min + ATMOSPHERE > WATER_GLYCOL_VAPOUR_PRESSURE)
 
 
-def test_fmu_refuses_the_model(tmp_path):
-    from hem_cli.errors import InputError
-    from hem_cli.export.fmu import build_fmu
-
-    with pytest.raises(InputError, match="cavitation model"):
-        build_fmu(replace(TRACK_ONLY, loss_factor=None, Br=300.0, cavitation=BUBBLE), tmp_path / "m.fmu")
-    assert not (tmp_path / "m.fmu").exists()
-
-
 def _yaml(tmp_path, cavitation, extra=""):
     m = EXAMPLE_MOUNT
     path = tmp_path / "mount.yaml"
@@ -277,3 +268,81 @@ def test_cli_chamber_writes_the_cavitation_keys(run, tmp_path):
         r = run(["chamber", "--params", src, *args, "-o", out])
         assert r.exit_code == 3 and match in r.stderr
     assert lp_params(load_params(out)).cavitation == Cavitation(gas_volume=5e-8)  # left as it was
+
+
+@pytest.mark.parametrize("with_decoupler", [False, True], ids=["track-only", "stop"])
+def test_fmu_equations_carry_the_bubble(tmp_path, with_decoupler):
+    """The FMU's generated C (state V, P1 the root of C1 P1 - dV(P1) = Ap x - V) against
+    lp_model.rhs and force with the bubble at seeded states from +100 kPa to the vapour pressure,
+    and its analytic Jacobian against central differences of the compiled right-hand side."""
+    import ctypes
+    import shutil
+    import subprocess
+
+    from hem_cli.export.equations import c_source, parameters
+
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    p = replace(EXAMPLE if with_decoupler else TRACK_ONLY, loss_factor=None, Br=300.0, cavitation=BUBBLE)
+    d = p.decoupler
+    src = tmp_path / "m.c"
+    src.write_text("#include <math.h>\n" + c_source(None if d is None else d.contact, True) + """
+void rhs(const double *p, double x, const double *z, double *dz) { hem_rhs(p, x, z, dz); }
+void jac(const double *p, double x, const double *z, double *J) { hem_jacobian(p, x, z, J); }
+void out(const double *p, double x, double xdot, const double *z, double *y) { hem_outputs(p, x, xdot, z, y); }
+""")
+    subprocess.run(["cc", "-shared", "-fPIC", "-O2", str(src), "-o", str(tmp_path / "m.so"), "-lm"], check=True)
+    lib = ctypes.CDLL(str(tmp_path / "m.so"))
+    ptr = ctypes.POINTER(ctypes.c_double)
+    par = np.array([q.value for q in parameters(p)])
+    n = 2 if d is None else 4
+
+    def call(name, x, z, xdot=None, size=n):
+        z, out = np.ascontiguousarray(z, float), np.zeros(size)
+        args = [par.ctypes.data_as(ptr), ctypes.c_double(x)] + ([ctypes.c_double(xdot)] if xdot is not None else [])
+        getattr(lib, name)(*args, z.ctypes.data_as(ptr), out.ctypes.data_as(ptr))
+        return out
+
+    rng = np.random.default_rng(28)
+    for _ in range(200):
+        x, xdot = rng.normal() * 1e-3, rng.normal() * 0.1
+        P1 = rng.uniform(-BUBBLE.s0 + 200.0, 1e5)
+        Qi, Qd = rng.normal() * 1e-4, (0.0 if d is None else rng.normal() * 1e-4)
+        xd = 0.0 if d is None else d.gap * rng.uniform(-0.9, 0.9)
+        V = p.Ap * x - p.C1 * P1 + gas_release(BUBBLE, P1)[0]  # the lower chamber's volume
+        P2 = V / p.C2
+        assert P2 == pytest.approx(lm.lower_pressure(p, x, P1), rel=1e-12)
+        z = [V, Qi] + ([] if d is None else [Qd, xd])
+        ref = lm.rhs(p, 0.0, [P1, P2, Qi] + ([] if d is None else [Qd, xd]), xdot, 1.0)
+        got = call("rhs", x, z)
+        assert got == pytest.approx(np.r_[p.C2 * ref[1], ref[2:]], rel=1e-8, abs=1e-12)
+        y = call("out", x, z, xdot=xdot, size=6)
+        assert y[1] == pytest.approx(P1, rel=1e-9, abs=1e-6)
+        assert y[0] == pytest.approx(lm.force(p, 0.0, x, xdot, P1, P2, Qd, xd), rel=1e-9, abs=1e-6)
+        J = call("jac", x, z, size=n * n).reshape(n, n)
+        for j in range(n):
+            h = 1e-7 * max(abs(z[j]), [1e-8, 1e-4, 1e-4, 1e-3][j])
+            zp, zm = np.array(z, float), np.array(z, float)
+            zp[j] += h
+            zm[j] -= h
+            fd = (call("rhs", x, zp) - call("rhs", x, zm)) / (2 * h)
+            assert J[:, j] == pytest.approx(fd, rel=1e-4, abs=1e-6 * np.abs(fd).max() + 1e-300)
+
+
+@pytest.mark.slow  # compiles an FMU and runs it through fmpy
+def test_fmu_reproduces_the_cavitating_sweep(tmp_path):
+    """The example mount (viscous rubber, the FMU's kind) with the bubble at 10 Hz, 2 mm, where it
+    cavitates: the FMU run by fmpy from rest (200 communication steps a period, K* over the last 2
+    of 12 cycles) gives the sweep's K* within 0.05 % and 0.05 deg."""
+    pytest.importorskip("fmpy")
+    from test_export_fmu import run_sine
+
+    from hem_cli.export.fmu import build_fmu
+
+    p = replace(EXAMPLE, loss_factor=None, Br=300.0, cavitation=BUBBLE)
+    build_fmu(p, tmp_path / "m.fmu")
+    K = run_sine(tmp_path / "m.fmu", 10.0, 2e-3, 12, 200)
+    s = sweep(p, [10.0], [2e-3])
+    assert s.P1_min[0] + ATMOSPHERE < cavity_pressure(WATER_GLYCOL_VAPOUR_PRESSURE)
+    assert abs(K) == pytest.approx(s.K_dyn[0], rel=5e-4)
+    assert np.degrees(np.angle(K)) == pytest.approx(s.loss_angle[0], abs=0.05)

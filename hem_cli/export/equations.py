@@ -10,7 +10,11 @@ compiled kernels, in the state the FMU integrates, z = (V, Qi[, Qd, xd]):
     F = Kr x + Br dx/dt + Ap P1                                                   |xd| >= gap
     F = Kr x + Br dx/dt + (Ap - Ad)(P1 - P2) + Ap P2 + Ad (Rd1 + Rd2 |Qd|) Qd     |xd| <  gap
 
-with the contact law's (Rinf, Pc) of `lp_model._contact` / `_stop_pressure`. V rather than P1 is the
+with the contact law's (Rinf, Pc) of `lp_model._contact` / `_stop_pressure`. With the cavitation
+model (`core.cavitation`) the upper chamber's liquid balance is C1 P1 - dV(P1) = Ap x - V, dV the
+gas-vapour bubble's volume released from rest: P1 is its root, `hem_p1` (a safeguarded Newton
+iteration in C; the left side increases strictly with P1), with dP1/dV = -1 / (C1 + C_g(P1)) and
+dP1/dx = Ap / (C1 + C_g(P1)) for the Jacobian; P2 = V / C2 as before. V rather than P1 is the
 state so that the pressures follow the displacement x itself: only x, never its integral, drives
 the chambers, and dx/dt enters only the rubber's damper. `c_source` renders the right-hand side,
 its analytic Jacobian d(dz/dt)/dz (sympy's derivatives of the same expressions) and the outputs
@@ -41,7 +45,8 @@ class Parameter:
 
 
 def parameters(p: LPParams) -> list[Parameter]:
-    """The model's parameters in the order of the C array p[] (the decoupler's only when it has one)."""
+    """The model's parameters in the order of the C array p[] (the decoupler's only when it has one,
+    then the cavitation model's constants when it has one)."""
     out = [
         Parameter("Kr", "N/m", "dynamic rubber stiffness", p.Kr),
         Parameter("Br", "N.s/m", "rubber viscous damping", p.Br),
@@ -66,6 +71,13 @@ def parameters(p: LPParams) -> list[Parameter]:
             Parameter("E", E_unit, f"contact constant of the {d.contact} law", d.E),
             Parameter("gamma", "1", gamma_text, d.gamma),
         ]
+    c = p.cavitation
+    if c is not None:
+        out += [
+            Parameter("G", "Pa.m3", "free gas of the bubble: V_a (p_atm - p_v)", c.G),
+            Parameter("s0", "Pa", "absolute pressure at rest over the vapour pressure", c.s0),
+            Parameter("eps", "Pa", "smoothing of the bubble law below the vapour pressure", c.eps),
+        ]
     return out
 
 
@@ -73,8 +85,9 @@ def state_names(has_decoupler: bool) -> tuple[str, ...]:
     return ("V", "Qi", "Qd", "xd") if has_decoupler else ("V", "Qi")
 
 
-def _equations(contact: str | None):
-    """(symbols, states, x, xdot, derivatives, outputs) as sympy objects; contact None: no decoupler."""
+def _equations(contact: str | None, cavitation: bool = False):
+    """(symbols, states, x, xdot, derivatives, outputs) as sympy objects; contact None: no decoupler;
+    cavitation: with the cavitation model's bubble (P1 = hem_p1(...), module docstring)."""
     import sympy as sp
 
     def absolute(v):  # Piecewise, so that its derivative is a Piecewise too (not sympy's sign)
@@ -88,11 +101,16 @@ def _equations(contact: str | None):
     names = ["Kr", "Br", "Ap", "C1", "C2", "Ii", "Ri1", "Ri2"]
     if contact is not None:
         names += ["Id", "Rd1", "Rd2", "Ad", "gap", "E", "gamma"]
+    if cavitation:
+        names += ["G", "s0", "eps"]
     P = dict(zip(names, sp.symbols(names, real=True)))
     x, xdot = sp.symbols("x xdot", real=True)
     z = sp.symbols(state_names(contact is not None), real=True)
     V, Qi = z[0], z[1]
-    P1 = (P["Ap"] * x - V) / P["C1"]
+    if cavitation:
+        P1 = _p1_class()(x, V, P["C1"], P["Ap"], P["G"], P["s0"], P["eps"])
+    else:
+        P1 = (P["Ap"] * x - V) / P["C1"]
     P2 = V / P["C2"]
     dP = P1 - P2
     dQi = (dP - (P["Ri1"] + P["Ri2"] * absolute(Qi)) * Qi) / P["Ii"]
@@ -126,6 +144,72 @@ def _equations(contact: str | None):
     return [P[n] for n in names], z, x, xdot, derivatives, outputs
 
 
+def _gas_compliance(P1, G, s0, eps):
+    """C_g(P1) of `core.cavitation.gas_release` as a sympy expression."""
+    import sympy as sp
+
+    s = s0 + P1
+    r = sp.sqrt(s ** 2 + 4 * eps ** 2)
+    se = sp.Piecewise(((s + r) / 2, s >= 0), (2 * eps ** 2 / (r - s), True))
+    return G / (se * r)
+
+
+@lru_cache(maxsize=1)
+def _p1_class():
+    """P1(x, V, C1, Ap, G, s0, eps), the root of C1 P1 - dV(P1) = Ap x - V, as a sympy function
+    with its derivatives in x and V (implicit differentiation); printed as the C function hem_p1."""
+    import sympy as sp
+
+    class P1f(sp.Function):
+        nargs = 7
+
+        def fdiff(self, argindex=1):
+            x, V, C1, Ap, G, s0, eps = self.args
+            C = C1 + _gas_compliance(self, G, s0, eps)
+            if argindex == 1:
+                return Ap / C
+            if argindex == 2:
+                return -1 / C
+            raise ValueError("P1 is differentiated in x and V only")
+
+    return P1f
+
+
+_HEM_P1_C = """
+static double hem_seff(double s, double eps, double *r)
+{
+    *r = sqrt(s * s + 4.0 * eps * eps);
+    return s >= 0.0 ? 0.5 * (s + *r) : 2.0 * eps * eps / (*r - s);
+}
+
+/* The upper chamber's pressure P1 with the cavitation model's bubble: the root of
+   h(P) = C1 P - (G / s_eff(s0 + P) - G / s_eff(s0)) - (Ap x - V), h' = C1 + C_g(P) > 0
+   (hem_cli.core.cavitation), by Newton's method kept inside a bracket that halves where a step
+   leaves it. */
+static double hem_p1(double x, double V, double C1, double Ap, double G, double s0, double eps)
+{
+    double r0, r;
+    const double V0 = G / hem_seff(s0, eps, &r0);
+    const double rhs = Ap * x - V;
+    double lo = -s0 - 1.0, hi = rhs / C1 > 0.0 ? rhs / C1 : 0.0, P;
+    while (C1 * lo - (G / hem_seff(s0 + lo, eps, &r) - V0) - rhs > 0.0) lo = 2.0 * lo - 1.0;
+    while (C1 * hi - (G / hem_seff(s0 + hi, eps, &r) - V0) - rhs < 0.0) hi = 2.0 * hi + 1.0;
+    P = rhs / C1;
+    if (!(P > lo && P < hi)) P = 0.5 * (lo + hi);
+    for (int it = 0; it < 200; it++) {
+        const double se = hem_seff(s0 + P, eps, &r);
+        const double h = C1 * P - (G / se - V0) - rhs;
+        if (h > 0.0) hi = P; else lo = P;
+        double Pn = P - h / (C1 + G / (se * r));
+        if (!(Pn > lo && Pn < hi)) Pn = 0.5 * (lo + hi);
+        if (fabs(Pn - P) <= 1e-14 * (fabs(P) + s0)) return Pn;
+        P = Pn;
+    }
+    return P;
+}
+"""
+
+
 @lru_cache(maxsize=1)
 def _upow_class():
     """u^gamma for u >= 0 as a sympy function whose derivative is gamma u^(gamma - 1) (sympy's own
@@ -148,7 +232,7 @@ def _upow_class():
 def _ccode(expr) -> str:
     import sympy as sp
 
-    return sp.ccode(expr, standard="c99", user_functions={"UPow": "pow"})
+    return sp.ccode(expr, standard="c99", user_functions={"UPow": "pow", "P1f": "hem_p1"})
 
 
 def _c_body(symbols, exprs, target: str) -> str:
@@ -161,19 +245,20 @@ def _c_body(symbols, exprs, target: str) -> str:
     return "\n".join(lines)
 
 
-def c_source(contact: str | None) -> str:
+def c_source(contact: str | None, cavitation: bool = False) -> str:
     """C functions of the model with the given contact law (None: no decoupler)::
 
         void hem_rhs(const double *p, double x, const double *z, double *dz);        dz/dt
         void hem_jacobian(const double *p, double x, const double *z, double *J);    J[i*NX + j] = d dz_i / d z_j
         void hem_outputs(const double *p, double x, double xdot, const double *z, double *y);   y = OUTPUTS
 
-    and #define HEM_NX (states) and HEM_NP (parameters)."""
+    and #define HEM_NX (states) and HEM_NP (parameters); cavitation: with the cavitation model's
+    bubble (and its helper hem_p1)."""
     import sympy as sp
 
     if contact is not None and contact not in CONTACT_LAWS:
         raise ValueError(f"contact law {contact!r}")
-    params, z, x, xdot, dz, outputs = _equations(contact)
+    params, z, x, xdot, dz, outputs = _equations(contact, cavitation)
     unpack_p = "\n".join(f"    const double {s} = p[{i}];" for i, s in enumerate(params))
     unpack_z = "\n".join(f"    const double {s} = z[{i}];" for i, s in enumerate(z))
     jac = [sp.diff(f, v) for f in dz for v in z]
@@ -187,6 +272,7 @@ def c_source(contact: str | None) -> str:
             f"#define HEM_XD {3 if contact is not None else -1}  /* the plate's state, -1: none */\n"
             f"#define HEM_GAP {12 if contact is not None else -1}  /* gap in p[] */\n"
             f"#define HEM_AP 2\n#define HEM_STOP {int(contact == 'stop')}\n\n"
+            + (_HEM_P1_C + "\n" if cavitation else "")
             + function("static void hem_rhs(const double *p, double x, const double *z, double *dz)",
                        _c_body(list(z), dz, "dz"))
             + "\n" + function("static void hem_jacobian(const double *p, double x, const double *z, double *J)",

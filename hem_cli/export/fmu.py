@@ -47,7 +47,7 @@ _FIXED_TIME = (2020, 1, 1, 0, 0, 0)  # zip entries' dates: the same inputs give 
 # SI units of the variables as FMI UnitDefinitions: exponents of (kg, m, s)
 UNITS = {"m": (0, 1, 0), "m/s": (0, 1, -1), "N": (1, 1, -2), "Pa": (1, -1, -2), "m3/s": (0, 3, -1),
          "N/m": (1, 0, -2), "N.s/m": (1, 0, -1), "m2": (0, 2, 0), "m5/N": (-1, 4, 2), "kg/m4": (1, -4, 0),
-         "N.s/m5": (1, -4, -1), "N.s2/m8": (1, -7, 0)}
+         "N.s/m5": (1, -4, -1), "N.s2/m8": (1, -7, 0), "Pa.m3": (1, 2, -2)}
 OUTPUT_UNITS = {"F": ("N", "force the mount transmits, positive in compression"),
                 "P1": ("Pa", "upper chamber gauge pressure"), "P2": ("Pa", "lower chamber gauge pressure"),
                 "Qi": ("m3/s", "flow through the inertia track, upper to lower"),
@@ -114,7 +114,8 @@ def model_c(params: LPParams, guid: str, rtol: float) -> str:
     starts = ", ".join(_c_number(p.value) for p in parameters(params))
     constants = (f'#define HEM_GUID "{guid}"\n#define HEM_RTOL {_c_number(rtol)}\n'
                  f"static const double HEM_START[HEM_NP] = {{{starts}}};")
-    return template.replace("/*@MODEL@*/", c_source(contact)).replace("/*@CONSTANTS@*/", constants)
+    model = c_source(contact, params.cavitation is not None)
+    return template.replace("/*@MODEL@*/", model).replace("/*@CONSTANTS@*/", constants)
 
 
 def model_description(params: LPParams, guid: str, rtol: float, *, model_name: str, description: str) -> str:
@@ -176,10 +177,6 @@ def build_fmu(params: LPParams, path, *, model_name: str = "hem mount", provenan
     if params.wall is not None:
         raise InputError("the FMU's equations do not carry the chamber wall's chain (chamber.C1_chain) yet",
                          where="export fmu", hint="drop chamber.C1_chain for the static C1")
-    if params.cavitation is not None:
-        raise InputError("the FMU's equations do not carry the cavitation model (chamber.cavitation: model)",
-                         where="export fmu", hint="export the set with chamber.cavitation: flag (the default); "
-                                                  "README, Cavitation")
     if params.loss_factor is not None:
         raise InputError("a hysteretic rubber.loss_factor has no time-domain form", where="export fmu",
                          hint="--damping-frequency 10Hz exports the viscous damper that dissipates as much at that "
