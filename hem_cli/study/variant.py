@@ -93,7 +93,7 @@ def run_variant(study, index: int, values, *, single_thread: bool = True) -> dic
             for s in STATES:
                 counts[f"n_{s}"] += int(np.sum(r.state == s))
             counts["n_not_converged"] += int(np.sum(~np.asarray(r.converged, bool)))
-            counts["n_cavitating"] += int(np.sum(cavitates(r.P1_min, p_static, vapour)))
+            counts["n_cavitating"] += int(np.sum(cavitates(r.P1_min, p_static, vapour, model.cavitation is not None)))
         row["status"] = "ok" if counts["n_not_converged"] == 0 else "not-converged"
         row["error"] = ""
         row["curves"] = [{"K_dyn": (r.K_dyn * 1e-3).tolist(), "loss_angle": r.loss_angle.tolist(),
