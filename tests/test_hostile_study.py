@@ -264,6 +264,7 @@ def test_a_variable_the_model_ignores_is_refused_as_calibrate_refuses_it(tmp_pat
     ('rubber.Ks: "250:330 N/mm"', "rubber.Ks has no effect here"),  # no preload, no dynamic_ratio target
     ('fluid.density: "1000:1100 kg/m^3"', "the LP model does not read fluid.density"),
     ('rubber.dynamic_factor: "1.2:1.6"', "the LP model does not read rubber.dynamic_factor"),
+    ('chamber.gas_volume: "50:150 mm^3"', "it is the gas of chamber.cavitation: model"),  # the set only flags it
     ('inertia_track.Ri2: "8e10:1.2e11 N*s^2/m^8"', "the linearised model does not depend on inertia_track.Ri2"),
     ('decoupler.gap: "0.8:1.2 mm"', "the linearised model does not depend on decoupler.gap"),
 ])
@@ -295,6 +296,8 @@ def test_what_acts_is_judged_on_the_variants_model(tmp_path):
     (tmp_path / "bare.yaml").write_text(text[:text.index("\ndecoupler:\n")] + text[text.index("\nprovenance:\n"):])
     with pytest.raises(InputError, match="the set has no decoupler, so decoupler.Rd1 has no effect"):
         load('variables: {decoupler.Rd1: "3e6:4.5e6 N*s/m^5"}\n', base="bare.yaml")
+    (tmp_path / "bubble.yaml").write_text(MOUNT.read_text().replace("\nchamber:\n", "\nchamber:\n  cavitation: model\n"))
+    assert load('variables: {chamber.gas_volume: "50:150 mm^3"}\n', base="bubble.yaml").names == ("chamber.gas_volume",)
     implicit = load("", design="{method: uncertainty, n: 4, seed: 1}")
     assert "rubber.Ks" not in implicit.names and "rubber.ogden.mu0" not in implicit.names
     assert "inertia_track.Ri2" not in implicit.names and "inertia_track.Ii" in implicit.names  # linear sweeps

@@ -613,6 +613,11 @@ def _inactive(study: Study) -> dict[str, tuple[str, str]]:
             return idle.why, hint
         if key in CAVITATION_KEYS:
             return None
+        if key == "chamber.gas_volume":  # the bubble of the cavitation model, when the set has it
+            if base.text.get("chamber.cavitation") == "model":
+                return None
+            return ("chamber.gas_volume has no effect: it is the gas of chamber.cavitation: model, and the base set "
+                    "only flags cavitation", "set chamber.cavitation: model in the base set, or leave it out")
         if key == "rubber.Ks":
             if preload or any(t.quantity == "dynamic_ratio" for t in study.spec):
                 return None
