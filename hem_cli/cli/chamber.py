@@ -84,7 +84,7 @@ def chamber(
     fmt=FormatOption,
     plot: Optional[str] = PlotOption,
 ) -> None:
-    """Chamber compliances and the equivalent piston area; writes chamber.C1, chamber.C2, chamber.Ap.
+    """Chamber compliances, the equivalent piston area and the wall's chain; writes chamber.C1, C2, Ap, C1_chain.
 
     C1 = dV/dP of the upper chamber (--pv), the slope of a least-squares line over --range or the
     tangent at --at; volume is the increase of chamber volume under positive pressure. Ap is the
@@ -102,7 +102,7 @@ def chamber(
     1000) whenever this run measures C1, unless the input set already has a C2 and --c2-ratio is
     not given: then that C2 is kept (a warning says so; --c2-ratio replaces it, with a warning). With --piston alone, C1 and C2 of the input set are left as
     they are, unless --c2-ratio is given: then C2 = ratio x the set's C1. Give at least one of --pv,
-    --piston, --lower-pv. C2 from a ratio carries no standard error (the record says why).
+    --piston, --lower-pv, --pv-dynamic, --cavitation, --gas-volume. C2 from a ratio carries no standard error (the record says why).
 
     Example:
 
@@ -118,7 +118,7 @@ def chamber(
                   in_place="--params")
     if (pv is None and piston is None and lower_pv is None and pv_dynamic is None and cavitation is None
             and gas_volume is None):
-        raise InputError("give --pv and/or --piston (and optionally --lower-pv)", where="chamber",
+        raise InputError("give --pv and/or --piston (and optionally --lower-pv, --pv-dynamic)", where="chamber",
                          hint="hem chamber --pv PV.csv --piston AP.csv")
     from hem_cli.core.cavitation import CAVITATION_MODES
 
