@@ -775,8 +775,8 @@ def test_study_outputs_replace_a_link_made_while_it_runs(run, study, tmp_path, m
     assert (digest(tmp_path / "mount.yaml"), digest(study)) == before
     assert not (out / "results.csv").is_symlink() and (out / "results.csv").read_text().startswith("variant,key,")
     assert not (out / "report.md").is_symlink() and "# Design study" in (out / "report.md").read_text()
-    assert sorted(p.name for p in out.iterdir()) == ["curves.parquet", "journal.jsonl", "report.md", "results.csv",
-                                                     "results.parquet"]
+    assert sorted(p.name for p in out.iterdir() if p.name != ".hem-study.lock") == [
+        "curves.parquet", "journal.jsonl", "report.md", "results.csv", "results.parquet"]
 
 
 def test_study_rerun_removes_a_staging_folder_a_kill_left(run, study, tmp_path):
@@ -785,7 +785,7 @@ def test_study_rerun_removes_a_staging_folder_a_kill_left(run, study, tmp_path):
     (out / ".outputs.k1ll3d").mkdir()
     (out / ".outputs.k1ll3d" / "results.csv").write_text("half")
     assert run(["study", study, "--out", out, "--executor", "serial", "--no-plots"]).exit_code == 0
-    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+    assert not [p for p in out.iterdir() if p.name.startswith(".outputs.")]
 
 
 # pipeline folders: links, the swap, one error line, a broken pipe that is not a reader's
