@@ -50,7 +50,9 @@ MEASURED = "".join((DATA / "measured_sweep.csv").read_text().splitlines(keepends
 
 # Each command in a cheap invocation that names its files (in the working folder, so that a
 # file that names another is the same in every run), and some that write their result to
-# stdout; the files that a run must write completely.
+# stdout; the files that a run must write completely. Every command but `fe preload`, whose
+# cheapest run (two preloads, each an FE stiffness, P-V and piston run) takes 10 s or more; it
+# reports and writes by the same paths as `fe chamber`.
 CASES = {
     "fit-ogden": (["fit-ogden", "--uniaxial", DATA / "treloar1944_uniaxial.csv", "--terms", "1", "-o", "o.yaml"],
                   ["o.yaml"]),
