@@ -1,0 +1,76 @@
+"""A command imports what its own path needs (benchmarks/bench_startup.py times it): the steps of
+the chain run without pandas, dask, scipy.stats or matplotlib, and what replaced them gives the
+same numbers."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import DATA, ROOT
+
+PROBE = """
+import json, sys
+from hem_cli.cli import app
+seen = []
+for args in json.loads(sys.argv[1]):
+    try:
+        app(args, standalone_mode=False)
+    except SystemExit:
+        pass
+    seen.append(sorted(m for m in ("pandas", "dask", "scipy.stats", "scipy.signal", "scipy.optimize",
+                                   "matplotlib", "numba") if m in sys.modules))
+import pint
+print(json.dumps([seen, pint.compat.HAS_DASK]))
+"""
+
+
+def test_the_steps_of_the_chain_import_no_heavy_module_they_do_not_use(tmp_path):
+    """One process runs stiffness, chamber, identify and fit-ogden in turn (each step's modules
+    stay loaded for the next): none imports pandas, dask, scipy.stats, scipy.signal, matplotlib
+    or numba; fit-ogden alone scipy.optimize; pint has no dask support."""
+    steps = [
+        ["stiffness", DATA / "spring_fd.csv", "--factor", "1.4", "--loss-angle", "4deg", "--at-frequency", "10Hz",
+         "-o", "s.yaml"],
+        ["chamber", "--pv", DATA / "chamber_pv.csv", "--piston", DATA / "chamber_piston.csv", "-o", "c.yaml"],
+        ["identify", "inertia-track", *(DATA / f"track_level{k}.csv" for k in (1, 2, 3)), "-o", "i.yaml"],
+        ["fit-ogden", "--uniaxial", DATA / "treloar1944_uniaxial.csv", "--terms", "2", "-o", "o.yaml"],
+    ]
+    done = subprocess.run([sys.executable, "-c", PROBE, json.dumps([[str(a) for a in s] for s in steps])],
+                          cwd=tmp_path, capture_output=True, text=True, stdin=subprocess.DEVNULL,
+                          env={"PYTHONPATH": str(ROOT), "PATH": ""})
+    assert done.returncode == 0, done.stderr
+    seen, has_dask = json.loads(done.stdout.strip().splitlines()[-1])
+    assert seen == [[], [], [], ["scipy.optimize"]]
+    assert has_dask is False
+    assert all((tmp_path / f).exists() for f in ("s.yaml", "c.yaml", "i.yaml", "o.yaml"))  # each step ran
+
+
+def test_pint_keeps_its_dask_support_where_dask_is_imported_already():
+    code = ("import sys, dask; from hem_cli.units import parse_quantity; v = parse_quantity('2 mm', 'm'); "
+            "import pint; print(v, 'dask' in sys.modules, pint.compat.HAS_DASK)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={"PYTHONPATH": str(ROOT), "PATH": ""}, check=True).stdout.split()
+    assert out == ["0.002", "True", "True"]
+
+
+def test_the_arrow_view_reads_what_to_numpy_reads():
+    pa = pytest.importorskip("pyarrow")
+    from hem_cli.tables import _float64_view
+
+    values = np.random.default_rng(0).normal(size=1000)
+    whole = pa.array(values, type=pa.float64())
+    for chunk in (whole, whole.slice(3, 500), whole.slice(997)):  # slices start at an offset
+        assert np.array_equal(_float64_view(chunk), chunk.to_numpy(zero_copy_only=False))
+
+
+def test_scipy_special_gives_the_quantiles_scipy_stats_gave():
+    from scipy import special, stats
+
+    dof = np.arange(1, 400)
+    assert np.array_equal(special.stdtrit(dof, 0.975), stats.t.ppf(0.975, dof))
+    F = np.r_[np.linspace(0.0, 40.0, 81), np.inf]
+    for d2 in (1, 2, 7, 50, 97):
+        assert np.array_equal(special.fdtrc(2, d2, F), stats.f.sf(F, 2, d2))
