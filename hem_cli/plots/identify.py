@@ -75,7 +75,7 @@ def plot_identification(result, records, path, *, zoom: float = 0.25) -> None:
                   fontsize=8)
     mag.set_ylabel("|Z| [N·s/m⁵]")
     mag.tick_params(labelbottom=False)
-    mag.legend(fontsize=7, loc="upper left", ncol=max(1, min(n, 3)))
+    mag.legend(fontsize=7, loc="lower right", ncol=max(1, min(n, 3)))
     phase.set_title("phase of dp against q [deg] (90: inertance, 0: resistance)", fontsize=8)
     phase.set_ylabel("phase [deg]")
     phase.set_xlabel("frequency [Hz]")
