@@ -239,6 +239,25 @@ def test_check_fails_a_target_read_where_the_mount_cavitates(run, tmp_path, cavi
     assert result.exit_code == 4 and "1 of 3 targets missed (1 at cavitating points): kd-10hz" in result.stderr
 
 
+def test_the_pipeline_report_names_a_target_read_where_the_mount_cavitates(tmp_path, cavitating_sweep):
+    from types import SimpleNamespace
+
+    from hem_cli.cli.report import write_report
+    from hem_cli.cli.sweep_csv import read_sweeps
+    from hem_cli.cli.targets import evaluate_spec, load_spec
+    from hem_cli.params import load_params
+
+    spec = _spec(tmp_path / "spec.yaml", CAVITATION_SPEC.format(own=""))
+    results = evaluate_spec(load_spec(str(spec)), read_sweeps([str(cavitating_sweep)]))
+    report = tmp_path / "report.md"
+    write_report(report, SimpleNamespace(source="p.yaml", base=None, steps=()), load_params(STUDY_MOUNT),
+                 STUDY_MOUNT, [(cavitating_sweep, ["--freq", "4:15"])], [], results, plots=False)
+    rows = {line.split("|")[1].strip(): line for line in report.read_text().splitlines() if line.startswith("| ")}
+    assert "**CAVITATION**" in rows["peak"] and ">= 20 deg" in rows["peak"] and "5 cavitating point(s)" in rows["peak"]
+    assert "**CAVITATION**" in rows["kd-10hz"] and "<= 1100 N/mm" in rows["kd-10hz"]
+    assert rows["kd-5hz"].rstrip().endswith("| pass |")
+
+
 # ------------------------------------------------------------- wording of exit 4
 
 
@@ -497,3 +516,20 @@ def test_calibrate_tables_carry_units(run, tmp_path):
     assert f"{start * 1e6:.6g} mm^2" in result.stderr  # Ap in mm^2, as hem params show has it
     assert re.search(r"│ +Kr │ +[0-9.]+ N/mm │ +[0-9.]+ N/mm │ +[0-9.]+ N/mm │", result.stderr)
     assert re.search(r"│ +1 mm │ +25 │", result.stderr) and re.search(r"│ +0\.1 mm │ +25 │", result.stderr)
+
+
+def test_hems_own_yaml_reads_back_the_same_in_hem_and_in_yaml_1_1():
+    import yaml
+
+    from hem_cli.params import dump_params, load_params, parse_params_text
+    from hem_cli.yamlio import read_yaml
+
+    pset = load_params(SHANGGUAN)
+    text = SHANGGUAN.read_text().replace("name: shangguan2006", "name: '1:50'")
+    tricky = parse_params_text(re.sub(r"description: [^\n]*", "description: '1e5'", text, count=1), source="t.yaml")
+    assert tricky.text["mount.name"] == "1:50" and tricky.text["mount.description"] == "1e5"
+    dumped = dump_params(tricky)
+    assert parse_params_text(dumped, source="d.yaml") == tricky
+    assert "'1:50'" in dumped and "'1e5'" in dumped  # quoted: YAML 1.1 and 1.2 would read numbers
+    assert yaml.safe_load(dumped) == read_yaml(dumped, "d.yaml")[0]
+    assert parse_params_text(dump_params(pset), source="p.yaml") == pset
