@@ -222,7 +222,7 @@ def _sweep_argv(entry, label: str, where: str) -> list[str]:
 
 def _sweep(argv: list[str], where: str) -> SweepPlan:
     """A SweepPlan from `hem sweep` grid options, read and checked as that command reads them
-    (`io.sweep_grid`), so a study's sweep is exactly the command's."""
+    (`io.sweep_options`, `io.sweep_grid`), so a study's sweep is exactly the command's."""
     from hem_cli.io.sweep_csv import MAX_POINTS
     from hem_cli.io.sweep_grid import parse_amplitudes, parse_frequencies
     from hem_cli.io.sweep_options import grid_options
