@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from hem_cli import __version__
-from hem_cli.core.parameters import PARAMETERS
+from hem_cli.core.parameters import PARAMETERS, RUBBER_FORMS
 from hem_cli.errors import InputError
 from hem_cli.suggest import closest, suggestion
 from hem_cli.units import DIMENSIONLESS, to_si
@@ -43,6 +43,7 @@ TEXT_KEYS: dict[str, tuple[str, ...] | None] = {
     "mount.name": None,
     "mount.description": None,
     "rubber.ogden.convention": ("ogden", "abaqus"),
+    "rubber.damping": RUBBER_FORMS,
     "decoupler.contact": ("stop", "resistance", "spring"),
 }
 ENTRY_FIELDS = ("value", "unit", "stderr", "provenance", "note")
@@ -53,9 +54,11 @@ PRODUCERS = {
     "rubber.ogden": "hem fit-ogden --uniaxial U.csv ... writes it",
     "rubber.Ks": "hem stiffness FD.csv writes it",
     "rubber.Kr": "hem stiffness FD.csv writes it",
-    "rubber.Br": ("the rubber needs damping: hem stiffness FD.csv --loss-angle 4deg writes rubber.loss_factor "
-                  "(hysteretic), with --damping viscous --at-frequency 10Hz rubber.Br"),
-    "rubber.loss_factor": "hem stiffness FD.csv --loss-angle 4deg writes it",
+    "rubber.Br": ("the rubber needs damping: hem stiffness FD.csv --loss-angle 4deg --at-frequency 10Hz writes "
+                  "rubber.chain (causal), with --damping viscous rubber.Br"),
+    "rubber.loss_factor": "hem stiffness FD.csv --loss-angle 4deg --damping hysteretic writes it",
+    "rubber.chain": "hem stiffness FD.csv --loss-angle 4deg --at-frequency 10Hz writes it (or --dynamic DYN.csv)",
+    "rubber.fractional": "set it in the parameter file (K0, K1, tau, alpha of the fractional Zener rubber)",
     "chamber.C1": "hem chamber --pv PV.csv writes it",
     "chamber.C2": "hem chamber --pv PV.csv writes it (C2 = 1000 C1 unless --lower-pv)",
     "chamber.Ap": "hem chamber --piston AP.csv writes it",
@@ -199,7 +202,7 @@ def _walk(prefix: str, body: dict, quantities: dict, text: dict, fail) -> None:
             if not isinstance(value, str) or (allowed and value not in allowed):
                 fail(key, f"'{value}' is not allowed", hint=f"one of: {', '.join(allowed)}" if allowed else "a text value")
             text[key] = value
-        elif key == "rubber.ogden" and isinstance(value, dict):
+        elif key in ("rubber.ogden", "rubber.chain", "rubber.fractional") and isinstance(value, dict):
             _walk(key, value, quantities, text, fail)
         else:
             fail(key, "unknown key", hint=_did_you_mean(key, list(QUANTITY_KEYS) + list(TEXT_KEYS)))
@@ -486,20 +489,72 @@ def write_atomic(path: str | Path, data: str | bytes) -> None:
 # ---------------------------------------------------------------- to the LP model
 
 
+def rubber_damping(pset: ParameterSet) -> str:
+    """The set's rubber damping form (core.parameters.RUBBER_FORMS): rubber.damping where given, else
+    the form whose keys the set has (chain, fractional, hysteretic rubber.loss_factor, else viscous).
+    InputError where the set holds the keys of two forms (a hysteretic loss factor beside a Br is
+    read as hysteretic, as it always was) or rubber.damping names a form whose keys it lacks."""
+    def holds(prefix):  # rubber.chain.frequency is the fractional form's reference frequency too
+        return any(k.startswith(prefix) and k != "rubber.chain.frequency" for k in pset.entries)
+
+    named = pset.text.get("rubber.damping")
+    present = [f for f, prefix in (("chain", "rubber.chain."), ("fractional", "rubber.fractional."),
+                                   ("hysteretic", "rubber.loss_factor")) if holds(prefix)]
+    if len(present) > 1:
+        raise InputError(f"the set holds the keys of two rubber forms ({' and '.join(present)}); a set holds one",
+                         where="rubber", hint="hem params convert SET.yaml --rubber chain -o NEW.yaml writes one")
+    inferred = present[0] if present else "viscous"
+    if named is None:
+        return inferred
+    if named != inferred and not (named == "viscous" and not present):
+        need = {"chain": "rubber.chain", "fractional": "rubber.fractional", "hysteretic": "rubber.loss_factor",
+                "viscous": "rubber.Br"}[named]
+        raise InputError(f"says {named}, but the set has no {need}" + (f" (it has {inferred}'s keys)" if present else ""),
+                         where="rubber.damping", hint=PRODUCERS.get(need))
+    return named
+
+
+def rubber_chain(pset: ParameterSet):
+    """The set's rubber as a core.rubber.MaxwellChain (unscaled: as written), for a chain or a
+    fractional set (its own fitted chain, `core.rubber.fit_fractional`); None for the other forms."""
+    from hem_cli.core.rubber import FractionalZener, MaxwellChain, fit_fractional
+
+    form = rubber_damping(pset)
+    f_ref = pset.value("rubber.chain.frequency", 10.0)
+    try:
+        if form == "chain":
+            k, tau = pset.require("rubber.chain.k"), pset.require("rubber.chain.tau")
+            return MaxwellChain(pset.require("rubber.chain.K_inf"), k, tau, f_ref=f_ref)
+        if form == "fractional":
+            z = FractionalZener(*(pset.require(f"rubber.fractional.{n}") for n in ("K0", "K1", "tau", "alpha")))
+            return fit_fractional(z, f_ref=f_ref).chain
+    except InputError as exc:
+        if exc.where:
+            raise
+        raise InputError(exc.what, where=f"rubber.{form}", hint=exc.hint) from None
+    return None
+
+
 def lp_params(pset: ParameterSet):
     """The LP model's parameters (core.lp_model.LPParams) from a set; missing keys name their producer.
 
     Defaults: Ri2 = Rd2 = 0 when absent (a linear track or decoupler); Br = 0 when only a
-    hysteretic rubber.loss_factor is given. Without any decoupler key the model has no decoupler.
+    hysteretic rubber.loss_factor is given. The rubber's form is `rubber_damping`'s; a chain (or a
+    fractional rubber's fitted chain) is scaled to |K*| = rubber.Kr at rubber.chain.frequency (Kr,
+    where the set has none, is the chain's |K*| there). Without any decoupler key the model has no decoupler.
     The stop contact (the default law) takes E and gamma from `lp_model.stop_defaults` (from Ap
     and C1) where the set gives neither; the other laws need both.
     """
     from hem_cli.core.lp_model import Decoupler, LPParams, stop_defaults
 
-    loss_factor = pset.value("rubber.loss_factor")
+    chain = rubber_chain(pset)
+    loss_factor = pset.value("rubber.loss_factor") if chain is None else None
     br = pset.value("rubber.Br") if pset.has("rubber.Br") or loss_factor is None else 0.0
-    if br is None:
+    if chain is not None:
+        br = 0.0
+    elif br is None:
         pset.require("rubber.Br")
+    Kr = pset.require("rubber.Kr") if chain is None or pset.has("rubber.Kr") else abs(chain.K_ref)
     decoupler = None
     if pset.has_decoupler:
         contact = pset.text.get("decoupler.contact", DEFAULT_CONTACT)
@@ -512,9 +567,9 @@ def lp_params(pset: ParameterSet):
             Ad=pset.require("decoupler.Ad"), gap=pset.require("decoupler.gap"), E=E, gamma=gamma, contact=contact,
         )
     return LPParams(
-        Kr=pset.require("rubber.Kr"), Br=br, Ap=pset.require("chamber.Ap"), C1=pset.require("chamber.C1"),
+        Kr=Kr, Br=br, Ap=pset.require("chamber.Ap"), C1=pset.require("chamber.C1"),
         C2=pset.require("chamber.C2"), Ii=pset.require("inertia_track.Ii"), Ri1=pset.require("inertia_track.Ri1"),
-        Ri2=pset.value("inertia_track.Ri2", 0.0), loss_factor=loss_factor, decoupler=decoupler,
+        Ri2=pset.value("inertia_track.Ri2", 0.0), loss_factor=loss_factor, decoupler=decoupler, chain=chain,
     )
 
 

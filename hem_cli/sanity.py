@@ -73,12 +73,18 @@ def physical_findings(pset) -> list[Finding]:
     def warning(key, message):
         out.append(Finding("warning", key, message))
 
+    def values(key):
+        return v(key) if isinstance(v(key), tuple) else (v(key),)
+
     for key in POSITIVE:
-        if pset.has(key) and not v(key) > 0:
-            error(key, f"must be positive (is {v(key):.4g})")
+        bad = [x for x in values(key) if not x > 0] if pset.has(key) else []
+        if bad:
+            error(key, f"must be positive (is {bad[0]:.4g})")
     for key in NON_NEGATIVE:
-        if pset.has(key) and v(key) < 0:
-            error(key, f"must not be negative (is {v(key):.4g})")
+        bad = [x for x in values(key) if x < 0] if pset.has(key) else []
+        if bad:
+            error(key, f"must not be negative (is {bad[0]:.4g})")
+    _rubber(pset, error, warning)
 
     if pset.has("rubber.ogden.mu"):
         mu, alpha = v("rubber.ogden.mu"), v("rubber.ogden.alpha")
@@ -128,6 +134,30 @@ def physical_findings(pset) -> list[Finding]:
         if not 3.0 <= f <= 40.0:
             warning("inertia_track.Ii", f"puts the track resonance at {f:.3g} Hz; engine mounts tune it to 5-20 Hz")
     return out
+
+
+def _rubber(pset, error, warning) -> None:
+    """The rubber's form (params.rubber_damping): one form a set; a chain's lengths, its loss angle
+    at its reference frequency (3-6 deg typical) and rubber.Kr against its |K*| there."""
+    from hem_cli.errors import InputError
+    from hem_cli.params import rubber_chain, rubber_damping
+
+    try:
+        form = rubber_damping(pset)
+        chain = rubber_chain(pset)
+    except InputError as exc:
+        error(exc.where or "rubber", exc.what)
+        return
+    if form in ("chain", "fractional") and pset.has("rubber.Br"):
+        warning("rubber.Br", f"is not used: the rubber is a {form} form")
+    if chain is None:
+        return
+    angle = math.degrees(chain.loss_angle)
+    if not 3.0 <= angle <= 6.0:
+        warning(f"rubber.{form}", f"gives a rubber loss angle of {angle:.2f} deg at {chain.f_ref:g} Hz; 3-6 deg is typical")
+    if pset.has("rubber.Kr") and not math.isclose(abs(chain.K_ref), pset.value("rubber.Kr"), rel_tol=1e-3):
+        warning("rubber.Kr", f"is not |K*| of the rubber's {form} at {chain.f_ref:g} Hz ({abs(chain.K_ref):.6g} N/m): "
+                             "the model scales the chain to Kr")
 
 
 def _quadratic(pset, section, linear, quadratic, ap, amplitude, frequency, warning):

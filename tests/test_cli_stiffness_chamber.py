@@ -120,12 +120,26 @@ def test_stiffness_tangent_of_issue_cubic(run, tmp_path):
 
 
 def test_damping_from_loss_angle_and_direct(run, ex):
-    """--loss-angle: the hysteretic loss factor tan(phi) (no Br); --damping viscous: the paper's
+    """--loss-angle: the causal chain (core.rubber.fit_loss_angle, rubber.damping: chain);
+    --damping hysteretic: the loss factor tan(phi) (no Br); --damping viscous: the paper's
     Br = Kr tan(phi) / w (no loss factor); --damping VALUE and --loss-factor as given."""
+    from hem_cli.core.rubber import fit_loss_angle
+    from hem_cli.params import rubber_chain
+
     files, arrays = ex
     ks = static_stiffness(*arrays["fd"]).Ks
     kr = 1.5 * ks
-    hyst = _set(run(["stiffness", files["fd"], "--factor", "1.5", "--loss-angle", "4deg", "--at-frequency", "10Hz"]))
+    chain = _set(run(["stiffness", files["fd"], "--factor", "1.5", "--loss-angle", "4deg", "--at-frequency", "20Hz"]))
+    want = fit_loss_angle(math.radians(4), kr, 20.0).chain
+    assert chain.text["rubber.damping"] == "chain" and not chain.has("rubber.loss_factor") and not chain.has("rubber.Br")
+    assert chain.value("rubber.chain.k") == pytest.approx(want.k, rel=1e-9)
+    assert chain.value("rubber.chain.tau") == pytest.approx(want.tau, rel=1e-12)
+    assert chain.value("rubber.chain.K_inf") == pytest.approx(want.K_inf, rel=1e-9)
+    assert chain.value("rubber.chain.frequency") == 20.0
+    assert abs(rubber_chain(chain).K_ref) == pytest.approx(kr, rel=1e-9) == chain.value("rubber.Kr")
+    assert _record(chain, "rubber.chain.k")["quality"]["damping_form"] == "chain"
+    hyst = _set(run(["stiffness", files["fd"], "--factor", "1.5", "--loss-angle", "4deg", "--at-frequency", "10Hz",
+                     "--damping", "hysteretic"]))
     assert hyst.value("rubber.loss_factor") == pytest.approx(math.tan(math.radians(4)), rel=1e-12)
     assert not hyst.has("rubber.Br")
     assert "--loss-angle" in _record(hyst, "rubber.loss_factor")["uncertainty"]["rubber.loss_factor"]
@@ -152,7 +166,8 @@ def test_one_damping_form_in_the_set(run, ex, tmp_path):
     viscous = tmp_path / "v.yaml"
     assert run(["stiffness", files["fd"], "--loss-angle", "4deg", "--at-frequency", "10Hz", "--damping", "viscous",
                 "-o", viscous]).exit_code == 0
-    res = run(["stiffness", files["fd"], "--loss-angle", "5deg", "--params", viscous, "-o", tmp_path / "h.yaml"])
+    res = run(["stiffness", files["fd"], "--loss-angle", "5deg", "--damping", "hysteretic", "--params", viscous,
+               "-o", tmp_path / "h.yaml"])
     assert res.exit_code == 0, res.stderr
     hyst = load_params(tmp_path / "h.yaml")
     assert not hyst.has("rubber.Br") and hyst.value("rubber.loss_factor") == pytest.approx(math.tan(math.radians(5)))
@@ -162,6 +177,10 @@ def test_one_damping_form_in_the_set(run, ex, tmp_path):
     assert back.exit_code == 0 and "rubber.loss_factor = 0.08749 (from stiffness-1) is dropped" in back.stderr
     b = load_params(tmp_path / "b.yaml")
     assert b.value("rubber.Br") == 300.0 and not b.has("rubber.loss_factor")
+    res = run(["stiffness", files["fd"], "--loss-angle", "4deg", "--params", tmp_path / "b.yaml", "-o", tmp_path / "c.yaml"])
+    assert res.exit_code == 0 and "rubber.Br = 300 N*s/m (from stiffness-1) is dropped: the rubber's damping is now chain" in res.stderr
+    c = load_params(tmp_path / "c.yaml")
+    assert c.text["rubber.damping"] == "chain" and not c.has("rubber.Br") and len(c.value("rubber.chain.k")) == 10
 
 
 @pytest.mark.parametrize("args, where, what", [

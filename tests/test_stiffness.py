@@ -274,16 +274,22 @@ def test_factor_warning(factor, warns):
     assert d.Br is None
 
 
-def test_hysteretic_is_the_default_form_of_a_loss_angle():
-    """A loss angle gives the loss factor tan(phi) and no Br; --damping viscous the paper's Br."""
+def test_chain_is_the_default_form_of_a_loss_angle():
+    """A loss angle gives the causal chain with |K*| = Kr at 10 Hz (the default reference) and its
+    loss angle; --damping hysteretic the loss factor tan(phi), --damping viscous the paper's Br."""
     d = rubber_dynamics(KS, loss_angle=math.radians(4.0))
-    assert d.form == "hysteretic" and d.Br is None and d.at_frequency is None
-    assert d.loss_factor == pytest.approx(math.tan(math.radians(4.0)), rel=1e-15)
-    assert rubber_dynamics(KS, loss_angle=math.radians(4.0), at_frequency=10.0).loss_factor == d.loss_factor
+    assert d.form == "chain" and d.Br is None and d.loss_factor is None and d.at_frequency == 10.0
+    c = d.chain.chain
+    assert abs(c.K(2 * math.pi * 10.0)) == pytest.approx(d.Kr, rel=1e-12)
+    assert math.degrees(c.loss_angle) == pytest.approx(4.0, abs=0.05)
+    h = rubber_dynamics(KS, loss_angle=math.radians(4.0), form="hysteretic")
+    assert h.form == "hysteretic" and h.Br is None and h.at_frequency is None and h.chain is None
+    assert h.loss_factor == pytest.approx(math.tan(math.radians(4.0)), rel=1e-15)
+    assert rubber_dynamics(KS, loss_angle=math.radians(4.0), at_frequency=10.0, form="hysteretic").loss_factor == h.loss_factor
     v = rubber_dynamics(KS, loss_angle=math.radians(4.0), at_frequency=10.0, form="viscous")
     assert v.form == "viscous" and v.loss_factor is None
     # the two agree at the stated frequency: w Br = eta Kr
-    assert 2 * math.pi * 10.0 * v.Br == pytest.approx(d.loss_factor * d.Kr, rel=1e-12)
+    assert 2 * math.pi * 10.0 * v.Br == pytest.approx(h.loss_factor * h.Kr, rel=1e-12)
     assert rubber_dynamics(KS).form is None
 
 

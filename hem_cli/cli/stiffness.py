@@ -10,7 +10,7 @@ import typer
 from hem_cli.cli.common import (FormatOption, OutOption, ParamsOption, PlotOption, UnitOption, check_outputs,
                                 command_line, emit_set, gate, inputs_of, parse_units_option, read_input_set, warn)
 from hem_cli.cli.stiffness_result import (AT_FREQUENCY_HELP, DAMPING_HELP, LOSS_ANGLE_HELP, LOSS_FACTOR_HELP,
-                                          STIFFNESS_OPTIONS, check_dynamics_options, dropped_damping, dynamics, method_of,
+                                          STIFFNESS_OPTIONS, check_dynamics_options, damping_text, dropped_damping, dynamics, method_of,
                                           parse_options, quality_of, stale_damping, summary_table, updates_of)
 from hem_cli.errors import InputError
 
@@ -102,7 +102,8 @@ def stiffness(
         warnings=tuple(warnings) + tuple(failures),
         uncertainty=uncertainty,
     )
-    result = merge(pset, updates, record=record, record_prefix="stiffness", remove=dropped)
+    result = merge(pset, updates, record=record, record_prefix="stiffness", remove=dropped,
+                   text=damping_text(dyn))
     for w in warnings:
         warn(w)
     if plot:

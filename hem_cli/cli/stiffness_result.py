@@ -1,6 +1,6 @@
 """The rubber spring's results at the edge, shared by `hem stiffness` and `hem fe stiffness`: the
-stiffness and damping options in SI, Kr and the rubber's damping (hysteretic loss factor or viscous
-Br) from Ks, and a static-stiffness result as parameter-set updates (rubber.*) with its method,
+stiffness and damping options in SI, Kr and the rubber's damping (a Maxwell chain, a hysteretic loss
+factor or a viscous Br) from Ks, and a static-stiffness result as parameter-set updates (rubber.*) with its method,
 quality record and summary table."""
 
 from __future__ import annotations
@@ -22,17 +22,20 @@ _DYNAMICS_OPTIONS = (
 
 
 # option help shared with `hem fe stiffness`
-LOSS_ANGLE_HELP = ("Rubber loss angle, e.g. 4deg (a bare number is deg): the hysteretic loss factor tan(phi), the same "
-                   "angle at every frequency; with --damping viscous, Br = Kr tan(phi) / (2 pi f) at --at-frequency.")
+LOSS_ANGLE_HELP = ("Rubber loss angle, e.g. 4deg (a bare number is deg): the causal Maxwell chain of that constant "
+                   "loss angle with |K*| = Kr at --at-frequency (rubber.chain); with --damping hysteretic the loss "
+                   "factor tan(phi); with --damping viscous, Br = Kr tan(phi) / (2 pi f) at --at-frequency.")
 
 
 AT_FREQUENCY_HELP = ("Frequency the loss angle was measured at, e.g. 10Hz (a bare number is Hz; 0.1 Hz .. 1 kHz): "
-                     "needed with --damping viscous, recorded otherwise.")
+                     "the chain's reference frequency, |K*| = Kr there (default 10 Hz); needed with --damping "
+                     "viscous, recorded with hysteretic.")
 
 
-DAMPING_HELP = ("How --loss-angle damps the rubber: hysteretic (the default: rubber.loss_factor) or viscous (the "
-                "paper's rubber.Br, its loss angle growing with frequency); or a viscous Br with its unit, e.g. "
-                "500N*s/m (then no --loss-angle).")
+DAMPING_HELP = ("How --loss-angle damps the rubber: chain (the default: a causal generalized Maxwell chain, "
+                "rubber.chain), viscous (the paper's rubber.Br, its loss angle growing with frequency) or hysteretic "
+                "(rubber.loss_factor, frequency domain only); or a viscous Br with its unit, e.g. 500N*s/m (then no "
+                "--loss-angle).")
 
 
 LOSS_FACTOR_HELP = "Hysteretic loss factor eta (0..1) given directly, as rubber.loss_factor (not with --loss-angle or a Br)."
@@ -40,12 +43,12 @@ LOSS_FACTOR_HELP = "Hysteretic loss factor eta (0..1) given directly, as rubber.
 
 def parse_options(window, at, at_force, loss_angle, at_frequency, damping) -> dict:
     """The stiffness options in SI (window, at [m], at_force [N], phi [rad], freq [Hz], damping
-    [N s/m]) and the damping form a loss angle is read in ("hysteretic" unless --damping viscous).
+    [N s/m]) and the damping form a loss angle is read in ("chain" unless --damping says otherwise).
 
     Each finite, with a unit of its dimension or a bare number in the unit its help names (m, N,
     deg, Hz, N*s/m); the loss angle positive, the damping non-negative, the frequency as every
-    frequency in hem (units.parse_frequency). --damping is a form (hysteretic, viscous: it needs
-    --loss-angle, viscous also --at-frequency) or a viscous Br (not with --loss-angle);
+    frequency in hem (units.parse_frequency). --damping is a form (chain, viscous, hysteretic: it
+    needs --loss-angle, viscous also --at-frequency) or a viscous Br (not with --loss-angle);
     --at-frequency needs --loss-angle."""
     from hem_cli.core.stiffness import DAMPING_FORMS
     from hem_cli.units import parse_frequency, parse_option, parse_option_range
@@ -78,7 +81,7 @@ def parse_options(window, at, at_force, loss_angle, at_frequency, damping) -> di
             "phi": math.radians(deg) if deg is not None else None,
             "freq": parse_frequency(at_frequency, where="--at-frequency") if at_frequency is not None else None,
             "damping": q(damping, "N*s/m", "--damping", "500N*s/m", sign="non-negative"),
-            "form": form or "hysteretic"}
+            "form": form or "chain"}
 
 
 # core.stiffness argument names in its messages -> the options the user typed
@@ -128,27 +131,35 @@ def stale_damping(pset, dyn) -> list[str]:
     e = pset.entries["rubber.Br"]
     return [f"rubber.Br = {e.value:.4g} N*s/m" + (f" (from {e.provenance})" if e.provenance else "")
             + f" is kept, but Kr changes from {old:.4g} to {dyn.Kr:.4g} N/m under it; give --loss-angle "
-            "(hysteretic, or --damping viscous with --at-frequency) or --damping VALUE to set the damping again"]
+            "(a chain, or --damping viscous with --at-frequency) or --damping VALUE to set the damping again"]
 
 
-# the rubber's damping forms in a set; the LP model uses rubber.loss_factor where both are present
-_DAMPING_KEYS = {"hysteretic": "rubber.loss_factor", "viscous": "rubber.Br"}
+_FORM_KEYS = {"chain": "rubber.chain", "viscous": "rubber.Br", "hysteretic": "rubber.loss_factor"}
 
 
 def dropped_damping(pset, dyn) -> tuple[list[str], list[str]]:
-    """The set's damping key of the other form than the one this run writes (a set holds one form),
-    and a warning for each that the set had."""
+    """The set's rubber keys of the other damping forms than the one this run writes (a set holds
+    one form: core.parameters `forms`), and a warning for each form the set had."""
+    from hem_cli.core.parameters import PARAMETERS
+
     if dyn.form is None:
         return [], []
-    drop = [k for form, k in _DAMPING_KEYS.items() if form != dyn.form and pset.has(k)]
-    new = _DAMPING_KEYS[dyn.form]
+    drop = [p.key for p in PARAMETERS if p.forms is not None and dyn.form not in p.forms and pset.has(p.key)]
+    new = _FORM_KEYS[dyn.form]
     warnings = []
     for key in drop:
         e = pset.entries[key]
+        if isinstance(e.value, tuple):
+            continue  # a chain's lists: its K_inf names it
         warnings.append(f"{key} = {e.value:.4g} {'N*s/m' if key == 'rubber.Br' else ''}".rstrip()
                         + (f" (from {e.provenance})" if e.provenance else "")
                         + f" is dropped: the rubber's damping is now {dyn.form}, {new}")
     return drop, warnings
+
+
+def damping_text(dyn) -> dict | None:
+    """The set's rubber.damping for the form this run writes (None: it writes none)."""
+    return None if dyn.form is None else {"rubber.damping": dyn.form}
 
 
 def updates_of(ks, dyn, opts: dict) -> tuple[dict, dict]:
@@ -173,11 +184,44 @@ def updates_of(ks, dyn, opts: dict) -> tuple[dict, dict]:
         else:
             updates["rubber.Br"] = entry(dyn.Br, "rubber.Br")
             uncertainty["rubber.Br"] = "given by --damping, no uncertainty"
+    if dyn.chain is not None:
+        updates.update(chain_entries(dyn.chain, rel_stderr=kr_se / dyn.Kr))
+        uncertainty["rubber.chain"] = ("the chain of the constant --loss-angle with |K*| = Kr at --at-frequency: each "
+                                       "value carries Kr's relative standard error (the angle has none); the fit's own "
+                                       f"rms error {dyn.chain.rms_rel:.2g} (relative, over 0.01 Hz - 10 kHz) is in quality")
     if dyn.loss_factor is not None:
         updates["rubber.loss_factor"] = entry(dyn.loss_factor, "rubber.loss_factor")
         uncertainty["rubber.loss_factor"] = ("tan(--loss-angle), no uncertainty (the loss angle has none)"
                                              if opts["phi"] is not None else "given by --loss-factor, no uncertainty")
     return updates, uncertainty
+
+
+def chain_entries(fit, *, rel_stderr: float | None = None) -> dict:
+    """rubber.chain.* entries of a core.rubber.ChainFit: standard errors the fit's own, or each value
+    times rel_stderr (a chain that scales with Kr)."""
+    from hem_cli.params import entry
+
+    c = fit.chain
+    if rel_stderr is not None:
+        se_inf, se_k = c.K_inf * rel_stderr, [v * rel_stderr for v in c.k]
+    else:
+        se_inf, se_k = fit.K_inf_stderr, list(fit.k_stderr)
+    return {"rubber.chain.K_inf": entry(c.K_inf, "rubber.chain.K_inf", stderr=se_inf),
+            "rubber.chain.k": entry(c.k, "rubber.chain.k", stderr=se_k),
+            "rubber.chain.tau": entry(c.tau, "rubber.chain.tau"),
+            "rubber.chain.frequency": entry(c.f_ref, "rubber.chain.frequency")}
+
+
+def chain_summary(fit) -> str:
+    """One line: the chain's branches, its loss angle over 1-200 Hz and how its storage rises."""
+    import numpy as np
+
+    c = fit.chain
+    f = np.geomspace(1.0, 200.0, 200)
+    K = c.K(2 * np.pi * f)
+    ang = np.degrees(np.angle(K))
+    return (f"{len(c.k)} branches, {ang.min():.2f}..{ang.max():.2f} deg over 1-200 Hz, storage "
+            f"{K[0].real * 1e-3:.5g} -> {K[-1].real * 1e-3:.5g} N/mm")
 
 
 def _mm(lo: float, hi: float) -> str:
@@ -195,6 +239,10 @@ def method_of(ks, dyn) -> str:
     text += f"; Kr = {dyn.dynamic_factor:g} Ks"
     if dyn.loss_angle is not None and dyn.form == "viscous":
         text += f"; viscous Br = Kr tan({math.degrees(dyn.loss_angle):g} deg) / (2 pi {dyn.at_frequency:g} Hz)"
+    elif dyn.loss_angle is not None and dyn.form == "chain":
+        text += (f"; generalized Maxwell chain of the constant loss angle {math.degrees(dyn.loss_angle):g} deg, "
+                 f"|K*| = Kr at {dyn.at_frequency:g} Hz: nonnegative least squares on {len(dyn.chain.chain.k)} "
+                 "log-spaced tau over 0.01 Hz - 10 kHz (core.rubber.fit_loss_angle)")
     elif dyn.loss_angle is not None:
         text += (f"; hysteretic loss factor = tan({math.degrees(dyn.loss_angle):g} deg), the same loss angle at every "
                  "frequency" + (f" (given at {dyn.at_frequency:g} Hz)" if dyn.at_frequency is not None else ""))
@@ -228,6 +276,9 @@ def quality_of(ks, dyn) -> dict:
         q["damping_form"] = dyn.form
         if dyn.at_frequency is not None:
             q["at_frequency"] = dyn.at_frequency
+    if dyn.chain is not None:
+        q["chain"] = {"rms_rel": dyn.chain.rms_rel, "max_rel": dyn.chain.max_rel, "n": dyn.chain.n,
+                      "branches": len(dyn.chain.chain.k)}
     return q
 
 
@@ -257,6 +308,8 @@ def summary_table(ks, dyn):
         rows.append(("Br (viscous)", f"{dyn.Br:.5g}", "N*s/m"))
     if dyn.loss_factor is not None:
         rows.append(("loss factor (hysteretic)", f"{dyn.loss_factor:.4g}", ""))
+    if dyn.chain is not None:
+        rows.append(("rubber chain", chain_summary(dyn.chain), ""))
     for row in rows:
         table.add_row(*row)
     return table

@@ -37,11 +37,17 @@ The sum C1 P1 + C2 P2 - Ap x is conserved by the equations (its time derivative 
 the mean pressure level, which the periodic problem leaves free; this module sets it to zero
 (mean gauge pressure level zero), so P2 = (Ap x - C1 P1) / C2 and the state is (P1, Qi[, Qd, xd]).
 
-Rubber damping: viscous `Br` by default. With `loss_factor` (eta) the rubber is hysteretic instead
-(Br is then ignored): in the time domain it is realised per excitation frequency as the equivalent
-viscous damper Br_eq = eta Kr / w, which is exact for the first harmonic, so F1/X1 contains
-j eta Kr exactly (higher harmonics of F get the viscous, not the hysteretic, rubber damping; they
-only enter the distortion figure, and only at the rubber's share, which is small).
+The rubber (`rubber_form`, `core.rubber`): viscous `Br` (the paper's); with `loss_factor` (eta)
+hysteretic instead (Br is then ignored); with `chain` a generalized Maxwell chain (Br and eta
+absent), scaled so that |K*| = Kr at the chain's reference frequency (Kr is the chain's scale).
+The rubber is driven by the prescribed x and its force does not feed back into the fluid's states,
+so in the periodic steady state of x = X sin(wt) its force is exactly K'(w) x + (K''(w)/w) dx/dt,
+K*(w) = K' + j K'' the rubber's complex stiffness: the orbit solver takes that per point (for the
+chain this is its whole force, harmonics included; for the hysteretic rubber, Br_eq = eta Kr / w,
+exact for the first harmonic, so F1/X1 contains j eta Kr exactly: higher harmonics of F get the
+viscous, not the hysteretic, rubber damping; they only enter the distortion figure, and only at the
+rubber's share, which is small). A test from rest (`core.stepped`) carries the chain's branch
+states u_j (tau_j du_j/dt = x - u_j) from step to step.
 """
 
 from __future__ import annotations
@@ -52,6 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hem_cli.core.parameters import PARAMETERS
+from hem_cli.core.rubber import Hysteretic, MaxwellChain, Viscous
 from hem_cli.errors import InputError
 
 __all__ = [
@@ -64,6 +71,9 @@ __all__ = [
     "is_linear",
     "rhs",
     "force",
+    "rubber_form",
+    "rubber_stiffness",
+    "time_domain_rubber",
 ]
 
 
@@ -116,8 +126,9 @@ class Decoupler:
 class LPParams:
     """LP-model parameters, SI.
 
-    Kr : float [N/m]  dynamic rubber stiffness
-    Br : float [N s/m]  rubber viscous damping (ignored when loss_factor is given)
+    Kr : float [N/m]  dynamic rubber stiffness (with a chain: |K*| at its reference frequency, the
+        chain's scale)
+    Br : float [N s/m]  rubber viscous damping (ignored when loss_factor or chain is given)
     Ap : float [m^2]  effective pumping area
     C1, C2 : float [m^5/N]  upper / lower chamber compliance
     Ii : float [kg/m^4]  inertia-track inertance
@@ -125,6 +136,8 @@ class LPParams:
     Ri2 : float [N s^2/m^8]  inertia-track quadratic resistance (Ri2 |Qi| Qi)
     loss_factor : float or None [-]  hysteretic rubber loss factor eta (replaces Br)
     decoupler : Decoupler or None  (None: no decoupler, Qd = 0)
+    chain : core.rubber.MaxwellChain or None  the rubber as a generalized Maxwell chain, scaled to
+        |K*(f_ref)| = Kr (`rubber_form`); Br and loss_factor are then not used
     """
 
     Kr: float
@@ -137,6 +150,7 @@ class LPParams:
     Ri2: float = 0.0
     loss_factor: float | None = None
     decoupler: Decoupler | None = None
+    chain: MaxwellChain | None = None
 
 
 def _check(name: str, value, *, positive: bool, where: str | None) -> float:
@@ -165,6 +179,11 @@ def validate_params(params: LPParams, *, source: str | None = None) -> None:
     """
     if not isinstance(params, LPParams):
         raise InputError(f"expected LPParams, got {type(params).__name__}", where=source)
+    if params.chain is not None:
+        if not isinstance(params.chain, MaxwellChain):
+            raise InputError(f"chain: expected MaxwellChain, got {type(params.chain).__name__}", where=source)
+        if params.loss_factor is not None:
+            raise InputError("the rubber is either a chain or hysteretic (loss_factor), not both", where=source)
     for p in _MODEL_PARAMETERS:
         if not p.in_decoupler and not (p.name == "loss_factor" and params.loss_factor is None):
             _check(p.name, getattr(params, p.name), positive=p.sign == "positive", where=source)
@@ -210,6 +229,32 @@ def viscous_equivalent(params: LPParams, frequency_hz: float) -> LPParams:
     return replace(params, Br=params.loss_factor * params.Kr / (2 * np.pi * f), loss_factor=None)
 
 
+def rubber_form(params: LPParams):
+    """The rubber's complex-stiffness form (core.rubber): the chain scaled to |K*(f_ref)| = Kr,
+    else Hysteretic(Kr, eta) with a loss factor, else Viscous(Kr, Br)."""
+    if params.chain is not None:
+        return params.chain.normalised(params.Kr)
+    if params.loss_factor is not None:
+        return Hysteretic(params.Kr, params.loss_factor)
+    return Viscous(params.Kr, params.Br)
+
+
+def rubber_stiffness(params: LPParams, omega) -> np.ndarray:
+    """The rubber spring's complex stiffness K*(w) [N/m] at angular frequencies omega [rad/s]."""
+    return np.asarray(rubber_form(params).K(np.asarray(omega, float)), complex)
+
+
+def time_domain_rubber(params: LPParams, what: str):
+    """The rubber's time-domain form (Viscous or MaxwellChain) for a command that needs one
+    (`what`, e.g. "export fmu"); InputError for a hysteretic rubber, with the hint that converts it."""
+    form = rubber_form(params)
+    if isinstance(form, Hysteretic):
+        raise InputError("a hysteretic rubber.loss_factor has no time-domain form", where=what,
+                         hint="hem params convert SET.yaml --rubber chain -o chain.yaml fits the causal "
+                              "Maxwell chain of the same loss angle (README, Rubber damping)")
+    return form
+
+
 def is_linear(params: LPParams) -> bool:
     """True when the model is linear: Ri2 = 0 and, with a decoupler, Rd2 = 0 and E = 0.
 
@@ -252,7 +297,8 @@ def closed_form_stiffness(params: LPParams, frequency_hz, *, force_linear: bool 
         K* = Kr + jw Br + (Ap^2/C1)(1/C2 - Ii w^2 + jw Ri1)/(1/C1 + 1/C2 - Ii w^2 + jw Ri1).
     With the free decoupler: F = Kr X + s Br X + (Ap - Ad) dP + Ap P2 + Ad Rd1 Qd
         = Kr X + s Br X + Ap P1 - Ad (dP - Rd1 dP / Zd) = Kr X + s Br X + Ap P1 - Ad dP s Id / Zd.
-    With loss_factor eta, s Br is replaced by j eta Kr.
+    With loss_factor eta, s Br is replaced by j eta Kr; with a chain, Kr + s Br by its K*(w)
+    (`rubber_stiffness`).
 
     frequency_hz : array [Hz], > 0. Returns complex array, K* = F1/X1, storage = Re, loss = Im.
     """
@@ -266,8 +312,7 @@ def closed_form_stiffness(params: LPParams, frequency_hz, *, force_linear: bool 
     p = params
     w = 2 * np.pi * f
     ph = linear_phasors(p, w)
-    rubber = p.Kr + (1j * p.loss_factor * p.Kr if p.loss_factor is not None else 1j * w * p.Br)
-    K = rubber + p.Ap * ph[0]
+    K = rubber_stiffness(p, w) + p.Ap * ph[0]
     if p.decoupler is not None:  # - Ad dP s Id / Zd, with Qd = dP / Zd
         K = K - p.decoupler.Ad * 1j * w * p.decoupler.Id * ph[2]
     return K
@@ -359,15 +404,21 @@ def rhs(params: LPParams, t, state, X: float, omega: float, full: bool = False):
 def force(params: LPParams, t, x, xdot, P1, P2, Qd=None, xd=None, omega=None):
     """Transmitted force F [N] (DESIGN 4.2), elementwise on arrays.
 
-    The rubber damping is Br, or eta Kr / omega when loss_factor is set (omega [rad/s] needed).
+    The rubber's force is Kr x + Br dx/dt (viscous), else, in the periodic steady state at omega
+    [rad/s] (needed), K'(w) x + (K''(w) / w) dx/dt of its complex stiffness (`rubber_stiffness`):
+    for a hysteretic rubber Br = eta Kr / omega.
     """
     p = params
-    Br = p.Br if p.loss_factor is None else p.loss_factor * p.Kr / omega
-    F = p.Kr * x + Br * xdot + p.Ap * P1
+    if p.loss_factor is None and p.chain is None:
+        Kr, Br = p.Kr, p.Br
+    else:
+        Kw = complex(rubber_stiffness(p, omega))
+        Kr, Br = Kw.real, Kw.imag / omega
+    F = Kr * x + Br * xdot + p.Ap * P1
     d = p.decoupler
     if d is None:
         return F
     free = np.abs(xd) < d.gap
-    Ffree = (p.Kr * x + Br * xdot + (p.Ap - d.Ad) * (P1 - P2) + p.Ap * P2
+    Ffree = (Kr * x + Br * xdot + (p.Ap - d.Ad) * (P1 - P2) + p.Ap * P2
              + d.Ad * (d.Rd1 + d.Rd2 * np.abs(Qd)) * Qd)
     return np.where(free, Ffree, F)

@@ -16,7 +16,9 @@ Each row is one quantity of a parameter set (DESIGN section 2), by its dotted ke
   warns outside it), None where there is no such range or it depends on the contact law (E and
   gamma: `sanity.PLAUSIBLE_CONTACT`). The ranges reach at least a decade beyond the seeded family
   of mounts (`hem_cli.synthetic.family`), quoted in the comments.
-- `is_list`: the value is a list (the Ogden terms), not one number.
+- `is_list`: the value is a list (the Ogden terms, the chain's branches), not one number.
+- `forms`: the rubber damping forms (RUBBER_FORMS, `rubber.damping`) the key belongs to; None:
+  every form. A set holds one form: the keys of the others are not used (`keys_of_form`).
 
 The order of the rows is the order of a written parameter file.
 """
@@ -25,7 +27,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Parameter", "PARAMETERS", "by_key", "by_name", "keys_with_sign"]
+__all__ = ["Parameter", "PARAMETERS", "RUBBER_FORMS", "by_key", "by_name", "keys_with_sign", "keys_of_form"]
+
+# the rubber's damping forms (core.rubber), the value of rubber.damping; the first is the default of
+# `hem stiffness`
+RUBBER_FORMS = ("chain", "viscous", "hysteretic", "fractional")
 
 
 @dataclass(frozen=True)
@@ -40,6 +46,7 @@ class Parameter:
     name: str | None = None
     plausible: tuple[float, float] | None = None
     is_list: bool = False
+    forms: tuple[str, ...] | None = None
 
     @property
     def in_decoupler(self) -> bool:
@@ -62,9 +69,25 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("rubber.Kr", "N/m", "N/mm", "positive", "dynamic rubber stiffness", name="Kr",
               plausible=(1e3, 1e8)),  # family 2e5..6e5
     Parameter("rubber.Br", "N*s/m", "N*s/m", "non-negative", "viscous rubber damping", name="Br",
-              plausible=(1e-1, 1e5)),  # family 100..600
+              plausible=(1e-1, 1e5), forms=("viscous",)),  # family 100..600
     Parameter("rubber.loss_factor", "1", "1", "non-negative", "hysteretic rubber loss factor eta (replaces Br)",
-              name="loss_factor", plausible=(1e-4, 2.0)),  # rubbers 0.05..0.3
+              name="loss_factor", plausible=(1e-4, 2.0), forms=("hysteretic",)),  # rubbers 0.05..0.3
+    Parameter("rubber.chain.K_inf", "N/m", "N/mm", "non-negative", "equilibrium (w -> 0) stiffness of the "
+              "rubber's Maxwell chain", plausible=(1e2, 1e8), forms=("chain",)),
+    Parameter("rubber.chain.k", "N/m", "N/mm", "non-negative", "branch stiffnesses k_j of the Maxwell chain",
+              plausible=(0.0, 1e8), is_list=True, forms=("chain",)),
+    Parameter("rubber.chain.tau", "s", "s", "positive", "relaxation times tau_j of the chain's branches",
+              plausible=(1e-7, 1e3), is_list=True, forms=("chain",)),  # 0.01 Hz..10 kHz: 1.6e-5..16 s
+    Parameter("rubber.chain.frequency", "Hz", "Hz", "positive", "reference frequency of the chain: rubber.Kr "
+              "= |K*| there (the chain's scale)", plausible=(1e-2, 1e4), forms=("chain", "fractional")),
+    Parameter("rubber.fractional.K0", "N/m", "N/mm", "positive", "static stiffness of the fractional Zener rubber",
+              plausible=(1e3, 1e8), forms=("fractional",)),
+    Parameter("rubber.fractional.K1", "N/m", "N/mm", "non-negative", "rise to the instantaneous stiffness K0 + K1",
+              plausible=(0.0, 1e9), forms=("fractional",)),
+    Parameter("rubber.fractional.tau", "s", "s", "positive", "relaxation time of the fractional Zener rubber",
+              plausible=(1e-7, 1e3), forms=("fractional",)),
+    Parameter("rubber.fractional.alpha", "1", "1", "positive", "fractional order, 0 < alpha < 1",
+              forms=("fractional",)),
     Parameter("fluid.density", "kg/m^3", "kg/m^3", "positive", "density of the fluid",
               plausible=(1e2, 1e4)),  # water-glycol 1070
     Parameter("fluid.viscosity", "Pa*s", "mPa*s", "positive", "dynamic viscosity of the fluid",
@@ -104,6 +127,14 @@ PARAMETERS: tuple[Parameter, ...] = (
 
 by_key: dict[str, Parameter] = {p.key: p for p in PARAMETERS}
 by_name: dict[str, Parameter] = {p.name: p for p in PARAMETERS if p.name is not None}
+
+
+def keys_of_form(form: str) -> tuple[str, ...]:
+    """The rubber keys a set of damping form `form` (RUBBER_FORMS) uses, in table order: its own and
+    those of every form (rubber.Kr, ...); the keys of the other forms do not matter for it."""
+    if form not in RUBBER_FORMS:
+        raise ValueError(f"unknown rubber form {form!r}; one of {', '.join(RUBBER_FORMS)}")
+    return tuple(p.key for p in PARAMETERS if p.key.startswith("rubber.") and (p.forms is None or form in p.forms))
 
 
 def keys_with_sign(sign: str) -> tuple[str, ...]:

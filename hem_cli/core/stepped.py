@@ -7,6 +7,11 @@ The protocol (`Protocol`), exactly:
   each step x = X sin(2 pi f t) with t from 0 at the step (so x = 0 at every step's start), for
   `cycles(f)` = max(dwell, ceil(dwell_time f)) cycles; every state carries over from the end of
   the previous step.
+* A Maxwell-chain rubber (`core.rubber`) starts from rest too (every branch state u_j = 0) and
+  carries its states from step to step; they are solved exactly (tau_j du_j/dt = x - u_j is linear,
+  driven by the step's sine: `core.rubber.chain_transient`), the force's part that is not the
+  chain's periodic steady state added to the measured means in closed form (the fluid's states
+  never feel the rubber).
 * A sweep over frequency is one test per amplitude (each from rest). A sweep over amplitude at one
   frequency is one test that steps through the amplitudes.
 * K* = F1 / X1, the first Fourier coefficients of F and x over the last `measure` cycles of the
@@ -40,8 +45,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hem_cli.core.lp_model import LPParams, _check_frequency, _check_positive, validate_params
+from hem_cli.core.lp_model import LPParams, _check_frequency, _check_positive, rubber_form, validate_params
 from hem_cli.core.orbits import IRREGULAR, OrbitModel, kstar, orbit_extremes, period_grids
+from hem_cli.core.rubber import MaxwellChain, chain_transient
 from hem_cli.core.sweep import SweepResult
 from hem_cli.errors import InputError
 
@@ -111,14 +117,25 @@ def _march(mod: OrbitModel, idx, y, M, cycles, spec, nharm=20):
     return mod.run(idx, y, TG, NS, sens=False, spec=spec, nharm=nharm, reps=cycles)
 
 
-def _run_tests(mod: OrbitModel, tests, M, protocol: Protocol, gap: float, check: bool = True):
-    """One pass of the protocol over the tests (rows of `tests`, M steps per period each)."""
+def _add_transient(Fk, means):
+    """Add the chain's transient means (m = 0..) to the kernel's grid means Fk (see `kstar`)."""
+    m = min(means.shape[1], Fk.shape[2] - 1)
+    Fk[:, 0, 0] += means[:, 0].real  # Fk[:, 1, 0] is the mean xd
+    Fk[:, 0, 1:m] += means[:, 1:m].real
+    Fk[:, 1, 1:m] += means[:, 1:m].imag
+
+
+def _run_tests(mod: OrbitModel, tests, M, protocol: Protocol, gap: float, check: bool = True,
+               chain: MaxwellChain | None = None):
+    """One pass of the protocol over the tests (rows of `tests`, M steps per period each); the
+    chain's branch states, from rest, carried from step to step (module docstring)."""
     nt, nsteps = tests.shape
     n = mod.f.size
     out = dict(K=np.full(n, np.nan + 0j), dist=np.full(n, np.nan), res=np.full(n, np.nan),
                xdm=np.full(n, np.nan), ch=np.full(n, np.nan), kerr=np.full(n, np.nan),
                ok=np.zeros(n, bool), y1=np.zeros((n, 4)))
     y = np.zeros((nt, 4))
+    u = np.zeros((nt, len(chain.tau) if chain is not None else 0))
     if mod.d is not None:
         y[:, 3] = protocol.start_offset * gap
     alive = np.ones(nt, bool)
@@ -135,10 +152,17 @@ def _run_tests(mod: OrbitModel, tests, M, protocol: Protocol, gap: float, check:
             y1[m], _, _, ok1[m] = _march(mod, idx[m], y1[m], M[rows[m]], pre[m], False)
         reps = np.full(idx.size, meas)
         yT, _, Fk, ok2 = _march(mod, idx, y1, M[rows], reps, True)
+        if chain is not None:
+            T = mod.T[idx]
+            means, u[rows] = chain_transient(chain, u[rows], mod.X[idx], mod.w[idx], pre * T, (pre + meas) * T,
+                                             Fk.shape[2] - 2)
+            _add_transient(Fk, means)
         K, dist, xdm = kstar(Fk, False)
         K2, ok3 = K, True
         if check:
             _, _, Fk2, ok3 = _march(mod, idx, y1, 2 * M[rows], reps, True, nharm=1)
+            if chain is not None:
+                _add_transient(Fk2, means)
             K2 = kstar(Fk2, False)[0]
         good = ok1 & ok2 & ok3
         change = np.abs(yT - y1) / mod.sc[idx]
@@ -179,14 +203,16 @@ def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Prot
     gap = mod.d.gap if mod.d is not None else 1.0
     tests = _tests(f.size, a.size, F, A, protocol.direction)
     M = np.full(tests.shape[0], N, np.int64)
-    o = _run_tests(mod, tests, M, protocol, gap, check)
+    form = rubber_form(params)
+    chain = form if isinstance(form, MaxwellChain) else None
+    o = _run_tests(mod, tests, M, protocol, gap, check, chain)
     while check:  # a whole test again on twice the steps while one of its readings is off
         worse = np.array([np.any(~o["ok"][t] | ~(o["kerr"][t] <= ktol)) for t in tests])
         redo = np.flatnonzero(worse & (2 * M <= cap))
         if redo.size == 0:
             break
         M[redo] *= 2
-        o2 = _run_tests(mod, tests[redo], M[redo], protocol, gap)
+        o2 = _run_tests(mod, tests[redo], M[redo], protocol, gap, chain=chain)
         pts = tests[redo].ravel()
         for key in o:
             o[key][pts] = o2[key][pts]

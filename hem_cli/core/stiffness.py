@@ -314,13 +314,15 @@ def static_stiffness(
 # dynamic stiffness and damping
 
 
-DAMPING_FORMS = ("hysteretic", "viscous")  # how a loss angle becomes rubber damping (rubber_dynamics)
+DAMPING_FORMS = ("chain", "viscous", "hysteretic")  # how a loss angle becomes rubber damping (rubber_dynamics)
+CHAIN_REFERENCE_HZ = 10.0  # the chain's reference frequency (|K*| = Kr there) when at_frequency is not given
 
 
 @dataclass(frozen=True)
 class RubberDynamics:
     """Dynamic rubber parameters: Kr and one form of rubber damping (or none).
 
+    chain : core.rubber.ChainFit of the loss angle (form "chain"), None otherwise.
     Ks : [N/m] static stiffness given.
     Kr : [N/m] = dynamic_factor * Ks.
     Br : [N s/m] viscous damping, Kr tan(loss_angle) / (2 pi at_frequency) (form "viscous"), or
@@ -328,7 +330,8 @@ class RubberDynamics:
     loss_factor : [-] hysteretic loss factor eta, tan(loss_angle) (form "hysteretic") or as given;
         None otherwise. The LP model then uses Br = eta Kr / w at each excitation frequency w.
     dynamic_factor : [-]. loss_angle : [rad] and at_frequency : [Hz] as given (None otherwise).
-    form : "hysteretic" (loss_factor set), "viscous" (Br set) or None (no damping given).
+    form : "chain" (chain set), "hysteretic" (loss_factor set), "viscous" (Br set) or None (no
+        damping given).
     """
 
     Ks: float
@@ -340,6 +343,7 @@ class RubberDynamics:
     at_frequency: float | None
     warnings: tuple[str, ...]
     form: str | None = None
+    chain: object | None = None
 
 
 def rubber_dynamics(
@@ -350,14 +354,16 @@ def rubber_dynamics(
     at_frequency: float | None = None,
     damping: float | None = None,
     loss_factor: float | None = None,
-    form: str = "hysteretic",
+    form: str = "chain",
 ) -> RubberDynamics:
     """Kr = factor * Ks [N/m] and the rubber's damping, given in one of three ways.
 
     Ks : [N/m] > 0. factor : [-] > 0 (warning outside 1.2..1.6, the range reported for rubber
     springs). The damping, at most one of:
     - loss_angle : [rad] in (0, pi/2) (warning outside 3..6 degrees), read by `form`:
-      "hysteretic" (the default): loss factor eta = tan(loss_angle), the same loss angle at every
+      "chain" (the default): the causal generalized Maxwell chain of that constant loss angle with
+      |K*| = Kr at at_frequency [Hz] (default CHAIN_REFERENCE_HZ), `core.rubber.fit_loss_angle`;
+      "hysteretic": loss factor eta = tan(loss_angle), the same loss angle at every
       frequency (at_frequency [Hz], where the angle was measured, is only recorded);
       "viscous" (the paper's): Br = Kr tan(loss_angle) / w, w = 2 pi at_frequency (needed), a
       rubber loss angle atan(w Br / Kr) that grows with frequency.
@@ -365,7 +371,8 @@ def rubber_dynamics(
     - loss_factor : [-] >= 0, a hysteretic eta given directly (warning outside tan 3..6 deg =
       0.052..0.105).
     Rubber alone, hysteretic: K* = Kr (1 + j eta), loss angle atan(eta), Kd = Kr sqrt(1 + eta^2) at
-    every frequency; viscous: K* = Kr + j w Br.
+    every frequency; viscous: K* = Kr + j w Br; chain: Kd = Kr at at_frequency, the loss angle
+    within 0.05 deg of loss_angle over 1-200 Hz and the storage rising with frequency.
     """
     warnings: list[str] = []
     Ks = float(Ks)
@@ -383,7 +390,7 @@ def rubber_dynamics(
              if v is not None]
     if len(given) > 1:
         raise InputError(f"give one of loss_angle, damping, loss_factor for the rubber's damping, not {' and '.join(given)}")
-    Br = eta = used = None
+    Br = eta = used = chain = None
     fr = None
     if at_frequency is not None:
         fr = float(at_frequency)
@@ -400,6 +407,11 @@ def rubber_dynamics(
             if fr is None:
                 raise InputError("a viscous loss angle needs at_frequency (Br = Kr tan(phi) / (2 pi f))")
             Br = Kr * np.tan(phi) / (2 * np.pi * fr)
+        elif form == "chain":
+            from hem_cli.core.rubber import fit_loss_angle
+
+            fr = CHAIN_REFERENCE_HZ if fr is None else fr
+            chain = fit_loss_angle(phi, Kr, fr)
         else:
             eta = float(np.tan(phi))
         used = form
@@ -419,5 +431,5 @@ def rubber_dynamics(
         used = "hysteretic"
     return RubberDynamics(
         Ks, float(Kr), None if Br is None else float(Br), factor, eta,
-        None if loss_angle is None else float(loss_angle), fr, tuple(warnings), used,
+        None if loss_angle is None else float(loss_angle), fr, tuple(warnings), used, chain,
     )

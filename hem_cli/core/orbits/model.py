@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hem_cli.core.lp_model import LPParams, linear_phasors
+from hem_cli.core.lp_model import LPParams, linear_phasors, rubber_stiffness
 from hem_cli.core.orbits import kernels as _k
 
 NHARM = 20
@@ -25,10 +25,11 @@ class OrbitModel:
         self.X = np.ascontiguousarray(amp, dtype=float)
         self.w = 2 * np.pi * self.f
         self.T = 1.0 / self.f
-        # the rubber per point: Kr x + Br dx/dt (a loss factor eta: Br = eta Kr / w)
-        Br = p.Br if p.loss_factor is None else p.loss_factor * p.Kr / self.w
-        self.Kr = np.ascontiguousarray(np.broadcast_to(p.Kr, self.f.shape), dtype=float)
-        self.Br = np.ascontiguousarray(np.broadcast_to(Br, self.f.shape), dtype=float)
+        # the rubber per point, its periodic steady state: K'(w) x + (K''(w) / w) dx/dt (viscous:
+        # Kr, Br; a loss factor eta: Br = eta Kr / w; a chain: exact, see lp_model)
+        Kw = rubber_stiffness(p, self.w) * np.ones(self.f.shape)
+        self.Kr = np.ascontiguousarray(Kw.real, dtype=float)
+        self.Br = np.ascontiguousarray(Kw.imag / self.w, dtype=float)
         if d is None:
             dec = [1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0, 0.0, 0.0]
         else:
