@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import digest
-from export_mounts import EXAMPLE, LAWS, write_set
+from export_mounts import CHAIN, EXAMPLE, LAWS, write_set
 from hem_cli.core.lp_model import force, rhs
 from hem_cli.core.stepped import Protocol, stepped_sweep
 from hem_cli.core.sweep import sweep
@@ -272,3 +272,24 @@ def test_a_hysteretic_rubber_exports_its_viscous_equivalent(run, tmp_path):
     b = sweep(viscous_equivalent(hyst, 20.0), [20.0], [1e-4])
     assert b.K_dyn[0] == pytest.approx(a.K_dyn[0], rel=1e-6) and b.loss_angle[0] == pytest.approx(a.loss_angle[0], abs=1e-5)
 
+
+
+def test_chain_fmu_reproduces_the_stepped_test_from_rest(run, tmp_path):
+    """The example mount with the 4 deg Maxwell chain: `hem export fmu SET -o mount.fmu` with no
+    option; fmpy from rest (200 communication steps a period) gives the K* of `hem sweep --protocol
+    stepped` of the same run (dwell = the FMU's cycles, measure 2; the chain's states from rest in
+    both) within 0.5 % in Kd and 0.2 deg, at 1, 10, 100, 200 Hz and 0.1, 1 mm (measured: 2e-4, 0.02 deg)."""
+    params = write_set(tmp_path / "chain.yaml", CHAIN)
+    path = tmp_path / "mount.fmu"
+    res = run(["export", "fmu", params, "-o", path])
+    assert res.exit_code == 0, res.stderr
+    from fmpy import read_model_description
+
+    names = {v.name for v in read_model_description(str(path)).modelVariables}
+    assert {"k1", "tau10", "Kr"} <= names
+    for f, cycles in {1.0: 4, 10.0: 10, 100.0: 40, 200.0: 60}.items():
+        for X in (1e-3, 1e-4):
+            K = run_sine(str(path), f, X, cycles, 200)
+            rig = stepped_sweep(CHAIN, [f], [X], Protocol(dwell=cycles, measure=2))
+            K_rig = rig.K_storage[0] + 1j * rig.K_loss[0]
+            assert abs(abs(K) / abs(K_rig) - 1) < 5e-3 and abs(np.degrees(np.angle(K / K_rig))) < 0.2, (f, X)

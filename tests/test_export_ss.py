@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import digest
-from export_mounts import EXAMPLE, write_set
+from export_mounts import CHAIN, EXAMPLE, write_set
 from hem_cli.core.lp_model import closed_form_stiffness
 from hem_cli.core.sweep import sweep
 from hem_cli.export.statespace import ERROR_RULE, fit_state_space, state_space_model
@@ -103,3 +103,25 @@ def test_an_input_is_never_overwritten(run, tmp_path):
     before = digest(params)
     res = run(["export", "ss", params, "--amplitude", "1mm", "--mat", params])
     assert res.exit_code == 3 and "an input is never overwritten" in res.stderr and digest(params) == before
+
+
+def test_chain_mount_takes_the_chain_exactly_and_meets_the_rule(run, tmp_path):
+    """The example mount with the 4 deg Maxwell chain at 0.1 mm over 1-50 Hz: the model's poles
+    include every -1/tau_j of the chain exactly; it meets the rule, stable and passive, at
+    frequencies neither fitted nor checked too; the CLI writes the library's model and exits 0."""
+    fit = state_space_model(CHAIN, 1e-4, band_hz=(1.0, 50.0))
+    assert fit.meets_rule and fit.stable and fit.passive
+    eig = np.linalg.eigvals(fit.A)
+    for tau in CHAIN.chain.tau:
+        assert np.min(np.abs(eig + 1 / tau)) <= 1e-12 / tau
+    f_new = np.array([1.13, 7.3, 48.0])
+    r = sweep(CHAIN, f_new, [1e-4])
+    K = r.K_storage + 1j * r.K_loss
+    Kf = fit.stiffness(f_new)
+    assert np.max(np.abs(Kf / K - 1)) <= ERROR_RULE[0] and np.max(np.abs(np.degrees(np.angle(Kf / K)))) <= ERROR_RULE[1]
+    params = write_set(tmp_path / "chain.yaml", CHAIN)
+    res = run(["export", "ss", params, "--amplitude", "0.1mm", "--band", "1:50", "-o", tmp_path / "ss.json"])
+    assert res.exit_code == 0, res.stderr
+    (model,) = json.loads((tmp_path / "ss.json").read_text())["models"]
+    np.testing.assert_allclose(model["A"], fit.A, rtol=1e-9, atol=1e-9 * np.abs(fit.A).max())
+    assert model["meets_rule"] and model["stable"] and model["passive"]

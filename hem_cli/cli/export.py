@@ -181,8 +181,8 @@ def ss_command(
                              + "; ".join(fit.notes), where="export ss",
                              hint="the best model is written; its kd_error and phase_error_deg say by how much"
                              + ("; a hysteretic rubber (constant loss angle at constant storage) is not causal, so no "
-                                "stable linear model follows it over a wide band: fit a narrower band or a viscous set "
-                                "(hem stiffness --damping viscous)" if model.loss_factor is not None else ""))
+                                "stable linear model follows it over a wide band: hem params convert SET.yaml --rubber "
+                                "chain -o chain.yaml gives its causal chain" if model.loss_factor is not None else ""))
 
 
 @app.command("fmu")
@@ -202,9 +202,11 @@ def fmu_command(
     equations and compiled with the system C compiler (cc, or $CC) for this platform
     (binaries/linux64); sources/ ships it for other platforms.
 
-    A hysteretic rubber (loss factor eta) has no time-domain form for an arbitrary input: with
-    --damping-frequency f the FMU's rubber is the viscous damper Br = eta Kr / (2 pi f), exact for
-    a sine at f (its loss angle grows above f and shrinks below it).
+    A rubber that is a Maxwell chain (the default of hem stiffness) is carried exactly, one state a
+    branch. A hysteretic rubber (loss factor eta) has no time-domain form for an arbitrary input:
+    convert it (hem params convert SET.yaml --rubber chain -o chain.yaml), or, with
+    --damping-frequency f, the FMU's rubber is the viscous damper Br = eta Kr / (2 pi f), exact for
+    a sine at f only (its loss angle grows above f and shrinks below it).
 
     Example: hem export fmu mount.yaml -o mount.fmu
     """
@@ -223,7 +225,8 @@ def fmu_command(
 
         f_damp = parse_frequency(damping_frequency, where="--damping-frequency")
         if model.loss_factor is None:
-            raise InputError("the set's rubber is viscous already (rubber.Br); --damping-frequency is for a hysteretic "
+            form = "a Maxwell chain (rubber.chain)" if model.chain is not None else "viscous already (rubber.Br)"
+            raise InputError(f"the set's rubber is {form}; --damping-frequency is for a hysteretic "
                              "rubber.loss_factor", where="--damping-frequency", hint="leave it out")
         model = viscous_equivalent(model, f_damp)
         warn(f"the FMU's rubber damper is viscous, Br = eta Kr / (2 pi f) = {model.Br:.4g} N*s/m at {f_damp:g} Hz: "

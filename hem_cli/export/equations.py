@@ -10,6 +10,11 @@ compiled kernels, in the state the FMU integrates, z = (V, Qi[, Qd, xd]):
     F = Kr x + Br dx/dt + Ap P1                                                   |xd| >= gap
     F = Kr x + Br dx/dt + (Ap - Ad)(P1 - P2) + Ap P2 + Ad (Rd1 + Rd2 |Qd|) Qd     |xd| <  gap
 
+and, for a rubber that is a Maxwell chain (`core.rubber`, scaled to the set's Kr as the LP model
+does), n branch states u_j after the fluid's: tau_j du_j/dt = x - u_j, with Kr = K_inf, Br = 0 and
+the rubber's force K_inf x + sum_j k_j (x - u_j) (the parameters k1..kn, tau1..taun after the
+fluid's).
+
 with the contact law's (Rinf, Pc) of `lp_model._contact` / `_stop_pressure`. V rather than P1 is the
 state so that the pressures follow the displacement x itself: only x, never its integral, drives
 the chambers, and dx/dt enters only the rubber's damper. `c_source` renders the right-hand side,
@@ -23,7 +28,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
-from hem_cli.core.lp_model import CONTACT_LAWS, STOP_SMOOTH, LPParams
+from hem_cli.core.lp_model import CONTACT_LAWS, STOP_SMOOTH, LPParams, time_domain_rubber
+from hem_cli.core.rubber import MaxwellChain
 
 __all__ = ["Parameter", "parameters", "state_names", "c_source", "OUTPUTS"]
 
@@ -40,11 +46,22 @@ class Parameter:
     value: float
 
 
+def branches(p: LPParams) -> int:
+    """The number of the rubber chain's branches in the FMU (0: a viscous rubber); InputError for a
+    hysteretic rubber (no time-domain form)."""
+    form = time_domain_rubber(p, "export fmu")
+    return len(form.k) if isinstance(form, MaxwellChain) else 0
+
+
 def parameters(p: LPParams) -> list[Parameter]:
-    """The model's parameters in the order of the C array p[] (the decoupler's only when it has one)."""
+    """The model's parameters in the order of the C array p[] (the decoupler's only when it has one,
+    the rubber chain's k_j, tau_j last)."""
+    form = time_domain_rubber(p, "export fmu")
+    chain = form if isinstance(form, MaxwellChain) else None
     out = [
-        Parameter("Kr", "N/m", "dynamic rubber stiffness", p.Kr),
-        Parameter("Br", "N.s/m", "rubber viscous damping", p.Br),
+        Parameter("Kr", "N/m", "rubber stiffness (with a chain: its equilibrium stiffness K_inf)",
+                  chain.K_inf if chain else p.Kr),
+        Parameter("Br", "N.s/m", "rubber viscous damping (0 with a chain)", 0.0 if chain else p.Br),
         Parameter("Ap", "m2", "effective pumping area", p.Ap),
         Parameter("C1", "m5/N", "upper chamber compliance", p.C1),
         Parameter("C2", "m5/N", "lower chamber compliance", p.C2),
@@ -66,15 +83,22 @@ def parameters(p: LPParams) -> list[Parameter]:
             Parameter("E", E_unit, f"contact constant of the {d.contact} law", d.E),
             Parameter("gamma", "1", gamma_text, d.gamma),
         ]
+    if chain is not None:
+        out += [Parameter(f"k{j + 1}", "N/m", f"stiffness of the rubber chain's branch {j + 1}", v)
+                for j, v in enumerate(chain.k)]
+        out += [Parameter(f"tau{j + 1}", "s", f"relaxation time of the rubber chain's branch {j + 1}", v)
+                for j, v in enumerate(chain.tau)]
     return out
 
 
-def state_names(has_decoupler: bool) -> tuple[str, ...]:
-    return ("V", "Qi", "Qd", "xd") if has_decoupler else ("V", "Qi")
+def state_names(has_decoupler: bool, branches: int = 0) -> tuple[str, ...]:
+    fluid = ("V", "Qi", "Qd", "xd") if has_decoupler else ("V", "Qi")
+    return fluid + tuple(f"u{j + 1}" for j in range(branches))
 
 
-def _equations(contact: str | None):
-    """(symbols, states, x, xdot, derivatives, outputs) as sympy objects; contact None: no decoupler."""
+def _equations(contact: str | None, branches: int = 0):
+    """(symbols, states, x, xdot, derivatives, outputs) as sympy objects; contact None: no decoupler;
+    branches: the rubber chain's."""
     import sympy as sp
 
     def absolute(v):  # Piecewise, so that its derivative is a Piecewise too (not sympy's sign)
@@ -88,15 +112,18 @@ def _equations(contact: str | None):
     names = ["Kr", "Br", "Ap", "C1", "C2", "Ii", "Ri1", "Ri2"]
     if contact is not None:
         names += ["Id", "Rd1", "Rd2", "Ad", "gap", "E", "gamma"]
+    names += [f"k{j + 1}" for j in range(branches)] + [f"tau{j + 1}" for j in range(branches)]
     P = dict(zip(names, sp.symbols(names, real=True)))
     x, xdot = sp.symbols("x xdot", real=True)
-    z = sp.symbols(state_names(contact is not None), real=True)
+    z = sp.symbols(state_names(contact is not None, branches), real=True)
+    u = z[len(z) - branches:]
     V, Qi = z[0], z[1]
     P1 = (P["Ap"] * x - V) / P["C1"]
     P2 = V / P["C2"]
     dP = P1 - P2
     dQi = (dP - (P["Ri1"] + P["Ri2"] * absolute(Qi)) * Qi) / P["Ii"]
-    rubber = P["Kr"] * x + P["Br"] * xdot
+    rubber = P["Kr"] * x + P["Br"] * xdot + sum((P[f"k{j + 1}"] * (x - u[j]) for j in range(branches)), sp.Integer(0))
+    chain = [(x - u[j]) / P[f"tau{j + 1}"] for j in range(branches)]
     if contact is None:
         Qd = xd = sp.Integer(0)
         derivatives = [Qi, dQi]
@@ -123,7 +150,7 @@ def _equations(contact: str | None):
                          (rubber + (P["Ap"] - Ad) * dP + P["Ap"] * P2 + Ad * (P["Rd1"] + P["Rd2"] * absolute(Qd)) * Qd,
                           True))
     outputs = [F, P1, P2, Qi, Qd, xd]
-    return [P[n] for n in names], z, x, xdot, derivatives, outputs
+    return [P[n] for n in names], z, x, xdot, derivatives + chain, outputs
 
 
 @lru_cache(maxsize=1)
@@ -161,19 +188,21 @@ def _c_body(symbols, exprs, target: str) -> str:
     return "\n".join(lines)
 
 
-def c_source(contact: str | None) -> str:
-    """C functions of the model with the given contact law (None: no decoupler)::
+def c_source(contact: str | None, branches: int = 0) -> str:
+    """C functions of the model with the given contact law (None: no decoupler) and rubber chain
+    branches (0: a viscous rubber)::
 
         void hem_rhs(const double *p, double x, const double *z, double *dz);        dz/dt
         void hem_jacobian(const double *p, double x, const double *z, double *J);    J[i*NX + j] = d dz_i / d z_j
         void hem_outputs(const double *p, double x, double xdot, const double *z, double *y);   y = OUTPUTS
 
-    and #define HEM_NX (states) and HEM_NP (parameters)."""
+    and #define HEM_NX (states), HEM_NP (parameters), HEM_NFLUID (the fluid's states, the first),
+    HEM_NBRANCH (the chain's, after them) and HEM_TAU (the index of tau1 in p[])."""
     import sympy as sp
 
     if contact is not None and contact not in CONTACT_LAWS:
         raise ValueError(f"contact law {contact!r}")
-    params, z, x, xdot, dz, outputs = _equations(contact)
+    params, z, x, xdot, dz, outputs = _equations(contact, int(branches))
     unpack_p = "\n".join(f"    const double {s} = p[{i}];" for i, s in enumerate(params))
     unpack_z = "\n".join(f"    const double {s} = z[{i}];" for i, s in enumerate(z))
     jac = [sp.diff(f, v) for f in dz for v in z]
@@ -184,6 +213,8 @@ def c_source(contact: str | None) -> str:
     law = "no decoupler" if contact is None else f"decoupler with the {contact} contact law"
     return (f"/* Generated by hem_cli.export.equations from the LP model's equations ({law}). */\n"
             f"#define HEM_NX {len(z)}\n#define HEM_NP {len(params)}\n"
+            f"#define HEM_NFLUID {len(z) - branches}\n#define HEM_NBRANCH {branches}\n"
+            f"#define HEM_TAU {len(params) - branches}  /* tau1 in p[] */\n"
             f"#define HEM_XD {3 if contact is not None else -1}  /* the plate's state, -1: none */\n"
             f"#define HEM_GAP {12 if contact is not None else -1}  /* gap in p[] */\n"
             f"#define HEM_AP 2\n#define HEM_STOP {int(contact == 'stop')}\n\n"

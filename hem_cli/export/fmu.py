@@ -34,7 +34,7 @@ from xml.sax.saxutils import escape, quoteattr
 from hem_cli import __version__
 from hem_cli.core.lp_model import LPParams, validate_params
 from hem_cli.errors import InputError
-from hem_cli.export.equations import OUTPUTS, c_source, parameters
+from hem_cli.export.equations import OUTPUTS, branches, c_source, parameters
 
 __all__ = ["FmuBuild", "build_fmu", "MODEL_IDENTIFIER", "DEFAULT_RTOL", "platform_folder"]
 
@@ -47,7 +47,7 @@ _FIXED_TIME = (2020, 1, 1, 0, 0, 0)  # zip entries' dates: the same inputs give 
 # SI units of the variables as FMI UnitDefinitions: exponents of (kg, m, s)
 UNITS = {"m": (0, 1, 0), "m/s": (0, 1, -1), "N": (1, 1, -2), "Pa": (1, -1, -2), "m3/s": (0, 3, -1),
          "N/m": (1, 0, -2), "N.s/m": (1, 0, -1), "m2": (0, 2, 0), "m5/N": (-1, 4, 2), "kg/m4": (1, -4, 0),
-         "N.s/m5": (1, -4, -1), "N.s2/m8": (1, -7, 0)}
+         "N.s/m5": (1, -4, -1), "N.s2/m8": (1, -7, 0), "s": (0, 0, 1)}
 OUTPUT_UNITS = {"F": ("N", "force the mount transmits, positive in compression"),
                 "P1": ("Pa", "upper chamber gauge pressure"), "P2": ("Pa", "lower chamber gauge pressure"),
                 "Qi": ("m3/s", "flow through the inertia track, upper to lower"),
@@ -114,7 +114,7 @@ def model_c(params: LPParams, guid: str, rtol: float) -> str:
     starts = ", ".join(_c_number(p.value) for p in parameters(params))
     constants = (f'#define HEM_GUID "{guid}"\n#define HEM_RTOL {_c_number(rtol)}\n'
                  f"static const double HEM_START[HEM_NP] = {{{starts}}};")
-    return template.replace("/*@MODEL@*/", c_source(contact)).replace("/*@CONSTANTS@*/", constants)
+    return template.replace("/*@MODEL@*/", c_source(contact, branches(params))).replace("/*@CONSTANTS@*/", constants)
 
 
 def model_description(params: LPParams, guid: str, rtol: float, *, model_name: str, description: str) -> str:
@@ -168,15 +168,13 @@ def build_fmu(params: LPParams, path, *, model_name: str = "hem mount", provenan
     """Generate, compile and write the FMU of `params` to `path` (atomically: a temporary file in
     its folder, then renamed). provenance : a JSON-able record (the command, the input set's
     sha256, its provenance records) for resources/provenance.json and the description.
-    Raises InputError for a set the time domain cannot take (a hysteretic loss factor), no C
+    Raises InputError for a set the time domain cannot take (a hysteretic loss factor: convert it
+    to a chain, `hem params convert`, or `lp_model.viscous_equivalent`), no C
     compiler, or a platform it cannot compile for."""
     from hem_cli.params import write_atomic
 
     validate_params(params)
-    if params.loss_factor is not None:
-        raise InputError("a hysteretic rubber.loss_factor has no time-domain form", where="export fmu",
-                         hint="--damping-frequency 10Hz exports the viscous damper that dissipates as much at that "
-                              "frequency (lp_model.viscous_equivalent)")
+    branches(params)  # InputError for a hysteretic rubber (no time-domain form)
     if not (0 < rtol < 0.1):
         raise InputError(f"rtol = {rtol:g} must be in (0, 0.1)", where="export fmu")
     folder, suffix = platform_folder()

@@ -22,8 +22,9 @@
  *     sqrt(mean_i (e_i / (rtol (scale_i + max(|z_n,i|, |z_n+1,i|))))^2),
  * scale = (Ap X, Ap X w, Ap X w, gap) with X = 1 mm, w = 2 pi 10 rad/s; a step is accepted when
  * the norm is <= 1, and the next one sized by h (0.9 / norm)^(1/2), within 0.2..4 times.
+ * A rubber that is a Maxwell chain adds a state u_j per branch (tau_j du_j/dt = x - u_j), scale X.
  * Initial state (exitInitializationMode): at rest in static equilibrium at the initial x: no
- * flow, equal chamber pressures, the plate centred.
+ * flow, equal chamber pressures, the plate centred, every branch relaxed (u_j = x).
  */
 #include <math.h>
 #include <stdarg.h>
@@ -248,9 +249,13 @@ static void initial_state(Model *m)
     m->z[0] = Ap * input_x(m, m->t) * C2 / (C1 + C2); /* P1 = P2 */
     m->scale[0] = Ap * X;
     m->scale[1] = Ap * X * w;
-    if (HEM_NX > 2) {
+    if (HEM_NFLUID > 2) {
         m->scale[2] = Ap * X * w;
         m->scale[3] = p[HEM_GAP];
+    }
+    for (int j = 0; j < HEM_NBRANCH; j++) {
+        m->z[HEM_NFLUID + j] = input_x(m, m->t);
+        m->scale[HEM_NFLUID + j] = X;
     }
     m->h = 0.0;
 }
@@ -340,11 +345,16 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
         return fmi2Error;
     }
     /* what the equations divide by (C1, C2, Ii; Id, Ad, gap) must be positive, the stop's E too */
-    int positive[] = {3, 4, 5, HEM_NX > 2 ? 8 : 3, HEM_NX > 2 ? 11 : 3, HEM_NX > 2 ? 12 : 3, HEM_STOP ? 13 : 3};
+    int positive[] = {3, 4, 5, HEM_NFLUID > 2 ? 8 : 3, HEM_NFLUID > 2 ? 11 : 3, HEM_NFLUID > 2 ? 12 : 3, HEM_STOP ? 13 : 3};
     for (size_t i = 0; i < sizeof positive / sizeof positive[0]; i++)
         if (!(m->p[positive[i]] > 0.0) || !isfinite(m->p[positive[i]])) {
             say(m, fmi2Error, "logStatusError", "parameter %d (value reference %d) = %g must be positive",
                 positive[i], VR_PAR + positive[i], m->p[positive[i]]);
+            return fmi2Error;
+        }
+    for (int j = 0; j < HEM_NBRANCH; j++) /* the chain's relaxation times */
+        if (!(m->p[HEM_TAU + j] > 0.0) || !isfinite(m->p[HEM_TAU + j])) {
+            say(m, fmi2Error, "logStatusError", "tau%d = %g must be positive", j + 1, m->p[HEM_TAU + j]);
             return fmi2Error;
         }
     initial_state(m);

@@ -20,6 +20,14 @@ relative error. Real arithmetic throughout (conjugate pairs stay exact conjugate
 (`scipy.interpolate.AAA`) was tried first: it interpolates, needs no order guess, but its poles
 came out unstable at every order on these data and it has no proportional (d1 s) term.
 
+A rubber that is a Maxwell chain (`core.rubber`) is taken exactly, not fitted: its branches
+k_j j w tau_j / (1 + j w tau_j) = k_j - (k_j / tau_j) / (s + 1/tau_j) are real poles -1/tau_j with
+residues -k_j / tau_j and k_j added to d0, each a passive spring-damper in series; the vector fit
+is of the rest (K* less the chain's branches: K_inf and the fluid, strictly proper plus a constant,
+so without the d1 s term, whose negative values a free fit takes make the model active far above
+the band), weighted by 1/|K*| of the whole, and the rule, stability and passivity are checked on
+the whole model.
+
 Order: the smallest number of states, from 1 up to MAX_ORDER, whose fit meets the error rule
 (ERROR_RULE: |K_fit/K* - 1| <= 1 % and |angle(K_fit) - angle(K*)| <= 0.5 deg at every band point,
 checked on the fitting points and on the points between them), is stable (every eigenvalue of A
@@ -187,12 +195,18 @@ def _clean(eigs):
     return out
 
 
-def _residues(s, K, poles, weight, lawson, extra=None):
+def _columns(s, Phi, proportional):
+    """The fit's linear columns: the residue basis, 1 (d0) and, if proportional, s (d1)."""
+    return np.hstack([Phi, np.ones((s.size, 1))] + ([s[:, None]] if proportional else []))
+
+
+def _residues(s, K, poles, weight, lawson, extra=None, proportional=True):
     """Real coefficients (residue basis, d0, d1) at fixed poles: least squares weighted by
     `weight`, then `lawson` Lawson reweightings (each point's weight times its error), which move
-    the least-squares fit towards the minimax one the error rule asks for."""
+    the least-squares fit towards the minimax one the error rule asks for. proportional False:
+    d1 = 0 (no damper term)."""
     Phi = _basis(s, poles)
-    M = np.hstack([Phi, np.ones((s.size, 1)), s[:, None]])
+    M = _columns(s, Phi, proportional)
     extra = np.full(s.size, 1.0 / s.size) if extra is None else extra
     for _ in range(lawson + 1):
         Ms, rs = _stack(M, K, weight * np.sqrt(extra))
@@ -200,10 +214,10 @@ def _residues(s, K, poles, weight, lawson, extra=None):
         err = np.abs(M @ x / K - 1.0)
         extra = extra * err
         extra = extra / extra.sum() if extra.sum() > 0 else np.full(s.size, 1.0 / s.size)
-    return x, extra
+    return (x if proportional else np.append(x, 0.0)), extra
 
 
-def _vector_fit(s, K, order, weight):
+def _vector_fit(s, K, order, weight, proportional=True):
     """Poles and real coefficients of the order-`order` fit in the scaled variable s: pole
     relocation (each with the Lawson weights of the fit before), then the residues."""
     w = np.abs(s.imag)
@@ -211,13 +225,14 @@ def _vector_fit(s, K, order, weight):
     extra = np.full(s.size, 1.0 / s.size)
     for _ in range(ITERATIONS):
         Phi = _basis(s, poles)
-        M = np.hstack([Phi, np.ones((s.size, 1)), s[:, None], -K[:, None] * Phi])
+        lin = _columns(s, Phi, proportional)
+        M = np.hstack([lin, -K[:, None] * Phi])
         Ms, rs = _stack(M, K, weight * np.sqrt(extra))
         x = np.linalg.lstsq(Ms, rs, rcond=None)[0]
         A, b = _block(poles)
-        poles = _clean(np.linalg.eigvals(A - np.outer(b, x[Phi.shape[1] + 2:])))
-        _, extra = _residues(s, K, poles, weight, 0, extra)
-    x, _ = _residues(s, K, poles, weight, LAWSON, extra)
+        poles = _clean(np.linalg.eigvals(A - np.outer(b, x[lin.shape[1]:])))
+        _, extra = _residues(s, K, poles, weight, 0, extra, proportional)
+    x, _ = _residues(s, K, poles, weight, LAWSON, extra, proportional)
     return poles, x
 
 
@@ -248,13 +263,33 @@ def _passivity(A, B, C, D, f):
     return ratio, ratio >= 0.0 and D[0, 1] >= 0.0
 
 
+def _with_chain(A, B, C, D, chain):
+    """(A, B, C, D) with the chain's branches appended: states z_j, dz_j/dt = -z_j / tau_j + x,
+    F += -(k_j / tau_j) z_j, d0 += sum k_j (module docstring)."""
+    if chain is None:
+        return A, B, C, D
+    tau, k = np.asarray(chain.tau), np.asarray(chain.k)
+    n, m = A.shape[0], tau.size
+    A2 = np.zeros((n + m, n + m))
+    A2[:n, :n] = A
+    A2[n:, n:] = np.diag(-1.0 / tau)
+    B2 = np.zeros((n + m, 2))
+    B2[:n] = B
+    B2[n:, 0] = 1.0
+    C2 = np.hstack([C, (-k / tau)[None, :]])
+    D2 = D.copy()
+    D2[0, 0] += k.sum()
+    return A2, B2, C2, D2
+
+
 def fit_state_space(frequency_hz, K, *, check_frequency_hz=None, K_check=None, amplitude: float = float("nan"),
-                    max_order: int = MAX_ORDER, method_note: str = "") -> StateSpaceFit:
+                    max_order: int = MAX_ORDER, method_note: str = "", chain=None) -> StateSpaceFit:
     """The lowest-order stable, passive model that meets ERROR_RULE (module docstring), or the
     best one found with meets_rule False and its notes.
 
     frequency_hz : (n,) [Hz] > 0, K : (n,) complex [N/m], the data fitted; check_frequency_hz,
-    K_check : further points the rule is checked on (not fitted).
+    K_check : further points the rule is checked on (not fitted). chain : a core.rubber.MaxwellChain
+    that K contains, taken exactly (module docstring); the order counts its states.
     """
     f = np.asarray(frequency_hz, float)
     K = np.asarray(K, complex)
@@ -267,10 +302,11 @@ def fit_state_space(frequency_hz, K, *, check_frequency_hz=None, K_check=None, a
     w0 = 2 * np.pi * f.max()
     s = 2j * np.pi * f / w0
     weight = 1.0 / np.abs(K)
+    branches = 0.0 if chain is None else chain.K(2 * np.pi * f) - chain.K_inf  # taken exactly
     best, best_score = None, np.inf
     for order in range(1, min(max_order, 2 * f.size // 3) + 1):
-        poles, coef = _vector_fit(s, K, order, weight)
-        A, B, C, D = _realise(poles, coef, w0)
+        poles, coef = _vector_fit(s, K - branches, order, weight, proportional=chain is None)
+        A, B, C, D = _with_chain(*_realise(poles, coef, w0), chain)
         K_fit = _response(A, B, C, D, 2j * np.pi * f)
         kd, ph = _errors(K_fit, K)
         if fc.size:
@@ -282,10 +318,15 @@ def fit_state_space(frequency_hz, K, *, check_frequency_hz=None, K_check=None, a
         score = max(kd / ERROR_RULE[0], ph / ERROR_RULE[1]) + (0 if stable and passive else 1e6)
         if ok or score < best_score:
             best_score = score
-            best = StateSpaceFit(A, B, C, D, np.array(poles) * w0, amplitude, f, K, K_fit, kd, ph, ratio, stable,
+            exact = "" if chain is None else (f", the rubber chain's {len(chain.tau)} branches taken exactly "
+                                              "(poles -1/tau_j)")
+            all_poles = np.array(poles) * w0
+            if chain is not None:
+                all_poles = np.concatenate([all_poles, -1.0 / np.asarray(chain.tau) + 0j])
+            best = StateSpaceFit(A, B, C, D, all_poles, amplitude, f, K, K_fit, kd, ph, ratio, stable,
                                  passive, method=(f"vector fitting (Gustavsen & Semlyen 1999) on numpy least squares, "
                                                   f"{ITERATIONS} pole relocations, weights 1/|K*| with {LAWSON} Lawson "
-                                                  f"reweightings; order {A.shape[0]}" + method_note),
+                                                  f"reweightings{exact}; order {A.shape[0]}" + method_note),
                                  meets_rule=ok)
         if ok:
             return best
@@ -315,7 +356,11 @@ def largest_jump(frequency_hz, K, *, factor: float = 5.0, floor: float = 0.02):
 def state_space_model(params, amplitude_m: float, *, band_hz=(1.0, 200.0), points: int = 80) -> StateSpaceFit:
     """The LP model's K* at amplitude_m [m] (peak) on `points` log-spaced frequencies over band_hz
     (`hem_cli.core.sweep.sweep`, the settled periodic state), fitted by `fit_state_space`; the
-    rule is also checked on a second sweep at the geometric midpoints between them."""
+    rule is also checked on a second sweep at the geometric midpoints between them. A rubber chain
+    is taken exactly (module docstring); where that model misses the rule, the whole K* is fitted
+    too, and the better of the two is returned."""
+    from hem_cli.core.lp_model import rubber_form
+    from hem_cli.core.rubber import MaxwellChain
     from hem_cli.core.sweep import sweep
 
     lo, hi = (float(v) for v in band_hz)
@@ -335,5 +380,17 @@ def state_space_model(params, amplitude_m: float, *, band_hz=(1.0, 200.0), point
     states = set(map(str, r.state))
     if states - {"centred", "off-centre"}:
         note += f"; states in the band: {', '.join(sorted(states))}"
-    return fit_state_space(f, K[::2], check_frequency_hz=fm, K_check=K[1::2], amplitude=float(amplitude_m),
-                           method_note=note)
+    form = rubber_form(params)
+    chain = form if isinstance(form, MaxwellChain) else None
+    fit = fit_state_space(f, K[::2], check_frequency_hz=fm, K_check=K[1::2], amplitude=float(amplitude_m),
+                          method_note=note, chain=chain)
+    if chain is None or fit.meets_rule:
+        return fit
+    whole = fit_state_space(f, K[::2], check_frequency_hz=fm, K_check=K[1::2], amplitude=float(amplitude_m),
+                            method_note=note)
+    return whole if whole.meets_rule or _excess(whole) < _excess(fit) else fit
+
+
+def _excess(fit: StateSpaceFit) -> float:
+    """How far a fit is from the rule (1: on it), unstable or active ones last."""
+    return max(fit.kd_error / ERROR_RULE[0], fit.phase_error / ERROR_RULE[1]) + (0 if fit.stable and fit.passive else 1e6)
