@@ -537,6 +537,42 @@ def rubber_chain(pset: ParameterSet):
     return None
 
 
+def converted_to_chain(pset: ParameterSet, f_ref: float | None = None):
+    """A hysteretic or fractional set's rubber as a Maxwell chain: (the chain, its rubber.Kr, the
+    method). Hysteretic (Kr, eta): the chain of the constant loss angle atan(eta) with the set's K*
+    at f_ref [Hz] (default 10 Hz) exactly, |K*| = Kr sqrt(1 + eta^2) there (`core.rubber.fit_loss_angle`;
+    the hysteretic storage Kr at every frequency is not causal, the chain's rises). Fractional: its
+    fitted chain (`core.rubber.fit_fractional`) scaled as the LP model scales it (`lp_params`), with
+    f_ref its reference frequency (default rubber.chain.frequency, else 10 Hz). InputError for a
+    viscous or chain set."""
+    import math
+
+    from hem_cli.core.rubber import fit_loss_angle
+
+    form = rubber_damping(pset)
+    if form in ("viscous", "chain"):
+        raise InputError(f"the set's rubber is {form}: it has a time-domain form already", where="--rubber",
+                         hint="hem params convert takes a hysteretic (rubber.loss_factor) or fractional set")
+    if form == "hysteretic":
+        eta, Kr = pset.require("rubber.loss_factor"), pset.require("rubber.Kr")
+        f = 10.0 if f_ref is None else float(f_ref)
+        Kd = Kr * math.hypot(1.0, eta)
+        chain = fit_loss_angle(math.atan(eta), Kd, f).chain  # K* = Kd e^{j atan(eta)} = Kr (1 + j eta) at f
+        return chain, Kd, (f"the Maxwell chain of the hysteretic rubber's constant loss angle atan({eta:.6g}) = "
+                           f"{math.degrees(math.atan(eta)):.4g} deg, its K* = Kr (1 + j eta) matched at {f:g} Hz "
+                           f"(|K*| = {Kd:.6g} N/m); core.rubber.fit_loss_angle")
+    chain = rubber_chain(pset)
+    if f_ref is not None:
+        from dataclasses import replace as _replace
+
+        chain = _replace(chain, f_ref=float(f_ref))
+    Kr = pset.value("rubber.Kr")
+    if Kr is not None:  # as lp_params does: the chain scaled to Kr at rubber.chain.frequency
+        chain = chain.scaled(Kr / abs(rubber_chain(pset).K_ref))
+    return chain, abs(chain.K_ref), ("the fractional Zener rubber's fitted chain (core.rubber.fit_fractional: "
+                                     "within 0.08 % over 1-200 Hz)")
+
+
 def lp_params(pset: ParameterSet):
     """The LP model's parameters (core.lp_model.LPParams) from a set; missing keys name their producer.
 

@@ -210,3 +210,64 @@ def test_chain_refuses_bad_branches():
         MaxwellChain(1e5, (1.0, 2.0), (1e-2,))
     with pytest.raises(InputError, match="both"):
         closed_form_stiffness(dataclasses.replace(rubber_alone(CHAIN), loss_factor=0.07), [10.0])
+
+
+SET_TAIL = ("chamber: {C1: 2e-10 m^5/N, C2: 2e-7 m^5/N, Ap: 5e-3 m^2}\n"
+            "inertia_track: {Ii: 2e6 kg/m^4, Ri1: 5e7 N*s/m^5}\n")
+
+
+def test_params_convert_a_hysteretic_set_to_its_chain(run, tmp_path):
+    """hem params convert --rubber chain: the chain has the hysteretic set's K* = Kr (1 + j eta) at
+    --at-frequency exactly and its loss angle over 1-200 Hz; the input is kept unless -o names it;
+    the new set exports an FMU where the hysteretic one is refused with the hint."""
+    from conftest import digest
+    from hem_cli.params import load_params, lp_params
+
+    eta = 0.0699268
+    src = tmp_path / "h.yaml"
+    src.write_text(f"schema: hem.params/1\nrubber: {{Kr: 4e5 N/m, loss_factor: {eta}}}\n" + SET_TAIL)
+    before = digest(src)
+    out = tmp_path / "c.yaml"
+    res = run(["params", "convert", src, "--rubber", "chain", "--at-frequency", "20Hz", "-o", out])
+    assert res.exit_code == 0, res.stderr
+    assert digest(src) == before
+    new = load_params(out)
+    assert new.text["rubber.damping"] == "chain" and not new.has("rubber.loss_factor")
+    p = lp_params(new)
+    assert complex(p.chain.normalised(p.Kr).K(2 * np.pi * 20.0)) == pytest.approx(4e5 * (1 + 1j * eta), rel=1e-12)
+    ang = np.degrees(np.angle(p.chain.K(2 * np.pi * BAND)))
+    assert np.max(np.abs(ang - np.degrees(np.arctan(eta)))) < 0.3
+    assert "convert" in new.entries["rubber.chain.k"].provenance
+    fmu = run(["export", "fmu", src, "-o", tmp_path / "h.fmu"])
+    assert fmu.exit_code == 3 and "hem params convert" in fmu.stderr and not (tmp_path / "h.fmu").exists()
+    again = run(["params", "convert", out, "--rubber", "chain"])
+    assert again.exit_code == 3 and "time-domain form already" in again.stderr
+    bad = run(["params", "convert", src, "--rubber", "hysteretic", "-o", tmp_path / "x.yaml"])
+    assert bad.exit_code == 3 and "--rubber" in bad.stderr and not (tmp_path / "x.yaml").exists()
+    inplace = run(["params", "convert", src, "--rubber", "chain", "-o", src])
+    assert inplace.exit_code == 0 and load_params(src).text["rubber.damping"] == "chain"
+
+
+def test_a_fractional_set_is_carried_by_its_chain(run, tmp_path):
+    """rubber.damping: fractional: the LP model's rubber is the form's fitted chain, scaled to
+    rubber.Kr at rubber.chain.frequency; within 0.5 % of the closed form; convert writes that chain."""
+    from hem_cli.params import load_params, lp_params
+
+    K0, K1, tau, alpha = 3e5, 2e5, 1 / (2 * np.pi * 30.0), 0.4
+    form = FractionalZener(K0, K1, tau, alpha)
+    Kr = abs(complex(form.K(2 * np.pi * 10.0)))
+    src = tmp_path / "f.yaml"
+    src.write_text(f"schema: hem.params/1\nrubber:\n  Kr: {Kr!r} N/m\n  damping: fractional\n  fractional:\n"
+                   f"    K0: {K0} N/m\n    K1: {K1} N/m\n    tau: {tau!r} s\n    alpha: {alpha}\n" + SET_TAIL)
+    p = lp_params(load_params(src))
+    w = 2 * np.pi * BAND
+    assert np.max(np.abs(p.chain.normalised(p.Kr).K(w) / form.K(w) - 1)) < 5e-3
+    out = tmp_path / "c.yaml"
+    assert run(["params", "convert", src, "--rubber", "chain", "-o", out]).exit_code == 0
+    q = lp_params(load_params(out))
+    np.testing.assert_allclose(q.chain.normalised(q.Kr).K(w), p.chain.normalised(p.Kr).K(w), rtol=1e-12)
+    assert not load_params(out).has("rubber.fractional.alpha")
+    bad = tmp_path / "b.yaml"
+    bad.write_text(src.read_text().replace("alpha: 0.4", "alpha: 1.5"))
+    res = run(["params", "validate", bad])
+    assert res.exit_code == 3 and "alpha" in res.stderr

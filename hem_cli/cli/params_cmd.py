@@ -1,4 +1,4 @@
-"""`hem params show|validate|diff`: look at a parameter set."""
+"""`hem params show|validate|diff|convert`: look at a parameter set, or convert its rubber."""
 
 from __future__ import annotations
 
@@ -6,10 +6,13 @@ import sys
 
 import typer
 
-from hem_cli.cli.common import HemGroup, load_input_set, read_input_set
+from typing import Optional
+
+from hem_cli.cli.common import (FormatOption, HemGroup, OutOption, check_outputs, command_line, emit_set, inputs_of,
+                                load_input_set, read_input_set)
 from hem_cli.errors import Differ, InputError, NotTrustworthy
 
-app = typer.Typer(cls=HemGroup, help="Show, validate and compare parameter sets.", no_args_is_help=True)
+app = typer.Typer(cls=HemGroup, help="Show, validate, compare and convert parameter sets.", no_args_is_help=True)
 
 
 @app.command()
@@ -102,3 +105,45 @@ def diff(
     if rows:
         raise Differ(f"{len(rows)} {'value differs' if len(rows) == 1 else 'values differ'} beyond rtol {rtol:g}", where=f"{a} vs {b}")
     sys.stdout.write(f"no differences beyond rtol {rtol:g}\n")
+
+
+@app.command()
+def convert(
+    ctx: typer.Context,
+    path: str = typer.Argument("-", help="Parameter file, or - for stdin."),
+    rubber: str = typer.Option(..., "--rubber", help="The rubber form to convert to: chain (a causal Maxwell chain)."),
+    at_frequency: Optional[str] = typer.Option(None, "--at-frequency", help="Reference frequency of the chain, e.g. 10Hz (a bare number is Hz): a hysteretic set's K* is matched there (default 10 Hz)."),
+    out: Optional[str] = OutOption,
+    fmt=FormatOption,
+) -> None:
+    """Convert a set's rubber to a time-domain form: a hysteretic (rubber.loss_factor) or fractional
+    (rubber.fractional) rubber to the causal generalized Maxwell chain (rubber.chain) that the FMU,
+    the state-space export and a time history need. Writes the new set (stdout, or -o); the input is
+    overwritten only when -o names it.
+
+    A hysteretic rubber becomes the chain of its constant loss angle, with the same K* at
+    --at-frequency; its storage stiffness then rises with frequency, as a causal rubber's must
+    (README, Rubber damping). A fractional rubber becomes the chain the LP model already uses for it.
+
+    Example: hem params convert mount.yaml --rubber chain -o mount-chain.yaml
+    """
+    from hem_cli.cli.stiffness_result import chain_entries, chain_summary
+    from hem_cli.core.parameters import PARAMETERS
+    from hem_cli.params import converted_to_chain, entry, merge, provenance_record
+    from hem_cli.units import parse_frequency
+
+    check_outputs({"-o/--out": out}, {"PARAMS": path}, in_place="PARAMS")
+    if rubber.strip().lower() != "chain":
+        raise InputError(f"'{rubber}' is not a form this converts to", where="--rubber",
+                         hint="--rubber chain (a hysteretic or fractional rubber to its Maxwell chain)")
+    f_ref = parse_frequency(at_frequency, where="--at-frequency") if at_frequency is not None else None
+    pset = read_input_set(path)
+    chain, Kr, method = converted_to_chain(pset, f_ref)
+    updates = {**chain_entries(chain), "rubber.Kr": entry(Kr, "rubber.Kr")}
+    remove = [p.key for p in PARAMETERS if p.forms is not None and "chain" not in p.forms and pset.has(p.key)]
+    record = provenance_record(command_line(ctx), inputs=inputs_of(path), method=method,
+                               uncertainty={"rubber.chain": "a conversion of the set's rubber: no standard errors"})
+    result = merge(pset, updates, record=record, record_prefix="convert", text={"rubber.damping": "chain"},
+                   remove=remove)
+    sys.stderr.write(f"hem: the rubber is now a Maxwell chain: {chain_summary(chain)}\n")
+    emit_set(result, out=out, fmt=fmt)

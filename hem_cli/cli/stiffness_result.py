@@ -185,7 +185,8 @@ def updates_of(ks, dyn, opts: dict) -> tuple[dict, dict]:
             updates["rubber.Br"] = entry(dyn.Br, "rubber.Br")
             uncertainty["rubber.Br"] = "given by --damping, no uncertainty"
     if dyn.chain is not None:
-        updates.update(chain_entries(dyn.chain, rel_stderr=kr_se / dyn.Kr))
+        c, rel = dyn.chain.chain, kr_se / dyn.Kr
+        updates.update(chain_entries(c, stderr=(c.K_inf * rel, [v * rel for v in c.k])))
         uncertainty["rubber.chain"] = ("the chain of the constant --loss-angle with |K*| = Kr at --at-frequency: each "
                                        "value carries Kr's relative standard error (the angle has none); the fit's own "
                                        f"rms error {dyn.chain.rms_rel:.2g} (relative, over 0.01 Hz - 10 kHz) is in quality")
@@ -196,27 +197,21 @@ def updates_of(ks, dyn, opts: dict) -> tuple[dict, dict]:
     return updates, uncertainty
 
 
-def chain_entries(fit, *, rel_stderr: float | None = None) -> dict:
-    """rubber.chain.* entries of a core.rubber.ChainFit: standard errors the fit's own, or each value
-    times rel_stderr (a chain that scales with Kr)."""
+def chain_entries(c, *, stderr: tuple | None = None) -> dict:
+    """rubber.chain.* entries of a core.rubber.MaxwellChain; stderr (of K_inf, of the k_j) or none."""
     from hem_cli.params import entry
 
-    c = fit.chain
-    if rel_stderr is not None:
-        se_inf, se_k = c.K_inf * rel_stderr, [v * rel_stderr for v in c.k]
-    else:
-        se_inf, se_k = fit.K_inf_stderr, list(fit.k_stderr)
+    se_inf, se_k = stderr if stderr is not None else (None, None)
     return {"rubber.chain.K_inf": entry(c.K_inf, "rubber.chain.K_inf", stderr=se_inf),
             "rubber.chain.k": entry(c.k, "rubber.chain.k", stderr=se_k),
             "rubber.chain.tau": entry(c.tau, "rubber.chain.tau"),
             "rubber.chain.frequency": entry(c.f_ref, "rubber.chain.frequency")}
 
 
-def chain_summary(fit) -> str:
+def chain_summary(c) -> str:
     """One line: the chain's branches, its loss angle over 1-200 Hz and how its storage rises."""
     import numpy as np
 
-    c = fit.chain
     f = np.geomspace(1.0, 200.0, 200)
     K = c.K(2 * np.pi * f)
     ang = np.degrees(np.angle(K))
@@ -309,7 +304,7 @@ def summary_table(ks, dyn):
     if dyn.loss_factor is not None:
         rows.append(("loss factor (hysteretic)", f"{dyn.loss_factor:.4g}", ""))
     if dyn.chain is not None:
-        rows.append(("rubber chain", chain_summary(dyn.chain), ""))
+        rows.append(("rubber chain", chain_summary(dyn.chain.chain), ""))
     for row in rows:
         table.add_row(*row)
     return table

@@ -21,8 +21,8 @@ ten of them, 2/3 of a decade apart), relative residuals (each complex row divide
 - `fit_loss_angle`: a constant loss angle phi with |K*| = Kr at a reference frequency f_ref. The
   target is the causal constant-loss-angle stiffness K*(w) = Kr (w / w_ref)^(2 phi / pi) e^{j phi}
   (its storage and loss obey Kramers-Kronig: a constant loss angle makes the storage rise as
-  w^(2 phi / pi), 26.5 % from 1 to 200 Hz at 4 deg), fitted over 0.01 Hz - 10 kHz and scaled so that
-  |K*(w_ref)| = Kr exactly. Measured: the loss angle within 0.05 deg of 4 deg over 1-200 Hz (one
+  w^(2 phi / pi), 26.5 % from 1 to 200 Hz at 4 deg), fitted over 0.01 Hz - 10 kHz, then scaled so
+  that |K*(w_ref)| = Kr and its loss angle there is phi exactly (`MaxwellChain.with_loss_angle`). Measured: the loss angle within 0.05 deg of 4 deg over 1-200 Hz (one
   branch a decade leaves a ripple of 0.22 deg at 4 deg, 0.33 deg at 6 deg).
 - `fit_dynamic`: measured (f, K*) of the rubber spring alone (several amplitudes: all rows
   together), on the branches of `default_taus` within the data's band widened by half a decade
@@ -293,7 +293,7 @@ def constant_loss_angle(phi: float, Kr: float, f_ref: float, frequency_hz) -> np
 
 
 def fit_loss_angle(phi: float, Kr: float, f_ref: float = 10.0, *, tau=None) -> ChainFit:
-    """The chain of a constant loss angle phi [rad] in (0, pi/2) with |K*(f_ref)| = Kr [N/m]
+    """The chain of a constant loss angle phi [rad] in (0, pi/2) with K*(f_ref) = Kr e^{j phi} [N/m]
     (module docstring); f_ref [Hz] within FIT_BAND."""
     if not (math.isfinite(phi) and 0 < phi < math.pi / 2):
         raise InputError(f"loss angle must be in (0, 90) deg, got {math.degrees(phi):g} deg")
@@ -305,8 +305,8 @@ def fit_loss_angle(phi: float, Kr: float, f_ref: float = 10.0, *, tau=None) -> C
     f = _band_points(FIT_BAND)
     fit = fit_chain(f, constant_loss_angle(phi, Kr, f_ref, f), tau=tau, f_ref=f_ref)
     s = Kr / abs(fit.chain.K_ref)
-    return replace(fit, chain=fit.chain.scaled(s), K_inf_stderr=fit.K_inf_stderr * s,
-                   k_stderr=tuple(v * s for v in fit.k_stderr))
+    chain = fit.chain.scaled(s).with_loss_angle(phi)  # exactly phi and Kr at f_ref
+    return replace(fit, chain=chain, K_inf_stderr=fit.K_inf_stderr * s, k_stderr=tuple(v * s for v in fit.k_stderr))
 
 
 def fit_fractional(form: FractionalZener, f_ref: float = 10.0, *, tau=None) -> ChainFit:
