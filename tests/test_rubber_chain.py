@@ -271,3 +271,41 @@ def test_a_fractional_set_is_carried_by_its_chain(run, tmp_path):
     bad.write_text(src.read_text().replace("alpha: 0.4", "alpha: 1.5"))
     res = run(["params", "validate", bad])
     assert res.exit_code == 3 and "alpha" in res.stderr
+
+
+def test_stiffness_dynamic_writes_the_fitted_chain(run, tmp_path):
+    """hem stiffness --dynamic DYN.csv (Kd in N/mm, loss angle in deg, two amplitudes; 0.3 %
+    seeded noise on a chain truth): the set's chain equals core.rubber.fit_dynamic of the same
+    numbers, with its standard errors; Kr = |K*(10 Hz)| within 3 of its standard error of the
+    truth's; with FD.csv the factor is Kr / Ks; refusals exit 3 and write nothing."""
+    from hem_cli.params import load_params
+
+    rng = np.random.default_rng(5)
+    f = np.tile(np.geomspace(1.0, 100.0, 20), 2)
+    amp = np.repeat([0.1, 1.0], 20)
+    truth = CHAIN
+    K = truth.K(2 * np.pi * f) * (1 + 0.003 * (rng.normal(size=f.size) + 1j * rng.normal(size=f.size)))
+    kd, ang = np.abs(K) / 1e3, np.degrees(np.angle(K))
+    dyn = tmp_path / "dyn.csv"
+    dyn.write_text("frequency [Hz],amplitude [mm],K_dyn [N/mm],loss_angle [deg]\n"
+                   + "".join(f"{a:.17g},{b:.17g},{c:.17g},{d:.17g}\n" for a, b, c, d in zip(f, amp, kd, ang)))
+    out = tmp_path / "m.yaml"
+    res = run(["stiffness", "--dynamic", dyn, "-o", out])
+    assert res.exit_code == 0, res.stderr
+    pset = load_params(out)
+    fit = fit_dynamic(f, kd * 1e3 * np.exp(1j * np.radians(ang)))
+    assert pset.value("rubber.chain.k") == pytest.approx(fit.chain.k, rel=1e-9, abs=1e-6)
+    assert pset.entries["rubber.chain.k"].stderr == pytest.approx(fit.k_stderr, rel=1e-9, abs=1e-6)
+    assert pset.value("rubber.Kr") == pytest.approx(abs(fit.chain.K_ref), rel=1e-12)
+    se = pset.entries["rubber.Kr"].stderr
+    assert 0 < se and abs(pset.value("rubber.Kr") - abs(truth.K_ref)) < 3 * se
+    assert pset.text["rubber.damping"] == "chain"
+    both = run(["stiffness", "data/spring_fd.csv", "--dynamic", dyn, "--range", "0:8mm"])
+    assert both.exit_code == 0, both.stderr
+    from hem_cli.params import parse_params_text
+
+    b = parse_params_text(both.stdout)
+    assert b.value("rubber.dynamic_factor") == pytest.approx(b.value("rubber.Kr") / b.value("rubber.Ks"), rel=1e-12)
+    for args, where in ((["--dynamic", dyn, "--loss-angle", "4deg"], "--loss-angle"), ([], "stiffness")):
+        bad = run(["stiffness", *args, "-o", tmp_path / "x.yaml"])
+        assert bad.exit_code == 3 and f"hem: error: {where}:" in bad.stderr and not (tmp_path / "x.yaml").exists()

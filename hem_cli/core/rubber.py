@@ -228,7 +228,9 @@ class ChainFit:
     """A chain fitted by nonnegative least squares: the chain, the standard errors of K_inf and
     the k_j [N/m] (0 where a value sits on its bound k = 0: not estimated), rms_rel the rms
     relative complex residual |K_fit - K| / |K| over the fitted points, max_rel the largest,
-    n the complex points, active the number of nonzero coefficients."""
+    n the complex points, active the number of nonzero coefficients, covariance the covariance of
+    (K_inf, k_1..) [N^2/m^2] (zero rows and columns where a value is on its bound; None where
+    there are no degrees of freedom)."""
 
     chain: MaxwellChain
     K_inf_stderr: float
@@ -237,6 +239,17 @@ class ChainFit:
     max_rel: float
     n: int
     active: int
+    covariance: np.ndarray | None = None
+
+    def stiffness_stderr(self, frequency_hz: float) -> float:
+        """The standard error of |K*| at frequency_hz [N/m], propagated from the covariance."""
+        if self.covariance is None:
+            return float("nan")
+        c = self.chain
+        G = _basis(np.array([2 * math.pi * float(frequency_hz)]), np.asarray(c.tau))[0]
+        K = complex(c.K(2 * math.pi * float(frequency_hz)))
+        g = (np.conj(K) * G).real / abs(K)
+        return float(np.sqrt(max(g @ self.covariance @ g, 0.0)))
 
 
 def fit_chain(frequency_hz, K, *, tau=None, f_ref: float = 10.0, weights=None) -> ChainFit:
@@ -267,18 +280,20 @@ def fit_chain(frequency_hz, K, *, tau=None, f_ref: float = 10.0, weights=None) -
     m = int(act.sum())
     se = np.zeros(c.size)
     dof = y.size - m
+    cov = None
     if m and dof > 0:
         s2 = float(r @ r) / dof
         J = A[:, act]
+        cov = np.zeros((c.size, c.size))
         try:
-            cov = s2 * np.linalg.inv(J.T @ J)
-            se[act] = np.sqrt(np.maximum(np.diag(cov), 0.0))
+            cov[np.ix_(act, act)] = s2 * np.linalg.inv(J.T @ J)
         except np.linalg.LinAlgError:
-            se[act] = np.inf
+            cov[np.ix_(act, act)] = np.inf
+        se = np.sqrt(np.maximum(np.diag(cov), 0.0))
     rel = np.abs((_basis(2 * math.pi * f, tau) @ c - Kt) / Kt)
     chain = MaxwellChain(float(c[0]), tuple(c[1:]), tuple(tau), f_ref=f_ref)
     return ChainFit(chain, float(se[0]), tuple(se[1:]), float(np.sqrt(np.mean(rel ** 2))), float(rel.max()),
-                    int(f.size), m)
+                    int(f.size), m, cov)
 
 
 def _band_points(band) -> np.ndarray:
