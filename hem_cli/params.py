@@ -573,6 +573,27 @@ def converted_to_chain(pset: ParameterSet, f_ref: float | None = None):
                                      "within 0.08 % over 1-200 Hz)")
 
 
+def with_rubber_chain(pset: ParameterSet, updates: Mapping[str, Entry]) -> dict:
+    """`updates` plus, where they change rubber.Kr or rubber.chain.loss_angle of a chain set, the
+    chain's K_inf and k as the LP model then has them (`lp_model.rubber_form`), so that the written
+    chain is the model's: |K*| = Kr at its frequency (its standard errors dropped: a rescaled chain)."""
+    out = dict(updates)
+    if rubber_damping(pset) != "chain" or not ({"rubber.Kr", "rubber.chain.loss_angle"} & set(updates)):
+        return out
+    from dataclasses import replace as _replace
+
+    from hem_cli.core.lp_model import rubber_form
+
+    Kr = updates["rubber.Kr"].value if "rubber.Kr" in updates else pset.require("rubber.Kr")
+    phi = updates["rubber.chain.loss_angle"].value if "rubber.chain.loss_angle" in updates else \
+        pset.value("rubber.chain.loss_angle")
+    model = _replace(lp_params(pset), Kr=Kr, loss_angle=phi)
+    c = rubber_form(model)
+    out["rubber.chain.K_inf"] = entry(c.K_inf, "rubber.chain.K_inf")
+    out["rubber.chain.k"] = entry(c.k, "rubber.chain.k")
+    return out
+
+
 def lp_params(pset: ParameterSet):
     """The LP model's parameters (core.lp_model.LPParams) from a set; missing keys name their producer.
 
@@ -608,6 +629,7 @@ def lp_params(pset: ParameterSet):
         Kr=Kr, Br=br, Ap=pset.require("chamber.Ap"), C1=pset.require("chamber.C1"),
         C2=pset.require("chamber.C2"), Ii=pset.require("inertia_track.Ii"), Ri1=pset.require("inertia_track.Ri1"),
         Ri2=pset.value("inertia_track.Ri2", 0.0), loss_factor=loss_factor, decoupler=decoupler, chain=chain,
+        loss_angle=pset.value("rubber.chain.loss_angle") if chain is not None else None,
     )
 
 

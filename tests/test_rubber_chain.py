@@ -309,3 +309,56 @@ def test_stiffness_dynamic_writes_the_fitted_chain(run, tmp_path):
     for args, where in ((["--dynamic", dyn, "--loss-angle", "4deg"], "--loss-angle"), ([], "stiffness")):
         bad = run(["stiffness", *args, "-o", tmp_path / "x.yaml"])
         assert bad.exit_code == 3 and f"hem: error: {where}:" in bad.stderr and not (tmp_path / "x.yaml").exists()
+
+
+def test_calibrate_frees_the_chain_scale_and_loss_angle():
+    """The example mount with the 4 deg chain, its sweep at 1 and 0.1 mm with 0.5 % seeded noise:
+    calibrate --free Kr,loss_angle from Kr + 8 % and 5.5 deg recovers both within 3 standard errors;
+    freeing Kr scales K_inf and every k_j (the chain's shape stays)."""
+    from hem_cli.core.calibrate import calibrate, with_values
+    from hem_cli.core.compare import MeasuredSweep
+    from hem_cli.core.lp_model import rubber_form
+    from hem_cli.synthetic.measured import true_params
+
+    truth = dataclasses.replace(true_params(), Br=0.0, loss_factor=None, chain=CHAIN)
+    f = np.geomspace(2.0, 60.0, 12)
+    r = sweep(truth, f, [1e-3, 1e-4])
+    rng = np.random.default_rng(11)
+    K = (r.K_storage + 1j * r.K_loss) * (1 + 0.005 * (rng.normal(size=r.frequency.size)
+                                                      + 1j * rng.normal(size=r.frequency.size)) / np.sqrt(2))
+    m = MeasuredSweep(r.frequency, r.amplitude, K, "synthetic")
+    start = dataclasses.replace(truth, Kr=1.08 * truth.Kr, loss_angle=math.radians(5.5))
+    res = calibrate(start, m, ["Kr", "loss_angle"])
+    got = {e.name: e for e in res.estimates}
+    assert abs(got["Kr"].value - truth.Kr) < 3 * got["Kr"].stderr
+    assert abs(got["loss_angle"].value - CHAIN.loss_angle) < 3 * got["loss_angle"].stderr
+    assert got["loss_angle"].stderr < math.radians(0.2)
+    scaled = rubber_form(with_values(truth, {"Kr": 2 * truth.Kr}))
+    np.testing.assert_allclose(scaled.k, 2 * np.array(CHAIN.k), rtol=1e-12)
+    assert scaled.K_inf == pytest.approx(2 * CHAIN.K_inf, rel=1e-12)
+
+
+def test_a_study_variable_or_a_calibrated_value_reaches_the_chain(tmp_path):
+    """rubber.Kr and rubber.chain.loss_angle merged into a chain set (what a study variant and
+    calibrate write): the LP model's chain has |K*| = Kr and that angle at its frequency; the chain
+    calibrate writes with them (params.with_rubber_chain) is the model's, read back unchanged."""
+    import sys
+
+    from hem_cli.core.lp_model import rubber_form
+    from hem_cli.params import entry, load_params, lp_params, merge, with_rubber_chain
+
+    sys.path.insert(0, str(__import__("pathlib").Path(__file__).parent))
+    from export_mounts import CHAIN as MOUNT, write_set
+
+    base = load_params(write_set(tmp_path / "c.yaml", MOUNT))
+    upd = {"rubber.Kr": entry(3.5e5, "rubber.Kr"), "rubber.chain.loss_angle": entry(math.radians(5.0), "rubber.chain.loss_angle")}
+    p = lp_params(merge(base, upd))
+    c = rubber_form(p)
+    assert abs(c.K_ref) == pytest.approx(3.5e5, rel=1e-12) and math.degrees(c.loss_angle) == pytest.approx(5.0, abs=1e-9)
+    written = merge(base, with_rubber_chain(base, upd))
+    assert written.value("rubber.chain.K_inf") == pytest.approx(c.K_inf, rel=1e-12)
+    q = lp_params(written)
+    np.testing.assert_allclose(rubber_form(q).K(2 * np.pi * BAND), c.K(2 * np.pi * BAND), rtol=1e-12)
+    from hem_cli.sanity import physical_findings
+
+    assert not [f for f in physical_findings(written) if f.key.startswith("rubber")]

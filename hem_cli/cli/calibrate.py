@@ -161,7 +161,9 @@ def calibrate_command(
     )
     updates = {FREE_KEYS[e.name]: entry(e.value, FREE_KEYS[e.name], stderr=e.stderr)
                for e in result.estimates if e.determined}
-    merged = merge(pset, updates, record=record, record_prefix="calibrate")
+    from hem_cli.params import with_rubber_chain
+
+    merged = merge(pset, with_rubber_chain(pset, updates), record=record, record_prefix="calibrate")
     if failure and not out:
         raise NotTrustworthy(failure, where="calibrate", hint="nothing written; give --out to keep where it stopped, "
                                                               "or raise --max-nfev / free fewer parameters")

@@ -140,7 +140,8 @@ def convert(
     pset = read_input_set(path)
     chain, Kr, method = converted_to_chain(pset, f_ref)
     updates = {**chain_entries(chain), "rubber.Kr": entry(Kr, "rubber.Kr")}
-    remove = [p.key for p in PARAMETERS if p.forms is not None and "chain" not in p.forms and pset.has(p.key)]
+    remove = [p.key for p in PARAMETERS if p.forms is not None and ("chain" not in p.forms or p.name == "loss_angle")
+              and pset.has(p.key)]  # the keys of the other forms, and a loss angle the new chain has its own
     record = provenance_record(command_line(ctx), inputs=inputs_of(path), method=method,
                                uncertainty={"rubber.chain": "a conversion of the set's rubber: no standard errors"})
     result = merge(pset, updates, record=record, record_prefix="convert", text={"rubber.damping": "chain"},

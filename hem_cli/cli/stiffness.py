@@ -199,7 +199,8 @@ def _dynamic(ctx, fd, dynamic, opts, branch, units, pset, out, fmt, plot, min_r2
         inputs.insert(0, fd)
         if min_r2 is not None and ks.r2 < min_r2:
             failures.append(f"R^2 of the line {ks.r2:.4f} < --min-r2 {min_r2}")
-    remove = [p.key for p in PARAMETERS if p.forms is not None and "chain" not in p.forms and pset.has(p.key)]
+    remove = [p.key for p in PARAMETERS if p.forms is not None and ("chain" not in p.forms or p.name == "loss_angle")
+              and pset.has(p.key)]  # the keys of the other forms, and a loss angle the new chain has its own
     method = (f"generalized Maxwell chain fitted to the dynamic test {dynamic} ({fit.n} points): nonnegative least "
               f"squares of the relative complex residual on {len(c.k)} fixed log-spaced tau (core.rubber.fit_dynamic); "
               f"Kr = |K*| at {f_ref:g} Hz")

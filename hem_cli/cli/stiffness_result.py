@@ -145,12 +145,20 @@ def dropped_damping(pset, dyn) -> tuple[list[str], list[str]]:
     if dyn.form is None:
         return [], []
     drop = [p.key for p in PARAMETERS if p.forms is not None and dyn.form not in p.forms and pset.has(p.key)]
+    if dyn.form == "chain" and pset.has("rubber.chain.loss_angle"):
+        drop.append("rubber.chain.loss_angle")  # the new chain has its own
     new = _FORM_KEYS[dyn.form]
     warnings = []
     for key in drop:
         e = pset.entries[key]
-        if isinstance(e.value, tuple):
-            continue  # a chain's lists: its K_inf names it
+        if key.startswith("rubber.chain.") and key != "rubber.chain.K_inf":
+            continue  # one warning for the chain, its K_inf's
+        if key == "rubber.chain.K_inf":
+            n = len(pset.value("rubber.chain.k", ()))
+            warnings.append(f"rubber.chain (K_inf = {e.value:.4g} N/m, {n} branches)"
+                            + (f" (from {e.provenance})" if e.provenance else "")
+                            + f" is dropped: the rubber's damping is now {dyn.form}, {new}")
+            continue
         warnings.append(f"{key} = {e.value:.4g} {'N*s/m' if key == 'rubber.Br' else ''}".rstrip()
                         + (f" (from {e.provenance})" if e.provenance else "")
                         + f" is dropped: the rubber's damping is now {dyn.form}, {new}")

@@ -40,7 +40,7 @@ import numpy as np
 
 from hem_cli.core import fitstats
 from hem_cli.core.compare import AmplitudeErrors, MeasuredSweep, amplitude_groups, noise_floor, sweep_errors
-from hem_cli.core.lp_model import LPParams, validate_params
+from hem_cli.core.lp_model import LPParams, rubber_form, validate_params
 from hem_cli.core.parameters import by_name
 from hem_cli.errors import InputError
 
@@ -201,6 +201,8 @@ def get_value(params: LPParams, name: str) -> float | None:
     name = free_name(name)
     if name in _DECOUPLER:
         return None if params.decoupler is None else float(getattr(params.decoupler, name))
+    if name == "loss_angle" and params.chain is not None:  # the chain's own where the set names none
+        return float(rubber_form(params).loss_angle)
     v = getattr(params, name)
     return None if v is None else float(v)
 
@@ -223,6 +225,9 @@ def default_bounds(params: LPParams, name: str) -> tuple[float, float]:
     """
     name = free_name(name)
     lo, hi = 0.0, math.inf
+    if name == "loss_angle" and params.chain is not None:  # K_inf >= 0: tan(phi) <= Im D / Re D of its branches
+        D = rubber_form(params).K_ref - rubber_form(params).K_inf
+        hi = 0.999 * math.atan2(D.imag, D.real)
     d = params.decoupler
     if name == "Ap" and d is not None:
         lo = d.Ad
@@ -423,7 +428,8 @@ def _make_vars(params: LPParams, free: Sequence[str], bounds: Mapping[str, tuple
     for n in names:
         start = get_value(params, n)
         if start is None:
-            what = "the set has no decoupler" if n in _DECOUPLER else "rubber.loss_factor is not in the set"
+            what = ("the set has no decoupler" if n in _DECOUPLER else "the rubber is not a chain" if n == "loss_angle"
+                    else "rubber.loss_factor is not in the set")
             raise InputError(f"cannot free {n}: {what}", where="--free", hint=f"give {FREE_KEYS[n]} a start value")
         if n == "Br" and params.loss_factor is not None:
             raise InputError("cannot free Br: the rubber uses rubber.loss_factor, so Br has no effect",

@@ -138,6 +138,8 @@ class LPParams:
     decoupler : Decoupler or None  (None: no decoupler, Qd = 0)
     chain : core.rubber.MaxwellChain or None  the rubber as a generalized Maxwell chain, scaled to
         |K*(f_ref)| = Kr (`rubber_form`); Br and loss_factor are then not used
+    loss_angle : float or None [rad]  with a chain: its loss angle at f_ref, the branches scaled to it
+        (`MaxwellChain.with_loss_angle`); None: the chain's own
     """
 
     Kr: float
@@ -151,6 +153,7 @@ class LPParams:
     loss_factor: float | None = None
     decoupler: Decoupler | None = None
     chain: MaxwellChain | None = None
+    loss_angle: float | None = None
 
 
 def _check(name: str, value, *, positive: bool, where: str | None) -> float:
@@ -185,8 +188,12 @@ def validate_params(params: LPParams, *, source: str | None = None) -> None:
         if params.loss_factor is not None:
             raise InputError("the rubber is either a chain or hysteretic (loss_factor), not both", where=source)
     for p in _MODEL_PARAMETERS:
-        if not p.in_decoupler and not (p.name == "loss_factor" and params.loss_factor is None):
+        if not p.in_decoupler and getattr(params, p.name) is not None:  # loss_factor, loss_angle: optional
             _check(p.name, getattr(params, p.name), positive=p.sign == "positive", where=source)
+    if params.loss_angle is not None:
+        if params.chain is None:
+            raise InputError("loss_angle is the loss angle of a rubber chain; the set has none", where=source)
+        rubber_form(params)  # InputError where the chain cannot carry that angle
     d = params.decoupler
     if d is None:
         return
@@ -230,10 +237,11 @@ def viscous_equivalent(params: LPParams, frequency_hz: float) -> LPParams:
 
 
 def rubber_form(params: LPParams):
-    """The rubber's complex-stiffness form (core.rubber): the chain scaled to |K*(f_ref)| = Kr,
-    else Hysteretic(Kr, eta) with a loss factor, else Viscous(Kr, Br)."""
+    """The rubber's complex-stiffness form (core.rubber): the chain scaled to |K*(f_ref)| = Kr (and
+    to loss_angle there, where given), else Hysteretic(Kr, eta) with a loss factor, else Viscous(Kr, Br)."""
     if params.chain is not None:
-        return params.chain.normalised(params.Kr)
+        chain = params.chain.normalised(params.Kr)
+        return chain if params.loss_angle is None else chain.with_loss_angle(params.loss_angle)
     if params.loss_factor is not None:
         return Hysteretic(params.Kr, params.loss_factor)
     return Viscous(params.Kr, params.Br)

@@ -80,6 +80,9 @@ PARAMETERS: tuple[Parameter, ...] = (
               plausible=(1e-7, 1e3), is_list=True, forms=("chain",)),  # 0.01 Hz..10 kHz: 1.6e-5..16 s
     Parameter("rubber.chain.frequency", "Hz", "Hz", "positive", "reference frequency of the chain: rubber.Kr "
               "= |K*| there (the chain's scale)", plausible=(1e-2, 1e4), forms=("chain", "fractional")),
+    Parameter("rubber.chain.loss_angle", "rad", "deg", "positive", "the chain's loss angle at its reference frequency "
+              "(optional: the branches scaled to it, MaxwellChain.with_loss_angle)", name="loss_angle",
+              plausible=(1e-3, 0.5), forms=("chain",)),
     Parameter("rubber.fractional.K0", "N/m", "N/mm", "positive", "static stiffness of the fractional Zener rubber",
               plausible=(1e3, 1e8), forms=("fractional",)),
     Parameter("rubber.fractional.K1", "N/m", "N/mm", "non-negative", "rise to the instantaneous stiffness K0 + K1",
