@@ -1,6 +1,7 @@
 """Benchmark: nonlinear LP sweep, 200 log-spaced frequencies 1..200 Hz x (1 mm, 0.1 mm), example
-mount with the decoupler (at its stop, the default contact), against per-point solve_ivp (Radau, rtol 1e-8)
-timed on a few points in the same run and scaled to the sweep.
+mount with the decoupler (at its stop, the default contact) and its rubber the Maxwell chain
+(synthetic.measured.true_params), against per-point solve_ivp (Radau, rtol 1e-8) of the fluid's five
+states and the chain's branch states timed on a few points in the same run and scaled to the sweep.
 
 The baseline per point integrates from rest for 10 track decay times (2 Ii / Ri1 each) plus 3
 cycles -- the least that removes the track transient; it ignores the plate drift (hundreds of
@@ -29,12 +30,13 @@ import tracemalloc
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from hem_cli.core.lp_model import Decoupler, LPParams, rhs
+from hem_cli.core.lp_model import rhs
 from hem_cli.core.sweep import sweep
 from hem_cli.synthetic import EXAMPLE_MOUNT as M
+from hem_cli.synthetic.measured import true_params
 
-d = Decoupler(M["Id"], M["Rd1"], M["Rd2"], M["Ad"], M["gap"], M["E"], M["gamma"], M["contact"])
-p = LPParams(M["Kr"], 0.0, M["Ap"], M["C1"], M["C2"], M["Ii"], M["Ri1"], M["Ri2"], loss_factor=M["loss_factor"], decoupler=d)
+p = true_params()
+tau = np.asarray(p.chain.tau)
 f = np.geomspace(1, 200, 200)
 amps = [1e-3, 1e-4]
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
@@ -52,8 +54,8 @@ def baseline():
     for fb, X in BASE:
         w = 2 * np.pi * fb
         t0 = time.perf_counter()
-        solve_ivp(lambda t, y: rhs(p, t, y, X, w), (0, settle + 3 / fb), np.zeros(5), method="Radau",
-                  rtol=1e-8, atol=1e-14)
+        solve_ivp(lambda t, y: np.concatenate([rhs(p, t, y[:5], X, w), (X * np.sin(w * t) - y[5:]) / tau]),
+                  (0, settle + 3 / fb), np.zeros(5 + tau.size), method="Radau", rtol=1e-8, atol=1e-14)
         out.append(time.perf_counter() - t0)
     return out
 
@@ -134,7 +136,8 @@ def bench_stepped(reps):
         for fb, X in BASE:
             w = 2 * np.pi * fb
             t0 = time.perf_counter()
-            solve_ivp(lambda t, y: rhs(p, t, y, X, w), (0, 20 / fb), np.zeros(5), method="Radau", rtol=1e-8,
+            solve_ivp(lambda t, y: np.concatenate([rhs(p, t, y[:5], X, w), (X * np.sin(w * t) - y[5:]) / tau]),
+                      (0, 20 / fb), np.zeros(5 + tau.size), method="Radau", rtol=1e-8,
                       atol=1e-14)
             per.append(time.perf_counter() - t0)
         ratios.append(np.mean(per) * fs.size * len(amps) / times[-1])

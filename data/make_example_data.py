@@ -14,10 +14,10 @@ from pathlib import Path
 
 
 def main(directory: Path) -> list[Path]:
-    from hem_cli.synthetic import chamber, identify, measured, spring
+    from hem_cli.synthetic import chamber, identify, measured, rubber, spring
 
     written = []
-    for module in (spring, chamber, identify, measured):
+    for module in (spring, chamber, identify, measured, rubber):
         written += [Path(p) for p in module.write_examples(directory) or []]
     return written
 

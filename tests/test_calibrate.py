@@ -161,6 +161,11 @@ def test_zero_start_needs_an_upper_bound():
 def set_text(p: LPParams) -> str:
     damping = (f"loss_factor: {{value: {p.loss_factor!r}, unit: '1'}}" if p.loss_factor is not None
                else f"Br: {{value: {p.Br!r}, unit: N*s/m}}")
+    if p.chain is not None:
+        c = p.chain
+        damping = (f"damping: chain\n  chain:\n    K_inf: {{value: {c.K_inf!r}, unit: N/m}}\n"
+                   f"    k: {{value: {list(c.k)!r}, unit: N/m}}\n    tau: {{value: {list(c.tau)!r}, unit: s}}\n"
+                   f"    frequency: {{value: {c.f_ref!r}, unit: Hz}}")
     return f"""schema: hem.params/1
 mount: {{name: synthetic}}
 rubber:

@@ -89,7 +89,8 @@ def test_fe_stiffness_options_of_hem_stiffness(run, params, geom):
     core = static_stiffness(fe.displacement, fe.force, at=1e-3)
     dyn = rubber_dynamics(core.Ks, factor=1.5, loss_angle=np.radians(4.0), at_frequency=10.0)
     assert pset.value("rubber.Ks") == pytest.approx(core.Ks, rel=1e-9)
-    assert pset.value("rubber.loss_factor") == pytest.approx(dyn.loss_factor, rel=1e-12) and not pset.has("rubber.Br")
+    assert pset.value("rubber.chain.k") == pytest.approx(dyn.chain.chain.k, rel=1e-12) and not pset.has("rubber.Br")
+    assert pset.text["rubber.damping"] == "chain" and not pset.has("rubber.loss_factor")
     assert _record(pset, "rubber.Ks")["quality"]["method"] == "tangent"
 
 

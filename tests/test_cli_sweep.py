@@ -95,9 +95,9 @@ def test_simulate_bad_inputs(run):
 
 def example_set(tmp_path):
     """The example mount's full parameter set (its true values; decoupler at the stop, defaults)."""
-    from hem_cli.synthetic.measured import true_params
+    from hem_cli.synthetic.measured import hysteretic_params
 
-    p = true_params()
+    p = hysteretic_params()
     d = p.decoupler
     path = tmp_path / "mount.yaml"
     path.write_text(

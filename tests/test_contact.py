@@ -17,9 +17,9 @@ from hem_cli.core.orbits import periodic_orbit
 from hem_cli.core.sweep import STATES, simulate, sweep
 from hem_cli.synthetic import RESISTANCE_CONTACT
 from hem_cli.synthetic.family import family
-from hem_cli.synthetic.measured import true_params
+from hem_cli.synthetic.measured import hysteretic_params
 
-EXAMPLE = true_params()  # the example mount: its decoupler at the stop, default constants
+EXAMPLE = hysteretic_params()  # the example mount (hysteretic rubber): its decoupler at the stop, default constants
 RESISTANCE = dataclasses.replace(EXAMPLE, decoupler=dataclasses.replace(
     EXAMPLE.decoupler, contact="resistance", **RESISTANCE_CONTACT))
 

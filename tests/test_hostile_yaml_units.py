@@ -141,7 +141,7 @@ def test_stiffness_documented_defaults_are_echoed_in_the_output(run):
                   "--at-frequency", "10"])
     assert result.exit_code == 0, result.stderr
     method = parse_params_text(result.stdout).provenance["stiffness-1"]["method"]
-    assert "over 0..5 mm" in method and "loss factor = tan(4 deg)" in method and "(given at 10 Hz)" in method
+    assert "over 0..5 mm" in method and "constant loss angle 4 deg" in method and "|K*| = Kr at 10 Hz" in method
 
 
 def test_identify_cross_check_lengths_without_unit(run, existing_out):

@@ -12,7 +12,7 @@ from hem_cli.core.cavitation import ATMOSPHERE, absolute_minimum, cavitates, sta
 from hem_cli.core.lp_model import rhs
 from hem_cli.core.orbits import periodic_orbit
 from hem_cli.core.sweep import sweep
-from hem_cli.synthetic.measured import true_params
+from hem_cli.synthetic.measured import hysteretic_params
 from test_cli_sweep import example_set
 
 
@@ -30,7 +30,7 @@ def radau_cycle(p, f, X, y0):
 @pytest.mark.slow
 @pytest.mark.parametrize("f, X", [(10.0, 0.2e-3), (10.0, 1e-3), (30.0, 0.1e-3)])
 def test_extremes_equal_an_independent_integrator(f, X):
-    p = true_params()
+    p = hysteretic_params()
     r = sweep(p, [f], [X])
     o = periodic_orbit(p, [f], [X])
     P1, xd = radau_cycle(p, f, X, o.y0[0])
@@ -46,7 +46,7 @@ def test_a_free_plate_has_the_linear_pressure_and_no_contact():
     lowest P1 is minus the closed-form phasor's amplitude, and the plate never reaches its stop."""
     from dataclasses import replace
 
-    p = true_params()
+    p = hysteretic_params()
     p = replace(p, Ri2=0.0, decoupler=replace(p.decoupler, Rd2=0.0))
     f, X = np.array([5.0, 20.0, 80.0]), 0.02e-3
     r = sweep(p, f, [X])
@@ -113,7 +113,7 @@ def test_kd_over_amplitude_is_continuous_through_the_decoupler_closing():
     (decoupler_contact rising from 0): the largest relative step between neighbouring amplitudes
     halves when the step does (a continuous curve; a jump would not shrink), and lies where the
     contact fraction has left 0."""
-    p = true_params()
+    p = hysteretic_params()
     steps = {}
     for ratio in (1.10, 1.05):
         a = 0.1e-3 * ratio ** np.arange(int(np.log(5) / np.log(ratio)) + 1)

@@ -76,7 +76,7 @@ def test_pipeline_writes_every_output(linear_pipeline):
     assert names == ["01-fit-ogden.png", "02-stiffness.png", "03-chamber.png", "04-identify-inertia-track.png",
                      "amplitude.csv", "amplitude.png", "mount.yaml", "report.md", "sweep-1.csv", "sweep-1.png"]
     pset = load_params(out / "mount.yaml")
-    for key in ("rubber.ogden.mu", "rubber.Ks", "rubber.Kr", "rubber.loss_factor", "chamber.C1", "chamber.C2", "chamber.Ap",
+    for key in ("rubber.ogden.mu", "rubber.Ks", "rubber.Kr", "rubber.chain.k", "chamber.C1", "chamber.C2", "chamber.Ap",
                 "inertia_track.Ii", "inertia_track.Ri1", "inertia_track.Ri2"):
         assert pset.has(key), key
     assert abs(pset.value("rubber.Ks") / 2.903e5 - 1) < 0.01

@@ -362,3 +362,21 @@ def test_a_study_variable_or_a_calibrated_value_reaches_the_chain(tmp_path):
     from hem_cli.sanity import physical_findings
 
     assert not [f for f in physical_findings(written) if f.key.startswith("rubber")]
+
+
+def test_time_history_of_a_chain_rubber():
+    """hem simulate's history of the example mount with the chain: F less the same history without
+    the rubber (Kr, chain scaled to nothing) is the chain's steady force K'(w) x + (K''(w)/w) dx/dt,
+    sample by sample (the fluid does not feel the rubber)."""
+    from hem_cli.core.sweep import simulate
+    from hem_cli.synthetic.measured import true_params
+
+    truth = dataclasses.replace(true_params(), chain=CHAIN)
+    f, X = 40.0, 5e-4
+    h = simulate(truth, f, X, cycles=2)
+    bare = simulate(dataclasses.replace(truth, chain=None, Kr=1e-9, Br=0.0), f, X, cycles=2)
+    np.testing.assert_allclose(h.t, bare.t, rtol=0, atol=1e-15)
+    w = 2 * np.pi * f
+    Kw = complex(CHAIN.K(w))
+    rubber = Kw.real * h.x + Kw.imag / w * X * w * np.cos(w * h.t)
+    assert np.max(np.abs(h.F - bare.F - rubber)) < 1e-6 * np.max(np.abs(h.F))

@@ -12,7 +12,7 @@ from hem_cli.core.lp_model import LPParams
 from hem_cli.core.stepped import Protocol, stepped_sweep
 from hem_cli.core.sweep import simulate, sweep
 from hem_cli.synthetic import EXAMPLE_MOUNT as M
-from hem_cli.synthetic.measured import true_params
+from hem_cli.synthetic.measured import generate, hysteretic_params
 
 ETA = M["loss_factor"]  # tan(4 deg)
 BR = M["Br_viscous"]  # the viscous Br of the same 4 deg at 10 Hz
@@ -50,7 +50,7 @@ def test_rubber_share_of_the_nonlinear_sweep_is_exact(amplitude):
     """The example mount (decoupler at its stop, nonlinear): the fluid does not feel the rubber, so
     K*(loss factor eta) - K*(no rubber damping) = j eta Kr exactly at every point, and with the
     viscous Br the difference is j w Br."""
-    truth = true_params()
+    truth = hysteretic_params()
     bare = sweep(dataclasses.replace(truth, loss_factor=None, Br=0.0), F, [amplitude])
     hyst = sweep(truth, F, [amplitude])
     visc = sweep(dataclasses.replace(truth, loss_factor=None, Br=BR), F, [amplitude])
@@ -64,7 +64,7 @@ def test_rubber_share_of_the_stepped_test_is_exact():
     """The stepped protocol marches each step at its frequency with that frequency's Br = eta Kr /
     w; K* over the measured cycles differs from the undamped rubber's by j eta Kr (to the
     protocol's step tolerance)."""
-    truth = true_params()
+    truth = hysteretic_params()
     f = np.geomspace(20.0, 200.0, 4)
     proto = Protocol(dwell=6, measure=2)
     bare = stepped_sweep(dataclasses.replace(truth, loss_factor=None, Br=0.0), f, [1e-4], proto)
@@ -77,7 +77,7 @@ def test_time_history_of_a_hysteretic_rubber():
     """`simulate`: for x = X sin(wt) the hysteretic rubber's force is Br(w) dx/dt with
     Br = eta Kr / w, on top of the undamped history; its first harmonic over the cycles is
     j eta Kr X."""
-    truth = true_params()
+    truth = hysteretic_params()
     f, X = 150.0, 1e-4
     h = simulate(truth, f, X, cycles=2)
     h0 = simulate(dataclasses.replace(truth, loss_factor=None, Br=0.0), f, X, cycles=2)
@@ -105,17 +105,15 @@ def test_validate_names_a_br_the_loss_factor_overrides(run, tmp_path):
 
 
 def test_calibrate_frees_the_loss_factor():
-    """`calibrate --free loss_factor` on data/measured_sweep.csv (the hysteretic truth, 1 % noise),
+    """`calibrate --free loss_factor` on the example's synthetic sweep with the hysteretic truth
+    (synthetic.measured.generate, as data/measured_sweep.csv was made before the chain; 1 % noise),
     started at 0.04: recovers tan(4 deg) within 3 standard errors, the fit at the noise floor."""
-    from conftest import DATA
     from hem_cli.core.calibrate import calibrate
     from hem_cli.core.compare import measured_sweep
-    from hem_cli.tables import read_table
 
-    t = read_table(DATA / "measured_sweep.csv")
-    m = measured_sweep(t.get("frequency"), t.get("amplitude"), K_dyn=t.get("K_dyn"), loss_angle=t.get("loss_angle"),
-                       source="measured_sweep.csv")
-    r = calibrate(dataclasses.replace(true_params(), loss_factor=0.04), m, ["loss_factor"])
+    rows = generate(params=hysteretic_params())
+    m = measured_sweep(rows[:, 0], rows[:, 1], K_dyn=rows[:, 2], loss_angle=rows[:, 3], source="synthetic")
+    r = calibrate(dataclasses.replace(hysteretic_params(), loss_factor=0.04), m, ["loss_factor"])
     (e,) = r.estimates
     assert e.determined and abs(e.value - ETA) < 3 * e.stderr and e.stderr < 0.05 * ETA
     assert not r.far_above_noise

@@ -9,9 +9,9 @@ import pytest
 from hem_cli.core.lp_model import closed_form_stiffness
 from hem_cli.core.spec import extremum
 from hem_cli.synthetic import EXAMPLE_MOUNT
-from hem_cli.synthetic.measured import true_params
+from hem_cli.synthetic.measured import hysteretic_params, true_params
 
-MOUNT = dataclasses.replace(true_params(), decoupler=None, Ri2=0.0)  # linear: a closed form
+MOUNT = dataclasses.replace(hysteretic_params(), decoupler=None, Ri2=0.0)  # linear: a closed form
 FINE = np.arange(1.0, 50.0, 0.001)
 
 
@@ -66,7 +66,7 @@ def test_cli_notch_frequency_and_bare_tolerance(run, tmp_path):
     paper's viscous rubber (Br of 4 deg at 10 Hz), whose notch is at 12.17 Hz on a 0.001 Hz grid
     (with the mount's own hysteretic rubber Kd falls all through 5-30 Hz: the notch is made by
     the viscous rubber's j w Br)."""
-    full = dataclasses.replace(true_params(), loss_factor=None, Br=EXAMPLE_MOUNT["Br_viscous"])
+    full = dataclasses.replace(true_params(), chain=None, Br=EXAMPLE_MOUNT["Br_viscous"])
     f = np.geomspace(1, 50, 50)
     K = closed_form_stiffness(full, f, force_linear=True)
     sweep = tmp_path / "s.csv"

@@ -117,13 +117,13 @@ def convert(
     fmt=FormatOption,
 ) -> None:
     """Convert a set's rubber to a time-domain form: a hysteretic (rubber.loss_factor) or fractional
-    (rubber.fractional) rubber to the causal generalized Maxwell chain (rubber.chain) that the FMU,
-    the state-space export and a time history need. Writes the new set (stdout, or -o); the input is
+    (rubber.fractional) rubber to the causal generalized Maxwell chain (rubber.chain) that the FMU
+    and the state-space export need. Writes the new set (stdout, or -o); the input is
     overwritten only when -o names it.
 
     A hysteretic rubber becomes the chain of its constant loss angle, with the same K* at
     --at-frequency; its storage stiffness then rises with frequency, as a causal rubber's must
-    (README, Rubber damping). A fractional rubber becomes the chain the LP model already uses for it.
+    (README, hem stiffness). A fractional rubber becomes the chain the LP model already uses for it.
 
     Example: hem params convert mount.yaml --rubber chain -o mount-chain.yaml
     """

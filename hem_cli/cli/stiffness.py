@@ -1,4 +1,5 @@
-"""`hem stiffness`: static stiffness Ks of the rubber spring, dynamic stiffness Kr and damping Br."""
+"""`hem stiffness`: static stiffness Ks of the rubber spring, dynamic stiffness Kr and the rubber's
+damping (a Maxwell chain by default, fitted to a loss angle or to a dynamic test)."""
 
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ def register(app: typer.Typer) -> None:
 
 def stiffness(
     ctx: typer.Context,
-    fd: Optional[str] = typer.Argument(None, metavar="[FD.csv]", help="Force-displacement CSV: columns displacement and force, with units (optional with --dynamic)."),
+    fd: Optional[str] = typer.Argument(None, metavar="FD.csv", help="Force-displacement CSV: columns displacement and force, with units (optional with --dynamic)."),
     window: Optional[str] = typer.Option(None, "--range", help="Displacement window lo:hi of the least-squares line, e.g. 0:5mm (default: the whole branch; a bare number is m)."),
     at: Optional[str] = typer.Option(None, "--at", help="Ks = tangent at this displacement, e.g. 2mm (local cubic fit)."),
     at_force: Optional[str] = typer.Option(None, "--at-force", help="Ks = tangent where the branch reaches this force, e.g. 2000N."),
@@ -48,7 +49,8 @@ def stiffness(
     plot: Optional[str] = PlotOption,
 ) -> None:
     """Static stiffness Ks of the rubber spring from a force-displacement test; writes rubber.Ks,
-    rubber.dynamic_factor, rubber.Kr and the rubber's damping (rubber.loss_factor or rubber.Br).
+    rubber.dynamic_factor, rubber.Kr and the rubber's damping (rubber.chain, rubber.Br or
+    rubber.loss_factor).
 
     Ks is the slope of a least-squares line F = Ks x + F0 over --range, or the tangent dF/dx at an
     operating point (--at or --at-force, local cubic fit). A test loop (loading out to a
@@ -56,12 +58,15 @@ def stiffness(
     otherwise, and the loop's hysteresis is reported. Kr = --factor Ks; Kr carries Ks's standard
     error times the factor.
 
-    The rubber's damping: --loss-angle phi gives the hysteretic loss factor eta = tan(phi), the
-    same loss angle at every frequency (rubber.loss_factor; the LP model uses Br = eta Kr / w at
-    each frequency w). With --damping viscous it gives the paper's viscous Br = Kr tan(phi) /
-    (2 pi f) at --at-frequency f (rubber.Br), whose loss angle grows with frequency (README, "hem
-    stiffness"). --damping 500N*s/m gives a viscous Br, --loss-factor an eta directly. The set keeps
-    one form: writing one drops the other, with a warning.
+    The rubber's damping: --loss-angle phi gives, by default (--damping chain), the causal
+    generalized Maxwell chain of that constant loss angle (rubber.chain: ten branches over 0.01 Hz -
+    10 kHz, |K*| = Kr and the angle phi at --at-frequency, default 10 Hz), which every command takes
+    into the time domain (FMU, state space, stepped test). --damping viscous gives the paper's
+    viscous Br = Kr tan(phi) / (2 pi f) at --at-frequency f (rubber.Br), whose loss angle grows with
+    frequency (README, "hem stiffness"); --damping hysteretic the loss factor eta = tan(phi), the same
+    angle at every frequency (rubber.loss_factor; frequency domain only). --damping 500N*s/m gives a
+    viscous Br, --loss-factor an eta directly. The set keeps one form: writing one drops the others,
+    with a warning.
 
     With --dynamic DYN.csv (a dynamic test of the rubber spring alone) the chain is fitted to the
     measured K* instead (nonnegative least squares on fixed log-spaced tau, standard errors from the

@@ -158,9 +158,11 @@ def simulate_command(
 ) -> None:
     """Time histories over steady cycles: x, F, P1, P2, Qi, Qd and the decoupler position xd.
 
-    x = X sin(w t). A hysteretic rubber (rubber.loss_factor eta) is, for this sine input, exactly
-    the viscous damper Br = eta Kr / w: its force in F is Kr x + (eta Kr / w) dx/dt (first harmonic
-    j eta Kr X); a viscous rubber's is Kr x + Br dx/dt.
+    x = X sin(w t). A Maxwell-chain rubber (rubber.chain, the default) in this steady state has the
+    force K'(w) x + (K''(w) / w) dx/dt of its complex stiffness K*(w), exactly; a hysteretic rubber
+    (rubber.loss_factor eta) is, for this sine input, exactly the viscous damper Br = eta Kr / w: its
+    force in F is Kr x + (eta Kr / w) dx/dt (first harmonic j eta Kr X); a viscous rubber's is
+    Kr x + Br dx/dt.
 
     Example: hem simulate mount.yaml --freq 10 --amplitude 1mm --cycles 3 -o history.csv --plot history.png
     """

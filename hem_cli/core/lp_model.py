@@ -259,7 +259,7 @@ def time_domain_rubber(params: LPParams, what: str):
     if isinstance(form, Hysteretic):
         raise InputError("a hysteretic rubber.loss_factor has no time-domain form", where=what,
                          hint="hem params convert SET.yaml --rubber chain -o chain.yaml fits the causal "
-                              "Maxwell chain of the same loss angle (README, Rubber damping)")
+                              "Maxwell chain of the same loss angle (README, hem stiffness)")
     return form
 
 

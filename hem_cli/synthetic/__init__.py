@@ -8,9 +8,12 @@ paper prints them (Ks, C1, C2, Ii, Ri1, Id, Rd1); the rest are plausible engine-
   test amplitudes (the paper's printed 0.314 and 47.4 would have no effect at all);
 - Ad * gap = 1e-6 m^3 is larger than the volume pumped at 0.1 mm (Ap X = 8e-7 m^3) and much
   smaller than at 1 mm, so the decoupler is free at small amplitude and hits its cage at large;
-- the rubber is hysteretic (loss factor tan 4 deg, what `hem stiffness --loss-angle 4deg` writes),
-  not the paper's viscous Br (whose loss angle grows with frequency: 54 deg for the rubber alone
-  at 200 Hz, where rubber measures about 4);
+- the rubber is the causal generalized Maxwell chain of a constant 4 deg loss angle with |K*| = Kr
+  at 10 Hz (what `hem stiffness --loss-angle 4deg --at-frequency 10Hz` writes:
+  `core.rubber.fit_loss_angle`; `synthetic.measured.true_params`), not the paper's viscous Br
+  (whose loss angle grows with frequency: 54 deg for the rubber alone at 200 Hz, where rubber
+  measures about 4) nor the hysteretic loss factor tan 4 deg (no time-domain form; the example's
+  truth before, `synthetic.measured.hysteretic_params`, kept for the tests of that form);
 - the cage is the physical stop (contact: stop) with its default constants
   (`lp_model.stop_defaults`: E = 5e7 Pa, gamma = 1).
 `RESISTANCE_CONTACT` holds the constants of the paper's contact form (contact: resistance) that
@@ -21,8 +24,10 @@ EXAMPLE_MOUNT = {
     "Ks": 2.903e5,  # N/m, static stiffness of the rubber spring
     "dynamic_factor": 1.4,  # Kr / Ks
     "Kr": 1.4 * 2.903e5,  # N/m
-    "loss_angle_rubber_deg": 4.0,  # rubber loss angle, the same at every frequency (hysteretic)
-    "loss_factor": 0.06992681194351041,  # tan(4 deg): hysteretic rubber damping, Br = eta Kr / w at each w
+    "loss_angle_rubber_deg": 4.0,  # rubber loss angle: the chain's over 1-200 Hz (within 0.05 deg)
+    "chain_frequency": 10.0,  # Hz: the chain's reference frequency, |K*| = Kr there
+    # not the truth: the hysteretic loss factor tan(4 deg), Br = eta Kr / w at each w, for the tests of that form
+    "loss_factor": 0.06992681194351041,
     # not the truth: the paper's viscous Br with the same 4 deg at 10 Hz, Kr tan(4 deg) / (2 pi 10 Hz),
     # for the tests of the viscous form
     "Br_viscous": 1.4 * 2.903e5 * 0.06992681194351041 / (2 * 3.141592653589793 * 10.0),  # N*s/m

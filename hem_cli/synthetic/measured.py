@@ -1,7 +1,7 @@
 """A SYNTHETIC "test-rig" dynamic-stiffness sweep of the example mount (for --measured, calibrate).
 
-The nonlinear LP model with the true parameters of EXAMPLE_MOUNT (hysteretic rubber, decoupler
-with contact: stop), at the two usual test regimes, 1-50 Hz at 1 mm and 20-200 Hz at 0.1 mm peak,
+The nonlinear LP model with the true parameters of EXAMPLE_MOUNT (the rubber a Maxwell chain of
+4 deg, decoupler with contact: stop), at the two usual test regimes, 1-50 Hz at 1 mm and 20-200 Hz at 0.1 mm peak,
 25 log-spaced points each, with seeded measurement noise: 1 % (relative, Gaussian) on Kd and
 0.3 deg on the loss angle. `measured_sweep.csv` is the settled state (`core.sweep`);
 `measured_stepped.csv` a stepped-sine test (`core.stepped`, STEPPED: up, 20-cycle dwell, K* over
@@ -28,7 +28,19 @@ def stepped_protocol():
     return Protocol(direction="up", dwell=20, measure=5)
 
 
-def true_params():
+def true_chain():
+    """The example rubber's Maxwell chain: 4 deg, |K*| = Kr at 10 Hz (`core.rubber.fit_loss_angle`)."""
+    import math
+
+    from hem_cli.core.rubber import fit_loss_angle
+
+    m = EXAMPLE_MOUNT
+    return fit_loss_angle(math.radians(m["loss_angle_rubber_deg"]), m["Kr"], m["chain_frequency"]).chain
+
+
+def hysteretic_params():
+    """The example mount with its rubber hysteretic (loss factor tan 4 deg): its truth before the
+    chain, for the tests of that form."""
     from hem_cli.core.lp_model import Decoupler, LPParams
 
     m = EXAMPLE_MOUNT
@@ -36,6 +48,13 @@ def true_params():
                     Ri1=m["Ri1"], Ri2=m["Ri2"],
                     decoupler=Decoupler(Id=m["Id"], Rd1=m["Rd1"], Rd2=m["Rd2"], Ad=m["Ad"], gap=m["gap"], E=m["E"],
                                         gamma=m["gamma"], contact=m["contact"]))
+
+
+def true_params():
+    """The example mount's truth: its rubber the Maxwell chain of 4 deg (`true_chain`)."""
+    from dataclasses import replace
+
+    return replace(hysteretic_params(), loss_factor=None, chain=true_chain())
 
 
 def generate(seed: int = SEED, kd_noise: float = 0.01, phase_noise_deg: float = 0.3, protocol=None, params=None):
