@@ -27,7 +27,8 @@ from hem_cli.errors import InputError
 MAX_BYTES = 2**20
 # Every schema this version reads, and what a file of it is.
 SCHEMAS = {"hem.params/1": "parameter set", "hem.spec/1": "spec", "hem.pipeline/1": "pipeline config",
-           "hem.spring/1": "spring geometry", "hem.study/1": "study"}
+           "hem.spring/1": "spring geometry", "hem.study/1": "study",
+           "hem.track/1": "track drawing", "hem.decoupler/1": "decoupler drawing"}
 
 
 def read_text(path: str | Path, what: str) -> str:
@@ -125,6 +126,22 @@ def _strict_loader():
         StrictLoader.add_implicit_resolver(tag, re.compile(pattern), list(first))
     StrictLoader.add_constructor("tag:yaml.org,2002:int", StrictLoader.construct_yaml_int)
     return StrictLoader
+
+
+def safe_dumper():
+    """A SafeDumper class that quotes every string either YAML 1.1 or the 1.2 core schema would
+    read as something else ('1:50', 'yes' for 1.1; '1e5' for 1.2), so that hem's own files read
+    back the same in hem (`read_yaml`) and in other YAML tools."""
+    import re
+
+    import yaml
+
+    class Dumper(yaml.SafeDumper):
+        pass
+
+    for tag, pattern, first in _CORE_SCALARS:
+        Dumper.add_implicit_resolver(tag, re.compile(pattern), list(first))
+    return Dumper
 
 
 class _Refused(Exception):

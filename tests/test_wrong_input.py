@@ -67,13 +67,14 @@ def test_yaml_scalars_follow_the_core_schema_not_yaml_1_1():
     assert yaml.safe_load("a: 1:50")["a"] == 110  # PyYAML's own loader is left as it is
 
 
-def test_a_sexagesimal_looking_value_is_not_24360(run, tmp_path):
+@pytest.mark.parametrize("value", ["6:46:00", "0x10"])
+def test_a_yaml_1_1_number_is_not_read_as_one(run, tmp_path, value):
     params = tmp_path / "m.yaml"
     text = SHANGGUAN.read_text()
-    params.write_text(re.sub(r"Kr: \{value: [^,]*,", "Kr: {value: 6:46:00,", text))
+    params.write_text(re.sub(r"Kr: \{value: [^,]*,", f"Kr: {{value: {value},", text))
     line = next(i for i, s in enumerate(params.read_text().splitlines(), 1) if "Kr:" in s)
     before = digest(params)
-    refused(run(["params", "validate", params]), f"{params}:{line}", "rubber.Kr: '6:46:00' is not a number")
+    refused(run(["params", "validate", params]), f"{params}:{line}", f"rubber.Kr: '{value}' is not a number")
     assert digest(params) == before
 
 
@@ -238,6 +239,25 @@ def test_check_fails_a_target_read_where_the_mount_cavitates(run, tmp_path, cavi
     assert result.exit_code == 4 and "1 of 3 targets missed (1 at cavitating points): kd-10hz" in result.stderr
 
 
+def test_the_pipeline_report_names_a_target_read_where_the_mount_cavitates(tmp_path, cavitating_sweep):
+    from types import SimpleNamespace
+
+    from hem_cli.cli.report import write_report
+    from hem_cli.cli.sweep_csv import read_sweeps
+    from hem_cli.cli.targets import evaluate_spec, load_spec
+    from hem_cli.params import load_params
+
+    spec = _spec(tmp_path / "spec.yaml", CAVITATION_SPEC.format(own=""))
+    results = evaluate_spec(load_spec(str(spec)), read_sweeps([str(cavitating_sweep)]))
+    report = tmp_path / "report.md"
+    write_report(report, SimpleNamespace(source="p.yaml", base=None, steps=()), load_params(STUDY_MOUNT),
+                 STUDY_MOUNT, [(cavitating_sweep, ["--freq", "4:15"])], [], results, plots=False)
+    rows = {line.split("|")[1].strip(): line for line in report.read_text().splitlines() if line.startswith("| ")}
+    assert "**CAVITATION**" in rows["peak"] and ">= 20 deg" in rows["peak"] and "5 cavitating point(s)" in rows["peak"]
+    assert "**CAVITATION**" in rows["kd-10hz"] and "<= 1100 N/mm" in rows["kd-10hz"]
+    assert rows["kd-5hz"].rstrip().endswith("| pass |")
+
+
 # ------------------------------------------------------------- wording of exit 4
 
 
@@ -256,3 +276,260 @@ def test_params_that_differ_say_differ(run, tmp_path):
     assert result.exit_code == 4
     assert result.stderr == f"hem: differ: {SHANGGUAN} vs {other}: 1 value differs beyond rtol 1e-09\n"
     assert "rubber.Kr: 406.42 N/mm -> 410 N/mm" in result.stdout
+
+
+# ------------------------------------------------------------- options named as typed
+
+
+@pytest.mark.parametrize("options,where,hint", [
+    (["--measure", "1000000000"], "--measure", "fewer --measure cycles"),
+    (["--dwell-time", "1e9s"], "--dwell-time", "a shorter --dwell-time"),
+    (["--dwell", "100000000"], "--dwell", "a shorter --dwell"),
+    (["--measure", "100000000", "--dwell", "100000000"], "--dwell", "a shorter --dwell"),
+])
+def test_a_stepped_test_too_long_names_the_option_typed(run, tmp_path, options, where, hint):
+    out = tmp_path / "s.csv"
+    result = run(["sweep", SHANGGUAN, "--protocol", "stepped", *options, "--freq", "10", "--amplitude", "1mm",
+                  "-o", out])
+    refused(result, where, "the test would march up to", f"hint: {hint}")
+    assert not out.exists()
+
+
+def test_a_stepped_test_too_long_by_its_points_names_points(run):
+    refused(run(["sweep", SHANGGUAN, "--protocol", "stepped", "--freq", "1:100", "--points", "20000",
+                 "--amplitude", "1mm"]), "--points", "the test would march up to 4.1e+09 steps")
+
+
+def test_calibrate_names_the_protocol_option_typed(run, tmp_path, existing_out):
+    before = digest(existing_out)
+    refused(run(["calibrate", SHANGGUAN, "--measured", DATA / "measured_sweep.csv", "--free", "Ii", "--protocol",
+                 "stepped", "--measure", "100000000", "-o", existing_out]), "--measure", "the test would march")
+    assert digest(existing_out) == before
+
+
+@pytest.mark.parametrize("freq,item", [("10,20,", "item 3 of 3"), ("10,,20", "item 2 of 3"), (",10", "item 1 of 2")])
+def test_a_stray_comma_in_a_frequency_list_is_refused(run, freq, item):
+    refused(run(["sweep", SHANGGUAN, "--freq", freq, "--amplitude", "1mm"]), "--freq",
+            f"'{freq}' has an empty item ({item})")
+
+
+# ------------------------------------------------------------- units never guessed
+
+
+@pytest.mark.parametrize("bounds,hint", [("Ap=0.001:0.02", "--bounds Ap=0.001 m^2:0.02 m^2"),
+                                         ("Ap=0.001:", "--bounds Ap=0.001 m^2:"),
+                                         ("Ii=:1e7", "--bounds Ii=:1e7 kg/m^4")])
+def test_calibrate_bounds_without_a_unit_are_refused(run, existing_out, bounds, hint):
+    before = digest(existing_out)
+    name = bounds.split("=")[0]
+    refused(run(["calibrate", SHANGGUAN, "--measured", DATA / "measured_sweep.csv", "--free", name, "--bounds", bounds,
+                 "-o", existing_out]), "--bounds", f"'{bounds}' has no unit", f"hint: write it with its unit, e.g. {hint}")
+    assert digest(existing_out) == before
+
+
+def test_calibrate_bounds_with_units_and_dimensionless_ones_are_read():
+    from hem_cli.cli.calibrate import parse_bounds
+
+    got = parse_bounds(["Ap=10cm^2:0.02 m^2", "Ri1=0:1e9 N*s/m^5", "gamma=1:9"])
+    assert got["Ap"] == pytest.approx((1e-3, 0.02)) and got["Ri1"] == (0.0, 1e9) and got["gamma"] == (1.0, 9.0)
+
+
+def test_fe_bulk_modulus_without_a_unit_is_refused(run, tmp_path):
+    pytest.importorskip("felupe")
+    refused(run(["fe", "stiffness", ROOT / "configs/example-spring.yaml", "--params", STUDY_MOUNT, "--bulk", "2e9"]),
+            "--bulk", "'2e9' has no unit", "hint: write it with its unit, e.g. --bulk 2e9 Pa or --bulk 2GPa")
+
+
+# ------------------------------------------------------------- measured data
+
+
+def _measured_copy(tmp_path, edit=None, extra_line=None):
+    lines = (DATA / "measured_sweep.csv").read_text().splitlines()
+    if edit:
+        number, text = edit
+        lines[number - 1] = text
+    if extra_line:
+        lines.append(lines[extra_line - 1])
+    path = tmp_path / "m.csv"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("command", ["calibrate", "sweep"])
+def test_a_negative_measured_dynamic_stiffness_is_refused_at_read(run, tmp_path, existing_out, command):
+    path = _measured_copy(tmp_path, (4, "1.17704,1,-400,10.2104"))
+    before = digest(existing_out)
+    args = (["calibrate", SHANGGUAN, "--measured", path, "--free", "Ii", "-o", existing_out] if command == "calibrate"
+            else ["sweep", SHANGGUAN, "--freq", "10", "--measured", path])
+    refused(run(args), f"{path}:4", "K_dyn [N/mm] = -400: the dynamic stiffness |K*| must be positive")
+    assert digest(existing_out) == before
+
+
+def test_a_zero_dynamic_stiffness_from_storage_and_loss_is_refused(run, tmp_path):
+    path = tmp_path / "m.csv"
+    path.write_text("frequency [Hz],amplitude [mm],K_storage [N/mm],K_loss [N/mm]\n1,1,400,40\n2,1,0,0\n3,1,420,50\n")
+    refused(run(["calibrate", SHANGGUAN, "--measured", path, "--free", "Ii"]), f"{path}:3",
+            "K_storage [N/mm] = 0, K_loss [N/mm] = 0: the dynamic stiffness |K*| must be positive")
+
+
+def test_a_measured_file_given_twice_is_refused(run, tmp_path, existing_out):
+    before = digest(existing_out)
+    path = DATA / "measured_sweep.csv"
+    refused(run(["calibrate", SHANGGUAN, "--measured", path, "--measured", path, "--free", "Ii", "-o", existing_out]),
+            str(path), "is given twice as --measured", "a copy carries no noise information")
+    assert digest(existing_out) == before
+
+
+def test_a_copied_measured_row_is_refused_naming_both_lines(run, tmp_path):
+    path = _measured_copy(tmp_path, extra_line=7)
+    last = len(path.read_text().splitlines())
+    refused(run(["calibrate", SHANGGUAN, "--measured", path, "--free", "Ii"]), f"{path}:{last}",
+            "the same point exactly as line 7 (frequency, amplitude and K*)")
+
+
+def test_a_noise_floor_of_exact_copies_is_no_estimate_not_zero():
+    import numpy as np
+
+    from hem_cli.core.compare import measured_sweep, noise_floor
+
+    f = np.array([10.0, 10.0, 20.0, 30.0])
+    m = measured_sweep(f, np.full(4, 1e-3), K_dyn=np.array([4e5, 4e5, 4.2e5, 4.4e5]), loss_angle=np.full(4, 10.0))
+    floor = noise_floor(m)
+    assert np.isnan(floor.value) and "exact copies" in floor.method
+    smooth = measured_sweep(np.array([10.0, 20.0, 30.0, 40.0]), np.full(4, 1e-3), K_dyn=np.full(4, 4e5),
+                            loss_angle=np.full(4, 10.0))
+    assert np.isnan(noise_floor(smooth).value) and "no scatter" in noise_floor(smooth).method
+
+
+# ------------------------------------------------------------- a failing compiler
+
+
+@pytest.mark.parametrize("cc,status", [("/bin/false", "exit status 1"), ("/bin/true", "exit status 0 but no binary")])
+def test_a_failing_compiler_is_bad_input_naming_it(run, tmp_path, monkeypatch, cc, status):
+    pytest.importorskip("fmpy")
+    from export_mounts import EXAMPLE, write_set
+
+    params = write_set(tmp_path / "mount.yaml", EXAMPLE)
+    out = tmp_path / "m.fmu"
+    out.write_bytes(b"an old fmu")
+    monkeypatch.setenv("CC", cc)
+    refused(run(["export", "fmu", params, "-o", out]), "export fmu", f"the C compiler {cc} failed ({status})",
+            "hint: set CC to a working C compiler")
+    assert out.read_bytes() == b"an old fmu"
+
+
+def test_a_compiler_that_cannot_run_is_bad_input(run, tmp_path, monkeypatch):
+    pytest.importorskip("fmpy")
+    from export_mounts import EXAMPLE, write_set
+
+    params = write_set(tmp_path / "mount.yaml", EXAMPLE)
+    fake = tmp_path / "cc"
+    fake.write_text("not a program\n")
+    fake.chmod(0o755)  # executable, but no interpreter line: exec fails
+    monkeypatch.setenv("CC", str(fake))
+    refused(run(["export", "fmu", params, "-o", tmp_path / "m.fmu"]), "export fmu", f"the C compiler {fake}")
+    assert not (tmp_path / "m.fmu").exists()
+
+
+# ------------------------------------------------------------- tables for people
+
+
+@pytest.fixture(scope="module")
+def sweep_rows_2mm():
+    """Rows of the example mount's sweep at 2 mm (cavitating from about 7 Hz) and 0.1 mm."""
+    import numpy as np
+
+    from hem_cli.cli.sweep_csv import sweep_rows
+    from hem_cli.core.sweep import sweep
+    from hem_cli.params import cavitation_conditions, load_params, lp_params
+
+    pset = load_params(STUDY_MOUNT)
+    result = sweep(lp_params(pset), np.geomspace(4, 15, 4), np.array([2e-3, 1e-4]))
+    return sweep_rows(result, *cavitation_conditions(pset))
+
+
+def _rendered(renderable, width: int) -> str:
+    import io
+
+    from rich.console import Console
+
+    console = Console(width=width, file=io.StringIO(), record=True)
+    console.print(renderable)
+    return console.export_text()
+
+
+@pytest.mark.parametrize("width,headers", [
+    (80, ["f [Hz]", "X [mm]", "Kd [N/mm]", "loss angle [deg]", "state", "flags"]),
+    (160, ["f [Hz]", "X [mm]", "Kd [N/mm]", "loss angle [deg]", "K' [N/mm]", "K'' [N/mm]", "state", "offset [gap]",
+           "contact [-]", "P1 min [kPa]", "residual [-]", "flags"]),
+])
+def test_the_sweep_table_is_readable_at_its_width(sweep_rows_2mm, width, headers):
+    from hem_cli.cli.render import sweep_table
+
+    rows = list(sweep_rows_2mm)
+    rows[1] = rows[1][:11] + (False,) + rows[1][12:]  # one point not converged: its flag must show
+    text = _rendered(sweep_table(rows, "sweep of mount.yaml (nonlinear)", width), width)
+    lines = text.splitlines()
+    assert max(len(line.rstrip()) for line in lines) <= width
+    header = next(line for line in lines if "f [Hz]" in line)
+    assert [h.strip() for h in header.strip("┃ ").split("┃")] == headers
+    body = [[c.strip() for c in line.strip("│ ").split("│")] for line in lines if line.startswith("│")]
+    first = [cells for cells in body if cells[0]]  # the first line of each row (a flag may wrap)
+    assert len(first) == len(rows)
+    for cells, row in zip(first, rows):  # the numbers are the CSV's, to 4 digits
+        assert cells[:4] == [f"{row[0]:.4g}", f"{row[1]:.4g}", f"{row[4]:.4g}", f"{row[5]:.4g}"]
+        assert cells[headers.index("state")] == row[10]
+    flags = " ".join(" ".join(cells[-1] for cells in body[i:i + 3]) for i in range(len(body)))
+    assert "NOT CONVERGED" in flags and "cavitates" in flags
+    assert sum(row[14] for row in rows) == sum("cavitates" in cells[-1] for cells in body) >= 2
+
+
+def test_hem_sweep_on_a_terminal_of_80_columns(run, monkeypatch):
+    import io
+
+    from rich.console import Console
+
+    monkeypatch.setenv("COLUMNS", "80")
+    assert Console(file=io.StringIO()).width == 80
+    result = run(["sweep", STUDY_MOUNT, "--freq", "4:15", "--points", "4", "--amplitude", "2mm", "--format", "table"])
+    assert result.exit_code == 0, result.stderr
+    assert max(len(line) for line in result.stdout.splitlines()) <= 80
+    assert "loss angle [deg]" in result.stdout and "…" not in result.stdout and "cavitates" in result.stdout
+
+
+def test_check_shows_the_bound_with_its_unit(run, tmp_path):
+    sweep = _sweep_csv(tmp_path / "s.csv", ["5,1,400,20", "10,1,420,30", "20,1,450,25"])
+    spec = _spec(tmp_path / "spec.yaml", "  peak: {quantity: loss_angle, statistic: max, band: '4:25Hz', amplitude: 1mm, "
+                 "min: 25deg}\n  kd: {quantity: K_dyn, at: 10Hz, amplitude: 1mm, target: 410 N/mm, tolerance: 5%}\n")
+    result = run(["check", sweep, "--spec", spec])
+    assert result.exit_code == 0, result.stderr
+    assert re.search(r"│ >= 25 deg +│", result.stdout) and re.search(r"│ = 410 \+- 5% N/mm +│", result.stdout)
+
+
+def test_calibrate_tables_carry_units(run, tmp_path):
+    result = run(["calibrate", STUDY_MOUNT, "--measured", DATA / "measured_sweep.csv", "--free", "Ap,Kr", "--linear",
+                  "--max-nfev", "20", "-o", tmp_path / "cal.yaml"])
+    assert result.exit_code in (0, 4), result.stderr
+    from hem_cli.params import load_params
+
+    start = load_params(STUDY_MOUNT).value("chamber.Ap")
+    assert f"{start * 1e6:.6g} mm^2" in result.stderr  # Ap in mm^2, as hem params show has it
+    assert re.search(r"│ +Kr │ +[0-9.]+ N/mm │ +[0-9.]+ N/mm │ +[0-9.]+ N/mm │", result.stderr)
+    assert re.search(r"│ +1 mm │ +25 │", result.stderr) and re.search(r"│ +0\.1 mm │ +25 │", result.stderr)
+
+
+def test_hems_own_yaml_reads_back_the_same_in_hem_and_in_yaml_1_1():
+    import yaml
+
+    from hem_cli.params import dump_params, load_params, parse_params_text
+    from hem_cli.yamlio import read_yaml
+
+    pset = load_params(SHANGGUAN)
+    text = SHANGGUAN.read_text().replace("name: shangguan2006", "name: '1:50'")
+    tricky = parse_params_text(re.sub(r"description: [^\n]*", "description: '1e5'", text, count=1), source="t.yaml")
+    assert tricky.text["mount.name"] == "1:50" and tricky.text["mount.description"] == "1e5"
+    dumped = dump_params(tricky)
+    assert parse_params_text(dumped, source="d.yaml") == tricky
+    assert "'1:50'" in dumped and "'1e5'" in dumped  # quoted: YAML 1.1 and 1.2 would read numbers
+    assert yaml.safe_load(dumped) == read_yaml(dumped, "d.yaml")[0]
+    assert parse_params_text(dump_params(pset), source="p.yaml") == pset

@@ -9,7 +9,8 @@ import typer
 from hem_cli.cli.common import (FormatOption, OutOption, PlotOption, UnitOption, check_outputs, command_line,
                                 emit_set, existing_file, inputs_of, parse_units_option, stderr_console, warn)
 from hem_cli.cli.protocol import (Direction, DirectionOption, DwellOption, DwellTimeOption, MeasureOption,
-                                  ProtocolName, StartOffsetOption, protocol_of, read_protocol_line)
+                                  ProtocolName, StartOffsetOption, length_named_as_typed, protocol_of,
+                                  read_protocol_line)
 from hem_cli.errors import InputError, NotTrustworthy
 
 
@@ -26,12 +27,13 @@ def split_list(values: List[str] | None) -> list[str]:
 
 
 def parse_bounds(values: List[str] | None, contact: str = "resistance") -> dict[str, tuple[float, float]]:
-    """--bounds NAME=LO:HI (units allowed on either end; either end may be empty) -> {short name: (lo, hi)} SI."""
+    """--bounds NAME=LO:HI (a unit on hi applies to a bare lo; either end may be empty) -> {short name:
+    (lo, hi)} SI. A dimensional bound without a unit is refused: units are never guessed."""
     import math
 
     from hem_cli.core.calibrate import FREE_KEYS, free_name
     from hem_cli.params import E_UNIT, QUANTITY_KEYS
-    from hem_cli.units import parse_option, parse_option_range
+    from hem_cli.units import DIMENSIONLESS, parse_option, parse_option_range
 
     out: dict[str, tuple[float, float]] = {}
     for item in split_list(values):
@@ -45,14 +47,22 @@ def parse_bounds(values: List[str] | None, contact: str = "resistance") -> dict[
         key = FREE_KEYS[short]
         unit = E_UNIT[contact] if key == "decoupler.E" else QUANTITY_KEYS[key]
         lo_s, hi_s = (s.strip() for s in rng.split(":", 1))
-        rule = dict(where=f"--bounds {short}", bare=unit, sign="non-negative", example=f"{short}=LO:HI with units")
-        if lo_s and hi_s:
-            lo, hi = parse_option_range(rng, unit, **rule)
-        else:  # an open end: 0 below, no limit above
-            lo = parse_option(lo_s, unit, **rule) if lo_s else 0.0
-            hi = parse_option(hi_s, unit, **rule) if hi_s else math.inf
-            if not lo < hi:
-                raise InputError(f"range '{rng}' is empty: lo must be below hi", where=rule["where"])
+        rule = dict(where=f"--bounds {short}", sign="non-negative", example=f"{short}=LO:HI with units",
+                    bare=DIMENSIONLESS if unit == DIMENSIONLESS else None)  # units are never guessed
+        try:
+            if lo_s and hi_s:
+                lo, hi = parse_option_range(rng, unit, **rule)
+            else:  # an open end: 0 below, no limit above
+                lo = parse_option(lo_s, unit, **rule) if lo_s else 0.0
+                hi = parse_option(hi_s, unit, **rule) if hi_s else math.inf
+        except InputError as exc:
+            if not exc.what.endswith("has no unit"):
+                raise
+            raise InputError(f"'{item}' has no unit", where="--bounds",
+                             hint=f"write it with its unit, e.g. --bounds {short}="
+                                  f"{lo_s and f'{lo_s} {unit}'}:{hi_s and f'{hi_s} {unit}'}") from None
+        if not lo < hi:
+            raise InputError(f"range '{rng}' is empty: lo must be below hi", where=rule["where"])
         out[short] = (lo, hi)
     return out
 
@@ -99,7 +109,7 @@ def calibrate_command(
     Stepped: hem calibrate mount.yaml --measured data/measured_stepped.csv --free Ii,Ri1,C1,Ap -o mount.yaml
     """
     from hem_cli.cli.lp_input import linear_warning, load_model
-    from hem_cli.cli.sweep_csv import MAX_POINTS, read_measured
+    from hem_cli.cli.sweep_csv import MAX_POINTS, read_measured, refuse_exact_copies
     from hem_cli.core.calibrate import FREE_KEYS, SteppedModel, free_name, calibrate, combine
     from hem_cli.params import entry, merge, provenance_record
     from hem_cli.units import check_count
@@ -122,19 +132,21 @@ def calibrate_command(
     if sum(len(m.frequency) for m in sweeps) > MAX_POINTS:
         raise InputError(f"{sum(len(m.frequency) for m in sweeps)} measured points in all; at most {MAX_POINTS}, "
                          "as in one model sweep", where="--measured", hint="calibrate against fewer points")
+    refuse_exact_copies(measured, sweeps)
     pset, model = load_model(params)
     contact = model.decoupler.contact if model.decoupler is not None else "resistance"
     given_bounds = parse_bounds(bounds, contact)
 
     dropped = linear_warning(model) if linear else None
     data = combine(sweeps)
-    result = calibrate(model, data, names, bounds=given_bounds, linear=linear, max_nfev=max_nfev, noise=noise_floor,
-                       model=None if rig is None else SteppedModel(data, rig))
+    with length_named_as_typed(rig, dwell, dwell_time, measure, float(max(data.frequency)), "--measured"):
+        result = calibrate(model, data, names, bounds=given_bounds, linear=linear, max_nfev=max_nfev,
+                           noise=noise_floor, model=None if rig is None else SteppedModel(data, rig))
 
     for w in ((dropped,) if dropped else ()) + tuple(result.warnings):
         warn(w)
     console = stderr_console()
-    render_report(result, console, measured)
+    render_report(result, console, measured, pset)
     if plot:
         from hem_cli.plots.calibrate import plot_calibration
 
@@ -226,10 +238,14 @@ def quality_of(result) -> dict:
     }
 
 
-def render_report(result, console, measured_paths) -> None:
+def render_report(result, console, measured_paths, pset=None) -> None:
+    """The calibration's tables on `console`: each parameter before and after with its standard
+    error, in the parameter's display unit (that of `hem params show`; decoupler.E by the contact
+    law of `pset`), the correlations, and the residuals and errors per amplitude."""
     from rich.table import Table
 
-    from hem_cli.cli.render import errors_table
+    from hem_cli.cli.render import display_unit, errors_table, shown
+    from hem_cli.core.calibrate import FREE_KEYS
 
     table = Table(title=f"calibration against {', '.join(measured_paths)}: {result.n_points} points, rms residual "
                         f"{100 * result.rms_rel_start:.3g} % -> {100 * result.rms_rel:.3g} %, {result.nfev} model evaluations",
@@ -238,9 +254,12 @@ def render_report(result, console, measured_paths) -> None:
         table.add_column(column, justify="right")
     for e in result.estimates:
         status = ("ok" + (" (at bound)" if e.at_bound else "")) if e.determined else "undetermined: held"
-        se = "-" if e.stderr != e.stderr else f"{e.stderr:.3g}"
+        unit = display_unit(FREE_KEYS[e.name], pset)
+        suffix = "" if unit in ("1", "") else f" {unit}"
+        se = "-" if e.stderr != e.stderr else f"{shown(e.stderr, unit, 3)}{suffix}"
         rel = "-" if e.stderr != e.stderr else f"{100 * e.rel_stderr:.3g} %"
-        table.add_row(e.name, f"{e.start:.6g}", f"{e.value:.6g}", se, rel, status)
+        table.add_row(e.name, f"{shown(e.start, unit, 6)}{suffix}", f"{shown(e.value, unit, 6)}{suffix}", se, rel,
+                      status)
     console.print(table)
     for e in result.undetermined:
         console.print(f"{e.name} cannot be determined: {e.reason}")
@@ -253,10 +272,10 @@ def render_report(result, console, measured_paths) -> None:
             corr.add_row(n, *[f"{x:+.3f}" for x in row])
         console.print(corr)
     res = Table(title="residuals |K_model - K_meas| / |K_meas| per amplitude", title_justify="left")
-    for column in ("amplitude [mm]", "n", "rms before", "rms after", "max after"):
+    for column in ("amplitude", "n", "rms before", "rms after", "max after"):
         res.add_column(column, justify="right")
     for r in result.residuals:
-        res.add_row(f"{r.amplitude * 1e3:g}", str(r.n), f"{100 * r.rms_before:.3g} %", f"{100 * r.rms_after:.3g} %",
+        res.add_row(f"{r.amplitude * 1e3:g} mm", str(r.n), f"{100 * r.rms_before:.3g} %", f"{100 * r.rms_after:.3g} %",
                     f"{100 * r.max_after:.3g} %")
     console.print(res)
     console.print(errors_table(result.errors_before, "errors before calibration"))

@@ -1,4 +1,9 @@
-"""`hem fe stiffness|chamber`: the rig tests of the rubber spring done by FE (extra [fe], felupe).
+"""`hem fe stiffness|chamber|track|decoupler`: FE estimates from drawings (extra [fe]).
+
+`fe track` and `fe decoupler` solve the oscillating duct flow on their cross-sections
+(`hem_cli.fe.section`, scikit-fem) and fit the LP constants (`hem_cli.fe.track`, `.decoupler`).
+The rest of this docstring is about `fe stiffness|chamber`: the rig tests of the rubber spring
+done by FE (felupe).
 
 Each command runs the FE load case of `hem_cli.fe` on the spring's geometry YAML with the set's
 `rubber.ogden` constants, writes the curve a rig would record as CSV, and then evaluates it with
@@ -29,8 +34,9 @@ from hem_cli.cli.stiffness_result import AT_FREQUENCY_HELP, DAMPING_HELP, LOSS_A
 from hem_cli.errors import InputError
 
 app = typer.Typer(cls=HemGroup, no_args_is_help=True,
-                  help="Finite-element estimates of the rubber spring (felupe, axisymmetric): Ks, C1, Ap.\n\n"
-                       "Needs felupe, the \\[fe] extra: pip install 'hem-cli\\[fe]'.")
+                  help="Finite-element estimates from drawings: the rubber spring (felupe, axisymmetric): Ks, C1, Ap, also at a preload; "
+                       "the inertia track and the decoupler (scikit-fem, on their sections): Ii, Ri1, Ri2, Id, Rd1, Rd2.\n\n"
+                       "Needs the \\[fe] extra: pip install 'hem-cli\\[fe]'.")
 
 MAX_ELEMENTS = 20_000  # elements of one FE mesh: about 1.5 GB of RSS (Q2), 2 minutes a load step
 MAX_STEPS = 1000  # --steps, --pressure-steps: each is a Newton solve on the whole mesh
@@ -48,6 +54,7 @@ ConvergenceOption = typer.Option(False, "--convergence", help="Mesh study: run -
 LevelsOption = typer.Option(2, "--levels", help="Mesh levels of --convergence: 2 or 3 (element size halved each).")
 BulkOption = typer.Option(None, "--bulk", help="Bulk modulus of the rubber, e.g. 2GPa (default: the FE core's 2 GPa, nu ~ 0.4999).")
 OrderOption = typer.Option(2, "--order", help="Element order: 2 = nine-node quads Q2/P0, 1 = four-node Q1/P0.")
+PreloadOption = typer.Option(None, "--preload", help="Static load the mount carries, e.g. 2000N (default: the set's mount.preload, if any): the results are the tangents at the static deflection under it (found on a stiffness run that passes it).")
 CutbacksOption = typer.Option(6, "--max-cutbacks", help=f"Halvings of a failed load increment before giving up (exit 4); 0..{MAX_CUTBACKS}.")
 
 
@@ -164,8 +171,12 @@ def write_csv(path: str, header: str, columns, comment: str) -> None:
 
 def _describe(result, geom) -> str:
     m = result.mesh
-    return (f"FE (felupe) of {geom.name}: {m.element}, element size {m.element_size * 1e3:.4g} mm, "
+    text = (f"FE (felupe) of {geom.name}: {m.element}, element size {m.element_size * 1e3:.4g} mm, "
             f"{m.nodes} nodes, {m.elements} elements, bulk modulus {result.bulk_modulus / 1e9:.4g} GPa")
+    if result.preload_displacement:
+        text += (f", from the insert held at its static deflection {result.preload_displacement * 1e3:.6g} mm "
+                 f"carrying {result.preload_force:.6g} N (the preload); values are changes from that state")
+    return text
 
 
 def _plot_scale(result, geom) -> float:
@@ -202,7 +213,13 @@ def _fe_kwargs(bulk: Optional[str], max_cutbacks: int, order: int, levels: int) 
     check_count(levels, where="--levels", lo=2, hi=3)
     kwargs = {"max_cutbacks": check_count(max_cutbacks, where="--max-cutbacks", lo=0, hi=MAX_CUTBACKS), "order": order}
     if bulk is not None:
-        kwargs["bulk"] = parse_option(bulk, "Pa", where="--bulk", bare="Pa", sign="positive", example="2GPa")
+        try:  # a bare number is refused: units are never guessed
+            kwargs["bulk"] = parse_option(bulk, "Pa", where="--bulk", sign="positive", example="--bulk 2GPa")
+        except InputError as exc:
+            if not exc.what.endswith("has no unit"):
+                raise
+            raise InputError(exc.what, where="--bulk", hint=f"write it with its unit, e.g. --bulk {bulk} Pa or "
+                             "--bulk 2GPa") from None
     return kwargs
 
 
@@ -211,6 +228,22 @@ def _positive_load(text: str, unit: str, where: str, example: str) -> float:
     from hem_cli.units import parse_option
 
     return parse_option(text, unit, where=where, bare=unit, sign="non-zero", example=example)
+
+
+def _preload(text: Optional[str], pset) -> tuple[Optional[float], Optional[str]]:
+    """(preload [N], where it came from): --preload, else the set's mount.preload, else None."""
+    from hem_cli.units import parse_option
+
+    if text is not None:
+        return parse_option(text, "N", where="--preload", sign="non-zero", example="2000N"), "--preload"
+    value = pset.value("mount.preload")
+    return (float(value), "mount.preload") if value else (None, None)
+
+
+def _preload_quality(preload: float, source: str, x0: float) -> dict:
+    return {"force": preload, "from": source, "static_deflection": x0,
+            "method": "static deflection x0 where the FE stiffness curve (p = 0) carries the preload (PCHIP), "
+                      "then the load case from the insert held at x0; results are tangents there"}
 
 
 def _steps(value: int, where: str) -> int:
@@ -234,6 +267,7 @@ def fe_stiffness_command(
     bulk: Optional[str] = BulkOption,
     order: int = OrderOption,
     max_cutbacks: int = CutbacksOption,
+    preload: Optional[str] = PreloadOption,
     csv: Optional[str] = typer.Option(None, "--csv", help="Write the force-displacement curve here (default: next to -o as STEM-fe-stiffness.csv; none with stdout)."),
     window: Optional[str] = typer.Option(None, "--range", help="Displacement window lo:hi of the least-squares line, e.g. 0:2mm (default: the whole stroke)."),
     at: Optional[str] = typer.Option(None, "--at", help="Ks = tangent at this displacement, e.g. 2mm."),
@@ -259,6 +293,8 @@ def fe_stiffness_command(
     --convergence also the Richardson-extrapolated Ks and the estimated discretisation error.
     --plot FILE.png: the deformed section over the undeformed mesh; FILE-curves.png: the curve.
     A Newton failure after --max-cutbacks halvings exits 4 naming the load step.
+    With --preload (or the set's mount.preload) Ks is the tangent at the static deflection under
+    that load, found on a stiffness run that passes it (--stroke, --range, --at, --at-force unused).
 
     Example:
 
@@ -278,17 +314,28 @@ def fe_stiffness_command(
     opts = parse_options(window, at, at_force, loss_angle, at_frequency, damping)
     check_dynamics_options(factor, loss_factor, opts)
     geom, mu, alpha, pset = _start(geometry, params, needs_cavity=False)
-    check_stroke(x_max, stroke, geom)
+    load, load_from = _preload(preload, pset)
+    if load is not None:
+        if window or at or at_force:
+            raise InputError("a preload is the operating point: give --preload or --range/--at/--at-force, not both",
+                             where=load_from, hint="Ks at the preload is the tangent at its static deflection")
+        opts["at_force"] = load
+    else:
+        check_stroke(x_max, stroke, geom)
     from hem_cli.fe.convergence import study_meshes
-    from hem_cli.fe.model import fe_stiffness
+    from hem_cli.fe.model import fe_stiffness, static_deflection
 
     meshes = study_meshes(geom, mesh_spec, levels) if convergence else [mesh_spec]
     check_meshes(geom, meshes)
     csv_path = default_csv(out, csv, "fe-stiffness")
     source = csv_path or f"{geometry} (FE)"
-    runs, fits = [], []
+    runs, fits, x0 = [], [], None
     for m in meshes:
-        run = fe_stiffness(geom, mu, alpha, x_max, mesh=m, steps=steps, **kwargs)
+        if load is not None:
+            x0, run = static_deflection(geom, mu, alpha, load, mesh=m, steps=steps, **kwargs)
+            x_max = float(run.displacement[-1])
+        else:
+            run = fe_stiffness(geom, mu, alpha, x_max, mesh=m, steps=steps, **kwargs)
         runs.append(run)
         try:
             fits.append(static_stiffness(run.displacement, run.force, window=opts["window"], at=opts["at"],
@@ -306,6 +353,8 @@ def fe_stiffness_command(
     uncertainty["rubber.Ks"] = ("the stderr is the least-squares slope's over the FE curve (its nonlinearity), not the "
                                 "discretisation error" + ("; see quality.convergence" if study else "; run with --convergence"))
     quality = {**quality_of(ks, dyn), "fe": fe_quality(run)}
+    if load is not None:
+        quality["preload"] = _preload_quality(load, load_from, x0)
     if study:
         quality["convergence"] = study
     extra = {}
@@ -316,7 +365,9 @@ def fe_stiffness_command(
     record = provenance_record(
         command_line(ctx),
         inputs=inputs_of(geometry),
-        method=f"{_describe(run, geom)}; stroke {x_max * 1e3:.6g} mm in {steps} steps; Ks: " + method_of(ks, dyn),
+        method=f"{_describe(run, geom)}; stroke {x_max * 1e3:.6g} mm in {steps} steps; "
+               + (f"preload {load:.6g} N ({load_from}) at the static deflection {x0 * 1e3:.6g} mm; " if load is not None else "")
+               + "Ks: " + method_of(ks, dyn),
         quality=quality,
         warnings=tuple(warnings),
         uncertainty=uncertainty,
@@ -354,6 +405,7 @@ def fe_chamber_command(
     bulk: Optional[str] = BulkOption,
     order: int = OrderOption,
     max_cutbacks: int = CutbacksOption,
+    preload: Optional[str] = PreloadOption,
     pv_csv: Optional[str] = typer.Option(None, "--pv-csv", help="Write the P-V curve here (default: next to -o as STEM-fe-pv.csv; none with stdout)."),
     piston_csv: Optional[str] = typer.Option(None, "--piston-csv", help="Write the piston curve here (default: next to -o as STEM-fe-piston.csv)."),
     window: Optional[str] = typer.Option(None, "--range", help="Pressure window lo:hi of the line for C1, e.g. 0:50kPa (default: all steps)."),
@@ -375,6 +427,8 @@ def fe_chamber_command(
     --mesh, --convergence (Richardson values and errors of C1 and Ap in the provenance record's
     quality, a table on stderr) and exit 4 on a Newton failure as for `hem fe stiffness`.
     --plot FILE.png: the section deformed by the pressure; FILE-curves.png: the P-V and Ap curves.
+    With --preload (or the set's mount.preload) both runs start from the insert held at the static
+    deflection under that load, so C1 and Ap are those of the preloaded shape.
 
     Example:
 
@@ -400,18 +454,21 @@ def fe_chamber_command(
     win, at_pa, md = pressure_window(window, at, min_displacement)
     geom, mu, alpha, pset = _start(geometry, params, needs_cavity=True)
     check_stroke(x_max, stroke, geom)
+    load, load_from = _preload(preload, pset)
     from hem_cli.fe.convergence import study_meshes
-    from hem_cli.fe.model import fe_chamber
+    from hem_cli.fe.model import fe_chamber, static_deflection
 
     meshes = study_meshes(geom, mesh_spec, levels) if convergence else [mesh_spec]
     check_meshes(geom, meshes)
     pv_path = default_csv(out, pv_csv, "fe-pv")
     ap_path = default_csv(out, piston_csv, "fe-piston")
     pv_source, ap_source = pv_path or f"{geometry} (FE P-V)", ap_path or f"{geometry} (FE piston)"
-    pvs, pistons, c1s, aps = [], [], [], []
+    pvs, pistons, c1s, aps, x0 = [], [], [], [], 0.0
     for m in meshes:
+        if load is not None:
+            x0, _ = static_deflection(geom, mu, alpha, load, mesh=m, steps=steps, **kwargs)
         pv, piston = fe_chamber(geom, mu, alpha, pressure=p_max, stroke=x_max, mesh=m, steps=pressure_steps,
-                                piston_steps=steps, **kwargs)
+                                piston_steps=steps, preload_displacement=x0, **kwargs)
         pvs.append(pv)
         pistons.append(piston)
         c1s.append(chamber_compliance(pv.pressure, pv.volume, window=win, at=at_pa, source=pv_source))
@@ -449,6 +506,8 @@ def fe_chamber_command(
         "Ap": {**piston_quality(ap, ap_source), "force_route": _force_route(pv)},
         "fe": {"pv": fe_quality(pv), "piston": fe_quality(piston)},
     }
+    if load is not None:
+        quality["preload"] = _preload_quality(load, load_from, x0)
     if study:
         quality["convergence"] = study
     warnings = list(pv.warnings) + list(piston.warnings) + list(c1.warnings) + list(ap.warnings)
@@ -464,7 +523,7 @@ def fe_chamber_command(
                   "computed, not measured")
     if pv_path or ap_path:
         extra["data"] = inputs_of(pv_path, ap_path)
-    methods = [f"{_describe(pv, geom)}",
+    methods = [f"{_describe(pv, geom)}" + (f" (preload from {load_from})" if load is not None else ""),
                f"P-V run 0..{p_max * 1e-3:.6g} kPa in {pressure_steps} steps, insert held; C1 " + compliance_method(c1, None),
                f"piston run 0..{x_max * 1e3:.6g} mm in {steps} steps at zero pressure; Ap = mean of V_r/x_r over "
                f"|x_r| >= {ap.min_displacement * 1e3:.6g} mm",
@@ -495,3 +554,386 @@ def fe_chamber_command(
 def _force_route(pv) -> float:
     """Ap [m^2] by reciprocity: force on the held insert per chamber pressure (final step)."""
     return float(pv.force[-1] / pv.pressure[-1])
+
+
+# ------------------------------------------------------------- hem fe track / decoupler (scikit-fem)
+
+
+SECTION_MESH_HELP = "Section mesh: coarse, medium or fine (each halves the element sizes; medium: 0.1 % against the closed forms)."
+MAX_POINTS = 2000  # --points of --impedance: each is one sparse solve
+
+
+def _fluid(pset) -> tuple[float, float]:
+    """fluid.density [kg/m^3] and fluid.viscosity [Pa*s] of the set."""
+    for key in ("fluid.density", "fluid.viscosity"):
+        if not pset.has(key):
+            raise InputError("missing", where=key, hint="set the fluid in the parameter set, e.g. fluid: {density: "
+                             "1070 kg/m^3, viscosity: 5 mPa*s}")
+    rho, mu = pset.require("fluid.density"), pset.require("fluid.viscosity")
+    if not (rho > 0 and mu > 0):
+        raise InputError("must be positive", where="fluid.density" if not rho > 0 else "fluid.viscosity")
+    return rho, mu
+
+
+def _section_level(mesh: str) -> str:
+    from hem_cli.fe.section_mesh import LEVELS
+
+    if mesh not in LEVELS:
+        raise InputError(f"unknown mesh '{mesh}'", where="--mesh", hint=f"use {', '.join(LEVELS)}")
+    return mesh
+
+
+def _band_options(band: Optional[str], at: Optional[str]):
+    from hem_cli.units import parse_frequency, parse_frequency_range
+
+    if band is not None and at is not None:
+        raise InputError("give --band or --at, not both", where="--at")
+    return (parse_frequency_range(band, where="--band") if band else None,
+            parse_frequency(at, where="--at") if at else None)
+
+
+def _impedance_grid(freq: str, points: int):
+    import numpy as np
+
+    from hem_cli.units import check_count, parse_frequency_range
+
+    lo, hi = parse_frequency_range(freq, where="--freq")
+    check_count(points, where="--points", lo=2, hi=MAX_POINTS)
+    return np.linspace(lo, hi, points)
+
+
+def _scikit_fem() -> None:
+    try:
+        import skfem  # noqa: F401
+    except ImportError:
+        raise InputError("scikit-fem is not installed", hint="pip install 'hem-cli[fe]'") from None
+
+
+def _fit_quality(fit, *, kind: str) -> dict:
+    return {"band": list(fit.band), "fit": "relative least squares of R + i w I to Z(w), equal weight per frequency"
+            if fit.band[1] > fit.band[0] else "at one frequency", "misfit": fit.misfit, "kind": kind}
+
+
+@app.command("track")
+def fe_track_command(
+    ctx: typer.Context,
+    track: str = typer.Argument(..., metavar="TRACK.yaml", help="Inertia-track drawing (schema hem.track/1), e.g. configs/example-track.yaml."),
+    band: Optional[str] = typer.Option(None, "--band", help="Fit Ii and Ri1 over this band lo:hi, e.g. 5:20Hz (default: [f_t/2, 2 f_t] around the track's resonance with the set's C1, C2)."),
+    at: Optional[str] = typer.Option(None, "--at", help="Ii and Ri1 of Z(w) at this one frequency, e.g. 10Hz."),
+    stroke: str = typer.Option("1mm", "--stroke", help="Displacement amplitude whose peak track velocity decides laminar or turbulent wall friction (needs chamber.C1, C2, Ap), e.g. 1mm."),
+    velocity: Optional[str] = typer.Option(None, "--velocity", help="Peak mean track velocity for that check instead of --stroke, e.g. 2.5m/s."),
+    impedance: Optional[str] = typer.Option(None, "--impedance", help="Write R(w), I(w) of the duct itself (no end corrections, no minor losses) to this CSV."),
+    freq: str = typer.Option("1:200", "--freq", help="Frequency range lo:hi of --impedance and --plot (a bare number is Hz)."),
+    points: int = typer.Option(50, "--points", help=f"Frequencies of --impedance and --plot, evenly spaced (2..{MAX_POINTS})."),
+    mesh: str = typer.Option("medium", "--mesh", help=SECTION_MESH_HELP),
+    params: Optional[str] = ParamsOption,
+    out: Optional[str] = OutOption,
+    fmt=FormatOption,
+    plot: Optional[str] = PlotOption,
+) -> None:
+    """Inertia track by FE on its cross-section; writes inertia_track.Ii, Ri1, Ri2.
+
+    Oscillating laminar flow on the section (P2 triangles, scikit-fem, the mesh graded to the
+    Stokes layer of the highest frequency): -mu lap(u) + i w rho u = G, u = 0 on the wall,
+    Q = integral of u, Z'(w) = G/Q, so R(w) = Re Z' L and I(w) = Im Z' L / w, with the set's
+    fluid.density and fluid.viscosity. Ri1 and the duct's inertance are fitted to Z(w) over
+    --band (default: around the track's resonance with the set's C1 and C2) or taken at --at;
+    Ii adds an end correction of 0.8216 equivalent radii per open end. Ri2 = rho sum(K) / (2 A^2)
+    from the drawing's entry, exit and bend loss coefficients, plus turbulent wall friction
+    where the peak velocity at --stroke (or --velocity) makes the flow turbulent. The provenance
+    record states the band, the fit's misfit, the velocity and Reynolds numbers, and what the
+    constant LP parameters miss of Z(w) over 1-50 Hz.
+
+    Example:
+
+      hem fe track configs/example-track.yaml --params mount.yaml --impedance Z.csv --plot Z.png -o mount.yaml
+    """
+    from hem_cli.params import entry, merge, provenance_record
+    from hem_cli.units import parse_option
+
+    check_outputs({"-o/--out": out, "--plot": plot, "--impedance": impedance}, {"TRACK.yaml": track, "--params": params},
+                  in_place="--params")
+    level = _section_level(mesh)
+    fit_band, at_f = _band_options(band, at)
+    grid = _impedance_grid(freq, points)
+    x = parse_option(stroke, "m", where="--stroke", sign="positive", example="1mm")
+    v = parse_option(velocity, "m/s", where="--velocity", sign="positive", example="2.5m/s") if velocity else None
+    _scikit_fem()
+    from hem_cli.fe.drawings import load_track
+    from hem_cli.fe.track import Drive, fit_track, lp_form_error, track_impedance
+
+    drawing = load_track(track)
+    pset = read_input_set(params)
+    rho, mu = _fluid(pset)
+    chambers = {k: pset.value(f"chamber.{k}") for k in ("C1", "C2", "Ap")}
+    if fit_band is None and at_f is None and (chambers["C1"] is None or chambers["C2"] is None):
+        raise InputError("no fit band: the set has no chamber.C1 and C2 for the track's resonance", where="--band",
+                         hint="give --band 5:20Hz or --at 10Hz, or a set with the chambers (hem chamber writes them)")
+    drive = None
+    warnings = []
+    if v is None:
+        if None in chambers.values():
+            missing = [k for k, val in chambers.items() if val is None]
+            warnings.append(f"no chamber.{missing[0]} in the set: the peak track velocity is unknown, the flow is "
+                            "taken as laminar (give --velocity, or a set with C1, C2 and Ap)")
+        else:
+            drive = Drive(chambers["C1"], chambers["C2"], chambers["Ap"], x)
+    fit = fit_track(drawing, rho, mu, band=fit_band, at=at_f, C1=chambers["C1"], C2=chambers["C2"],
+                    velocity=v, drive=drive, level=level)
+    lp_loss = lp_form_error(drawing, fit, rho, mu, level=level)
+    if fit.misfit > 0.1:
+        warnings.append(f"constant Ii, Ri1 miss Z(w) by up to {100 * fit.misfit:.3g} % over the band "
+                        f"{fit.band[0]:.4g}-{fit.band[1]:.4g} Hz: the LP model holds the track only roughly there")
+    if fit.turbulent:
+        warnings.append(f"the flow is turbulent at its peak velocity {fit.velocity:.3g} m/s (Re {fit.reynolds:.4g}, "
+                        f"Stokes-layer Re {fit.reynolds_stokes:.4g}): Ri2 holds the turbulent wall friction "
+                        "quasi-steadily (Blasius)")
+    sec = drawing.section
+    if fit.velocity is None:
+        velocity_from = "none given: laminar assumed"
+    elif drive is not None:
+        velocity_from = (f"the LP model's peak track velocity at a {x * 1e3:.4g} mm stroke over the band (harmonic balance, "
+                         "decoupler blocked)")
+    else:
+        velocity_from = "--velocity"
+    updates = {"inertia_track.Ii": entry(fit.Ii, "inertia_track.Ii", stderr=fit.se_Ii),
+               "inertia_track.Ri1": entry(fit.Ri1, "inertia_track.Ri1", stderr=fit.se_Ri1),
+               "inertia_track.Ri2": entry(fit.Ri2, "inertia_track.Ri2")}
+    form = "the spread of the constant-parameter form over the band (least squares), not a discretisation error"
+    uncertainty = {"inertia_track.Ii": form if fit.band[1] > fit.band[0] else "one frequency: no fit, no stderr",
+                   "inertia_track.Ri1": form if fit.band[1] > fit.band[0] else "one frequency: no fit, no stderr",
+                   "inertia_track.Ri2": "loss coefficients from handbook tables (about 20 %), no stderr"}
+    quality = {
+        **_fit_quality(fit, kind="inertia track"), "band_from": fit.band_from, "f_t": fit.f_t,
+        "section": sec.describe(), "area": sec.area, "hydraulic_diameter": sec.hydraulic_diameter,
+        "length": drawing.length, "length_from": drawing.length_from,
+        "I_duct": fit.I_duct, "I_rho_L_over_A": rho * drawing.length / sec.area,
+        "end_correction": {"per_end": fit.end_length, "ends": 2, "Ii_added": fit.I_ends,
+                           "rule": "0.8216 sqrt(A/pi) per flanged open end (Norris & Sheng 1989)"},
+        "Ri2": {"minor": fit.Ri2_minor, "friction": fit.Ri2_friction, "K_entry": drawing.K_entry,
+                "K_exit": drawing.K_exit, "K_bends": [b.K for b in drawing.bends], "K_total": fit.K_total},
+        "flow": {"velocity": fit.velocity, "velocity_from": velocity_from, "reynolds": fit.reynolds,
+                 "reynolds_stokes": fit.reynolds_stokes, "turbulent": fit.turbulent},
+        "lp_form_error": lp_loss,
+        "mesh": {"level": level, "elements": fit.impedance.elements, "dofs": fit.impedance.dofs,
+                 "wall_size": fit.impedance.wall_size, "element": "P2 triangles (scikit-fem)"},
+    }
+    extra = {}
+    curve = None
+    if impedance or plot:
+        curve = track_impedance(drawing, grid, rho, mu, level=level)
+    if impedance:
+        write_csv(impedance, "frequency [Hz],R [N*s/m^5],I [kg/m^4]", (curve.frequency, curve.R, curve.I),
+                  f"FE (scikit-fem, P2, {level} mesh, {curve.elements} elements) of {drawing.name}: {sec.describe()}, "
+                  f"length {drawing.length * 1e3:.6g} mm; the duct itself, no end corrections or minor losses; computed, "
+                  "not measured")
+        extra["data"] = inputs_of(impedance)
+    record = provenance_record(
+        command_line(ctx),
+        inputs=inputs_of(track),
+        method=(f"oscillating laminar flow on the section ({sec.describe()}) by FE, P2 triangles, {level} mesh; "
+                f"Z = Z' L, L = {drawing.length * 1e3:.6g} mm ({drawing.length_from}); fluid {rho:.6g} kg/m^3, "
+                f"{mu * 1e3:.6g} mPa*s; Ri1, I_duct fitted over {fit.band_from}; Ii = I_duct + 2 end corrections; "
+                f"Ri2 = rho sum(K)/(2 A^2) (K = {fit.K_total:.4g}) + turbulent wall friction where turbulent"),
+        quality=quality,
+        warnings=tuple(warnings),
+        uncertainty=uncertainty,
+        **extra,
+    )
+    result = merge(pset, updates, record=record, record_prefix="fe-track")
+    for w in warnings:
+        warn(w)
+    if plot:
+        from hem_cli.plots.fe import plot_impedance
+
+        plot_impedance(curve.frequency, curve.R, curve.I, plot, R_fit=fit.Ri1, I_fit=fit.I_duct, band=fit.band,
+                       title=f"{drawing.name}: {sec.describe()}, L = {drawing.length * 1e3:.4g} mm",
+                       names=("Ri1", "I_duct (Ii without end corrections)"))
+
+    def summary(console):
+        from rich.table import Table
+
+        table = Table(title=f"hem fe track {drawing.name}", title_justify="left")
+        for c in ("parameter", "value", "unit", "note"):
+            table.add_column(c)
+        table.add_row("Ii", f"{fit.Ii:.5g}", "kg/m^4", f"duct {fit.I_duct:.4g} + ends {fit.I_ends:.4g}")
+        table.add_row("Ri1", f"{fit.Ri1:.5g}", "N*s/m^5", f"fit over {fit.band[0]:.4g}-{fit.band[1]:.4g} Hz")
+        table.add_row("Ri2", f"{fit.Ri2:.5g}", "N*s^2/m^8", f"minor losses K = {fit.K_total:.3g}"
+                      + (f", turbulent friction {fit.Ri2_friction:.3g}" if fit.turbulent else ""))
+        console.print(table)
+
+    emit_set(result, out=out, fmt=fmt, summary=summary)
+
+
+@app.command("decoupler")
+def fe_decoupler_command(
+    ctx: typer.Context,
+    decoupler: str = typer.Argument(..., metavar="DECOUPLER.yaml", help="Decoupler drawing (schema hem.decoupler/1), e.g. configs/example-decoupler.yaml."),
+    band: Optional[str] = typer.Option(None, "--band", help="Fit Id and Rd1 over this band lo:hi (default 20:200Hz)."),
+    at: Optional[str] = typer.Option(None, "--at", help="Id and Rd1 of Z_d(w) at this one frequency, e.g. 100Hz."),
+    mesh: str = typer.Option("medium", "--mesh", help=SECTION_MESH_HELP),
+    params: Optional[str] = ParamsOption,
+    out: Optional[str] = OutOption,
+    fmt=FormatOption,
+    plot: Optional[str] = PlotOption,
+) -> None:
+    """Decoupler by FE on its holes and rim leak; writes decoupler.Id, Rd1, Rd2, Ad and gap.
+
+    The plate's impedance i w m / Ad^2 in parallel with the rim leak (the annular clearance, a duct
+    of the plate's thickness), in series with each grid's holes (short circular ducts of the grid's
+    thickness plus end corrections, in parallel): Z_d = Z_p + grids Z_h (1 + Z_p / Z_l), the ducts'
+    Z from the same section solver as `hem fe track`, the set's fluid. Id and Rd1 are fitted to
+    Z_d over --band (or taken at --at); Rd2 from the holes' entry and exit loss coefficients; Ad
+    and gap from the drawing. The set's contact law, E and gamma are kept.
+
+    Example:
+
+      hem fe decoupler configs/example-decoupler.yaml --params mount.yaml --plot Zd.png -o mount.yaml
+    """
+    import numpy as np
+
+    from hem_cli.params import entry, merge, provenance_record
+
+    check_outputs({"-o/--out": out, "--plot": plot}, {"DECOUPLER.yaml": decoupler, "--params": params}, in_place="--params")
+    level = _section_level(mesh)
+    fit_band, at_f = _band_options(band, at)
+    _scikit_fem()
+    from hem_cli.fe.decoupler import DEFAULT_BAND, fit_decoupler
+    from hem_cli.fe.drawings import load_decoupler
+
+    drawing = load_decoupler(decoupler)
+    pset = read_input_set(params)
+    rho, mu = _fluid(pset)
+    fit = fit_decoupler(drawing, rho, mu, band=fit_band or DEFAULT_BAND, at=at_f, level=level)
+    warnings = []
+    if fit.misfit > 0.1:
+        warnings.append(f"constant Id, Rd1 miss Z_d(w) by up to {100 * fit.misfit:.3g} % over the band")
+    updates = {"decoupler.Id": entry(fit.Id, "decoupler.Id", stderr=fit.se_Id),
+               "decoupler.Rd1": entry(fit.Rd1, "decoupler.Rd1", stderr=fit.se_Rd1),
+               "decoupler.Rd2": entry(fit.Rd2, "decoupler.Rd2"),
+               "decoupler.Ad": entry(fit.Ad, "decoupler.Ad"),
+               "decoupler.gap": entry(fit.gap, "decoupler.gap")}
+    one = fit.band[1] == fit.band[0]
+    form = "one frequency: no fit, no stderr" if one else "the spread of the constant-parameter form over the band"
+    uncertainty = {"decoupler.Id": form, "decoupler.Rd1": form,
+                   "decoupler.Rd2": "loss coefficients from handbook tables (about 20 %), no stderr",
+                   "decoupler.Ad": "from the drawing", "decoupler.gap": "from the drawing"}
+    quality = {
+        **_fit_quality(fit, kind="decoupler"),
+        "plate": {"mass": drawing.plate_mass, "mass_from": drawing.mass_from, "area": drawing.plate_area,
+                  "Id_plate": fit.Id_plate},
+        "holes": {"count": drawing.holes, "diameter": drawing.hole_diameter, "grid_thickness": drawing.grid_thickness,
+                  "grids": drawing.grids, "open_area": drawing.hole_area, "K_entry": drawing.K_entry,
+                  "K_exit": drawing.K_exit, "end_correction_per_face": 0.8216 * drawing.hole_diameter / 2},
+        "leak": {"rim_clearance": drawing.rim_clearance, "R_leak_steady": fit.R_leak,
+                 "largest_flow_fraction": fit.leak_fraction,
+                 "note": "the leak while the plate rests on a grid is not in the LP model (its contact law blocks the branch)"},
+        "mesh": {"level": level, "elements": fit.parts.elements, "element": "P2 triangles (scikit-fem)"},
+    }
+    record = provenance_record(
+        command_line(ctx),
+        inputs=inputs_of(decoupler),
+        method=(f"Z_d = Z_p + {drawing.grids} Z_h (1 + Z_p/Z_l): plate i w m/Ad^2, holes and rim leak by FE on their "
+                f"sections (P2, {level} mesh); fluid {rho:.6g} kg/m^3, {mu * 1e3:.6g} mPa*s; Id, Rd1 "
+                + (f"at {fit.band[0]:.6g} Hz" if one else f"fitted over {fit.band[0]:.6g}-{fit.band[1]:.6g} Hz")
+                + f"; Rd2 = grids (K_entry + K_exit) rho / (2 (n A_hole)^2); Ad, gap from the drawing"),
+        quality=quality,
+        warnings=tuple(warnings),
+        uncertainty=uncertainty,
+    )
+    result = merge(pset, updates, record=record, record_prefix="fe-decoupler")
+    for w in warnings:
+        warn(w)
+    if plot:
+        from hem_cli.fe.decoupler import decoupler_parts
+        from hem_cli.plots.fe import plot_impedance
+
+        lo, hi = (fit.band[0] / 4, fit.band[1] * 2) if not one else (fit.band[0] / 4, fit.band[0] * 4)
+        parts = decoupler_parts(drawing, np.linspace(lo, hi, 60), rho, mu, level=level)
+        w = 2 * np.pi * parts.frequency
+        plot_impedance(parts.frequency, parts.total.real, parts.total.imag / w, plot, R_fit=fit.Rd1, I_fit=fit.Id,
+                       band=fit.band, title=f"{drawing.name}: Z_d(w) of plate, holes and rim leak", I_label="I_d(w)",
+                       names=("Rd1", "Id"))
+
+    def summary(console):
+        from rich.table import Table
+
+        table = Table(title=f"hem fe decoupler {drawing.name}", title_justify="left")
+        for c in ("parameter", "value", "unit"):
+            table.add_column(c)
+        for key, unit in (("Id", "kg/m^4"), ("Rd1", "N*s/m^5"), ("Rd2", "N*s^2/m^8"), ("Ad", "m^2"), ("gap", "m")):
+            table.add_row(key, f"{getattr(fit, key):.5g}", unit)
+        console.print(table)
+
+    emit_set(result, out=out, fmt=fmt, summary=summary)
+
+
+# ------------------------------------------------------------- hem fe preload
+
+
+MAX_PRELOADS = 20  # --points of hem fe preload: each is four FE runs
+
+
+@app.command("preload")
+def fe_preload_command(
+    ctx: typer.Context,
+    geometry: str = GeometryArgument,
+    preload: str = typer.Option("0:2000N", "--preload", help="Preload range lo:hi, e.g. 0:2000N (compression > 0)."),
+    points: int = typer.Option(3, "--points", help=f"Preloads, evenly spaced over the range (2..{MAX_PRELOADS})."),
+    pressure: str = typer.Option("50kPa", "--pressure", help="Final pressure of each P-V run, e.g. 50kPa."),
+    stroke: str = typer.Option("1mm", "--stroke", help="Insert displacement of each piston run from the static deflection (small: Ap about the preload), e.g. 1mm."),
+    steps: int = typer.Option(8, "--steps", help=f"Load steps of the stiffness and piston runs (1..{MAX_STEPS})."),
+    pressure_steps: int = typer.Option(5, "--pressure-steps", help=f"Load steps of the P-V runs (1..{MAX_STEPS})."),
+    mesh: str = MeshOption,
+    bulk: Optional[str] = BulkOption,
+    order: int = OrderOption,
+    max_cutbacks: int = CutbacksOption,
+    csv: Optional[str] = typer.Option(None, "--csv", help="Write the table here (default: stdout)."),
+    params: Optional[str] = ParamsOption,
+    plot: Optional[str] = PlotOption,
+) -> None:
+    """Ks, C1 and Ap of the spring over its preload: a table (CSV) and a plot.
+
+    For each preload the static deflection x0 where the FE stiffness curve (p = 0) carries it, Ks =
+    the tangent dF/dx there, and C1 (line over the P-V run) and Ap (mean V/x over the piston run)
+    from the insert held at x0: the values `hem fe stiffness --preload` and `hem fe chamber
+    --preload` write into a set. Columns: preload [N], deflection [mm], Ks [N/mm], C1 [mm^5/N],
+    Ap [mm^2], a `# FE ...` comment line first. The set (--params) gives rubber.ogden only.
+
+    Example:
+
+      hem fe preload configs/example-spring.yaml --params mount.yaml --preload 0:2000N --points 3 --plot preload.png
+    """
+    import numpy as np
+
+    from hem_cli.units import check_count, parse_option_range
+
+    check_outputs({"--csv": csv, "--plot": plot}, {"GEOMETRY.yaml": geometry, "--params": params})
+    lo, hi = parse_option_range(preload, "N", where="--preload", example="0:2000N")
+    check_count(points, where="--points", lo=2, hi=MAX_PRELOADS)
+    p_max = _positive_load(pressure, "Pa", "--pressure", "50kPa")
+    x_max = _positive_load(stroke, "m", "--stroke", "4mm")
+    mesh_spec = parse_mesh(mesh)
+    _steps(steps, "--steps")
+    _steps(pressure_steps, "--pressure-steps")
+    kwargs = _fe_kwargs(bulk, max_cutbacks, order, 2)
+    geom, mu, alpha, pset = _start(geometry, params, needs_cavity=True)
+    check_stroke(x_max, stroke, geom)
+    check_meshes(geom, [mesh_spec])
+    from hem_cli.fe.preload import preload_table
+
+    table = preload_table(geom, mu, alpha, np.linspace(lo, hi, points), mesh=mesh_spec, steps=steps, pressure=p_max,
+                          pressure_steps=pressure_steps, stroke=x_max, **kwargs)
+    header = "preload [N],deflection [mm],Ks [N/mm],C1 [mm^5/N],Ap [mm^2]"
+    columns = (table.preload, table.deflection * 1e3, table.Ks * 1e-3, table.C1 * 1e15, table.Ap * 1e6)
+    comment = (f"FE (felupe) of {geom.name}: Ks, C1, Ap at the static deflection under each preload; P-V runs to "
+               f"{p_max * 1e-3:.6g} kPa, piston runs of {x_max * 1e3:.6g} mm from it; computed, not measured")
+    if csv:
+        write_csv(csv, header, columns, comment)
+    else:
+        rows = "".join(",".join(format(float(v), ".10g") for v in row) + "\n" for row in zip(*columns))
+        typer.echo(f"# {comment}\n{header}\n{rows}", nl=False)
+    if plot:
+        from hem_cli.plots.fe import plot_preload
+
+        plot_preload(table, plot, title=f"{geom.name}: Ks, C1, Ap over preload")

@@ -11,7 +11,8 @@ import typer
 from hem_cli.cli.common import PlotOption, check_outputs, warn, write_text_result
 from hem_cli.cli.lp_input import linear_warning, load_model, mount_name
 from hem_cli.cli.protocol import (Direction, DirectionOption, DwellOption, DwellTimeOption, MeasureOption,
-                                  ProtocolName, ProtocolOption, StartOffsetOption, protocol_line, protocol_of)
+                                  ProtocolName, ProtocolOption, StartOffsetOption, length_named_as_typed,
+                                  protocol_line, protocol_of)
 from hem_cli.cli.sweep_csv import MAX_POINTS, SWEEP_COLUMNS, cavitation_warning, read_measured, sweep_csv, sweep_rows
 from hem_cli.cli.sweep_grid import (Spacing, outside_validated_range, parse_amplitudes, parse_frequencies,
                                    unconverged_error)
@@ -98,18 +99,20 @@ def sweep_command(
     dropped = linear_warning(model) if linear else None
     if dropped:
         warn(dropped)
-    result = sweep(model, freqs, amps, linear=linear) if rig is None else stepped_sweep(model, freqs, amps, rig)
+    with length_named_as_typed(rig, dwell, dwell_time, measure, float(freqs.max())):
+        result = sweep(model, freqs, amps, linear=linear) if rig is None else stepped_sweep(model, freqs, amps, rig)
     for w in result.warnings:
         warn(w)
-    rows = sweep_rows(result, p_static, vapour)
-    cavitation = cavitation_warning(rows, vapour)
+    modelled = model.cavitation is not None
+    rows = sweep_rows(result, p_static, vapour, modelled)
+    cavitation = cavitation_warning(rows, vapour, modelled)
     if cavitation:
         warn(cavitation)
     if plot:  # the plot first, the result last: a failure leaves no result without its plot
         from hem_cli.plots.sweep import plot_sweep
 
         plot_sweep(result, plot, measured=measured_sweep, direction=None if rig is None else rig.direction,
-                   title=mount_name(pset, params))
+                   title=mount_name(pset, params), cavitation=[row[-1] for row in rows])
     resolved = fmt
     if fmt == TableFormat.auto:
         resolved = TableFormat.csv if (out and out != "-") or not sys.stdout.isatty() else TableFormat.table
@@ -120,15 +123,11 @@ def sweep_command(
         write_text_result(json.dumps(doc, indent=1) + "\n", out)
     elif resolved == TableFormat.table and not out:
         from rich.console import Console
-        from rich.table import Table
 
-        table = Table(title=f"sweep of {params} ({result.method})", title_justify="left")
-        for column in SWEEP_COLUMNS:
-            table.add_column(column, justify="right")
-        for row in rows:
-            table.add_row(*[f"{v:.4g}" for v in row[:9]], "yes" if row[9] else "", row[10], "yes" if row[11] else "NO",
-                          f"{row[12]:.3g}", f"{row[13]:.4g}", "YES" if row[14] else "")
-        Console().print(table)
+        from hem_cli.cli.render import sweep_table
+
+        console = Console()
+        console.print(sweep_table(rows, f"sweep of {params} ({result.method})", console.width))
     else:
         write_text_result(sweep_csv(rows, None if rig is None else protocol_line(rig)), out)
 
@@ -166,7 +165,7 @@ def simulate_command(
 
     Example: hem simulate mount.yaml --freq 10 --amplitude 1mm --cycles 3 -o history.csv --plot history.png
     """
-    from hem_cli.core.cavitation import absolute_minimum
+    from hem_cli.core.cavitation import absolute_minimum, cavity_pressure
     from hem_cli.core.sweep import simulate
     from hem_cli.params import cavitation_conditions
     from hem_cli.units import check_count, parse_frequency
@@ -186,7 +185,12 @@ def simulate_command(
     for w in history.warnings:
         warn(w)
     lowest = absolute_minimum(history.P1.min(), p_static)
-    if lowest < vapour:
+    if model.cavitation is not None:
+        if lowest < cavity_pressure(vapour, p_static):
+            warn(f"cavitation: the upper chamber's gas-vapour bubble grows to over ten times its volume at rest (absolute "
+                 f"pressure down to {lowest / 1e3:.4g} kPa, vapour pressure {vapour / 1e3:.3g} kPa), modelled "
+                 "(chamber.cavitation: model)")
+    elif lowest < vapour:
         warn(f"cavitation: the upper chamber's absolute pressure falls to {lowest / 1e3:.4g} kPa, below the fluid's vapour "
              f"pressure {vapour / 1e3:.3g} kPa, where the LP model's incompressible fluid does not hold (P1 in the CSV is "
              f"gauge, relative to the static pressure {p_static / 1e3:.3g} kPa over atmospheric)")
@@ -199,7 +203,10 @@ def simulate_command(
     if plot:
         from hem_cli.plots.sweep import plot_history
 
-        plot_history(history, plot, gap=None if model.decoupler is None else model.decoupler.gap)
+        from hem_cli.core.cavitation import ATMOSPHERE
+
+        plot_history(history, plot, gap=None if model.decoupler is None else model.decoupler.gap,
+                     vapour_level=vapour - ATMOSPHERE - p_static)
     write_text_result("\n".join(lines) + "\n", out)
     if not history.converged:
         raise NotTrustworthy(f"the periodic state at {f:g} Hz did not converge (residual {history.residual:.3g})", where="simulate")

@@ -21,18 +21,21 @@ MIN_AMPLITUDE, MAX_AMPLITUDE = 1e-9, 0.1  # [m] peak amplitudes swept or simulat
 # millimetres; below a nanometre the marched test's arithmetic underflows
 
 
-def sweep_rows(result, p_static: float = 0.0, vapour: float | None = None) -> list[tuple]:
+def sweep_rows(result, p_static: float = 0.0, vapour: float | None = None, modelled: bool = False) -> list[tuple]:
     """Rows of the sweep CSV in its display units (SWEEP_COLUMNS): floats, bools and the state.
     P1_abs_min is the upper chamber's lowest absolute pressure (core.cavitation, with the static
-    pressure p_static), cavitation where it is below the vapour pressure (default water-glycol's)."""
+    pressure p_static), cavitation where it is below the vapour pressure (default water-glycol's),
+    or for a set with the cavitation model (modelled) where its bubble holds a cavity
+    (`core.cavitation.cavity_pressure`)."""
     import numpy as np
 
-    from hem_cli.core.cavitation import WATER_GLYCOL_VAPOUR_PRESSURE, absolute_minimum
+    from hem_cli.core.cavitation import WATER_GLYCOL_VAPOUR_PRESSURE, absolute_minimum, cavitates
 
     n = len(result.frequency)
     nan = np.full(n, np.nan)
-    p_min = absolute_minimum(nan if result.P1_min is None else result.P1_min, p_static)
-    cavitation = p_min < (WATER_GLYCOL_VAPOUR_PRESSURE if vapour is None else vapour)
+    P1_min = nan if result.P1_min is None else result.P1_min
+    p_min = absolute_minimum(P1_min, p_static)
+    cavitation = cavitates(P1_min, p_static, WATER_GLYCOL_VAPOUR_PRESSURE if vapour is None else vapour, modelled)
     contact = nan if result.decoupler_contact is None else result.decoupler_contact
     numbers = (result.frequency, result.amplitude * 1e3, result.K_storage / 1e3, result.K_loss / 1e3, result.K_dyn / 1e3,
                result.loss_angle, result.distortion, result.residual, result.decoupler_offset)
@@ -53,19 +56,26 @@ def sweep_csv(rows: list[tuple], header: str | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
-def cavitation_warning(rows: list[tuple], vapour: float) -> str | None:
+def cavitation_warning(rows: list[tuple], vapour: float, modelled: bool = False) -> str | None:
     """The warning for the points of `sweep_rows` where the upper chamber cavitates, or None."""
     hit = [r for r in rows if r[-1]]
     if not hit:
         return None
     worst = min(hit, key=lambda r: r[-2])
     where = ", ".join(f"{r[0]:.4g} Hz at {r[1]:g} mm" for r in hit[:4]) + (f" and {len(hit) - 4} more" if len(hit) > 4 else "")
+    if modelled:
+        return (f"cavitation at {len(hit)} point{'s' * (len(hit) > 1)} ({where}): the upper chamber's gas-vapour bubble "
+                f"grows to over ten times its volume at rest (absolute pressure down to {worst[-2]:.4g} kPa at "
+                f"{worst[0]:.4g} Hz, {worst[1]:g} mm; vapour pressure {vapour / 1e3:.3g} kPa), modelled "
+                "(chamber.cavitation: model): flagged in the cavitation column")
     return (f"cavitation at {len(hit)} point{'s' * (len(hit) > 1)} ({where}): the upper chamber's absolute pressure falls "
             f"below the fluid's vapour pressure {vapour / 1e3:.3g} kPa (down to {worst[-2]:.4g} kPa at {worst[0]:.4g} Hz, "
             f"{worst[1]:g} mm), where the LP model's incompressible fluid does not hold: flagged in the cavitation column")
 
 
 def read_measured(path: str, units: dict | None = None):
+    import numpy as np
+
     from hem_cli.core.compare import measured_sweep
     from hem_cli.tables import read_table
     from hem_cli.units import FREQUENCY_HINT, frequency_limits
@@ -76,11 +86,64 @@ def read_measured(path: str, units: dict | None = None):
     check_column(table, "frequency", frequency, *frequency_limits(), hint=FREQUENCY_HINT)
     check_column(table, "amplitude", amplitude, MIN_AMPLITUDE, MAX_AMPLITUDE)
     if table.has("K_dyn") and table.has("loss_angle"):
-        return measured_sweep(frequency, amplitude, K_dyn=table.get("K_dyn"), loss_angle=table.get("loss_angle"), source=path)
+        kd = table.get("K_dyn")
+        _positive(table, "K_dyn", kd)
+        return measured_sweep(frequency, amplitude, K_dyn=kd, loss_angle=table.get("loss_angle"), source=path)
     if table.has("K_storage") and table.has("K_loss"):
-        return measured_sweep(frequency, amplitude, K_storage=table.get("K_storage"), K_loss=table.get("K_loss"), source=path)
+        storage, loss = table.get("K_storage"), table.get("K_loss")
+        _positive(table, "K_storage and K_loss", np.hypot(storage, loss))
+        return measured_sweep(frequency, amplitude, K_storage=storage, K_loss=loss, source=path)
     raise InputError("needs K_dyn and loss_angle columns, or K_storage and K_loss", where=f"{path}:{table.header_line}",
                      hint="headers like 'K_dyn [N/mm]', 'loss_angle [deg]'")
+
+
+def _positive(table, name: str, magnitude) -> None:
+    """The dynamic stiffness |K*| of every measured row is positive (a magnitude; a sign goes into the
+    loss angle); InputError naming the file and line of the first that is not."""
+    import numpy as np
+
+    bad = np.flatnonzero(~(magnitude > 0))
+    if bad.size:
+        i = int(bad[0])
+        cells = ", ".join(f"{table.names[n]} = {table.frame[table.names[n]].iloc[i]:g}" for n in name.split(" and "))
+        raise InputError(f"{cells}: the dynamic stiffness |K*| must be positive (a phase goes into the loss angle)",
+                         where=f"{table.path}:{table.line_of(i)}")
+
+
+def refuse_exact_copies(paths: list[str], sweeps: list) -> None:
+    """InputError when two measured rows (in one file, or in two: a file given twice) are the same
+    point exactly: frequency, amplitude and K*. A measurement repeated on a rig never comes out
+    bit-identical, so such a row is a copy, and a copy carries no noise information (it would make
+    the noise floor of repeated points zero)."""
+    import os
+
+    import numpy as np
+
+    from hem_cli.tables import read_table
+
+    for k, path in enumerate(paths):
+        for other in paths[:k]:
+            if os.path.samefile(path, other):
+                raise InputError(f"is given twice as --measured{'' if path == other else f' (as {other} too)'}: its "
+                                 "rows would count as exact repeats, and a copy carries no noise information",
+                                 where=path, hint="give each measured file once")
+    owner = np.concatenate([np.full(len(m.frequency), k) for k, m in enumerate(sweeps)])
+    index = np.concatenate([np.arange(len(m.frequency)) for m in sweeps])
+    rows = np.column_stack([np.concatenate([m.frequency for m in sweeps]), np.concatenate([m.amplitude for m in sweeps]),
+                            np.concatenate([m.K.real for m in sweeps]), np.concatenate([m.K.imag for m in sweeps])])
+    _, inverse, counts = np.unique(rows, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    repeated = np.flatnonzero(counts[inverse] > 1)
+    if repeated.size == 0:
+        return
+    a, b = np.flatnonzero(inverse == inverse[repeated[0]])[:2]
+
+    def line(k):
+        return read_table(paths[owner[k]]).line_of(int(index[k]))
+
+    first = f"line {line(a)}" if owner[a] == owner[b] else f"{paths[owner[a]]}:{line(a)}"
+    raise InputError(f"the same point exactly as {first} (frequency, amplitude and K*): a copied row carries no "
+                     "noise information", where=f"{paths[owner[b]]}:{line(b)}", hint="remove the copied row")
 
 
 def check_column(table, name: str, values, lo: float, hi: float, *, hint: str | None = None):

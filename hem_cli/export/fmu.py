@@ -174,6 +174,13 @@ def build_fmu(params: LPParams, path, *, model_name: str = "hem mount", provenan
     from hem_cli.params import write_atomic
 
     validate_params(params)
+    if params.wall is not None:
+        raise InputError("the FMU's equations do not carry the chamber wall's chain (chamber.C1_chain) yet",
+                         where="export fmu", hint="drop chamber.C1_chain for the static C1")
+    if params.cavitation is not None:
+        raise InputError("the FMU's equations do not carry the cavitation model (chamber.cavitation: model)",
+                         where="export fmu", hint="export the set with chamber.cavitation: flag (the default); "
+                                                  "README, Cavitation")
     branches(params)  # InputError for a hysteretic rubber (no time-domain form)
     if not (0 < rtol < 0.1):
         raise InputError(f"rtol = {rtol:g} must be in (0, 0.1)", where="export fmu")
@@ -201,9 +208,18 @@ def build_fmu(params: LPParams, path, *, model_name: str = "hem mount", provenan
             shutil.copyfile(headers / h, tmp / h)
         binary = tmp / (MODEL_IDENTIFIER + suffix)
         command = (cc, *CFLAGS, "-I", str(tmp), str(tmp / "model.c"), "-o", str(binary), "-lm")
-        done = subprocess.run(command, capture_output=True, text=True)
+        try:
+            done = subprocess.run(command, capture_output=True, text=True)
+        except OSError as exc:  # not an executable, permission denied
+            raise InputError(f"the C compiler {cc} could not be run: {exc.strerror}", where="export fmu",
+                             hint="set CC to a working C compiler (gcc, clang)") from None
         if done.returncode != 0 or not binary.is_file():
-            raise RuntimeError(f"the FMU's C source did not compile ({' '.join(command)}):\n{done.stderr[-2000:]}")
+            # the source is hem's own and compiles with gcc and clang: the compiler (CC) is what failed
+            said = next((line.strip() for line in reversed(done.stderr.splitlines()) if line.strip()), "")
+            status = f"exit status {done.returncode}" if done.returncode != 0 else "exit status 0 but no binary"
+            raise InputError(f"the C compiler {cc} failed ({status})" + (f": {said[:200]}" if said else ""),
+                             where="export fmu", hint="set CC to a working C compiler (gcc, clang); the command "
+                             f"was: {' '.join(command[:1])} {' '.join(CFLAGS)} ... -lm")
         buffer = io.BytesIO()
         with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as z:
             def add(name, data):

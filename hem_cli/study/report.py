@@ -38,7 +38,8 @@ def ranking(study, indices, name: str) -> list[tuple[str, float, float]]:
     return [(study.names[j], float(ix[key][j]), float(conf[j])) for j in order]
 
 
-def write_report(result, folder, best_files: list[str], plots: list[str], command: str) -> None:
+def write_report(result, folder, best_files: list[str], plots: list[str], command: str, shown=None) -> None:
+    """report.md into `folder`; it names the files as in `shown` (default `folder`), where they will be."""
     from hem_cli.params import write_atomic
     from hem_cli.study.responses import response_units
 
@@ -53,8 +54,11 @@ def write_report(result, folder, best_files: list[str], plots: list[str], comman
            f"- design: {d.method}" + (f", n = {d.n}" if d.n else "") + f", seed {d.seed}; variables: "
            + ", ".join(f"`{v.name}` ({_describe(v)})" for v in study.variables),
            f"- variants: {len(rows)} ({status['ok']} ok, {status['not-converged']} with points not converged, "
-           f"{status['failed']} failed); run now {result.ran}, found in the journal {result.reused} "
-           "(counts with the base design)",
+           f"{status['failed']} failed); run now {result.ran}, found in the journal {result.reused}, "
+           f"duplicates of another variant {result.duplicates} (counts with the base design)",
+           f"- cavitation: {sum(1 for r in rows if r.get('n_cavitating'))} variants have sweep points where the upper "
+           "chamber's absolute pressure falls below the fluid's vapour pressure (column n_cavitating; the LP model's "
+           "incompressible fluid does not hold there)",
            f"- executor: {result.executor} ({result.workers} worker{'s' if result.workers > 1 else ''}); "
            f"{result.elapsed:.1f} s"
            + (f"; a variant takes {np.median(times):.3g} s (median) on one core" if times else ""),
@@ -105,7 +109,7 @@ def write_report(result, folder, best_files: list[str], plots: list[str], comman
         out.append("")
         for variant, file in zip(result.best, best_files):
             out += [f"`{file}` (variant {variant}):", "", "```sh",
-                    *reproduce(study, str(Path(folder) / file), f"{Path(folder).name}-{Path(file).stem}"), "```", ""]
+                    *reproduce(study, str(Path(shown or folder) / file), f"{Path(shown or folder).name}-{Path(file).stem}"), "```", ""]
     failed = [r for r in rows if r["status"] == "failed"]
     if failed:
         out += ["## Failed variants", ""] + [f"- variant {r['variant']}: {r['error']}" for r in failed[:10]]
