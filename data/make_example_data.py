@@ -14,10 +14,10 @@ from pathlib import Path
 
 
 def main(directory: Path) -> list[Path]:
-    from hem_cli.synthetic import chamber, identify, measured, spring, wall
+    from hem_cli.synthetic import chamber, identify, measured, rubber, spring, wall
 
     written = []
-    for module in (spring, chamber, identify, measured, wall):
+    for module in (spring, chamber, identify, measured, rubber, wall):
         written += [Path(p) for p in module.write_examples(directory) or []]
     return written
 

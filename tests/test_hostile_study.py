@@ -306,12 +306,15 @@ def test_what_acts_is_judged_on_the_variants_model(tmp_path):
 def test_the_example_sobol_study_varies_only_what_acts_on_the_example_mount(tmp_path):
     from hem_cli.study.file import load_study
 
-    hyst = _hysteretic_mount(tmp_path)
+    from export_mounts import CHAIN, write_set
+
+    base = write_set(tmp_path / "chain.yaml", CHAIN)  # the example mount's rubber: a Maxwell chain
     text = (ROOT / "configs" / "example-sobol.yaml").read_text()
-    (tmp_path / "sobol.yaml").write_text(text.replace("base: ../out/mount.yaml", f"base: {hyst}")
+    (tmp_path / "sobol.yaml").write_text(text.replace("base: ../out/mount.yaml", f"base: {base}")
                                          .replace("spec: example-spec.yaml", f"spec: {SPEC}"))
     study = load_study(str(tmp_path / "sobol.yaml"))
-    assert "rubber.loss_factor" in study.names and "rubber.Br" not in study.names and len(study.names) == 8
+    assert "rubber.chain.loss_angle" in study.names and "rubber.loss_factor" not in study.names
+    assert len(study.names) == 8
 
 
 # ------------------------------------------------------------------ the study file
