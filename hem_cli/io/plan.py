@@ -36,6 +36,7 @@ STEP_COMMANDS = ("fit-ogden", "stiffness", "chamber", "identify inertia-track", 
 PATH_OPTIONS = {"uniaxial", "biaxial", "shear", "pv", "piston", "lower_pv", "measured", "geometry"}
 SWEEP_KEYS = ("freq", "points", "spacing", "amplitude", "linear")
 
+
 @dataclass(frozen=True)
 class Option:
     """An option of a command as a plan reads it: the attributes of a Click option of the same names."""
@@ -74,6 +75,7 @@ class Plan:
     sweeps: tuple[tuple[str, ...], ...]  # argv of each `hem sweep` after the parameter file
     spec: object | None  # list of core.spec.Target
     spec_source: str | None
+
 
 def _find(group, words: list[str]):
     command = group
