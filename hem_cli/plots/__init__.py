@@ -76,6 +76,6 @@ def plain_log_ticks(axis):
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter, NullLocator
 
     axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
-    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.12g}"))  # 1000000, not 1e+06
     axis.set_minor_locator(NullLocator())
     axis.set_minor_formatter(NullFormatter())

@@ -21,9 +21,7 @@ def plot_sweep(result, path, measured=None, direction=None, title=None, cavitati
     cavitation : bool per point (the sweep CSV's cavitation column), or None: those points are
     marked with red triangles (CAVITATION_MARK), on curves and maps, with a legend entry.
     """
-    from matplotlib.lines import Line2D
-
-    from hem_cli.plots import figure, plain_log_ticks, save
+    from hem_cli.plots import figure, save
 
     r = result
     boil = np.zeros(r.frequency.size, bool) if cavitation is None else np.asarray(cavitation, bool)
@@ -47,29 +45,11 @@ def plot_sweep(result, path, measured=None, direction=None, title=None, cavitati
         lab = f"{g:.4g} Hz" if by_amplitude else f"{g * 1e3:g} mm"
         x = x_of[m][order]
         kd, phi = r.K_dyn[m][order] / 1e3, r.loss_angle[m][order]
-        line, = a1.plot(x, kd, label=lab + ("" if direction is None else f", stepped {direction}"))
-        color = colors[g] = line.get_color()
-        a2.plot(x, phi, color=color)
+        color = colors[g] = _curve(a1, a2, x, kd, phi, r.state[m][order], r.converged[m][order], boil[m][order],
+                                   marks, label=lab + ("" if direction is None else f", stepped {direction}"))
         if direction is not None:
             _arrows(a1, x, kd, direction, color)
             _arrows(a2, x, phi, direction, color)
-        other = r.state[m][order] != "centred"
-        if other.any():
-            marks.add("other")
-            for ax, y in ((a1, kd), (a2, phi)):
-                ax.plot(x[other], y[other], "o", mfc="none", color=color)
-                for lo, hi in _spans(x, other):
-                    ax.axvspan(lo, hi, color=color, alpha=0.08, lw=0)
-        bad = ~r.converged[m][order]
-        if bad.any():
-            marks.add("bad")
-            a1.plot(x[bad], kd[bad], "kx")
-            a2.plot(x[bad], phi[bad], "kx")
-        hot = boil[m][order]
-        if hot.any():
-            marks.add("cavitation")
-            a1.plot(x[hot], kd[hot], gid="cavitation", **CAVITATION_MARK)
-            a2.plot(x[hot], phi[hot], gid="cavitation", **CAVITATION_MARK)
     if overlay:
         from pathlib import Path
 
@@ -96,14 +76,61 @@ def plot_sweep(result, path, measured=None, direction=None, title=None, cavitati
         a3.axhline(0, color="k", lw=0.6)
         a3.set_ylabel(f"Kd error vs {name} [%]", fontsize="small")
         a3.grid(True, which="both", alpha=0.3)
-    a1.set_xscale("log")
+    _frame(axes, by_amplitude)
+    what = f"{freqs[0]:.4g} Hz" if by_amplitude and freqs.size == 1 else ", ".join(f"{a * 1e3:g} mm" for a in amps[:6])
+    a1.set_title(f"{title + ': ' if title else ''}Kd and loss angle, {what}", fontsize="medium")
+    _legend_below(fig, *a1.get_legend_handles_labels(), marks)
+    save(fig, path)
+
+
+def _curve(a1, a2, x, kd, phi, state, converged, cavitation, marks, marker=None, **line):
+    """One curve of Kd [N/mm] on a1 and the loss angle [deg] on a2 over x (increasing), with the
+    marks of plot_sweep: points in a state other than centred (state "" where unknown: a measured
+    file) as open circles on a shaded span, points not converged as black x, cavitating points
+    as CAVITATION_MARK; adds "other", "bad", "cavitation" to `marks` where drawn. line: as for
+    ax.plot (label, color, ls); marker: open markers on the points (measured data). The colour."""
+    points = {} if marker is None else dict(marker=marker, ms=4, mfc="none")
+    curve, = a1.plot(x, kd, **points, **line)
+    color = curve.get_color()
+    a2.plot(x, phi, **points, **{**line, "label": None, "color": color})
+    other = (state != "centred") & (state != "")
+    if other.any():
+        marks.add("other")
+        for ax, y in ((a1, kd), (a2, phi)):
+            ax.plot(x[other], y[other], "o", mfc="none", color=color)
+            for lo, hi in _spans(x, other):
+                ax.axvspan(lo, hi, color=color, alpha=0.08, lw=0)
+    bad = ~converged
+    if bad.any():
+        marks.add("bad")
+        a1.plot(x[bad], kd[bad], "kx")
+        a2.plot(x[bad], phi[bad], "kx")
+    if cavitation.any():
+        marks.add("cavitation")
+        a1.plot(x[cavitation], kd[cavitation], gid="cavitation", **CAVITATION_MARK)
+        a2.plot(x[cavitation], phi[cavitation], gid="cavitation", **CAVITATION_MARK)
+    return color
+
+
+def _frame(axes, by_amplitude):
+    """Log x axis with plain 1-2-5 ticks, the axis labels with their units, and the grid."""
+    from hem_cli.plots import plain_log_ticks
+
+    axes[0].set_xscale("log")
     plain_log_ticks(axes[-1].xaxis)
-    a1.set_ylabel("Kd [N/mm]")
-    a2.set_ylabel("loss angle [deg]")
+    axes[0].set_ylabel("Kd [N/mm]")
+    axes[1].set_ylabel("loss angle [deg]")
     axes[-1].set_xlabel("amplitude (peak) [mm]" if by_amplitude else "frequency [Hz]")
-    a1.grid(True, which="both", alpha=0.3)
-    a2.grid(True, which="both", alpha=0.3)
-    handles, labels = a1.get_legend_handles_labels()
+    for ax in axes[:2]:
+        ax.grid(True, which="both", alpha=0.3)
+
+
+def _legend_below(fig, handles, labels, marks):
+    """The curves' legend with an entry per kind of mark drawn (`marks` of _curve), below the
+    axes in 3 columns; lays the figure out (its one tight_layout)."""
+    from matplotlib.lines import Line2D
+
+    handles, labels = list(handles), list(labels)
     if "other" in marks:
         handles.append(Line2D([], [], marker="o", mfc="none", ls="", color="0.4"))
         labels.append("not the centred periodic state (shaded; see state)")
@@ -113,12 +140,107 @@ def plot_sweep(result, path, measured=None, direction=None, title=None, cavitati
     if "cavitation" in marks:
         handles.append(Line2D([], [], **CAVITATION_MARK))
         labels.append(CAVITATION_LABEL)
-    what = f"{freqs[0]:.4g} Hz" if by_amplitude and freqs.size == 1 else ", ".join(f"{a * 1e3:g} mm" for a in amps[:6])
-    a1.set_title(f"{title + ': ' if title else ''}Kd and loss angle, {what}", fontsize="medium")
     fig.legend(handles, labels, loc="lower center", ncol=min(3, len(labels)), fontsize="small", frameon=False)
     fig.tight_layout(rect=(0, 0.04 + 0.025 * ((len(labels) - 1) // 3), 1, 1))
-    save(fig, path)
 
+
+OVERLAY_COLORS = ("C0", "C1", "C2", "C4", "C5", "C9")  # one per sweep; no red (cavitation) or grey (marks)
+OVERLAY_STYLES = ("-", "--", ":", "-.")  # one per amplitude (per frequency over amplitude)
+MAX_OVERLAY = len(OVERLAY_COLORS)  # sweeps in one figure: more colours and legend rows no longer read
+
+
+def overlay_labels(count: int, labels, default=None, where=("sweeps", "labels")) -> list[str]:
+    """The legend labels of `count` sweeps: `labels` (one per sweep, distinct), or `default` (a
+    list) where labels is empty or None; an InputError for a count of sweeps outside
+    1..MAX_OVERLAY, another count of labels, or a label given twice, at `where` (the names of
+    the sweeps and of the labels, as the caller knows them)."""
+    from hem_cli.errors import InputError
+
+    if not 1 <= count <= MAX_OVERLAY:
+        raise InputError(f"{count} sweeps; one figure overlays 1 to {MAX_OVERLAY} legibly (a colour each)",
+                         where=where[0], hint="split them over several figures")
+    names = [str(n) for n in (labels or default)]
+    if len(names) != count:
+        raise InputError(f"{len(names)} label{'s' * (len(names) != 1)} for {count} sweep{'s' * (count != 1)}",
+                         where=where[1], hint="give one label per sweep, in order")
+    twice = next((n for k, n in enumerate(names) if n in names[:k]), None)
+    if twice is not None:
+        raise InputError(f"'{twice}' labels two sweeps", where=where[1], hint="give each sweep its own label")
+    return names
+
+
+def _columns(sweep):
+    """frequency [Hz], amplitude [m], K_dyn [N/m], loss_angle [deg], state, converged, cavitation
+    of a SweepResult or of a mapping of those columns (hem_cli.cli.sweep_csv.read_sweeps)."""
+    from collections.abc import Mapping
+
+    def get(name, default=None):
+        value = sweep.get(name, default) if isinstance(sweep, Mapping) else getattr(sweep, name, default)
+        return default if value is None else np.asarray(value)
+
+    f = np.asarray(get("frequency"), float)
+    return (f, np.asarray(get("amplitude"), float), np.asarray(get("K_dyn"), float), np.asarray(get("loss_angle"), float),
+            np.asarray(get("state", np.full(f.size, "")), str), np.asarray(get("converged", np.ones(f.size, bool)), bool),
+            np.asarray(get("cavitation", np.zeros(f.size, bool)), bool))
+
+
+def plot_overlay(sweeps, labels, path, title=None, where=("sweeps", "labels")):
+    """Kd [N/mm] and loss angle [deg] of several sweeps in one figure, drawn as plot_sweep draws
+    one (log x axis with plain ticks, the same state, convergence and cavitation marks): one
+    colour per sweep (OVERLAY_COLORS, at most MAX_OVERLAY sweeps), one line style per amplitude
+    (OVERLAY_STYLES, at most 4 amplitudes over all the sweeps; the same amplitude has the same
+    style in every sweep), a curve per sweep and amplitude labelled "<label>, <amplitude> mm".
+    Over frequency, unless every sweep has fewer frequencies than amplitudes: then over
+    amplitude, a curve per sweep and frequency. A sweep with no state (a measured file) is drawn
+    as open markers on its line.
+
+    sweeps : SweepResults, or mappings with their columns frequency [Hz], amplitude [m], K_dyn
+        [N/m], loss_angle [deg], and optionally state, converged, cavitation (read_sweeps' dict).
+    labels : one distinct legend label per sweep. title : the figure's title, or a default.
+    Bad input (counts, mixed layouts, too many amplitudes) is an InputError at `where` (the names
+    of the sweeps and the labels, as the caller knows them) before anything is written.
+    """
+    from hem_cli.errors import InputError
+    from hem_cli.plots import figure, save
+
+    labels = overlay_labels(len(sweeps), labels, where=where)
+    data = [_columns(s) for s in sweeps]
+    over_amplitude = [np.unique(a).size > np.unique(f).size for f, a, *_ in data]
+    if len(set(over_amplitude)) > 1:
+        mixed = ", ".join(lab for lab, by in zip(labels, over_amplitude) if by)
+        raise InputError(f"{mixed}: an amplitude sweep (fewer frequencies than amplitudes) among sweeps over frequency; "
+                         "they share no x axis", where=where[0], hint="overlay amplitude sweeps with amplitude sweeps")
+    by_amplitude = over_amplitude[0]
+    group_of = [(f if by_amplitude else a) for f, a, *_ in data]
+    groups = []  # in the order the sweeps give them: the first sweep's first amplitude solid
+    for g in np.concatenate([np.unique(g) for g in group_of]):
+        if not np.isclose(g, groups, rtol=1e-6, atol=0).any():
+            groups.append(g)
+    groups = np.array(groups)
+    shown = [f"{g:.4g} Hz" if by_amplitude else f"{g * 1e3:g} mm" for g in groups]
+    if groups.size > len(OVERLAY_STYLES):
+        raise InputError(f"{groups.size} {'frequencies' if by_amplitude else 'amplitudes'} over the sweeps "
+                         f"({', '.join(shown)}); one figure tells {len(OVERLAY_STYLES)} apart (a line style each)",
+                         where=where[0], hint="split the sweeps over several figures")
+    curves = sum(np.isclose(g[:, None], groups, rtol=1e-6, atol=0).any(axis=0).sum() for g in group_of)
+    fig = figure(figsize=(7.5, 6.5 + 0.2 * -(-(curves + 3) // 3)), dpi=120)  # room for the legend's rows
+    axes = fig.subplots(2, 1, sharex=True)
+    marks = set()
+    for k, ((f, a, kd, phi, state, ok, boil), label) in enumerate(zip(data, labels)):
+        x_of, g_of = (a * 1e3, f) if by_amplitude else (f, a)
+        measured = bool(np.all(state == ""))
+        for j, g in enumerate(groups):
+            m = np.isclose(g_of, g, rtol=1e-6, atol=0)
+            if not m.any():
+                continue
+            o = np.argsort(x_of[m], kind="stable")
+            _curve(axes[0], axes[1], x_of[m][o], kd[m][o] / 1e3, phi[m][o], state[m][o], ok[m][o], boil[m][o], marks,
+                   marker="o" if measured else None, label=f"{label}, {shown[j]}", color=OVERLAY_COLORS[k],
+                   ls=OVERLAY_STYLES[j], lw=1.0 if measured else 1.5)
+    _frame(axes, by_amplitude)
+    axes[0].set_title(title or f"Kd and loss angle of {len(data)} sweep{'s' * (len(data) > 1)}", fontsize="medium")
+    _legend_below(fig, *axes[0].get_legend_handles_labels(), marks)
+    save(fig, path)
 
 CAVITATION_MARK = dict(marker="v", ms=7, mfc="none", mec="tab:red", mew=1.2, ls="none")
 CAVITATION_LABEL = "cavitation (P1 below the vapour pressure)"
@@ -153,7 +275,7 @@ def _arrows(ax, x, y, direction, color, every=8):
 
 def _map(r, freqs, amps, boil):
     """Filled contours of Kd and the loss angle over (frequency, amplitude), log axes."""
-    from hem_cli.plots import figure
+    from hem_cli.plots import figure, plain_log_ticks
 
     fig = figure(figsize=(11, 4.5), dpi=120)
     axes = fig.subplots(1, 2, sharey=True)
@@ -177,6 +299,8 @@ def _map(r, freqs, amps, boil):
                     clip_on=False, zorder=3, **CAVITATION_MARK)
         ax.set_xscale("log")
         ax.set_yscale("log")
+        plain_log_ticks(ax.xaxis)
+        plain_log_ticks(ax.yaxis)
         ax.set_xlabel("frequency [Hz]")
         ax.set_title(title)
     axes[0].set_ylabel("amplitude (peak) [mm]")

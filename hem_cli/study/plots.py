@@ -71,7 +71,7 @@ def plot_sensitivity(study, indices, path) -> bool:
 
 
 def plot_scatter(study, rows, path) -> bool:
-    from hem_cli.plots import figure, save
+    from hem_cli.plots import figure, plain_log_ticks, save
 
     responses = headline(study, rows)
     ok = [r for r in rows if r["status"] != "failed"]
@@ -87,6 +87,7 @@ def plot_scatter(study, rows, path) -> bool:
             ax.plot([r[v.name] for r in ok], y, ".", ms=3, alpha=0.7)
             if v.distribution == "loguniform":
                 ax.set_xscale("log")
+                plain_log_ticks(ax.xaxis)
             else:  # few ticks in a narrow column (SI values such as 350000 N/m are long)
                 from matplotlib.ticker import MaxNLocator
 
@@ -127,7 +128,7 @@ def plot_pareto(study, rows, pareto, path) -> bool:
 
 def plot_bands(study, curves, path) -> bool:
     """curves : outputs.curves_frame. Median and 5-95 % band of Kd and loss angle over frequency."""
-    from hem_cli.plots import figure, save
+    from hem_cli.plots import figure, plain_log_ticks, save
 
     if curves.empty:
         return False
@@ -153,6 +154,7 @@ def plot_bands(study, curves, path) -> bool:
     a3.set_ylabel("Kd 5-95 % width\n/ median [%]")
     a3.set_xlabel("frequency [Hz]")
     a3.set_xscale("log")
+    plain_log_ticks(a3.xaxis)
     a1.legend(fontsize=8)
     a1.set_title(f"uncertainty: {n} draws from the set's standard errors and correlations", fontsize=10)
     save(fig, path, dpi=110)
