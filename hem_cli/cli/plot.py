@@ -32,7 +32,7 @@ def read_sweep(path: str) -> dict:
 
 
 def plot_command(
-    sweeps: List[str] = typer.Argument(..., metavar="SWEEP.csv...", help="Sweep CSVs: written by hem sweep -o, or measured (frequency, amplitude, and K_dyn and loss_angle or K_storage and K_loss)."),
+    sweeps: List[str] = typer.Argument(..., help="Sweep CSVs: written by hem sweep -o, or measured (frequency, amplitude, and K_dyn and loss_angle or K_storage and K_loss)."),
     label: Optional[List[str]] = typer.Option(None, "--label", help="Legend label of each sweep, in the order of the files (repeatable; default: each file's name without .csv)."),
     out: str = typer.Option(..., "-o", "--out", help="The image to write (atomically), its format by its extension (.png, .svg, .pdf)."),
 ) -> None:
