@@ -14,10 +14,10 @@ from pathlib import Path
 
 
 def main(directory: Path) -> list[Path]:
-    from hem_cli.synthetic import chamber, identify, measured, spring, wall
+    from hem_cli.synthetic import chamber, identify, measured, rig_record, spring, wall
 
     written = []
-    for module in (spring, chamber, identify, measured, wall):
+    for module in (spring, chamber, identify, measured, wall, rig_record):
         written += [Path(p) for p in module.write_examples(directory) or []]
     return written
 

@@ -33,6 +33,8 @@ _PUBLIC = {
     "calibrate": "hem_cli.core.calibrate", "SteppedModel": "hem_cli.core.calibrate",
     "MeasuredSweep": "hem_cli.core.compare", "measured_sweep": "hem_cli.core.compare",
     "noise_floor": "hem_cli.core.compare",
+    # K* from a rig's time histories
+    "rig_stepped": "hem_cli.core.rig", "RigResult": "hem_cli.core.rig",
     # design targets
     "Target": "hem_cli.core.spec", "evaluate": "hem_cli.core.spec",
     # exports for system simulation

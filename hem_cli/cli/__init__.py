@@ -44,7 +44,7 @@ def _register() -> None:
     from hem_cli.cli import params_cmd
 
     app.add_typer(params_cmd.app, name="params")
-    for module_name in ("fit_ogden", "stiffness", "chamber", "identify", "sweep", "calibrate", "check", "pipeline", "fe", "export", "study"):
+    for module_name in ("fit_ogden", "stiffness", "chamber", "identify", "sweep", "rig", "calibrate", "check", "pipeline", "fe", "export", "study"):
         try:
             module = __import__(f"hem_cli.cli.{module_name}", fromlist=["register"])
         except ModuleNotFoundError as exc:

@@ -1,0 +1,36 @@
+"""Plot of a rig record's reading: the record, and Kd and loss angle per step with their standard
+errors (Agg, lazy import)."""
+
+import numpy as np
+
+
+def plot_rig(result, t, x, F, path):
+    """Top: x [mm] and F [N] over time, the measured cycles of each step shaded. Below: Kd [N/mm]
+    and loss angle [deg] per step over frequency (log axis), error bars 2 standard errors."""
+    from hem_cli.plots import figure, plain_log_ticks, plot_long, save
+
+    fig = figure(figsize=(7, 8), dpi=120)
+    a0, a1, a2 = fig.subplots(3, 1, gridspec_kw={"height_ratios": (1.3, 2, 2)})
+    plot_long(a0, t, x * 1e3, color="C0", lw=0.6)
+    a0.set_ylabel("x [mm]", color="C0")
+    b0 = a0.twinx()
+    plot_long(b0, t, F, color="C3", lw=0.6)
+    b0.set_ylabel("F [N]", color="C3")
+    start = result.t_start + result.settle / result.frequency
+    for s, n, f in zip(start, result.cycles, result.frequency):
+        a0.axvspan(s, s + n / f, color="0.85", zorder=0)
+    a0.set_xlabel("time [s]")
+    a0.set_title("record (measured cycles shaded)", fontsize=9)
+    f = result.frequency
+    a1.errorbar(f, result.K_dyn / 1e3, yerr=2 * result.K_dyn_se / 1e3, fmt="o-", ms=4, capsize=2)
+    a2.errorbar(f, result.loss_angle, yerr=2 * result.loss_angle_se, fmt="o-", ms=4, capsize=2)
+    for ax in (a1, a2):
+        ax.set_xscale("log")
+        plain_log_ticks(ax.xaxis)
+        ax.grid(True, which="both", alpha=0.3)
+    a1.set_ylabel("Kd [N/mm]")
+    a2.set_ylabel("loss angle [deg]")
+    a2.set_xlabel("frequency [Hz]")
+    a1.set_title("K* per step (error bars: 2 standard errors)", fontsize=9)
+    fig.tight_layout()
+    save(fig, path)

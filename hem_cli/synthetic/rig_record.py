@@ -1,0 +1,97 @@
+"""SYNTHETIC rig records: the time histories of a stepped-sine test marched on the LP model.
+
+`stepped_record` marches exactly the test `core.stepped.stepped_sweep(..., check=False)` reads (from
+rest, every state carried from step to step, x = X sin(2 pi f t) from t = 0 at each step, SDIRK2
+on uniform grids of `steps_per_period` steps) and returns its samples, so that `core.rig` can be
+held against the stepped sweep. Seeded Gaussian noise may be added to x and F.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hem_cli.core.lp_model import LPParams, validate_params
+from hem_cli.core.orbits import OrbitModel
+from hem_cli.core.orbits import kernels as _k
+from hem_cli.core.orbits.model import STAGE_TOL
+from hem_cli.core.stepped import Protocol
+from hem_cli.errors import InputError
+
+
+@dataclass(frozen=True)
+class RigRecord:
+    """Samples of a SYNTHETIC rig record: t [s], x [m], F [N], and the commanded frequency [Hz]
+    and amplitude [m] per row."""
+
+    t: np.ndarray
+    x: np.ndarray
+    F: np.ndarray
+    frequency: np.ndarray
+    amplitude: np.ndarray
+
+
+def stepped_record(params: LPParams, frequencies_hz, amplitude_m: float, protocol: Protocol = Protocol(), *,
+                   steps_per_period: int = 512, noise_x: float = 0.0, noise_F: float = 0.0,
+                   seed: int = 0) -> RigRecord:
+    """The stepped test of one amplitude through `frequencies_hz` (in the protocol's direction),
+    one sample per integration step (the step junctions sampled once, as the next step's start);
+    noise_x [m] and noise_F [N] standard deviations of the added noise (seeded)."""
+    validate_params(params)
+    f = np.sort(np.asarray(frequencies_hz, float))
+    if protocol.direction == "down":
+        f = f[::-1]
+    N = int(steps_per_period)
+    mod = OrbitModel(params, f, np.full(f.size, float(amplitude_m)))
+    y = np.zeros((1, 4))
+    if mod.d is not None:
+        y[0, 3] = protocol.start_offset * mod.d.gap
+    cycles = protocol.cycles(f)
+    parts, t0 = [], 0.0
+    for i in range(f.size):
+        n = int(cycles[i]) * N
+        tg = np.ascontiguousarray((mod.T[i] * np.arange(n + 1) / N)[None, :])
+        idx = slice(i, i + 1)
+        REC, Fv, its = _k.record(mod.par, mod.X[idx], mod.w[idx], mod.Kr[idx], mod.Br[idx], y, mod.sc[idx], tg,
+                                 np.array([n], np.int64), STAGE_TOL)
+        if its[0] < 0:
+            raise InputError(f"the march failed at {f[i]:g} Hz")
+        tl = tg[0]
+        parts.append((t0 + tl[:-1], mod.X[i] * np.sin(mod.w[i] * tl[:-1]), Fv[0, :-1], np.full(n, f[i])))
+        y = np.ascontiguousarray(REC[0, -1][None, :])
+        t0 += tl[-1]
+    t, x, F, fr = (np.concatenate(v) for v in zip(*parts))
+    t, x, F, fr = (np.append(t, t0), np.append(x, 0.0), np.append(F, F[-1]), np.append(fr, fr[-1]))
+    F[-1] = Fv[0, -1]
+    rng = np.random.default_rng(seed)
+    x = x + noise_x * rng.standard_normal(x.size)
+    F = F + noise_F * rng.standard_normal(F.size)
+    return RigRecord(t, x, F, fr, np.full(t.size, float(amplitude_m)))
+
+
+EXAMPLE_SEED = 20321
+EXAMPLE_FREQUENCIES = (2.0, 5.0, 10.0, 20.0, 40.0)  # Hz, stepped up at 1 mm
+EXAMPLE_STEPS = 128  # samples per period
+
+
+def write_examples(directory) -> list:
+    """data/rig_stepped.csv: the stepped test (up, dwell 20) of EXAMPLE_MOUNT at 1 mm through
+    EXAMPLE_FREQUENCIES, 128 samples per period, noise 0.5 um on x and 0.5 N on F (seeded); no
+    commanded columns, so `hem rig` finds the steps itself."""
+    from pathlib import Path
+
+    from hem_cli.synthetic.measured import true_params
+
+    protocol = Protocol(dwell=20, measure=5)
+    rec = stepped_record(true_params(), EXAMPLE_FREQUENCIES, 1e-3, protocol, steps_per_period=EXAMPLE_STEPS,
+                         noise_x=0.5e-6, noise_F=0.5, seed=EXAMPLE_SEED)
+    path = Path(directory) / "rig_stepped.csv"
+    lines = [f"# SYNTHETIC rig record: hem_cli.synthetic.rig_record.stepped_record(seed={EXAMPLE_SEED}), true "
+             f"EXAMPLE_MOUNT parameters, {protocol.describe()}, 1 mm at "
+             f"{', '.join(f'{f:g}' for f in EXAMPLE_FREQUENCIES)} Hz, {EXAMPLE_STEPS} samples per period, "
+             "noise 0.5 um on x and 0.5 N on F",
+             "time [s],displacement [mm],force [N]"]
+    lines += [f"{t:.9g},{x * 1e3:.6g},{F:.6g}" for t, x, F in zip(rec.t, rec.x, rec.F)]
+    path.write_text("\n".join(lines) + "\n")
+    return [path]
