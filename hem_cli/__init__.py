@@ -35,6 +35,7 @@ _PUBLIC = {
     "noise_floor": "hem_cli.core.compare",
     # K* from a rig's time histories
     "rig_stepped": "hem_cli.core.rig", "RigResult": "hem_cli.core.rig",
+    "rig_h1": "hem_cli.core.rig", "RigSpectrum": "hem_cli.core.rig",
     # design targets
     "Target": "hem_cli.core.spec", "evaluate": "hem_cli.core.spec",
     # exports for system simulation

@@ -108,3 +108,56 @@ def test_bad_records_refused(run, tmp_path, body, where):
     lines = [ln for ln in res.stderr.splitlines() if ln.strip() and not ln.strip().startswith("hint:")]
     assert len(lines) == 1 and where in lines[0], res.stderr
     assert digest(out) == before
+
+
+LINEAR = dict(Kr=4e5, Br=300.0, Ap=6e-3, C1=2e-10, C2=2e-7, Ii=2e6, Ri1=8e7, Ri2=0.0)
+
+
+def test_h1_of_a_linear_mount_under_random_input_is_its_closed_form():
+    """Random input through the linear model marched in time (`linear_random_record`: no closed form in it): H1 at 0.25 Hz
+    resolution over 1-60 Hz within 0.6 % and 0.3 deg of closed_form_stiffness everywhere (the
+    worst bins: the response leaking in from outside each 4 s segment), 2e-4 and 0.03 deg in the
+    median; with 2 % force noise, within 5 standard errors plus that leakage."""
+    from hem_cli.core.lp_model import LPParams, closed_form_stiffness
+    from hem_cli.core.rig import rig_h1
+    from hem_cli.synthetic.rig_record import linear_random_record
+
+    p = LPParams(**LINEAR)
+    rec = linear_random_record(p, duration_s=120.0, cutoff_hz=40.0, seed=3)
+    noisy = rec.F + 0.02 * np.std(rec.F) * np.random.default_rng(4).standard_normal(rec.F.size)
+    for noise, F in ((0.0, rec.F), (0.02, noisy)):
+        r = rig_h1(rec.t, rec.x, F, resolution_hz=0.25, band_hz=(1.0, 60.0))
+        assert r.resolution == pytest.approx(0.25) and r.frequency[0] >= 1.0 and r.frequency[-1] <= 60.0
+        K = closed_form_stiffness(p, r.frequency)
+        e = r.K_dyn / np.abs(K) - 1
+        ph = r.loss_angle - np.degrees(np.angle(K))
+        assert np.max(np.abs(e)) < 6e-3 and np.max(np.abs(ph)) < 0.3
+        if noise == 0:
+            assert np.median(np.abs(e)) < 2e-4 and np.median(np.abs(ph)) < 0.03 and r.coherence.min() > 0.999
+        else:
+            assert np.all(np.abs(e) * r.K_dyn < 5 * r.K_dyn_se + 6e-3 * r.K_dyn)
+            assert 0.9 < r.coherence.min() < 0.9999
+            assert np.median(np.abs(e) * r.K_dyn / r.K_dyn_se) < 2  # the error is of the size stated
+
+
+def test_cli_broadband_writes_the_h1_result(run, tmp_path):
+    from hem_cli.core.lp_model import LPParams
+    from hem_cli.core.rig import rig_h1
+    from hem_cli.synthetic.rig_record import linear_random_record
+    from hem_cli.tables import read_table
+
+    rec = linear_random_record(LPParams(**LINEAR), duration_s=20.0, seed=5, noise_F=1.0)
+    path = tmp_path / "random.csv"
+    path.write_text("time [s],x [mm],force [kN]\n" + "".join(
+        f"{t:.10g},{x * 1e3:.10g},{F / 1e3:.10g}\n" for t, x, F in zip(rec.t, rec.x, rec.F)))
+    out = tmp_path / "h1.csv"
+    res = run(["rig", path, "--excitation", "broadband", "--resolution", "0.5Hz", "--band", "2:50Hz", "-o", out])
+    assert res.exit_code == 0, res.stderr
+    lib = rig_h1(rec.t, rec.x, rec.F, resolution_hz=0.5, band_hz=(2.0, 50.0))
+    frame = read_table(str(out)).frame
+    np.testing.assert_allclose(frame["frequency [Hz]"], lib.frequency, rtol=1e-9)
+    np.testing.assert_allclose(frame["K_dyn [N/mm]"], lib.K_dyn / 1e3, rtol=1e-6)
+    np.testing.assert_allclose(frame["loss_angle [deg]"], lib.loss_angle, atol=1e-6)
+    np.testing.assert_allclose(frame["coherence [-]"], lib.coherence, atol=1e-8)
+    bad = run(["rig", path, "--settle", "3", "--resolution", "0.5Hz"])  # a broadband option on a stepped reading
+    assert bad.exit_code == 3 and "--resolution" in bad.stderr

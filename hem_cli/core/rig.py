@@ -46,7 +46,7 @@ import numpy as np
 from hem_cli.core.orbits import NHARM, kstar
 from hem_cli.errors import InputError
 
-__all__ = ["RigResult", "rig_stepped", "find_steps", "DEFAULT_SETTLE"]
+__all__ = ["RigResult", "RigSpectrum", "rig_stepped", "rig_h1", "find_steps", "DEFAULT_SETTLE"]
 
 DEFAULT_SETTLE = 5  # cycles dropped at the start of each step
 PERIOD_TOL, AMPLITUDE_TOL = 0.02, 0.05  # a step's periods: within these of the run's median
@@ -288,3 +288,82 @@ def _protocol(f, A, dwell, settle, Protocol):
         return None
     return Protocol(direction=directions.pop() if directions else "up", dwell=int(dwell[0]),
                     measure=int(dwell[0] - settle), start_offset=0.0)
+
+
+UNIFORM_TOL = 1e-3  # relative deviation of a sampling interval from the mean a broadband record may have
+ENERGY_FLOOR = 1e-3  # bins reported: S_xx at least this fraction of its peak (the band the input excites)
+
+
+@dataclass(frozen=True)
+class RigSpectrum:
+    """K* over frequency of a broadband rig record (H1 estimate), SI: Hz, m, N/m, deg.
+
+    frequency (the Welch bins reported), amplitude (sqrt(2) rms of x: the peak of a sine of the
+    same rms, one value for every row); K_storage, K_loss, K_dyn, loss_angle; coherence; K_dyn_se,
+    loss_angle_se (the H1 estimate's random error); segments (averaged), resolution [Hz]; method."""
+
+    frequency: np.ndarray
+    amplitude: np.ndarray
+    K_storage: np.ndarray
+    K_loss: np.ndarray
+    K_dyn: np.ndarray
+    loss_angle: np.ndarray
+    coherence: np.ndarray
+    K_dyn_se: np.ndarray
+    loss_angle_se: np.ndarray
+    segments: int
+    resolution: float
+    method: str = ""
+
+
+def rig_h1(time_s, displacement_m, force_n, *, resolution_hz: float | None = None,
+           band_hz: tuple[float, float] | None = None) -> RigSpectrum:
+    """K*(f) of a broadband record (swept sine, multi-sine, random) by the H1 estimate.
+
+    H1 = S_xF / S_xx (scipy.signal.csd and welch: Hann segments of fs / resolution samples, 50 %
+    overlap, each segment linearly detrended), coherence gamma^2 = |S_xF|^2 / (S_xx S_FF). The
+    random error of the estimate (Bendat & Piersol, Random Data, eq. 9.90 and 9.91) with n_d
+    segments: std|H| / |H| = std(phase) [rad] = sqrt(1 - gamma^2) / (|gamma| sqrt(2 n_d)), the
+    segments' overlap ignored. Needs uniform sampling (each interval within 0.1 % of the mean).
+    resolution_hz: the bin spacing (default: eight segments' worth, fs / 2^floor(log2(n / 8)));
+    the bins reported are those in band_hz (default: all above 0) where S_xx is at least 1e-3 of
+    its peak."""
+    from scipy.signal import csd, welch
+
+    t, x, F = _check_record(time_s, displacement_m, force_n)
+    dt = np.diff(t)
+    mean = (t[-1] - t[0]) / (t.size - 1)
+    worst = int(np.argmax(np.abs(dt / mean - 1)))
+    if abs(dt[worst] / mean - 1) > UNIFORM_TOL:
+        raise InputError(f"the sampling is not uniform (interval {dt[worst]:.6g} s at row {worst + 2}, mean "
+                         f"{mean:.6g} s)", where="time", hint="the H1 estimate needs evenly sampled records")
+    fs = 1.0 / mean
+    if resolution_hz is None:
+        nper = 2 ** int(math.floor(math.log2(max(t.size / 8, 8))))
+    else:
+        if not (math.isfinite(resolution_hz) and resolution_hz > 0):
+            raise InputError(f"{resolution_hz:g} Hz is not a positive resolution", where="resolution")
+        nper = int(round(fs / resolution_hz))
+    if nper < 8 or nper > t.size:
+        raise InputError(f"a resolution of {fs / max(nper, 1):.4g} Hz needs segments of {nper} samples; the record has "
+                         f"{t.size} at {fs:.6g} Hz", where="resolution", hint="a coarser resolution or a longer record")
+    kw = dict(fs=fs, window="hann", nperseg=nper, noverlap=nper // 2, detrend="linear")
+    f, Sxx = welch(x, **kw)
+    _, SFF = welch(F, **kw)
+    _, SxF = csd(x, F, **kw)
+    lo, hi = band_hz if band_hz is not None else (0.0, math.inf)
+    keep = (f > 0) & (f >= lo) & (f <= hi) & (Sxx >= ENERGY_FLOOR * Sxx.max())
+    if not keep.any():
+        raise InputError("no frequency bin with excitation in the band", where="band")
+    f, Sxx, SFF, SxF = f[keep], Sxx[keep], SFF[keep], SxF[keep]
+    H = SxF / Sxx
+    with np.errstate(invalid="ignore", divide="ignore"):
+        coh = np.clip(np.abs(SxF) ** 2 / (Sxx * SFF), 0.0, 1.0)
+        nd = (t.size - nper // 2) // (nper - nper // 2)
+        eps = np.sqrt(1 - coh) / (np.sqrt(coh) * math.sqrt(2 * nd))
+    Kd = np.abs(H)
+    method = (f"rig record, broadband: H1 = S_xF / S_xx by Welch averaging ({nd} Hann segments of {nper} samples, "
+              f"50 % overlap, linear detrend; resolution {fs / nper:.6g} Hz), bins with S_xx >= {ENERGY_FLOOR:g} of "
+              f"its peak; standard errors sqrt(1 - coh) / (sqrt(coh) sqrt(2 n_d)) (Bendat & Piersol)")
+    return RigSpectrum(f, np.full(f.size, math.sqrt(2) * float(np.std(x))), H.real, H.imag, Kd,
+                       np.degrees(np.angle(H)), coh, eps * Kd, np.degrees(eps), int(nd), fs / nper, method)

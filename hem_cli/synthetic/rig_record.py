@@ -95,3 +95,43 @@ def write_examples(directory) -> list:
     lines += [f"{t:.9g},{x * 1e3:.6g},{F:.6g}" for t, x, F in zip(rec.t, rec.x, rec.F)]
     path.write_text("\n".join(lines) + "\n")
     return [path]
+
+
+def linear_random_record(params: LPParams, *, duration_s: float = 120.0, fs_hz: float = 1000.0,
+                         cutoff_hz: float = 80.0, rms_m: float = 0.4e-3, noise_F: float = 0.0,
+                         seed: int = 0) -> RigRecord:
+    """A random-input record of the linear model without a decoupler (Ri2 = 0; a decoupler or Ri2
+    refused), marched in time independently of the closed form: the exact discretisation of its
+    ODEs for an input linear between its samples (scipy.signal.cont2discrete, foh, as lsim does, on
+    balanced states). x is white noise (seeded) through a second-order low-pass (cutoff_hz,
+    damping 0.7) whose states are x and dx/dt, driving C1 dP1/dt = Ap dx/dt - Qi, C2 dP2/dt = Qi,
+    Ii dQi/dt = P1 - P2 - Ri1 Qi, with F = Kr x + Br dx/dt + Ap P1; then scaled to rms_m (the system
+    is linear) and noise_F [N] of Gaussian noise added to F. The commanded columns are nan."""
+    from scipy.linalg import matrix_balance
+    from scipy.signal import cont2discrete, lfilter, ss2tf
+
+    p = params
+    if p.decoupler is not None or p.Ri2 != 0 or p.loss_factor is not None or p.cavitation is not None:
+        raise InputError("linear_random_record: a linear set without decoupler, Ri2, loss factor or cavitation")
+    rng = np.random.default_rng(seed)
+    n = int(round(duration_s * fs_hz))
+    t = np.arange(n) / fs_hz
+    wc, z = 2 * np.pi * cutoff_hz, 0.7
+    A = np.zeros((5, 5))
+    B = np.zeros((5, 1))
+    A[0, 1], A[1, 0], A[1, 1], B[1, 0] = 1.0, -wc ** 2, -2 * z * wc, wc ** 2
+    A[2, 1], A[2, 4] = p.Ap / p.C1, -1 / p.C1
+    A[3, 4] = 1 / p.C2
+    A[4, 2], A[4, 3], A[4, 4] = 1 / p.Ii, -1 / p.Ii, -p.Ri1 / p.Ii
+    C = np.zeros((2, 5))
+    C[0, 0], C[1, 0], C[1, 1], C[1, 2] = 1.0, p.Kr, p.Br, p.Ap
+    _, (d, _) = matrix_balance(A, permute=False, separate=True)  # states of one scale: expm stays accurate
+    A, B, C = A / d[:, None] * d[None, :], B / d[:, None], C * d[None, :]
+    Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, np.zeros((2, 1))), 1.0 / fs_hz, method="foh")
+    u = rng.standard_normal(n)
+    num, den = ss2tf(Ad, Bd, Cd, Dd)  # the discrete system's transfer functions, from rest
+    y = np.stack([lfilter(b, den, u) for b in num], axis=1)
+    scale = rms_m / np.std(y[:, 0])
+    x, F = y[:, 0] * scale, y[:, 1] * scale + noise_F * rng.standard_normal(n)
+    nan = np.full(n, np.nan)
+    return RigRecord(t, x, F, nan, nan)
