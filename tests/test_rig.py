@@ -161,3 +161,9 @@ def test_cli_broadband_writes_the_h1_result(run, tmp_path):
     np.testing.assert_allclose(frame["coherence [-]"], lib.coherence, atol=1e-8)
     bad = run(["rig", path, "--settle", "3", "--resolution", "0.5Hz"])  # a broadband option on a stepped reading
     assert bad.exit_code == 3 and "--resolution" in bad.stderr
+    uneven = tmp_path / "uneven.csv"
+    uneven.write_text("time [s],x [mm],force [N]\n" + "".join(
+        f"{t + (0.0004 if i == 500 else 0):.10g},{x * 1e3:.10g},{F:.10g}\n"
+        for i, (t, x, F) in enumerate(zip(rec.t[:4000], rec.x, rec.F))))
+    bad = run(["rig", uneven, "--excitation", "broadband", "-o", out])
+    assert bad.exit_code == 3 and "not uniform" in bad.stderr and len(bad.stderr.strip().splitlines()) <= 2
