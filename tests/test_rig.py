@@ -15,12 +15,15 @@ PROTOCOL = Protocol(dwell=20, measure=5)
 FREQS = (3.0, 9.0, 20.0)
 
 
-@pytest.mark.parametrize("contact, seed, k", [("resistance", 77, 1), ("spring", 91, 2)])
+@pytest.mark.parametrize("contact, seed, k", [("resistance", 77, 1), ("spring", 91, 2), ("example", 0, 0)])
 def test_recovers_the_stepped_sweep_on_unseen_mounts(contact, seed, k):
     """A record of the stepped test (from rest, states carried over, 2048 samples per period) of a
-    family mount: hem rig's K* is the stepped sweep's (converged, check=True) within 0.2 % and
-    0.1 deg, with commanded columns and with the steps found from x alone."""
-    p = family(4, contact, seed=seed)[k]
+    family mount (and of the example mount, its rubber a Maxwell chain whose states carry over
+    too): hem rig's K* is the stepped sweep's (converged, check=True) within 0.2 % and 0.1 deg,
+    with commanded columns and with the steps found from x alone."""
+    from hem_cli.synthetic.measured import true_params
+
+    p = true_params() if contact == "example" else family(4, contact, seed=seed)[k]
     ref = stepped_sweep(p, FREQS, [1e-3], PROTOCOL)
     rec = stepped_record(p, FREQS, 1e-3, PROTOCOL, steps_per_period=2048)
     for commanded in (True, False):

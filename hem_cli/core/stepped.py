@@ -7,6 +7,11 @@ The protocol (`Protocol`), exactly:
   each step x = X sin(2 pi f t) with t from 0 at the step (so x = 0 at every step's start), for
   `cycles(f)` = max(dwell, ceil(dwell_time f)) cycles; every state carries over from the end of
   the previous step.
+* A Maxwell-chain rubber (`core.rubber`) starts from rest too (every branch state u_j = 0) and
+  carries its states from step to step; they are solved exactly (tau_j du_j/dt = x - u_j is linear,
+  driven by the step's sine: `core.rubber.chain_transient`), the force's part that is not the
+  chain's periodic steady state added to the measured means in closed form (the fluid's states
+  never feel the rubber).
 * A sweep over frequency is one test per amplitude (each from rest). A sweep over amplitude at one
   frequency is one test that steps through the amplitudes.
 * K* = F1 / X1, the first Fourier coefficients of F and x over the last `measure` cycles of the
@@ -43,8 +48,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hem_cli.core.lp_model import LPParams, _check_frequency, _check_positive, validate_params
+from hem_cli.core.lp_model import LPParams, _check_frequency, _check_positive, rubber_form, validate_params
 from hem_cli.core.orbits import IRREGULAR, OrbitModel, kstar, orbit_extremes, period_grids
+from hem_cli.core.rubber import MaxwellChain, chain_transient
 from hem_cli.core.sweep import SweepResult
 from hem_cli.errors import InputError
 
@@ -114,6 +120,14 @@ def _march(mod: OrbitModel, idx, y, M, cycles, spec, nharm=20):
     return mod.run(idx, y, TG, NS, sens=False, spec=spec, nharm=nharm, reps=cycles)
 
 
+def _add_transient(Fk, means):
+    """Add the chain's transient means (m = 0..) to the kernel's grid means Fk (see `kstar`)."""
+    m = min(means.shape[1], Fk.shape[2] - 1)
+    Fk[:, 0, 0] += means[:, 0].real  # Fk[:, 1, 0] is the mean xd
+    Fk[:, 0, 1:m] += means[:, 1:m].real
+    Fk[:, 1, 1:m] += means[:, 1:m].imag
+
+
 def _dwell(mod: OrbitModel, idx, y0, M, pre, meas: int, nharm=20):
     """One step's dwell at the points idx from the states y0 on M[i] steps per period: pre[i]
     cycles, then `meas` measured ones. Returns (the states at the start of the measured cycles,
@@ -126,14 +140,16 @@ def _dwell(mod: OrbitModel, idx, y0, M, pre, meas: int, nharm=20):
     return y1, yT, Fk, ok & okT
 
 
-def _run_tests(mod: OrbitModel, tests, M, protocol: Protocol, gap: float):
-    """One pass of the protocol over the tests (rows of `tests`, M steps per period each)."""
+def _run_tests(mod: OrbitModel, tests, M, protocol: Protocol, gap: float, chain: MaxwellChain | None = None):
+    """One pass of the protocol over the tests (rows of `tests`, M steps per period each); the
+    chain's branch states, from rest, carried from step to step (module docstring)."""
     nt, nsteps = tests.shape
     n = mod.f.size
     out = dict(K=np.full(n, np.nan + 0j), dist=np.full(n, np.nan), res=np.full(n, np.nan),
                xdm=np.full(n, np.nan), ch=np.full(n, np.nan), ok=np.zeros(n, bool), y1=np.zeros((n, 4)),
                yend=np.zeros((n, 4)))
     y = np.zeros((nt, 4))
+    u = np.zeros((nt, len(chain.tau) if chain is not None else 0))
     if mod.d is not None:
         y[:, 3] = protocol.start_offset * gap
     alive = np.ones(nt, bool)
@@ -145,6 +161,11 @@ def _run_tests(mod: OrbitModel, tests, M, protocol: Protocol, gap: float):
         idx = tests[rows, k]
         pre = protocol.cycles(mod.f[idx]) - meas
         y1, yT, Fk, good = _dwell(mod, idx, y[rows], M[rows], pre, meas)
+        if chain is not None:
+            T = mod.T[idx]
+            means, u[rows] = chain_transient(chain, u[rows], mod.X[idx], mod.w[idx], pre * T, (pre + meas) * T,
+                                             Fk.shape[2] - 2)
+            _add_transient(Fk, means)
         K, dist, xdm = kstar(Fk, False)
         change = np.abs(yT - y1) / mod.sc[idx]
         out["K"][idx], out["dist"][idx], out["xdm"][idx] = K, dist, xdm
@@ -198,11 +219,13 @@ def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Prot
     gap = mod.d.gap if mod.d is not None else 1.0
     tests = _tests(f.size, a.size, F, A, protocol.direction)
     M = np.full(tests.shape[0], N, np.int64)
-    o = _run_tests(mod, tests, M, protocol, gap)
+    form = rubber_form(params)
+    chain = form if isinstance(form, MaxwellChain) else None
+    o = _run_tests(mod, tests, M, protocol, gap, chain)
     kerr, serr = np.zeros(F.size), np.zeros(F.size)
     todo = np.arange(tests.shape[0]) if check else np.zeros(0, np.int64)
     while todo.size:  # each test again on twice the steps, each carrying its own states
-        o2 = _run_tests(mod, tests[todo], 2 * M[todo], protocol, gap)
+        o2 = _run_tests(mod, tests[todo], 2 * M[todo], protocol, gap, chain)
         pts = tests[todo].ravel()
         kerr[pts], serr[pts] = _changes(mod, o, o2, pts)
         o["ok"][pts] &= o2["ok"][pts]

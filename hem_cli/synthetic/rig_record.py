@@ -1,7 +1,8 @@
 """SYNTHETIC rig records: the time histories of a stepped-sine test marched on the LP model.
 
 `stepped_record` marches exactly the test `core.stepped.stepped_sweep(..., check=False)` reads (from
-rest, every state carried from step to step, x = X sin(2 pi f t) from t = 0 at each step, SDIRK2
+rest, every state carried from step to step, a Maxwell-chain rubber's branch states too (its
+transient force added in closed form, as `core.stepped` adds its means), x = X sin(2 pi f t) from t = 0 at each step, SDIRK2
 on uniform grids of `steps_per_period` steps) and returns its samples, so that `core.rig` can be
 held against the stepped sweep. Seeded Gaussian noise may be added to x and F.
 """
@@ -12,10 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hem_cli.core.lp_model import LPParams, validate_params
+from hem_cli.core.lp_model import LPParams, rubber_form, validate_params
 from hem_cli.core.orbits import OrbitModel
 from hem_cli.core.orbits import kernels as _k
 from hem_cli.core.orbits.model import STAGE_TOL
+from hem_cli.core.rubber import MaxwellChain, chain_transient
 from hem_cli.core.stepped import Protocol
 from hem_cli.errors import InputError
 
@@ -47,6 +49,11 @@ def stepped_record(params: LPParams, frequencies_hz, amplitude_m: float, protoco
     y = np.zeros((1, 4))
     if mod.d is not None:
         y[0, 3] = protocol.start_offset * mod.d.gap
+    form = rubber_form(params)
+    chain = form if isinstance(form, MaxwellChain) else None
+    if chain is not None:  # its branch states from rest, carried from step to step
+        tau, k = np.asarray(chain.tau), np.asarray(chain.k)
+        u = np.zeros(tau.size)
     cycles = protocol.cycles(f)
     parts, t0 = [], 0.0
     for i in range(f.size):
@@ -58,12 +65,17 @@ def stepped_record(params: LPParams, frequencies_hz, amplitude_m: float, protoco
         if its[0] < 0:
             raise InputError(f"the march failed at {f[i]:g} Hz")
         tl = tg[0]
-        parts.append((t0 + tl[:-1], mod.X[i] * np.sin(mod.w[i] * tl[:-1]), Fv[0, :-1], np.full(n, f[i])))
+        Fs = Fv[0].copy()
+        if chain is not None:  # the chain's force beyond its periodic steady state (`core.rubber`)
+            zs = mod.X[i] / (1.0 + 1j * mod.w[i] * tau)
+            Fs -= ((k * (u - zs.imag))[None, :] * np.exp(-tl[:, None] / tau[None, :])).sum(axis=1)
+            _, ue = chain_transient(chain, u[None, :], mod.X[i:i + 1], mod.w[i:i + 1], [0.0], [tl[-1]], 0)
+            u = ue[0]
+        parts.append((t0 + tl[:-1], mod.X[i] * np.sin(mod.w[i] * tl[:-1]), Fs[:-1], np.full(n, f[i])))
         y = np.ascontiguousarray(REC[0, -1][None, :])
         t0 += tl[-1]
     t, x, F, fr = (np.concatenate(v) for v in zip(*parts))
-    t, x, F, fr = (np.append(t, t0), np.append(x, 0.0), np.append(F, F[-1]), np.append(fr, fr[-1]))
-    F[-1] = Fv[0, -1]
+    t, x, F, fr = (np.append(t, t0), np.append(x, 0.0), np.append(F, Fs[-1]), np.append(fr, fr[-1]))
     rng = np.random.default_rng(seed)
     x = x + noise_x * rng.standard_normal(x.size)
     F = F + noise_F * rng.standard_normal(F.size)
@@ -111,8 +123,10 @@ def linear_random_record(params: LPParams, *, duration_s: float = 120.0, fs_hz: 
     from scipy.signal import cont2discrete, lfilter, ss2tf
 
     p = params
-    if p.decoupler is not None or p.Ri2 != 0 or p.loss_factor is not None or p.cavitation is not None:
-        raise InputError("linear_random_record: a linear set without decoupler, Ri2, loss factor or cavitation")
+    if (p.decoupler is not None or p.Ri2 != 0 or p.loss_factor is not None or p.cavitation is not None
+            or p.chain is not None or p.wall is not None):
+        raise InputError("linear_random_record: a linear set with a viscous rubber and no decoupler, Ri2, "
+                         "cavitation or chamber wall")
     rng = np.random.default_rng(seed)
     n = int(round(duration_s * fs_hz))
     t = np.arange(n) / fs_hz
