@@ -170,3 +170,11 @@ def test_cli_broadband_writes_the_h1_result(run, tmp_path):
         for i, (t, x, F) in enumerate(zip(rec.t[:4000], rec.x, rec.F))))
     bad = run(["rig", uneven, "--excitation", "broadband", "-o", out])
     assert bad.exit_code == 3 and "not uniform" in bad.stderr and len(bad.stderr.strip().splitlines()) <= 2
+
+
+def test_the_example_record_is_what_its_seeded_script_makes(tmp_path):
+    from hem_cli.synthetic.rig_record import write_examples
+
+    (path,) = write_examples(tmp_path)
+    assert path.read_bytes() == (DATA / "rig_stepped.csv").read_bytes()
+    assert path.stat().st_size < 2**20 and path.read_text().startswith("# SYNTHETIC")
