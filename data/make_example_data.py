@@ -14,10 +14,10 @@ from pathlib import Path
 
 
 def main(directory: Path) -> list[Path]:
-    from hem_cli.synthetic import chamber, identify, measured, rubber, spring, wall
+    from hem_cli.synthetic import chamber, identify, measured, rig_record, rubber, spring, wall
 
     written = []
-    for module in (spring, chamber, identify, measured, rubber, wall):
+    for module in (spring, chamber, identify, measured, rubber, wall, rig_record):
         written += [Path(p) for p in module.write_examples(directory) or []]
     return written
 
