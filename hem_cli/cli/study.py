@@ -190,6 +190,12 @@ def study_command(
         from hem_cli.units import check_count
 
         check_count(workers, where="--workers", hi=4096)
+    if scheduler is not None and executor != ExecutorName.dask:
+        raise InputError(f"only with --executor dask (the default), not {executor.value}", where="--scheduler",
+                         hint="leave out --scheduler, or --executor")
+    if workers is not None and (executor == ExecutorName.serial or scheduler is not None):
+        raise InputError("only for a local pool or cluster (--executor pool or dask, without --scheduler)",
+                         where="--workers", hint="leave out --workers")
     with _Interrupt() as interrupt:
         _study(study_file, Path(out), executor, workers, scheduler, plots, interrupt)
 
@@ -214,7 +220,7 @@ def _study(study_file: str, folder: Path, executor: ExecutorName, workers, sched
         where = "--scheduler"
         if scheduler and not re.match(DASK_ADDRESS, scheduler):
             raise InputError(f"'{scheduler}' is not a scheduler address", where=where, hint="e.g. tcp://HOST:8786")
-        if not scheduler and study.scheduler:
+        if not scheduler and study.scheduler and executor == ExecutorName.dask:  # --executor pool|serial: here
             scheduler, where = study.scheduler, study.meta["scheduler_where"]
         lock.enter_context(folder_lock(folder))
         out = str(folder)

@@ -134,6 +134,10 @@ def load_study(path: str, *, base_set=None) -> Study:
                          hint="fewer points or amplitudes per sweep, or fewer sweeps")
 
     kd_at = _responses(data.get("responses"), where)
+    for f in kd_at:
+        if not any(s.frequencies.min() <= f <= s.frequencies.max() for s in sweeps):
+            raise InputError(f"responses.kd_at: {f:g} Hz is outside every sweep, so no variant has it",
+                             where=where("responses.kd_at"), hint="a frequency inside a sweep's range")
     geometry_raw = data.get("geometry") or {}
     if not isinstance(geometry_raw, dict):
         raise InputError("geometry: a mapping (inertia_track:, decoupler:)", where=where("geometry"))
