@@ -104,41 +104,51 @@ def protocol_line(protocol) -> str:
 
 
 def read_protocol_line(path: str):
-    """The Protocol a CSV states in a leading '# protocol: ...' comment, or None."""
-    from hem_cli.core.stepped import Protocol
-    from hem_cli.units import parse_quantity
-
+    """The Protocol a CSV states in a leading '# protocol: ...' comment, or None (one such line at most)."""
+    stated, seen = None, False
     with open(path, encoding="utf-8", errors="replace") as fh:
         for number, line in enumerate(fh, 1):
             if not line.startswith("#"):
-                return None
+                break
             m = _LINE.match(line.strip())
             if not m:
                 continue
             where = f"{path}:{number}"
-            if m.group(1) == "settled":
-                return None
-            if m.group(1) != "stepped":
-                raise InputError(f"protocol '{m.group(1)}' is not settled or stepped", where=where)
-            kw = {}
-            for item in m.group(2).split():
-                key, sep, value = item.partition("=")
-                try:
-                    if key in ("dwell", "measure"):
-                        kw[key] = int(value)
-                    elif key == "dwell_time":
-                        kw[key] = parse_quantity(value, "s", where=where)
-                    elif key == "start_offset":
-                        kw[key] = float(value)
-                    elif key == "direction":
-                        kw[key] = value
-                    else:
-                        raise ValueError
-                except ValueError:
-                    raise InputError(f"'{item}' is not one of direction=, dwell=, dwell_time=, measure=, "
-                                     "start_offset=", where=where) from None
-            try:
-                return Protocol(**kw)
-            except InputError as exc:
-                raise InputError(exc.what, where=where, hint=exc.hint) from None
-    return None
+            if seen:
+                raise InputError("a second protocol line; a file states one protocol", where=where)
+            stated, seen = _protocol(m, where), True
+    return stated
+
+
+def _protocol(m, where: str):
+    """The Protocol of one matched '# protocol:' line (None for settled)."""
+    from hem_cli.core.stepped import Protocol
+    from hem_cli.units import parse_quantity
+
+    if m.group(1) == "settled":
+        return None
+    if m.group(1) != "stepped":
+        raise InputError(f"protocol '{m.group(1)}' is not settled or stepped", where=where)
+    kw = {}
+    for item in m.group(2).split():
+        key, sep, value = item.partition("=")
+        if key in kw:
+            raise InputError(f"'{key}=' is given twice", where=where)
+        try:
+            if key in ("dwell", "measure"):
+                kw[key] = int(value)
+            elif key == "dwell_time":
+                kw[key] = parse_quantity(value, "s", where=where)
+            elif key == "start_offset":
+                kw[key] = float(value)
+            elif key == "direction":
+                kw[key] = value
+            else:
+                raise ValueError
+        except ValueError:
+            raise InputError(f"'{item}' is not one of direction=, dwell=, dwell_time=, measure=, "
+                             "start_offset=", where=where) from None
+    try:
+        return Protocol(**kw)
+    except InputError as exc:
+        raise InputError(exc.what, where=where, hint=exc.hint) from None
