@@ -15,8 +15,16 @@ Measured in one run, so that the ratios compare like with like on this noisy sha
   influential parameters, N = 256) with seeds 1 and 2 (journals in --sobol-out, so a re-run
   resumes), its time, S1 and ST of the 1 mm loss-angle peak and of Kd at 100 Hz and 0.1 mm, and
   whether every S1 of one seed lies within the other's 95 % interval.
+- with --example: the variants of configs/example-study.yaml (its base out/mount.yaml, made by
+  `hem pipeline configs/example-mount.yaml --out out`; --example-n of them, a seeded Latin
+  hypercube over its variables), each on one core (NUMBA_NUM_THREADS=1): variants per second per
+  core in one process of this tree and, with --baseline TREE (a checkout of another commit, run
+  with PYTHONPATH=TREE), of that tree, alternating, --rounds times; then the same variants split
+  over two plain processes started together (after their kernels are loaded), and run by the Dask
+  LocalCluster of 2 workers through the study's evaluator (journal included): the cluster's rate
+  as a fraction of the plain processes'. Every process prints its own times; load averages with each.
 Run: python benchmarks/bench_study.py [--n 40] [--workers 2] [--big 1000] [--base out/mount.yaml]
-     [--sobol [--sobol-out DIR] [--seeds 1,2]]
+     [--sobol [--sobol-out DIR] [--seeds 1,2]] [--example [--example-n 8] [--baseline TREE] [--rounds 1]]
 """
 
 from __future__ import annotations
@@ -85,7 +93,13 @@ def main() -> None:
     ap.add_argument("--sobol-out", default=str(Path(tempfile.gettempdir()) / "bench-study-sobol"))
     ap.add_argument("--seeds", default="1,2")
     ap.add_argument("--skip-rates", action="store_true", help="only the --big or --sobol runs")
+    ap.add_argument("--example", action="store_true", help="configs/example-study.yaml per core, plain processes, Dask")
+    ap.add_argument("--example-n", type=int, default=8)
+    ap.add_argument("--baseline", default="", help="another tree (a checkout) to time the same variants with")
+    ap.add_argument("--rounds", type=int, default=1)
     a = ap.parse_args()
+    if a.example:
+        example(a)
     if a.sobol:
         sobol(a)
     if a.skip_rates:
@@ -137,6 +151,106 @@ def main() -> None:
         ok = sum(r["status"] == "ok" for r in result.rows)
         print(f"{a.big} variants on a LocalCluster of {W}: {wall:.0f} s ({a.big / wall:.2f} variants/s, {ok} ok); "
               f"10^4 variants projected {1e4 / (a.big / wall) / 60:.0f} min here; worker RSS {max(memory):.0f} MB")
+
+
+# One process of the --example benchmark: loads the study and the variants (a JSON list of value
+# lists), runs the first (kernels loaded), prints "ready", waits for a line on stdin, runs its slice
+# of the rest, and prints {"n", "wall", "cpu"} as JSON. It imports hem_cli from PYTHONPATH (the tree
+# under test), so it uses only what every tree has: load_study and run_variant.
+WORKER = r"""
+import json, sys, time
+from hem_cli.study.file import load_study
+from hem_cli.study.variant import run_variant
+study = load_study(sys.argv[1])
+values = json.load(open(sys.argv[2]))
+lo, hi = int(sys.argv[3]), int(sys.argv[4])
+run_variant(study, -1, values[0])
+print("ready", flush=True)
+sys.stdin.readline()
+t0, c0 = time.perf_counter(), time.process_time()
+rows = [run_variant(study, i, values[i]) for i in range(lo, hi)]
+print(json.dumps({"n": hi - lo, "wall": time.perf_counter() - t0, "cpu": time.process_time() - c0,
+                  "failed": sum(r["status"] == "failed" for r in rows)}), flush=True)
+"""
+
+
+def start_workers(tree: Path, study: Path, values: Path, slices):
+    """Processes of WORKER (one per slice) with PYTHONPATH=tree and one numba thread, started and
+    loaded, then told to go together; their result dicts."""
+    import json
+    import subprocess
+
+    env = {**os.environ, "PYTHONPATH": str(tree), "NUMBA_NUM_THREADS": "1"}
+    procs = [subprocess.Popen([sys.executable, "-c", WORKER, str(study), str(values), str(lo), str(hi)], env=env,
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True) for lo, hi in slices]
+    for p in procs:
+        line = p.stdout.readline()
+        if line.strip() != "ready":
+            sys.exit(f"a worker of {tree} did not start: {line!r}")
+    for p in procs:
+        p.stdin.write("go\n")
+        p.stdin.flush()
+    out = [json.loads(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
+    if any(p.returncode for p in procs):
+        sys.exit(f"a worker of {tree} failed")
+    return out
+
+
+def example(a) -> None:
+    """configs/example-study.yaml per core, against --baseline, then 2 plain processes and Dask
+    (module docstring)."""
+    import json
+
+    from scipy.stats import qmc
+
+    from hem_cli.study.runner import Evaluator, Journal
+
+    if not (ROOT / "out" / "mount.yaml").exists():
+        sys.exit("needs out/mount.yaml: hem pipeline configs/example-mount.yaml --out out --no-plots")
+    path = ROOT / "configs" / "example-study.yaml"
+    study = load_study(str(path))
+    from hem_cli.study.runner import base_values
+
+    unit = qmc.LatinHypercube(d=len(study.variables), seed=7).random(a.example_n)
+    values = [base_values(study)] + [[float(v.from_unit(u)) for v, u in zip(study.variables, row)] for row in unit]
+    tmp = Path(tempfile.mkdtemp(prefix="bench-study-example-"))
+    vfile = tmp / "values.json"
+    vfile.write_text(json.dumps(values))
+    n = a.example_n
+    trees = [("this tree", ROOT)] + ([("baseline", Path(a.baseline).resolve())] if a.baseline else [])
+    rates: dict[str, list[float]] = {name: [] for name, _ in trees}
+    for r in range(a.rounds):
+        for name, tree in trees:
+            (res,) = start_workers(tree, path, vfile, [(1, n + 1)])
+            rates[name].append(n / res["wall"])
+            print(f"round {r + 1}, {name} ({tree}): {n / res['wall']:.3f} variants/s per core "
+                  f"({1e3 * res['wall'] / n:.0f} ms a variant; CPU {1e3 * res['cpu'] / n:.0f} ms); "
+                  f"{res['failed']} failed; load average {os.getloadavg()[0]:.1f}", flush=True)
+    if a.baseline:
+        ratio = [x / y for x, y in zip(rates["this tree"], rates["baseline"])]
+        print(f"this tree / baseline, variants per second per core: " + ", ".join(f"{x:.2f}" for x in ratio)
+              + f" (median {float(np.median(ratio)):.2f})")
+
+    half = (n + 1) // 2 + 1
+    plain = start_workers(ROOT, path, vfile, [(1, half), (half, n + 1)])
+    plain_rate = n / max(p["wall"] for p in plain)
+    spans = [f"{p['n']} in {p['wall']:.1f} s" for p in plain]
+    print(f"2 plain processes: {plain_rate:.3f} variants/s ({', '.join(f'{q}' for q in spans)}); "
+          f"load average {os.getloadavg()[0]:.1f}", flush=True)
+    ex = DaskExecutor(2)
+    try:
+        warm = Evaluator(study, Journal(tmp / "dask-warm", study), ex)
+        warm([(-1, values[0]), (-2, [x * (1 + 1e-9) for x in values[0]])])  # loads the kernels in both workers
+        ev = Evaluator(study, Journal(tmp / "dask", study), ex)
+        t0 = time.perf_counter()
+        rows = ev(list(enumerate(values[1:], start=1)))
+        wall = time.perf_counter() - t0
+    finally:
+        ex.close()
+    rate = n / wall
+    print(f"Dask LocalCluster of 2: {rate:.3f} variants/s ({n} in {wall:.1f} s, "
+          f"{sum(r['status'] == 'failed' for r in rows)} failed), {rate / plain_rate:.2f} of the 2 plain processes; "
+          f"load average {os.getloadavg()[0]:.1f}")
 
 
 def sobol(a) -> None:

@@ -19,8 +19,6 @@ import time
 
 import numpy as np
 
-_THREADS_SET = False
-
 
 def count_names() -> tuple[str, ...]:
     """The point counts of a row: one per state (core.sweep.STATES), not converged, cavitating."""
@@ -57,13 +55,14 @@ def variant_set(study, values, record=None):
 
 
 def _one_thread() -> None:
-    """A worker runs one variant at a time on one core: numba's threads set to one, once."""
-    global _THREADS_SET
-    if not _THREADS_SET:
-        import numba
+    """A worker runs one variant at a time on one core: the orbit kernels' threads (and numba's)
+    set to one for the calling thread (both settings are per thread)."""
+    import numba
 
-        numba.set_num_threads(1)
-        _THREADS_SET = True
+    from hem_cli.core.orbits.kernels import use_threads
+
+    numba.set_num_threads(1)
+    use_threads(1)
 
 
 def run_variant(study, index: int, values, *, single_thread: bool = True) -> dict:

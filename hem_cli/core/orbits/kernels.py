@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 
 import numpy as np
 from numba import njit
@@ -854,13 +855,28 @@ _POOL = None
 _SERIAL_STEPS = 500  # below this much work per call (~0.15 ms), one thread (no hand-off)
 
 
-def _threads():
+_USE = threading.local()  # .n: threads a call from this thread may use (use_threads)
+
+
+def _threads_max():
     try:
         import numba
         n = int(numba.config.NUMBA_NUM_THREADS)
     except Exception:  # pragma: no cover
         n = os.cpu_count() or 1
     return max(1, n)
+
+
+def use_threads(n: int) -> None:
+    """Share the points of each call made from this thread over at most n threads from now on
+    (n = 1: this thread alone, as a study's worker runs one variant per core); n = 0: all of
+    NUMBA_NUM_THREADS (the default). Per thread, as numba.set_num_threads."""
+    _USE.n = max(0, int(n))
+
+
+def _threads():
+    n = getattr(_USE, "n", 0)
+    return min(n, _threads_max()) if n else _threads_max()
 
 
 def _run_split(fn, NS, args):
@@ -881,7 +897,7 @@ def _run_split(fn, NS, args):
         load[k] += m + 16
     if _POOL is None:
         from concurrent.futures import ThreadPoolExecutor
-        _POOL = ThreadPoolExecutor(max_workers=max(1, _threads() - 1))
+        _POOL = ThreadPoolExecutor(max_workers=max(1, _threads_max() - 1))
     chunks = [np.sort(np.array(pt, dtype=np.int64)) for pt in part if pt]
     futs = [_POOL.submit(fn, *args(ch)) for ch in chunks[1:]]
     fn(*args(chunks[0]))
