@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from hem_cli import __version__
-from hem_cli.core.parameters import PARAMETERS
+from hem_cli.core.parameters import PARAMETERS, RUBBER_FORMS
 from hem_cli.errors import InputError
 from hem_cli.suggest import closest, suggestion
 from hem_cli.units import DIMENSIONLESS, to_si
@@ -45,6 +45,7 @@ TEXT_KEYS: dict[str, tuple[str, ...] | None] = {
     "mount.name": None,
     "mount.description": None,
     "rubber.ogden.convention": ("ogden", "abaqus"),
+    "rubber.damping": RUBBER_FORMS,
     "decoupler.contact": ("stop", "resistance", "spring"),
     "chamber.cavitation": ("flag", "model"),
 }
@@ -56,9 +57,11 @@ PRODUCERS = {
     "rubber.ogden": "hem fit-ogden --uniaxial U.csv ... writes it",
     "rubber.Ks": "hem stiffness FD.csv writes it",
     "rubber.Kr": "hem stiffness FD.csv writes it",
-    "rubber.Br": ("the rubber needs damping: hem stiffness FD.csv --loss-angle 4deg writes rubber.loss_factor "
-                  "(hysteretic), with --damping viscous --at-frequency 10Hz rubber.Br"),
-    "rubber.loss_factor": "hem stiffness FD.csv --loss-angle 4deg writes it",
+    "rubber.Br": ("the rubber needs damping: hem stiffness FD.csv --loss-angle 4deg --at-frequency 10Hz writes "
+                  "rubber.chain (causal), with --damping viscous rubber.Br"),
+    "rubber.loss_factor": "hem stiffness FD.csv --loss-angle 4deg --damping hysteretic writes it",
+    "rubber.chain": "hem stiffness FD.csv --loss-angle 4deg --at-frequency 10Hz writes it (or --dynamic DYN.csv)",
+    "rubber.fractional": "set it in the parameter file (K0, K1, tau, alpha of the fractional Zener rubber)",
     "chamber.C1": "hem chamber --pv PV.csv writes it",
     "chamber.C2": "hem chamber --pv PV.csv writes it (C2 = 1000 C1 unless --lower-pv)",
     "chamber.Ap": "hem chamber --piston AP.csv writes it",
@@ -594,11 +597,116 @@ def _lock(fd: int, wait: bool = True) -> bool:
 # ---------------------------------------------------------------- to the LP model
 
 
+def rubber_damping(pset: ParameterSet) -> str:
+    """The set's rubber damping form (core.parameters.RUBBER_FORMS): rubber.damping where given, else
+    the form whose keys the set has (chain, fractional, hysteretic rubber.loss_factor, else viscous).
+    InputError where the set holds the keys of two forms (a hysteretic loss factor beside a Br is
+    read as hysteretic, as it always was) or rubber.damping names a form whose keys it lacks."""
+    def holds(prefix):  # rubber.chain.frequency is the fractional form's reference frequency too
+        return any(k.startswith(prefix) and k != "rubber.chain.frequency" for k in pset.entries)
+
+    named = pset.text.get("rubber.damping")
+    present = [f for f, prefix in (("chain", "rubber.chain."), ("fractional", "rubber.fractional."),
+                                   ("hysteretic", "rubber.loss_factor")) if holds(prefix)]
+    if len(present) > 1:
+        raise InputError(f"the set holds the keys of two rubber forms ({' and '.join(present)}); a set holds one",
+                         where="rubber", hint="hem params convert SET.yaml --rubber chain -o NEW.yaml writes one")
+    inferred = present[0] if present else "viscous"
+    if named is None:
+        return inferred
+    if named != inferred and not (named == "viscous" and not present):
+        need = {"chain": "rubber.chain", "fractional": "rubber.fractional", "hysteretic": "rubber.loss_factor",
+                "viscous": "rubber.Br"}[named]
+        raise InputError(f"says {named}, but the set has no {need}" + (f" (it has {inferred}'s keys)" if present else ""),
+                         where="rubber.damping", hint=PRODUCERS.get(need))
+    return named
+
+
+def rubber_chain(pset: ParameterSet):
+    """The set's rubber as a core.rubber.MaxwellChain (unscaled: as written), for a chain or a
+    fractional set (its own fitted chain, `core.rubber.fit_fractional`); None for the other forms."""
+    from hem_cli.core.rubber import FractionalZener, MaxwellChain, fit_fractional
+
+    form = rubber_damping(pset)
+    f_ref = pset.value("rubber.chain.frequency", 10.0)
+    try:
+        if form == "chain":
+            k, tau = pset.require("rubber.chain.k"), pset.require("rubber.chain.tau")
+            return MaxwellChain(pset.require("rubber.chain.K_inf"), k, tau, f_ref=f_ref)
+        if form == "fractional":
+            z = FractionalZener(*(pset.require(f"rubber.fractional.{n}") for n in ("K0", "K1", "tau", "alpha")))
+            return fit_fractional(z, f_ref=f_ref).chain
+    except InputError as exc:
+        if exc.where:
+            raise
+        raise InputError(exc.what, where=f"rubber.{form}", hint=exc.hint) from None
+    return None
+
+
+def converted_to_chain(pset: ParameterSet, f_ref: float | None = None):
+    """A hysteretic or fractional set's rubber as a Maxwell chain: (the chain, its rubber.Kr, the
+    method). Hysteretic (Kr, eta): the chain of the constant loss angle atan(eta) with the set's K*
+    at f_ref [Hz] (default 10 Hz) exactly, |K*| = Kr sqrt(1 + eta^2) there (`core.rubber.fit_loss_angle`;
+    the hysteretic storage Kr at every frequency is not causal, the chain's rises). Fractional: its
+    fitted chain (`core.rubber.fit_fractional`) scaled as the LP model scales it (`lp_params`), with
+    f_ref its reference frequency (default rubber.chain.frequency, else 10 Hz). InputError for a
+    viscous or chain set."""
+    import math
+
+    from hem_cli.core.rubber import fit_loss_angle
+
+    form = rubber_damping(pset)
+    if form in ("viscous", "chain"):
+        raise InputError(f"the set's rubber is {form}: it has a time-domain form already", where="--rubber",
+                         hint="hem params convert takes a hysteretic (rubber.loss_factor) or fractional set")
+    if form == "hysteretic":
+        eta, Kr = pset.require("rubber.loss_factor"), pset.require("rubber.Kr")
+        f = 10.0 if f_ref is None else float(f_ref)
+        Kd = Kr * math.hypot(1.0, eta)
+        chain = fit_loss_angle(math.atan(eta), Kd, f).chain  # K* = Kd e^{j atan(eta)} = Kr (1 + j eta) at f
+        return chain, Kd, (f"the Maxwell chain of the hysteretic rubber's constant loss angle atan({eta:.6g}) = "
+                           f"{math.degrees(math.atan(eta)):.4g} deg, its K* = Kr (1 + j eta) matched at {f:g} Hz "
+                           f"(|K*| = {Kd:.6g} N/m); core.rubber.fit_loss_angle")
+    chain = rubber_chain(pset)
+    if f_ref is not None:
+        from dataclasses import replace as _replace
+
+        chain = _replace(chain, f_ref=float(f_ref))
+    Kr = pset.value("rubber.Kr")
+    if Kr is not None:  # as lp_params does: the chain scaled to Kr at rubber.chain.frequency
+        chain = chain.scaled(Kr / abs(rubber_chain(pset).K_ref))
+    return chain, abs(chain.K_ref), ("the fractional Zener rubber's fitted chain (core.rubber.fit_fractional: "
+                                     "within 0.08 % over 1-200 Hz)")
+
+
+def with_rubber_chain(pset: ParameterSet, updates: Mapping[str, Entry]) -> dict:
+    """`updates` plus, where they change rubber.Kr or rubber.chain.loss_angle of a chain set, the
+    chain's K_inf and k as the LP model then has them (`lp_model.rubber_form`), so that the written
+    chain is the model's: |K*| = Kr at its frequency (its standard errors dropped: a rescaled chain)."""
+    out = dict(updates)
+    if rubber_damping(pset) != "chain" or not ({"rubber.Kr", "rubber.chain.loss_angle"} & set(updates)):
+        return out
+    from dataclasses import replace as _replace
+
+    from hem_cli.core.lp_model import rubber_form
+
+    Kr = updates["rubber.Kr"].value if "rubber.Kr" in updates else pset.require("rubber.Kr")
+    phi = updates["rubber.chain.loss_angle"].value if "rubber.chain.loss_angle" in updates else \
+        pset.value("rubber.chain.loss_angle")
+    model = _replace(lp_params(pset), Kr=Kr, loss_angle=phi)
+    c = rubber_form(model)
+    out["rubber.chain.K_inf"] = entry(c.K_inf, "rubber.chain.K_inf")
+    out["rubber.chain.k"] = entry(c.k, "rubber.chain.k")
+    return out
+
+
 def lp_params(pset: ParameterSet):
     """The LP model's parameters (core.lp_model.LPParams) from a set; missing keys name their producer.
 
     Defaults: Ri2 = Rd2 = 0 when absent (a linear track or decoupler); Br = 0 when only a
-    hysteretic rubber.loss_factor is given. Without any decoupler key the model has no decoupler.
+    hysteretic rubber.loss_factor is given. The rubber's form is `rubber_damping`'s; a chain (or a
+    fractional rubber's fitted chain) is scaled to |K*| = rubber.Kr at rubber.chain.frequency (Kr,
+    where the set has none, is the chain's |K*| there). Without any decoupler key the model has no decoupler.
     The stop contact (the default law) takes E and gamma from `lp_model.stop_defaults` (from Ap
     and C1) where the set gives neither; the other laws need both. `chamber.cavitation: model`
     gives the model the upper chamber's gas-vapour bubble (`core.cavitation.Cavitation`: gas
@@ -610,10 +718,14 @@ def lp_params(pset: ParameterSet):
     from hem_cli.core.lp_model import Decoupler, LPParams, stop_defaults
     from hem_cli.core.wall import WallChain
 
-    loss_factor = pset.value("rubber.loss_factor")
+    chain = rubber_chain(pset)
+    loss_factor = pset.value("rubber.loss_factor") if chain is None else None
     br = pset.value("rubber.Br") if pset.has("rubber.Br") or loss_factor is None else 0.0
-    if br is None:
+    if chain is not None:
+        br = 0.0
+    elif br is None:
         pset.require("rubber.Br")
+    Kr = pset.require("rubber.Kr") if chain is None or pset.has("rubber.Kr") else abs(chain.K_ref)
     decoupler = None
     if pset.has_decoupler:
         contact = pset.text.get("decoupler.contact", DEFAULT_CONTACT)
@@ -635,9 +747,10 @@ def lp_params(pset: ParameterSet):
         cavitation = Cavitation(gas_volume=pset.value("chamber.gas_volume", DEFAULT_GAS_VOLUME),
                                 vapour_pressure=vapour, static_pressure=p_static)
     return LPParams(
-        Kr=pset.require("rubber.Kr"), Br=br, Ap=pset.require("chamber.Ap"), C1=pset.require("chamber.C1"),
+        Kr=Kr, Br=br, Ap=pset.require("chamber.Ap"), C1=pset.require("chamber.C1"),
         C2=pset.require("chamber.C2"), Ii=pset.require("inertia_track.Ii"), Ri1=pset.require("inertia_track.Ri1"),
-        Ri2=pset.value("inertia_track.Ri2", 0.0), loss_factor=loss_factor, decoupler=decoupler,
+        Ri2=pset.value("inertia_track.Ri2", 0.0), loss_factor=loss_factor, decoupler=decoupler, chain=chain,
+        loss_angle=pset.value("rubber.chain.loss_angle") if chain is not None else None,
         cavitation=cavitation, wall=wall,
     )
 

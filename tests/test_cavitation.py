@@ -14,10 +14,10 @@ from hem_cli.core.cavitation import (ATMOSPHERE, WATER_GLYCOL_VAPOUR_PRESSURE, C
 from hem_cli.core.sweep import simulate, sweep
 from hem_cli.synthetic import EXAMPLE_MOUNT
 from hem_cli.synthetic.family import family
-from hem_cli.synthetic.measured import true_params
+from hem_cli.synthetic.measured import hysteretic_params
 
 BUBBLE = Cavitation()  # the defaults: 0.1 cm^3 of gas at atmospheric, water-glycol, no preload
-EXAMPLE = true_params()  # the example mount (decoupler at its stop, hysteretic rubber)
+EXAMPLE = hysteretic_params()  # the example mount (decoupler at its stop) with its rubber hysteretic
 TRACK_ONLY = replace(EXAMPLE, decoupler=None)
 
 

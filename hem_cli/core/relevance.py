@@ -2,9 +2,10 @@
 study's variables share (a key that does not act is refused, with what acts in its place).
 
 - The rubber's damping has one form per model (`rubber_form`); each form reads its own keys
-  (RUBBER_FORMS), and a rubber key that only another form reads does nothing: rubber.Br beside a
-  hysteretic rubber.loss_factor (the model realises eta Kr / omega in its place). A new form is
-  one row of the table and one branch of `rubber_form`.
+  (RUBBER_FORMS, from the `forms` of the parameter table, core.parameters: the one place that says
+  which key belongs to which form), and a rubber key that only another form reads does nothing:
+  rubber.Br beside a hysteretic rubber.loss_factor (the model realises eta Kr / omega in its place)
+  or a chain. A fractional rubber is carried by its chain, so it is judged as a chain.
 - The decoupler's keys act only on a model that has a decoupler.
 - The nonlinear terms (NONLINEAR_ONLY: the quadratic resistances and the plate's contact) do not
   act on the linearised model (`linear`: the plate free, Ri2 and Rd2 dropped).
@@ -14,10 +15,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-# the rubber's damping form -> the parameter keys the model reads for the rubber in that form
+from hem_cli.core.parameters import PARAMETERS
+
+# the rubber's damping form -> the scalar parameter keys the model reads for the rubber in that form:
+# viscous F = Kr x + Br dx/dt (the paper's), hysteretic K* = Kr (1 + j eta), chain (core.rubber)
 RUBBER_FORMS: dict[str, tuple[str, ...]] = {
-    "viscous": ("rubber.Kr", "rubber.Br"),  # F = Kr x + Br dx/dt (the paper's)
-    "hysteretic": ("rubber.Kr", "rubber.loss_factor"),  # K* = Kr (1 + j eta)
+    form: tuple(p.key for p in PARAMETERS if p.name is not None and p.key.startswith("rubber.")
+                and (p.forms is None or form in p.forms))
+    for form in ("chain", "viscous", "hysteretic")
 }
 RUBBER_KEYS: tuple[str, ...] = tuple(dict.fromkeys(k for keys in RUBBER_FORMS.values() for k in keys))
 NONLINEAR_ONLY: tuple[str, ...] = ("inertia_track.Ri2", "decoupler.Rd2", "decoupler.E", "decoupler.gamma",
@@ -35,6 +40,8 @@ class Inactive:
 
 def rubber_form(params) -> str:
     """The damping form of the rubber of `params` (lp_model.LPParams): a key of RUBBER_FORMS."""
+    if params.chain is not None:
+        return "chain"
     return "viscous" if params.loss_factor is None else "hysteretic"
 
 
