@@ -21,8 +21,9 @@ Measured in one run, so that the ratios compare like with like on this noisy sha
   core in one process of this tree and, with --baseline TREE (a checkout of another commit, run
   with PYTHONPATH=TREE), of that tree, alternating, --rounds times; then the same variants split
   over two plain processes started together (after their kernels are loaded), and run by the Dask
-  LocalCluster of 2 workers through the study's evaluator (journal included): the cluster's rate
-  as a fraction of the plain processes'. Every process prints its own times; load averages with each.
+  LocalCluster of 2 workers through the study's evaluator (journal included), the two alternating
+  --rounds times: the cluster's rate as a fraction of the plain processes'. Every process prints
+  its own times, with the load average.
 Run: python benchmarks/bench_study.py [--n 40] [--workers 2] [--big 1000] [--base out/mount.yaml]
      [--sobol [--sobol-out DIR] [--seeds 1,2]] [--example [--example-n 8] [--baseline TREE] [--rounds 1]]
 """
@@ -232,25 +233,28 @@ def example(a) -> None:
               + f" (median {float(np.median(ratio)):.2f})")
 
     half = (n + 1) // 2 + 1
-    plain = start_workers(ROOT, path, vfile, [(1, half), (half, n + 1)])
-    plain_rate = n / max(p["wall"] for p in plain)
-    spans = [f"{p['n']} in {p['wall']:.1f} s" for p in plain]
-    print(f"2 plain processes: {plain_rate:.3f} variants/s ({', '.join(f'{q}' for q in spans)}); "
-          f"load average {os.getloadavg()[0]:.1f}", flush=True)
     ex = DaskExecutor(2)
+    ratios = []
     try:
         warm = Evaluator(study, Journal(tmp / "dask-warm", study), ex)
         warm([(-1, values[0]), (-2, [x * (1 + 1e-9) for x in values[0]])])  # loads the kernels in both workers
-        ev = Evaluator(study, Journal(tmp / "dask", study), ex)
-        t0 = time.perf_counter()
-        rows = ev(list(enumerate(values[1:], start=1)))
-        wall = time.perf_counter() - t0
+        for r in range(a.rounds):  # alternating, so that a change of the machine's load hits both
+            plain = start_workers(ROOT, path, vfile, [(1, half), (half, n + 1)])
+            plain_rate = n / max(p["wall"] for p in plain)
+            spans = ", ".join(f"{p['n']} in {p['wall']:.1f} s" for p in plain)
+            print(f"round {r + 1}, 2 plain processes: {plain_rate:.3f} variants/s ({spans}); "
+                  f"load average {os.getloadavg()[0]:.1f}", flush=True)
+            ev = Evaluator(study, Journal(tmp / f"dask-{r}", study), ex)
+            t0 = time.perf_counter()
+            rows = ev(list(enumerate(values[1:], start=1)))
+            wall = time.perf_counter() - t0
+            ratios.append(n / wall / plain_rate)
+            print(f"round {r + 1}, Dask LocalCluster of 2: {n / wall:.3f} variants/s ({n} in {wall:.1f} s, "
+                  f"{sum(q['status'] == 'failed' for q in rows)} failed), {ratios[-1]:.2f} of the 2 plain processes; "
+                  f"load average {os.getloadavg()[0]:.1f}", flush=True)
     finally:
         ex.close()
-    rate = n / wall
-    print(f"Dask LocalCluster of 2: {rate:.3f} variants/s ({n} in {wall:.1f} s, "
-          f"{sum(r['status'] == 'failed' for r in rows)} failed), {rate / plain_rate:.2f} of the 2 plain processes; "
-          f"load average {os.getloadavg()[0]:.1f}")
+    print(f"Dask / 2 plain processes: median {float(np.median(ratios)):.2f} over {len(ratios)} rounds")
 
 
 def sobol(a) -> None:
