@@ -264,6 +264,7 @@ def test_a_variable_the_model_ignores_is_refused_as_calibrate_refuses_it(tmp_pat
     ('rubber.Ks: "250:330 N/mm"', "rubber.Ks has no effect here"),  # no preload, no dynamic_ratio target
     ('fluid.density: "1000:1100 kg/m^3"', "the LP model does not read fluid.density"),
     ('rubber.dynamic_factor: "1.2:1.6"', "the LP model does not read rubber.dynamic_factor"),
+    ('chamber.gas_volume: "50:150 mm^3"', "it is the gas of chamber.cavitation: model"),  # the set only flags it
     ('inertia_track.Ri2: "8e10:1.2e11 N*s^2/m^8"', "the linearised model does not depend on inertia_track.Ri2"),
     ('decoupler.gap: "0.8:1.2 mm"', "the linearised model does not depend on decoupler.gap"),
 ])
@@ -295,6 +296,8 @@ def test_what_acts_is_judged_on_the_variants_model(tmp_path):
     (tmp_path / "bare.yaml").write_text(text[:text.index("\ndecoupler:\n")] + text[text.index("\nprovenance:\n"):])
     with pytest.raises(InputError, match="the set has no decoupler, so decoupler.Rd1 has no effect"):
         load('variables: {decoupler.Rd1: "3e6:4.5e6 N*s/m^5"}\n', base="bare.yaml")
+    (tmp_path / "bubble.yaml").write_text(MOUNT.read_text().replace("\nchamber:\n", "\nchamber:\n  cavitation: model\n"))
+    assert load('variables: {chamber.gas_volume: "50:150 mm^3"}\n', base="bubble.yaml").names == ("chamber.gas_volume",)
     implicit = load("", design="{method: uncertainty, n: 4, seed: 1}")
     assert "rubber.Ks" not in implicit.names and "rubber.ogden.mu0" not in implicit.names
     assert "inertia_track.Ri2" not in implicit.names and "inertia_track.Ii" in implicit.names  # linear sweeps
@@ -303,12 +306,15 @@ def test_what_acts_is_judged_on_the_variants_model(tmp_path):
 def test_the_example_sobol_study_varies_only_what_acts_on_the_example_mount(tmp_path):
     from hem_cli.study.file import load_study
 
-    hyst = _hysteretic_mount(tmp_path)
+    from export_mounts import CHAIN, write_set
+
+    base = write_set(tmp_path / "chain.yaml", CHAIN)  # the example mount's rubber: a Maxwell chain
     text = (ROOT / "configs" / "example-sobol.yaml").read_text()
-    (tmp_path / "sobol.yaml").write_text(text.replace("base: ../out/mount.yaml", f"base: {hyst}")
+    (tmp_path / "sobol.yaml").write_text(text.replace("base: ../out/mount.yaml", f"base: {base}")
                                          .replace("spec: example-spec.yaml", f"spec: {SPEC}"))
     study = load_study(str(tmp_path / "sobol.yaml"))
-    assert "rubber.loss_factor" in study.names and "rubber.Br" not in study.names and len(study.names) == 8
+    assert "rubber.chain.loss_angle" in study.names and "rubber.loss_factor" not in study.names
+    assert len(study.names) == 8
 
 
 # ------------------------------------------------------------------ the study file
