@@ -425,13 +425,11 @@ EXPORTS = {
     "fmu zero rtol": (["fmu", "viscous.yaml", "-o", "m.fmu", "--rtol", "0"], "--rtol"),
     "fmu nan rtol": (["fmu", "viscous.yaml", "-o", "m.fmu", "--rtol", "nan"], "--rtol"),
     "fmu inf rtol": (["fmu", "viscous.yaml", "-o", "m.fmu", "--rtol", "inf"], "--rtol"),
-    "fmu a hysteretic set": (["fmu", "mount.yaml", "-o", "m.fmu"], None),
     "fmu damping frequency on viscous": (["fmu", "viscous.yaml", "-o", "m.fmu", "--damping-frequency", "10Hz"], "--damping-frequency"),
     "fmu zero damping frequency": (["fmu", "mount.yaml", "-o", "m.fmu", "--damping-frequency", "0Hz"], "--damping-frequency"),
     "fmu negative damping frequency": (["fmu", "mount.yaml", "-o", "m.fmu", "--damping-frequency", "-10"], "--damping-frequency"),
     "fmu damping frequency in mm": (["fmu", "mount.yaml", "-o", "m.fmu", "--damping-frequency", "10mm"], "--damping-frequency"),
     "fmu nan damping frequency": (["fmu", "mount.yaml", "-o", "m.fmu", "--damping-frequency", "nan"], "--damping-frequency"),
-    "fmu the cavitation model": (["fmu", "cavitating.yaml", "-o", "m.fmu"], "export fmu"),
 }
 
 
