@@ -596,11 +596,7 @@ CHECK_EDITS = {
 }
 
 
-UNREAD_PROTOCOL = pytest.mark.xfail(strict=True, reason="hem check does not read a sweep CSV's '# protocol:' line, so a "
-                                   "malformed or second one passes (exit 0) where hem calibrate refuses the same file")
-
-
-@pytest.mark.parametrize("case", [pytest.param(c, marks=UNREAD_PROTOCOL) if "protocol line" in c else c for c in CHECK_EDITS])
+@pytest.mark.parametrize("case", CHECK_EDITS)
 def test_hem_check_on_a_damaged_stepped_csv_is_refused(here, run, stepped_csv, case):
     lines = stepped_csv.read_text().splitlines()
     assert lines[0].startswith("# protocol: stepped")

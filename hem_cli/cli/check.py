@@ -121,12 +121,15 @@ def check_command(
     In CI: hem check out/sweep-1.csv --spec configs/example-spec.yaml --junit targets.xml
     """
     from hem_cli.cli.common import check_outputs
+    from hem_cli.cli.protocol import read_protocol_line
     from hem_cli.cli.sweep_csv import read_sweeps
     from hem_cli.cli.targets import evaluate_spec, load_spec, refuse_repeated_points
 
     check_outputs({"--junit": junit}, {"SWEEP": list(sweeps), "--spec": spec, "--params": params})
     targets = load_spec(spec)
     columns = read_sweeps(sweeps)
+    for path in sweeps:  # a malformed or second protocol line is refused, as hem calibrate does
+        read_protocol_line(path)
     refuse_repeated_points(columns)
     results = evaluate_spec(targets, columns, static_stiffness_of(params))
     if junit:
