@@ -33,6 +33,11 @@ _PUBLIC = {
     "calibrate": "hem_cli.core.calibrate", "SteppedModel": "hem_cli.core.calibrate",
     "MeasuredSweep": "hem_cli.core.compare", "measured_sweep": "hem_cli.core.compare",
     "noise_floor": "hem_cli.core.compare",
+    # K* from a rig's time histories
+    "rig_stepped": "hem_cli.core.rig", "RigResult": "hem_cli.core.rig",
+    "rig_h1": "hem_cli.core.rig", "RigSpectrum": "hem_cli.core.rig",
+    # plots (matplotlib, on the Agg canvas)
+    "plot_sweep": "hem_cli.plots.sweep", "plot_overlay": "hem_cli.plots.sweep",
     # design targets
     "Target": "hem_cli.core.spec", "evaluate": "hem_cli.core.spec",
     # exports for system simulation
