@@ -6,6 +6,8 @@ scipy, pandas, pint, matplotlib) are imported inside the commands, so `hem --hel
 
 from __future__ import annotations
 
+import sys
+
 from typing import Optional
 
 import typer
@@ -85,4 +87,24 @@ _reflow_all(app)
 
 
 def main() -> None:
-    app(prog_name="hem")  # also as `python -m hem_cli`: provenance and usage name the command hem
+    """The console script (and `python -m hem_cli`): the command, with hem's exit code.
+
+    Ctrl-C ends the process with exit 130 as soon as hem has stopped its work and printed
+    `hem: error: interrupted`: where a KeyboardInterrupt has passed through the interpreter, its
+    finalisation would otherwise end the process by SIGINT instead (exit -2 to a caller), however
+    the command exited."""
+    try:
+        app(prog_name="hem")  # also as `python -m hem_cli`: provenance and usage name the command hem
+    except SystemExit as exc:
+        if exc.code == 130:
+            import atexit
+            import os
+
+            atexit._run_exitfuncs()  # multiprocessing's finalisers: no semaphore left to the resource tracker
+            for stream in (sys.stdout, sys.stderr):
+                try:
+                    stream.flush()
+                except (OSError, ValueError):
+                    pass
+            os._exit(130)
+        raise

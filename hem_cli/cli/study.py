@@ -108,8 +108,8 @@ class _Interrupt:
         return self
 
     def __exit__(self, *exc) -> None:
-        if self._active:
-            signal.signal(signal.SIGINT, self._handler)
+        if self._active:  # once interrupted, the command ends with 130: a later SIGINT cannot cut that short
+            signal.signal(signal.SIGINT, signal.SIG_IGN if self.hit else self._handler)
             sys.unraisablehook = self._hook
 
     def _handle(self, signum, frame) -> None:
