@@ -378,7 +378,8 @@ def test_ctrl_c_in_a_command(run, fd, existing_out, monkeypatch):
 
 @pytest.mark.parametrize("args, first, hint", [
     (["sweep"], "hem: error: PARAMS: missing argument", "hint: see hem sweep --help"),
-    (["stiffness"], "hem: error: FD.csv: missing argument", "hint: see hem stiffness --help"),
+    (["stiffness"], "hem: error: missing argument FD.csv (a force-displacement test), or --dynamic DYN.csv, or both",
+     "hint: see hem stiffness --help"),
     (["calibrate", "m.yaml"], "hem: error: --measured: missing option", "hint: see hem calibrate --help"),
     (["sweep", "m.yaml", "--bogus"], "hem: error: --bogus: no such option", None),
     (["sweep", "m.yaml", "--mesured", "x.csv"], "hem: error: --mesured: no such option",

@@ -28,14 +28,15 @@ print(json.dumps([seen, pint.compat.HAS_DASK]))
 
 
 def test_the_steps_of_the_chain_import_no_heavy_module_they_do_not_use(tmp_path):
-    """One process runs stiffness, chamber, identify and fit-ogden in turn (each step's modules
+    """One process runs chamber, identify, stiffness and fit-ogden in turn (each step's modules
     stay loaded for the next): none imports pandas, dask, scipy.stats, scipy.signal, matplotlib
-    or numba; fit-ogden alone scipy.optimize; pint has no dask support."""
+    or numba; scipy.optimize only where a fit needs it (stiffness: the rubber chain's NNLS, which
+    fit-ogden then finds loaded); pint has no dask support."""
     steps = [
-        ["stiffness", DATA / "spring_fd.csv", "--factor", "1.4", "--loss-angle", "4deg", "--at-frequency", "10Hz",
-         "-o", "s.yaml"],
         ["chamber", "--pv", DATA / "chamber_pv.csv", "--piston", DATA / "chamber_piston.csv", "-o", "c.yaml"],
         ["identify", "inertia-track", *(DATA / f"track_level{k}.csv" for k in (1, 2, 3)), "-o", "i.yaml"],
+        ["stiffness", DATA / "spring_fd.csv", "--factor", "1.4", "--loss-angle", "4deg", "--at-frequency", "10Hz",
+         "-o", "s.yaml"],
         ["fit-ogden", "--uniaxial", DATA / "treloar1944_uniaxial.csv", "--terms", "2", "-o", "o.yaml"],
     ]
     done = subprocess.run([sys.executable, "-c", PROBE, json.dumps([[str(a) for a in s] for s in steps])],
@@ -43,7 +44,7 @@ def test_the_steps_of_the_chain_import_no_heavy_module_they_do_not_use(tmp_path)
                           env={"PYTHONPATH": str(ROOT), "PATH": ""})
     assert done.returncode == 0, done.stderr
     seen, has_dask = json.loads(done.stdout.strip().splitlines()[-1])
-    assert seen == [[], [], [], ["scipy.optimize"]]
+    assert seen == [[], [], ["scipy.optimize"], ["scipy.optimize"]]
     assert has_dask is False
     assert all((tmp_path / f).exists() for f in ("s.yaml", "c.yaml", "i.yaml", "o.yaml"))  # each step ran
 

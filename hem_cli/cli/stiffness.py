@@ -83,9 +83,10 @@ def stiffness(
 
     check_outputs({"-o/--out": out, "--plot": plot}, {"FD.csv": fd, "--dynamic": dynamic, "--params": params},
                   in_place="--params")
-    if fd is None and dynamic is None:
-        raise InputError("give FD.csv (a force-displacement test), --dynamic DYN.csv, or both", where="stiffness",
-                         hint="e.g. hem stiffness data/spring_fd.csv --loss-angle 4deg --at-frequency 10Hz")
+    if fd is None and dynamic is None:  # a usage error (exit 2), as a missing argument is
+        from typer._click.exceptions import UsageError
+
+        raise UsageError("missing argument FD.csv (a force-displacement test), or --dynamic DYN.csv, or both")
     opts = parse_options(window, at, at_force, loss_angle, at_frequency, damping)
     if dynamic is not None:
         given = [o for o, v in (("--loss-angle", loss_angle), ("--damping", damping), ("--loss-factor", loss_factor)) if v is not None]
