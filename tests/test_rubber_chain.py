@@ -306,9 +306,10 @@ def test_stiffness_dynamic_writes_the_fitted_chain(run, tmp_path):
 
     b = parse_params_text(both.stdout)
     assert b.value("rubber.dynamic_factor") == pytest.approx(b.value("rubber.Kr") / b.value("rubber.Ks"), rel=1e-12)
-    for args, where in ((["--dynamic", dyn, "--loss-angle", "4deg"], "--loss-angle"), ([], "stiffness")):
+    for args, code, first in ((["--dynamic", dyn, "--loss-angle", "4deg"], 3, "hem: error: --loss-angle:"),
+                              ([], 2, "hem: error: missing argument FD.csv")):  # neither input: a usage error
         bad = run(["stiffness", *args, "-o", tmp_path / "x.yaml"])
-        assert bad.exit_code == 3 and f"hem: error: {where}:" in bad.stderr and not (tmp_path / "x.yaml").exists()
+        assert bad.exit_code == code and bad.stderr.startswith(first) and not (tmp_path / "x.yaml").exists()
 
 
 def test_calibrate_frees_the_chain_scale_and_loss_angle():
