@@ -3,7 +3,9 @@ marker on every test that runs the command line."""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import signal
 from pathlib import Path
 
 import pytest
@@ -24,6 +26,22 @@ def run():
         return CliRunner().invoke(app, [str(a) for a in args], input=input)
 
     return _run
+
+
+@contextlib.contextmanager
+def deadline(seconds: int):
+    """Fail, rather than hang the suite, when the block runs longer than `seconds` (an open of a
+    FIFO waits for its other end)."""
+    def expired(signum, frame):
+        raise AssertionError(f"blocked for more than {seconds} s")
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 def digest(path) -> str:

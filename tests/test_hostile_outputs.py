@@ -17,7 +17,7 @@ import sys
 
 import pytest
 
-from conftest import DATA, ROOT, digest
+from conftest import DATA, ROOT, deadline, digest
 from hem_cli.params import load_params
 
 FD = DATA / "spring_fd.csv"
@@ -570,32 +570,11 @@ def test_dash_output_is_stdout_not_a_file(run, tmp_path, monkeypatch, fd):
 # ------------------------------------------------------------------ links, pipes and temporaries (issue 27)
 
 
-def _within(seconds):
-    """Fail, rather than hang, if the block takes longer (an open of a FIFO waits for a reader)."""
-    import contextlib
-    import signal
-
-    @contextlib.contextmanager
-    def alarm():
-        def hung(signum, frame):
-            raise AssertionError(f"still running after {seconds} s")
-
-        previous = signal.signal(signal.SIGALRM, hung)
-        signal.alarm(seconds)
-        try:
-            yield
-        finally:
-            signal.alarm(0)
-            signal.signal(signal.SIGALRM, previous)
-
-    return alarm()
-
-
 @pytest.mark.parametrize("option", ["-o", "--plot"])
 def test_o_a_fifo_without_a_reader_is_refused_at_once(run, fd, tmp_path, option):
     fifo = tmp_path / "out.fifo"
     os.mkfifo(fifo)
-    with _within(20):
+    with deadline(20):
         _refused(run(["stiffness", fd, option, fifo]), option, "is a named pipe (FIFO), not a regular file")
     assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
 
@@ -603,7 +582,7 @@ def test_o_a_fifo_without_a_reader_is_refused_at_once(run, fd, tmp_path, option)
 def test_sweep_o_a_fifo_is_refused_before_the_sweep(run, tmp_path):
     fifo = tmp_path / "sweep.csv"
     os.mkfifo(fifo)
-    with _within(20):
+    with deadline(20):
         _refused(run(["sweep", MOUNT, "--freq", "10", "-o", fifo]), "-o", "named pipe (FIFO)")
 
 

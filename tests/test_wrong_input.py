@@ -10,13 +10,11 @@ from __future__ import annotations
 
 import os
 import re
-import signal
 import shutil
-from contextlib import contextmanager
 
 import pytest
 
-from conftest import DATA, ROOT, digest
+from conftest import DATA, ROOT, deadline, digest
 
 SHANGGUAN = ROOT / "configs/shangguan2006.yaml"
 STUDY_MOUNT = ROOT / "tests/fixtures/study-mount.yaml"
@@ -32,21 +30,6 @@ def refused(result, where: str, *fragments: str) -> str:
     for fragment in fragments:
         assert fragment in err, (fragment, err)
     return err
-
-
-@contextmanager
-def deadline(seconds: int):
-    """Fail (instead of hanging the suite) when the body blocks longer than `seconds`."""
-    def expired(signum, frame):
-        raise AssertionError(f"blocked for more than {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
 
 
 # ------------------------------------------------------------- YAML 1.2 core schema
