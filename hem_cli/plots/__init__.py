@@ -68,6 +68,31 @@ def save(fig, path, **kwargs) -> None:
     write_atomic(path, buffer.getvalue())
 
 
+def grid(fig, nrows: int = 1, ncols: int = 1, *, left: float = 0.85, right: float = 0.25, top: float = 0.4,
+         bottom: float = 0.6, hgap: float = 0.45, wgap: float = 0.9, **kwargs):
+    """A GridSpec over `fig` within fixed margins and gaps [inches] (kwargs as for GridSpec, e.g.
+    height_ratios): the figure's one layout, computed without measuring its text (no
+    tight_layout or constrained layout, each a drawing pass of every tick and label). The
+    margins hold what sits outside the axes: left the y tick labels and the y label (0.85 in: a
+    6-character tick label at 10 pt), bottom the x tick labels and the x label, top the title(s),
+    hgap / wgap what sits between two rows / columns."""
+    width, height = fig.get_size_inches()
+
+    def space(gap, total, count):  # GridSpec's hspace / wspace: a gap as a fraction of the mean cell
+        return gap * count / (total - gap * (count - 1)) if count > 1 else 0.0
+
+    return fig.add_gridspec(nrows, ncols, left=left / width, right=1 - right / width, bottom=bottom / height,
+                            top=1 - top / height, hspace=space(hgap, height - top - bottom, nrows),
+                            wspace=space(wgap, width - left - right, ncols), **kwargs)
+
+
+def title(ax, text: str, **kwargs):
+    """ax.set_title at the top of the axes (kwargs as for set_title): placed, not searched for a
+    place clear of top ticks (which matplotlib does per title and draw, measuring every
+    tick label of the axes and its twins)."""
+    return ax.set_title(text, y=1.0, **kwargs)
+
+
 def pixel_columns(fig) -> int:
     """The figure's width in pixels: no axes in it has more pixel columns, so a record decimated
     to this many columns over its x range (decimate.minmax_indices) draws as the full one."""
