@@ -24,10 +24,11 @@ def test_a_plot_drawn_in_the_background_is_the_plot_drawn_here(tmp_path):
     call returns at once (the file is written when the block ends)."""
     _stiffness_plot(tmp_path / "here.png")
     with drawing_in_background() as block:
-        assert block.drawer is not None and hem_cli.plots._DRAWER is block.drawer
+        assert block.drawer is None and hem_cli.plots._BLOCK is block  # forked at the first plot
         _stiffness_plot(tmp_path / "there.png")
+        assert block.drawer is not None and not (tmp_path / "there.png").exists()
         _stiffness_plot(tmp_path / "there-2.png", Ks=3.0e5)
-    assert hem_cli.plots._DRAWER is None
+    assert hem_cli.plots._BLOCK is None
     assert (tmp_path / "there.png").read_bytes() == (tmp_path / "here.png").read_bytes()
     assert (tmp_path / "there-2.png").read_bytes() != (tmp_path / "here.png").read_bytes()
     assert not block.drawer._process.is_alive()
@@ -39,8 +40,11 @@ def test_disabled_or_nested_the_plots_are_drawn_in_process(tmp_path):
         _stiffness_plot(tmp_path / "a.png")
         assert (tmp_path / "a.png").exists()  # drawn at the call
     with drawing_in_background() as outer, drawing_in_background() as inner:
-        assert outer.drawer is not None and inner.drawer is None  # one worker: the inner block adds none
         _stiffness_plot(tmp_path / "b.png")
+        assert outer.drawer is not None and inner.drawer is None  # one worker: the inner block adds none
+    with drawing_in_background() as block:
+        pass
+    assert block.drawer is None  # no plot, no process
     assert (tmp_path / "b.png").exists()
 
 
@@ -54,7 +58,7 @@ def test_a_plots_error_is_raised_when_the_block_ends(tmp_path):
             _stiffness_plot(tmp_path / "missing" / "a.png")
             _stiffness_plot(tmp_path / "b.png")
     assert (tmp_path / "b.png").exists()
-    assert hem_cli.plots._DRAWER is None
+    assert hem_cli.plots._BLOCK is None
 
 
 def test_a_failing_job_keeps_the_plots_asked_for_before_it(tmp_path):

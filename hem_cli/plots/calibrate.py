@@ -15,10 +15,10 @@ def plot_calibration(result, measured, path):
     result : core.calibrate.CalibrationResult   measured : core.compare.MeasuredSweep (same rows).
     """
     from hem_cli.core.compare import amplitude_groups
-    from hem_cli.plots import figure, plain_log_ticks, save
+    from hem_cli.plots import figure, grid, plain_log_ticks, save, title
 
     fig = figure(figsize=(7, 8), dpi=120)
-    a1, a2, a3 = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": (2, 2, 1)})
+    a1, a2, a3 = grid(fig, 3, height_ratios=(2, 2, 1), top=0.35, bottom=0.55, right=0.2, hgap=0.12).subplots(sharex=True)
     for k, rows in enumerate(amplitude_groups(np.asarray(measured.amplitude, float))):
         rows = rows[np.argsort(measured.frequency[rows])]
         f = measured.frequency[rows]
@@ -41,9 +41,8 @@ def plot_calibration(result, measured, path):
     a3.set_ylabel("|residual| [%]")
     a3.set_xlabel("frequency [Hz]")
     a3.grid(True, which="both", alpha=0.3)
-    a1.set_title(f"calibration: rms residual {100 * result.rms_rel_start:.3g} % -> {100 * result.rms_rel:.3g} %")
+    title(a1, f"calibration: rms residual {100 * result.rms_rel_start:.3g} % -> {100 * result.rms_rel:.3g} %")
     a1.legend(fontsize=7)
     a1.grid(True, which="both", alpha=0.3)
     a2.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
     save(fig, path)

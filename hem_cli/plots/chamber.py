@@ -17,7 +17,7 @@ def plot_chamber(compliance, pressure, volume, piston_result, x, V, path, lower=
     """
     import numpy as np
 
-    from hem_cli.plots import figure, save
+    from hem_cli.plots import figure, grid, save, title
 
     pieces = {"pv": (compliance, pressure, volume, "C1"), "ap": piston_result,
               "lower": None if lower is None else (*lower, "C2 (lower chamber)")}
@@ -26,7 +26,7 @@ def plot_chamber(compliance, pressure, volume, piston_result, x, V, path, lower=
     if not panels:
         raise ValueError("plot_chamber needs a compliance or a piston result")
     fig = figure(figsize=(6.0 * len(panels), 4.4), dpi=110)
-    axes = fig.subplots(1, len(panels), squeeze=False)
+    axes = grid(fig, 1, len(panels), left=0.95, top=0.35, bottom=0.55, right=0.2, wgap=1.05).subplots(squeeze=False)
     for ax, panel in zip(axes[0], panels):
         if panel in ("pv", "lower"):
             c, pressure_, volume_, name = pieces[panel]
@@ -43,8 +43,8 @@ def plot_chamber(compliance, pressure, volume, piston_result, x, V, path, lower=
                 pt = np.linspace(c.at - span, c.at + span, 20)
                 ax.plot(pt * 1e-3, (c.volume_at + c.C * (pt - c.at)) * 1e9, "C3-", lw=2,
                         label=f"tangent at {c.at * 1e-3:.3g} kPa")
-            ax.set(xlabel="pressure [kPa]", ylabel="volume change [mm³]",
-                   title=f"{name} = {c.C * 1e15:.4g} mm⁵/N ({c.method})")
+            ax.set(xlabel="pressure [kPa]", ylabel="volume change [mm³]")
+            title(ax, f"{name} = {c.C * 1e15:.4g} mm⁵/N ({c.method})")
         else:
             a = piston_result
             xx = np.asarray(x, dtype=float)
@@ -62,9 +62,8 @@ def plot_chamber(compliance, pressure, volume, piston_result, x, V, path, lower=
             # points near x = 0 amplify the noise of V: keep the axis on the plateau's scale
             top = max(float(ap[plateau].max()), a.Ap) * 1e6
             ax.set_ylim(0.5 * a.Ap * 1e6, top + 0.2 * a.Ap * 1e6)
-            ax.set(xlabel="top displacement x_r [mm]", ylabel="Ap(x) = V_r/x_r [mm²]",
-                   title="equivalent piston area")
+            ax.set(xlabel="top displacement x_r [mm]", ylabel="Ap(x) = V_r/x_r [mm²]")
+            title(ax, "equivalent piston area")
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
-    fig.tight_layout()
     save(fig, path)

@@ -7,6 +7,7 @@ from hem_cli.plots import deferrable
 
 @deferrable
 def plot_deformed(result, path, *, scale: float = 1.0, title: str | None = None) -> None:
+    heading = title
     """Draw `result` (hem_cli.fe.model.FEResult) in the (r, z) plane [mm] and save to `path`.
 
     The undeformed mesh is grey, the deformed one (displacements times `scale`) blue; the last
@@ -15,13 +16,13 @@ def plot_deformed(result, path, *, scale: float = 1.0, title: str | None = None)
     import numpy as np
     from matplotlib.collections import PolyCollection
 
-    from hem_cli.plots import figure, save
+    from hem_cli.plots import figure, grid, save, title
 
     pts = np.asarray(result.points) * 1e3
     u = np.asarray(result.final_displacement) * 1e3 * scale
     cells = np.asarray(result.cells)
     fig = figure(figsize=(5, 5), dpi=120)
-    ax = fig.subplots()
+    ax = grid(fig, top=0.35, bottom=0.55, right=0.2).subplots()
     ax.add_collection(PolyCollection(pts[cells], facecolors="none", edgecolors="0.75", linewidths=0.5))
     ax.add_collection(PolyCollection((pts + u)[cells], facecolors=(0.2, 0.4, 0.8, 0.25),
                                      edgecolors=(0.1, 0.2, 0.6), linewidths=0.4))
@@ -34,8 +35,7 @@ def plot_deformed(result, path, *, scale: float = 1.0, title: str | None = None)
     ax.set_xlabel("r [mm]")
     ax.set_ylabel("z [mm]")
     last = f"x = {result.displacement[-1] * 1e3:.3g} mm, p = {result.pressure[-1] / 1e3:.3g} kPa"
-    ax.set_title(title or f"{result.kind}: {last}" + (f" (x{scale:g})" if scale != 1 else ""))
-    fig.tight_layout()
+    title(ax, heading or f"{result.kind}: {last}" + (f" (x{scale:g})" if scale != 1 else ""))
     save(fig, path)
 
 
@@ -47,11 +47,12 @@ def plot_impedance(frequency, R, I, path, *, R_fit: float | None = None, I_fit: 
     the LP model's constants (dashed) and the band they were fitted over (shaded)."""
     import numpy as np
 
-    from hem_cli.plots import figure, save
+    from hem_cli.plots import figure, grid, save
+    from hem_cli.plots import title as place_title
 
     f = np.asarray(frequency, dtype=float)
     fig = figure(figsize=(6, 6), dpi=120)
-    ax_r, ax_i = fig.subplots(2, 1, sharex=True)
+    ax_r, ax_i = grid(fig, 2, top=0.35, bottom=0.55, right=0.2, hgap=0.12).subplots(sharex=True)
     ax_r.plot(f, np.asarray(R), color="C0", label="R(w), section solver")
     ax_i.plot(f, np.asarray(I), color="C1", label=f"{I_label}, section solver")
     for ax, value, name in ((ax_r, R_fit, names[0]), (ax_i, I_fit, names[1])):
@@ -66,8 +67,7 @@ def plot_impedance(frequency, R, I, path, *, R_fit: float | None = None, I_fit: 
     ax_r.set_ylabel("R [N s/m^5]")
     ax_i.set_ylabel("I [kg/m^4]")
     ax_i.set_xlabel("frequency [Hz]")
-    ax_r.set_title(title)
-    fig.tight_layout()
+    place_title(ax_r, title)
     save(fig, path)
 
 
@@ -76,11 +76,12 @@ def plot_preload(table, path, *, title: str = "spring over preload") -> None:
     """Ks [N/mm], C1 [mm^5/N] and Ap [mm^2] over preload [N] (`hem fe preload --plot`)."""
     import numpy as np
 
-    from hem_cli.plots import figure, save
+    from hem_cli.plots import figure, grid, save
+    from hem_cli.plots import title as place_title
 
     f = np.asarray(table.preload)
     fig = figure(figsize=(6, 7), dpi=120)
-    axes = fig.subplots(3, 1, sharex=True)
+    axes = grid(fig, 3, top=0.35, bottom=0.55, right=0.2, hgap=0.12).subplots(sharex=True)
     for ax, values, label, color in ((axes[0], table.Ks * 1e-3, "Ks [N/mm]", "C0"),
                                      (axes[1], table.C1 * 1e15, "C1 [mm^5/N]", "C1"),
                                      (axes[2], table.Ap * 1e6, "Ap [mm^2]", "C2")):
@@ -90,6 +91,5 @@ def plot_preload(table, path, *, title: str = "spring over preload") -> None:
     for x, y, d in zip(f, table.Ks * 1e-3, table.deflection * 1e3):
         axes[0].annotate(f"x0 = {d:.3g} mm", (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
     axes[-1].set_xlabel("preload [N]")
-    axes[0].set_title(title)
-    fig.tight_layout()
+    place_title(axes[0], title)
     save(fig, path)

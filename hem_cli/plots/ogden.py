@@ -18,12 +18,12 @@ def plot_ogden_fit(fit, cases, path) -> None:
     import numpy as np
     from matplotlib.artist import setp
 
-    from hem_cli.plots import figure, save
+    from hem_cli.plots import figure, grid, save, title
 
     from hem_cli.core.ogden import nominal_stress
 
     fig = figure(figsize=(6.4, 6.0), dpi=110)
-    ax, axr = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": (3, 1.2)})
+    ax, axr = grid(fig, 2, height_ratios=(3, 1.2), top=0.55, bottom=0.55, right=0.2, hgap=0.12).subplots(sharex=True)
     relative = fit.weighting == "relative"
     for i, case in enumerate(cases):
         color = f"C{i}"
@@ -41,8 +41,8 @@ def plot_ogden_fit(fit, cases, path) -> None:
         axr.plot(lam[use], res, "o-", ms=3, lw=0.8, color=color)
     terms = ", ".join(f"({m * 1e-6:.4g} MPa, {a:.3g})" for m, a in zip(fit.mu, fit.alpha))
     stable = "Drucker-stable" if all(c.stable for c in fit.stability) else "UNSTABLE"
-    ax.set_title(f"Ogden N={fit.n_terms}: (mu, alpha) = {terms}\n"
-                 f"mu0 = {fit.mu0 * 1e-6:.4g} MPa, cost {fit.cost:.4g}, {stable}", fontsize=8.5)
+    title(ax, f"Ogden N={fit.n_terms}: (mu, alpha) = {terms}\n"
+          f"mu0 = {fit.mu0 * 1e-6:.4g} MPa, cost {fit.cost:.4g}, {stable}", fontsize=8.5)
     ax.set_ylabel("nominal stress [MPa]")
     ax.legend(fontsize=7.5)
     ax.grid(alpha=0.3)
@@ -50,5 +50,4 @@ def plot_ogden_fit(fit, cases, path) -> None:
     axr.axhline(0.0, color="0.4", lw=0.8)
     axr.set(xlabel="stretch [1]", ylabel="residual [%]" if relative else "residual [MPa]")
     axr.grid(alpha=0.3)
-    fig.tight_layout(h_pad=0.4)
     save(fig, path)

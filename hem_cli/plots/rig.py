@@ -12,10 +12,10 @@ def plot_rig(result, t, x, F, path):
     Below: Kd [N/mm] and loss angle [deg] over frequency (log axis), per step with error bars of 2
     standard errors, or (a RigSpectrum) the H1 estimate with a band of 2 standard errors and the
     coherence."""
-    from hem_cli.plots import figure, plain_log_ticks, plot_long, save
+    from hem_cli.plots import figure, grid, plain_log_ticks, plot_long, save, title
 
     fig = figure(figsize=(7, 8), dpi=120)
-    a0, a1, a2 = fig.subplots(3, 1, gridspec_kw={"height_ratios": (1.3, 2, 2)})
+    a0, a1, a2 = grid(fig, 3, height_ratios=(1.3, 2, 2), top=0.3, bottom=0.55, right=0.85, hgap=0.75).subplots()
     plot_long(a0, t, x * 1e3, color="C0", lw=0.6)
     a0.set_ylabel("x [mm]", color="C0")
     b0 = a0.twinx()
@@ -24,7 +24,7 @@ def plot_rig(result, t, x, F, path):
     a0.set_xlabel("time [s]")
     f = result.frequency
     if hasattr(result, "coherence"):  # a broadband record's H1: lines, the standard errors as bands
-        a0.set_title("record", fontsize=9)
+        title(a0, "record", fontsize=9)
         for ax, y, e in ((a1, result.K_dyn / 1e3, 2 * result.K_dyn_se / 1e3), (a2, result.loss_angle, 2 * result.loss_angle_se)):
             ax.plot(f, y, "-", color="C0", lw=1)
             ax.fill_between(f, y - e, y + e, color="C0", alpha=0.25, lw=0)
@@ -36,7 +36,7 @@ def plot_rig(result, t, x, F, path):
         start = result.t_start + result.settle / result.frequency
         for s, n, fs in zip(start, result.cycles, result.frequency):
             a0.axvspan(s, s + n / fs, color="0.85", zorder=0)
-        a0.set_title("record (measured cycles shaded)", fontsize=9)
+        title(a0, "record (measured cycles shaded)", fontsize=9)
         a1.errorbar(f, result.K_dyn / 1e3, yerr=2 * result.K_dyn_se / 1e3, fmt="o-", ms=4, capsize=2)
         a2.errorbar(f, result.loss_angle, yerr=2 * result.loss_angle_se, fmt="o-", ms=4, capsize=2)
     for ax in (a1, a2):
@@ -46,6 +46,5 @@ def plot_rig(result, t, x, F, path):
     a1.set_ylabel("Kd [N/mm]")
     a2.set_ylabel("loss angle [deg]")
     a2.set_xlabel("frequency [Hz]")
-    a1.set_title("K* (2 standard errors)" + ("" if hasattr(result, "coherence") else " per step"), fontsize=9)
-    fig.tight_layout()
+    title(a1, "K* (2 standard errors)" + ("" if hasattr(result, "coherence") else " per step"), fontsize=9)
     save(fig, path)

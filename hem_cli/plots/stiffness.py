@@ -14,12 +14,12 @@ def plot_stiffness(result, displacement, force, path) -> None:
     """
     import numpy as np
 
-    from hem_cli.plots import figure, save
+    from hem_cli.plots import figure, grid, save, title
 
     x = np.asarray(displacement, dtype=float)
     f = np.asarray(force, dtype=float)
     fig = figure(figsize=(6.4, 4.4), dpi=110)
-    ax = fig.subplots()
+    ax = grid(fig, top=0.35, bottom=0.55, right=0.2).subplots()
     ax.plot(x * 1e3, f, ".", ms=3, color="0.35", label="data")
     lo, hi = result.window
     ax.axvspan(lo * 1e3, hi * 1e3, color="C0", alpha=0.08, label="window")
@@ -32,11 +32,11 @@ def plot_stiffness(result, displacement, force, path) -> None:
         ax.plot(xt * 1e3, result.force_at + result.Ks * (xt - result.at), "C3-", lw=2,
                 label=f"tangent {result.Ks * 1e-3:.4g} N/mm at {result.at * 1e3:.3g} mm")
         ax.plot([result.at * 1e3], [result.force_at], "C3o")
-    title = f"Ks = {result.Ks * 1e-3:.4g} N/mm ({result.method}, {result.branch})"
+    heading = f"Ks = {result.Ks * 1e-3:.4g} N/mm ({result.method}, {result.branch})"
     if result.hysteresis is not None:
-        title += f"; loop {result.hysteresis.energy:.3g} J/cycle"
-    ax.set(xlabel="displacement [mm]", ylabel="force [N]", title=title)
+        heading += f"; loop {result.hysteresis.energy:.3g} J/cycle"
+    ax.set(xlabel="displacement [mm]", ylabel="force [N]")
+    title(ax, heading)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     save(fig, path)

@@ -24,7 +24,8 @@ def plot_sweep(result, path, measured=None, direction=None, title=None, cavitati
     cavitation : bool per point (the sweep CSV's cavitation column), or None: those points are
     marked with red triangles (CAVITATION_MARK), on curves and maps, with a legend entry.
     """
-    from hem_cli.plots import figure, save
+    from hem_cli.plots import figure, grid, save
+    from hem_cli.plots import title as place_title
 
     r = result
     boil = np.zeros(r.frequency.size, bool) if cavitation is None else np.asarray(cavitation, bool)
@@ -36,8 +37,8 @@ def plot_sweep(result, path, measured=None, direction=None, title=None, cavitati
     by_amplitude = amps.size > freqs.size
     overlay = measured is not None and not by_amplitude
     fig = figure(figsize=(7.5, 8.5 if overlay else 7), dpi=120)
-    axes = fig.subplots(3 if overlay else 2, 1, sharex=True,
-                        gridspec_kw={"height_ratios": (2, 2, 1) if overlay else (1, 1)})
+    axes = grid(fig, 3 if overlay else 2, height_ratios=(2, 2, 1) if overlay else (1, 1), top=0.35, right=0.2,
+                hgap=0.12).subplots(sharex=True)
     a1, a2 = axes[0], axes[1]
     groups, x_of = (freqs, r.amplitude * 1e3) if by_amplitude else (amps, r.frequency)
     marks = set()
@@ -81,7 +82,7 @@ def plot_sweep(result, path, measured=None, direction=None, title=None, cavitati
         a3.grid(True, which="both", alpha=0.3)
     _frame(axes, by_amplitude)
     what = f"{freqs[0]:.4g} Hz" if by_amplitude and freqs.size == 1 else ", ".join(f"{a * 1e3:g} mm" for a in amps[:6])
-    a1.set_title(f"{title + ': ' if title else ''}Kd and loss angle, {what}", fontsize="medium")
+    place_title(a1, f"{title + ': ' if title else ''}Kd and loss angle, {what}", fontsize="medium")
     _legend_below(fig, *a1.get_legend_handles_labels(), marks)
     save(fig, path)
 
@@ -130,7 +131,8 @@ def _frame(axes, by_amplitude):
 
 def _legend_below(fig, handles, labels, marks):
     """The curves' legend with an entry per kind of mark drawn (`marks` of _curve), below the
-    axes in 3 columns; lays the figure out (its one tight_layout)."""
+    axes in 3 columns, the axes' grid raised above its rows (the figure's bottom margin: the x
+    tick labels, the x label and the legend, in inches)."""
     from matplotlib.lines import Line2D
 
     handles, labels = list(handles), list(labels)
@@ -144,7 +146,10 @@ def _legend_below(fig, handles, labels, marks):
         handles.append(Line2D([], [], **CAVITATION_MARK))
         labels.append(CAVITATION_LABEL)
     fig.legend(handles, labels, loc="lower center", ncol=min(3, len(labels)), fontsize="small", frameon=False)
-    fig.tight_layout(rect=(0, 0.04 + 0.025 * ((len(labels) - 1) // 3), 1, 1))
+    rows = -(-len(labels) // 3)
+    fig.axes[0].get_gridspec().update(bottom=(0.7 + 0.22 * rows) / fig.get_figheight())
+    for ax in fig.axes:  # GridSpec.update moves the axes of pyplot's figures only
+        ax.set_position(ax.get_subplotspec().get_position(fig))
 
 
 OVERLAY_COLORS = ("C0", "C1", "C2", "C4", "C5", "C9")  # one per sweep; no red (cavitation) or grey (marks)
@@ -205,7 +210,8 @@ def plot_overlay(sweeps, labels, path, title=None, where=("sweeps", "labels")):
     of the sweeps and the labels, as the caller knows them) before anything is written.
     """
     from hem_cli.errors import InputError
-    from hem_cli.plots import figure, save
+    from hem_cli.plots import figure, grid, save
+    from hem_cli.plots import title as place_title
 
     labels = overlay_labels(len(sweeps), labels, where=where)
     data = [_columns(s) for s in sweeps]
@@ -228,7 +234,7 @@ def plot_overlay(sweeps, labels, path, title=None, where=("sweeps", "labels")):
                          where=where[0], hint="split the sweeps over several figures")
     curves = sum(np.isclose(g[:, None], groups, rtol=1e-6, atol=0).any(axis=0).sum() for g in group_of)
     fig = figure(figsize=(7.5, 6.5 + 0.2 * -(-(curves + 3) // 3)), dpi=120)  # room for the legend's rows
-    axes = fig.subplots(2, 1, sharex=True)
+    axes = grid(fig, 2, top=0.35, right=0.2, hgap=0.12).subplots(sharex=True)
     marks = set()
     for k, ((f, a, kd, phi, state, ok, boil), label) in enumerate(zip(data, labels)):
         x_of, g_of = (a * 1e3, f) if by_amplitude else (f, a)
@@ -242,7 +248,7 @@ def plot_overlay(sweeps, labels, path, title=None, where=("sweeps", "labels")):
                    marker="o" if measured else None, label=f"{label}, {shown[j]}", color=OVERLAY_COLORS[k],
                    ls=OVERLAY_STYLES[j], lw=1.0 if measured else 1.5)
     _frame(axes, by_amplitude)
-    axes[0].set_title(title or f"Kd and loss angle of {len(data)} sweep{'s' * (len(data) > 1)}", fontsize="medium")
+    place_title(axes[0], title or f"Kd and loss angle of {len(data)} sweep{'s' * (len(data) > 1)}", fontsize="medium")
     _legend_below(fig, *axes[0].get_legend_handles_labels(), marks)
     save(fig, path)
 
@@ -279,10 +285,11 @@ def _arrows(ax, x, y, direction, color, every=8):
 
 def _map(r, freqs, amps, boil):
     """Filled contours of Kd and the loss angle over (frequency, amplitude), log axes."""
-    from hem_cli.plots import figure, plain_log_ticks
+    from hem_cli.plots import figure, grid, plain_log_ticks, title
 
+    marked = (r.converged & (r.state != "centred")).any() or (~r.converged).any() or boil.any()
     fig = figure(figsize=(11, 4.5), dpi=120)
-    axes = fig.subplots(1, 2, sharey=True)
+    axes = grid(fig, 1, 2, top=0.35, right=0.1, bottom=0.95 if marked else 0.55, wgap=0.35).subplots(sharey=True)
     Fg, Ag = np.meshgrid(freqs, amps * 1e3)
     kd = np.full(Fg.shape, np.nan)
     phi = np.full(Fg.shape, np.nan)
@@ -291,9 +298,9 @@ def _map(r, freqs, amps, boil):
     ok = r.converged
     kd[ai[ok], fi[ok]] = r.K_dyn[ok] / 1e3
     phi[ai[ok], fi[ok]] = r.loss_angle[ok]
-    for ax, z, title in ((axes[0], kd, "Kd [N/mm]"), (axes[1], phi, "loss angle [deg]")):
+    for ax, z, label in ((axes[0], kd, "Kd [N/mm]"), (axes[1], phi, "loss angle [deg]")):
         cs = ax.contourf(Fg, Ag, np.ma.masked_invalid(z), levels=16, cmap="viridis")
-        fig.colorbar(cs, ax=ax, label=title)
+        fig.colorbar(cs, ax=ax, label=label)
         other = r.converged & (r.state != "centred")
         ax.plot(r.frequency[other], r.amplitude[other] * 1e3, "o", ms=3, mfc="w", mec="k", mew=0.5,
                 ls="none", label="not the centred periodic state" if other.any() else None)
@@ -306,12 +313,10 @@ def _map(r, freqs, amps, boil):
         plain_log_ticks(ax.xaxis)
         plain_log_ticks(ax.yaxis)
         ax.set_xlabel("frequency [Hz]")
-        ax.set_title(title)
+        title(ax, label)
     axes[0].set_ylabel("amplitude (peak) [mm]")
-    marked = (r.converged & (r.state != "centred")).any() or (~r.converged).any() or boil.any()
     if marked:  # below the maps, where it hides no data
         fig.legend(*axes[1].get_legend_handles_labels(), loc="lower center", ncol=2, fontsize="small")
-    fig.tight_layout(rect=(0, 0.07 if marked else 0, 1, 1))
     return fig
 
 
@@ -321,17 +326,17 @@ def plot_history(history, path, gap=None, vapour_level=None):
     Qi, Qd, xd with the cage at +-gap when given [m]), and the force-displacement loop;
     vapour_level: the gauge P1 [Pa] at which the upper chamber's absolute pressure is the fluid's
     vapour pressure, drawn on the P1 axis where given."""
-    from hem_cli.plots import figure, save
+    from hem_cli.plots import figure, grid, save, title
 
     h = history
     fig = figure(figsize=(11, 10), dpi=110)
-    grid = fig.add_gridspec(7, 2, width_ratios=(1.6, 1))
+    cells = grid(fig, 7, 2, width_ratios=(1.6, 1), top=0.45, right=0.2, hgap=0.12, wgap=0.9)
     t = h.t * 1e3
     series = (("x [mm]", h.x * 1e3), ("F [N]", h.F), ("P1 [kPa]", h.P1 / 1e3), ("P2 [kPa]", h.P2 / 1e3),
               ("Qi [cm^3/s]", h.Qi * 1e6), ("Qd [cm^3/s]", h.Qd * 1e6), ("xd [mm]", h.xd * 1e3))
     first = None
     for row, (label, y) in enumerate(series):
-        ax = fig.add_subplot(grid[row, 0], sharex=first)
+        ax = fig.add_subplot(cells[row, 0], sharex=first)
         first = first or ax
         ax.plot(t, y, lw=1.2)
         ax.set_ylabel(label, fontsize="small")
@@ -346,13 +351,12 @@ def plot_history(history, path, gap=None, vapour_level=None):
             ax.axhline(vapour_level / 1e3, color="C3", ls="--", lw=0.8)
             ax.text(t[0], vapour_level / 1e3, " vapour pressure", va="bottom", fontsize="x-small", color="C3")
     ax.set_xlabel("t [ms]")
-    loop = fig.add_subplot(grid[:, 1])
+    loop = fig.add_subplot(cells[:, 1])
     loop.plot(h.x * 1e3, h.F, lw=1.2)
     loop.set_xlabel("x [mm]")
     loop.set_ylabel("F [N]")
-    loop.set_title("force-displacement loop", fontsize="small")
+    title(loop, "force-displacement loop", fontsize="small")
     loop.grid(True, alpha=0.3)
     fig.suptitle(f"{h.frequency:g} Hz, {h.amplitude * 1e3:g} mm peak: Kd {abs(h.K) / 1e3:.4g} N/mm, loss angle "
-                 f"{np.degrees(np.angle(h.K)):.3g} deg, state {h.state}")
-    fig.tight_layout()
+                 f"{np.degrees(np.angle(h.K)):.3g} deg, state {h.state}", y=1 - 0.1 / 10)
     save(fig, path)

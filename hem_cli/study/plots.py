@@ -42,15 +42,15 @@ def _label(study, name: str) -> str:
 
 def plot_sensitivity(study, indices, path) -> bool:
     """Bars of the indices (module docstring); False when no response could be analysed."""
-    from hem_cli.plots import figure, save
+    from hem_cli.plots import figure, grid, save, title
 
     shown = [n for n in _ranked(list(indices)) if "skipped" not in indices[n]][:MAX_PANELS]
     if not shown:
         return False
     names = list(study.names)
     x = np.arange(len(names))
-    fig = figure(figsize=(max(6.0, 1.0 + 0.9 * len(names)), 2.8 * len(shown) + 0.6), constrained_layout=True)
-    axes = np.atleast_1d(fig.subplots(len(shown), 1, sharex=True))
+    fig = figure(figsize=(max(6.0, 1.0 + 0.9 * len(names)), 2.8 * len(shown) + 0.6), dpi=110)
+    axes = np.atleast_1d(grid(fig, len(shown), top=0.6, bottom=1.1, right=0.2, hgap=0.35).subplots(sharex=True))
     for ax, name in zip(axes, shown):
         ix = indices[name]
         if "S1" in ix:
@@ -61,25 +61,27 @@ def plot_sensitivity(study, indices, path) -> bool:
             ax.bar(x - 0.2, ix["mu_star"], 0.4, yerr=ix["mu_star_conf"], capsize=3, label="mu* (mean |effect|)")
             ax.bar(x + 0.2, ix["sigma"], 0.4, label="sigma (interactions)")
             ax.set_ylabel("elementary effect")
-        ax.set_title(_label(study, name), fontsize=10)
+        title(ax, _label(study, name), fontsize=10)
         ax.axhline(0.0, color="k", lw=0.5)
         ax.legend(fontsize=8)
     axes[-1].set_xticks(x, names, rotation=30, ha="right", fontsize=8)
-    fig.suptitle(f"sensitivity ({study.design.method}, 95 % confidence intervals)", fontsize=11)
-    save(fig, path, dpi=110)
+    fig.suptitle(f"sensitivity ({study.design.method}, 95 % confidence intervals)", fontsize=11,
+                 y=1 - 0.1 / fig.get_figheight())
+    save(fig, path)
     return True
 
 
 def plot_scatter(study, rows, path) -> bool:
-    from hem_cli.plots import figure, plain_log_ticks, save
+    from hem_cli.plots import figure, grid, plain_log_ticks, save
 
     responses = headline(study, rows)
     ok = [r for r in rows if r["status"] != "failed"]
     if not responses or not ok:
         return False
     variables = list(study.variables)[:8]
-    fig = figure(figsize=(2.3 * len(variables) + 0.8, 2.1 * len(responses) + 0.8), constrained_layout=True)
-    axes = np.array(fig.subplots(len(responses), len(variables), sharex="col", sharey="row", squeeze=False))
+    fig = figure(figsize=(2.3 * len(variables) + 0.8, 2.1 * len(responses) + 0.8), dpi=100)
+    cells = grid(fig, len(responses), len(variables), left=0.85, right=0.15, top=0.45, bottom=0.55, hgap=0.12, wgap=0.12)
+    axes = np.array(cells.subplots(sharex="col", sharey="row", squeeze=False))
     for i, name in enumerate(responses):
         y = np.array([r[name] for r in ok], float)
         for j, v in enumerate(variables):
@@ -99,13 +101,14 @@ def plot_scatter(study, rows, path) -> bool:
             ax.tick_params(labelsize=7)
     more = len(study.variables) - len(variables)
     fig.suptitle(f"{len(ok)} variants ({study.design.method})" + (f"; the first {len(variables)} variables of "
-                                                                  f"{len(study.variables)}" if more else ""), fontsize=11)
-    save(fig, path, dpi=100)
+                                                                  f"{len(study.variables)}" if more else ""), fontsize=11,
+                 y=1 - 0.1 / fig.get_figheight())
+    save(fig, path)
     return True
 
 
 def plot_pareto(study, rows, pareto, path) -> bool:
-    from hem_cli.plots import figure, save
+    from hem_cli.plots import figure, grid, save, title
 
     objectives = study.design.objectives
     if len(objectives) < 2:
@@ -113,27 +116,28 @@ def plot_pareto(study, rows, pareto, path) -> bool:
     (a, _), (b, _) = objectives[:2]
     ok = [r for r in rows if r["status"] != "failed"]
     by_variant = {r["variant"]: r for r in rows}
-    fig = figure(figsize=(6.5, 5), constrained_layout=True)
-    ax = fig.subplots()
+    fig = figure(figsize=(6.5, 5), dpi=110)
+    ax = grid(fig, top=0.35, bottom=0.55, right=0.2).subplots()
     ax.plot([r[a] for r in ok], [r[b] for r in ok], ".", color="0.6", label=f"evaluated ({len(ok)})")
     front = sorted((by_variant[v] for v in pareto), key=lambda r: r[a])
     ax.plot([r[a] for r in front], [r[b] for r in front], "o-", color="C3", label=f"Pareto set ({len(front)})")
     ax.set_xlabel(_label(study, a) + f" ({objectives[0][1]})")
     ax.set_ylabel(_label(study, b) + f" ({objectives[1][1]})")
-    ax.set_title("NSGA-II: objectives of every evaluated design", fontsize=10)
+    title(ax, "NSGA-II: objectives of every evaluated design", fontsize=10)
     ax.legend()
-    save(fig, path, dpi=110)
+    save(fig, path)
     return True
 
 
 def plot_bands(study, curves, path) -> bool:
     """curves : outputs.curves_frame. Median and 5-95 % band of Kd and loss angle over frequency."""
-    from hem_cli.plots import figure, plain_log_ticks, save
+    from hem_cli.plots import figure, grid, plain_log_ticks, save, title
 
     if curves.empty:
         return False
-    fig = figure(figsize=(7.5, 9), constrained_layout=True)
-    a1, a2, a3 = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": (2, 2, 1.2)})
+    fig = figure(figsize=(7.5, 9), dpi=110)
+    a1, a2, a3 = grid(fig, 3, height_ratios=(2, 2, 1.2), top=0.35, bottom=0.55, right=0.2,
+                      hgap=0.12).subplots(sharex=True)
     n = curves["variant"].nunique()
     for k, plan in enumerate(study.sweeps, start=1):
         for amp in plan.amplitudes * 1e3:
@@ -156,6 +160,6 @@ def plot_bands(study, curves, path) -> bool:
     a3.set_xscale("log")
     plain_log_ticks(a3.xaxis)
     a1.legend(fontsize=8)
-    a1.set_title(f"uncertainty: {n} draws from the set's standard errors and correlations", fontsize=10)
-    save(fig, path, dpi=110)
+    title(a1, f"uncertainty: {n} draws from the set's standard errors and correlations", fontsize=10)
+    save(fig, path)
     return True
