@@ -12,14 +12,21 @@ plots, a Morris study's plots). Each plot is then drawn again into a scratch fil
 plot adds to a command that has its data. In the pipeline processes the plots are drawn as
 `hem pipeline` draws them: by a second process while the steps compute.
 
-    python benchmarks/bench_plots.py [--runs 3] [--repeat 3] [--no-pipeline]
+The captured calls are drawn by a fresh process per checkout (`--against TREE` adds another
+checkout, e.g. the code before a change, drawing the same calls and running the same pipelines
+in the same run, alternately), which imports matplotlib first: its import is timed apart from
+the plots.
+
+    python benchmarks/bench_plots.py [--runs 3] [--repeat 3] [--no-pipeline] [--against TREE]
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import os
+import pickle
 import resource
 import statistics
 import subprocess
@@ -111,58 +118,101 @@ def captured_plots(out: Path, pipeline: bool = True):
     return calls
 
 
-def pipeline(out: Path, plots: bool) -> tuple[float, float]:
-    """(wall, CPU of the process) [s] of `hem pipeline` with or without plots."""
+def draw_calls(tree: Path, calls_file: Path, out: Path, repeat: int) -> dict:
+    """{"import": CPU [s] of importing matplotlib, name: (wall, CPU) [s], medians of `repeat`
+    draws} of the pickled plot calls, drawn by a fresh process importing hem_cli from `tree`."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    done = subprocess.run([sys.executable, __file__, "--draw", str(calls_file), str(out), str(repeat)], env=env,
+                          cwd=ROOT, check=True, capture_output=True, text=True)
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+def _draw(calls_file: str, out: str, repeat: str) -> None:
+    """The --draw process: matplotlib imported (timed), then each call drawn `repeat` times."""
+    c0 = time.process_time()
+    import matplotlib.backends.backend_agg  # noqa: F401  (timed)
+
+    answer = {"import": time.process_time() - c0}
+    for name, module, function, args, kwargs in pickle.loads(Path(calls_file).read_bytes()):
+        drawn = getattr(importlib.import_module(module), function)
+        again = Path(out) / name
+        walls, cpus = [], []
+        for _ in range(int(repeat)):
+            t0, c0 = time.perf_counter(), time.process_time()
+            if "path" in kwargs:
+                drawn(*args, **{**kwargs, "path": again})
+            else:
+                drawn(*args[:-1], again, **kwargs)
+            walls.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - c0)
+        answer[name] = (statistics.median(walls), statistics.median(cpus))
+    print(json.dumps(answer))
+
+
+def pipeline(tree: Path, out: Path, plots: bool) -> tuple[float, float]:
+    """(wall, CPU of the process and its children) [s] of `hem pipeline` with or without plots,
+    hem_cli imported from `tree`."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "hem_cli", "pipeline", "configs/example-mount.yaml", "--out", str(out),
+    subprocess.run([sys.executable, "-P", "-m", "hem_cli", "pipeline", "configs/example-mount.yaml", "--out", str(out),
                     "--plots" if plots else "--no-plots"], cwd=ROOT, check=True, stdout=subprocess.DEVNULL,
-                   stderr=subprocess.DEVNULL)
+                   stderr=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(tree)})
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
 
 
 def main():
+    if len(sys.argv) == 5 and sys.argv[1] == "--draw":
+        return _draw(*sys.argv[2:])
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3, help="pipeline runs with and without plots (medians)")
     parser.add_argument("--no-pipeline", action="store_true", help="only the plots, not the pipeline processes")
     parser.add_argument("--repeat", type=int, default=3, help="draws of each plot (median)")
+    parser.add_argument("--against", type=Path, help="another checkout (its root), measured the same way in this run")
     args = parser.parse_args()
     os.environ.setdefault("PYTHONPATH", str(ROOT))
+    trees = {"this": ROOT} | ({"against": args.against.resolve()} if args.against else {})
     scratch = Path(tempfile.mkdtemp(prefix="hem-bench-plots-"))
     calls = captured_plots(scratch)
-    print(f"each plot drawn again, median of {args.repeat} (first: its draw in the command's run; the "
-          "pipeline's first plot imports matplotlib)")
-    total_wall = total_cpu = 0.0
-    for name, drawn, call_args, kwargs, first in calls:
-        walls, cpus = [], []
-        for _ in range(args.repeat):
-            t0, c0 = time.perf_counter(), time.process_time()
-            again = scratch / f"again-{name}"
-            if "path" in kwargs:
-                drawn(*call_args, **{**kwargs, "path": again})
-            else:
-                drawn(*call_args[:-1], again, **kwargs)
-            walls.append(time.perf_counter() - t0)
-            cpus.append(time.process_time() - c0)
-        wall, cpu = statistics.median(walls), statistics.median(cpus)
-        total_wall += wall
-        total_cpu += cpu
-        print(f"  {name:32s} {wall:6.3f} s wall  {cpu:6.3f} s cpu   (first {first:.3f} s wall)")
-    print(f"  {'all ' + str(len(calls)) + ' plots':32s} {total_wall:6.3f} s wall  {total_cpu:6.3f} s cpu")
+    calls_file = scratch / "calls.pickle"
+    calls_file.write_bytes(pickle.dumps([(name, drawn.__module__, drawn.__name__, a, k) for name, drawn, a, k, _ in calls]))
+    drawn = {}
+    for label, tree in trees.items():
+        (scratch / label).mkdir()
+        drawn[label] = draw_calls(tree, calls_file, scratch / label, args.repeat)
+    print(f"each plot drawn again by a fresh process per checkout, median of {args.repeat} (matplotlib imported "
+          f"first, timed apart; first: the plot's draw in the command's run here)")
+    header = "".join(f"  {label + ': wall, cpu [s]':>24s}" for label in trees)
+    print(f"  {'plot':32s}{header}")
+    totals = {label: [0.0, 0.0] for label in trees}
+    for name, *_, first in calls:
+        row = ""
+        for label in trees:
+            wall, cpu = drawn[label].get(name, (float("nan"), float("nan")))
+            totals[label][0] += wall
+            totals[label][1] += cpu
+            row += f"  {wall:11.3f} {cpu:11.3f}"
+        print(f"  {name:32s}{row}   (first {first:.3f} s wall)")
+    print(f"  {'all ' + str(len(calls)) + ' plots':32s}" + "".join(f"  {w:11.3f} {c:11.3f}" for w, c in totals.values()))
+    print(f"  {'matplotlib import (cpu)':32s}" + "".join(f"  {'':11s} {drawn[label]['import']:11.3f}" for label in trees))
+    for label in trees:
+        cpus = [drawn[label][name][1] for name, *_ in calls if name in drawn[label]]
+        print(f"  {label}: {sum(c < 0.3 for c in cpus)} of {len(cpus)} plots under 0.3 s of CPU; the slowest "
+              f"{max(cpus):.3f} s")
     if args.no_pipeline:
         return
-    with_plots, without = [], []
+    runs = {(label, plots): [] for label in trees for plots in (True, False)}
     for k in range(args.runs):  # alternately, so that a change of the machine's load falls on both
-        order = (True, False) if k % 2 == 0 else (False, True)
-        for plots in order:
-            (with_plots if plots else without).append(pipeline(scratch / f"run-{k}-{plots}", plots))
-    wall_p, cpu_p = (statistics.median(x) for x in zip(*with_plots))
-    wall_n, cpu_n = (statistics.median(x) for x in zip(*without))
-    print(f"hem pipeline configs/example-mount.yaml, median of {args.runs}: with plots {wall_p:.2f} s wall, "
-          f"{cpu_p:.2f} s cpu; --no-plots {wall_n:.2f} s wall, {cpu_n:.2f} s cpu; with / without "
-          f"{wall_p / wall_n:.2f}x wall, {cpu_p / cpu_n:.2f}x cpu")
+        order = [(label, plots) for label in trees for plots in ((True, False) if k % 2 == 0 else (False, True))]
+        for label, plots in order if k % 2 == 0 else order[::-1]:
+            runs[label, plots].append(pipeline(trees[label], scratch / f"run-{label}-{k}-{plots}", plots))
+    for label in trees:
+        wall_p, cpu_p = (statistics.median(x) for x in zip(*runs[label, True]))
+        wall_n, cpu_n = (statistics.median(x) for x in zip(*runs[label, False]))
+        print(f"{label}: hem pipeline configs/example-mount.yaml, median of {args.runs}: with plots {wall_p:.2f} s wall, "
+              f"{cpu_p:.2f} s cpu; --no-plots {wall_n:.2f} s wall, {cpu_n:.2f} s cpu; with / without "
+              f"{wall_p / wall_n:.2f}x wall, {cpu_p / cpu_n:.2f}x cpu")
 
 
 if __name__ == "__main__":

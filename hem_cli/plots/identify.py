@@ -11,8 +11,9 @@ def plot_identification(result, records, path, *, zoom: float = 0.25) -> None:
     """Three panels per record, column-stacked: the whole record (dp measured, raw, light), a zoom
     of `zoom` seconds from its middle (raw, the regression domain's window means, the prediction),
     the residual measured - predicted over the zoom, beside the raw signal's scale; below, across
-    the columns, the impedance Z = dp/q over frequency, magnitude and phase, of every record (one
-    colour each) against the identified model by one estimator (core.impedance). The whole record
+    the columns, the impedance Z = dp/q over frequency, magnitude [MN·s/m⁵] and phase, of every
+    record (one colour each: markers measured, the line the identified model, labelled with the
+    record's rms misfit) against the identified model by one estimator (core.impedance). The whole record
     is drawn decimated to the figure's pixel columns (every peak kept, plots.decimate). Writes
     `path` (PNG, ...)."""
     from pathlib import Path
@@ -55,6 +56,8 @@ def plot_identification(result, records, path, *, zoom: float = 0.25) -> None:
             title(bot, f"residual [kPa] (the raw dp spans {scale:.3g} kPa here)", fontsize=8)
         title(top, f"zoom {lo:.3g}-{hi:.3g} s: dp [kPa]", fontsize=8)
         top.set_ylabel("dp [kPa]")
+        for ax in (whole, top, bot):
+            ax.yaxis.set_major_locator(MaxNLocator(5))
         top.tick_params(labelbottom=False)
         bot.set_ylabel("residual [kPa]")
         bot.set_xlabel("time [s]")
@@ -65,14 +68,13 @@ def plot_identification(result, records, path, *, zoom: float = 0.25) -> None:
         ok, weak = z.coherent, ~z.coherent
         color = f"C{i % 10}"
         for ax, val in ((mag, lambda v: np.abs(v) / 1e6), (phase, lambda v: np.degrees(np.angle(v)))):
-            ax.plot(z.frequency[ok], val(z.measured[ok]), ".", ms=2.5, color=color,
-                    label=f"{name} measured: rms misfit {100 * z.rms_error:.2g} % "
-                          f"({z.resolution:.2g} Hz lines, {z.segments} segments)")
+            ax.plot(z.frequency[ok], val(z.measured[ok]), ".", ms=2.5, color=color)
             if weak.any():
                 ax.plot(z.frequency[weak], val(z.measured[weak]), "x", ms=3, color=color, alpha=0.4,
                         label=f"{name}, coherence < {MIN_COHERENCE:g}")
             ax.plot(z.frequency[ok], val(z.model[ok]), "-", lw=1.1, color=color, alpha=0.8,
-                    label=f"{name} identified model")
+                    label=f"{name}: rms misfit {100 * z.rms_error:.2g} % ({z.resolution:.2g} Hz lines, "
+                          f"{z.segments} segments)")
     mag.set_xscale("log")
     mag.set_yscale("log")
     title(mag, "impedance |dp/q| [MN·s/m⁵] of each record (markers) against the identified model (lines)", fontsize=8)
