@@ -71,3 +71,21 @@ def test_a_failing_job_keeps_the_plots_asked_for_before_it(tmp_path):
             _stiffness_plot(tmp_path / "a.png")
             raise InputError("step 3 failed")
     assert (tmp_path / "a.png").exists()
+
+
+def test_a_sweep_plot_is_sent_without_the_solvers_classes(tmp_path):
+    """plot_sweep's result goes to the plot process as its columns (no hem_cli.core class in the
+    pickle: unpickling imports no solver, numba), and draws the same image as the SweepResult."""
+    import pickle
+
+    from hem_cli.core.sweep import sweep
+    from hem_cli.synthetic.measured import true_params
+    from hem_cli.plots.sweep import _portable_sweep, plot_sweep
+
+    result = sweep(true_params(), np.geomspace(2.0, 40.0, 6), [1e-3], linear=True)
+    args, kwargs = _portable_sweep((result, tmp_path / "x.png"), {"title": "t"})
+    assert b"hem_cli" not in pickle.dumps((args, kwargs)) and kwargs == {"title": "t"}
+    plot_sweep(result, tmp_path / "here.png", title="t")
+    with drawing_in_background():
+        plot_sweep(result, tmp_path / "there.png", title="t")
+    assert (tmp_path / "there.png").read_bytes() == (tmp_path / "here.png").read_bytes()

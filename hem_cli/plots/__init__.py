@@ -165,14 +165,21 @@ def plain_log_ticks(axis):
 _BLOCK = None  # the active drawing_in_background block of this process
 
 
-def deferrable(function):
+def deferrable(function=None, *, portable=None):
     """A plot function that, while `drawing_in_background` is active, is drawn by the background
-    process (it returns None at once; the image exists when the block ends); else drawn here."""
+    process (it returns None at once; the image exists when the block ends); else drawn here.
+    portable : a function of a call's (args, kwargs) giving the (args, kwargs) sent to that
+    process, e.g. a result reduced to the arrays the plot reads, so that unpickling them imports
+    none of the modules that made it (the solver's numba: 0.3 s of CPU)."""
+    if function is None:
+        return functools.partial(deferrable, portable=portable)
 
     @functools.wraps(function)
     def draw(*args, **kwargs):
         if _BLOCK is None:
             return function(*args, **kwargs)
+        if portable is not None:
+            args, kwargs = portable(args, kwargs)
         _BLOCK.worker().submit(function.__module__, function.__name__, args, kwargs)
         return None
 

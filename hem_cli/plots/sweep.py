@@ -5,7 +5,23 @@ import numpy as np
 from hem_cli.plots import deferrable
 
 
-@deferrable
+SWEEP_COLUMNS = ("frequency", "amplitude", "K_dyn", "loss_angle", "state", "converged")  # what plot_sweep reads
+
+
+def _portable_sweep(args, kwargs):
+    """plot_sweep's call with its result reduced to SWEEP_COLUMNS (a SimpleNamespace of arrays,
+    the states as str): the plot process unpickles it without importing the solver."""
+    from types import SimpleNamespace
+
+    args, kwargs = list(args), dict(kwargs)
+    where = (args, 0) if args else (kwargs, "result")
+    result = where[0][where[1]]
+    where[0][where[1]] = SimpleNamespace(**{name: np.asarray(getattr(result, name), str if name == "state" else None)
+                                            for name in SWEEP_COLUMNS})
+    return tuple(args), kwargs
+
+
+@deferrable(portable=_portable_sweep)
 def plot_sweep(result, path, measured=None, direction=None, title=None, cavitation=None):
     """Kd [N/mm] and loss angle [deg] of a sweep, in the layout its grid calls for:
 
