@@ -27,10 +27,15 @@ Measured in one run, so that the ratios compare like with like on this noisy sha
   their kernels are loaded; batches as the study makes them for 2 workers), and run by the Dask
   LocalCluster of 2 workers through the study's evaluator (journal included), the two
   alternating --rounds times: the cluster's rate as a fraction of the plain processes'. Every
-  process prints its own times, with the load average.
+  process prints its own times, with the load average; the rates per core are given by wall time
+  and by CPU time (on a shared machine a process's wall time includes the others' share of its
+  core). Then, in this process, where a variant's CPU time goes: the compiled kernels' share
+  (their calls timed) against the Python between them. With --warm: the variants' sweeps solved
+  from the base design's orbits (`core.orbits.plan`: periodic_orbit(start=) and resolve_orbits),
+  their CPU time against the study's cold solve and their K* against its K*, per point.
 Run: python benchmarks/bench_study.py [--n 40] [--workers 2] [--big 1000] [--base out/mount.yaml]
      [--sobol [--sobol-out DIR] [--seeds 1,2]]
-     [--example [--example-n 8] [--batch B] [--baseline TREE] [--rounds 1]]
+     [--example [--example-n 8] [--batch B] [--baseline TREE] [--rounds 1] [--warm]]
 """
 
 from __future__ import annotations
@@ -104,6 +109,7 @@ def main() -> None:
     ap.add_argument("--baseline", default="", help="another tree (a checkout) to time the same variants with")
     ap.add_argument("--rounds", type=int, default=1)
     ap.add_argument("--batch", type=int, default=0, help="variants per batch on one core (default: all of --example-n)")
+    ap.add_argument("--warm", action="store_true", help="with --example: the variants solved from the base's orbits")
     a = ap.parse_args()
     if a.example:
         example(a)
@@ -251,21 +257,27 @@ def example(a) -> None:
     if a.baseline:
         runs.append(("baseline tree, one variant at a time", Path(a.baseline).resolve(), "variant"))
     rates: dict[str, list[float]] = {name: [] for name, _, _ in runs}
+    cpu_rates: dict[str, list[float]] = {name: [] for name, _, _ in runs}  # per CPU second: the load's share left out
     rows: dict[str, list] = {}
     for r in range(a.rounds):
         for name, tree, mode in runs:
             (res,) = start_workers(tree, path, vfile, [(1, n + 1)], mode)
             rates[name].append(n / res["wall"])
+            cpu_rates[name].append(n / res["cpu"])
             rows[name] = res["rows"]
             print(f"round {r + 1}, {name} ({tree}): {n / res['wall']:.3f} variants/s per core "
                   f"({1e3 * res['wall'] / n:.0f} ms a variant; CPU {1e3 * res['cpu'] / n:.0f} ms); "
                   f"{res['failed']} failed; load average {os.getloadavg()[0]:.1f}", flush=True)
     for name, _, _ in runs[1:]:
-        ratio = [x / y for x, y in zip(rates[name], rates[runs[0][0]])]
-        print(f"{name} / one variant at a time in this tree, variants per second per core: "
-              + ", ".join(f"{x:.2f}" for x in ratio) + f" (median {float(np.median(ratio)):.2f})")
+        for what, got in (("wall", rates), ("CPU", cpu_rates)):
+            ratio = [x / y for x, y in zip(got[name], got[runs[0][0]])]
+            print(f"{name} / one variant at a time in this tree, variants per second per core ({what} time): "
+                  + ", ".join(f"{x:.2f}" for x in ratio) + f" (median {float(np.median(ratio)):.2f})")
     worst = agreement(rows[runs[0][0]], rows[runs[1][0]])
     print(f"batched rows against one at a time: largest relative difference of a response {worst:.2g}")
+    where_time(study, values[1:])
+    if a.warm:
+        warm_starts(study, values)
 
     half = (n + 1) // 2 + 1
     ex = DaskExecutor(2)
@@ -293,6 +305,95 @@ def example(a) -> None:
     finally:
         ex.close()
     print(f"Dask / 2 plain processes: median {float(np.median(ratios)):.2f} over {len(ratios)} rounds")
+
+
+def where_time(study, values) -> None:
+    """The variants one at a time in this process on one thread: the share of its CPU time in the
+    compiled kernels (every kernel call goes through `orbits.parallel.run_split`, timed here), the
+    rest Python between the calls."""
+    from hem_cli.core.orbits import parallel
+
+    plain = parallel.run_split
+    spent = [0.0, 0]
+
+    def timed_split(*args):
+        c = time.process_time()
+        try:
+            return plain(*args)
+        finally:
+            spent[0] += time.process_time() - c
+            spent[1] += 1
+
+    run_variant(study, -1, values[0])
+    parallel.run_split = timed_split
+    try:
+        c0 = time.process_time()
+        for i, v in enumerate(values, start=1):
+            run_variant(study, i, v)
+        total = time.process_time() - c0
+    finally:
+        parallel.run_split = plain
+    print(f"one at a time in this process: {1e3 * total / len(values):.0f} ms of CPU a variant, "
+          f"{100 * spent[0] / total:.0f} % of it in the compiled kernels ({spent[1] / len(values):.0f} calls a variant), "
+          f"{100 * (1 - spent[0] / total):.0f} % Python between them", flush=True)
+
+
+def warm_starts(study, values) -> None:
+    """Less stepping a variant: its nonlinear sweeps solved from the base design's orbits (values[0];
+    `orbits.plan`: its states, grids and Jacobians at the same points), on one thread, against the
+    cold solve that a study runs. Two ways: `periodic_orbit(start=plan)` (the decisions taken
+    afresh, the centred shooting started from the base's states on its grids coarsened), and
+    `resolve_orbits` (no decision re-taken: Newton on the base's grids, as a calibration step;
+    its K* on the points centred in both). CPU time a variant, and K*'s relative change from the
+    cold solve per point, against the 1e-6 a batch must keep and the solver's stated accuracy
+    (ktol: K*'s change under step doubling)."""
+    from dataclasses import fields
+
+    from hem_cli.core.orbits import OrbitOptions
+    from hem_cli.core.orbits.parallel import single_thread
+    from hem_cli.core.orbits.plan import OrbitPlan, plan_orbits, resolve_orbits
+    from hem_cli.core.orbits.solve import periodic_orbit
+    from hem_cli.study.variant import _Prepared
+
+    opt = OrbitOptions()
+    sweeps = [s for s in study.sweeps if not s.linear]
+    points = [(np.tile(s.frequencies, s.amplitudes.size), np.repeat(s.amplitudes, s.frequencies.size)) for s in sweeps]
+    with single_thread():
+        models = [_Prepared(study, i, v).model for i, v in enumerate(values)]
+        plans = [plan_orbits(models[0], f, x, options=opt)[1] for f, x in points]
+        L = max(p.TG.shape[1] for p in plans)  # the plans of both sweeps, as one
+        whole = OrbitPlan(**{f.name: np.concatenate([np.pad(p.TG, ((0, 0), (0, L - p.TG.shape[1]))) if f.name == "TG"
+                                                     else getattr(p, f.name) for p in plans]) for f in fields(OrbitPlan)})
+
+        def per_variant(solve):
+            c0 = time.process_time()
+            out = [solve(m) for m in models[1:]]
+            return out, (time.process_time() - c0) / (len(models) - 1)
+
+        cold, t_cold = per_variant(lambda m: [periodic_orbit(m, f, x, opt) for f, x in points])
+        warm, t_warm = per_variant(lambda m: [periodic_orbit(m, f, x, opt, start=p) for (f, x), p in zip(points, plans)])
+        held, t_held = per_variant(lambda m: resolve_orbits(m, whole, rtol=opt.rtol))
+
+    def rel(a, b):
+        return np.abs(a - b) / np.abs(b)
+
+    K = [np.concatenate([o.K for o in c]) for c in cold]
+    states = np.concatenate([np.concatenate([o.state for o in c]) for c in cold])
+    changes = {"periodic_orbit(start=the base's plan), every point": (
+        t_warm, np.concatenate([rel(np.concatenate([o.K for o in w]), k) for w, k in zip(warm, K)]),
+        np.mean(states == np.concatenate([np.concatenate([o.state for o in w]) for w in warm])))}
+    centred = (states == "centred") & np.tile(whole.half, len(cold))
+    held_ok = np.concatenate([h[1] for h in held]) & centred
+    changes["resolve_orbits(the base's plan), the points centred in both"] = (
+        t_held, np.concatenate([rel(h[0], k) for h, k in zip(held, K)])[held_ok], held_ok.sum() / centred.sum())
+    print(f"solved from the base's orbits, {len(cold)} variants: the cold solve (the study's) {1e3 * t_cold:.0f} ms of "
+          f"CPU a variant", flush=True)
+    for name, (t, d, frac) in changes.items():
+        print(f"  {name}: {1e3 * t:.0f} ms ({t_cold / t:.2f}x the cold solve); "
+              + ("states as the cold solve's at" if "start" in name else "converged at")
+              + f" {100 * frac:.1f} % of the points; K* from the cold solve's: median {np.median(d):.2g}, "
+              f"99th percentile {np.quantile(d, 0.99):.2g}, largest {d.max():.2g} relative; {100 * np.mean(d > 1e-6):.0f} % "
+              f"of the points beyond 1e-6, {100 * np.mean(d > opt.ktol):.1f} % beyond ktol = {opt.ktol:g}", flush=True)
 
 
 def sobol(a) -> None:
