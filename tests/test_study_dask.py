@@ -25,14 +25,12 @@ dask: {batch: 1}
 
 @pytest.fixture(scope="module")
 def client():
-    import logging
+    """hem's own local cluster of two workers (`DaskExecutor`, its settings)."""
+    from hem_cli.study.executors import DaskExecutor
 
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                       silence_logs=logging.ERROR)
-    c = distributed.Client(cluster)
-    yield c
-    c.close()
-    cluster.close()
+    ex = DaskExecutor(2)
+    yield ex.client
+    ex.close()
 
 
 def _run(study, folder, executor, progress=None):
@@ -58,6 +56,18 @@ def test_the_rows_are_the_same_whichever_executor_runs_them(tmp_path, client):
     pd.testing.assert_frame_equal(results(study, dask.rows), expected)
     pd.testing.assert_frame_equal(results(study, pooled.rows), expected)
     assert set(expected["status"]) == {"ok"}
+
+
+def test_the_local_clusters_workers_run_without_distributeds_monitoring(client):
+    """The settings of `executors.LOCAL_CONFIG` (the profiler off, the ticks and monitors slowed)
+    reach both worker processes, which start with them."""
+    import dask
+
+    from hem_cli.study.executors import LOCAL_CONFIG
+
+    got = client.run(lambda: {key: dask.config.get(key) for key in LOCAL_CONFIG})
+    assert len(got) == 2 and all(v == LOCAL_CONFIG for v in got.values())
+    assert LOCAL_CONFIG["distributed.worker.profile.enabled"] is False
 
 
 def test_a_worker_killed_mid_study_loses_no_finished_row(tmp_path, client):

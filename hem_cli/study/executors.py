@@ -213,11 +213,22 @@ class PoolExecutor(Executor):
                 pool.shutdown(cancel_futures=True)
 
 
+# distributed's own monitoring of a local cluster, which nothing of hem reads, off or slowed: the
+# statistical profiler sampling a worker's thread every 10 ms, the event loop's health tick every
+# 20 ms, the memory monitor every 100 ms (memory limits still enforced, each second) and the system
+# monitor every 500 ms cost a busy worker about 14 % more CPU than its task's own, and the scheduler's
+# process 4 % of a core; with these settings 2 % and 1 % (measured with a busy-loop task on this
+# 2-core machine: its thread's CPU time against its process's). Workers inherit the settings.
+LOCAL_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                "distributed.worker.memory.monitor-interval": "1s", "distributed.admin.system-monitor.interval": "5s"}
+
+
 class DaskExecutor(Executor):
     """dask.distributed: a LocalCluster of `workers` processes (one thread each), or the cluster
     of the scheduler at `scheduler`. `client` may be given instead (a test's own cluster). The
     local cluster logs only what is critical: a variant's error is its row's, a lost worker's
-    batch runs again, and what distributed says of either is not the user's to act on."""
+    batch runs again, and what distributed says of either is not the user's to act on; its own
+    monitoring is off or slowed (`LOCAL_CONFIG`)."""
 
     name = "dask"
 
@@ -232,7 +243,9 @@ class DaskExecutor(Executor):
             if scheduler:
                 client = Client(scheduler, timeout="30s")
             else:
-                with workers_ignore_sigint():
+                import dask
+
+                with dask.config.set(LOCAL_CONFIG), workers_ignore_sigint():
                     self._cluster = LocalCluster(n_workers=workers or cores(), threads_per_worker=1, processes=True,
                                                  dashboard_address=":0", silence_logs=logging.CRITICAL,
                                                  preload=[__name__])
