@@ -6,6 +6,7 @@ answers; a variant that fails in a batch fails alone; sets of other structures a
 from __future__ import annotations
 
 import dataclasses
+import json
 import shutil
 
 import numpy as np
@@ -102,3 +103,51 @@ def test_batch_rows_equal_variant_rows(tmp_path):
         assert r["time"] > 0
     gaps = {r["decoupler.gap"] for r in rows}
     assert len(gaps) == 3  # the variants differ where the stacked solve must keep them apart
+
+
+def test_stacked_wall_chain_sweeps_equal_one_by_one():
+    """Stop-law family mounts with wall chains of two branches (the third's k = 0): stacked, the
+    same sweeps as alone; the chain moves Kd (so the stacked solve must carry each set's)."""
+    from hem_cli.core.sweep import sweep, sweep_stacked
+    from hem_cli.core.wall import WallChain
+    from hem_cli.synthetic.family import family
+
+    mounts = family(20, "stop")
+    f = np.geomspace(4, 40, 4)
+    items = [(dataclasses.replace(mounts[k], wall=WallChain(k=(s / mounts[k].C1, 0.5 * s / mounts[k].C1),
+                                                             tau=(1e-2, 1e-3))), f, [1e-3, 2e-4])
+             for k, s in ((13, 0.3), (7, 0.6), (12, 0.0))]
+    alone = [sweep(*it) for it in items]
+    for a, b in zip(alone, sweep_stacked(items)):
+        same_sweep(a, b)
+    bare = sweep(dataclasses.replace(items[1][0], wall=None), f, [1e-3, 2e-4])
+    assert np.max(np.abs(bare.K_dyn / alone[1].K_dyn - 1)) > 1e-3
+
+
+def test_a_batch_of_wall_chain_variants_is_solved_as_one(tmp_path, monkeypatch):
+    """A study whose base set has a wall chain (chamber.C1_chain): its batch's nonlinear sweeps go
+    to one stacked solve, and the rows equal those of the variants one at a time."""
+    import hem_cli.core.sweep as core_sweep
+    from hem_cli.study.designs import sample
+    from hem_cli.study.file import load_study
+    from hem_cli.study.variant import run_batch, run_variant
+
+    path = write_study(tmp_path)
+    mount = tmp_path / "mount.yaml"
+    text = mount.read_text()
+    ap = next(line for line in text.splitlines() if line.startswith("  Ap: "))
+    C1 = 1.6014711938264414e-10
+    chain = f"  C1_chain:\n    k: {{value: [{0.3 / C1!r}, {0.2 / C1!r}], unit: N/m^5}}\n    tau: {{value: [0.01, 0.001], unit: s}}\n"
+    mount.write_text(text.replace(ap + "\n", ap + "\n" + chain))
+    study = load_study(str(path))
+    assert study.base.has("chamber.C1_chain.k")
+    batch = list(enumerate(list(map(float, v)) for v in sample(study).values[:2]))
+    calls = []
+    stacked = core_sweep.sweep_stacked
+    monkeypatch.setattr(core_sweep, "sweep_stacked", lambda items, **kw: calls.append(len(items)) or stacked(items, **kw))
+    rows = run_batch(study, batch)
+    assert calls == [4]  # two variants x two nonlinear sweeps, as one
+    for r, q in zip(rows, [run_variant(study, i, v) for i, v in batch]):
+        assert r["status"] == q["status"] == "ok"
+        same = [json.dumps({k: v for k, v in x.items() if k != "time"}, sort_keys=True) for x in (r, q)]
+        assert same[0] == same[1]  # every number equal (nan where either's is)

@@ -120,10 +120,16 @@ def _rows_of_batch(study, batch) -> list[dict]:
 
 
 def _same_structure(a, b) -> bool:
-    """Two variants' models can be solved as one (`OrbitModel.stack`)."""
+    """Two variants' models can be solved as one (`OrbitModel.stack`): a decoupler in both or in
+    neither, with the same contact law; as many wall branches (none without a chain); no
+    cavitation model."""
     da, db = a.decoupler, b.decoupler
     return ((da is None) == (db is None) and (da is None or da.contact == db.contact)
-            and a.cavitation is None and b.cavitation is None and a.wall is None and b.wall is None)
+            and a.cavitation is None and b.cavitation is None and _branches(a) == _branches(b))
+
+
+def _branches(p) -> int:
+    return 0 if p.wall is None else len(p.wall.k)
 
 
 def _sweep(model, s):
