@@ -6,9 +6,10 @@ errors with a "did you mean" hint; a wrong dimension names the key, the unit and
 expected. Every computed value points (`provenance: ID`) to a record under `provenance:` that says
 which command made it from which inputs (sha256), by which method, with what fit quality.
 
-A command calls `merge` with its results and one provenance record, then `write_atomic`: the file
-is written to a temporary file beside the target and renamed, so a failed run leaves the old file
-byte-identical (also when the input and output are the same file).
+A command calls `merge` with its results and one provenance record, then `write_params`, which
+writes through `atomic_write.write_atomic`: the file is written to a temporary file beside the
+target and renamed, so a failed run leaves the old file byte-identical (also when the input and
+output are the same file).
 """
 
 from __future__ import annotations
@@ -16,15 +17,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import re
-import stat
-import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from hem_cli import __version__
+from hem_cli.atomic_write import output_target, write_atomic  # noqa: F401 (re-exported)
 from hem_cli.core.parameters import PARAMETERS, RUBBER_FORMS
 from hem_cli.errors import InputError
 from hem_cli.suggest import closest, suggestion
@@ -142,12 +141,23 @@ def parse_params(data: Any, *, source: str = "<params>", lines: Mapping[str, int
     if not isinstance(data, dict):
         raise InputError("a parameter set is a YAML mapping (schema: hem.params/1, mount:, rubber:, ...)", where=source)
     check_schema(data.get("schema", SCHEMA), SCHEMA, key="schema", where=where("schema"))
+    raw_quantities, text, provenance = _read_sections(data, fail)
+    contact = _contact_law(raw_quantities, text, fail)
+    entries = {key: _parse_entry(key, raw, E_UNIT[contact] if key == "decoupler.E" else QUANTITY_KEYS[key], fail)
+               for key, raw in raw_quantities.items()}
+    entries = _ogden_pair(entries, text, fail)
+    for key, entry in entries.items():
+        if entry.provenance is not None and entry.provenance not in provenance:
+            fail(key, f"provenance '{entry.provenance}' has no record under provenance:")
+    return ParameterSet(entries, text, provenance)
 
-    entries: dict[str, Entry] = {}
+
+def _read_sections(data: dict, fail) -> tuple[dict[str, Any], dict[str, str], dict[str, dict]]:
+    """The document's sections in its order, unknown keys refused: (dotted key -> raw quantity entry,
+    dotted key -> text value, record id -> provenance record)."""
+    quantities: dict[str, Any] = {}
     text: dict[str, str] = {}
     provenance: dict[str, dict] = {}
-    raw_quantities: dict[str, Any] = {}
-
     for section, body in data.items():
         section = str(section)
         if section == "schema":
@@ -155,19 +165,30 @@ def parse_params(data: Any, *, source: str = "<params>", lines: Mapping[str, int
         if section not in SECTION_ORDER:
             fail(section, "unknown key", hint=_did_you_mean(section, SECTION_ORDER))
         if section == "provenance":
-            if not isinstance(body, dict):
-                fail("provenance", "must be a mapping of record id to record")
-            for rid, record in body.items():
-                if not isinstance(record, dict):
-                    fail(f"provenance.{rid}", "a provenance record is a mapping (command, inputs, method, ...)")
-                provenance[str(rid)] = _plain(record)
+            provenance = _provenance_records(body, fail)
             continue
         if not isinstance(body, dict):
             fail(section, "must be a mapping")
-        _walk(section, body, raw_quantities, text, fail)
+        _walk(section, body, quantities, text, fail)
+    return quantities, text, provenance
 
+
+def _provenance_records(body: Any, fail) -> dict[str, dict]:
+    if not isinstance(body, dict):
+        fail("provenance", "must be a mapping of record id to record")
+    records = {}
+    for rid, record in body.items():
+        if not isinstance(record, dict):
+            fail(f"provenance.{rid}", "a provenance record is a mapping (command, inputs, method, ...)")
+        records[str(rid)] = _plain(record)
+    return records
+
+
+def _contact_law(quantities: Mapping[str, Any], text: Mapping[str, str], fail) -> str:
+    """The decoupler's contact law (DEFAULT_CONTACT where none is named), checked against its
+    constants: decoupler.E and gamma come with their law and together."""
     contact = text.get("decoupler.contact", DEFAULT_CONTACT)
-    named = [k for k in ("decoupler.E", "decoupler.gamma") if k in raw_quantities]
+    named = [k for k in ("decoupler.E", "decoupler.gamma") if k in quantities]
     if named and "decoupler.contact" not in text:
         fail(named[0], "says nothing without its contact law: add decoupler.contact",
              hint="contact: stop (the physical cage), resistance (the paper's Eq. 12) or spring "
@@ -177,10 +198,12 @@ def parse_params(data: Any, *, source: str = "<params>", lines: Mapping[str, int
         fail(named[0], f"needs {missing} too (a contact law takes both)",
              hint="leave out both for the stop's default constants" if contact == "stop"
              else f"give {missing} for contact: {contact}")
-    for key, raw in raw_quantities.items():
-        unit = E_UNIT[contact] if key == "decoupler.E" else QUANTITY_KEYS[key]
-        entries[key] = _parse_entry(key, raw, unit, fail)
+    return contact
 
+
+def _ogden_pair(entries: dict[str, Entry], text: dict[str, str], fail) -> dict[str, Entry]:
+    """The entries with rubber.ogden in DESIGN's convention (Abaqus constants converted), mu and
+    alpha given together and as long; `text` gets the convention (ogden) where the set has them."""
     if text.get("rubber.ogden.convention") == "abaqus":
         entries = _ogden_from_abaqus(entries, fail)
         text["rubber.ogden.convention"] = "ogden"
@@ -190,10 +213,7 @@ def parse_params(data: Any, *, source: str = "<params>", lines: Mapping[str, int
         if len(entries["rubber.ogden.mu"].value) != len(entries["rubber.ogden.alpha"].value):
             fail("rubber.ogden", "mu and alpha have different lengths")
         text.setdefault("rubber.ogden.convention", "ogden")
-    for key, entry in entries.items():
-        if entry.provenance is not None and entry.provenance not in provenance:
-            fail(key, f"provenance '{entry.provenance}' has no record under provenance:")
-    return ParameterSet(entries, text, provenance)
+    return entries
 
 
 def _walk(prefix: str, body: dict, quantities: dict, text: dict, fail) -> None:
@@ -222,55 +242,20 @@ def _did_you_mean(key: str, valid) -> str:
 
 
 def _parse_entry(key: str, raw: Any, unit: str, fail) -> Entry:
-    if isinstance(raw, str):
-        raw = {"value": raw}
-    elif isinstance(raw, (int, float, list)) and not isinstance(raw, bool):
-        raw = {"value": raw}
-    if not isinstance(raw, dict):
-        fail(key, "must be {value: ..., unit: ...} or a string like '1.6e5 mm^5/N'")
-    for name in raw:
-        if name not in ENTRY_FIELDS:
-            fail(f"{key}.{name}", "unknown key", hint=_did_you_mean(str(name), ENTRY_FIELDS))
-    if "value" not in raw:
-        fail(key, "has no value")
-    given_unit = raw.get("unit")
-    value = raw["value"]
-    if isinstance(value, str):
-        m = re.fullmatch(r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*", value)
-        number, text_unit = (m.group(1), m.group(2)) if m else (value, "")
-        if given_unit is not None and text_unit:
-            if not re.match(r"[^\W\d_]|%", text_unit) or re.fullmatch(r"\s*[-+]?0[xob][0-9a-f_]+\s*", value, re.I):
-                fail(key, f"'{value}' is not a number")  # '6:46:00', '0x10': YAML 1.1 numbers, text in 1.2
-            fail(key, "has a unit both in the value and in unit:")
-        given_unit = text_unit.strip() or given_unit
-        value = _number(key, number, fail)
+    """One quantity entry (a mapping of ENTRY_FIELDS, a bare number or list, or a string with its
+    unit) as an Entry in SI `unit`."""
+    raw = _entry_mapping(key, raw, fail)
+    value, given_unit = _value_and_unit(key, raw["value"], raw.get("unit"), fail)
     is_list = key in LIST_KEYS
-    if is_list:
-        if not isinstance(value, list) or not value:
-            fail(key, "must be a non-empty list of numbers")
-        values = [_number(key, v, fail) for v in value]
-    else:
-        if isinstance(value, list):
-            fail(key, "must be a single number, not a list")
-        values = [_number(key, value, fail)]
-    if given_unit is None:  # units are never guessed; zero is zero in every unit
-        if unit != DIMENSIONLESS and (any(v != 0 for v in values) or raw.get("stderr") not in (None, 0)):
-            fail(key, "has no unit", hint=f"write e.g. {{value: {values[0]}, unit: {unit}}}")
-        given_unit = unit
+    values = _numbers(key, value, is_list, fail)
+    given_unit = _unit_or_zero(key, given_unit, unit, values, raw.get("stderr"), fail)
     try:
-        si = [to_si(v, str(given_unit), unit) for v in values]
+        si = [to_si(v, given_unit, unit) for v in values]
     except InputError as exc:
         fail(key, exc.what, exc.hint)
     if not all(math.isfinite(v) for v in si):
         fail(key, f"{value} {given_unit} is out of range in {unit}")
-    stderr = raw.get("stderr")
-    if stderr is not None:
-        if is_list:
-            if not isinstance(stderr, list) or len(stderr) != len(values):
-                fail(f"{key}.stderr", "must be a list as long as value")
-            stderr = tuple(None if s is None else to_si(_number(key, s, fail), str(given_unit), unit) for s in stderr)
-        else:
-            stderr = to_si(_number(key, stderr, fail), str(given_unit), unit)
+    stderr = _stderr(key, raw.get("stderr"), len(values) if is_list else None, given_unit, unit, fail)
     provenance = raw.get("provenance")
     note = raw.get("note")
     return Entry(
@@ -280,6 +265,67 @@ def _parse_entry(key: str, raw: Any, unit: str, fail) -> Entry:
         provenance=None if provenance is None else str(provenance),
         note=None if note is None else str(note),
     )
+
+
+def _entry_mapping(key: str, raw: Any, fail) -> dict:
+    """The entry as its mapping (a bare number, list or string is its value), its fields checked."""
+    if isinstance(raw, str) or (isinstance(raw, (int, float, list)) and not isinstance(raw, bool)):
+        raw = {"value": raw}
+    if not isinstance(raw, dict):
+        fail(key, "must be {value: ..., unit: ...} or a string like '1.6e5 mm^5/N'")
+    for name in raw:
+        if name not in ENTRY_FIELDS:
+            fail(f"{key}.{name}", "unknown key", hint=_did_you_mean(str(name), ENTRY_FIELDS))
+    if "value" not in raw:
+        fail(key, "has no value")
+    return raw
+
+
+def _value_and_unit(key: str, value: Any, given_unit: Any, fail) -> tuple[Any, Any]:
+    """(value, unit) of an entry: a string value `"1.6e5 mm^5/N"` split into its number and its
+    unit (a unit in both places refused); any other value as it is, with `unit:`."""
+    if not isinstance(value, str):
+        return value, given_unit
+    m = re.fullmatch(r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*", value)
+    number, text_unit = (m.group(1), m.group(2)) if m else (value, "")
+    if given_unit is not None and text_unit:
+        if not re.match(r"[^\W\d_]|%", text_unit) or re.fullmatch(r"\s*[-+]?0[xob][0-9a-f_]+\s*", value, re.I):
+            fail(key, f"'{value}' is not a number")  # '6:46:00', '0x10': YAML 1.1 numbers, text in 1.2
+        fail(key, "has a unit both in the value and in unit:")
+    return _number(key, number, fail), text_unit.strip() or given_unit
+
+
+def _numbers(key: str, value: Any, is_list: bool, fail) -> list[float]:
+    """The entry's numbers: a non-empty list for a list key, else one number."""
+    if is_list:
+        if not isinstance(value, list) or not value:
+            fail(key, "must be a non-empty list of numbers")
+        return [_number(key, v, fail) for v in value]
+    if isinstance(value, list):
+        fail(key, "must be a single number, not a list")
+    return [_number(key, value, fail)]
+
+
+def _unit_or_zero(key: str, given_unit: Any, unit: str, values: list[float], stderr: Any, fail) -> str:
+    """The entry's unit as text. Units are never guessed: an entry without one is refused, unless
+    its unit is dimensionless or it is zero (with a zero or no stderr), which is zero in every unit."""
+    if given_unit is None:
+        if unit != DIMENSIONLESS and (any(v != 0 for v in values) or stderr not in (None, 0)):
+            fail(key, "has no unit", hint=f"write e.g. {{value: {values[0]}, unit: {unit}}}")
+        given_unit = unit
+    return str(given_unit)
+
+
+def _stderr(key: str, stderr: Any, length: int | None, given_unit: str, unit: str, fail):
+    """The entry's stderr in SI `unit`: None, one number, or (`length` not None, a list key) a list
+    as long as the value, None where a value has none."""
+    if stderr is None:
+        return None
+    if length is None:
+        return to_si(_number(key, stderr, fail), given_unit, unit)
+    if not isinstance(stderr, list) or len(stderr) != length:
+        fail(f"{key}.stderr", "must be a list as long as value")
+    return tuple(None if s is None else to_si(_number(key, s, fail), given_unit, unit) for s in stderr)
 
 
 def _number(key: str, value: Any, fail) -> float:
@@ -458,148 +504,6 @@ def dump_json(pset: ParameterSet) -> str:
     return json.dumps(to_document(pset), indent=2) + "\n"
 
 
-def write_atomic(path: str | Path, data: str | bytes) -> None:
-    """Write `data` (text, as UTF-8, or bytes) to `path` so that nobody ever sees a part of it.
-
-    A regular file, new or existing, is written to a temporary file in its folder (`temp_prefix`),
-    synced and renamed over it: a failure or a kill at any moment leaves the old file
-    byte-identical (or no file), and the temporaries that killed writes of the same name left
-    behind are removed (`sweep_temporaries`). A symbolic link is followed (the file it names is
-    replaced, or made, the link stays); a loop of links is refused (ELOOP). A character device
-    (/dev/null, a terminal) is written directly: it cannot be replaced and holds nothing to lose.
-    A directory and every other special file are refused: a named pipe (FIFO), whose open would
-    wait for a reader, a block device, a socket. Every OSError is raised again with `path` as its
-    filename, so that the error message names the file the user gave (cli.common.HemGroup).
-    """
-    payload = data.encode("utf-8") if isinstance(data, str) else data
-    try:
-        target, st = output_target(path)
-        if st is not None and not stat.S_ISREG(st.st_mode):
-            _write_device(target, payload)
-            return
-        folder, name = os.path.split(target)
-        fd, tmp = tempfile.mkstemp(dir=folder or ".", prefix=temp_prefix(name, _name_max(folder)), suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                _lock(fh.fileno())  # held while the temporary is ours (sweep_temporaries)
-                fh.write(payload)
-                fh.flush()
-                os.fsync(fh.fileno())
-                os.chmod(tmp, st.st_mode & 0o777 if st is not None else 0o644)
-                os.replace(tmp, target)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
-            raise
-        sweep_temporaries(target)
-    except OSError as exc:
-        raise OSError(exc.errno, exc.strerror, str(path)) from exc
-
-
-def output_target(path: str | Path) -> tuple[str, os.stat_result | None]:
-    """Where a write of `path` goes (write_atomic): the file to write, replace or make (a symbolic
-    link followed) and its os.stat (None for a new file). An OSError for a directory (EISDIR), a
-    loop of links (ELOOP), a special file other than a character device (EINVAL); an InputError
-    when the folder the file goes in (a dangling link's, not the link's) does not exist."""
-    import errno
-
-    path = str(path)
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        st = None
-    if st is not None and stat.S_ISDIR(st.st_mode):
-        raise IsADirectoryError(errno.EISDIR, "is a directory, not a file", path)
-    if st is not None and not stat.S_ISREG(st.st_mode):
-        if not stat.S_ISCHR(st.st_mode):
-            raise OSError(errno.EINVAL, f"is {_special_kind(st.st_mode)}, not a regular file", path)
-        return path, st  # written by its name (a link to /dev/null stays a link)
-    target = os.path.realpath(path) if os.path.islink(path) else path
-    folder = os.path.dirname(target) or "."
-    if not os.path.isdir(folder):
-        link = f" ({path} is a link to {os.readlink(path)})" if target != path else ""
-        raise InputError(f"folder {folder} does not exist{link}", where=path, hint=f"create it first: mkdir -p {folder}")
-    return target, st
-
-
-def _write_device(path: str, payload: bytes) -> None:
-    with open(path, "wb") as fh:
-        fh.write(payload)
-
-
-def _special_kind(mode: int) -> str:
-    if stat.S_ISFIFO(mode):
-        return "a named pipe (FIFO)"
-    return "a block device" if stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode) else "a special file"
-
-
-TEMP_RANDOM = r"[a-z0-9_]{8}"  # what tempfile.mkstemp puts between prefix and suffix
-
-
-def temp_prefix(name: str, name_max: int = 255) -> str:
-    """The prefix of write_atomic's temporaries for the file `name`: `.NAME.`, so that they are
-    hidden and say whose they are; a name too long for that (the whole temporary name must fit in
-    `name_max` bytes, a file system's limit) keeps its first bytes and a digest of the whole,
-    `.NAM~0123abcd.`."""
-    prefix = f".{name}."
-    if len(os.fsencode(prefix)) + 8 + len(".tmp") <= name_max:
-        return prefix
-    raw = os.fsencode(name)
-    tag = "~" + hashlib.sha256(raw).hexdigest()[:8] + "."
-    room = name_max - len(".") - len(tag) - 8 - len(".tmp")
-    return f".{os.fsdecode(raw[:room].decode('utf-8', 'ignore').encode())}{tag}"
-
-
-def sweep_temporaries(target: str | Path) -> list[str]:
-    """Remove the temporaries of write_atomic for `target` that no writer holds any longer (left by
-    a write that was killed: a writer holds a lock on its temporary while it writes, which the
-    system releases when the process ends); the names removed. Only names of hem's own pattern for
-    this file (`temp_prefix`, then mkstemp's 8 characters, then .tmp) are looked at."""
-    folder, name = os.path.split(str(target))
-    pattern = re.compile(re.escape(temp_prefix(name, _name_max(folder))) + TEMP_RANDOM + r"\.tmp")
-    removed = []
-    try:
-        entries = [e for e in os.scandir(folder or ".") if pattern.fullmatch(e.name)]
-    except OSError:
-        return removed
-    for entry in entries:
-        try:
-            fd = os.open(entry.path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
-        except OSError:
-            continue
-        try:
-            if stat.S_ISREG(os.fstat(fd).st_mode) and _lock(fd, wait=False):
-                os.unlink(entry.path)
-                removed.append(entry.name)
-        except OSError:
-            pass
-        finally:
-            os.close(fd)
-    return removed
-
-
-def _name_max(folder: str) -> int:
-    try:
-        return os.pathconf(folder or ".", "PC_NAME_MAX")
-    except (OSError, ValueError):
-        return 255
-
-
-def _lock(fd: int, wait: bool = True) -> bool:
-    """An exclusive advisory lock on the open file `fd` (flock); False if another holds it."""
-    try:
-        import fcntl
-    except ImportError:  # no flock here: nothing is swept
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
-    except BlockingIOError:
-        return False
-    return True
-
-
 # ---------------------------------------------------------------- to the LP model
 
 
@@ -657,8 +561,6 @@ def converted_to_chain(pset: ParameterSet, f_ref: float | None = None):
     fitted chain (`core.rubber.fit_fractional`) scaled as the LP model scales it (`lp_params`), with
     f_ref its reference frequency (default rubber.chain.frequency, else 10 Hz). InputError for a
     viscous or chain set."""
-    import math
-
     from hem_cli.core.rubber import fit_loss_angle
 
     form = rubber_damping(pset)
@@ -675,9 +577,7 @@ def converted_to_chain(pset: ParameterSet, f_ref: float | None = None):
                            f"(|K*| = {Kd:.6g} N/m); core.rubber.fit_loss_angle")
     chain = rubber_chain(pset)
     if f_ref is not None:
-        from dataclasses import replace as _replace
-
-        chain = _replace(chain, f_ref=float(f_ref))
+        chain = replace(chain, f_ref=float(f_ref))
     Kr = pset.value("rubber.Kr")
     if Kr is not None:  # as lp_params does: the chain scaled to Kr at rubber.chain.frequency
         chain = chain.scaled(Kr / abs(rubber_chain(pset).K_ref))
@@ -692,14 +592,12 @@ def with_rubber_chain(pset: ParameterSet, updates: Mapping[str, Entry]) -> dict:
     out = dict(updates)
     if rubber_damping(pset) != "chain" or not ({"rubber.Kr", "rubber.chain.loss_angle"} & set(updates)):
         return out
-    from dataclasses import replace as _replace
-
     from hem_cli.core.lp_model import rubber_form
 
     Kr = updates["rubber.Kr"].value if "rubber.Kr" in updates else pset.require("rubber.Kr")
     phi = updates["rubber.chain.loss_angle"].value if "rubber.chain.loss_angle" in updates else \
         pset.value("rubber.chain.loss_angle")
-    model = _replace(lp_params(pset), Kr=Kr, loss_angle=phi)
+    model = replace(lp_params(pset), Kr=Kr, loss_angle=phi)
     c = rubber_form(model)
     out["rubber.chain.K_inf"] = entry(c.K_inf, "rubber.chain.K_inf")
     out["rubber.chain.k"] = entry(c.k, "rubber.chain.k")

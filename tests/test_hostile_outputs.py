@@ -222,12 +222,12 @@ def test_o_in_a_read_only_folder(run, fd, tmp_path):
 
 def test_o_where_the_folder_refuses_the_write(run, fd, existing_out, monkeypatch):
     """A read-only folder (or file system) at the moment of writing: exit 3, old file intact."""
-    import hem_cli.params
+    import hem_cli.atomic_write
 
     def denied(*args, **kwargs):
         raise PermissionError(errno.EACCES, "Permission denied", "whatever.tmp")
 
-    monkeypatch.setattr(hem_cli.params.tempfile, "mkstemp", denied)
+    monkeypatch.setattr(hem_cli.atomic_write.tempfile, "mkstemp", denied)
     before = digest(existing_out)
     result = run(["stiffness", fd, "-o", existing_out])
     assert result.exit_code == 3
@@ -238,12 +238,12 @@ def test_o_where_the_folder_refuses_the_write(run, fd, existing_out, monkeypatch
 
 @pytest.mark.parametrize("option", ["-o", "--plot"])
 def test_full_disk_while_writing(run, fd, tmp_path, monkeypatch, option):
-    import hem_cli.params
+    import hem_cli.atomic_write
 
     def full(fd_):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(hem_cli.params.os, "fsync", full)
+    monkeypatch.setattr(hem_cli.atomic_write.os, "fsync", full)
     target = tmp_path / ("old.yaml" if option == "-o" else "old.png")
     target.write_text("old contents")
     result = run(["stiffness", fd, option, target])
@@ -255,7 +255,7 @@ def test_full_disk_while_writing(run, fd, tmp_path, monkeypatch, option):
 
 def test_killed_while_writing_the_plot_leaves_the_old_plot(run, fd, tmp_path, monkeypatch):
     """A kill just before the rename (here Ctrl-C): the old PNG is whole, no temp file is left."""
-    import hem_cli.params
+    import hem_cli.atomic_write
 
     def killed(src, dst):
         raise KeyboardInterrupt
@@ -263,7 +263,7 @@ def test_killed_while_writing_the_plot_leaves_the_old_plot(run, fd, tmp_path, mo
     png = tmp_path / "plot.png"
     assert run(["stiffness", fd, "--plot", png, "-o", tmp_path / "m.yaml"]).exit_code == 0
     before = digest(png)
-    monkeypatch.setattr(hem_cli.params.os, "replace", killed)
+    monkeypatch.setattr(hem_cli.atomic_write.os, "replace", killed)
     result = run(["stiffness", fd, "--plot", png, "-o", tmp_path / "m.yaml"])
     assert result.exit_code == 130 and _errors(result) == ["hem: error: interrupted"]
     assert digest(png) == before and _no_temp_files(tmp_path)
@@ -597,7 +597,7 @@ def test_o_a_symlink_loop_is_refused(run, fd, tmp_path, monkeypatch):
 
 
 def test_write_atomic_refuses_a_symlink_loop(tmp_path):
-    from hem_cli.params import write_atomic
+    from hem_cli.atomic_write import write_atomic
 
     (tmp_path / "a").symlink_to(tmp_path / "b")
     (tmp_path / "b").symlink_to(tmp_path / "a")
@@ -634,7 +634,7 @@ def test_o_a_255_byte_name_is_written(run, fd, tmp_path):
 
 def test_temporary_names_fit_the_limit_and_stay_recognisable():
     """`.NAME.` + 8 random + `.tmp` within 255 bytes; a long name keeps its start and a digest."""
-    from hem_cli.params import temp_prefix
+    from hem_cli.atomic_write import temp_prefix
 
     assert temp_prefix("m.yaml") == ".m.yaml."
     for name in ("m" * 242 + ".yaml", "é" * 127, "m" * 255):
@@ -664,7 +664,7 @@ def test_a_temporary_that_a_live_writer_holds_is_not_swept(tmp_path):
     """Two writers of one file: the second leaves the first's temporary (it holds a lock on it)."""
     import fcntl
 
-    from hem_cli.params import write_atomic
+    from hem_cli.atomic_write import write_atomic
 
     live = _stale(tmp_path, "m.yaml")
     with open(live) as held:
@@ -686,7 +686,7 @@ def test_a_write_killed_with_sigkill_is_swept_by_the_next_one(run, fd, tmp_path)
     child = subprocess.Popen([sys.executable, "-c",
                               "import os, sys, time\n"
                               "os.fsync = lambda fd: time.sleep(120)\n"
-                              "from hem_cli.params import write_atomic\n"
+                              "from hem_cli.atomic_write import write_atomic\n"
                               "write_atomic(sys.argv[1], 'new contents')\n", str(out)], env=_env())
     try:
         deadline = time.time() + 60
