@@ -122,56 +122,67 @@ def load_plan(config: str, commands=None) -> Plan:
         from hem_cli.params import load_params
 
         load_params(drawing)  # a drawn set that does not load is refused before anything runs
-
     for key in ("steps", "sweeps"):
         if data.get(key) is not None and not isinstance(data[key], list):
             raise InputError(f"{key}: must be a list ('- ...' items)", where=where(key))
-    steps = []
-    for i, item in enumerate(data.get("steps") or [], start=1):
-        at = where(f"steps[{i}]")
-        if not isinstance(item, dict) or len(item) != 1:
-            raise InputError(f"steps[{i}]: each step is one mapping 'command: {{options}}'", where=at)
-        (name, options), = item.items()
-        name = str(name)
-        if name not in STEP_COMMANDS:
-            raise InputError(f"steps[{i}]: unknown step '{name}'", where=at, hint=_hint(name, STEP_COMMANDS))
-        if commands is None:
-            if not isinstance(options or {}, dict):
-                raise InputError("options must be a mapping", where=f"{at} steps[{i}] ({name})")
-            steps.append(Step(name, None, False))
-            continue
-        try:
-            command = _find(commands, name.split())
-        except KeyError:
-            raise InputError(f"steps[{i}]: '{name}' is not available in this installation",
-                             where=at, hint="the fe steps need pip install 'hem-cli[fe]'") from None
-        steps.append(_step(name, command, options or {}, base_dir, f"{at} steps[{i}] ({name})"))
+    steps = tuple(_plan_step(i, item, commands, base_dir, where(f"steps[{i}]"))
+                  for i, item in enumerate(data.get("steps") or [], start=1))
+    sweeps = tuple(_plan_sweep(i, entry, base_dir, where(f"sweeps[{i}]"))
+                   for i, entry in enumerate(data.get("sweeps") or [], start=1))
+    spec, spec_source = _plan_spec(data.get("spec"), config, lines, base_dir)
+    return Plan(config, base, steps, sweeps, spec, spec_source, drawing)
 
-    sweeps = []
-    for i, entry in enumerate(data.get("sweeps") or [], start=1):
-        at = where(f"sweeps[{i}]")
-        if not isinstance(entry, dict):
-            raise InputError(f"sweeps[{i}]: must be a mapping (freq, points, amplitude, ...)", where=at)
-        for key in entry:
-            if key not in SWEEP_KEYS:
-                raise InputError(f"sweeps[{i}].{key}: unknown key", where=at, hint=_hint(str(key), SWEEP_KEYS))
-        sweeps.append(_step("sweep", SWEEP_COMMAND, entry, base_dir, f"{at} sweeps[{i}]").argv)
 
-    spec, spec_source = None, None
-    if data.get("spec") is not None:
-        from hem_cli.io.targets import load_spec, parse_spec
+def _plan_step(i: int, item, commands, base_dir: Path, at: str) -> Step:
+    """The config's i-th step (`at`: its place in the file): one mapping `command: {options}` of
+    a step command, its options checked against the command where `commands` is given."""
+    if not isinstance(item, dict) or len(item) != 1:
+        raise InputError(f"steps[{i}]: each step is one mapping 'command: {{options}}'", where=at)
+    (name, options), = item.items()
+    name = str(name)
+    if name not in STEP_COMMANDS:
+        raise InputError(f"steps[{i}]: unknown step '{name}'", where=at, hint=_hint(name, STEP_COMMANDS))
+    if commands is None:
+        if not isinstance(options or {}, dict):
+            raise InputError("options must be a mapping", where=f"{at} steps[{i}] ({name})")
+        return Step(name, None, False)
+    try:
+        command = _find(commands, name.split())
+    except KeyError:
+        raise InputError(f"steps[{i}]: '{name}' is not available in this installation",
+                         where=at, hint="the fe steps need pip install 'hem-cli[fe]'") from None
+    return _step(name, command, options or {}, base_dir, f"{at} steps[{i}] ({name})")
 
-        if isinstance(data["spec"], str):
-            spec_source = _relative(base_dir, data["spec"])
-            spec = load_spec(spec_source)
-        else:  # inline: its keys' lines are those of the config under spec.
-            spec_source = f"{config} (spec:)"
-            spec = parse_spec(data["spec"], config, {k[5:]: n for k, n in lines.items() if k.startswith("spec.")})
-    return Plan(config, base, tuple(steps), tuple(sweeps), spec, spec_source, drawing)
+
+def _plan_sweep(i: int, entry, base_dir: Path, at: str) -> tuple[str, ...]:
+    """The `hem sweep` arguments of the config's i-th sweep (a mapping of SWEEP_KEYS)."""
+    if not isinstance(entry, dict):
+        raise InputError(f"sweeps[{i}]: must be a mapping (freq, points, amplitude, ...)", where=at)
+    for key in entry:
+        if key not in SWEEP_KEYS:
+            raise InputError(f"sweeps[{i}].{key}: unknown key", where=at, hint=_hint(str(key), SWEEP_KEYS))
+    return _step("sweep", SWEEP_COMMAND, entry, base_dir, f"{at} sweeps[{i}]").argv
+
+
+def _plan_spec(spec, config: str, lines, base_dir: Path) -> tuple[object | None, str | None]:
+    """(targets, where they come from) of the config's spec: a spec file's path (relative to the
+    config) or an inline spec, whose keys' lines are those of the config under spec.; (None, None)
+    without one."""
+    if spec is None:
+        return None, None
+    from hem_cli.io.targets import load_spec, parse_spec
+
+    if isinstance(spec, str):
+        source = _relative(base_dir, spec)
+        return load_spec(source), source
+    return parse_spec(spec, config, {k[5:]: n for k, n in lines.items() if k.startswith("spec.")}), f"{config} (spec:)"
 
 
 def _hint(name: str, valid) -> str:
     return did_you_mean(name, valid, cutoff=0.5, otherwise="one of: " + ", ".join(valid))
+
+
+RESERVED_OPTIONS = {"params", "out", "plot", "format", "help"}  # the pipeline gives these itself
 
 
 def _step(name: str, command, options: dict, base_dir: Path, where: str) -> Step:
@@ -179,13 +190,36 @@ def _step(name: str, command, options: dict, base_dir: Path, where: str) -> Step
     if not isinstance(options, dict):
         raise InputError("options must be a mapping", where=where)
     arguments = [p for p in command.params if getattr(p, "param_type_name", "") == "argument"]
-    by_name = {}
-    for p in command.params:
-        if getattr(p, "param_type_name", "") == "option":
-            for opt in p.opts:
-                if opt.startswith("--"):
-                    by_name[opt[2:]] = p
-    reserved = {"params", "out", "plot", "format", "help"}
+    by_name = _options_by_name(command)
+    argv = _argument_argv(name, arguments, options, base_dir, where)
+    argument_names = [a.name for a in arguments]
+    known = argument_names + [k for k in by_name if k not in RESERVED_OPTIONS]
+    given: dict[str, str] = {}  # option -> the key that gave it (loss-angle and loss_angle are one option)
+    for key, value in options.items():
+        key = str(key)
+        if key in argument_names:
+            continue
+        option_key = key.replace("_", "-")
+        if option_key in RESERVED_OPTIONS or option_key not in by_name:
+            raise InputError(f"'{key}' is not an option of hem {name}", where=where, hint=_hint(key, known))
+        if option_key in given:
+            raise InputError(f"'{key}' and '{given[option_key]}' are the same option --{option_key}", where=where,
+                             hint="give each option once")
+        given[option_key] = key
+        argv += _option_argv(name, key, value, by_name[option_key], f"--{option_key}", base_dir, where)
+    has_plot = any("--plot" in p.opts for p in command.params if getattr(p, "param_type_name", "") == "option")
+    return Step(name, tuple(argv), has_plot)
+
+
+def _options_by_name(command) -> dict:
+    """The command's options by their long name without the dashes."""
+    return {opt[2:]: p for p in command.params if getattr(p, "param_type_name", "") == "option"
+            for opt in p.opts if opt.startswith("--")}
+
+
+def _argument_argv(name: str, arguments, options: dict, base_dir: Path, where: str) -> list[str]:
+    """The command's positional arguments from the options of their names (paths made relative to
+    the working directory, except a sweep's); a required one missing is refused."""
     argv: list[str] = []
     for p in arguments:
         key = p.name
@@ -194,32 +228,21 @@ def _step(name: str, command, options: dict, base_dir: Path, where: str) -> Step
             argv += [_relative(base_dir, v) if name != "sweep" else str(v) for v in values]
         elif p.required and name != "sweep":
             raise InputError(f"needs {key}", where=where, hint=f"add {key}: FILE to the step")
-    known = [a.name for a in arguments] + [k for k in by_name if k not in reserved]
-    given: dict[str, str] = {}  # option -> the key that gave it (loss-angle and loss_angle are one option)
-    for key, value in options.items():
-        key = str(key)
-        if key in [a.name for a in arguments]:
-            continue
-        option_key = key.replace("_", "-")
-        if option_key in reserved or option_key not in by_name:
-            raise InputError(f"'{key}' is not an option of hem {name}", where=where, hint=_hint(key, known))
-        if option_key in given:
-            raise InputError(f"'{key}' and '{given[option_key]}' are the same option --{option_key}", where=where,
-                             hint="give each option once")
-        given[option_key] = key
-        p = by_name[option_key]
-        flag = f"--{option_key}"
-        if isinstance(value, list) and not getattr(p, "multiple", False):
-            raise InputError(f"'{key}' takes one value, not a list", where=where,
-                             hint=f"hem {name} {flag} is not repeatable")
-        if getattr(p, "is_flag", False):
-            if not isinstance(value, bool):
-                raise InputError(f"'{key}' is a flag: true or false, not '{value}'", where=where)
-            if value:
-                argv.append(flag)
-            continue
-        for v in value if isinstance(value, list) else [value]:
-            text = _relative(base_dir, v) if p.name in PATH_OPTIONS else str(v)
-            argv += [flag, text]
-    has_plot = any("--plot" in p.opts for p in command.params if getattr(p, "param_type_name", "") == "option")
-    return Step(name, tuple(argv), has_plot)
+    return argv
+
+
+def _option_argv(name: str, key: str, value, p, flag: str, base_dir: Path, where: str) -> list[str]:
+    """The command line words of one option `flag` given `value` by the config's `key`: a flag's
+    name when true, else the flag and each value (a list only for a repeatable option; a path
+    option's values made relative to the working directory)."""
+    if isinstance(value, list) and not getattr(p, "multiple", False):
+        raise InputError(f"'{key}' takes one value, not a list", where=where,
+                         hint=f"hem {name} {flag} is not repeatable")
+    if getattr(p, "is_flag", False):
+        if not isinstance(value, bool):
+            raise InputError(f"'{key}' is a flag: true or false, not '{value}'", where=where)
+        return [flag] if value else []
+    argv: list[str] = []
+    for v in value if isinstance(value, list) else [value]:
+        argv += [flag, _relative(base_dir, v) if p.name in PATH_OPTIONS else str(v)]
+    return argv
