@@ -204,37 +204,68 @@ def validate_params(params: LPParams, *, source: str | None = None) -> None:
     non-negative Br, loss_factor, Ri1, Ri2, Rd1, Rd2, E, gamma; checked in the table's order. All
     finite. Spring contact needs gamma an odd integer; Ad must be smaller than Ap. A cavitation
     model needs a positive gas volume and a vapour pressure below the static absolute pressure.
+    The checks run in the order of _VALIDATIONS.
     """
     if not isinstance(params, LPParams):
         raise InputError(f"expected LPParams, got {type(params).__name__}", where=source)
-    if params.chain is not None:
-        if not isinstance(params.chain, MaxwellChain):
-            raise InputError(f"chain: expected MaxwellChain, got {type(params.chain).__name__}", where=source)
-        if params.loss_factor is not None:
-            raise InputError("the rubber is either a chain or hysteretic (loss_factor), not both", where=source)
+    for validation in _VALIDATIONS:
+        validation(params, source)
+
+
+def _check_rubber_chain(params: LPParams, source: str | None) -> None:
+    """A chain is a MaxwellChain, and the rubber is a chain or hysteretic, not both."""
+    if params.chain is None:
+        return
+    if not isinstance(params.chain, MaxwellChain):
+        raise InputError(f"chain: expected MaxwellChain, got {type(params.chain).__name__}", where=source)
+    if params.loss_factor is not None:
+        raise InputError("the rubber is either a chain or hysteretic (loss_factor), not both", where=source)
+
+
+def _check_signs(params: LPParams, source: str | None) -> None:
+    """The parameters outside the decoupler finite and of their table's sign (the optional ones where given)."""
     for p in _MODEL_PARAMETERS:
         if not p.in_decoupler and getattr(params, p.name) is not None:  # loss_factor, loss_angle: optional
             _check(p.name, getattr(params, p.name), positive=p.sign == "positive", where=source)
-    if params.loss_angle is not None:
-        if params.chain is None:
-            raise InputError("loss_angle is the loss angle of a rubber chain; the set has none", where=source)
-        rubber_form(params)  # InputError where the chain cannot carry that angle
-    if params.wall is not None:
-        if not isinstance(params.wall, WallChain):
-            raise InputError(f"wall: expected WallChain, got {type(params.wall).__name__}", where=source)
-        params.wall.check(where=source)
-        if params.cavitation is not None:
-            raise InputError("chamber.C1_chain with chamber.cavitation: model is not modelled", where=source,
-                             hint="use one of them (chamber.cavitation: flag keeps the flag)")
+
+
+def _check_loss_angle(params: LPParams, source: str | None) -> None:
+    """A loss angle belongs to a chain that can carry it."""
+    if params.loss_angle is None:
+        return
+    if params.chain is None:
+        raise InputError("loss_angle is the loss angle of a rubber chain; the set has none", where=source)
+    rubber_form(params)  # InputError where the chain cannot carry that angle
+
+
+def _check_wall(params: LPParams, source: str | None) -> None:
+    """The wall's chain a valid WallChain, and not beside the cavitation model."""
+    if params.wall is None:
+        return
+    if not isinstance(params.wall, WallChain):
+        raise InputError(f"wall: expected WallChain, got {type(params.wall).__name__}", where=source)
+    params.wall.check(where=source)
+    if params.cavitation is not None:
+        raise InputError("chamber.C1_chain with chamber.cavitation: model is not modelled", where=source,
+                         hint="use one of them (chamber.cavitation: flag keeps the flag)")
+
+
+def _check_cavitation(params: LPParams, source: str | None) -> None:
+    """The cavitation model's positive gas volume, and its vapour pressure below the absolute pressure at rest."""
     cav = params.cavitation
-    if cav is not None:
-        if not isinstance(cav, Cavitation):
-            raise InputError(f"cavitation: expected Cavitation, got {type(cav).__name__}", where=source)
-        _check("chamber.gas_volume", cav.gas_volume, positive=True, where=source)
-        _check("fluid.vapour_pressure", cav.vapour_pressure, positive=False, where=source)
-        if not (math.isfinite(cav.static_pressure) and cav.s0 > 0):
-            raise InputError(f"fluid.vapour_pressure = {cav.vapour_pressure:g} Pa is not below the upper chamber's "
-                             f"absolute pressure at rest, {cav.s0 + cav.vapour_pressure:g} Pa", where=source)
+    if cav is None:
+        return
+    if not isinstance(cav, Cavitation):
+        raise InputError(f"cavitation: expected Cavitation, got {type(cav).__name__}", where=source)
+    _check("chamber.gas_volume", cav.gas_volume, positive=True, where=source)
+    _check("fluid.vapour_pressure", cav.vapour_pressure, positive=False, where=source)
+    if not (math.isfinite(cav.static_pressure) and cav.s0 > 0):
+        raise InputError(f"fluid.vapour_pressure = {cav.vapour_pressure:g} Pa is not below the upper chamber's "
+                         f"absolute pressure at rest, {cav.s0 + cav.vapour_pressure:g} Pa", where=source)
+
+
+def _check_decoupler(params: LPParams, source: str | None) -> None:
+    """The decoupler's signs, its contact law and its constants, and its plate smaller than the piston."""
     d = params.decoupler
     if d is None:
         return
@@ -243,6 +274,14 @@ def validate_params(params: LPParams, *, source: str | None = None) -> None:
     for p in _MODEL_PARAMETERS:
         if p.in_decoupler:
             _check(p.key, getattr(d, p.name), positive=p.sign == "positive", where=source)
+    _check_contact(d, source)
+    if not d.Ad < params.Ap:
+        raise InputError(f"decoupler.Ad = {d.Ad:g} must be smaller than Ap = {params.Ap:g}",
+                         where=source)
+
+
+def _check_contact(d: Decoupler, source: str | None) -> None:
+    """A known contact law: the stop's E and gamma positive, the spring's gamma an odd integer."""
     if d.contact not in CONTACT_LAWS:
         raise InputError(
             f"decoupler.contact = {d.contact!r}; expected one of {', '.join(CONTACT_LAWS)}",
@@ -259,9 +298,9 @@ def validate_params(params: LPParams, *, source: str | None = None) -> None:
                 where=source,
                 hint="Pc = E (xd/gap)^gamma must be odd in xd; use e.g. gamma = 9 or 11",
             )
-    if not d.Ad < params.Ap:
-        raise InputError(f"decoupler.Ad = {d.Ad:g} must be smaller than Ap = {params.Ap:g}",
-                         where=source)
+
+
+_VALIDATIONS = (_check_rubber_chain, _check_signs, _check_loss_angle, _check_wall, _check_cavitation, _check_decoupler)
 
 
 def viscous_equivalent(params: LPParams, frequency_hz: float) -> LPParams:

@@ -175,36 +175,38 @@ def bound_text(target: Target, scale: float = 1.0, spec: str = "g") -> str:
     return " and ".join(parts)
 
 
+# What makes a target one that cannot be evaluated, checked in this order: (refused when, what, hint).
+TARGET_REFUSALS = (
+    (lambda t: t.quantity not in QUANTITIES,
+     lambda t: f"unknown quantity '{t.quantity}'; one of {', '.join(QUANTITIES)}", None),
+    (lambda t: t.statistic not in STATISTICS,
+     lambda t: f"unknown statistic '{t.statistic}'; one of {', '.join(STATISTICS)}", None),
+    (lambda t: t.statistic == "at" and t.at is None, "statistic 'at' needs at: FREQUENCY", None),
+    (lambda t: t.at is not None and t.band is not None,
+     "has both at: and band:; give at: for the value at one frequency, or band: (with "
+     "statistic: max, min, max_frequency or min_frequency) for one over a band", None),
+    (lambda t: t.statistic != "at" and t.band is None, lambda t: f"statistic '{t.statistic}' needs band: lo:hi", None),
+    (lambda t: t.target is None and t.min is None and t.max is None,
+     "needs a bound: min, max, or target with tolerance", None),
+    (lambda t: t.target is not None and (t.min is not None or t.max is not None),
+     "give either target (with tolerance) or min/max, not both", None),
+    (lambda t: t.tolerance is not None and t.target is None,
+     "tolerance goes with target: give target too, or use min/max", None),
+    (lambda t: t.target is not None and t.tolerance is None,
+     "target needs a tolerance: a computed value never equals a number exactly",
+     "add e.g. tolerance: 10% (relative) or an absolute one in the quantity's unit; tolerance: 0 only if you mean it"),
+    (lambda t: t.min is not None and t.max is not None and t.min > t.max,
+     "min is above max: no value can pass", "swap min and max"),
+    (lambda t: t.tolerance is not None and not t.tolerance >= 0, "tolerance must not be negative", None),
+    (lambda t: t.margin_is_relative and t.target == 0,
+     "a relative tolerance (%) needs a non-zero target; this target is 0",
+     "give the tolerance in the quantity's unit (e.g. 20 N/mm, 2 deg), not in %"),
+    (lambda t: not t.amplitude > 0, "amplitude must be positive", None),
+)
+
+
 def check_target(target: Target) -> None:
-    """Raise InputError for a target that cannot be evaluated."""
-    if target.quantity not in QUANTITIES:
-        raise InputError(f"unknown quantity '{target.quantity}'; one of {', '.join(QUANTITIES)}", where=target.name)
-    if target.statistic not in STATISTICS:
-        raise InputError(f"unknown statistic '{target.statistic}'; one of {', '.join(STATISTICS)}", where=target.name)
-    if target.statistic == "at" and target.at is None:
-        raise InputError("statistic 'at' needs at: FREQUENCY", where=target.name)
-    if target.at is not None and target.band is not None:
-        raise InputError("has both at: and band:; give at: for the value at one frequency, or band: (with "
-                         "statistic: max, min, max_frequency or min_frequency) for one over a band", where=target.name)
-    if target.statistic not in ("at",) and target.band is None:
-        raise InputError(f"statistic '{target.statistic}' needs band: lo:hi", where=target.name)
-    if target.target is None and target.min is None and target.max is None:
-        raise InputError("needs a bound: min, max, or target with tolerance", where=target.name)
-    if target.target is not None and (target.min is not None or target.max is not None):
-        raise InputError("give either target (with tolerance) or min/max, not both", where=target.name)
-    if target.tolerance is not None and target.target is None:
-        raise InputError("tolerance goes with target: give target too, or use min/max", where=target.name)
-    if target.target is not None and target.tolerance is None:
-        raise InputError("target needs a tolerance: a computed value never equals a number exactly",
-                         where=target.name, hint="add e.g. tolerance: 10% (relative) or an absolute one in the "
-                         "quantity's unit; tolerance: 0 only if you mean it")
-    if target.min is not None and target.max is not None and target.min > target.max:
-        raise InputError("min is above max: no value can pass", where=target.name,
-                         hint="swap min and max")
-    if target.tolerance is not None and not target.tolerance >= 0:
-        raise InputError("tolerance must not be negative", where=target.name)
-    if target.margin_is_relative and target.target == 0:
-        raise InputError("a relative tolerance (%) needs a non-zero target; this target is 0", where=target.name,
-                         hint="give the tolerance in the quantity's unit (e.g. 20 N/mm, 2 deg), not in %")
-    if not target.amplitude > 0:
-        raise InputError("amplitude must be positive", where=target.name)
+    """Raise InputError for a target that cannot be evaluated (the first of TARGET_REFUSALS it meets)."""
+    for refused, what, hint in TARGET_REFUSALS:
+        if refused(target):
+            raise InputError(what(target) if callable(what) else what, where=target.name, hint=hint)
