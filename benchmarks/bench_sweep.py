@@ -114,7 +114,7 @@ def bench_family(n, laws=("stop", "resistance", "spring"), radau_too=False):
     split into the marched tests that answer points (first_chunk, marched_test, polish) and the
     search (everything else); a Radau point of the worst and of the median mount."""
     from hem_cli.core.orbits import solve as S
-    from hem_cli.core.orbits.kernels import use_threads
+    from hem_cli.core.orbits.parallel import use_threads
     from hem_cli.synthetic.family import family
 
     marched = {"cpu": 0.0, "points": 0}

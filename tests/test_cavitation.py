@@ -101,20 +101,20 @@ def test_kernel_equations_are_the_reference_ones():
         for xd in (0.3e-3, -1.0004e-3):
             y = np.array([P1, 2e-4 * rng.standard_normal(), 1e-4 * rng.standard_normal(), xd])
             f, g = np.zeros(4), np.zeros(8)
-            _k._rhs(par, x, xdot, y, f, g)
+            _k.fluid_rhs(par, x, xdot, y, f, g)
             P2 = lm.lower_pressure(p, x, P1)
             t = np.arcsin(x / 2e-3) / (2 * np.pi * 10.0)  # x = X sin(wt), and dx/dt of that t
             ref = lm.rhs(p, t, [P1, P2, y[1], y[2], xd], 2e-3, 2 * np.pi * 10.0)
             xdot_t = 2e-3 * 2 * np.pi * 10.0 * np.cos(2 * np.pi * 10.0 * t)
-            _k._rhs(par, x, xdot_t, y, f, g)
+            _k.fluid_rhs(par, x, xdot_t, y, f, g)
             assert f == pytest.approx(ref[[0, 2, 3, 4]], rel=1e-9, abs=1e-300)
-            F = _k._force_as(par, p.Kr, 0.0, x, xdot_t, y, abs(xd) >= p.decoupler.gap)
+            F = _k.force_as(par, p.Kr, 0.0, x, xdot_t, y, abs(xd) >= p.decoupler.gap)
             assert F == pytest.approx(lm.force(replace(p, loss_factor=None, Br=0.0), t, x, xdot_t, P1, P2, y[2], xd),
                                       rel=1e-12)
             h = 1e-6 * max(abs(P1 + BUBBLE.s0), 1.0)  # df0/dP1 and d(dQi/dt)/dP1: j00 and a/Ii
             fu, fd, gg = np.zeros(4), np.zeros(4), np.zeros(8)
-            _k._rhs(par, x, xdot_t, y + [h, 0, 0, 0], fu, gg)
-            _k._rhs(par, x, xdot_t, y - [h, 0, 0, 0], fd, gg)
+            _k.fluid_rhs(par, x, xdot_t, y + [h, 0, 0, 0], fu, gg)
+            _k.fluid_rhs(par, x, xdot_t, y - [h, 0, 0, 0], fd, gg)
             assert g[5] == pytest.approx((fu[0] - fd[0]) / (2 * h), rel=1e-5, abs=1e-12 * abs(f[0]) / h)
             assert g[4] * par[_k.P_INV_II] == pytest.approx((fu[1] - fd[1]) / (2 * h), rel=1e-5)
             assert g[3] == pytest.approx(1 / (p.C1 + gas_release(BUBBLE, P1)[1]), rel=1e-12)

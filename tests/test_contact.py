@@ -44,7 +44,7 @@ def test_stop_kernel_equals_the_reference_law_and_its_jacobian():
         xd = rng.choice([-1.0, 1.0]) * (d.gap + pen)
         y = np.array([rng.normal(0, 3e4), rng.normal(0, 1e-4), rng.normal(0, 3e-5), xd])
         f, g = np.zeros(4), np.zeros(3)
-        K._rhs(mod.par, x, 0.0, y, f, g)
+        K.fluid_rhs(mod.par, x, 0.0, y, f, g)
         P2 = (EXAMPLE.Ap * x - EXAMPLE.C1 * y[0]) / EXAMPLE.C2
         _, Pc = _contact(d, y[3], y[2])
         ref = (y[0] - P2 - (d.Rd1 + d.Rd2 * abs(y[2])) * y[2] - Pc) / d.Id
@@ -54,8 +54,8 @@ def test_stop_kernel_equals_the_reference_law_and_its_jacobian():
             up[j] += h
             dn[j] -= h
             fu, fd, gg = np.zeros(4), np.zeros(4), np.zeros(3)
-            K._rhs(mod.par, x, 0.0, up, fu, gg)
-            K._rhs(mod.par, x, 0.0, dn, fd, gg)
+            K.fluid_rhs(mod.par, x, 0.0, up, fu, gg)
+            K.fluid_rhs(mod.par, x, 0.0, dn, fd, gg)
             fdiff = -(fu[2] - fd[2]) / (2 * h)
             assert fdiff == pytest.approx(g[gi], rel=1e-4, abs=1e-6 * abs(g[gi]) + 1e-9)
 

@@ -17,7 +17,7 @@ the Newton shooting compiled in `kernels`, each point's march or Newton run by o
 threads):
 
 * State y = (P1, Qi, Qd, xd) [Pa, m^3/s, m^3/s, m] (just (P1, Qi) without a decoupler), then a
-  chamber wall chain's branch pressures sigma_j (the layout: `kernels`' docstring); P2 is
+  chamber wall chain's branch pressures sigma_j (the layout: `kernels.layout`); P2 is
   eliminated with the conserved invariant C1 P1 + C2 P2 - Ap x = 0 (C1 (P1 - sum sigma_j) with a
   wall chain), i.e. the mean gauge pressure level is set to zero. (The periodic problem leaves that level free: keeping P2 would make the
   shooting Jacobian singular.)

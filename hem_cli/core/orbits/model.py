@@ -26,7 +26,7 @@ class OrbitModel:
     amplitude: the continuation in frequency runs along a line). par: the packed parameters,
     (NPAR + 2 NW,) for one set, one row a point for stacked sets (`kpar`). p, d: the (first) set's
     parameters and decoupler (the structure, contact law, that all the stacked sets share).
-    ny : the length of the state (`kernels.n_states`: the layout in `kernels`' docstring), ns the
+    ny : the length of the state (`kernels.n_states`: the layout in `kernels.layout`), ns the
     shot states (the first ns), live the indices of those that evolve (`kernels.live_states`).
     """
 

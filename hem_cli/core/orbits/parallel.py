@@ -91,7 +91,7 @@ def run_split(fn, NS, args):
 def per_point(par, n):
     """The packed parameters of n points as an (n, NPAR + 2 NW) array: `par` one row per point
     already, or one set (NPAR + 2 NW,) that every point shares (every row the same NW: the wall
-    chain's branches, `kernels`' docstring)."""
+    chain's branches, `kernels.layout`)."""
     par = np.asarray(par, dtype=float)
     if par.ndim == 1:
         par = np.broadcast_to(par, (n, par.size))
