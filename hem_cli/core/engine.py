@@ -35,12 +35,16 @@ chamber wall's chain (InputError).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hem_cli.core.lp_model import LPParams, check_frequency, closed_form_stiffness, linear_phasors, validate_params
 from hem_cli.errors import InputError
+
+if TYPE_CHECKING:  # the orbit solver is imported where a nonlinear sweep runs
+    from hem_cli.core.orbits.options import OrbitOptions
 
 G_STANDARD = 9.80665  # [m/s^2]
 MAX_MASS = 1e4  # [kg] an engine or a cab; a heavier load is no engine mount's
@@ -164,9 +168,8 @@ class ForcedHistory:
     point: ForcedSweep
 
 
-def forced_sweep(params: LPParams, engine: Engine, frequency_hz, *, linear: bool = False, rtol: float = 1e-9,
-                 steps_per_period: int = 256, ktol: float = 1e-3, max_steps: int = 8192,
-                 test_cycles: int = 300) -> ForcedSweep:
+def forced_sweep(params: LPParams, engine: Engine, frequency_hz, *, linear: bool = False,
+                 options: OrbitOptions | None = None, **option_values) -> ForcedSweep:
     """The mass's periodic steady state over frequency (`core.orbits.forced`, module docstring):
     linear=True the linearised model's closed form (Ri2, Rd2 and the contact dropped).
 
@@ -183,6 +186,9 @@ def forced_sweep(params: LPParams, engine: Engine, frequency_hz, *, linear: bool
     after 30, up to test_cycles cycles, cut short once two successive readings of T agree within
     ktol; its end state is polished by shooting where it nearly repeats.
     converged False: the reading did not settle under grid refinement, or the test failed.
+    options : the solver's `OrbitOptions` (default `orbits.forced_solve.FORCED_OPTIONS`: 256 steps
+    per period, up to 8192, tests of up to 300 cycles), or its fields as keywords (replacing the
+    options'), checked there.
     """
     f = _check(params, engine, frequency_hz)
     x_s, p_s = static_state(params, engine)
@@ -196,29 +202,25 @@ def forced_sweep(params: LPParams, engine: Engine, frequency_hz, *, linear: bool
                            plate, plate, -np.abs(ph[0] * X), np.ones(n), np.zeros(n, np.int64),
                            np.full(n, "centred", dtype=object), np.ones(n, bool),
                            method="closed form of the linearised model (Ri2, Rd2, contact dropped) with the mass")
-    if not (np.isfinite(rtol) and 0 < rtol < 1e-2):
-        raise InputError(f"rtol = {rtol:g} must be in (0, 0.01)")
-    if not (16 <= int(steps_per_period) <= int(max_steps)):
-        raise InputError(f"steps_per_period = {steps_per_period} must be in 16..max_steps = {max_steps}")
-    from hem_cli.core.orbits.forced_solve import solve_forced
+    from hem_cli.core.orbits.forced_solve import FORCED_OPTIONS, solve_forced
 
-    return solve_forced(params, engine, f, x_s, p_s, rtol=rtol, steps=int(steps_per_period), ktol=ktol,
-                        max_steps=int(max_steps), test_cycles=int(test_cycles))
+    return solve_forced(params, engine, f, x_s, p_s, replace(options or FORCED_OPTIONS, **option_values))
 
 
 def forced_simulate(params: LPParams, engine: Engine, frequency_hz: float, cycles: int = 3,
-                    steps_per_period: int = 256) -> ForcedHistory:
+                    options: OrbitOptions | None = None, **option_values) -> ForcedHistory:
     """Time histories over `cycles` periods of the state `forced_sweep` reports at one frequency,
-    sampled on its grid (uniform, `ForcedSweep.steps` per period)."""
+    sampled on its grid (uniform, `ForcedSweep.steps` per period); options as `forced_sweep`'s."""
     f = _check(params, engine, frequency_hz)
     if f.size != 1:
         raise InputError("simulate: one frequency")
     if int(cycles) != cycles or cycles < 1:
         raise InputError(f"cycles = {cycles} must be a positive integer")
-    from hem_cli.core.orbits.forced_solve import record_forced, solve_forced
+    from hem_cli.core.orbits.forced_solve import FORCED_OPTIONS, record_forced, solve_forced
 
+    opt = replace(options or FORCED_OPTIONS, **option_values)
     x_s, p_s = static_state(params, engine)
-    point = solve_forced(params, engine, f, x_s, p_s, steps=int(steps_per_period))
+    point = solve_forced(params, engine, f, x_s, p_s, opt)
     t, z, F = record_forced(params, engine, float(f[0]), point.z0[0], int(point.steps[0]), int(cycles))
     from hem_cli.core.lp_model import lower_pressure
 

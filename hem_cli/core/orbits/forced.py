@@ -141,19 +141,9 @@ def _stage(par, m, F0, Kr, Br, s, B, c, Y, isc, gap, tol, f, J, A, piv, r, y4, f
         if not _lu(A, piv):
             return -1
         _lus(A, piv, r)
-        fac = 1.0
-        if gap > 0.0 and abs(r[5]) > 0.1 * gap:
-            fac = 0.1 * gap / abs(r[5])
-        err = 0.0
-        for i in range(NZ):
-            Y[i] += fac * r[i]
-            e = abs(r[i]) * isc[i]
-            if e > err:
-                err = e
-        if not (err < 1e300):
-            return -1
-        if err < tol and fac == 1.0:
-            return it + 1
+        done = _k.newton_increment(Y, r, NZ, isc, 5, gap, tol)
+        if done != 0:
+            return it + 1 if done > 0 else -1
     return -1
 
 

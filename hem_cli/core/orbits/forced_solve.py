@@ -10,8 +10,12 @@ from hem_cli.core.lp_model import linear_phasors, rubber_stiffness
 from hem_cli.core.orbits import kernels as _k
 from hem_cli.core.orbits.forced import NZ, march
 from hem_cli.core.orbits.model import NHARM, STAGE_TOL
+from hem_cli.core.orbits.options import OrbitOptions
+from hem_cli.core.orbits.states import OFF_CENTRE_OFFSET, State, plain_states
 
-THRESHOLD = 10.0 ** (1.0 / 1000.0)  # a multiplier above this grows an offset tenfold over 1000 cycles
+# the forced sweep's defaults: uniform grids from 256 steps per period, marched tests of up to 300 cycles
+FORCED_OPTIONS = OrbitOptions(steps_per_period=256, test_cycles=300)
+THRESHOLD = OrbitOptions().threshold  # the sweep's stability threshold: an offset grows tenfold over 1000 cycles
 MEASURED = 20  # cycles a marched test is read over, after SETTLE
 SETTLE = 30
 NEAR = 0.1  # an orbit whose scaled periodicity residual is below NEAR * ktol is read (Newton stalls
@@ -26,6 +30,7 @@ class _Point:
     def __init__(self, params, engine, f: float):
         p = params
         d = p.decoupler
+        self.f = f
         self.w = 2 * np.pi * f
         self.T = 1.0 / f
         Kw = complex(rubber_stiffness(p, self.w))
@@ -148,16 +153,16 @@ def _marched(pt: _Point, z0, N: int, cycles: int, near: float, ktol: float):
             break
         previous = reading[0]
     if not ok:
-        return None, "unknown", np.inf, False, z
+        return None, State.UNKNOWN, np.inf, False, z
     res = float(np.max(np.abs(rec[MEASURED * N] - rec[(MEASURED - 1) * N]) / pt.sc))
-    state = "non-periodic"
+    state = State.NON_PERIODIC
     if res < near:
-        state = "off-centre" if pt.gap is not None and abs(reading[5]) > 0.02 else "centred"
+        state = _off_centre(pt, reading)
     elif pt.gap is not None:
         half = MEASURED // 2 * N
         drift = abs(np.mean(rec[half:MEASURED * N, 5]) - np.mean(rec[:half, 5])) / pt.gap
         if drift > 1e-3:
-            state = "drifting"
+            state = State.DRIFTING
     return reading, state, res, True, z
 
 
@@ -192,100 +197,120 @@ def _refine(pt: _Point, z, N: int, max_steps: int, rtol: float, near: float):
     return None
 
 
-def solve_forced(params, engine, f, x_s: float, p_s: float, *, rtol: float = 1e-9, steps: int = 256,
-                 ktol: float = 1e-3, max_steps: int = 8192, test_cycles: int = 300):
+_READ = ("T", "X", "K", "x_peak", "distortion", "decoupler_offset", "decoupler_contact", "P1_min")  # _reading's
+
+
+def _centred_orbit(pt: _Point, prev, steps: int, rtol: float, near: float):
+    """The centred orbit on `steps` steps per period from the linear guess, else from the lower
+    neighbour's orbit prev, else from the state 30 marched cycles reach: (z, S, residual) or None."""
+    for z0 in [pt.guess] + ([] if prev is None else [prev]):
+        z, S, r, _ = _shoot(pt, z0, steps, rtol)
+        if r < near:
+            return z, S, r
+    okm, zm, _ = pt.run(pt.guess, 0.0, 30 * steps, pt.T / steps, sens=False)
+    if okm:
+        z, S, r, _ = _shoot(pt, zm, steps, rtol)
+        if r < near:
+            return z, S, r
+    return None
+
+
+def _refined_orbit(pt: _Point, got, N: int, opt: OrbitOptions, near: float):
+    """The centred orbit got = (z, S, r) on N steps, refined (`_refine`) until T changes by less
+    than ktol: (z, S, r, reading, steps, change), change inf where no finer grid carried it."""
+    z, S, r = got
+    _, _, rec, frec = _record(pt, z, N, 1)
+    read = _reading(pt, rec, frec, 1, N)
+    change = np.inf
+    while N * 2 <= opt.max_steps:
+        refined = _refine(pt, z, N, opt.max_steps, opt.rtol, near)
+        if refined is None:
+            break
+        z2, S2, r2, N2 = refined
+        _, _, rec, frec = _record(pt, z2, N2, 1)
+        read2 = _reading(pt, rec, frec, 1, N2)
+        change = abs(read2[0] - read[0]) / abs(read2[0])
+        z, S, r, read, N = z2, S2, r2, read2, N2
+        if change < opt.ktol:
+            break
+    return z, S, r, read, N, change
+
+
+def _off_centre(pt: _Point, reading) -> str:
+    return State.OFF_CENTRE if pt.gap is not None and abs(reading[5]) > OFF_CENTRE_OFFSET else State.CENTRED
+
+
+def _solve_point(pt: _Point, prev, opt: OrbitOptions, row: dict, warns: list):
+    """One frequency (`core.engine.forced_sweep`): its columns into row; returns the centred
+    orbit's state for the next frequency's continuation, or prev where there is none."""
+    near = max(opt.rtol, NEAR * opt.ktol)
+    N = int(opt.steps_per_period)
+    got = _centred_orbit(pt, prev, N, opt.rtol, near)
+    note = f"no centred orbit converged at {pt.f:g} Hz; the reading of a marched test is reported"
+    start = pt.guess
+    if got is not None:
+        z, S, r, read, N, change = _refined_orbit(pt, got, N, opt, near)
+        row["floquet_max"] = mu = float(np.max(np.abs(np.linalg.eigvals(S))) ** 2)
+        if mu <= THRESHOLD and change < np.inf:
+            if change >= opt.ktol:
+                warns.append(f"not converged at {pt.f:g} Hz: the transmissibility changed by {change:.2g} on the "
+                             f"last grid doubling ({N} steps per period)")
+            row.update(zip(_READ, read))
+            row.update(residual=r, steps=N, state=State.CENTRED, converged=change < opt.ktol, z0=z)
+            return z
+        start, note = z, None
+        if change == np.inf:  # the orbit did not carry over to finer grids: a marched test on one
+            N = min(2 * N, opt.max_steps)
+            note = (f"no centred orbit converged on the refined grids at {pt.f:g} Hz; the reading of a marched "
+                    "test is reported")
+    reading, st, r, ok, zm = _marched(pt, start, N, int(opt.test_cycles), near, opt.ktol)
+    row.update(state=st, steps=N, residual=r, z0=zm)
+    polished = _polish(pt, zm, N, opt.rtol, near) if ok and r < 1e-2 else None
+    if polished is not None:  # the stable orbit the test approaches, solved from its end state
+        zp, r, row["floquet_max"], reading, half = polished
+        row.update(z0=zp, residual=r, state=_off_centre(pt, reading))
+    elif note:
+        warns.append(note)
+    if ok:
+        row.update(zip(_READ, reading))
+        row["converged"] = True
+    else:
+        warns.append(f"not converged at {pt.f:g} Hz: the marched test failed")
+    return prev
+
+
+def solve_forced(params, engine, f, x_s: float, p_s: float, options: OrbitOptions = FORCED_OPTIONS):
     """`core.engine.forced_sweep` over the frequencies f (any order; solved in increasing order
-    for the continuation)."""
+    for the continuation), with the solver's options (FORCED_OPTIONS: 256 steps per period,
+    marched tests of up to 300 cycles)."""
     from hem_cli.core.engine import ForcedSweep
 
     n = f.size
-    T = np.full(n, np.nan, complex)
-    X = np.full(n, np.nan, complex)
-    K = np.full(n, np.nan, complex)
-    xpk, dist, res, off, cont, p1m, fmax = (np.full(n, np.nan) for _ in range(7))
-    NS = np.zeros(n, np.int64)
-    state = np.full(n, "unknown", dtype=object)
-    conv = np.zeros(n, bool)
-    Z0 = np.zeros((n, NZ))
+    cols = {k: np.full(n, np.nan, complex) for k in ("T", "X", "K")}
+    cols.update({k: np.full(n, np.nan) for k in ("x_peak", "distortion", "residual", "decoupler_offset",
+                                                  "decoupler_contact", "P1_min", "floquet_max")})
+    cols.update(steps=np.zeros(n, np.int64), state=np.full(n, State.UNKNOWN, dtype=object),
+                converged=np.zeros(n, bool), z0=np.zeros((n, NZ)))
     warns = []
     prev = None
-    steps = max(16, steps + steps % 2)
     for i in np.argsort(f, kind="stable"):
-        pt = _Point(params, engine, float(f[i]))
-        starts = [pt.guess] + ([] if prev is None else [prev])
-        got = None
-        near = max(rtol, NEAR * ktol)
-        for z0 in starts:
-            z, S, r, ok = _shoot(pt, z0, steps, rtol)
-            if r < near:
-                got = (z, S, r)
-                break
-        if got is None:  # from the state 30 marched cycles reach
-            okm, zm, _ = pt.run(pt.guess, 0.0, 30 * steps, pt.T / steps, sens=False)
-            if okm:
-                z, S, r, ok = _shoot(pt, zm, steps, rtol)
-                if r < near:
-                    got = (z, S, r)
-        N = steps
-        if got is not None:
-            z, S, r = got
-            _, _, rec, frec = _record(pt, z, N, 1)
-            read = _reading(pt, rec, frec, 1, N)
-            change = np.inf
-            while N * 2 <= max_steps:
-                refined = _refine(pt, z, N, max_steps, rtol, near)
-                if refined is None:
-                    break
-                z2, S2, r2, N2 = refined
-                _, _, rec, frec = _record(pt, z2, N2, 1)
-                read2 = _reading(pt, rec, frec, 1, N2)
-                change = abs(read2[0] - read[0]) / abs(read2[0])
-                z, S, r, read, N = z2, S2, r2, read2, N2
-                if change < ktol:
-                    break
-            mu = float(np.max(np.abs(np.linalg.eigvals(S))) ** 2)
-            fmax[i] = mu
-            if mu <= THRESHOLD and change < np.inf:
-                if change >= ktol:
-                    warns.append(f"not converged at {f[i]:g} Hz: the transmissibility changed by {change:.2g} on the "
-                                 f"last grid doubling ({N} steps per period)")
-                T[i], X[i], K[i], xpk[i], dist[i], off[i], cont[i], p1m[i] = read
-                res[i], NS[i], state[i], conv[i], Z0[i] = r, N, "centred", change < ktol, z
-                prev = z
-                continue
-            start = z
-            note = None
-            if change == np.inf:  # the orbit did not carry over to finer grids: a marched test on one
-                N = min(2 * N, max_steps)
-                note = (f"no centred orbit converged on the refined grids at {f[i]:g} Hz; the reading of a marched "
-                        "test is reported")
-        else:
-            start = pt.guess
-            note = f"no centred orbit converged at {f[i]:g} Hz; the reading of a marched test is reported"
-        reading, st, r, ok, zm = _marched(pt, start, N, test_cycles, near, ktol)
-        state[i], NS[i], res[i], Z0[i] = st, N, r, zm
-        polished = _polish(pt, zm, N, rtol, near) if ok and r < 1e-2 else None
-        if polished is not None:  # the stable orbit the test approaches, solved from its end state
-            zp, r, fmax[i], reading, half = polished
-            Z0[i], res[i] = zp, r
-            state[i] = "off-centre" if pt.gap is not None and abs(reading[5]) > 0.02 else "centred"
-        elif note:
-            warns.append(note)
-        if ok:
-            T[i], X[i], K[i], xpk[i], dist[i], off[i], cont[i], p1m[i] = reading
-            conv[i] = True
-        else:
-            warns.append(f"not converged at {f[i]:g} Hz: the marched test failed")
-    marched = np.flatnonzero(conv & (state != "centred"))
+        row = {}
+        prev = _solve_point(_Point(params, engine, float(f[i])), prev, options, row, warns)
+        for k, v in row.items():
+            cols[k][i] = v
+    state, conv = cols["state"], cols["converged"]
+    cols["state"] = plain_states(state)
+    test_cycles = int(options.test_cycles)
+    marched = np.flatnonzero(conv & (state != State.CENTRED))
     if marched.size:
-        warns.append(f"{marched.size} points {', '.join(sorted(set(state[marched])))} (the reading of a "
+        warns.append(f"{marched.size} points {', '.join(sorted(set(cols['state'][marched])))} (the reading of a "
                      f"marched test of up to {test_cycles} cycles is reported): " + ", ".join(f"{f[i]:.4g} Hz" for i in marched[:6]))
     method = (f"periodic steady state of the mass on the mount by Newton shooting on the half period (centred "
-              f"orbit), SDIRK2 L-stable on uniform grids of {steps}..{max_steps} steps/period (doubled until T "
-              f"changes < {ktol:g}), rtol {rtol:g}; marched tests of {test_cycles} cycles where it is unstable")
-    out = ForcedSweep(f, engine.mass, engine.force, x_s, p_s, T, X, K, xpk, dist, res, off, cont, p1m, fmax, NS,
-                      state, conv, method=method, warnings=tuple(warns), z0=Z0)
-    return out
+              f"orbit), SDIRK2 L-stable on uniform grids of {int(options.steps_per_period)}..{int(options.max_steps)} "
+              f"steps/period (doubled until T changes < {options.ktol:g}), rtol {options.rtol:g}; marched tests of "
+              f"{test_cycles} cycles where it is unstable")
+    return ForcedSweep(frequency=f, mass=engine.mass, force=engine.force, static_deflection=x_s, static_pressure=p_s,
+                       method=method, warnings=tuple(warns), **cols)
 
 
 def record_forced(params, engine, f: float, z0, N: int, cycles: int):

@@ -21,10 +21,10 @@ from hem_cli.core.orbits.kernels.layout import (FASTMATH, NPAR, P_A, P_AD, P_AP,
                                                 n_states, pack, shot_states, wall_branches)
 from hem_cli.core.orbits.kernels.rhs import fluid_rhs, force_as, force_at, plate_outside
 from hem_cli.core.orbits.kernels.rows import adaptive_rows, march_rows, newton_rows, record_rows
-from hem_cli.core.orbits.kernels.sdirk import GAMMA
+from hem_cli.core.orbits.kernels.sdirk import GAMMA, newton_increment
 
 __all__ = ["FASTMATH", "GAMMA", "NPAR", "P_A", "P_AD", "P_AP", "P_AP_C2", "P_C1", "P_GAP", "P_HAS_DEC",
            "P_INV_AD", "P_INV_C1", "P_INV_C2", "P_INV_ID", "P_INV_II", "P_NW", "P_RD1", "P_RD2", "P_WALL",
            "RESISTANCE", "SPRING", "STOP", "Y_P1", "Y_QD", "Y_QI", "Y_WALL", "Y_XD", "adaptive_rows",
-           "fluid_rhs", "force_as", "force_at", "live_states", "march_rows", "n_states", "newton_rows",
-           "pack", "plate_outside", "record_rows", "shot_states", "wall_branches"]
+           "fluid_rhs", "force_as", "force_at", "live_states", "march_rows", "n_states", "newton_increment",
+           "newton_rows", "pack", "plate_outside", "record_rows", "shot_states", "wall_branches"]

@@ -10,7 +10,7 @@ import math
 
 from numba import njit
 
-from hem_cli.core.orbits.kernels.layout import P_GAP, P_HAS_DEC, FASTMATH, state_length
+from hem_cli.core.orbits.kernels.layout import P_GAP, P_HAS_DEC, Y_XD, FASTMATH, state_length
 from hem_cli.core.orbits.kernels.rhs import fluid_rhs, force_at
 from hem_cli.core.orbits.kernels.elimination import solve_shifted, solve_shifted_cols
 from hem_cli.core.orbits.kernels.harmonics import add_harmonics, harmonics_step
@@ -28,26 +28,35 @@ def _stage(par, x, xdot, B, c, Y, isc, f, g, r, d, tol, maxit):
     multipliers by 4e-11, on the benchmark sweep's orbits; a step with sensitivities takes 12 %
     less time without that re-evaluation)."""
     ny = state_length(par)
-    gap = par[P_GAP]
+    gap = par[P_GAP] if par[P_HAS_DEC] != 0.0 else 0.0
     for it in range(maxit):
         fluid_rhs(par, x, xdot, Y, f, g)
         for i in range(ny):
             r[i] = B[i] + c * f[i] - Y[i]
         solve_shifted(par, c, g, r, d)
-        fac = 1.0
-        if par[P_HAS_DEC] != 0.0 and abs(d[3]) > 0.1 * gap:
-            fac = 0.1 * gap / abs(d[3])
-        err = 0.0
-        for i in range(ny):
-            Y[i] += fac * d[i]
-            e = abs(d[i]) * isc[i]
-            if e > err:
-                err = e
-        if not (err < 1e300):
-            return -1
-        if err < tol and fac == 1.0:
-            return it + 1
+        done = newton_increment(Y, d, ny, isc, Y_XD, gap, tol)
+        if done != 0:
+            return it + 1 if done > 0 else -1
     return -1
+
+
+@njit(cache=True, _nrt=False, fastmath=FASTMATH)
+def newton_increment(Y, d, n, isc, k, gap, tol):
+    """Y[:n] += fac d[:n], the Newton increment d limited so that the plate (state k) moves at
+    most 0.1 gap (gap 0: no plate, fac 1). Returns 1 when converged (max |d_i| isc_i < tol, at
+    the full increment), -1 when the increment overflowed, else 0 (iterate again)."""
+    fac = 1.0
+    if gap > 0.0 and abs(d[k]) > 0.1 * gap:
+        fac = 0.1 * gap / abs(d[k])
+    err = 0.0
+    for i in range(n):
+        Y[i] += fac * d[i]
+        e = abs(d[i]) * isc[i]
+        if e > err:
+            err = e
+    if not (err < 1e300):
+        return -1
+    return 1 if err < tol and fac == 1.0 else 0
 
 
 
