@@ -26,7 +26,9 @@ Measured in one run, so that the ratios compare like with like on this noisy sha
   baseline's. Then the same variants split over two plain processes started together (after
   their kernels are loaded; batches as the study makes them for 2 workers), and run by the Dask
   LocalCluster of 2 workers through the study's evaluator (journal included), the two
-  alternating --rounds times: the cluster's rate as a fraction of the plain processes'. Every
+  alternating --rounds times: the cluster's rate as a fraction of the plain processes' (the plain
+  processes split the variants in two halves, the cluster hands them out as workers free up), and
+  the CPU both spend on the same variants (the cluster's: its workers' processes and this one). Every
   process prints its own times, with the load average; the rates per core are given by wall time
   and by CPU time (on a shared machine a process's wall time includes the others' share of its
   core). Then, in this process, where a variant's CPU time goes: the compiled kernels' share
@@ -281,7 +283,7 @@ def example(a) -> None:
 
     half = (n + 1) // 2 + 1
     ex = DaskExecutor(2)
-    ratios = []
+    ratios, cpu_ratios = [], []
     from hem_cli.study.runner import batch_size
 
     size = batch_size(study, n, 2)  # the Dask tasks' batches; the plain processes run the same
@@ -295,16 +297,26 @@ def example(a) -> None:
             print(f"round {r + 1}, 2 plain processes (batches of {size}): {plain_rate:.3f} variants/s ({spans}); "
                   f"load average {os.getloadavg()[0]:.1f}", flush=True)
             ev = Evaluator(study, Journal(tmp / f"dask-{r}", study), ex)
+            c0, m0 = ex.client.run(time.process_time), time.process_time()
             t0 = time.perf_counter()
             got = ev(list(enumerate(values[1:], start=1)))
             wall = time.perf_counter() - t0
+            c1, main_cpu = ex.client.run(time.process_time), time.process_time() - m0
             ratios.append(n / wall / plain_rate)
+            # CPU: the workers' whole processes (their variants and distributed's threads) and this
+            # one's (scheduler, journal) against the plain processes' variants: the overhead alone,
+            # whatever the balance of the tasks over the workers
+            dask_cpu = sum(c1[w] - c0[w] for w in c0) + main_cpu
+            cpu_ratios.append(sum(p["cpu"] for p in plain) / dask_cpu)
             print(f"round {r + 1}, Dask LocalCluster of 2 (batches of {size}): {n / wall:.3f} variants/s ({n} in {wall:.1f} s, "
                   f"{sum(q['status'] == 'failed' for q in got)} failed), {ratios[-1]:.2f} of the 2 plain processes; "
-                  f"load average {os.getloadavg()[0]:.1f}", flush=True)
+                  f"CPU {dask_cpu:.1f} s (workers {dask_cpu - main_cpu:.1f}, this process {main_cpu:.1f}) against the plain "
+                  f"processes' {sum(p['cpu'] for p in plain):.1f} s: {cpu_ratios[-1]:.2f}; load average {os.getloadavg()[0]:.1f}",
+                  flush=True)
     finally:
         ex.close()
-    print(f"Dask / 2 plain processes: median {float(np.median(ratios)):.2f} over {len(ratios)} rounds")
+    print(f"Dask / 2 plain processes: median {float(np.median(ratios)):.2f} over {len(ratios)} rounds (variants per "
+          f"second); by CPU, the plain processes' over Dask's: median {float(np.median(cpu_ratios)):.2f}")
 
 
 def where_time(study, values) -> None:
