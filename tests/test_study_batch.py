@@ -151,3 +151,30 @@ def test_a_batch_of_wall_chain_variants_is_solved_as_one(tmp_path, monkeypatch):
         assert r["status"] == q["status"] == "ok"
         same = [json.dumps({k: v for k, v in x.items() if k != "time"}, sort_keys=True) for x in (r, q)]
         assert same[0] == same[1]  # every number equal (nan where either's is)
+
+
+def test_the_base_design_runs_with_the_variants_not_after_them(tmp_path):
+    """run_study hands the base design to its executor with the sampled variants (one call of
+    `run`, the base last), so that no worker waits while it runs alone; its row is the same as
+    the base set's variant one at a time."""
+    from hem_cli.study.executors import SerialExecutor
+    from hem_cli.study.file import load_study
+    from hem_cli.study.runner import base_values, run_study
+    from hem_cli.study.variant import run_variant
+
+    class Counting(SerialExecutor):
+        calls: list = []
+
+        def run(self, study, batches):
+            batches = list(batches)
+            self.calls.append([i for b in batches for i, _ in b])
+            yield from super().run(study, batches)
+
+    study = load_study(str(write_study(tmp_path)))
+    ex = Counting()
+    result = run_study(study, tmp_path / "out", ex)
+    assert ex.calls == [[0, 1, 2, -1]] and result.ran == 4
+    alone = run_variant(study, -1, base_values(study))
+    same = [json.dumps({k: v for k, v in r.items() if k not in ("time", "digest")}, sort_keys=True)
+            for r in (result.base, alone)]
+    assert same[0] == same[1]

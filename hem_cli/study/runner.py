@@ -292,12 +292,14 @@ def _run(study, folder, executor, progress, warn) -> StudyResult:
 
         rows, best, pareto = optimise(study, ev)
         drawn = None
+        base = ev([(-1, base_values(study))])[0]
     else:
         drawn = sample(study)
-        ev.total = len(drawn.values)
-        rows = ev(list(enumerate(drawn.values)))
+        ev.total = len(drawn.values) + 1
+        # the base design with the variants, as their last: run alongside them, not alone after
+        # them while the other workers wait
+        *rows, base = ev(list(enumerate(drawn.values)) + [(-1, base_values(study))])
         best, pareto = best_by_margin(study, rows), ()
-    base = ev([(-1, base_values(study))])[0]
     indices = {}
     if drawn is not None and study.design.method in ("saltelli", "morris"):
         from hem_cli.study.responses import response_names
