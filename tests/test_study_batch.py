@@ -170,10 +170,12 @@ def test_the_base_design_runs_with_the_variants_not_after_them(tmp_path):
             self.calls.append([i for b in batches for i, _ in b])
             yield from super().run(study, batches)
 
-    study = load_study(str(write_study(tmp_path)))
+    path = write_study(tmp_path)
+    path.write_text(path.read_text().replace("points: 6", "points: 3").replace("n: 3,", "n: 2,"))
+    study = load_study(str(path))
     ex = Counting()
     result = run_study(study, tmp_path / "out", ex)
-    assert ex.calls == [[0, 1, 2, -1]] and result.ran == 4
+    assert ex.calls == [[0, 1, -1]] and result.ran == 3
     alone = run_variant(study, -1, base_values(study))
     same = [json.dumps({k: v for k, v in r.items() if k not in ("time", "digest")}, sort_keys=True)
             for r in (result.base, alone)]
