@@ -35,9 +35,12 @@ Measured in one run, so that the ratios compare like with like on this noisy sha
   (their calls timed) against the Python between them. With --warm: the variants' sweeps solved
   from the base design's orbits (`core.orbits.plan`: periodic_orbit(start=) and resolve_orbits),
   their CPU time against the study's cold solve and their K* against its K*, per point.
+- with --dask-overhead: the CPU distributed's own threads take in a busy LocalCluster worker
+  beyond its task's, with distributed's defaults and with the study's settings
+  (`executors.LOCAL_CONFIG`), alternating --rounds times.
 Run: python benchmarks/bench_study.py [--n 40] [--workers 2] [--big 1000] [--base out/mount.yaml]
      [--sobol [--sobol-out DIR] [--seeds 1,2]]
-     [--example [--example-n 8] [--batch B] [--baseline TREE] [--rounds 1] [--warm]]
+     [--example [--example-n 8] [--batch B] [--baseline TREE] [--rounds 1] [--warm]] [--dask-overhead]
 """
 
 from __future__ import annotations
@@ -111,12 +114,15 @@ def main() -> None:
     ap.add_argument("--baseline", default="", help="another tree (a checkout) to time the same variants with")
     ap.add_argument("--rounds", type=int, default=1)
     ap.add_argument("--batch", type=int, default=0, help="variants per batch on one core (default: all of --example-n)")
+    ap.add_argument("--dask-overhead", action="store_true", help="distributed's own CPU in a busy worker")
     ap.add_argument("--warm", action="store_true", help="with --example: the variants solved from the base's orbits")
     a = ap.parse_args()
     if a.example:
         example(a)
     if a.sobol:
         sobol(a)
+    if a.dask_overhead:
+        dask_overhead(a)
     if a.skip_rates:
         return
     tmp = Path(tempfile.mkdtemp(prefix="bench-study-"))
@@ -406,6 +412,49 @@ def warm_starts(study, values) -> None:
               + f" {100 * frac:.1f} % of the points; K* from the cold solve's: median {np.median(d):.2g}, "
               f"99th percentile {np.quantile(d, 0.99):.2g}, largest {d.max():.2g} relative; {100 * np.mean(d > 1e-6):.0f} % "
               f"of the points beyond 1e-6, {100 * np.mean(d > opt.ktol):.1f} % beyond ktol = {opt.ktol:g}", flush=True)
+
+
+def busy(seconds: float) -> tuple[float, float]:
+    """A task that keeps its thread busy in Python for `seconds` of its CPU: (its process's CPU
+    beyond its thread's, its thread's), over the task."""
+    t0, p0 = time.thread_time(), time.process_time()
+    x = 0
+    while time.thread_time() - t0 < seconds:
+        for i in range(10000):
+            x += i * i
+    return time.process_time() - p0 - (time.thread_time() - t0), time.thread_time() - t0
+
+
+def dask_overhead(a) -> None:
+    """What distributed's own threads cost a busy worker of a LocalCluster of 2: a busy-loop task
+    per worker (`busy`), the CPU its process spends beyond its thread's per CPU second of the task,
+    and this process's (the scheduler's) CPU per second; with distributed's defaults and with the
+    study's `executors.LOCAL_CONFIG`, alternating --rounds times."""
+    import logging
+
+    import dask
+    from distributed import Client, LocalCluster
+
+    from hem_cli.study.executors import LOCAL_CONFIG
+
+    for r in range(a.rounds):
+        for name, config in (("distributed's defaults", {}), ("executors.LOCAL_CONFIG", LOCAL_CONFIG)):
+            with dask.config.set(config):
+                cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                       silence_logs=logging.CRITICAL)
+                client = Client(cluster)
+            try:
+                time.sleep(1)
+                c0, t0 = time.process_time(), time.perf_counter()
+                got = client.gather([client.submit(busy, 3.0, pure=False) for _ in range(2)])
+                main = (time.process_time() - c0) / (time.perf_counter() - t0)
+            finally:
+                client.close()
+                cluster.close()
+            print(f"round {r + 1}, {name}: a busy worker's process spends "
+                  + " and ".join(f"{100 * extra / own:.1f} %" for extra, own in got)
+                  + f" more CPU than its task; the scheduler's process {100 * main:.1f} % of a core; "
+                  f"load average {os.getloadavg()[0]:.1f}", flush=True)
 
 
 def sobol(a) -> None:

@@ -216,9 +216,9 @@ class PoolExecutor(Executor):
 # distributed's own monitoring of a local cluster, which nothing of hem reads, off or slowed: the
 # statistical profiler sampling a worker's thread every 10 ms, the event loop's health tick every
 # 20 ms, the memory monitor every 100 ms (memory limits still enforced, each second) and the system
-# monitor every 500 ms cost a busy worker about 14 % more CPU than its task's own, and the scheduler's
-# process 4 % of a core; with these settings 2 % and 1 % (measured with a busy-loop task on this
-# 2-core machine: its thread's CPU time against its process's). Workers inherit the settings.
+# monitor every 500 ms cost a busy worker 13-14 % more CPU than its task's own, and the scheduler's
+# process 3 % of a core; with these settings 2 % and 0.7 % (a busy-loop task's thread CPU against its
+# process's: `python benchmarks/bench_study.py --dask-overhead --skip-rates`). Workers inherit them.
 LOCAL_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
                 "distributed.worker.memory.monitor-interval": "1s", "distributed.admin.system-monitor.interval": "5s"}
 
