@@ -16,15 +16,19 @@ D = "data"  # paths as a user in the repository types them (provenance records t
 BASE = load_params(ROOT / "configs" / "example-mount-base.yaml")
 
 
-def command_and_step(run, tmp_path, monkeypatch, argv, step, pset, **inputs):
-    """The set `hem ARGV --params SET -o FILE` writes, and the step's result on the same set."""
+def command_and_step(run, tmp_path, monkeypatch, argv, step, pset, before_step=None, **inputs):
+    """The set `hem ARGV --params SET -o FILE` writes, and the step's result on the same set
+    (before_step: the (path, bytes) of files the command wrote, which the step must write again)."""
     monkeypatch.chdir(ROOT)
     start = tmp_path / "start.yaml"
     hem.write_params(pset, start)
     out = tmp_path / "command.yaml"
     result = run([*argv, "--params", start, "-o", out])
     assert result.exit_code == 0, result.stderr
+    files = before_step() if before_step else []  # what the command wrote besides the set, before the step rewrites it
     made = step(load_params(start), **inputs)
+    for path, data in files:
+        assert path.read_bytes() == data, path
     mine = tmp_path / "step.yaml"
     hem.write_params(made.params, mine)
     assert mine.read_bytes() == out.read_bytes()
@@ -202,3 +206,34 @@ def test_fe_track_step_is_the_command(run, tmp_path, monkeypatch):
     q = made.quality.values
     assert written.value("inertia_track.Ii") == fit.Ii > q["I_rho_L_over_A"] > 0
     assert made.provenance["command"] == "hem fe track configs/example-track.yaml --at 10Hz --velocity 1m/s --mesh coarse"
+
+
+def test_fe_chamber_step_is_the_command(run, tmp_path, monkeypatch):
+    """By FE on the example spring (coarse mesh of four-node quads, two pressure steps, three
+    piston steps, at a preload): the step's set is the command's, byte for byte, and so are its P-V and piston CSVs;
+    C1 is the least-squares dV/dP of the FE P-V curve it wrote, the set's C2 is kept, and the wall's
+    chain is the rubber chain scaled to 1/C1 (k_wj = k_j / (K_inf C1))."""
+    pytest.importorskip("felupe")
+    from hem_cli.tables import read_table
+
+    pset = load_params(ROOT / "configs" / "example-design-mount.yaml")  # Treloar's Ogden fit, a rubber chain
+    pv, piston = tmp_path / "pv.csv", tmp_path / "piston.csv"
+    options = dict(stroke="1mm", pressure_steps=2, steps=3, mesh="coarse", order=1, preload="300N", pv_csv=str(pv),
+                   piston_csv=str(piston))
+    made, written = command_and_step(
+        run, tmp_path, monkeypatch,
+        ["fe", "chamber", "configs/example-spring.yaml", *[w for k, v in options.items()
+                                                          for w in (f"--{k.replace('_', '-')}", str(v))]],
+        hem.steps.fe_chamber, pset, geometry="configs/example-spring.yaml", **options, before_step=lambda: [
+            (p, p.read_bytes()) for p in (pv, piston)])
+    assert made.provenance["command"] == ("hem fe chamber configs/example-spring.yaml --stroke 1mm --pressure-steps 2 "
+                                          f"--steps 3 --mesh coarse --order 1 --preload 300N --pv-csv {pv} --piston-csv {piston}")
+    table = read_table(str(pv))
+    p, v = table.get("pressure"), table.get("volume")
+    assert written.value("chamber.C1") == pytest.approx(np.polyfit(p, v, 1)[0], rel=1e-9)
+    assert written.value("chamber.C2") == pset.value("chamber.C2")  # a C2 this run does not measure is kept
+    assert made.quality.values["C2"] == {"kept": "from the input set"}
+    K_inf, k = pset.value("rubber.chain.K_inf"), np.asarray(pset.value("rubber.chain.k"))
+    np.testing.assert_allclose(written.value("chamber.C1_chain.k"), k / (K_inf * written.value("chamber.C1")),
+                               rtol=1e-12)
+    assert made.quality.passed and made.quality.values["preload"]["force"] == 300.0

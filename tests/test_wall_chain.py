@@ -292,7 +292,7 @@ def test_fe_chamber_derives_the_wall_chain_from_the_rubber_chain(run, tmp_path):
 def test_fe_chamber_wall_of_a_rubber_without_a_chain(run, tmp_path):
     """A viscous rubber: the static C1 by default, said (`wall_spectrum`); --wall-chain exits 3
     before any FE run, naming the option, and writes nothing."""
-    from hem_cli.cli.fe import wall_spectrum
+    from hem_cli.steps.fe_compliance import wall_spectrum
     from hem_cli.params import parse_params_text
 
     text = _FE_SET + "  Kr: 4e5 N/m\n  Br: 300 N*s/m\n"

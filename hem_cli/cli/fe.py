@@ -23,20 +23,15 @@ felupe is imported only inside the commands: `hem --help` and every other comman
 
 from __future__ import annotations
 
-import math
 from typing import Optional
 
 import typer
 
 from hem_cli.cli.common import (FormatOption, HemGroup, OutOption, ParamsOption, PlotOption, check_outputs,
-                                command_line, emit_set, inputs_of, read_input_set, render, stderr_console, warn)
+                                command_line, read_input_set, render, stderr_console)
 from hem_cli.cli.stiffness import AT_FREQUENCY_HELP, DAMPING_HELP, LOSS_ANGLE_HELP, LOSS_FACTOR_HELP
-from hem_cli.errors import InputError
-from hem_cli.steps.fe import (MAX_CUTBACKS, MAX_ELEMENTS, MAX_POINTS, MAX_STEPS, check_meshes, check_stroke,
-                              convergence_quality, convergence_warnings, default_csv, fe_quality, parse_mesh, write_csv)
-from hem_cli.steps.fe import check_steps as _steps, curves_path as _curves_path, describe as _describe
-from hem_cli.steps.fe import fe_options as _fe_kwargs, plot_scale as _plot_scale, positive_load as _positive_load
-from hem_cli.steps.fe import preload_of as _preload, preload_quality as _preload_quality
+from hem_cli.steps.fe import (MAX_CUTBACKS, MAX_ELEMENTS, MAX_POINTS, MAX_STEPS, check_meshes, check_steps,
+                              check_stroke, curves_path, default_csv, fe_options, parse_mesh, positive_load, write_csv)
 
 app = typer.Typer(cls=HemGroup, no_args_is_help=True,
                   help="Finite-element estimates from drawings: the rubber spring (felupe, axisymmetric): Ks, C1, Ap, also at a preload; "
@@ -87,7 +82,7 @@ def print_study(study: dict, units: dict) -> None:
 def _check_outputs(geometry: str, params, out, plot, csvs: dict) -> None:
     """check_outputs for an fe command: -o, --plot and its -curves image, and the CSVs (csvs:
     option -> (given path, default suffix), see default_csv)."""
-    outputs = {"-o/--out": out, "--plot": [plot, _curves_path(plot) if plot else None]}
+    outputs = {"-o/--out": out, "--plot": [plot, curves_path(plot) if plot else None]}
     for option, (given, suffix) in csvs.items():
         outputs[option if given else f"{option} (by default beside -o)"] = default_csv(out, given, suffix)
     check_outputs(outputs, {"GEOMETRY.yaml": geometry, "--params": params}, in_place="--params")
@@ -206,176 +201,18 @@ def fe_chamber_command(
 
       hem fe chamber configs/example-spring.yaml --params mount.yaml --pressure 0.1MPa --stroke 5mm -o mount.yaml
     """
-    from hem_cli.steps.compliance import (DEFAULT_C2_RATIO, PISTON_OPTIONS, c2_notes, compliance_method,
-                                            compliance_quality, keeps_c2, piston_quality, pressure_window,
-                                            summary_table)
-    from hem_cli.core.chamber import chamber_compliance, lower_compliance, piston_area
-    from hem_cli.params import entry, merge, provenance_record
-    from hem_cli.units import check_number
+    from hem_cli.steps.fe_compliance import fe_chamber
 
     _check_outputs(geometry, params, out, plot, {"--pv-csv": (pv_csv, "fe-pv"), "--piston-csv": (piston_csv, "fe-piston")})
-    p_max = _positive_load(pressure, "Pa", "--pressure", "50kPa")
-    x_max = _positive_load(stroke, "m", "--stroke", "4mm")
-    mesh_spec = parse_mesh(mesh)
-    _steps(pressure_steps, "--pressure-steps")
-    _steps(steps, "--steps")
-    kwargs = _fe_kwargs(bulk, max_cutbacks, order, levels)
-    if c2_ratio is not None:
-        check_number(c2_ratio, where="--c2-ratio", lo=0.0, lo_open=True)
-    ratio = DEFAULT_C2_RATIO if c2_ratio is None else c2_ratio
-    win, at_pa, md = pressure_window(window, at, min_displacement)
-    geom, mu, alpha, pset = _start(geometry, params, needs_cavity=True)
-    check_stroke(x_max, stroke, geom)
-    load, load_from = _preload(preload, pset)
-    spectrum, wall_note, remove = wall_spectrum(pset, wall_chain)
-    from hem_cli.fe.convergence import study_meshes
-    from hem_cli.fe.model import fe_chamber, static_deflection
-
-    meshes = study_meshes(geom, mesh_spec, levels) if convergence else [mesh_spec]
-    check_meshes(geom, meshes)
-    pv_path = default_csv(out, pv_csv, "fe-pv")
-    ap_path = default_csv(out, piston_csv, "fe-piston")
-    pv_source, ap_source = pv_path or f"{geometry} (FE P-V)", ap_path or f"{geometry} (FE piston)"
-    pvs, pistons, c1s, aps, x0 = [], [], [], [], 0.0
-    for m in meshes:
-        if load is not None:
-            x0, _ = static_deflection(geom, mu, alpha, load, mesh=m, steps=steps, **kwargs)
-        pv, piston = fe_chamber(geom, mu, alpha, pressure=p_max, stroke=x_max, mesh=m, steps=pressure_steps,
-                                piston_steps=steps, preload_displacement=x0, **kwargs)
-        pvs.append(pv)
-        pistons.append(piston)
-        c1s.append(chamber_compliance(pv.pressure, pv.volume, window=win, at=at_pa, source=pv_source))
-        try:
-            aps.append(piston_area(piston.displacement, piston.displaced_volume, min_displacement=md, source=ap_source))
-        except InputError as exc:
-            raise exc.renamed(PISTON_OPTIONS) from None
-    pv, piston, c1, ap = pvs[-1], pistons[-1], c1s[-1], aps[-1]
-    c2 = lower_compliance(c1.C, ratio)
-
-    study = None
-    if convergence:
-        study = {"C1": convergence_quality([c.C for c in c1s], pvs),
-                 "Ap": convergence_quality([a.Ap for a in aps], pistons)}
-    updates = {
-        "chamber.C1": entry(c1.C, "chamber.C1", stderr=c1.stderr),
-        "chamber.C2": entry(c2, "chamber.C2"),
-        "chamber.Ap": entry(ap.Ap, "chamber.Ap", stderr=ap.stderr),
-    }
-    kept = keeps_c2(pset, c2_ratio)
-    if kept:  # a C2 this run did not measure stays (--c2-ratio replaces it)
-        del updates["chamber.C2"]
-    wall = None
-    if spectrum is not None:
-        from hem_cli.core.wall import scaled_chain
-
-        wall = scaled_chain(c1.C, spectrum.K_inf, spectrum.k, spectrum.tau)
-        updates["chamber.C1_chain.k"] = entry(wall.k, "chamber.C1_chain.k")
-        updates["chamber.C1_chain.tau"] = entry(wall.tau, "chamber.C1_chain.tau")
-    disc = "; see quality.convergence" if study else "; run with --convergence"
-    uncertainty = {
-        "chamber.C1": "the stderr is the least-squares slope's over the FE P-V curve, not the discretisation error" + disc,
-        "chamber.C2": f"C2 = {ratio:g} x C1 of this run (--c2-ratio), no uncertainty",
-        "chamber.Ap": "the stderr is the spread of V/x over the FE piston steps, not the discretisation error" + disc,
-    }
-    if kept:
-        del uncertainty["chamber.C2"]
-    if wall is not None:
-        uncertainty["chamber.C1_chain"] = "the rubber chain's spectrum scaled to this run's C1: no uncertainty of its own"
-    quality = {
-        "r2": c1.r2, "nonlinearity": c1.nonlinearity,
-        "C1": compliance_quality(c1, pv_source),
-        "C2": {"kept": "from the input set"} if kept else {"ratio": ratio, "C1": c1.C},
-        "Ap": {**piston_quality(ap, ap_source), "force_route": _force_route(pv)},
-        "fe": {"pv": fe_quality(pv), "piston": fe_quality(piston)},
-    }
-    if load is not None:
-        quality["preload"] = _preload_quality(load, load_from, x0)
-    if study:
-        quality["convergence"] = study
-    warnings = list(pv.warnings) + list(piston.warnings) + list(c1.warnings) + list(ap.warnings)
-    warnings += c2_notes(pset, c2_ratio, not kept)
-    if wall is None and wall_note:
-        warnings.append(wall_note)
-    warnings += convergence_warnings(study) if study else []
-    extra = {}
-    if pv_path:
-        write_csv(pv_path, "pressure [kPa],volume [mm^3]", (pv.pressure * 1e-3, pv.volume * 1e9),
-                  f"{_describe(pv, geom)}; hem fe chamber, insert held, cavity pressurised; computed, not measured")
-    if ap_path:
-        write_csv(ap_path, "displacement [mm],volume [mm^3]", (piston.displacement * 1e3, piston.displaced_volume * 1e9),
-                  f"{_describe(piston, geom)}; hem fe chamber, insert moved at zero pressure, volume displaced; "
-                  "computed, not measured")
-    if pv_path or ap_path:
-        extra["data"] = inputs_of(pv_path, ap_path)
-    methods = [f"{_describe(pv, geom)}" + (f" (preload from {load_from})" if load is not None else ""),
-               f"P-V run 0..{p_max * 1e-3:.6g} kPa in {pressure_steps} steps, insert held; C1 " + compliance_method(c1, None),
-               f"piston run 0..{x_max * 1e3:.6g} mm in {steps} steps at zero pressure; Ap = mean of V_r/x_r over "
-               f"|x_r| >= {ap.min_displacement * 1e3:.6g} mm",
-               "C2 of the input set kept" if kept else f"C2 = {ratio:g} x C1 of this run"]
-    if wall is not None:
-        methods.append(wall_note)
-    record = provenance_record(
-        command_line(ctx),
-        inputs=inputs_of(geometry),
-        method="; ".join(methods),
-        quality=quality,
-        warnings=tuple(warnings),
-        uncertainty=uncertainty,
-        **extra,
-    )
-    result = merge(pset, updates, record=record, record_prefix="fe-chamber", remove=remove)
-    for w in warnings:
-        warn(w)
-    if study:
-        print_study(study, {"C1": ("mm^5/N", 1e15), "Ap": ("mm^2", 1e6)})
-    if plot:
-        from hem_cli.plots.chamber import plot_chamber
-        from hem_cli.plots.fe import plot_deformed
-
-        plot_deformed(pv, plot, scale=_plot_scale(pv, geom))
-        plot_chamber(c1, pv.pressure, pv.volume, ap, piston.displacement, piston.displaced_volume, _curves_path(plot))
-    emit_set(result, out=out, fmt=fmt, summary=lambda console: console.print(summary_table(c1, None, ap, updates)))
-
-
-_WALL_KEYS = ("chamber.C1_chain.k", "chamber.C1_chain.tau")
-
-
-def wall_spectrum(pset, wanted: Optional[bool]):
-    """(the rubber chain whose spectrum the wall takes, or None; the method or warning line; keys
-    to remove) for `hem fe chamber`: the set's rubber chain as the LP model takes it (its loss
-    angle applied where the set names one), which `core.wall.scaled_chain` scales to the FE C1.
-    wanted None: the chain where the set's rubber has one, else None; True: InputError where it
-    has none; False: None (the static C1). A C1_chain the set had is replaced, or removed where
-    none is derived (it belonged to another C1)."""
-    from hem_cli.params import rubber_chain, rubber_damping
-
-    had = [k for k in _WALL_KEYS if pset.has(k)]
-    dropped = " (the set's chamber.C1_chain, of another C1, dropped)" if had else ""
-    if wanted is False:
-        return None, ("--static-wall: the static C1" + dropped) if had else "", had
-    chain = rubber_chain(pset)
-    if chain is None:
-        form = rubber_damping(pset)
-        if wanted:
-            raise InputError(f"the set's rubber is {form}, not a Maxwell chain: no relaxation spectrum to give the wall",
-                             where="--wall-chain", hint="hem stiffness ... --loss-angle 4deg writes a rubber chain; "
-                             "or --static-wall")
-        return None, f"the wall keeps the static C1: the set's rubber is {form}, not a chain" + dropped, had
-    phi = pset.value("rubber.chain.loss_angle") if rubber_damping(pset) == "chain" else None
-    if phi is not None:
-        chain = chain.with_loss_angle(phi)
-    if not chain.K_inf > 0:
-        raise InputError("the rubber chain's K_inf is 0: no equilibrium stiffness to scale the wall's 1/C1 by",
-                         where="rubber.chain.K_inf", hint="--static-wall keeps the static C1")
-    note = (f"C1_chain: the rubber chain's {len(chain.k)} branches scaled to this C1 (core.wall.scaled_chain: "
-            f"k_wj = k_j / (K_inf C1), tau_j the rubber's; the wall's loss angle the rubber's, "
-            f"{math.degrees(math.atan2(chain.K_ref.imag, chain.K_ref.real)):.3g} deg at {chain.f_ref:g} Hz)")
-    return chain, note, []
-
-
-def _force_route(pv) -> float:
-    """Ap [m^2] by reciprocity: force on the held insert per chamber pressure (final step)."""
-    return float(pv.force[-1] / pv.pressure[-1])
+    result = fe_chamber(lambda: read_input_set(params), geometry=geometry, pressure=pressure, stroke=stroke,
+                        pressure_steps=pressure_steps, steps=steps, mesh=mesh, convergence=convergence, levels=levels,
+                        bulk=bulk, order=order, max_cutbacks=max_cutbacks, preload=preload,
+                        pv_csv=default_csv(out, pv_csv, "fe-pv"), piston_csv=default_csv(out, piston_csv, "fe-piston"),
+                        window=window, at=at, min_displacement=min_displacement, c2_ratio=c2_ratio,
+                        wall_chain=wall_chain, command=command_line(ctx))
+    study = result.detail[4]
+    render(result, out=out, fmt=fmt, plot=plot,
+           after_warnings=(lambda: print_study(study, {"C1": ("mm^5/N", 1e15), "Ap": ("mm^2", 1e6)})) if study else None)
 
 
 # ------------------------------------------------------------- hem fe track / decoupler (scikit-fem)
@@ -504,12 +341,12 @@ def fe_preload_command(
     check_outputs({"--csv": csv, "--plot": plot}, {"GEOMETRY.yaml": geometry, "--params": params})
     lo, hi = parse_option_range(preload, "N", where="--preload", example="0:2000N")
     check_count(points, where="--points", lo=2, hi=MAX_PRELOADS)
-    p_max = _positive_load(pressure, "Pa", "--pressure", "50kPa")
-    x_max = _positive_load(stroke, "m", "--stroke", "4mm")
+    p_max = positive_load(pressure, "Pa", "--pressure", "50kPa")
+    x_max = positive_load(stroke, "m", "--stroke", "4mm")
     mesh_spec = parse_mesh(mesh)
-    _steps(steps, "--steps")
-    _steps(pressure_steps, "--pressure-steps")
-    kwargs = _fe_kwargs(bulk, max_cutbacks, order, 2)
+    check_steps(steps, "--steps")
+    check_steps(pressure_steps, "--pressure-steps")
+    kwargs = fe_options(bulk, max_cutbacks, order, 2)
     geom, mu, alpha, pset = _start(geometry, params, needs_cavity=True)
     check_stroke(x_max, stroke, geom)
     check_meshes(geom, [mesh_spec])

@@ -49,9 +49,11 @@ STEPS = {"fit-ogden": ("fit_ogden", "fit-ogden"), "stiffness": ("stiffness", "st
          "chamber": ("chamber", "chamber"),
          "identify inertia-track": ("identify_track", "identify inertia-track (--strict)"),
          "identify decoupler": ("identify_decoupler", "identify decoupler (--strict)"),
-         "calibrate": ("calibrate", None), "fe stiffness": ("fe_stiffness", None),
+         "calibrate": ("calibrate", None), "fe stiffness": ("fe_stiffness", None), "fe chamber": ("fe_chamber", None),
          "fe track": ("fe_track", None), "fe decoupler": ("fe_decoupler", None)}
 OUTPUT_OPTIONS = ("params", "out", "fmt", "plot")
+# the CSVs a step writes beside its -o set unless told where: (command) -> (option, its suffix)
+BESIDE = {"fe stiffness": (("csv", "fe-stiffness"),), "fe chamber": (("pv_csv", "fe-pv"), ("piston_csv", "fe-piston"))}
 
 
 def _labelled(label: str):
@@ -93,9 +95,6 @@ def _run_step(step, mount: Path, png: Path | None, label: str) -> None:
         ctx = command.make_context(f"hem {step.command}", argv)
         previous, State.argv = State.argv, [*step.command.split(), *argv]
         try:
-            if step.command not in STEPS or getattr(steps, STEPS[step.command][0], None) is None:
-                _invoke(ctx, mount, png)  # a step without its library function yet: the command itself
-                return
             name, gate = STEPS[step.command]
             options = {k: v for k, v in ctx.params.items() if k not in OUTPUT_OPTIONS}
             extra = _render_options(step.command, options)
@@ -121,20 +120,14 @@ def _render_options(command: str, options: dict):
 
 def _files_beside(command: str, options: dict, mount: Path, png: Path | None) -> None:
     """The files a command writes beside its -o set unless told where (`hem fe stiffness`: the
-    FE curve as mount-fe-stiffness.csv), and the curves a plot needs: set in `options`."""
-    if command == "fe stiffness":
-        from hem_cli.steps.fe import default_csv
+    FE curve as mount-fe-stiffness.csv; `hem fe chamber`: mount-fe-pv.csv and mount-fe-piston.csv),
+    and the curves a plot needs: set in `options`."""
+    from hem_cli.steps.fe import default_csv
 
-        options["csv"] = default_csv(str(mount), options.get("csv"), "fe-stiffness")
+    for option, suffix in BESIDE.get(command, ()):
+        options[option] = default_csv(str(mount), options.get(option), suffix)
     if command == "fe track":
         options["curves"] = png is not None
-
-
-def _invoke(ctx, mount: Path, png: Path | None) -> None:
-    """The command of a step that has no library function: its callback, on the set in `mount`."""
-    ctx.params.update({"params": str(mount), "out": str(mount)}, **({"plot": str(png)} if png else {}))
-    with ctx:
-        ctx.command.invoke(ctx)
 
 
 def _sweep(mount: Path, words, csv: Path, png: Path | None, label: str) -> None:

@@ -15,6 +15,7 @@ _STEPS = {
     "identify_track": "hem_cli.steps.identification", "identify_decoupler": "hem_cli.steps.identification",
     "calibrate": "hem_cli.steps.calibration",
     "fe_stiffness": "hem_cli.steps.fe", "fe_track": "hem_cli.steps.fe", "fe_decoupler": "hem_cli.steps.fe",
+    "fe_chamber": "hem_cli.steps.fe_compliance",
     "StepResult": "hem_cli.steps.result", "Quality": "hem_cli.steps.result",
 }
 
