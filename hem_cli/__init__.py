@@ -8,6 +8,9 @@ The library behind the `hem` commands, for notebooks and design studies (SI unit
     rig = hem.stepped_sweep(params, [5, 10, 20], [1e-3], hem.Protocol(dwell=20, measure=5))
     print(result.K_dyn, result.loss_angle, result.state)
 
+    mount = hem.mount_of(hem.load_params("out/mount.yaml"))     # with its preload's static pressure
+    settled = hem.Settled(hem.OrbitOptions(rtol=1e-9)).run(mount, [5, 10, 20], [1e-3])   # the same, as an object
+
     s = hem.steps.fit_ogden(None, uniaxial="data/treloar1944_uniaxial.csv")   # a step of the chain
     hem.write_params(s.params, "mount.yaml")
 
@@ -26,6 +29,11 @@ _PUBLIC = {
     # the steps of the chain (ParameterSet in, StepResult out) and the whole chain from a config
     "steps": "hem_cli", "StepResult": "hem_cli.steps.result", "Quality": "hem_cli.steps.result",
     "pipeline": "hem_cli.cli.pipeline", "PipelineResult": "hem_cli.cli.pipeline",
+    # a mount with its operating conditions, and the experiments run on it (each .run(mount, frequencies, amplitudes))
+    "Mount": "hem_cli.core.mount", "mount_of": "hem_cli.params",
+    "Experiment": "hem_cli.core.experiments", "Settled": "hem_cli.core.experiments",
+    "Stepped": "hem_cli.core.experiments", "Linear": "hem_cli.core.experiments",
+    "OrbitOptions": "hem_cli.core.orbits", "State": "hem_cli.core.orbits",
     # predictions
     "sweep": "hem_cli.core.sweep", "simulate": "hem_cli.core.sweep", "SweepResult": "hem_cli.core.sweep",
     "History": "hem_cli.core.sweep", "STATES": "hem_cli.core.sweep",
@@ -41,6 +49,8 @@ _PUBLIC = {
     "impedance_spectrum": "hem_cli.core.impedance", "ImpedanceSpectrum": "hem_cli.core.impedance",
     # calibration against a measured sweep
     "calibrate": "hem_cli.core.calibrate", "SteppedModel": "hem_cli.core.calibrate",
+    "CalibrationModel": "hem_cli.core.calibration_models", "SweepModel": "hem_cli.core.calibration_models",
+    "Estimate": "hem_cli.core.fitstats",
     "MeasuredSweep": "hem_cli.core.compare", "measured_sweep": "hem_cli.core.compare",
     "read_measured": "hem_cli.io.sweep_csv",
     "noise_floor": "hem_cli.core.compare",

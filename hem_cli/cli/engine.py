@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import sys
 from typing import Optional
 
 import typer
@@ -52,7 +51,8 @@ def engine_of(pset, model, mass: str, force: str):
     return Engine(mass=m, force=F0, Ks=float(Ks))
 
 
-def _preload_note(pset, engine) -> None:
+def preload_note(pset, engine) -> None:
+    """The warning that the set's mount.preload is not used: with --mass the preload is m g."""
     preload = pset.value("mount.preload", 0.0)
     W = engine.mass * engine.g
     if preload and abs(preload - W) > 0.01 * W:
@@ -66,51 +66,33 @@ def _header(engine, result, what: str) -> str:
             f"static pressure {result.static_pressure / 1e3:.6g} kPa")
 
 
-def forced_sweep_command(pset, model, engine, freqs, *, linear: bool, out, fmt: str, plot, title: str,
-                         vapour: float) -> None:
-    """The sweep with the mass: CSV (or JSON, or a table on a terminal), the plot, exit 4 where
-    a point did not converge."""
+def forced_sweep_command(mount, engine, freqs, *, linear: bool, out, fmt: str, plot, title: str) -> None:
+    """The sweep of the `core.mount.Mount` with the mass: CSV (or JSON, or a table on a
+    terminal), the plot, exit 4 where a point did not converge. The static state is the mass's
+    (m g), so of the mount's conditions only its vapour pressure is used."""
     from hem_cli.core.engine import forced_sweep
     from hem_cli.io.forced_csv import FORCED_COLUMNS, forced_csv, forced_rows
 
-    _preload_note(pset, engine)
-    result = forced_sweep(model, engine, freqs, linear=linear)
+    from hem_cli.cli.render import json_rows, output_format
+
+    result = forced_sweep(mount.params, engine, freqs, linear=linear)
     for w in result.warnings:
         warn(w)
-    rows = forced_rows(result, vapour)
-    boil = [r[0] for r in rows if r[-1]]
-    if boil:
-        warn(f"cavitation: the upper chamber's absolute pressure falls below the fluid's vapour pressure "
-             f"{vapour / 1e3:.3g} kPa at {len(boil)} frequencies ({', '.join(f'{f:.4g} Hz' for f in boil[:6])}), where "
-             "the LP model's incompressible fluid does not hold")
+    rows = forced_rows(result, mount.vapour_pressure)
+    _cavitation_warning(rows, mount.vapour_pressure)
     if plot:
         from hem_cli.plots.transmissibility import plot_transmissibility
 
-        reference = None if linear else forced_sweep(model, engine, freqs, linear=True)
+        reference = None if linear else forced_sweep(mount.params, engine, freqs, linear=True)
         plot_transmissibility(result, plot, title=title, linear=reference)
-    resolved = fmt
-    if fmt == "auto":
-        resolved = "csv" if (out and out != "-") or not sys.stdout.isatty() else "table"
+    resolved = output_format(fmt, out)
     if resolved == "json":
-        import json
-
-        doc = [{c: None if v != v else v for c, v in zip(FORCED_COLUMNS, r)} for r in rows]
-        write_text_result(json.dumps(doc, indent=1) + "\n", out)
+        write_text_result(json_rows(FORCED_COLUMNS, rows), out)
     elif resolved == "table" and not out:
-        from rich import box
         from rich.console import Console
-        from rich.markup import escape
-        from rich.table import Table
 
-        table = Table(box=box.SIMPLE_HEAD, pad_edge=False, title=f"{title}: {engine.mass:g} kg, {engine.force:g} N peak, static deflection "
-                            f"{result.static_deflection * 1e3:.4g} mm")
-        keep = {0: "f\n[Hz]", 4: "|T|\n[-]", 5: "phase T\n[deg]", 6: "|X1|\n[mm]", 7: "phase X1\n[deg]",
-                9: "Kd\n[N/mm]", 10: "loss\n[deg]", 15: "state", 16: "conv."}
-        for name in keep.values():
-            table.add_column(escape(name), justify="right", no_wrap=True)
-        for r in rows:
-            table.add_row(*(f"{r[k]:.4g}" if isinstance(r[k], float) else str(r[k]).lower() for k in keep))
-        Console().print(table)
+        Console().print(_forced_table(rows, f"{title}: {engine.mass:g} kg, {engine.force:g} N peak, static deflection "
+                                            f"{result.static_deflection * 1e3:.4g} mm"))
     else:
         write_text_result(forced_csv(rows, _header(engine, result, "sweep")), out)
     bad = [i for i, r in enumerate(rows) if not r[16]]
@@ -119,15 +101,38 @@ def forced_sweep_command(pset, model, engine, freqs, *, linear: bool, out, fmt: 
                              where="sweep", hint="their residual column says how far from periodic they are")
 
 
+def _cavitation_warning(rows, vapour: float) -> None:
+    boil = [r[0] for r in rows if r[-1]]
+    if boil:
+        warn(f"cavitation: the upper chamber's absolute pressure falls below the fluid's vapour pressure "
+             f"{vapour / 1e3:.3g} kPa at {len(boil)} frequencies ({', '.join(f'{f:.4g} Hz' for f in boil[:6])}), where "
+             "the LP model's incompressible fluid does not hold")
+
+
+def _forced_table(rows, title: str):
+    """The forced sweep's main columns as a table for a terminal."""
+    from rich import box
+    from rich.markup import escape
+    from rich.table import Table
+
+    table = Table(box=box.SIMPLE_HEAD, pad_edge=False, title=title)
+    keep = {0: "f\n[Hz]", 4: "|T|\n[-]", 5: "phase T\n[deg]", 6: "|X1|\n[mm]", 7: "phase X1\n[deg]",
+            9: "Kd\n[N/mm]", 10: "loss\n[deg]", 15: "state", 16: "conv."}
+    for name in keep.values():
+        table.add_column(escape(name), justify="right", no_wrap=True)
+    for r in rows:
+        table.add_row(*(f"{r[k]:.4g}" if isinstance(r[k], float) else str(r[k]).lower() for k in keep))
+    return table
+
+
 HISTORY_COLUMNS = ("time [s]", "x [mm]", "F [N]", "Fe [N]", "P1 [kPa]", "P2 [kPa]", "Qi [cm^3/s]", "Qd [cm^3/s]",
                    "xd [mm]")
 
 
-def forced_simulate_command(pset, model, engine, f: float, cycles: int, out, plot) -> None:
-    """Time histories of the mass on the mount over `cycles` steady periods."""
+def forced_simulate_command(model, engine, f: float, cycles: int, out, plot) -> None:
+    """Time histories of the mass on the mount (`model`, the LPParams) over `cycles` steady periods."""
     from hem_cli.core.engine import forced_simulate
 
-    _preload_note(pset, engine)
     h = forced_simulate(model, engine, f, cycles=cycles)
     p = h.point
     for w in p.warnings:
@@ -152,5 +157,5 @@ def forced_simulate_command(pset, model, engine, f: float, cycles: int, out, plo
                              where="simulate")
 
 
-__all__ = ["MassOption", "ForceOption", "engine_wanted", "engine_of", "forced_sweep_command",
+__all__ = ["MassOption", "ForceOption", "engine_wanted", "engine_of", "preload_note", "forced_sweep_command",
            "forced_simulate_command"]

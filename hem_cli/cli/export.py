@@ -13,7 +13,7 @@ from typing import List, Optional
 import typer
 
 from hem_cli.cli.common import HemGroup, check_outputs, inputs_of, warn, write_text_result
-from hem_cli.cli.lp_input import load_model
+from hem_cli.cli.lp_input import load_model, load_mount
 from hem_cli.cli.sweep_checks import outside_validated_range, unconverged_error
 from hem_cli.errors import InputError
 from hem_cli.io.sweep_csv import MAX_POINTS, sweep_csv, sweep_rows
@@ -76,14 +76,14 @@ def table_command(
     import json
 
     from hem_cli.export.table import stiffness_table
-    from hem_cli.params import cavitation_conditions, provenance_record
+    from hem_cli.params import provenance_record
 
     check_outputs({"-o/--out": out, "--json": json_out}, {"PARAMS": params})
     amplitude = list(amplitude or ["0.05:2mm"])
     freqs, amps = _grid(freq, points, spacing, amplitude, amplitude_points)
-    pset, model = load_model(params)
+    _, mount = load_mount(params)
     outside_validated_range(freqs)
-    table = stiffness_table(model, freqs, amps)
+    table = stiffness_table(mount.params, freqs, amps)
     for w in table.result.warnings:
         warn(w)
     command = sweep_command_line(params, freq, points, spacing, amplitude, amplitude_points)
@@ -95,7 +95,8 @@ def table_command(
         record = provenance_record(_this_command(), inputs=inputs_of(params), method=table.result.method)
         doc = table.to_document(sweep_commands=[command], provenance=record)
         write_atomic(json_out, json.dumps(doc, indent=1) + "\n")
-    write_text_result(sweep_csv(sweep_rows(table.result, *cavitation_conditions(pset), model.cavitation is not None), header), out)
+    rows = sweep_rows(table.result, mount.static_pressure, mount.vapour_pressure, mount.cavitation_modelled)
+    write_text_result(sweep_csv(rows, header), out)
     error = unconverged_error(table.result)
     if error:
         raise error
@@ -157,7 +158,7 @@ def nastran_command(
     freqs, amps = _grid(freq, points, spacing, amplitude, amplitude_points)
     check_frequencies(freqs)
     check_choices(amps.size, damping=damping.value, component=component, pid=pid, table_id=table_id)
-    pset, model = load_model(params)
+    _, model = load_model(params)
     outside_validated_range(freqs)
     table = stiffness_table(model, freqs, amps)
     for w in table.result.warnings:
@@ -229,7 +230,7 @@ def ss_command(
     amps = parse_amplitudes(amplitude)
     lo, hi = parse_frequency_range(band, where="--band")
     check_count(points, where="--points", lo=8, hi=2000)
-    pset, model = load_model(params)
+    _, model = load_model(params)
     outside_validated_range([lo, hi])
     fits = [state_space_model(model, float(a), band_hz=(lo, hi), points=points) for a in amps]
     record = provenance_record(_this_command(), inputs=inputs_of(params), method=fits[0].method.split("; order")[0])

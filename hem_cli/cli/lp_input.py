@@ -1,5 +1,7 @@
-"""The LP model a command runs, from its parameter set: loaded and validated, and what
-`--linear` leaves out of it (`steps.calibration.linear_drop_warning`). Used by `hem sweep`, `hem simulate` and `hem calibrate`."""
+"""The LP model a command runs, from its parameter set: loaded and validated (`load_model`), with
+its operating conditions as a `core.mount.Mount` (`load_mount`). Used by `hem sweep`, `hem
+simulate`, `hem calibrate` and `hem export`; what `--linear` leaves out of it is
+`steps.calibration.linear_drop_warning`."""
 
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ def mount_name(pset, path: str) -> str:
 
 
 def load_model(path: str):
+    """(the set at `path`, its `LPParams`), validated (errors name `path`)."""
     from hem_cli.params import lp_params
     from hem_cli.core.lp_model import validate_params
 
@@ -22,3 +25,19 @@ def load_model(path: str):
     params = lp_params(pset)
     validate_params(params, source=path)
     return pset, params
+
+
+def load_mount(path: str):
+    """(the set at `path`, its `Mount`): the validated LP parameters (`load_model`) with the set's
+    operating conditions (`mount_of_model`)."""
+    pset, params = load_model(path)
+    return pset, mount_of_model(pset, params)
+
+
+def mount_of_model(pset, params):
+    """The `core.mount.Mount` of the LP parameters `params` of `pset`: with the static pressure
+    under the set's mount.preload and the fluid's vapour pressure (`params.cavitation_conditions`)."""
+    from hem_cli.core.mount import Mount
+    from hem_cli.params import cavitation_conditions
+
+    return Mount(params, *cavitation_conditions(pset))

@@ -315,29 +315,39 @@ def _staging(plan: Plan, folder: Path) -> Path:
                          hint="give a folder of its own, e.g. --out out")
     partial, replaced = _partial(real), _replaced(real)
     for place in (real, partial, replaced):
-        for name, value in _plan_paths(plan):
-            if place == Path(os.path.realpath(value)) or place in Path(os.path.realpath(value)).parents:
-                raise InputError(f"{value} ({name}) lies in {place.name}/, which a run replaces", where="--out",
-                                 hint="keep the inputs outside the output folder, or choose another --out")
-        if place.is_symlink() or (os.path.lexists(place) and not place.is_dir()):
-            raise InputError(f"{place} is a {'symbolic link' if place.is_symlink() else 'file'}, where a run "
-                             "makes its folder", where="--out", hint="move it away, or choose another --out")
-        entries = list(os.scandir(place)) if place.is_dir() else []
-        links = sorted(e.name for e in entries if e.is_symlink())
-        if links:
-            raise InputError(f"{place.name}/{links[0]} is a symbolic link; a run replaces the whole folder and "
-                             "writes no link", where="--out", hint="move the link away, or choose another --out")
-        foreign = sorted(e.name for e in entries if not (e.is_file(follow_symlinks=False) and OWN_FILES.fullmatch(e.name)))
-        if foreign:
-            raise InputError(f"{place.name}/ holds files hem pipeline does not write ({', '.join(foreign[:3])}"
-                             f"{', ...' if len(foreign) > 3 else ''}); a run replaces the whole folder", where="--out",
-                             hint="choose a new or empty folder, or move those files away")
+        _refuse_inputs_in(place, plan)
+        _refuse_foreign(place)
     for stale in (partial, replaced):
         if stale.exists():
             shutil.rmtree(stale)
     real.parent.mkdir(parents=True, exist_ok=True)
     partial.mkdir()
     return partial
+
+
+def _refuse_inputs_in(place: Path, plan: Plan) -> None:
+    """InputError where an input of the plan (or a word of its steps) lies in `place`."""
+    for name, value in _plan_paths(plan):
+        if place == Path(os.path.realpath(value)) or place in Path(os.path.realpath(value)).parents:
+            raise InputError(f"{value} ({name}) lies in {place.name}/, which a run replaces", where="--out",
+                             hint="keep the inputs outside the output folder, or choose another --out")
+
+
+def _refuse_foreign(place: Path) -> None:
+    """InputError where `place` is a link or a file, or holds a link or a file a run does not write."""
+    if place.is_symlink() or (os.path.lexists(place) and not place.is_dir()):
+        raise InputError(f"{place} is a {'symbolic link' if place.is_symlink() else 'file'}, where a run "
+                         "makes its folder", where="--out", hint="move it away, or choose another --out")
+    entries = list(os.scandir(place)) if place.is_dir() else []
+    links = sorted(e.name for e in entries if e.is_symlink())
+    if links:
+        raise InputError(f"{place.name}/{links[0]} is a symbolic link; a run replaces the whole folder and "
+                         "writes no link", where="--out", hint="move the link away, or choose another --out")
+    foreign = sorted(e.name for e in entries if not (e.is_file(follow_symlinks=False) and OWN_FILES.fullmatch(e.name)))
+    if foreign:
+        raise InputError(f"{place.name}/ holds files hem pipeline does not write ({', '.join(foreign[:3])}"
+                         f"{', ...' if len(foreign) > 3 else ''}); a run replaces the whole folder", where="--out",
+                         hint="choose a new or empty folder, or move those files away")
 
 
 def _partial(real: Path) -> Path:

@@ -125,3 +125,20 @@ def sweep_table(rows, title: str, width: int):
     for row in rows:
         table.add_row(*(cell(row) for _, cell in chosen))
     return table
+
+
+def output_format(fmt: str, out) -> str:
+    """The format of a command's rows: `fmt` ("csv", "json", "table"), or for "auto" CSV to a
+    file or a pipe and a table on a terminal."""
+    import sys
+
+    if fmt != "auto":
+        return fmt
+    return "csv" if (out and out != "-") or not sys.stdout.isatty() else "table"
+
+
+def json_rows(columns, rows) -> str:
+    """The rows as a JSON list of {column: value} (strict JSON: NaN written as null)."""
+    import json
+
+    return json.dumps([{c: None if v != v else v for c, v in zip(columns, r)} for r in rows], indent=1) + "\n"

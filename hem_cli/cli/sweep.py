@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-import sys
 from enum import Enum
 from typing import List, Optional
 
 import typer
 
 from hem_cli.cli.common import PlotOption, check_outputs, warn, write_text_result
-from hem_cli.cli.engine import ForceOption, MassOption, engine_of, engine_wanted, forced_simulate_command, forced_sweep_command
-from hem_cli.cli.lp_input import load_model, mount_name
+from hem_cli.cli.engine import (ForceOption, MassOption, engine_of, engine_wanted, forced_simulate_command,
+                                forced_sweep_command, preload_note)
+from hem_cli.cli.lp_input import load_model, load_mount, mount_name, mount_of_model
+from hem_cli.cli.render import json_rows, output_format
 from hem_cli.cli.protocol_options import (DirectionOption, DwellOption, DwellTimeOption, MeasureOption,
                                           ProtocolOption, StartOffsetOption)
 from hem_cli.cli.sweep_checks import outside_validated_range, unconverged_error
@@ -87,8 +88,6 @@ def sweep_command(
     Engine on the mount: hem sweep mount.yaml --mass 60kg --force 100N --freq 2:50 --points 40 -o engine.csv --plot engine.png
     """
     from hem_cli.core.experiments import experiment_of
-    from hem_cli.core.mount import Mount
-    from hem_cli.params import cavitation_conditions
 
     check_outputs({"-o/--out": out, "--plot": plot}, {"PARAMS": params, "--measured": measured})
     forced = engine_wanted(mass, force, {"--amplitude": amplitude, "--measured": measured,
@@ -96,77 +95,98 @@ def sweep_command(
                                          "--direction": direction, "--dwell": dwell, "--dwell-time": dwell_time,
                                          "--measure": measure, "--start-offset": start_offset})
     if forced:
-        freqs = parse_frequencies(freq, points, spacing)
-        pset, model = load_model(params)
-        engine = engine_of(pset, model, mass, force)
-        _, vapour = cavitation_conditions(pset)
-        outside_validated_range(freqs)
-        dropped = linear_drop_warning(model) if linear else None
-        if dropped:
-            warn(dropped)
-        forced_sweep_command(pset, model, engine, freqs, linear=linear, out=out, fmt=fmt.value, plot=plot,
-                             title=mount_name(pset, params), vapour=vapour)
+        _forced_sweep(params, parse_frequencies(freq, points, spacing), mass, force, linear=linear, out=out,
+                      fmt=fmt.value, plot=plot)
         return
     rig = protocol_of(protocol, direction, dwell, dwell_time, measure, start_offset)
     experiment = experiment_of(linear, rig)
+    freqs, amps = _grid(freq, points, spacing, amplitude, amplitude_points)
+    measured_sweep = read_measured(measured) if measured else None
+    pset, mount = load_mount(params)
+    outside_validated_range(freqs)  # a warning, once the input is known to be good
+    _warn_linear(mount, linear)
+    with length_named_as_typed(rig, dwell, dwell_time, measure, float(freqs.max())):
+        result = experiment.run(mount, freqs, amps)
+    rows = _rows(result, mount)
+    if plot:  # the plot first, the result last: a failure leaves no result without its plot
+        from hem_cli.plots.sweep import plot_sweep
+
+        plot_sweep(result, plot, measured=measured_sweep, direction=None if rig is None else rig.direction,
+                   title=mount_name(pset, params), cavitation=[row[-1] for row in rows])
+    _write_rows(rows, fmt.value, out, f"sweep of {params} ({result.method})", None if rig is None else protocol_line(rig))
+    if measured_sweep is not None:
+        _compare(mount, measured_sweep, experiment, measured)
+    error = unconverged_error(result)
+    if error:
+        raise error
+
+
+def _grid(freq: str, points: int, spacing: Spacing, amplitude, amplitude_points: int):
+    """The sweep's frequencies and amplitudes (default 1 mm and 0.1 mm), at most MAX_POINTS points."""
     freqs = parse_frequencies(freq, points, spacing)
     amps = parse_amplitudes(amplitude or ["1mm", "0.1mm"], amplitude_points)
     if freqs.size * amps.size > MAX_POINTS:
         raise InputError(f"{freqs.size} frequencies x {amps.size} amplitudes = {freqs.size * amps.size} points; "
                          f"at most {MAX_POINTS} in one sweep", where="--points" if freqs.size > amps.size else "--amplitude-points",
                          hint="split the sweep into several runs")
-    measured_sweep = read_measured(measured) if measured else None
-    pset, model = load_model(params)
-    mount = Mount(model, *cavitation_conditions(pset))
-    outside_validated_range(freqs)  # a warning, once the input is known to be good
-    dropped = linear_drop_warning(model) if linear else None
+    return freqs, amps
+
+
+def _warn_linear(mount, linear: bool) -> None:
+    """--linear on a set that is not linear: the warning naming what it drops."""
+    dropped = linear_drop_warning(mount.params) if linear else None
     if dropped:
         warn(dropped)
-    with length_named_as_typed(rig, dwell, dwell_time, measure, float(freqs.max())):
-        result = experiment.run(mount, freqs, amps)
+
+
+def _rows(result, mount) -> list:
+    """The sweep CSV's rows of a result (`io.sweep_csv.sweep_rows`), its warnings and the
+    cavitation warning said."""
     for w in result.warnings:
         warn(w)
     rows = sweep_rows(result, mount.static_pressure, mount.vapour_pressure, mount.cavitation_modelled)
     cavitation = cavitation_warning(rows, mount.vapour_pressure, mount.cavitation_modelled)
     if cavitation:
         warn(cavitation)
-    if plot:  # the plot first, the result last: a failure leaves no result without its plot
-        from hem_cli.plots.sweep import plot_sweep
+    return rows
 
-        plot_sweep(result, plot, measured=measured_sweep, direction=None if rig is None else rig.direction,
-                   title=mount_name(pset, params), cavitation=[row[-1] for row in rows])
-    resolved = fmt
-    if fmt == TableFormat.auto:
-        resolved = TableFormat.csv if (out and out != "-") or not sys.stdout.isatty() else TableFormat.table
-    if resolved == TableFormat.json:
-        import json
 
-        doc = [{c: None if v != v else v for c, v in zip(SWEEP_COLUMNS, r)} for r in rows]  # strict JSON: nan -> null
-        write_text_result(json.dumps(doc, indent=1) + "\n", out)
-    elif resolved == TableFormat.table and not out:
+def _write_rows(rows, fmt: str, out, title: str, protocol_text) -> None:
+    """The rows to `out` or stdout: CSV (with the protocol line), JSON, or a table on a terminal."""
+    resolved = output_format(fmt, out)
+    if resolved == "json":
+        write_text_result(json_rows(SWEEP_COLUMNS, rows), out)
+    elif resolved == "table" and not out:
         from rich.console import Console
 
         from hem_cli.cli.render import sweep_table
 
         console = Console()
-        console.print(sweep_table(rows, f"sweep of {params} ({result.method})", console.width))
+        console.print(sweep_table(rows, title, console.width))
     else:
-        write_text_result(sweep_csv(rows, None if rig is None else protocol_line(rig)), out)
+        write_text_result(sweep_csv(rows, protocol_text), out)
 
-    comparison = None
-    if measured_sweep is not None:
-        from hem_cli.core.compare import model_at, sweep_errors
 
-        K_model = model_at(mount, measured_sweep, experiment).K
-        comparison = sweep_errors(K_model, measured_sweep)
-        from hem_cli.cli.common import stderr_console
+def _compare(mount, measured_sweep, experiment, measured: str) -> None:
+    """The model against --measured: the errors per amplitude on stderr."""
+    from hem_cli.cli.common import stderr_console
+    from hem_cli.cli.render import errors_table
+    from hem_cli.core.compare import model_at, sweep_errors
 
-        from hem_cli.cli.render import errors_table
+    K_model = model_at(mount, measured_sweep, experiment).K
+    stderr_console().print(errors_table(sweep_errors(K_model, measured_sweep), f"model vs {measured}"))
 
-        stderr_console().print(errors_table(comparison, f"model vs {measured}"))
-    error = unconverged_error(result)
-    if error:
-        raise error
+
+def _forced_sweep(params: str, freqs, mass: str, force: str, *, linear: bool, out, fmt: str, plot) -> None:
+    """`hem sweep --mass --force`: the engine on the mount (`cli.engine.forced_sweep_command`)."""
+    pset, model = load_model(params)
+    engine = engine_of(pset, model, mass, force)
+    mount = mount_of_model(pset, model)  # its vapour pressure; the static state is the mass's
+    outside_validated_range(freqs)
+    _warn_linear(mount, linear)
+    preload_note(pset, engine)
+    forced_sweep_command(mount, engine, freqs, linear=linear, out=out, fmt=fmt, plot=plot,
+                         title=mount_name(pset, params))
 
 
 def simulate_command(
@@ -196,7 +216,6 @@ def simulate_command(
     """
     from hem_cli.core.cavitation import absolute_minimum, cavity_pressure
     from hem_cli.core.sweep import simulate
-    from hem_cli.params import cavitation_conditions
     from hem_cli.units import check_count, parse_frequency
 
     check_outputs({"-o/--out": out, "--plot": plot}, {"PARAMS": params})
@@ -206,7 +225,8 @@ def simulate_command(
         pset, model = load_model(params)
         engine = engine_of(pset, model, mass, force)
         outside_validated_range([f])
-        forced_simulate_command(pset, model, engine, f, cycles, out, plot)
+        preload_note(pset, engine)
+        forced_simulate_command(model, engine, f, cycles, out, plot)
         return
     amplitude = amplitude or "1mm"
     X = parse_amplitudes([amplitude])
@@ -214,14 +234,14 @@ def simulate_command(
         raise InputError(f"'{amplitude}': simulate takes one amplitude", where="--amplitude",
                          hint="write e.g. --amplitude 1mm; hem sweep takes ranges")
     X = float(X[0])
-    pset, model = load_model(params)
-    p_static, vapour = cavitation_conditions(pset)
+    pset, mount = load_mount(params)
+    p_static, vapour = mount.static_pressure, mount.vapour_pressure
     outside_validated_range([f])
-    history = simulate(model, f, X, cycles=cycles)
+    history = simulate(mount.params, f, X, cycles=cycles)
     for w in history.warnings:
         warn(w)
     lowest = absolute_minimum(history.P1.min(), p_static)
-    if model.cavitation is not None:
+    if mount.cavitation_modelled:
         if lowest < cavity_pressure(vapour, p_static):
             warn(f"cavitation: the upper chamber's gas-vapour bubble grows to over ten times its volume at rest (absolute "
                  f"pressure down to {lowest / 1e3:.4g} kPa, vapour pressure {vapour / 1e3:.3g} kPa), modelled "
@@ -241,7 +261,8 @@ def simulate_command(
 
         from hem_cli.core.cavitation import ATMOSPHERE
 
-        plot_history(history, plot, gap=None if model.decoupler is None else model.decoupler.gap,
+        decoupler = mount.params.decoupler
+        plot_history(history, plot, gap=None if decoupler is None else decoupler.gap,
                      vapour_level=vapour - ATMOSPHERE - p_static)
     write_text_result("\n".join(lines) + "\n", out)
     if not history.converged:
