@@ -1,6 +1,8 @@
 """The example mount from its drawing: `hem pipeline configs/example-design.yaml` (every LP parameter
 by `hem fe`, no rig record), the plan's `drawing:` and report.md's table of drawing against the set."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -100,6 +102,13 @@ def test_design_pipeline_derives_every_lp_parameter_from_the_drawing(design_run)
         assert not any(i["path"].startswith("data/") for i in record.get("inputs", [])), key
     report = (out / "report.md").read_text()
     assert "## Design targets" in report and "FAIL" not in report and "CAVITATION" not in report
+    # the FE curves the steps wrote are recorded where they are once the run is done (not in the
+    # staging folder, which is gone), with the digest of the file there
+    written = [d for r in pset.provenance.values() for d in r.get("data", [])]
+    assert {Path(d["path"]).name for d in written} == {"mount-fe-pv.csv", "mount-fe-piston.csv", "mount-fe-stiffness.csv"}
+    for d in written:
+        assert Path(d["path"]).parent == out and digest(ROOT / d["path"]) == d["sha256"], d
+    assert ".partial" not in (out / "mount.yaml").read_text()
 
 
 @pytest.mark.slow

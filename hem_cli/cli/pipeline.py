@@ -82,10 +82,11 @@ def _labelled(label: str):
     return guard()
 
 
-def _run_step(step, mount: Path, png: Path | None, label: str) -> None:
+def _run_step(step, mount: Path, png: Path | None, label: str, shown: Path) -> None:
     """One step of the plan in this process: its options parsed by its command's parser (the
     values and defaults the command would have), its step function called on the set in `mount`,
-    the result rendered as the command renders it (into `mount`, the plot to `png`)."""
+    the result rendered as the command renders it (into `mount`, the plot to `png`). The files the
+    step writes into the staging folder are recorded under `shown`, where they will be."""
     from hem_cli import steps
     from hem_cli.cli.common import Format, State, command_line, read_input_set, render
 
@@ -100,10 +101,35 @@ def _run_step(step, mount: Path, png: Path | None, label: str) -> None:
             extra = _render_options(step.command, options)
             _files_beside(step.command, options, mount, png)
             result = getattr(steps, name)(lambda: read_input_set(str(mount)), **options, command=command_line(ctx))
+            result = _recorded_under(result, mount.parent, shown)
             render(result, out=str(mount), fmt=Format.auto, plot=str(png) if png else None, gate_where=gate,
                    after_warnings=extra(result) if extra else None)
         finally:
             State.argv = previous
+
+
+def _recorded_under(result, staging: Path, shown: Path):
+    """`result` with every path into the staging folder in its provenance record (the FE curves a
+    step writes beside the set, `source:` and `data:`) named as it will be once the run is done:
+    `shown/NAME`, not the absolute `DIR.partial/NAME` that is gone by then."""
+    from collections.abc import Mapping
+    from dataclasses import replace
+
+    prefix, into = f"{staging}{os.sep}", f"{shown}{os.sep}"
+
+    def moved(value):
+        if isinstance(value, str):
+            return into + value[len(prefix):] if value.startswith(prefix) else value
+        if isinstance(value, Mapping):
+            return {k: moved(v) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return type(value)(moved(v) for v in value)
+        return value
+
+    if result.record is None or result.record not in result.params.provenance:
+        return result
+    provenance = {**result.params.provenance, result.record: moved(result.params.provenance[result.record])}
+    return replace(result, params=replace(result.params, provenance=provenance), provenance=moved(result.provenance))
 
 
 def _render_options(command: str, options: dict):
@@ -261,7 +287,7 @@ def _run_plan(plan: Plan, folder: Path, shown: Path, plots: bool, progress: bool
         say(i, total, f"hem {step.command}")
         before = mount.read_bytes()
         try:
-            _run_step(step, mount, png, f"{plan.source}: step {i} ({step.command})")
+            _run_step(step, mount, png, f"{plan.source}: step {i} ({step.command})", shown)
         except BaseException:
             write_atomic(mount, before)
             raise
