@@ -200,70 +200,105 @@ def study_command(
 
 def _study(study_file: str, folder: Path, executor: ExecutorName, workers, scheduler, plots: bool,
            interrupt: _Interrupt) -> None:
-    from hem_cli.cli import app
-    from hem_cli.cli.common import warn
-    from hem_cli.study.executors import make_executor
-    from hem_cli.study.file import DASK_ADDRESS, base_pipeline, load_study
-    from hem_cli.study.runner import folder_lock, run_study
+    from hem_cli.study.runner import folder_lock
 
-    pipeline = base_pipeline(study_file)
-    lock = contextlib.ExitStack()
-    base_set = None
-    with lock:
-        if pipeline is not None:  # the set its steps make, once, before the study is read against it
-            _check_folder(folder, {"STUDY.yaml": study_file, "base:": pipeline})
-            lock.enter_context(folder_lock(folder))
-            base_set = _pipeline_base(pipeline, folder)
-        study = load_study(study_file, base_set=base_set, commands=typer.main.get_command(app))
-        drawings = {f"geometry.{p}": d.source for p, d in (study.geometry.designs.items() if study.geometry else ())}
-        _check_folder(folder, {"STUDY.yaml": study_file, "base:": study.base_source, "spec:": study.spec_source,
-                               **drawings})
-        for w in study.geometry.warnings if study.geometry else ():
-            warn(w)
-        where = "--scheduler"
-        if scheduler and not re.match(DASK_ADDRESS, scheduler):
-            raise InputError(f"'{scheduler}' is not a scheduler address", where=where, hint="e.g. tcp://HOST:8786")
-        if not scheduler and study.scheduler and executor == ExecutorName.dask:  # --executor pool|serial: here
-            scheduler, where = study.scheduler, study.meta["scheduler_where"]
+    with contextlib.ExitStack() as lock:
+        study = _read(study_file, folder, lock)
+        scheduler, where = _scheduler(scheduler, where="--scheduler", study=study, executor=executor)
         lock.enter_context(folder_lock(folder))
-        out = str(folder)
-        command = " ".join(["hem", "study", study_file, "--out", out] + (["--scheduler", scheduler] if scheduler else []))
-        bar = _Bar()
-        pool = None
-
-        def progress(done: int, total: int) -> None:
-            interrupt.check()
-            bar(done, total)
-
-        try:
-            pool = make_executor(executor.value, workers, scheduler)
-            result = run_study(study, folder, pool, progress=progress, warn=warn)
-            interrupt.check()
-        except OSError as exc:
-            if scheduler and not isinstance(exc, (FileNotFoundError, PermissionError)):
-                raise InputError(f"no Dask scheduler reached at {scheduler} ({exc})", where=where) from None
-            raise
-        finally:
-            bar.stop()
-            if pool is not None:
-                pool.close(interrupted=interrupt.hit)
+        command = " ".join(["hem", "study", study_file, "--out", str(folder)] + (["--scheduler", scheduler] if scheduler else []))
+        result = _run(study, folder, executor, workers, scheduler, where, interrupt)
         written = _write(result, folder, command, plots)
         interrupt.check()
-    failed = sum(r["status"] == "failed" for r in result.rows)
-    undecided = sum(r["status"] == "not-converged" for r in result.rows)
-    sys.stderr.write(f"hem study: {len(result.rows)} variants and the base design ({_counts(result)}) in {result.elapsed:.1f} s on "
+    _summarise(result, folder, written, study_file)
+
+
+def _read(study_file: str, folder: Path, lock: contextlib.ExitStack):
+    """The study, read against the set its base pipeline makes (once, into DIR/base, with DIR
+    locked) when its base is a pipeline config; --out checked against every input it names, and
+    the warnings of its drawings shown."""
+    from hem_cli.cli import app
+    from hem_cli.cli.common import warn
+    from hem_cli.study.file import base_pipeline, load_study
+    from hem_cli.study.runner import folder_lock
+
+    pipeline = base_pipeline(study_file)
+    base_set = None
+    if pipeline is not None:  # the set its steps make, once, before the study is read against it
+        _check_folder(folder, {"STUDY.yaml": study_file, "base:": pipeline})
+        lock.enter_context(folder_lock(folder))
+        base_set = _pipeline_base(pipeline, folder)
+    study = load_study(study_file, base_set=base_set, commands=typer.main.get_command(app))
+    drawings = {f"geometry.{p}": d.source for p, d in (study.geometry.designs.items() if study.geometry else ())}
+    _check_folder(folder, {"STUDY.yaml": study_file, "base:": study.base_source, "spec:": study.spec_source,
+                           **drawings})
+    for w in study.geometry.warnings if study.geometry else ():
+        warn(w)
+    return study
+
+
+def _scheduler(scheduler: str | None, *, where: str, study, executor: ExecutorName) -> tuple[str | None, str]:
+    """(the Dask scheduler address, where it is given): --scheduler, else the study's dask: block
+    when the executor is dask."""
+    from hem_cli.study.file import DASK_ADDRESS
+
+    if scheduler and not re.match(DASK_ADDRESS, scheduler):
+        raise InputError(f"'{scheduler}' is not a scheduler address", where=where, hint="e.g. tcp://HOST:8786")
+    if not scheduler and study.scheduler and executor == ExecutorName.dask:  # --executor pool|serial: here
+        return study.scheduler, study.meta["scheduler_where"]
+    return scheduler, where
+
+
+def _run(study, folder: Path, executor: ExecutorName, workers, scheduler, where: str, interrupt: _Interrupt):
+    """The study's result, run by the executor with a progress bar; the executor closed however
+    the run ends (a Ctrl-C: as interrupted)."""
+    from hem_cli.cli.common import warn
+    from hem_cli.study.executors import make_executor
+    from hem_cli.study.runner import run_study
+
+    bar = _Bar()
+    pool = None
+
+    def progress(done: int, total: int) -> None:
+        interrupt.check()
+        bar(done, total)
+
+    try:
+        pool = make_executor(executor.value, workers, scheduler)
+        result = run_study(study, folder, pool, progress=progress, warn=warn)
+        interrupt.check()
+    except OSError as exc:
+        if scheduler and not isinstance(exc, (FileNotFoundError, PermissionError)):
+            raise InputError(f"no Dask scheduler reached at {scheduler} ({exc})", where=where) from None
+        raise
+    finally:
+        bar.stop()
+        if pool is not None:
+            pool.close(interrupted=interrupt.hit)
+    return result
+
+
+def _summarise(result, folder: Path, written: list[str], study_file: str) -> None:
+    """One line of what ran and was written, warnings of variants not converged, cavitating or
+    failed; exit 4 when every variant failed."""
+    from hem_cli.cli.common import warn
+
+    rows = result.rows
+    failed = sum(r["status"] == "failed" for r in rows)
+    undecided = sum(r["status"] == "not-converged" for r in rows)
+    sys.stderr.write(f"hem study: {len(rows)} variants and the base design ({_counts(result)}) in {result.elapsed:.1f} s on "
                      f"{result.workers} {result.executor} worker{'s' if result.workers > 1 else ''}; wrote "
                      + ", ".join(str(folder / n) for n in written) + "\n")
     if undecided:
         warn(f"{undecided} variants have sweep points that did not converge (status not-converged; "
              "their responses there are nan)")
-    cavitating = sum(1 for r in result.rows if r.get("n_cavitating"))
+    cavitating = sum(1 for r in rows if r.get("n_cavitating"))
     if cavitating:
-        warn(f"{cavitating} of {len(result.rows)} variants have sweep points where the upper chamber cavitates "
+        warn(f"{cavitating} of {len(rows)} variants have sweep points where the upper chamber cavitates "
              "(column n_cavitating): the LP model's incompressible fluid does not hold there")
     if failed:
-        warn(f"{failed} of {len(result.rows)} variants failed (status failed, column error; see {folder / 'report.md'})")
-        if failed == len(result.rows):
+        warn(f"{failed} of {len(rows)} variants failed (status failed, column error; see {folder / 'report.md'})")
+        if failed == len(rows):
             raise NotTrustworthy("every variant failed", where=study_file, hint=f"see {folder / 'results.csv'}")
 
 

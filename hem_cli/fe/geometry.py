@@ -100,49 +100,13 @@ class SpringGeometry:
     wall_thickness: float | None = None
 
     def __post_init__(self):
-        pts = [tuple(float(v) for v in p) for p in self.points]
-        tags = tuple(str(t) for t in self.tags)
         where = self.name
-        if len(pts) < 3:
-            raise InputError(f"the outline has {len(pts)} points; need at least 3", where=where)
-        if any(len(p) != 2 for p in pts):
-            raise InputError("every outline point needs two coordinates (r, z)", where=where)
-        if not all(math.isfinite(v) for p in pts for v in p):
-            raise InputError("the outline has a non-finite coordinate", where=where)
-        if math.dist(pts[0], pts[-1]) == 0.0:
-            pts = pts[:-1]  # closing point repeated
-            tags = tags[: len(pts)] if len(tags) > len(pts) else tags
-        if len(tags) != len(pts):
-            raise InputError(
-                f"the outline has {len(pts)} edges but {len(tags)} tags; give one tag per edge "
-                "(edge i runs from point i to point i+1, the last closes the outline)",
-                where=where,
-            )
-        bad = [t for t in tags if t not in TAGS]
-        if bad:
-            raise InputError(f"unknown edge tag '{bad[0]}'", where=where, hint=f"tags are {', '.join(TAGS)}")
-        if min(p[0] for p in pts) < -1e-12 * max(abs(p[0]) for p in pts):
-            raise InputError("the outline crosses the axis: radius r must be >= 0", where=where)
-        n = len(pts)
-        for i in range(n):
-            if math.dist(pts[i], pts[(i + 1) % n]) == 0.0:
-                raise InputError(f"outline edge {i} has zero length (points {i} and {(i + 1) % n} coincide)", where=where)
-        for i in range(n):
-            for j in range(i + 1, n):
-                if j == i + 1 or (i == 0 and j == n - 1):
-                    continue  # neighbours share a point
-                if segments_cross(pts[i], pts[(i + 1) % n], pts[j], pts[(j + 1) % n]):
-                    raise InputError(f"the outline intersects itself: edges {i} and {j} cross", where=where)
-        area2 = sum(pts[i][0] * pts[(i + 1) % n][1] - pts[(i + 1) % n][0] * pts[i][1] for i in range(n))
-        if area2 == 0.0:
-            raise InputError("the outline encloses no area", where=where)
-        if area2 < 0:  # make it counter-clockwise; edge i (p_i -> p_i+1) becomes reversed
-            pts = pts[::-1]
-            tags = tuple(tags[(n - 2 - k) % n] for k in range(n))
-        for needed in ("insert", "housing"):
-            if needed not in tags:
-                raise InputError(f"no edge is tagged '{needed}'", where=where,
-                                 hint="tag the rubber's bonded edges 'insert' and 'housing'")
+        pts, tags = _closed_outline([tuple(float(v) for v in p) for p in self.points],
+                                    tuple(str(t) for t in self.tags), where)
+        _check_tags(pts, tags, where)
+        _check_edges(pts, where)
+        pts, tags = _counter_clockwise(pts, tags, where)
+        _check_bonded(tags, where)
         if not (self.size > 0 and math.isfinite(self.size)):
             raise InputError(f"element size must be positive, got {self.size}", where=where)
         object.__setattr__(self, "points", tuple(pts))
@@ -195,6 +159,70 @@ class SpringGeometry:
         return 0.0
 
 
+def _closed_outline(pts: list, tags: tuple, where: str) -> tuple[list, tuple]:
+    """The outline's points (at least 3, each a finite (r, z)) with a repeated closing point
+    dropped, and its tags (one surplus tag dropped with it)."""
+    if len(pts) < 3:
+        raise InputError(f"the outline has {len(pts)} points; need at least 3", where=where)
+    if any(len(p) != 2 for p in pts):
+        raise InputError("every outline point needs two coordinates (r, z)", where=where)
+    if not all(math.isfinite(v) for p in pts for v in p):
+        raise InputError("the outline has a non-finite coordinate", where=where)
+    if math.dist(pts[0], pts[-1]) == 0.0:
+        pts = pts[:-1]  # closing point repeated
+        tags = tags[: len(pts)] if len(tags) > len(pts) else tags
+    return pts, tags
+
+
+def _check_tags(pts: list, tags: tuple, where: str) -> None:
+    """One known tag per edge, and no point left of the axis."""
+    if len(tags) != len(pts):
+        raise InputError(
+            f"the outline has {len(pts)} edges but {len(tags)} tags; give one tag per edge "
+            "(edge i runs from point i to point i+1, the last closes the outline)",
+            where=where,
+        )
+    bad = [t for t in tags if t not in TAGS]
+    if bad:
+        raise InputError(f"unknown edge tag '{bad[0]}'", where=where, hint=f"tags are {', '.join(TAGS)}")
+    if min(p[0] for p in pts) < -1e-12 * max(abs(p[0]) for p in pts):
+        raise InputError("the outline crosses the axis: radius r must be >= 0", where=where)
+
+
+def _check_edges(pts: list, where: str) -> None:
+    """No edge of zero length, and no two edges that are not neighbours cross."""
+    n = len(pts)
+    for i in range(n):
+        if math.dist(pts[i], pts[(i + 1) % n]) == 0.0:
+            raise InputError(f"outline edge {i} has zero length (points {i} and {(i + 1) % n} coincide)", where=where)
+    for i in range(n):
+        for j in range(i + 1, n):
+            if j == i + 1 or (i == 0 and j == n - 1):
+                continue  # neighbours share a point
+            if segments_cross(pts[i], pts[(i + 1) % n], pts[j], pts[(j + 1) % n]):
+                raise InputError(f"the outline intersects itself: edges {i} and {j} cross", where=where)
+
+
+def _counter_clockwise(pts: list, tags: tuple, where: str) -> tuple[list, tuple]:
+    """The outline counter-clockwise in (r, z) (its signed area positive), each tag kept on its edge."""
+    n = len(pts)
+    area2 = sum(pts[i][0] * pts[(i + 1) % n][1] - pts[(i + 1) % n][0] * pts[i][1] for i in range(n))
+    if area2 == 0.0:
+        raise InputError("the outline encloses no area", where=where)
+    if area2 < 0:  # make it counter-clockwise; edge i (p_i -> p_i+1) becomes reversed
+        pts = pts[::-1]
+        tags = tuple(tags[(n - 2 - k) % n] for k in range(n))
+    return pts, tags
+
+
+def _check_bonded(tags: tuple, where: str) -> None:
+    """The rubber is bonded to both metal parts."""
+    for needed in ("insert", "housing"):
+        if needed not in tags:
+            raise InputError(f"no edge is tagged '{needed}'", where=where,
+                             hint="tag the rubber's bonded edges 'insert' and 'housing'")
+
+
 def conical_spring(insert_radius: float, insert_height: float, housing_radius: float,
                    housing_height: float, rise: float, *, size: float | None = None,
                    name: str = "conical spring") -> SpringGeometry:
@@ -228,45 +256,68 @@ def geometry_from_dict(doc: dict, *, source: str = "<geometry>", lines: dict | N
 
     lines : dotted key -> line in the file (`yamlio.read_yaml`), for `file:line: key` in errors.
     """
-    from hem_cli.yamlio import check_schema
-
     lines = lines or {}
 
     def at(key: str) -> str:
         return f"{source}:{lines[key]}: {key}" if key in lines else f"{source}: {key}"
 
-    if not isinstance(doc, dict):
-        raise InputError("a spring geometry must be a mapping", where=source)
-    known = {"schema", "name", "conical", "polygon", "mesh"}
-    for key in doc:
-        if key not in known:
-            raise InputError(f"unknown key '{key}'", where=source, hint=f"keys are {', '.join(sorted(known))}")
-    if "schema" in doc:
-        check_schema(doc["schema"], SCHEMA, key="schema", where=f"{source}:{lines['schema']}" if "schema" in lines else source)
+    _check_document(doc, source, lines)
     name = str(doc.get("name", source))
-    size = None
-    if "mesh" in doc:
-        mesh = doc["mesh"] or {}
-        if not isinstance(mesh, dict) or set(mesh) - {"size"}:
-            raise InputError("'mesh' takes only 'size'", where=f"{source}: mesh")
-        if "size" in mesh:
-            size = parse_length(mesh["size"], at("mesh.size"))
+    size = _mesh_size(doc, source, at)
     if ("conical" in doc) == ("polygon" in doc):
         raise InputError("give exactly one of 'conical' and 'polygon'", where=source)
     if "conical" in doc:
-        c = doc["conical"]
-        if not isinstance(c, dict):
-            raise InputError("'conical' must be a mapping", where=f"{source}: conical")
-        for key in c:
-            if key not in _CONICAL_KEYS:
-                raise InputError(f"unknown key '{key}'", where=f"{source}: conical",
-                                 hint=f"keys are {', '.join(_CONICAL_KEYS)}")
-        missing = [k for k in _CONICAL_KEYS if k not in c]
-        if missing:
-            raise InputError(f"missing '{missing[0]}'", where=f"{source}: conical")
-        vals = {k: parse_length(c[k], at(f"conical.{k}")) for k in _CONICAL_KEYS}
-        return conical_spring(**vals, size=size, name=name)
-    poly = doc["polygon"]
+        return conical_spring(**_conical_lengths(doc["conical"], source, at), size=size, name=name)
+    pts, tags = _polygon_outline(doc["polygon"], source, at)
+    if size is None:
+        arr = np.asarray(pts)
+        lengths = np.linalg.norm(np.roll(arr, -1, axis=0) - arr, axis=1)
+        size = float(np.min(lengths)) / 2.0 if len(arr) else 1.0
+    return SpringGeometry(points=tuple(pts), tags=tuple(tags), size=size, name=name)
+
+
+DOCUMENT_KEYS = {"schema", "name", "conical", "polygon", "mesh"}
+
+
+def _check_document(doc, source: str, lines: dict) -> None:
+    """A mapping of known keys, with this schema if it names one."""
+    from hem_cli.yamlio import check_schema
+
+    if not isinstance(doc, dict):
+        raise InputError("a spring geometry must be a mapping", where=source)
+    for key in doc:
+        if key not in DOCUMENT_KEYS:
+            raise InputError(f"unknown key '{key}'", where=source, hint=f"keys are {', '.join(sorted(DOCUMENT_KEYS))}")
+    if "schema" in doc:
+        check_schema(doc["schema"], SCHEMA, key="schema", where=f"{source}:{lines['schema']}" if "schema" in lines else source)
+
+
+def _mesh_size(doc: dict, source: str, at) -> float | None:
+    """mesh.size [m], or None when the document gives none."""
+    if "mesh" not in doc:
+        return None
+    mesh = doc["mesh"] or {}
+    if not isinstance(mesh, dict) or set(mesh) - {"size"}:
+        raise InputError("'mesh' takes only 'size'", where=f"{source}: mesh")
+    return parse_length(mesh["size"], at("mesh.size")) if "size" in mesh else None
+
+
+def _conical_lengths(c, source: str, at) -> dict[str, float]:
+    """The five lengths [m] of a conical: block, by conical_spring's keyword."""
+    if not isinstance(c, dict):
+        raise InputError("'conical' must be a mapping", where=f"{source}: conical")
+    for key in c:
+        if key not in _CONICAL_KEYS:
+            raise InputError(f"unknown key '{key}'", where=f"{source}: conical",
+                             hint=f"keys are {', '.join(_CONICAL_KEYS)}")
+    missing = [k for k in _CONICAL_KEYS if k not in c]
+    if missing:
+        raise InputError(f"missing '{missing[0]}'", where=f"{source}: conical")
+    return {k: parse_length(c[k], at(f"conical.{k}")) for k in _CONICAL_KEYS}
+
+
+def _polygon_outline(poly, source: str, at) -> tuple[list[tuple[float, float]], list[str]]:
+    """The points [m] and edge tags of a polygon: block, as written (SpringGeometry checks the outline)."""
     if not isinstance(poly, dict) or "points" not in poly or "tags" not in poly:
         raise InputError("'polygon' needs 'points' and 'tags'", where=f"{source}: polygon")
     for key in ("points", "tags"):
@@ -288,12 +339,7 @@ def geometry_from_dict(doc: dict, *, source: str = "<geometry>", lines: dict | N
         )
     if len(pts) < 3:
         raise InputError(f"the outline has {len(pts)} points; need at least 3", where=at("polygon.points"))
-    if size is None:
-        arr = np.asarray(pts)
-        lengths = np.linalg.norm(np.roll(arr, -1, axis=0) - arr, axis=1)
-        size = float(np.min(lengths)) / 2.0 if len(arr) else 1.0
-    geom = SpringGeometry(points=tuple(pts), tags=tuple(tags), size=size, name=name)
-    return geom
+    return pts, tags
 
 
 def load_geometry(path, *, require_cavity: bool = True) -> SpringGeometry:

@@ -43,26 +43,40 @@ def write_report(result, folder, best_files: list[str], plots: list[str], comman
     from hem_cli.params import write_atomic
     from hem_cli.study.responses import response_units
 
-    study, rows = result.study, result.rows
-    units = response_units(study)
+    units = response_units(result.study)
+    out = (_summary(result, command) + _models(result) + _sensitivities(result, units)
+           + _best_designs(result, units, best_files, Path(shown or folder)) + _failures(result.rows) + _plots(plots)
+           + ["Files: `results.parquet` and `results.csv` (one row per variant), `curves.parquet` (Kd and loss angle "
+              "of every sweep point), `journal.jsonl` (the finished rows; a re-run skips them).", ""])
+    write_atomic(Path(folder) / "report.md", "\n".join(out))
+
+
+def _summary(result, command: str) -> list[str]:
+    """The heading and what ran: base, sweeps, design, variants by status, cavitation, executor."""
+    study, rows, d = result.study, result.rows, result.study.design
     status = {s: sum(r["status"] == s for r in rows) for s in ("ok", "not-converged", "failed")}
     times = [r["time"] for r in rows if r["status"] != "failed" and r.get("time")]
-    d = study.design
-    out = [f"# Design study: {study.source}", "",
-           f"Command: `{command}`", "",
-           f"- base: `{study.base_source}`; sweeps: " + "; ".join(f"`hem sweep {' '.join(p.argv)}`" for p in study.sweeps),
-           f"- design: {d.method}" + (f", n = {d.n}" if d.n else "") + f", seed {d.seed}; variables: "
-           + ", ".join(f"`{v.name}` ({_describe(v)})" for v in study.variables),
-           f"- variants: {len(rows)} ({status['ok']} ok, {status['not-converged']} with points not converged, "
-           f"{status['failed']} failed); run now {result.ran}, found in the journal {result.reused}, "
-           f"duplicates of another variant {result.duplicates} (counts with the base design)",
-           f"- cavitation: {sum(1 for r in rows if r.get('n_cavitating'))} variants have sweep points where the upper "
-           "chamber's absolute pressure falls below the fluid's vapour pressure (column n_cavitating; the LP model's "
-           "incompressible fluid does not hold there)",
-           f"- executor: {result.executor} ({result.workers} worker{'s' if result.workers > 1 else ''}); "
-           f"{result.elapsed:.1f} s"
-           + (f"; a variant takes {np.median(times):.3g} s (median) on one core" if times else ""),
-           ""]
+    return [f"# Design study: {study.source}", "",
+            f"Command: `{command}`", "",
+            f"- base: `{study.base_source}`; sweeps: " + "; ".join(f"`hem sweep {' '.join(p.argv)}`" for p in study.sweeps),
+            f"- design: {d.method}" + (f", n = {d.n}" if d.n else "") + f", seed {d.seed}; variables: "
+            + ", ".join(f"`{v.name}` ({_describe(v)})" for v in study.variables),
+            f"- variants: {len(rows)} ({status['ok']} ok, {status['not-converged']} with points not converged, "
+            f"{status['failed']} failed); run now {result.ran}, found in the journal {result.reused}, "
+            f"duplicates of another variant {result.duplicates} (counts with the base design)",
+            f"- cavitation: {sum(1 for r in rows if r.get('n_cavitating'))} variants have sweep points where the upper "
+            "chamber's absolute pressure falls below the fluid's vapour pressure (column n_cavitating; the LP model's "
+            "incompressible fluid does not hold there)",
+            f"- executor: {result.executor} ({result.workers} worker{'s' if result.workers > 1 else ''}); "
+            f"{result.elapsed:.1f} s"
+            + (f"; a variant takes {np.median(times):.3g} s (median) on one core" if times else ""),
+            ""]
+
+
+def _models(result) -> list[str]:
+    """How the design quantities map to parameters (drawings, spring), and the base design's margin."""
+    study = result.study
+    out = []
     if study.geometry is not None:
         out += study.geometry.report_lines()
     if study.spring is not None:
@@ -74,49 +88,67 @@ def write_report(result, folder, best_files: list[str], plots: list[str], comman
     if study.spec and result.base:
         out += [f"The base design's worst relative margin (min_margin) on `{study.spec_source}`: "
                 f"{_number(result.base.get('min_margin'))}.", ""]
-    if result.indices:
-        out += ["## What moves the responses", ""]
-        for name in result.indices:
-            ranked = ranking(study, result.indices, name)
-            if not ranked:
-                out.append(f"- `{name}`: not analysed ({result.indices[name]['skipped']})")
-                continue
-            kind = "ST" if "ST" in result.indices[name] else "mu*"
-            dropped = result.indices[name]["dropped"]
-            out.append(f"- `{name}` [{units[name]}], by {kind}: " + ", ".join(
-                f"`{v}` {x:.3g} ± {c:.2g}" for v, x, c in ranked[:4])
-                + (f" ({dropped} {'trajectories' if kind == 'mu*' else 'base samples'} without a value left out)"
-                   if dropped else ""))
-        out.append("")
-    if result.best:
-        by_variant = {r["variant"]: r for r in rows}
-        out += ["## Best designs", "",
-                "Ranked by " + ("the Pareto set of the objectives" if result.pareto else
-                                "the objective" if d.method == "optimise" and d.objectives else
-                                "the worst relative margin (min_margin: margin / |bound|, the smallest over the spec's targets)")
-                + ". Each is a parameter set; the commands reproduce its sweeps and check its targets.", ""]
-        heads = [v.name for v in study.variables] + [n for n in units if n.startswith("margin:") or n == "min_margin"
-                                                     or n in dict(d.objectives)]
-        out.append("| design | variant | " + " | ".join(f"{h} [{units.get(h) or _unit(study, h)}]" for h in heads) + " |")
-        out.append("|---|---|" + "---|" * len(heads))
-        if result.base:
-            out.append("| base | — | " + " | ".join(_number(result.base.get(h)) for h in heads) + " |")
-        for n, (variant, file) in enumerate(zip(result.best, best_files), start=1):
-            r = by_variant[variant]
-            out.append(f"| `{file}` | {variant} | " + " | ".join(_number(r.get(h)) for h in heads) + " |")
-        out.append("")
-        for variant, file in zip(result.best, best_files):
-            out += [f"`{file}` (variant {variant}):", "", "```sh",
-                    *reproduce(study, str(Path(shown or folder) / file), f"{Path(shown or folder).name}-{Path(file).stem}"), "```", ""]
+    return out
+
+
+def _sensitivities(result, units: dict) -> list[str]:
+    """Each response's four most influential variables (ST or mu*), or why it was not analysed."""
+    if not result.indices:
+        return []
+    out = ["## What moves the responses", ""]
+    for name in result.indices:
+        ranked = ranking(result.study, result.indices, name)
+        if not ranked:
+            out.append(f"- `{name}`: not analysed ({result.indices[name]['skipped']})")
+            continue
+        kind = "ST" if "ST" in result.indices[name] else "mu*"
+        dropped = result.indices[name]["dropped"]
+        out.append(f"- `{name}` [{units[name]}], by {kind}: " + ", ".join(
+            f"`{v}` {x:.3g} ± {c:.2g}" for v, x, c in ranked[:4])
+            + (f" ({dropped} {'trajectories' if kind == 'mu*' else 'base samples'} without a value left out)"
+               if dropped else ""))
+    return out + [""]
+
+
+def _best_designs(result, units: dict, best_files: list[str], shown: Path) -> list[str]:
+    """The best designs' table (their variables, margins and objectives, the base design first) and
+    the commands that reproduce each."""
+    if not result.best:
+        return []
+    study, d = result.study, result.study.design
+    by_variant = {r["variant"]: r for r in result.rows}
+    out = ["## Best designs", "",
+           "Ranked by " + ("the Pareto set of the objectives" if result.pareto else
+                           "the objective" if d.method == "optimise" and d.objectives else
+                           "the worst relative margin (min_margin: margin / |bound|, the smallest over the spec's targets)")
+           + ". Each is a parameter set; the commands reproduce its sweeps and check its targets.", ""]
+    heads = [v.name for v in study.variables] + [n for n in units if n.startswith("margin:") or n == "min_margin"
+                                                 or n in dict(d.objectives)]
+    out.append("| design | variant | " + " | ".join(f"{h} [{units.get(h) or _unit(study, h)}]" for h in heads) + " |")
+    out.append("|---|---|" + "---|" * len(heads))
+    if result.base:
+        out.append("| base | — | " + " | ".join(_number(result.base.get(h)) for h in heads) + " |")
+    for variant, file in zip(result.best, best_files):
+        r = by_variant[variant]
+        out.append(f"| `{file}` | {variant} | " + " | ".join(_number(r.get(h)) for h in heads) + " |")
+    out.append("")
+    for variant, file in zip(result.best, best_files):
+        out += [f"`{file}` (variant {variant}):", "", "```sh",
+                *reproduce(study, str(shown / file), f"{shown.name}-{Path(file).stem}"), "```", ""]
+    return out
+
+
+def _failures(rows) -> list[str]:
+    """The first ten failed variants with their errors."""
     failed = [r for r in rows if r["status"] == "failed"]
-    if failed:
-        out += ["## Failed variants", ""] + [f"- variant {r['variant']}: {r['error']}" for r in failed[:10]]
-        out += ([f"- ... and {len(failed) - 10} more (results.csv, column error)"] if len(failed) > 10 else []) + [""]
-    if plots:
-        out += ["## Plots", ""] + [f"![{p}]({p})" for p in plots] + [""]
-    out += ["Files: `results.parquet` and `results.csv` (one row per variant), `curves.parquet` (Kd and loss angle "
-            "of every sweep point), `journal.jsonl` (the finished rows; a re-run skips them).", ""]
-    write_atomic(Path(folder) / "report.md", "\n".join(out))
+    if not failed:
+        return []
+    return (["## Failed variants", ""] + [f"- variant {r['variant']}: {r['error']}" for r in failed[:10]]
+            + ([f"- ... and {len(failed) - 10} more (results.csv, column error)"] if len(failed) > 10 else []) + [""])
+
+
+def _plots(plots: list[str]) -> list[str]:
+    return ["## Plots", ""] + [f"![{p}]({p})" for p in plots] + [""] if plots else []
 
 
 def _unit(study, name: str) -> str:
