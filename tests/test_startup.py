@@ -3,6 +3,7 @@ the chain run without pandas, dask, scipy.stats or matplotlib, and what replaced
 same numbers."""
 
 import json
+from enum import Enum
 import subprocess
 import sys
 
@@ -23,7 +24,7 @@ for args in json.loads(sys.argv[1]):
     seen.append(sorted(m for m in ("pandas", "dask", "scipy.stats", "scipy.signal", "scipy.optimize",
                                    "matplotlib", "numba") if m in sys.modules))
 import pint
-print(json.dumps([seen, pint.compat.HAS_DASK]))
+print(json.dumps([seen, pint.compat.HAS_DASK, sorted(m for m in sys.modules if m.startswith("hem_cli.cli."))]))
 """
 
 
@@ -44,10 +45,29 @@ def test_the_steps_of_the_chain_import_no_heavy_module_they_do_not_use(tmp_path)
                           cwd=tmp_path, capture_output=True, text=True, stdin=subprocess.DEVNULL,
                           env={"PYTHONPATH": str(ROOT), "PATH": "", "XDG_CACHE_HOME": str(tmp_path / "cache")})
     assert done.returncode == 0, done.stderr  # an empty cache of pint's answers: the steps import pint
-    seen, has_dask = json.loads(done.stdout.strip().splitlines()[-1])
+    seen, has_dask, commands = json.loads(done.stdout.strip().splitlines()[-1])
     assert seen == [[], [], ["scipy.optimize"], ["scipy.optimize"]]
     assert has_dask is False
+    assert commands == [f"hem_cli.cli.{m}" for m in ("chamber", "common", "fit_ogden", "identify", "stiffness")]
     assert all((tmp_path / f).exists() for f in ("s.yaml", "c.yaml", "i.yaml", "o.yaml"))  # each step ran
+
+
+def test_the_table_of_commands_is_what_their_modules_register():
+    """`hem` builds a command when it is looked up, from the module `COMMANDS` names: every command
+    of every module there is in the table, in the order the modules registered into one app give."""
+    import typer
+
+    from hem_cli.cli import COMMANDS, app
+
+    whole = typer.Typer()
+    for module in dict.fromkeys(COMMANDS.values()):
+        __import__(f"hem_cli.cli.{module}", fromlist=["register"]).register(whole)
+    names = list(typer.main.get_command(whole).commands)
+    assert names == list(COMMANDS)
+    assert list(typer.main.get_command(app).commands) == names
+    lazy = typer.main.get_command(app).commands
+    assert "sweep" in lazy and "nope" not in lazy and len(lazy) == len(names)
+    assert lazy["simulate"].name == "simulate" and lazy["identify"].commands["decoupler"].name == "decoupler"
 
 
 def test_pint_keeps_its_dask_support_where_dask_is_imported_already():
@@ -121,3 +141,74 @@ def test_a_later_process_has_pints_answers_without_pint(tmp_path):
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                           env={**env, "HEM_UNITS_CACHE": "0"})
     assert json.loads(done.stdout) == [first[:3], True]
+
+
+def _typer_params(command):
+    """(command, parameter) of every typer parameter in a command tree, help options included."""
+    import typer
+
+    for param in command.params + [command.get_help_option(typer.Context(command))]:
+        if getattr(param, "type_descriptor", None) is not None:
+            yield command, param
+    for sub in getattr(command, "commands", {}).values():
+        yield from _typer_params(sub)
+
+
+def _texts():
+    """Words a command line may give a number option: plain, signed, exponents, and what typer
+    refuses or reads its own way (blanks, underscores, hex, nan, overflow)."""
+    rng = np.random.default_rng(3)
+    words = ["0", "-0", "3", "-3", "007", "+3", " 3", "3 ", "3.0", "1.4", "-1.4", ".5", "5.", "1e-8", "1E5", "+1.5e+3",
+             "1e999", "-1e999", "1e-999", "nan", "inf", "-inf", "0x10", "1_000", "abc", "", " ", "1,5", "１２",
+             "99999999999999999999", "123456789012345678", "1e308", "2.2250738585072014e-308", "0.1e1", "e5", "1e",
+             "true", "False", "yes", "1.", "-.5", "--1", "1e+", "1.2.3"]
+    alphabet = list("0123456789.eE-+")
+    for _ in range(400):
+        words.append("".join(rng.choice(alphabet, size=rng.integers(1, 9))))
+    digits = list("0123456789")
+    for _ in range(200):
+        words.append(f"{''.join(rng.choice(digits, size=rng.integers(1, 18)))}.{''.join(rng.choice(digits, size=rng.integers(1, 18)))}"
+                     f"e{rng.integers(-320, 320)}")
+    return words
+
+
+def _outcome(coerce):
+    try:
+        value = coerce()
+    except Exception as exc:  # the error a user sees: its type and message
+        return ("error", type(exc).__name__, str(exc))
+    items = value if isinstance(value, list) else [value]
+    return (type(value).__name__, [(type(v).__name__, repr(v)) for v in items])
+
+
+def test_plain_values_coerce_as_typer_does():
+    """Every parameter of every command, on the words a command line may give it (and on its
+    default, None, a list where it takes several): PlainValues (no pydantic) gives the value
+    typer's own coercion gives, type and bits, or the same error."""
+    import typer
+    from typer._coercion import build_runtime_param
+
+    from hem_cli.cli import app
+    from hem_cli.cli.common import PlainValues
+
+    texts = _texts()
+    served = {}  # one parameter of each kind: its type, how its choices match, how many values it takes
+    for command, param in _typer_params(typer.main.get_command(app)):
+        kind = (param.type_descriptor.annotation, param.type_descriptor.case_sensitive, param.multiple, param.nargs)
+        if isinstance(param._runtime_param, PlainValues) and kind not in served:
+            served[kind] = (command, param)
+    for command, param in served.values():
+        plain = param._runtime_param
+        typer_own = build_runtime_param(param.type_descriptor)
+        ctx = typer.Context(command)
+        choices = [c for e in [param.type_descriptor.annotation] if isinstance(e, type) and issubclass(e, Enum) for c in e]
+        words = [*texts, *(c.value for c in choices), *(c.value.upper() for c in choices), *(c.name for c in choices),
+                 *choices, None, param.default, True, False, 3, 2**60, 1.5, float("nan")]
+        many = param.multiple or param.nargs == -1
+        values = [(w,) for w in words] + [(), tuple(texts[:5]), "abc"] if many else words
+        for value in values:
+            want = _outcome(lambda: typer_own.coerce(value, param=param, ctx=ctx))
+            got = _outcome(lambda: plain.coerce(value, param=param, ctx=ctx))
+            assert got == want, (command.name, param.name, value)
+    types = {kind[0] for kind in served}
+    assert {str, int, float, bool, list[str]} <= types and sum(isinstance(t, type) and issubclass(t, Enum) for t in types) > 10

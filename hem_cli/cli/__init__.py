@@ -1,7 +1,9 @@
 """The `hem` command line: a thin layer that parses, calls the core and renders.
 
-Each command group lives in its own module; this one assembles them. Heavy libraries (numpy,
-scipy, pandas, pint, matplotlib) are imported inside the commands, so `hem --help` stays fast.
+Each command group lives in its own module; this one assembles them. A command's module is
+imported when the command is looked up (`COMMANDS`), so a command imports its own module and none
+of the others'; heavy libraries (numpy, scipy, pandas, pint, matplotlib) are imported inside the
+commands, so `hem --help` stays fast.
 """
 
 from __future__ import annotations
@@ -13,11 +15,30 @@ from typing import Optional
 import typer
 
 from hem_cli import __version__
-from hem_cli.cli.common import HemGroup
+from hem_cli.cli.common import HemGroup, LazyCommands, PlainValues
+
+# Every command of `hem`, in the order `hem --help` lists them (the commands, then the groups of
+# commands), and the module of hem_cli.cli whose register(app) adds it.
+COMMANDS = {
+    "fit-ogden": "fit_ogden", "stiffness": "stiffness", "chamber": "chamber", "sweep": "sweep",
+    "simulate": "sweep", "rig": "rig", "calibrate": "calibrate", "check": "check", "pipeline": "pipeline",
+    "study": "study", "plot": "plot",
+    "params": "params_cmd", "identify": "identify", "fe": "fe", "export": "export",
+}
+
+
+class Hem(HemGroup):
+    """The root group, its commands built on first use (`LazyCommands`, `module_commands`)."""
+
+    def __init__(self, **attrs):
+        super().__init__(**attrs)
+        self.commands = LazyCommands(self.commands, COMMANDS, module_commands)
+        PlainValues.install(self, subcommands=False)
+
 
 app = typer.Typer(
     name="hem",
-    cls=HemGroup,
+    cls=Hem,
     help="Parameters and predictions for hydraulic engine mounts (lumped-parameter model).\n\n"
     "Commands chain through one YAML parameter set, by files or pipes:\n\n"
     "  hem fit-ogden --uniaxial u.csv | hem stiffness fd.csv | hem chamber --pv pv.csv > mount.yaml",
@@ -42,18 +63,32 @@ def _root(
     """hem: hydraulic engine mount toolchain."""
 
 
-def _register() -> None:
-    from hem_cli.cli import params_cmd
+_BUILT: dict[str, dict] = {}  # module -> {name: click command}, built once a process
 
-    app.add_typer(params_cmd.app, name="params")
-    for module_name in ("fit_ogden", "stiffness", "chamber", "identify", "sweep", "rig", "calibrate", "check", "pipeline", "fe", "export", "study", "plot"):
-        try:
-            module = __import__(f"hem_cli.cli.{module_name}", fromlist=["register"])
-        except ModuleNotFoundError as exc:
-            if exc.name == f"hem_cli.cli.{module_name}":
-                continue
-            raise
-        module.register(app)
+
+def module_commands(module_name: str) -> dict:
+    """The click commands (and groups) that the module hem_cli.cli.`module_name` registers, built
+    as typer builds an app's: its commands, then its groups, with their docstrings reflowed."""
+    built = _BUILT.get(module_name)
+    if built is None:
+        import importlib
+
+        module = importlib.import_module(f"hem_cli.cli.{module_name}")
+        part = typer.Typer()
+        module.register(part)
+        _reflow_all(part)
+        options = dict(pretty_exceptions_short=app.pretty_exceptions_short, rich_markup_mode=app.rich_markup_mode)
+        built = {}
+        for info in part.registered_commands:
+            command = typer.main.get_command_from_info(info, **options)
+            built[command.name] = command
+        for info in part.registered_groups:
+            group = typer.main.get_group_from_info(info, suggest_commands=app.suggest_commands, **options)
+            built[group.name] = group
+        for command in built.values():
+            PlainValues.install(command)
+        _BUILT[module_name] = built
+    return built
 
 
 def reflow(doc: str | None) -> str | None:
@@ -82,8 +117,6 @@ def _reflow_all(typer_app: typer.Typer) -> None:
         _reflow_all(group.typer_instance)
 
 
-_register()
-_reflow_all(app)
 
 
 def main() -> None:

@@ -15,6 +15,10 @@ from hem_cli.errors import Differ, InputError, NotTrustworthy
 app = typer.Typer(cls=HemGroup, help="Show, validate, compare and convert parameter sets.", no_args_is_help=True)
 
 
+def register(root: typer.Typer) -> None:
+    root.add_typer(app, name="params")
+
+
 @app.command()
 def show(path: str = typer.Argument("-", help="Parameter file, or - for stdin.")) -> None:
     """Show a parameter set in engineering units, with the provenance of each value.

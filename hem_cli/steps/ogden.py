@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Sequence
 
 from hem_cli.errors import InputError
-from hem_cli.steps.result import StepResult, command_text, defaults_of, enum_value, finish, input_set, parse_units
+from hem_cli.steps.result import Deferred, StepResult, command_text, defaults_of, enum_value, finish, input_set, parse_units
 
 # stability_range: stretches of the Drucker check; beyond these lambda^alpha overflows for the
 # fitted exponents (|alpha| up to 12), and no rubber test reaches them
@@ -76,7 +76,8 @@ def fit_ogden(pset=None, *, uniaxial: str | None = None, biaxial: str | None = N
     return finish("fit-ogden", pset, updates, command=command, inputs=[c.source for c in cases],
                   method=f"{fit.n_terms}-term Ogden, {fit.weighting} residuals, variable projection from "
                          f"{fit.n_starts} seeded starts, joint polish",
-                  quality=quality_of(fit), warnings=fit.warnings, failures=failures, table=fit_table(fit),
+                  quality=quality_of(fit), warnings=fit.warnings, failures=failures,
+                  table=Deferred(lambda: fit_table(fit)),
                   detail=(fit, cases), draw=draw, text={"rubber.ogden.convention": "ogden"})
 
 

@@ -15,6 +15,17 @@ from enum import Enum
 from typing import Any, Callable, Mapping
 
 
+class Deferred:
+    """A rich renderable built when it is first rendered (rich asks it `__rich__`): a step's
+    summary table, which a command shows only on a terminal, costs no import of rich otherwise."""
+
+    def __init__(self, build: Callable[[], Any]):
+        self._build = build
+
+    def __rich__(self):
+        return self._build()
+
+
 @dataclass(frozen=True)
 class Quality:
     """How good a step's result is.

@@ -10,7 +10,7 @@ import math
 from typing import Sequence
 
 from hem_cli.errors import InputError
-from hem_cli.steps.result import StepResult, command_text, defaults_of, enum_value, finish, input_set, parse_units
+from hem_cli.steps.result import Deferred, StepResult, command_text, defaults_of, enum_value, finish, input_set, parse_units
 
 MAX_ROWS = 1_000_000  # rows of a force-displacement record (the fit holds about 200 bytes a row)
 FLAGS = {"fd": None, "window": "--range", "at": "--at", "at_force": "--at-force", "branch": "--branch",
@@ -87,7 +87,8 @@ def stiffness(pset=None, *, fd: str | None = None, window: str | None = None, at
         plot_stiffness(ks, x, f, path)
 
     return finish("stiffness", pset, updates, command=command, inputs=[fd], method=method_of(ks, dyn),
-                  quality=quality_of(ks, dyn), warnings=warnings, failures=failures, table=summary_table(ks, dyn),
+                  quality=quality_of(ks, dyn), warnings=warnings, failures=failures,
+                  table=Deferred(lambda: summary_table(ks, dyn)),
                   detail=(ks, dyn, x, f), draw=draw, remove=dropped, text=damping_text(dyn), uncertainty=uncertainty)
 
 
