@@ -22,7 +22,7 @@ for args in json.loads(sys.argv[1]):
     except SystemExit:
         pass
     seen.append(sorted(m for m in ("pandas", "dask", "scipy.stats", "scipy.signal", "scipy.optimize",
-                                   "matplotlib", "numba") if m in sys.modules))
+                                   "matplotlib", "numba", "pydantic") if m in sys.modules))
 import pint
 print(json.dumps([seen, pint.compat.HAS_DASK, sorted(m for m in sys.modules if m.startswith("hem_cli.cli."))]))
 """
@@ -30,10 +30,11 @@ print(json.dumps([seen, pint.compat.HAS_DASK, sorted(m for m in sys.modules if m
 
 def test_the_steps_of_the_chain_import_no_heavy_module_they_do_not_use(tmp_path):
     """One process runs chamber, identify, stiffness and fit-ogden in turn (each step's modules
-    stay loaded for the next): none imports pandas, dask, scipy.stats, scipy.signal, matplotlib
-    or numba; scipy.optimize only where a fit needs it (stiffness: the rubber chain's NNLS, which
-    fit-ogden then finds loaded); pint, which they import where the cache of its answers has none
-    (test below), has no dask support."""
+    stay loaded for the next): none imports pandas, dask, scipy.stats, scipy.signal, matplotlib,
+    numba or pydantic (typer's coercion of options), nor the modules of the other commands;
+    scipy.optimize only where a fit needs it (stiffness: the rubber chain's NNLS, which fit-ogden
+    then finds loaded); pint, which they import where the cache of its answers has none (test
+    below), has no dask support."""
     steps = [
         ["chamber", "--pv", DATA / "chamber_pv.csv", "--piston", DATA / "chamber_piston.csv", "-o", "c.yaml"],
         ["identify", "inertia-track", *(DATA / f"track_level{k}.csv" for k in (1, 2, 3)), "-o", "i.yaml"],

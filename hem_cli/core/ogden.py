@@ -55,11 +55,8 @@ def normalise_mode(mode: str, *, where: str | None = None) -> str:
     """Map a mode name or alias ("equibiaxial", "pure_shear", "planar", ...) to uniaxial|biaxial|shear."""
     key = str(mode).strip().lower().replace("-", "_").replace(" ", "_")
     if key not in _ALIASES:
-        raise InputError(
-            f"unknown load case mode {mode!r}",
-            where=where,
-            hint="use uniaxial, biaxial (equibiaxial) or shear (pure shear / planar)",
-        )
+        raise InputError(f"unknown load case mode {mode!r}", where=where,
+                         hint="use uniaxial, biaxial (equibiaxial) or shear (pure shear / planar)")
     return _ALIASES[key]
 
 
@@ -93,16 +90,12 @@ class LoadCase:
                 raise InputError(f"{name} values are not numbers ({exc})", where=self.source) from None
             object.__setattr__(self, name, arr)
         if self.stretch.size != self.stress.size:
-            raise InputError(
-                f"{self.stretch.size} stretch values but {self.stress.size} stress values",
-                where=self.source,
-            )
+            raise InputError(f"{self.stretch.size} stretch values but {self.stress.size} stress values",
+                             where=self.source)
         if self.lines is not None:
             lines = tuple(int(x) for x in self.lines)
             if len(lines) != self.stretch.size:
-                raise InputError(
-                    f"{len(lines)} line numbers for {self.stretch.size} points", where=self.source
-                )
+                raise InputError(f"{len(lines)} line numbers for {self.stretch.size} points", where=self.source)
             object.__setattr__(self, "lines", lines)
 
     def where(self, i: int) -> str:
@@ -274,16 +267,14 @@ def drucker_stability(mu, alpha, stretch_range=(0.2, 8.0), n_grid: int = 4001) -
     """
     lo, hi = (float(stretch_range[0]), float(stretch_range[1]))
     if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
-        raise InputError(
-            f"stability stretch range {lo}..{hi} is not an increasing range of positive stretches"
-        )
+        raise InputError(f"stability stretch range {lo}..{hi} is not an increasing range of positive stretches")
     grid = np.exp(np.linspace(np.log(lo), np.log(hi), int(n_grid)))
     if lo < 1.0 < hi:
         grid = np.union1d(grid, [1.0])
     out = []
     for mode in MODES:
-        bad = tangent_slope(mode, grid, mu, alpha) <= 0.0
-        bad |= ~np.isfinite(tangent_slope(mode, grid, mu, alpha))
+        slope = tangent_slope(mode, grid, mu, alpha)
+        bad = (slope <= 0.0) | ~np.isfinite(slope)
         first = None
         if bad.any():
             cand = grid[bad]
@@ -399,7 +390,8 @@ def _project(s: _Stack, alpha: np.ndarray):
 
 class _VarPro:
     """Residual and exact (Golub-Pereyra) Jacobian of the variable-projection problem in alpha,
-    cached for the last alpha (least_squares asks for both at the same point)."""
+    for the last alpha (least_squares asks for both at the same point; the Jacobian is made only
+    where it is asked for, not at the trial points least_squares rejects)."""
 
     def __init__(self, s: _Stack):
         self.s = s
@@ -419,16 +411,13 @@ class _VarPro:
         except np.linalg.LinAlgError:
             mu = np.linalg.lstsq(a, self.b, rcond=None)[0]
         r = a @ mu - self.b
+        parts = None
         if not np.all(np.isfinite(mu)) or np.abs(np.diag(rr)).min() < 1e-12 * np.abs(np.diag(rr)).max():
             mu = np.linalg.lstsq(a, self.b, rcond=None)[0]
             r = a @ mu - self.b
-            jac = None
         else:
-            d = s.w[:, None] * s.lnl * (e1 + s.k * e2)  # dA/dalpha_k is column k of d
-            dm = d * mu
-            jac = dm - q @ (q.T @ dm)  # P_perp dA_k mu_k
-            jac -= q @ np.linalg.solve(rr.T, np.diag(d.T @ r))  # - (A^+)^T e_k (d_k^T r)
-        self._key, self.mu, self.r, self.jac = key, mu, r, jac
+            parts = (e1, e2, q, rr, r.copy())  # r as it is now: least_squares owns the array it is given
+        self._key, self.mu, self.r, self._parts, self.jac = key, mu, r, parts, None
 
     def fun(self, alpha):
         self._eval(alpha)
@@ -436,7 +425,7 @@ class _VarPro:
 
     def jacobian(self, alpha):
         self._eval(alpha)
-        if self.jac is None:  # rank-deficient: fall back to forward differences
+        if self._parts is None:  # rank-deficient: fall back to forward differences
             h = 1e-7 * np.maximum(1.0, np.abs(alpha))
             r0 = self.r.copy()
             cols = []
@@ -444,8 +433,14 @@ class _VarPro:
                 ah = alpha.copy()
                 ah[i] += h[i]
                 cols.append((_project(self.s, ah)[1] - r0) / h[i])
-            self._eval(alpha)
             return np.column_stack(cols)
+        if self.jac is None:
+            s, (e1, e2, q, rr, r) = self.s, self._parts
+            d = s.w[:, None] * s.lnl * (e1 + s.k * e2)  # dA/dalpha_k is column k of d
+            dm = d * self.mu
+            jac = dm - q @ (q.T @ dm)  # P_perp dA_k mu_k
+            jac -= q @ np.linalg.solve(rr.T, np.diag(d.T @ r))  # - (A^+)^T e_k (d_k^T r)
+            self.jac = jac
         return self.jac
 
 
@@ -519,6 +514,37 @@ def fit_ogden(
     warning); then all 2N parameters are polished jointly with the analytic Jacobian.
     Standard errors: s^2 (J^T J)^-1 with s^2 = 2 cost / (m - 2N).
     """
+    cases, n = _checked_fit_input(cases, n_terms, weighting, n_starts, alpha_bound, alpha_min)
+    s = _stack(cases, weighting)
+    m = s.data.size
+    if m < 2 * n:
+        counts = ", ".join(f"{c.source}: {int(np.sum(s.case_index == j))}" for j, c in enumerate(cases))
+        raise InputError(f"{m} usable points ({counts}) for {2 * n} parameters ({n} terms); need at least {2 * n}",
+                         hint="points at stretch 1 or with zero stress are not usable; use fewer terms")
+    starts = _start_alphas(n, int(n_starts), alpha_bound, alpha_min, seed)
+    best, starts_cost, stable_found = _multistart(s, n, starts, alpha_bound, alpha_min, stability_range)
+    polish = _polish(s, n, best, alpha_bound, alpha_min)
+    mu, alpha = polish.mu, polish.alpha
+    cost = polish.cost_scaled * s.scale**2
+    spread = _uncertainty(s, n, mu, alpha, cost, alpha_bound, alpha_min)
+    stability = drucker_stability(mu, alpha, stability_range)
+    warnings = [*spread.warnings, *_fit_warnings(s, cases, mu, alpha, stability)]
+    if not stable_found:
+        warnings.append("no start reached a Drucker-stable optimum; the best unstable one is reported")
+    if not polish.converged:
+        warnings.append(f"final polish did not converge: {polish.message}")
+    return OgdenFit(
+        mu=tuple(float(x) for x in mu), alpha=tuple(float(x) for x in alpha),
+        mu_stderr=spread.mu_stderr, alpha_stderr=spread.alpha_stderr, mu0=initial_shear_modulus(mu, alpha),
+        mu0_stderr=spread.mu0_stderr, cost=cost, weighting=weighting, n_terms=n,
+        cases=_case_quality(s, cases, mu, alpha), condition_number=spread.condition_number,
+        correlation=spread.correlation, stability=stability, warnings=tuple(warnings), n_starts=len(starts),
+        converged=polish.converged, n_points=m, dof=m - 2 * n, starts_cost=starts_cost,
+    )
+
+
+def _checked_fit_input(cases, n_terms, weighting, n_starts, alpha_bound, alpha_min) -> tuple[list, int]:
+    """The load cases as a list and N, after the checks of the fit's arguments."""
     if isinstance(cases, LoadCase):
         cases = [cases]
     cases = list(cases)
@@ -526,25 +552,20 @@ def fit_ogden(
         raise InputError("no load cases given", hint="give at least one of uniaxial, biaxial, shear")
     if isinstance(n_terms, bool) or not isinstance(n_terms, (int, np.integer)) or not 1 <= n_terms <= MAX_TERMS:
         raise InputError(f"n_terms is {n_terms!r}; must be an integer 1..{MAX_TERMS}")
-    n = int(n_terms)
     if weighting not in WEIGHTINGS:
         raise InputError(f"weighting {weighting!r} is unknown", hint="use relative or absolute")
     if not (np.isfinite(alpha_bound) and alpha_bound > alpha_min > 0):
         raise InputError(f"alpha bounds {alpha_min}..{alpha_bound} are not 0 < alpha_min < alpha_bound")
     if int(n_starts) < 1:
         raise InputError(f"n_starts is {n_starts}; need at least 1")
+    return cases, int(n_terms)
 
-    s = _stack(cases, weighting)
-    m = s.data.size
-    if m < 2 * n:
-        counts = ", ".join(f"{c.source}: {int(np.sum(s.case_index == j))}" for j, c in enumerate(cases))
-        raise InputError(
-            f"{m} usable points ({counts}) for {2 * n} parameters ({n} terms); need at least {2 * n}",
-            hint="points at stretch 1 or with zero stress are not usable; use fewer terms",
-        )
 
-    # --- multi-start variable projection over alpha
-    starts = _start_alphas(n, int(n_starts), alpha_bound, alpha_min, seed)
+def _multistart(s: _Stack, n: int, starts: np.ndarray, alpha_bound: float, alpha_min: float,
+                stability_range) -> tuple[tuple, tuple[float, ...], bool]:
+    """Variable projection over alpha from each start (each keeping its signs): the optimum kept,
+    (cost, stable, alpha, mu) of the lowest-cost Drucker-stable start, else of the lowest; the best
+    cost of each start; whether any start ended Drucker-stable."""
     results = []  # (cost, stable, alpha, mu)
     for a0 in starts:
         lo, hi = _sign_bounds(a0, alpha_bound, alpha_min)
@@ -552,16 +573,29 @@ def fit_ogden(
         res = least_squares(vp.fun, a0, jac=vp.jacobian, bounds=(lo, hi), method="trf",
                             x_scale=1.0, xtol=1e-8, ftol=1e-8, gtol=1e-8, max_nfev=100 * n)
         mu, r = _project(s, res.x)
-        cost = 0.5 * float(r @ r)
         stable = all(c.stable for c in drucker_stability(mu, res.x, stability_range, n_grid=801))
-        results.append((cost, stable, res.x, mu))
-    starts_cost = tuple(r[0] for r in results)
+        results.append((0.5 * float(r @ r), stable, res.x, mu))
     stable_ones = [r for r in results if r[1]]
-    pool = stable_ones if stable_ones else results
-    best = min(pool, key=lambda r: r[0])
-    _, _, alpha, mu = best
+    best = min(stable_ones if stable_ones else results, key=lambda r: r[0])
+    return best, tuple(r[0] for r in results), bool(stable_ones)
 
-    # --- joint polish of (mu, alpha)
+
+@dataclass(frozen=True)
+class _Polished:
+    """The constants after the joint polish, sorted by alpha descending; 0.5 r^2 of the optimised
+    residual; how the polish ended."""
+
+    mu: np.ndarray
+    alpha: np.ndarray
+    cost_scaled: float
+    converged: bool
+    message: str
+
+
+def _polish(s: _Stack, n: int, best: tuple, alpha_bound: float, alpha_min: float) -> _Polished:
+    """All 2N parameters polished jointly from the search's optimum (kept if the polish does not
+    improve it)."""
+    best_cost, _, alpha, mu = best
     lo, hi = _sign_bounds(alpha, alpha_bound, alpha_min)
     theta0 = np.concatenate([mu, alpha])
     lb = np.concatenate([np.full(n, -np.inf), lo])
@@ -571,49 +605,60 @@ def fit_ogden(
                         method="trf", x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200)
     theta = pol.x
     r = _residual_full(theta, s, n)
-    if 0.5 * float(r @ r) > best[0]:  # keep the projected optimum if the polish did not improve it
+    if 0.5 * float(r @ r) > best_cost:  # keep the projected optimum if the polish did not improve it
         theta = np.concatenate([mu, alpha])
-        r = _residual_full(theta, s, n)
-    converged = bool(pol.status > 0)
     mu, alpha = theta[:n], theta[n:]
     order = np.argsort(-alpha, kind="stable")
     mu, alpha = mu[order], alpha[order]
-    theta = np.concatenate([mu, alpha])
-    r = _residual_full(theta, s, n)
-    cost_scaled = 0.5 * float(r @ r)
-    cost = cost_scaled * s.scale**2
-    warnings: list[str] = []
+    r = _residual_full(np.concatenate([mu, alpha]), s, n)
+    return _Polished(mu, alpha, 0.5 * float(r @ r), bool(pol.status > 0), pol.message)
 
-    # --- uncertainty
-    jac = _jacobian_full(theta, s, n) * s.scale  # J of the reported (unscaled) residual
+
+@dataclass(frozen=True)
+class _Spread:
+    """Standard errors (None where not estimable), correlation, condition number and the
+    warnings about them."""
+
+    mu_stderr: tuple
+    alpha_stderr: tuple
+    mu0_stderr: float | None
+    correlation: tuple
+    condition_number: float
+    warnings: tuple[str, ...]
+
+
+def _uncertainty(s: _Stack, n: int, mu: np.ndarray, alpha: np.ndarray, cost: float, alpha_bound: float,
+                 alpha_min: float) -> _Spread:
+    """s^2 (J^T J)^-1 at the optimum, with s^2 = 2 cost / (m - 2N); no standard error for an alpha
+    at its bound."""
+    m = s.data.size
+    jac = _jacobian_full(np.concatenate([mu, alpha]), s, n) * s.scale  # J of the reported (unscaled) residual
     dof = m - 2 * n
-    cov = None
+    warnings: list[str] = []
     cond = fitstats.scaled_condition(jac)
     undefined = fitstats.undefined_reason(m, 2 * n, cond)
     if undefined:
         identifiable = "" if dof <= 0 else "; the constants are not identifiable from these data"
         warnings.append(f"no standard errors: {undefined}{identifiable}")
-    else:
-        cov, inv = fitstats.scaled_covariance(jac, 2.0 * cost / dof)
-        corr = fitstats.correlation(inv)  # independent of s^2, so defined for exact data too
-        if cond > 1e10:
-            warnings.append(f"standard errors unreliable: scaled condition number of J^T J is {cond:.3g}")
+        return _Spread((None,) * n, (None,) * n, None, (), cond, tuple(warnings))
+    cov, inv = fitstats.scaled_covariance(jac, 2.0 * cost / dof)
+    corr = fitstats.correlation(inv)  # independent of s^2, so defined for exact data too
+    if cond > 1e10:
+        warnings.append(f"standard errors unreliable: scaled condition number of J^T J is {cond:.3g}")
     at_bound = np.isclose(alpha, np.where(alpha > 0, alpha_bound, -alpha_bound)) | np.isclose(
         np.abs(alpha), alpha_min)
-    if cov is not None:
-        se = fitstats.standard_errors(cov)
-        mu_se = [float(x) for x in se[:n]]
-        alpha_se: list[float | None] = [float(x) for x in se[n:]]
-        for i in np.flatnonzero(at_bound):
-            alpha_se[i] = None
-            warnings.append(f"alpha_{i + 1} = {alpha[i]:g} is at its bound; no standard error for it")
-        g = 0.5 * np.concatenate([alpha, mu])
-        mu0_se = float(np.sqrt(max(g @ cov @ g, 0.0)))
-        correlation = tuple(tuple(float(x) for x in row) for row in corr)
-    else:
-        mu_se, alpha_se, mu0_se, correlation = [None] * n, [None] * n, None, ()
+    se = fitstats.standard_errors(cov)
+    alpha_se: list[float | None] = [float(x) for x in se[n:]]
+    for i in np.flatnonzero(at_bound):
+        alpha_se[i] = None
+        warnings.append(f"alpha_{i + 1} = {alpha[i]:g} is at its bound; no standard error for it")
+    g = 0.5 * np.concatenate([alpha, mu])
+    return _Spread(tuple(float(x) for x in se[:n]), tuple(alpha_se), float(np.sqrt(max(g @ cov @ g, 0.0))),
+                   tuple(tuple(float(x) for x in row) for row in corr), cond, tuple(warnings))
 
-    # --- per-case quality
+
+def _case_quality(s: _Stack, cases: Sequence[LoadCase], mu: np.ndarray, alpha: np.ndarray) -> tuple[CaseQuality, ...]:
+    """R^2 and relative and absolute errors of the fit on each load case."""
     p_model = _basis(s, alpha)[0] @ mu
     quality = []
     for j, case in enumerate(cases):
@@ -625,39 +670,26 @@ def fit_ogden(
         quality.append(CaseQuality(case.mode, case.source, int(sel.sum()), r2,
                                    float(np.sqrt(np.mean(rel**2))), float(np.max(np.abs(rel))),
                                    float(np.sqrt(np.mean((pm - d) ** 2)))))
+    return tuple(quality)
 
-    # --- warnings
-    mu0 = initial_shear_modulus(mu, alpha)
+
+def _fit_warnings(s: _Stack, cases: Sequence[LoadCase], mu: np.ndarray, alpha: np.ndarray,
+                  stability: tuple[StabilityCheck, ...]) -> list[str]:
+    """What the user should know about the constants: one load case only, degenerate terms
+    (`constant_warnings`, and terms that contribute nothing over the data), Drucker instability."""
+    warnings = []
     modes = sorted({c.mode for c in cases}, key=MODES.index)
     if len(modes) == 1:
         others = ", ".join(x for x in MODES if x != modes[0])
-        warnings.append(
-            f"only one load case ({modes[0]}) given: the other modes ({others}) are unconstrained; "
-            "constants are not unique"
-        )
+        warnings.append(f"only one load case ({modes[0]}) given: the other modes ({others}) are unconstrained; "
+                        "constants are not unique")
     warnings.extend(constant_warnings(mu, alpha))
     contribution = np.max(np.abs(_basis(s, alpha)[0] * mu), axis=0) / np.max(np.abs(s.data))
     for i in np.flatnonzero(contribution < 1e-4):
-        warnings.append(
-            f"degenerate term {i + 1}: contributes at most {contribution[i]:.2g} of the largest stress "
-            "over the data; use fewer terms"
-        )
-    stability = drucker_stability(mu, alpha, stability_range)
+        warnings.append(f"degenerate term {i + 1}: contributes at most {contribution[i]:.2g} of the largest stress "
+                        "over the data; use fewer terms")
     for chk in stability:
         if not chk.stable:
-            warnings.append(
-                f"Drucker-unstable in {chk.mode} at stretch {chk.first_unstable_stretch:.4g} "
-                f"(checked {chk.stretch_range[0]:g}..{chk.stretch_range[1]:g})"
-            )
-    if not stable_ones:
-        warnings.append("no start reached a Drucker-stable optimum; the best unstable one is reported")
-    if not converged:
-        warnings.append(f"final polish did not converge: {pol.message}")
-
-    return OgdenFit(
-        mu=tuple(float(x) for x in mu), alpha=tuple(float(x) for x in alpha),
-        mu_stderr=tuple(mu_se), alpha_stderr=tuple(alpha_se), mu0=mu0, mu0_stderr=mu0_se,
-        cost=cost, weighting=weighting, n_terms=n, cases=tuple(quality), condition_number=cond,
-        correlation=correlation, stability=stability, warnings=tuple(warnings),
-        n_starts=len(starts), converged=converged, n_points=m, dof=dof, starts_cost=starts_cost,
-    )
+            warnings.append(f"Drucker-unstable in {chk.mode} at stretch {chk.first_unstable_stretch:.4g} "
+                            f"(checked {chk.stretch_range[0]:g}..{chk.stretch_range[1]:g})")
+    return warnings
