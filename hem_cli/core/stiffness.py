@@ -375,6 +375,42 @@ def rubber_dynamics(
     within 0.05 deg of loss_angle over 1-200 Hz and the storage rising with frequency.
     """
     warnings: list[str] = []
+    Ks, factor = _checked_stiffness(Ks, factor, form, warnings)
+    Kr = factor * Ks
+    given = [name for name, v in (("loss_angle", loss_angle), ("damping", damping), ("loss_factor", loss_factor))
+             if v is not None]
+    if len(given) > 1:
+        raise InputError(f"give one of loss_angle, damping, loss_factor for the rubber's damping, not {' and '.join(given)}")
+    fr = None
+    if at_frequency is not None:
+        fr = float(at_frequency)
+        if not np.isfinite(fr) or fr <= 0:
+            raise InputError(f"at_frequency must be positive, got {fr:g} Hz")
+    Br = eta = used = chain = None
+    if loss_angle is not None:
+        Br, eta, chain, fr = _loss_angle_damping(float(loss_angle), Kr, fr, form, warnings)
+        used = form
+    elif fr is not None:
+        warnings.append("at_frequency is ignored without loss_angle")
+    if damping is not None:
+        Br, used = float(damping), "viscous"
+        if not np.isfinite(Br) or Br < 0:
+            raise InputError(f"damping must be non-negative, got {Br:g} N*s/m")
+    if loss_factor is not None:
+        eta, used = float(loss_factor), "hysteretic"
+        if not np.isfinite(eta) or eta < 0:
+            raise InputError(f"loss factor must be non-negative, got {eta:g}")
+        if not np.tan(np.radians(3)) <= eta <= np.tan(np.radians(6)):
+            warnings.append(f"loss factor {eta:g} is outside 0.052..0.105 (tan of 3..6 deg)")
+    return RubberDynamics(
+        Ks, float(Kr), None if Br is None else float(Br), factor, eta,
+        None if loss_angle is None else float(loss_angle), fr, tuple(warnings), used, chain,
+    )
+
+
+def _checked_stiffness(Ks, factor, form: str, warnings: list[str]) -> tuple[float, float]:
+    """Ks [N/m] and the dynamic factor as floats, both positive, and the damping form known; a
+    warning for a factor outside the range reported for rubber springs."""
     Ks = float(Ks)
     if not np.isfinite(Ks) or Ks <= 0:
         raise InputError(f"Ks must be positive, got {Ks:g} N/m")
@@ -385,51 +421,23 @@ def rubber_dynamics(
         raise InputError(f"damping form must be one of {', '.join(DAMPING_FORMS)}, got {form!r}")
     if not 1.2 <= factor <= 1.6:
         warnings.append(f"dynamic factor {factor:g} is outside 1.2..1.6, the range reported for rubber springs")
-    Kr = factor * Ks
-    given = [name for name, v in (("loss_angle", loss_angle), ("damping", damping), ("loss_factor", loss_factor))
-             if v is not None]
-    if len(given) > 1:
-        raise InputError(f"give one of loss_angle, damping, loss_factor for the rubber's damping, not {' and '.join(given)}")
-    Br = eta = used = chain = None
-    fr = None
-    if at_frequency is not None:
-        fr = float(at_frequency)
-        if not np.isfinite(fr) or fr <= 0:
-            raise InputError(f"at_frequency must be positive, got {fr:g} Hz")
-    if loss_angle is not None:
-        phi = float(loss_angle)
-        if not np.isfinite(phi) or not 0 < phi < np.pi / 2:
-            raise InputError(f"loss angle must be in (0, 90) deg, got {np.degrees(phi):g} deg")
-        deg = np.degrees(phi)
-        if not 3.0 <= deg <= 6.0:
-            warnings.append(f"rubber loss angle {deg:g} deg is outside 3..6 deg, the typical range")
-        if form == "viscous":
-            if fr is None:
-                raise InputError("a viscous loss angle needs at_frequency (Br = Kr tan(phi) / (2 pi f))")
-            Br = Kr * np.tan(phi) / (2 * np.pi * fr)
-        elif form == "chain":
-            from hem_cli.core.rubber import fit_loss_angle
+    return Ks, factor
 
-            fr = CHAIN_REFERENCE_HZ if fr is None else fr
-            chain = fit_loss_angle(phi, Kr, fr)
-        else:
-            eta = float(np.tan(phi))
-        used = form
-    elif fr is not None:
-        warnings.append("at_frequency is ignored without loss_angle")
-    if damping is not None:
-        Br = float(damping)
-        if not np.isfinite(Br) or Br < 0:
-            raise InputError(f"damping must be non-negative, got {Br:g} N*s/m")
-        used = "viscous"
-    if loss_factor is not None:
-        eta = float(loss_factor)
-        if not np.isfinite(eta) or eta < 0:
-            raise InputError(f"loss factor must be non-negative, got {eta:g}")
-        if not np.tan(np.radians(3)) <= eta <= np.tan(np.radians(6)):
-            warnings.append(f"loss factor {eta:g} is outside 0.052..0.105 (tan of 3..6 deg)")
-        used = "hysteretic"
-    return RubberDynamics(
-        Ks, float(Kr), None if Br is None else float(Br), factor, eta,
-        None if loss_angle is None else float(loss_angle), fr, tuple(warnings), used, chain,
-    )
+
+def _loss_angle_damping(phi: float, Kr: float, fr: float | None, form: str, warnings: list[str]):
+    """(Br, eta, chain, at_frequency) of a loss angle phi [rad] read in `form` (`rubber_dynamics`)."""
+    if not np.isfinite(phi) or not 0 < phi < np.pi / 2:
+        raise InputError(f"loss angle must be in (0, 90) deg, got {np.degrees(phi):g} deg")
+    deg = np.degrees(phi)
+    if not 3.0 <= deg <= 6.0:
+        warnings.append(f"rubber loss angle {deg:g} deg is outside 3..6 deg, the typical range")
+    if form == "viscous":
+        if fr is None:
+            raise InputError("a viscous loss angle needs at_frequency (Br = Kr tan(phi) / (2 pi f))")
+        return Kr * np.tan(phi) / (2 * np.pi * fr), None, None, fr
+    if form == "chain":
+        from hem_cli.core.rubber import fit_loss_angle
+
+        fr = CHAIN_REFERENCE_HZ if fr is None else fr
+        return None, None, fit_loss_angle(phi, Kr, fr), fr
+    return None, float(np.tan(phi)), None, fr
