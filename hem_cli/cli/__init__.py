@@ -117,8 +117,6 @@ def _reflow_all(typer_app: typer.Typer) -> None:
         _reflow_all(group.typer_instance)
 
 
-
-
 def main() -> None:
     """The console script (and `python -m hem_cli`): the command, with hem's exit code.
 
