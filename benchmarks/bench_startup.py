@@ -4,13 +4,18 @@ same run (median of --runs runs each; wall time and the child's CPU time, user +
 Each command runs on the bundled data as the README shows it, in a scratch folder that holds the
 parameter set the README's pipe makes (made once, untimed). Heavy libraries are imported where a
 command needs them: pandas only for a CSV that pyarrow cannot read as numbers, pint without its
-dask integration, scipy's submodules, matplotlib and numba inside the functions that use them. So
-a step of the chain such as `hem stiffness` should cost about what importing scipy.optimize costs.
-Also: `hem --help` against a bare two-command typer app, the heavy modules `import hem_cli.cli`
-pulls in (none), and the README's five-stage pipe (five processes) against `hem pipeline` running
-the same five steps in one process.
+dask integration, scipy's submodules, matplotlib and numba inside the functions that use them; the
+command line builds only the command it runs (its module imported when it is looked up) and
+coerces its options without pydantic. So a step of the chain such as `hem stiffness` should cost
+about what importing scipy.optimize costs. Also: `hem --help` against a bare two-command typer app,
+the heavy modules `import hem_cli.cli` pulls in (none), and the README's five-stage pipe (five
+processes) against `hem pipeline` running the same five steps in one process.
 
-    python benchmarks/bench_startup.py [--runs 3]
+--against TREE times the steps fit-ogden and stiffness of this tree and of another checkout
+(its folder, e.g. a worktree of main) in turns, run by run, with the baseline between them, and
+prints only those: on a loaded machine the fairest comparison of two versions.
+
+    python benchmarks/bench_startup.py [--runs 3] [--against TREE]
 """
 
 from __future__ import annotations
@@ -124,10 +129,13 @@ def scratch() -> Path:
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3, help="runs of each command (the median is shown)")
+    parser.add_argument("--against", metavar="TREE", help="time fit-ogden and stiffness against another checkout, in turns")
     args = parser.parse_args()
     os.environ.setdefault("PYTHONPATH", str(ROOT))
     d = scratch()
     py = shlex.quote(sys.executable)
+    if args.against:
+        return against(Path(args.against).resolve(), d, args.runs)
     base_wall, base_cpu = timed(f"{py} -c 'import scipy.optimize'", d, args.runs)
     bare_wall, _ = timed(f"{py} -c pass", d, args.runs)
     rows = [("python -c 'import scipy.optimize' (baseline)", base_wall, base_cpu)]
@@ -151,6 +159,26 @@ def main():
     print(f"the README's five-stage pipe: {pipe_wall:.2f} s wall, {pipe_cpu:.2f} s cpu; `hem pipeline` of the same "
           f"five steps: {one_wall:.2f} s wall, {one_cpu:.2f} s cpu; pipe / pipeline {pipe_wall / one_wall:.2f}x wall, "
           f"{pipe_cpu / one_cpu:.2f}x cpu")
+
+
+def against(tree: Path, d: Path, runs: int) -> None:
+    """fit-ogden and stiffness of this tree and of `tree`, and the baseline, in turns (one run of
+    each at a time), medians of `runs`."""
+    py = shlex.quote(sys.executable)
+    lines = {"baseline": f"{py} -c 'import scipy.optimize'"}
+    for what, line in COMMANDS[:2]:
+        lines[f"hem {what} (this tree)"] = f"env PYTHONPATH={shlex.quote(str(ROOT))} {HEM} {line}"
+        lines[f"hem {what} ({tree})"] = f"env PYTHONPATH={shlex.quote(str(tree))} {HEM} {line}"
+    times = {what: [] for what in lines}
+    for _ in range(runs):
+        for what, line in lines.items():
+            times[what].append(timed(line, d, 1))
+    base_wall, base_cpu = (statistics.median(t[i] for t in times["baseline"]) for i in (0, 1))
+    print(f"{runs} runs each, in turns, medians; ratios to the baseline, python -c 'import scipy.optimize'")
+    print(f"{'':60s} {'wall [s]':>9s} {'ratio':>6s} {'cpu [s]':>8s} {'ratio':>6s}")
+    for what, t in times.items():
+        wall, cpu = (statistics.median(x[i] for x in t) for i in (0, 1))
+        print(f"{what:60s} {wall:9.2f} {wall / base_wall:6.2f} {cpu:8.2f} {cpu / base_cpu:6.2f}")
 
 
 if __name__ == "__main__":
