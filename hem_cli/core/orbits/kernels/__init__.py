@@ -10,10 +10,12 @@ Modules, each on the one below it: `layout` (the packed parameters `par`, the st
 compile flags), `rhs` (the right-hand side, its Jacobian entries, the transmitted force),
 `elimination` (the stage's linear solve (I - c Jf) d = r), `harmonics` (the force's harmonics by
 the trapezoidal rule), `sdirk` (the stage Newton, the step, the fixed-grid and the adaptive
-march), `rows` (the entry points over a set of points: march, Newton shooting, record). This
-package names what the rest of `orbits` uses.
+march), `rows` (the entry points over a set of points: march, Newton shooting, record);
+`compile_cache` stamps their on-disk caches with all their sources (a change to any recompiles
+all). This package names what the rest of `orbits` uses.
 """
 
+from hem_cli.core.orbits.kernels import compile_cache  # noqa: F401  (first: the caches' shared stamp)
 from hem_cli.core.orbits.kernels.layout import (FASTMATH, NPAR, P_A, P_AD, P_AP, P_AP_C2, P_C1, P_GAP,
                                                 P_HAS_DEC, P_INV_AD, P_INV_C1, P_INV_C2, P_INV_ID,
                                                 P_INV_II, P_NW, P_RD1, P_RD2, P_WALL, RESISTANCE, SPRING,
