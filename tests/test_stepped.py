@@ -79,7 +79,7 @@ CREEP_DEG = [3.9698, 4.7012, 5.5966, 6.7034, 8.085, 9.8276, 12.1022, 15.3161, 19
 
 @pytest.mark.slow
 def test_step_control_checks_the_state_a_creeping_plate_hands_on():
-    """The step doubling compares each whole test with one on twice the steps that carries its own
+    """The step doubling compares each whole test with one on half the steps that carries its own
     states, K* and the state handed to the next step (plate position, pressure): where the plate
     creeps, the drift's time-stepping error is carried from step to step, which a check of the
     measured cycles' K* from a shared start does not see (it kept 2048 steps, 0.65 deg low at 3 Hz).

@@ -30,13 +30,17 @@ Each point reports, besides K*:
   cycles (a transient not yet decayed, or a plate rattling irregularly), "drifting" where only
   the plate still moves by more than that (its mean position creeping), else "off-centre"
   (offset > OFF_CENTRE_OFFSET = 0.02) or "centred";
-* k_change : the step's dwell marched again on twice the steps from the state it inherits, the
-  relative change of K*; with it the scaled change of the state at the dwell's end (the plate's
-  offset, the pressures and flows the next step inherits: where the plate creeps, its drift over
-  the dwell carries the time-stepping error from step to step). The tests are marched on uniform
-  grids of `steps_per_period` steps per period (SDIRK2, as `sweep`), doubled for a whole test
-  while any of its points changes by more than ktol (K* or end state), up to max_steps;
-  converged where both are <= 10 ktol and every march succeeded.
+* k_change : |K*(N) - K*(N/2)| / |K*(N)|, the relative change of K* from the whole test marched
+  again on half the steps, carrying its own states (as `sweep`'s k_change: the last two grids);
+  with it the scaled change of the state at the dwell's end (the plate's offset, the pressures
+  and flows the next step inherits: where the plate creeps, its drift over the dwell carries the
+  time-stepping error from step to step). The tests are marched on uniform grids of
+  `steps_per_period` steps per period (SDIRK2, as `sweep`), checked against half of them, and
+  doubled for a whole test while any of its points changes by more than ktol (K* or end state)
+  from the grid before, up to max_steps; the finest pass is reported, converged where both
+  changes are <= 10 ktol and its marches succeeded. (Second order: a change d from half the
+  steps puts the error at about d / 3, so the check is about four times as strict as one against
+  twice the steps, at a quarter of that one's cost.)
 
 A stepped result is what a rig measures with that protocol; `sweep`'s (the settled protocol) is
 the limit of a long dwell. They differ where the plate creeps (the dwell ends before the drift
@@ -186,9 +190,10 @@ def _run_tests(mod: OrbitModel, tests, M, protocol: Protocol, gap: float, chain:
 
 
 def _changes(mod: OrbitModel, o, o2, pts):
-    """Changes from pass o to pass o2 (twice the steps) at the points pts: K* (relative) and the
-    state each step hands on at the end of its dwell: max of the plate's position change / gap
-    and the upper-chamber pressure's change as a force, Ap |dP1| / (|K*| X)."""
+    """Changes from pass o to pass o2 (twice o's steps) at the points pts: K* (relative to o2's)
+    and the state each step hands on at the end of its dwell: max of the plate's position change
+    / gap and the upper-chamber pressure's change as a force, Ap |dP1| / (|K*| X); nan where a
+    march of either pass failed."""
     with np.errstate(invalid="ignore", divide="ignore"):
         K, K2 = o["K"][pts], o2["K"][pts]
         kerr = np.abs(K2 - K) / np.abs(K2)
@@ -201,6 +206,13 @@ def _changes(mod: OrbitModel, o, o2, pts):
     return kerr, serr
 
 
+def _worse(tests, todo, kerr, serr, ktol: float, M, cap: int):
+    """The tests of todo that a point fails (K* or the state handed on changed by more than ktol,
+    or a march failed) and that may be doubled (2 M <= cap)."""
+    worse = np.array([np.any(~(kerr[t] <= ktol) | ~(serr[t] <= ktol)) for t in tests[todo]], bool)
+    return todo[worse & (2 * M[todo] <= cap)]
+
+
 def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Protocol = Protocol(), *,
                   options: OrbitOptions | None = None, check: bool = True, **option_values) -> SweepResult:
     """Kd and loss angle of the LP model as a stepped-sine rig test measures them (module
@@ -208,7 +220,7 @@ def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Prot
     direction; the stepping order is the sorted frequencies (or amplitudes, for one frequency).
     options : `OrbitOptions` (default STEPPED_OPTIONS): steps_per_period, max_steps and ktol as in
     the module docstring; or its fields as keywords (replacing the options').
-    check=False: no march on twice the steps (k_change 0, no step doubling): the tests on
+    check=False: no march on half the steps (k_change 0, no step doubling): the tests on
     steps_per_period steps exactly, a smooth function of the parameters (for calibration)."""
     validate_params(params)
     f = check_frequency(frequencies_hz)
@@ -229,14 +241,13 @@ def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Prot
     o = _run_tests(mod, tests, M, protocol, gap, chain)
     kerr, serr = np.zeros(F.size), np.zeros(F.size)
     todo = np.arange(tests.shape[0]) if check else np.zeros(0, np.int64)
-    while todo.size:  # each test again on twice the steps, each carrying its own states
+    if todo.size:  # each test again on half the steps, carrying its own states
+        pts = tests.ravel()
+        kerr[pts], serr[pts] = _changes(mod, _run_tests(mod, tests, M // 2, protocol, gap, chain), o, pts)
+    while (todo := _worse(tests, todo, kerr, serr, ktol, M, cap)).size:  # doubled, the finer pass reported
         o2 = _run_tests(mod, tests[todo], 2 * M[todo], protocol, gap, chain)
         pts = tests[todo].ravel()
         kerr[pts], serr[pts] = _changes(mod, o, o2, pts)
-        o["ok"][pts] &= o2["ok"][pts]
-        worse = np.array([np.any(~(kerr[t] <= ktol) | ~(serr[t] <= ktol)) for t in tests[todo]])
-        todo = todo[worse & (2 * M[todo] <= cap)]  # these go on from the finer pass
-        pts = tests[todo].ravel()
         for key in o:
             o[key][pts] = o2[key][pts]
         M[todo] *= 2
@@ -254,11 +265,13 @@ def stepped_sweep(params: LPParams, frequencies_hz, amplitudes_m, protocol: Prot
     warns = []
     for i in np.flatnonzero(~conv):
         why = ("a march failed (its steps did not converge), so the test stopped here" if not ok[i]
-               else f"K* changed by {kerr[i]:.2g} and the state handed on by {serr[i]:.2g} on twice "
+               else f"the march on half the steps failed ({point_steps[i]} per period)" if np.isnan(kerr[i])
+               else f"K* changed by {kerr[i]:.2g} and the state handed on by {serr[i]:.2g} from half "
                     f"the steps ({point_steps[i]} per period)")
         warns.append(f"not converged at {F[i]:g} Hz, {A[i] * 1e3:g} mm: {why}")
     method = (f"{protocol.describe()}; SDIRK2 L-stable on uniform grids of {N}..{cap} steps/period "
-              f"(doubled per test until K* of the measured cycles and each step's end state change < {ktol:g})")
+              f"(doubled per test until K* of the measured cycles and each step's end state change < {ktol:g} "
+              f"from half the steps)")
     P1_min, contact = orbit_extremes(mod, o["y1"], *period_grids(mod.T, point_steps), np.zeros(F.size, bool))
     bad = ~ok
     P1_min[bad], contact[bad] = np.nan, np.nan
