@@ -49,7 +49,8 @@ def test_the_steps_of_the_chain_import_no_heavy_module_they_do_not_use(tmp_path)
     seen, has_dask, commands = json.loads(done.stdout.strip().splitlines()[-1])
     assert seen == [[], [], ["scipy.optimize"], ["scipy.optimize"]]
     assert has_dask is False
-    assert commands == [f"hem_cli.cli.{m}" for m in ("chamber", "common", "fit_ogden", "identify", "stiffness")]
+    assert commands == [f"hem_cli.cli.{m}"
+                        for m in ("chamber", "common", "fit_ogden", "identify", "plain_values", "stiffness")]
     assert all((tmp_path / f).exists() for f in ("s.yaml", "c.yaml", "i.yaml", "o.yaml"))  # each step ran
 
 
@@ -190,7 +191,7 @@ def test_plain_values_coerce_as_typer_does():
     from typer._coercion import build_runtime_param
 
     from hem_cli.cli import app
-    from hem_cli.cli.common import PlainValues
+    from hem_cli.cli.plain_values import PlainValues
 
     texts = _texts()
     served = {}  # one parameter of each kind: its type, how its choices match, how many values it takes

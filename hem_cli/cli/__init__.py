@@ -15,7 +15,8 @@ from typing import Optional
 import typer
 
 from hem_cli import __version__
-from hem_cli.cli.common import HemGroup, LazyCommands, PlainValues
+from hem_cli.cli.common import HemGroup, LazyCommands
+from hem_cli.cli.plain_values import PlainValues
 
 # Every command of `hem`, in the order `hem --help` lists them (the commands, then the groups of
 # commands), and the module of hem_cli.cli whose register(app) adds it.
