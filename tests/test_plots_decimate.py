@@ -137,7 +137,7 @@ def test_a_stride_would_lose_the_peaks_the_decimation_keeps():
 
 def _identification_figure(monkeypatch, tmp_path, decimate: bool):
     """The figure `hem identify inertia-track data/track_level1.csv --plot` draws (the whole-record
-    panel decimated to the figure's pixel columns, or, with decimate=False, every sample drawn),
+    panel, its label whitened, decimated to the figure's pixel columns, or, with decimate=False, every sample drawn),
     rendered on its Agg canvas: (rgba array, the whole-record axes' pixel box (x0, y0, x1, y1),
     rows from the top, the record's length)."""
     import hem_cli.plots
@@ -157,11 +157,14 @@ def _identification_figure(monkeypatch, tmp_path, decimate: bool):
     (fig,) = kept
     fig.canvas.draw()
     rgba = np.asarray(fig.canvas.buffer_rgba(), dtype=float) / 255
-    (whole,) = [ax for ax in fig.axes if "dp [kPa] over" in ax.get_title()]
+    (whole,) = [ax for ax in fig.axes if "whole record" in ax.get_title()]
     (line,) = whole.get_lines()
     box = whole.get_window_extent()
     height = rgba.shape[0]
     pixels = (int(np.ceil(box.x0)) + 2, height - int(box.y1) + 2, int(box.x1) - 2, height - int(np.ceil(box.y0)) - 2)
+    for text in whole.texts:  # the record's name and peak, drawn in the panel: white, to see the line alone
+        t = text.get_window_extent()
+        rgba[height - int(np.ceil(t.y1)) - 1:height - int(t.y0) + 1, int(t.x0) - 1:int(np.ceil(t.x1)) + 1, :3] = 1.0
     return rgba, pixels, line.get_xdata().size
 
 

@@ -63,7 +63,7 @@ def _check_layout(fig):
 
 
 def test_identification_and_stiffness_figures_keep_their_labels_on_the_figure(monkeypatch, tmp_path):
-    """The 11-panel identification figure of the bundled track records and the stiffness plot."""
+    """The 9-panel identification figure of the bundled track records and the stiffness plot."""
     from conftest import DATA
     from hem_cli.cli import app
 
@@ -80,7 +80,7 @@ def test_identification_and_stiffness_figures_keep_their_labels_on_the_figure(mo
         plot_stiffness(static_stiffness(x, force), x, force, tmp_path / "s.png")
 
     figures = _figures(monkeypatch, draw)
-    assert len(figures) == 3 and len(figures[0].axes) == 11
+    assert len(figures) == 3 and len(figures[0].axes) == 9
     for fig in figures:
         assert fig.get_layout_engine() is None  # laid out by its grid, not by a layout pass
         _check_layout(fig)

@@ -149,12 +149,50 @@ def plot_long(ax, x, y, *args, **kwargs):
     return ax.plot(*decimated(x, y, pixel_columns(ax.get_figure())), *args, **kwargs)
 
 
+@functools.cache
+def _in_view_class():
+    from matplotlib.ticker import Locator
+
+    class InView(Locator):
+        """The ticks of another locator that lie within the axis's view (matplotlib makes a tick,
+        five artists, for every location a locator gives, MaxNLocator's and LogLocator's beyond
+        the view included, and draws only those within)."""
+
+        def __init__(self, locator):
+            self.locator = locator
+
+        def set_axis(self, axis):
+            super().set_axis(axis)
+            self.locator.set_axis(axis)
+
+        def __call__(self):
+            lo, hi = sorted(self.axis.get_view_interval())
+            slack = 1e-9 * (abs(lo) + abs(hi))
+            return [v for v in self.locator() if lo - slack <= v <= hi + slack]
+
+        def tick_values(self, vmin, vmax):
+            return self.locator.tick_values(vmin, vmax)
+
+        def view_limits(self, vmin, vmax):
+            return self.locator.view_limits(vmin, vmax)
+
+    return InView
+
+
+def few_ticks(axis, count: int = 4, **kwargs) -> None:
+    """At most `count` + 1 major ticks on `axis` at 1, 2, 2.5, 5 x 10^k (MaxNLocator; kwargs as
+    for it), only those within the view made: each tick is five artists to make and draw."""
+    from matplotlib.ticker import MaxNLocator
+
+    axis.set_major_locator(_in_view_class()(MaxNLocator(count, **{"steps": [1, 2, 2.5, 5, 10], **kwargs})))
+
+
 def plain_log_ticks(axis):
-    """Ticks of a log axis at 1, 2, 5 x 10^k, labelled as plain numbers (1, 2, 5, 10, 20, ...),
-    and no minor ticks (the 1-2-5 ticks are the grid; each tick is an artist to lay out)."""
+    """Ticks of a log axis at 1, 2, 5 x 10^k within the view, labelled as plain numbers (1, 2, 5,
+    10, 20, ...), and no minor ticks (the 1-2-5 ticks are the grid; each tick is an artist to lay out)."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter, NullLocator
 
-    axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    axis.set_major_locator(_in_view_class()(LogLocator(base=10, subs=(1.0, 2.0, 5.0))))
     axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.12g}"))  # 1000000, not 1e+06
     axis.set_minor_locator(NullLocator())
     axis.set_minor_formatter(NullFormatter())
