@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import hem_cli.plots
-from hem_cli.plots import IMAGE_FORMATS, figure, grid, png_bytes, save
+from hem_cli.plots import DRAWING_RC, IMAGE_FORMATS, figure, grid, png_bytes, save
 
 
 def _figures(monkeypatch, draw):
@@ -111,6 +111,7 @@ def test_grid_margins_and_gaps_are_the_inches_asked_for():
 def test_png_bytes_are_the_pixels_matplotlib_draws(tmp_path):
     """save() writes the canvas's RGBA pixels: decoded by PIL, equal to matplotlib's own PNG of the
     same figure, with its resolution; a bad image is refused."""
+    import matplotlib
     from PIL import Image
 
     fig = figure(figsize=(3.3, 2.1), dpi=110)
@@ -120,7 +121,8 @@ def test_png_bytes_are_the_pixels_matplotlib_draws(tmp_path):
     ax.set_title("ÄÖ° x")
     save(fig, tmp_path / "ours.png")
     theirs = io.BytesIO()
-    fig.savefig(theirs, format="png")
+    with matplotlib.rc_context(DRAWING_RC):  # the glyphs unhinted, as save draws them
+        fig.savefig(theirs, format="png")
     ours = Image.open(tmp_path / "ours.png")
     assert ours.size == (363, 231) and ours.mode == "RGBA"
     assert np.array_equal(np.asarray(ours), np.asarray(Image.open(theirs)))

@@ -61,7 +61,7 @@ def plot_identification(result, records, path, *, zoom: float = 0.25) -> None:
             bot.plot(tm[z], (meas[z] - pred[z]) / 1e3, lw=0.7, color="C3", label="residual")
             scale = np.ptp(dp[raw]) / 1e3 if raw.any() else 0.0
             title(bot, f"residual [kPa]; raw dp spans {scale:.3g} kPa", fontsize=8)
-        title(top, f"dp [kPa], {lo:.3g}-{hi:.3g} s", fontsize=8)
+        title(top, f"{name}: dp [kPa], {lo:.3g}-{hi:.3g} s", fontsize=8)
         for ax in (top, bot):  # few ticks: each is several artists to make and draw
             few_ticks(ax.yaxis)
             few_ticks(ax.xaxis)
