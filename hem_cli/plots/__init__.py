@@ -60,9 +60,9 @@ def plot_format(path, where: str | None = None) -> str:
 
 def save(fig, path, **kwargs) -> None:
     """Render `fig` in the format of `path`'s extension (kwargs as for Figure.savefig; drawn with
-    DRAWING_RC) and write it atomically. A PNG without kwargs: the figure drawn once on its Agg canvas, its glyphs unhinted
-    (the font's outlines as they are, not fitted to the pixel grid: the same text, rendered in
-    85 % of the time), its RGBA pixels written by `png_bytes`."""
+    DRAWING_RC) and write it atomically. A PNG without kwargs: the figure drawn once on its Agg
+    canvas, its glyphs unhinted (the font's outlines as they are, not fitted to the pixel grid:
+    the same text, rendered in 85 % of the time), its RGBA pixels written by `png_bytes`."""
     import io
 
     from hem_cli.params import write_atomic

@@ -38,7 +38,7 @@ def plot_identification(result, records, path, *, zoom: float = 0.25) -> None:
     mag = fig.add_subplot(cells[3, :])
     phase = fig.add_subplot(cells[4, :], sharex=mag)
     I, R1, R2 = (e.value for e in result.estimates)
-    lines = set()  # the spectra's resolutions
+    resolutions = set()  # of the records' spectra
     for i, rec in enumerate(records):
         top = fig.add_subplot(cells[1, i])
         bot = fig.add_subplot(cells[2, i])
@@ -62,10 +62,12 @@ def plot_identification(result, records, path, *, zoom: float = 0.25) -> None:
             scale = np.ptp(dp[raw]) / 1e3 if raw.any() else 0.0
             title(bot, f"residual [kPa]; raw dp spans {scale:.3g} kPa", fontsize=8)
         title(top, f"{name}: dp [kPa], {lo:.3g}-{hi:.3g} s", fontsize=8)
-        for ax in (top, bot):  # few ticks: each is several artists to make and draw
-            few_ticks(ax.yaxis)
-            few_ticks(ax.xaxis)
-        top.set_xlim(bot.get_xlim())  # the zoom's time axis is the residual's, labelled there only
+        few_ticks(top.yaxis)  # few ticks: each is several artists to make and draw
+        few_ticks(bot.yaxis)
+        few_ticks(bot.xaxis)
+        spans = [ax.get_xlim() for ax in (top, bot) if ax.lines]
+        top.set_xlim(min(s[0] for s in spans), max(s[1] for s in spans))
+        bot.set_xlim(top.get_xlim())  # one time axis, labelled under the residual only
         top.xaxis.set_major_locator(NullLocator())
         bot.set_xlabel("time [s]")
         if i == 0:
@@ -82,13 +84,13 @@ def plot_identification(result, records, path, *, zoom: float = 0.25) -> None:
                         label=f"{name}, coherence < {MIN_COHERENCE:g}")
             ax.plot(z.frequency[ok], val(z.model[ok]), "-", lw=1.1, color=color, alpha=0.8,
                     label=f"{name}: rms misfit {100 * z.rms_error:.2g} %")
-        lines.add(f"{z.resolution:.2g} Hz lines, {z.segments} segments")
-    title(whole, f"dp, the whole record{'s' if n > 1 else ''} scaled to {'their' if n > 1 else 'its'} peak (shaded: the zoom)",
-          fontsize=9)
+        resolutions.add(f"{z.resolution:.2g} Hz lines, {z.segments} segments")
+    records_are = "the whole records scaled to their" if n > 1 else "the whole record scaled to its"
+    title(whole, f"dp, {records_are} peak (shaded: the zoom)", fontsize=9)
     whole.set_xlabel("time [s]", fontsize=8)
     mag.set_xscale("log")
     mag.set_yscale("log")
-    title(mag, f"impedance dp/q: records (markers), identified model (lines); {', '.join(sorted(lines))}", fontsize=8)
+    title(mag, f"impedance dp/q: records (markers), identified model (lines); {', '.join(sorted(resolutions))}", fontsize=8)
     mag.set_ylabel("|Z| [MN·s/m⁵]")
     plain_log_ticks(mag.yaxis)
     mag.tick_params(labelbottom=False)
