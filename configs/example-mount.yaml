@@ -3,6 +3,7 @@
 # Paths are relative to this file. Step options are the commands' own options, without "--".
 pipeline: hem.pipeline/1
 params: example-mount-base.yaml
+drawing: example-design-mount.yaml
 steps:
   - fit-ogden:
       uniaxial: ../data/treloar1944_uniaxial.csv

@@ -40,7 +40,7 @@ def write_examples(directory) -> list[Path]:
     f, P, V, phase = generate_pv_dynamic()
     header = ("# SYNTHETIC dynamic pressure-volume test of the upper chamber, not a measurement: "
               f"hem_cli.synthetic.wall.generate_pv_dynamic(seed={SEED}); sine pressure amplitude, the volume's "
-              "amplitude and the phase by which the pressure leads it; true wall: C1 = 1.6e5 mm^5/N with one "
+              f"amplitude and the phase by which the pressure leads it; true wall: C1 = {C1 * 1e15:.6g} mm^5/N with one "
               "Maxwell branch a decade (0.1 Hz..10 kHz) of k = 0.1/C1\n")
     rows = "\n".join(f"{a:.6g},{b / 1e3:.6g},{c * 1e9:.6g},{e:.4f}" for a, b, c, e in zip(f, P, V, phase))
     path = d / "chamber_pv_dynamic.csv"
