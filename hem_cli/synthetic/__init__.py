@@ -49,6 +49,19 @@ EXAMPLE_MOUNT = {
     "fluid_viscosity": 0.0038,  # Pa*s
 }
 
+# The example mount before it became the drawing's: values near Shangguan & Lu (2006) where the paper
+# prints them (Ks, C1, C2, Ii, Ri1, Id, Rd1), Ap = 8e-3 m^2 (a loss-angle peak near 7 Hz), Ri2 and Rd2
+# large enough to matter at 20-100 kPa. For the tests whose premise needs its regime (a track
+# resonance, a wall or a quadratic loss that the drawing's mount does not show at the same test).
+PAPER_MOUNT = dict(
+    EXAMPLE_MOUNT,
+    Ks=2.903e5, Kr=1.4 * 2.903e5,
+    Br_viscous=1.4 * 2.903e5 * 0.06992681194351041 / (2 * 3.141592653589793 * 10.0),
+    C1=1.6e-10, C2=1.6e-7, Ap=8.0e-3, Ii=1.9084e6, Ri1=1.02e8, Ri2=1.0e11,
+    Id=1.32e4, Rd1=3.8e6, Rd2=5.0e9, Ad=1.0e-3, gap=1.0e-3, E=5.0e7,
+    fluid_density=1070.0, fluid_viscosity=0.005,
+)
+
 RESISTANCE_CONTACT = {
     "E": 1.0e8,  # N*s/m^5; Rinf << Rd1 below 0.8 gap, >> Ri1 above 1.2 gap
     "gamma": 30.0,

@@ -42,9 +42,9 @@ DECOUPLER_LEVELS = (500.0, 1000.0, 2000.0)  # Pa, RMS of P1
 SUBSTEPS = 8
 
 
-def truth(kind: str) -> dict[str, float]:
-    """True (I, R1, R2) of `kind` ("inertia-track" or "decoupler") from EXAMPLE_MOUNT, SI."""
-    m = EXAMPLE_MOUNT
+def truth(kind: str, mount: dict | None = None) -> dict[str, float]:
+    """True (I, R1, R2) of `kind` ("inertia-track" or "decoupler") from `mount` (EXAMPLE_MOUNT), SI."""
+    m = EXAMPLE_MOUNT if mount is None else mount
     if kind == "inertia-track":
         return {"Ii": m["Ii"], "Ri1": m["Ri1"], "Ri2": m["Ri2"]}
     if kind == "decoupler":
@@ -79,16 +79,17 @@ def band_limited_noise(n: int, fs: float, band: tuple[float, float], rms: float,
 
 def simulate(kind: str = "inertia-track", level: float | None = None, *, seed: int = 0,
              fs: float = FS, duration: float = DURATION, band: tuple[float, float] | None = None,
-             pressure: np.ndarray | None = None) -> CleanRecord:
+             pressure: np.ndarray | None = None, mount: dict | None = None) -> CleanRecord:
     """Simulate one clean record.
 
     level : float [Pa]  RMS of the random P1 (ignored when `pressure` is given)
     pressure : optional callable-free array of P1 on the fine grid of len n*2*SUBSTEPS ... (None:
         band-limited random pressure, seeded). Mainly for tests (a sine): pass `sine=(amp, freq)`
         through `simulate_sine` instead.
+    mount : the truth, keys as EXAMPLE_MOUNT's (I, R1, R2 of `kind` and C2); None: EXAMPLE_MOUNT
     """
-    m = EXAMPLE_MOUNT
-    tr = truth(kind)
+    m = EXAMPLE_MOUNT if mount is None else mount
+    tr = truth(kind, m)
     inertia, r1, r2 = tr.values()
     band = band or (TRACK_BAND if kind == "inertia-track" else DECOUPLER_BAND)
     n = int(round(duration * fs))
@@ -156,10 +157,12 @@ def add_noise(clean: CleanRecord, rng, noise: float = 0.01) -> dict[str, np.ndar
     return out
 
 
-def clean_records(kind: str, *, seed: int = 0) -> list[CleanRecord]:
-    """The three excitation levels of `kind`, each with its own seeded random pressure."""
-    levels = TRACK_LEVELS if kind == "inertia-track" else DECOUPLER_LEVELS
-    return [simulate(kind, lv, seed=seed + i) for i, lv in enumerate(levels)]
+def clean_records(kind: str, *, seed: int = 0, mount: dict | None = None,
+                  levels: tuple[float, ...] | None = None) -> list[CleanRecord]:
+    """The excitation levels of `kind` (default its three), each with its own seeded random pressure,
+    on `mount` (default EXAMPLE_MOUNT)."""
+    levels = levels or (TRACK_LEVELS if kind == "inertia-track" else DECOUPLER_LEVELS)
+    return [simulate(kind, lv, seed=seed + i, mount=mount) for i, lv in enumerate(levels)]
 
 
 def level_summary(kind: str, *, seed: int = 0) -> list[dict[str, float]]:

@@ -28,33 +28,35 @@ def stepped_protocol():
     return Protocol(direction="up", dwell=20, measure=5)
 
 
-def true_chain():
-    """The example rubber's Maxwell chain: 4 deg, |K*| = Kr at 10 Hz (`core.rubber.fit_loss_angle`)."""
+def true_chain(mount: dict | None = None):
+    """The example rubber's Maxwell chain: 4 deg, |K*| = Kr at 10 Hz (`core.rubber.fit_loss_angle`);
+    `mount` (keys as EXAMPLE_MOUNT's, default it) gives Kr."""
     import math
 
     from hem_cli.core.rubber import fit_loss_angle
 
-    m = EXAMPLE_MOUNT
+    m = EXAMPLE_MOUNT if mount is None else mount
     return fit_loss_angle(math.radians(m["loss_angle_rubber_deg"]), m["Kr"], m["chain_frequency"]).chain
 
 
-def hysteretic_params():
+def hysteretic_params(mount: dict | None = None):
     """The example mount with its rubber hysteretic (loss factor tan 4 deg): its truth before the
-    chain, for the tests of that form."""
+    chain, for the tests of that form; `mount` (keys as EXAMPLE_MOUNT's, default it) another set."""
     from hem_cli.core.lp_model import Decoupler, LPParams
 
-    m = EXAMPLE_MOUNT
+    m = EXAMPLE_MOUNT if mount is None else mount
     return LPParams(Kr=m["Kr"], Br=0.0, loss_factor=m["loss_factor"], Ap=m["Ap"], C1=m["C1"], C2=m["C2"], Ii=m["Ii"],
                     Ri1=m["Ri1"], Ri2=m["Ri2"],
                     decoupler=Decoupler(Id=m["Id"], Rd1=m["Rd1"], Rd2=m["Rd2"], Ad=m["Ad"], gap=m["gap"], E=m["E"],
                                         gamma=m["gamma"], contact=m["contact"]))
 
 
-def true_params():
-    """The example mount's truth: its rubber the Maxwell chain of 4 deg (`true_chain`)."""
+def true_params(mount: dict | None = None):
+    """The example mount's truth: its rubber the Maxwell chain of 4 deg (`true_chain`); `mount` as
+    in `hysteretic_params`."""
     from dataclasses import replace
 
-    return replace(hysteretic_params(), loss_factor=None, chain=true_chain())
+    return replace(hysteretic_params(mount), loss_factor=None, chain=true_chain(mount))
 
 
 def generate(seed: int = SEED, kd_noise: float = 0.01, phase_noise_deg: float = 0.3, protocol=None, params=None):
