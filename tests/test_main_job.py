@@ -92,9 +92,9 @@ def test_amplitude_sweep_at_the_loss_angle_peak(main_job):
 
 def test_chain_viscous_and_hysteretic_rubber_at_200_hz(main_job, run, tmp_path):
     """The README's three rubbers on the example mount at 0.1 mm (its `hem stiffness` section): the
-    pipeline's chain set gives Kd 405 N/mm, 6.3 deg at 10 Hz and 947 N/mm, 4.3 deg at 200 Hz; the
-    same set made viscous (4 deg at 10 Hz) 406 N/mm, 6.3 deg and 1075 N/mm, 34.3 deg; hysteretic
-    406 N/mm, 6.3 deg and 890 N/mm, 4.3 deg. Their K* differ by exactly the rubbers' difference,
+    pipeline's chain set gives Kd 222 N/mm, 5.1 deg at 10 Hz and 822 N/mm, 1.9 deg at 200 Hz; the
+    same set made viscous (4 deg at 10 Hz) 223 N/mm, 5.1 deg and 854 N/mm, 22.3 deg; hysteretic
+    223 N/mm, 5.1 deg and 791 N/mm, 1.9 deg. Their K* differ by exactly the rubbers' difference,
     K_chain(w) - Kr (1 + j eta) and j (w Br - eta Kr) (the fluid does not feel the rubber)."""
     import math
 
@@ -107,7 +107,7 @@ def test_chain_viscous_and_hysteretic_rubber_at_200_hz(main_job, run, tmp_path):
         other[form] = tmp_path / f"{form}.yaml"
         res = run(["stiffness", ROOT / "data/spring_fd.csv", "--factor", "1.4", "--loss-angle", "4deg", *extra,
                    "--damping", form, "--params", out / "mount.yaml", "-o", other[form]])
-        assert res.exit_code == 0 and "rubber.chain (K_inf = 2.803e+05 N/m, 10 branches) (from stiffness-1) is dropped" \
+        assert res.exit_code == 0 and "rubber.chain (K_inf = 1.549e+05 N/m, 10 branches) (from stiffness-1) is dropped" \
             in res.stderr, res.stderr
     rows = {}
     for name, path in (("chain", out / "mount.yaml"), *other.items()):
@@ -116,8 +116,8 @@ def test_chain_viscous_and_hysteretic_rubber_at_200_hz(main_job, run, tmp_path):
         rows[name] = read_table(csv)
     kd = {k: np.round(t.get("K_dyn") / 1e3).tolist() for k, t in rows.items()}  # N/mm
     phi = {k: np.round(t.get("loss_angle"), 1).tolist() for k, t in rows.items()}
-    assert kd == {"chain": [405, 947], "viscous": [406, 1075], "hysteretic": [406, 890]}
-    assert phi == {"chain": [6.3, 4.3], "viscous": [6.3, 34.3], "hysteretic": [6.3, 4.3]}
+    assert kd == {"chain": [222, 822], "viscous": [223, 854], "hysteretic": [223, 791]}
+    assert phi == {"chain": [5.1, 1.9], "viscous": [5.1, 22.3], "hysteretic": [5.1, 1.9]}
     c, v, h = (load_params(p) for p in (out / "mount.yaml", other["viscous"], other["hysteretic"]))
     eta, kr, br = h.value("rubber.loss_factor"), h.value("rubber.Kr"), v.value("rubber.Br")
     assert eta == pytest.approx(math.tan(math.radians(4)), rel=1e-12) and not c.has("rubber.Br")
@@ -159,3 +159,22 @@ def test_the_pipelines_mount_exports_with_no_option(main_job, run, tmp_path):
     (model,) = json.loads((tmp_path / "ss.json").read_text())["models"]
     assert model["meets_rule"] and model["stable"] and model["passive"]
     assert model["kd_error"] <= 0.01 and model["phase_error_deg"] <= 0.5
+
+
+def test_the_drawings_spring_gives_the_identified_chamber(main_job, run, tmp_path):
+    """Issue 29's done-when: on the example data (made from the drawing's mount), `hem fe chamber
+    configs/example-design-spring.yaml --params out/mount.yaml` (the set's Treloar-fitted rubber at its
+    600 N preload, coarse mesh) is within 5 % of the C1 and Ap that the main job identified from the
+    rig data: 2.7 % and 0.26 % here (the coarse mesh's discretisation error and the data's noise)."""
+    pytest.importorskip("felupe")
+    _, out = main_job
+    fe = tmp_path / "fe.yaml"
+    res = run(["fe", "chamber", ROOT / "configs/example-design-spring.yaml", "--params", out / "mount.yaml",
+               "--stroke", "2mm", "--mesh", "coarse", "-o", fe])
+    assert res.exit_code == 0, res.stderr
+    drawn, identified = load_params(fe), load_params(out / "mount.yaml")
+    assert drawn.entries["chamber.C1"].provenance != identified.entries["chamber.C1"].provenance
+    for key in ("chamber.C1", "chamber.Ap"):
+        assert drawn.value(key) == pytest.approx(identified.value(key), rel=0.05), key
+    report = (out / "report.md").read_text()
+    assert "## Drawing against this set" in report and "configs/example-design-mount.yaml" in report
