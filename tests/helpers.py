@@ -15,7 +15,7 @@ from hem_cli.core.calibrate import get_value, with_values
 from hem_cli.core.compare import MeasuredSweep
 from hem_cli.core.lp_model import Decoupler, LPParams, closed_form_stiffness, force, rhs
 from hem_cli.core.orbits import periodic_orbit
-from hem_cli.synthetic import EXAMPLE_MOUNT as M, RESISTANCE_CONTACT as RC
+from hem_cli.synthetic import EXAMPLE_MOUNT as M, RESISTANCE_CONTACT as RC, PAPER_MOUNT
 
 # ------------------------------------------------------------------ the stepped test (test_stepped)
 
@@ -108,9 +108,12 @@ def run_sine(path, f, X, cycles, steps):
 
 # ------------------------------------------------------------------ calibration (test_calibrate)
 
-# the example mount without decoupler, with the viscous rubber of the same 4 deg at 10 Hz (so Br can
-# be freed): the DESIGN closed form is its linear model
-TRUE = LPParams(Kr=M["Kr"], Br=M["Br_viscous"], Ap=M["Ap"], C1=M["C1"], C2=M["C2"], Ii=M["Ii"], Ri1=M["Ri1"])
+# PAPER_MOUNT (the example's former truth) without decoupler, with the viscous rubber of the same 4 deg
+# at 10 Hz (so Br can be freed): the DESIGN closed form is its linear model. Its sensitivities are what
+# the calibration tests assert (on the drawing's mount, Ap, C1, Ii, Ri1 freed together leave two, not
+# one, undetermined)
+P = PAPER_MOUNT
+TRUE = LPParams(Kr=P["Kr"], Br=P["Br_viscous"], Ap=P["Ap"], C1=P["C1"], C2=P["C2"], Ii=P["Ii"], Ri1=P["Ri1"])
 FREE4 = ["Kr", "Ap", "Ii", "Ri1"]
 FREQ = np.concatenate([np.geomspace(1, 50, 50), np.geomspace(20, 200, 50)])
 AMP = np.repeat([1e-3, 1e-4], 50)
