@@ -82,20 +82,9 @@ def test_drawing_rows_hold_each_common_scalar_against_the_drawing(tmp_path):
 
 @pytest.fixture(scope="module")
 def design_run(tmp_path_factory):
-    import os
+    from helpers import run_pipeline
 
-    from typer.testing import CliRunner
-
-    from hem_cli.cli import app
-
-    out = tmp_path_factory.mktemp("design") / "design"
-    cwd = os.getcwd()
-    os.chdir(ROOT)
-    try:
-        result = CliRunner().invoke(app, ["pipeline", "configs/example-design.yaml", "--out", str(out)])
-    finally:
-        os.chdir(cwd)
-    return result, out
+    return run_pipeline("configs/example-design.yaml", tmp_path_factory.mktemp("design") / "design")
 
 
 @pytest.mark.slow  # the FE of the spring at its preload (two coarse felupe runs) and the two sweeps
@@ -130,9 +119,10 @@ def test_design_loss_angle_peak_is_a_passenger_car_mounts(design_run):
     grid = np.geomspace(1.0, 50.0, 50)  # the sweep's grid (freq 1:50, points 50, log spacing)
     assert f == pytest.approx(grid, rel=1e-9)
     k = slice(int(np.argmax(phi)) - 1, int(np.argmax(phi)) + 2)  # the peak and its neighbours
-    lib = sweep(lp_params(load_params(out / "mount.yaml")), grid[k], np.array([1e-3]))
-    assert lib.loss_angle.ravel() == pytest.approx(phi[k], abs=1e-6)
-    assert lib.K_dyn.ravel() == pytest.approx(t.get("K_dyn")[k], rel=1e-8)
+    # the same sweep line (the whole grid): the solver's continuation follows it from point to point
+    lib = sweep(lp_params(load_params(out / "mount.yaml")), grid, np.array([1e-3]))
+    assert lib.loss_angle.ravel()[k] == pytest.approx(phi[k], abs=1e-6)
+    assert lib.K_dyn.ravel()[k] == pytest.approx(t.get("K_dyn")[k], rel=1e-8)
 
 
 @pytest.mark.slow

@@ -144,13 +144,13 @@ def test_executors_close_as_context_managers():
 
 
 @pytest.mark.slow  # the five steps of the example chain, and the pipeline to hold them against (about 12 s)
-def test_the_readme_chain_step_by_step_writes_what_the_pipeline_writes(tmp_path, monkeypatch):
-    """The README's notebook example (the python block under "The chain step by step") runs, and
-    its mount.yaml is the pipeline's after the same five steps, byte for byte."""
+def test_the_manuals_chain_step_by_step_writes_what_the_pipeline_writes(tmp_path, monkeypatch):
+    """The manual's notebook example (docs/python-api.md, the python block under "The chain step by
+    step") runs, and its mount.yaml is the pipeline's after the same five steps, byte for byte."""
     import re
 
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    section = text[text.index("### The chain step by step"):]
+    text = (ROOT / "docs" / "python-api.md").read_text(encoding="utf-8")
+    section = text[text.index("## The chain step by step"):]
     block = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     import shutil
 
@@ -158,7 +158,7 @@ def test_the_readme_chain_step_by_step_writes_what_the_pipeline_writes(tmp_path,
         shutil.copytree(ROOT / name, tmp_path / name, ignore=shutil.ignore_patterns("*.py"))
     monkeypatch.chdir(tmp_path)
     scope: dict = {}
-    exec(compile(block, "README.md", "exec"), scope)
+    exec(compile(block, "docs/python-api.md", "exec"), scope)
     assert scope["frame"].shape == (3, 14) and len(scope["measured"].frequency) > 10
     run = hem.pipeline("configs/example-mount.yaml", "out", plots=False)
     assert (tmp_path / "mount.yaml").read_bytes() == run.mount.read_bytes()
