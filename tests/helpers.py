@@ -19,14 +19,22 @@ from hem_cli.synthetic import EXAMPLE_MOUNT as M, RESISTANCE_CONTACT as RC, PAPE
 
 # ------------------------------------------------------------------ the stepped test (test_stepped)
 
-STOP = Decoupler(M["Id"], M["Rd1"], M["Rd2"], M["Ad"], M["gap"], M["E"], M["gamma"], "stop")
-CONTACTS = {"stop": STOP, "resistance": replace(STOP, contact="resistance", **RC),
-            "spring": replace(STOP, contact="spring", E=2e5, gamma=9.0)}
+def _contacts(m):
+    stop = Decoupler(m["Id"], m["Rd1"], m["Rd2"], m["Ad"], m["gap"], m["E"], m["gamma"], "stop")
+    return {"stop": stop, "resistance": replace(stop, contact="resistance", **RC),
+            "spring": replace(stop, contact="spring", E=2e5, gamma=9.0)}
 
 
-def stepped_mount(contact="stop", decoupler=True):
-    return LPParams(M["Kr"], 0.0, M["Ap"], M["C1"], M["C2"], M["Ii"], M["Ri1"], M["Ri2"], loss_factor=M["loss_factor"],
-                    decoupler=CONTACTS[contact] if decoupler else None)
+CONTACTS = _contacts(M)
+STOP = CONTACTS["stop"]
+
+
+def stepped_mount(contact="stop", decoupler=True, mount=None):
+    """The example mount (`mount`, keys as EXAMPLE_MOUNT's, default it) with the hysteretic rubber,
+    the static C1 and each contact law of the plate."""
+    m = M if mount is None else mount
+    return LPParams(m["Kr"], 0.0, m["Ap"], m["C1"], m["C2"], m["Ii"], m["Ri1"], m["Ri2"], loss_factor=m["loss_factor"],
+                    decoupler=_contacts(m)[contact] if decoupler else None)
 
 
 def radau_protocol(p, steps, dwell, measure, start_offset=0.0):
@@ -191,11 +199,12 @@ def results(study, rows):
 # ------------------------------------------------------------------ the example mount as a set file (test_cli_sweep)
 
 
-def example_set(tmp_path):
-    """The example mount's full parameter set (its true values; decoupler at the stop, defaults)."""
+def example_set(tmp_path, mount=None):
+    """The example mount's full parameter set (its true values, the hysteretic rubber, the static
+    C1; decoupler at the stop, defaults); `mount` (keys as EXAMPLE_MOUNT's) another."""
     from hem_cli.synthetic.measured import hysteretic_params
 
-    p = hysteretic_params()
+    p = hysteretic_params(mount)
     d = p.decoupler
     path = tmp_path / "mount.yaml"
     path.write_text(

@@ -54,8 +54,11 @@ def test_example_mount_looks_like_a_hydraulic_mount(main_job):
 
 def test_amplitude_sweep_at_the_loss_angle_peak(main_job):
     """The pipeline's amplitude sweep runs at the first sweep's loss-angle peak over 0.05-2 mm and
-    equals the library's sweep of the written set there; with the stop, Kd rises monotonically
-    (the plate reaches its grids) and every point is centred."""
+    equals the library's sweep of the written set there; every point is centred. With the stop, Kd
+    rises while the plate is free and jumps (by 89 % here) where it reaches its grids (0.19-0.24 mm),
+    and the 2 mm Kd is the largest. Just above the jump Kd dips by 5 % before it rises again (423 ->
+    401 N/mm at 0.24-0.42 mm): the drawing's mount does that (a 300-cycle stepped march from rest,
+    core.stepped, gives the same values within 0.05 %), so Kd is not monotonic there."""
     from hem_cli.core.sweep import sweep
     from hem_cli.params import lp_params
 
@@ -75,15 +78,18 @@ def test_amplitude_sweep_at_the_loss_angle_peak(main_job):
     assert amp.get("amplitude") == pytest.approx(a, rel=1e-9)
     r = sweep(lp_params(load_params(out / "mount.yaml")), [f], a)
     assert amp.get("K_dyn") == pytest.approx(r.K_dyn, rel=1e-8)
-    assert np.all(r.state == "centred") and np.all(np.diff(r.K_dyn) > 0)
+    assert np.all(r.state == "centred")
+    kd = r.K_dyn.ravel()
+    jump = int(np.argmax(np.diff(kd)))  # the plate reaches its grids
+    assert np.all(np.diff(kd[: jump + 1]) > 0) and kd[jump + 1] > 1.5 * kd[jump] and kd[-1] == kd.max()
     assert "Amplitude sweep at the loss-angle peak" in (out / "report.md").read_text()
 
 
 def test_chain_viscous_and_hysteretic_rubber_at_200_hz(main_job, run, tmp_path):
     """The README's three rubbers on the example mount at 0.1 mm (its `hem stiffness` section): the
-    pipeline's chain set gives Kd 222 N/mm, 5.1 deg at 10 Hz and 822 N/mm, 1.9 deg at 200 Hz; the
-    same set made viscous (4 deg at 10 Hz) 223 N/mm, 5.1 deg and 854 N/mm, 22.3 deg; hysteretic
-    223 N/mm, 5.1 deg and 791 N/mm, 1.9 deg. Their K* differ by exactly the rubbers' difference,
+    pipeline's chain set (with the wall's chain it identified) gives Kd 222 N/mm, 5.1 deg at 10 Hz
+    and 1438 N/mm, 15.5 deg at 200 Hz; the same set made viscous (4 deg at 10 Hz) 223 N/mm, 5.1 deg
+    and 1516 N/mm, 26.7 deg; hysteretic 223 N/mm, 5.1 deg and 1407 N/mm, 15.8 deg. Their K* differ by exactly the rubbers' difference,
     K_chain(w) - Kr (1 + j eta) and j (w Br - eta Kr) (the fluid does not feel the rubber)."""
     import math
 
@@ -105,8 +111,8 @@ def test_chain_viscous_and_hysteretic_rubber_at_200_hz(main_job, run, tmp_path):
         rows[name] = read_table(csv)
     kd = {k: np.round(t.get("K_dyn") / 1e3).tolist() for k, t in rows.items()}  # N/mm
     phi = {k: np.round(t.get("loss_angle"), 1).tolist() for k, t in rows.items()}
-    assert kd == {"chain": [222, 822], "viscous": [223, 854], "hysteretic": [223, 791]}
-    assert phi == {"chain": [5.1, 1.9], "viscous": [5.1, 22.3], "hysteretic": [5.1, 1.9]}
+    assert kd == {"chain": [222, 1438], "viscous": [223, 1516], "hysteretic": [223, 1407]}
+    assert phi == {"chain": [5.1, 15.5], "viscous": [5.1, 26.7], "hysteretic": [5.1, 15.8]}
     c, v, h = (load_params(p) for p in (out / "mount.yaml", other["viscous"], other["hysteretic"]))
     eta, kr, br = h.value("rubber.loss_factor"), h.value("rubber.Kr"), v.value("rubber.Br")
     assert eta == pytest.approx(math.tan(math.radians(4)), rel=1e-12) and not c.has("rubber.Br")

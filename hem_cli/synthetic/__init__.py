@@ -14,6 +14,10 @@ within its discretisation error of these), the fluid water-ethylene glycol (1067
   `core.rubber.fit_loss_angle`; `synthetic.measured.true_params`), not the paper's viscous Br
   (whose loss angle grows with frequency) nor the hysteretic loss factor tan 4 deg (no time-domain
   form; kept, `synthetic.measured.hysteretic_params`, for the tests of that form);
+- the chamber wall is made of the spring's rubber, so its stiffness 1/C1 relaxes with the rubber's
+  spectrum: the wall chain k_wj = k_j / (K_inf C1) at the rubber chain's tau_j, what `hem fe chamber`
+  derives from the rubber's chain by default (`core.wall.scaled_chain`; `synthetic.measured.true_wall`),
+  key "wall": "rubber" (None: the static C1);
 - the cage is the physical stop (contact: stop) with its default constants
   (`lp_model.stop_defaults`: E = Ap (1 mm) / C1 / 0.001, gamma = 1).
 `RESISTANCE_CONTACT` holds the constants of the paper's contact form (contact: resistance) that
@@ -42,6 +46,7 @@ EXAMPLE_MOUNT = {
     "Rd2": 4.50457e10,  # N*s^2/m^8
     "Ad": 1.256637e-3,  # m^2
     "gap": 0.75e-3,  # m, half free travel
+    "wall": "rubber",  # the chamber wall's chain: the rubber's, scaled to 1/C1 (None: the static C1)
     "contact": "stop",
     "E": 1.13463e8,  # Pa, the stop's default: Ap (1 mm) / C1 / 0.001
     "gamma": 1.0,  # the stop's damping ratio (critical)
@@ -51,18 +56,18 @@ EXAMPLE_MOUNT = {
 
 # The example mount before it became the drawing's: values near Shangguan & Lu (2006) where the paper
 # prints them (Ks, C1, C2, Ii, Ri1, Id, Rd1), Ap = 8e-3 m^2 (a loss-angle peak near 7 Hz), Ri2 and Rd2
-# large enough to matter at 20-100 kPa. For the tests whose premise needs its regime (a track
+# large enough to matter at 20-100 kPa, a static wall. For the tests whose premise needs its regime (a track
 # resonance, a wall or a quadratic loss that the drawing's mount does not show at the same test).
 PAPER_MOUNT = dict(
     EXAMPLE_MOUNT,
     Ks=2.903e5, Kr=1.4 * 2.903e5,
     Br_viscous=1.4 * 2.903e5 * 0.06992681194351041 / (2 * 3.141592653589793 * 10.0),
     C1=1.6e-10, C2=1.6e-7, Ap=8.0e-3, Ii=1.9084e6, Ri1=1.02e8, Ri2=1.0e11,
-    Id=1.32e4, Rd1=3.8e6, Rd2=5.0e9, Ad=1.0e-3, gap=1.0e-3, E=5.0e7,
+    Id=1.32e4, Rd1=3.8e6, Rd2=5.0e9, Ad=1.0e-3, gap=1.0e-3, E=5.0e7, wall=None,
     fluid_density=1070.0, fluid_viscosity=0.005,
 )
 
 RESISTANCE_CONTACT = {
-    "E": 1.0e8,  # N*s/m^5; Rinf << Rd1 below 0.8 gap, >> Ri1 above 1.2 gap
+    "E": 1.0e8,  # N*s/m^5; Rinf << Rd1 below 0.8 gap, >> Ri1 above 1.2 gap (PAPER_MOUNT's Rd1 and Ri1)
     "gamma": 30.0,
 }
