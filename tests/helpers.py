@@ -213,7 +213,11 @@ def example_set(tmp_path, mount=None):
         f"inertia_track: {{Ii: {p.Ii!r} kg/m^4, Ri1: {p.Ri1!r} N*s/m^5, Ri2: {p.Ri2!r} N*s^2/m^8}}\n"
         f"decoupler: {{Id: {d.Id!r} kg/m^4, Rd1: {d.Rd1!r} N*s/m^5, Rd2: {d.Rd2!r} N*s^2/m^8, Ad: {d.Ad!r} m^2, "
         f"gap: {d.gap!r} m}}\n")
-    return path, p
+    from hem_cli.params import load_params, lp_params
+
+    # the set the file gives: its stop takes the default E = Ap (1 mm) / C1 / 0.001 exactly, where
+    # EXAMPLE_MOUNT's E is that value to 6 digits (2.6e-6 apart: 6e-5 in Kd where the plate closes)
+    return path, lp_params(load_params(path))
 
 
 def run_pipeline(config: str, out):
