@@ -151,6 +151,8 @@ def set_text(p: LPParams) -> str:
         damping = (f"damping: chain\n  chain:\n    K_inf: {{value: {c.K_inf!r}, unit: N/m}}\n"
                    f"    k: {{value: {list(c.k)!r}, unit: N/m}}\n    tau: {{value: {list(c.tau)!r}, unit: s}}\n"
                    f"    frequency: {{value: {c.f_ref!r}, unit: Hz}}")
+    wall = ("" if p.wall is None else f"  C1_chain:\n    k: {{value: {list(p.wall.k)!r}, unit: N/m^5}}\n"
+            f"    tau: {{value: {list(p.wall.tau)!r}, unit: s}}\n")
     return f"""schema: hem.params/1
 mount: {{name: synthetic}}
 rubber:
@@ -160,7 +162,7 @@ chamber:
   C1: {{value: {p.C1!r}, unit: m^5/N}}
   C2: {{value: {p.C2!r}, unit: m^5/N}}
   Ap: {{value: {p.Ap * 1e4!r}, unit: cm^2}}
-inertia_track:
+{wall}inertia_track:
   Ii: {{value: {p.Ii!r}, unit: kg/m^4}}
   Ri1: {{value: {p.Ri1!r}, unit: N*s/m^5}}
 """
