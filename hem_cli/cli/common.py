@@ -20,7 +20,7 @@ import sys
 import traceback
 from enum import Enum
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Callable, Mapping, MutableMapping
 
 import typer
 from typer._click import exceptions as click_errors  # typer 0.29 vendors click (pinned in pyproject)
@@ -125,6 +125,41 @@ class HemGroup(TyperGroup):
             sys.stderr.write(f"hem: internal error: {type(exc).__name__}: {exc}\n")
             sys.stderr.write("hint: run again with --debug for a traceback, and report it\n")
             raise typer.Exit(1) from None
+
+
+class LazyCommands(MutableMapping):
+    """A group's commands, each built when first looked up: `names` maps every command to the
+    module that registers it, `load(module)` gives that module's {name: command} (all of them: a
+    module may register several). Looking a command up builds only its module's commands;
+    iterating (help, "did you mean") builds them all, in the order of `names`."""
+
+    def __init__(self, built: Mapping, names: Mapping[str, str], load: Callable[[str], Mapping]):
+        self._built, self._names, self._load = dict(built), dict(names), load
+
+    def __getitem__(self, name):
+        if name not in self._built and name in self._names:
+            self._built.update(self._load(self._names[name]))
+        return self._built[name]
+
+    def __contains__(self, name) -> bool:
+        return name in self._built or name in self._names
+
+    def __iter__(self):
+        for name in self._names:
+            self[name]
+        yield from [*self._names, *(n for n in self._built if n not in self._names)]
+
+    def __len__(self) -> int:
+        return len(self._names.keys() | self._built.keys())
+
+    def __setitem__(self, name, command):
+        self._built[name] = command
+
+    def __delitem__(self, name):
+        if name not in self:
+            raise KeyError(name)
+        self._built.pop(name, None)
+        self._names.pop(name, None)
 
 
 def is_click_exception(exc: BaseException) -> bool:
