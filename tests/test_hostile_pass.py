@@ -46,7 +46,8 @@ def made(tmp_path_factory):
 
     folder = tmp_path_factory.mktemp("made")
     config = (ROOT / "configs" / "example-mount.yaml").read_text().replace("../data/", f"{DATA}/")
-    config = config.replace("example-mount-base.yaml", str(ROOT / "configs" / "example-mount-base.yaml"))
+    for name in ("example-mount-base.yaml", "example-design-mount.yaml"):  # the base set and the drawing
+        config = config.replace(f" {name}", f" {ROOT / 'configs' / name}")
     config = config.split("sweeps:")[0] + 'sweeps:\n  - {freq: "1:50", points: 4, amplitude: 1mm}\n'
     (folder / "pipeline.yaml").write_text(config)
     r = CliRunner().invoke(app, ["pipeline", str(folder / "pipeline.yaml"), "--out", str(folder / "out"), "--no-plots"])
