@@ -11,10 +11,11 @@ import pytest
 
 from hem_cli.core.calibrate import SteppedModel, calibrate, get_value, with_values
 from hem_cli.core.compare import MeasuredSweep, measured_sweep, noise_floor
+from hem_cli.core.stepped import Protocol
 from hem_cli.core.sweep import sweep
 from hem_cli.params import load_params
 from hem_cli.synthetic import EXAMPLE_MOUNT as M
-from hem_cli.synthetic.measured import generate, stepped_protocol, true_params
+from hem_cli.synthetic.measured import generate, true_params
 
 from conftest import DATA, ROOT, digest
 from helpers import FREE4, TRUE, linear_measured, noisy, off
@@ -22,8 +23,14 @@ from helpers import FREE4, TRUE, linear_measured, noisy, off
 STEPPED_FREE = ["Ii", "Ri1", "C1", "Ap"]
 
 
-def stepped_data():
-    rows = generate(20069, protocol=stepped_protocol())
+# the library test's rig: the example file's stepped test (`stepped_protocol`, 20-cycle dwell, K* over
+# the last 5) with a 10-cycle dwell, K* over the last 4: each stepped evaluation of the fit marches
+# half the cycles (the fit takes ~35 of them); the CLI test below runs the file's own protocol
+RIG = Protocol(direction="up", dwell=10, measure=4)
+
+
+def stepped_data(protocol):
+    rows = generate(20069, protocol=protocol)
     return measured_sweep(rows[:, 0], rows[:, 1], K_dyn=rows[:, 2], loss_angle=rows[:, 3], source="stepped")
 
 
@@ -112,12 +119,14 @@ def test_noise_option(run, tmp_path):
 
 @pytest.mark.slow
 def test_stepped_calibration_recovers_the_truth_from_25_percent_off():
-    """Stepped rig data (20-cycle dwell, 1 % noise): from Ii x1.25, Ri1 x0.75, C1 x1.3, Ap x0.9 the
-    fit reaches the noise floor (rms within 1.5x) and each parameter lands within 3 standard errors."""
+    """Stepped rig data (10-cycle dwell, `RIG`; 1 % and 0.3 deg noise, 50 points): from Ii x1.25,
+    Ri1 x0.75, C1 x1.3, Ap x0.9 the fit reaches the noise floor (rms within 1.5x) and each parameter
+    lands within 3 standard errors (measured: |z| <= 1.6, errors <= 0.6 %). A stepped model 3 % off
+    (K* x 1.03 in SteppedModel) fails it."""
     true = true_params()
     start = with_values(true, {n: f * get_value(true, n) for n, f in zip(STEPPED_FREE, (1.25, 0.75, 1.3, 0.9))})
-    data = stepped_data()
-    r = calibrate(start, data, STEPPED_FREE, model=SteppedModel(data, stepped_protocol()))
+    data = stepped_data(RIG)
+    r = calibrate(start, data, STEPPED_FREE, model=SteppedModel(data, RIG))
     assert r.converged and not r.far_above_noise
     assert r.rms_rel <= 1.5 * r.noise_floor
     for e in r.estimates:
