@@ -69,11 +69,19 @@ SPREAD_MODULES = {"test_calibrate_honest", "test_calibrate", "test_contact", "te
                   "test_orbit_extremes", "test_engine"}
 
 
+def _module(item) -> str:
+    return item.module.__name__.rsplit(".", 1)[-1] if getattr(item, "module", None) else ""
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        module = item.module.__name__.rsplit(".", 1)[-1] if getattr(item, "module", None) else ""
+        module = _module(item)
         if CLI_FIXTURES & set(item.fixturenames) or module in CLI_MODULES or module.startswith("test_cli_"):
             item.add_marker(pytest.mark.cli)
         if module not in SPREAD_MODULES:
             item.add_marker(pytest.mark.xdist_group(module))
+    # xdist (--dist loadgroup) hands out the module groups first (most tests first), then the spread
+    # tests one by one in collection order: the slow spread tests (up to ~1-2 min each) go first, so
+    # that the short ones, not a long one started late on one worker, fill the end of the run
+    items.sort(key=lambda item: not (_module(item) in SPREAD_MODULES and item.get_closest_marker("slow")))
 
