@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import hem_cli.plots
-from hem_cli.plots import IMAGE_FORMATS, figure, grid, png_bytes, save
+from hem_cli.plots import DRAWING_RC, IMAGE_FORMATS, figure, grid, png_bytes, save
 
 
 def _figures(monkeypatch, draw):
@@ -63,7 +63,7 @@ def _check_layout(fig):
 
 
 def test_identification_and_stiffness_figures_keep_their_labels_on_the_figure(monkeypatch, tmp_path):
-    """The 11-panel identification figure of the bundled track records and the stiffness plot."""
+    """The 9-panel identification figure of the bundled track records and the stiffness plot."""
     from conftest import DATA
     from hem_cli.cli import app
 
@@ -80,7 +80,7 @@ def test_identification_and_stiffness_figures_keep_their_labels_on_the_figure(mo
         plot_stiffness(static_stiffness(x, force), x, force, tmp_path / "s.png")
 
     figures = _figures(monkeypatch, draw)
-    assert len(figures) == 3 and len(figures[0].axes) == 11
+    assert len(figures) == 3 and len(figures[0].axes) == 9
     for fig in figures:
         assert fig.get_layout_engine() is None  # laid out by its grid, not by a layout pass
         _check_layout(fig)
@@ -111,6 +111,7 @@ def test_grid_margins_and_gaps_are_the_inches_asked_for():
 def test_png_bytes_are_the_pixels_matplotlib_draws(tmp_path):
     """save() writes the canvas's RGBA pixels: decoded by PIL, equal to matplotlib's own PNG of the
     same figure, with its resolution; a bad image is refused."""
+    import matplotlib
     from PIL import Image
 
     fig = figure(figsize=(3.3, 2.1), dpi=110)
@@ -120,7 +121,8 @@ def test_png_bytes_are_the_pixels_matplotlib_draws(tmp_path):
     ax.set_title("ÄÖ° x")
     save(fig, tmp_path / "ours.png")
     theirs = io.BytesIO()
-    fig.savefig(theirs, format="png")
+    with matplotlib.rc_context(DRAWING_RC):  # the glyphs unhinted, as save draws them
+        fig.savefig(theirs, format="png")
     ours = Image.open(tmp_path / "ours.png")
     assert ours.size == (363, 231) and ours.mode == "RGBA"
     assert np.array_equal(np.asarray(ours), np.asarray(Image.open(theirs)))
