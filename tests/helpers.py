@@ -61,14 +61,14 @@ def radau_protocol(p, steps, dwell, measure, start_offset=0.0):
 # ------------------------------------------------------------------ the sweep against Radau (test_sweep)
 
 
-def reference(p, f, X, y0, cycles):
-    """Radau rtol 1e-10 from the shooting orbit's state; K* over the last cycle, drift of xd."""
+def reference(p, f, X, y0, cycles, rtol=1e-8):
+    """Radau (rtol, atol 1e-6 rtol) from the shooting orbit's state; K* over the last cycle, drift of xd."""
     w = 2 * np.pi * f
     P1 = y0[0]
     state = [P1, -p.C1 * P1 / p.C2, y0[1]] + ([y0[2], y0[3]] if p.decoupler else [])
     T = 1 / f
     sol = solve_ivp(lambda t, y: rhs(p, t, y, X, w), (0, cycles * T), state, method="Radau",
-                    rtol=1e-10, atol=1e-16, dense_output=True)
+                    rtol=rtol, atol=1e-6 * rtol, dense_output=True)
     assert sol.success
     t = (cycles - 1) * T + np.arange(4000) * T / 4000
     Y = sol.sol(t)
