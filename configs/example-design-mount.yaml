@@ -36,11 +36,6 @@ chamber:
   C1: {value: 4.1922211437943485e-11, unit: m^5/N, stderr: 8.998372221350405e-14, provenance: fe-chamber-1}
   C2: {value: 4.1922211437943484e-08, unit: m^5/N, provenance: fe-chamber-1}
   Ap: {value: 0.004611810396612126, unit: m^2, stderr: 3.698211510181745e-06, provenance: fe-chamber-1}
-  C1_chain:
-    k: {value: [2476003030.6033545, 1651324007.3650978, 2070900086.6026556, 2096752706.5239677, 2291519606.2115755, 2461291328.0512867,
-        2557907300.6660957, 2942195168.6030655, 2579097307.648209, 4800077656.013957], unit: N/m^5, provenance: fe-chamber-1}
-    tau: {value: [15.915494309189533, 3.4288893048722975, 0.7387318066696188, 0.15915494309189535, 0.03428889304872297, 0.0073873180666961915,
-        0.0015915494309189533, 0.0003428889304872301, 7.387318066696192e-05, 1.5915494309189534e-05], unit: s, provenance: fe-chamber-1}
 inertia_track:
   Ii: {value: 1051158.0644113026, unit: kg/m^4, stderr: 1471.77021584757, provenance: fe-track-1}
   Ri1: {value: 7406216.637252937, unit: N*s/m^5, stderr: 220425.85483462483, provenance: fe-track-1}
@@ -63,13 +58,12 @@ provenance:
       108 elements, bulk modulus 2 GPa, from the insert held at its static deflection 3.92308 mm carrying 600 N (the preload);
       values are changes from that state (preload from mount.preload); P-V run 0..50 kPa in 5 steps, insert held; C1 least-squares
       line V = C P + V0 over 0..50 kPa; piston run 0..2 mm in 8 steps at zero pressure; Ap = mean of V_r/x_r over |x_r| >=
-      0 mm; C2 = 1000 x C1 of this run; C1_chain: the rubber chain''s 10 branches scaled to this C1 (core.wall.scaled_chain:
-      k_wj = k_j / (K_inf C1), tau_j the rubber''s; the wall''s loss angle the rubber''s, 4 deg at 10 Hz)'
+      0 mm; C2 = 1000 x C1 of this run'
     quality:
       r2: 0.9999815714346223
       nonlinearity: 0.002000260598583365
       C1:
-        source: /tmp/h45/design.partial/mount-fe-pv.csv
+        source: /tmp/h34_d2.partial/mount-fe-pv.csv
         method: line
         r2: 0.9999815714346223
         nonlinearity: 0.002000260598583365
@@ -81,7 +75,7 @@ provenance:
         ratio: 1000.0
         C1: 4.1922211437943485e-11
       Ap:
-        source: /tmp/h45/design.partial/mount-fe-piston.csv
+        source: /tmp/h34_d2.partial/mount-fe-piston.csv
         spread: 0.006492376512791139
         scatter: 8.7253624402397e-06
         trend_p: 1.1259483103426162e-13
@@ -129,11 +123,10 @@ provenance:
       chamber.C1: the stderr is the least-squares slope's over the FE P-V curve, not the discretisation error; run with --convergence
       chamber.C2: C2 = 1000 x C1 of this run (--c2-ratio), no uncertainty
       chamber.Ap: the stderr is the spread of V/x over the FE piston steps, not the discretisation error; run with --convergence
-      chamber.C1_chain: 'the rubber chain''s spectrum scaled to this run''s C1: no uncertainty of its own'
     data:
-    - path: /tmp/h45/design.partial/mount-fe-pv.csv
+    - path: /tmp/h34_d2.partial/mount-fe-pv.csv
       sha256: 16244b7416c193bfa870adf219be23fbdb1e49e6e4056bb5e629b16edcc8d8fd
-    - path: /tmp/h45/design.partial/mount-fe-piston.csv
+    - path: /tmp/h34_d2.partial/mount-fe-piston.csv
       sha256: 3b70c3b16372515c2c762cc122490cee337ee131d641e56eb54132feb949981b
   fe-decoupler-1:
     command: hem fe decoupler configs/example-design-decoupler.yaml --mesh coarse
@@ -241,7 +234,7 @@ provenance:
       rubber.Ks: the stderr is the least-squares slope's over the FE curve (its nonlinearity), not the discretisation error;
         run with --convergence
     data:
-    - path: /tmp/h45/design.partial/mount-fe-stiffness.csv
+    - path: /tmp/h34_d2.partial/mount-fe-stiffness.csv
       sha256: 3f7acaeccece9067198cd8aa76aa00c20ef47b5893afc6b8b8b485b857caabf2
   fe-track-1:
     command: hem fe track configs/example-design-track.yaml --mesh coarse

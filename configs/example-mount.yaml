@@ -3,7 +3,6 @@
 # Paths are relative to this file. Step options are the commands' own options, without "--".
 pipeline: hem.pipeline/1
 params: example-mount-base.yaml
-drawing: example-design-mount.yaml
 steps:
   - fit-ogden:
       uniaxial: ../data/treloar1944_uniaxial.csv
@@ -19,7 +18,6 @@ steps:
       pv: ../data/chamber_pv.csv
       piston: ../data/chamber_piston.csv
       lower-pv: ../data/lower_pv.csv
-      pv-dynamic: ../data/chamber_pv_dynamic.csv   # the wall's chain (it is rubber: it stiffens and damps)
   - identify inertia-track:
       records: [../data/track_level1.csv, ../data/track_level2.csv, ../data/track_level3.csv]
   - identify decoupler:

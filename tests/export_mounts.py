@@ -1,9 +1,7 @@
 """The mounts the export tests use: the example mount (hem_cli.synthetic.EXAMPLE_MOUNT) with each
 contact law and its rubber as the viscous damper that dissipates as much as 4 deg at 10 Hz (the
 exports' tests written for a viscous rubber), and CHAIN, the example mount with its rubber the
-Maxwell chain of 4 deg (hem stiffness's default), as LPParams and as a parameter file. The chamber
-wall is the static C1 here (a viscous rubber has no relaxation spectrum to give the wall; the
-exports with the wall's chain are tests/test_wall_chain.py's)."""
+Maxwell chain of 4 deg (hem stiffness's default), as LPParams and as a parameter file."""
 
 import dataclasses
 import math
@@ -13,7 +11,7 @@ from hem_cli.core.rubber import fit_loss_angle
 from hem_cli.synthetic import EXAMPLE_MOUNT, RESISTANCE_CONTACT
 from hem_cli.synthetic.measured import true_params
 
-_HYSTERETIC = dataclasses.replace(true_params(), Br=0.0, chain=None, loss_factor=EXAMPLE_MOUNT["loss_factor"], wall=None)
+_HYSTERETIC = dataclasses.replace(true_params(), Br=0.0, chain=None, loss_factor=EXAMPLE_MOUNT["loss_factor"])
 EXAMPLE = viscous_equivalent(_HYSTERETIC, 10.0)  # the decoupler at its stop, default constants
 CHAIN = dataclasses.replace(EXAMPLE, Br=0.0, chain=fit_loss_angle(math.radians(4.0), EXAMPLE.Kr, 10.0).chain)
 LAWS = {

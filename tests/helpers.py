@@ -15,26 +15,18 @@ from hem_cli.core.calibrate import get_value, with_values
 from hem_cli.core.compare import MeasuredSweep
 from hem_cli.core.lp_model import Decoupler, LPParams, closed_form_stiffness, force, rhs
 from hem_cli.core.orbits import periodic_orbit
-from hem_cli.synthetic import EXAMPLE_MOUNT as M, RESISTANCE_CONTACT as RC, PAPER_MOUNT
+from hem_cli.synthetic import EXAMPLE_MOUNT as M, RESISTANCE_CONTACT as RC
 
 # ------------------------------------------------------------------ the stepped test (test_stepped)
 
-def _contacts(m):
-    stop = Decoupler(m["Id"], m["Rd1"], m["Rd2"], m["Ad"], m["gap"], m["E"], m["gamma"], "stop")
-    return {"stop": stop, "resistance": replace(stop, contact="resistance", **RC),
-            "spring": replace(stop, contact="spring", E=2e5, gamma=9.0)}
+STOP = Decoupler(M["Id"], M["Rd1"], M["Rd2"], M["Ad"], M["gap"], M["E"], M["gamma"], "stop")
+CONTACTS = {"stop": STOP, "resistance": replace(STOP, contact="resistance", **RC),
+            "spring": replace(STOP, contact="spring", E=2e5, gamma=9.0)}
 
 
-CONTACTS = _contacts(M)
-STOP = CONTACTS["stop"]
-
-
-def stepped_mount(contact="stop", decoupler=True, mount=None):
-    """The example mount (`mount`, keys as EXAMPLE_MOUNT's, default it) with the hysteretic rubber,
-    the static C1 and each contact law of the plate."""
-    m = M if mount is None else mount
-    return LPParams(m["Kr"], 0.0, m["Ap"], m["C1"], m["C2"], m["Ii"], m["Ri1"], m["Ri2"], loss_factor=m["loss_factor"],
-                    decoupler=_contacts(m)[contact] if decoupler else None)
+def stepped_mount(contact="stop", decoupler=True):
+    return LPParams(M["Kr"], 0.0, M["Ap"], M["C1"], M["C2"], M["Ii"], M["Ri1"], M["Ri2"], loss_factor=M["loss_factor"],
+                    decoupler=CONTACTS[contact] if decoupler else None)
 
 
 def radau_protocol(p, steps, dwell, measure, start_offset=0.0):
@@ -118,12 +110,9 @@ def run_sine(path, f, X, cycles, steps, **options):
 
 # ------------------------------------------------------------------ calibration (test_calibrate)
 
-# PAPER_MOUNT (the example's former truth) without decoupler, with the viscous rubber of the same 4 deg
-# at 10 Hz (so Br can be freed): the DESIGN closed form is its linear model. Its sensitivities are what
-# the calibration tests assert (on the drawing's mount, Ap, C1, Ii, Ri1 freed together leave two, not
-# one, undetermined)
-P = PAPER_MOUNT
-TRUE = LPParams(Kr=P["Kr"], Br=P["Br_viscous"], Ap=P["Ap"], C1=P["C1"], C2=P["C2"], Ii=P["Ii"], Ri1=P["Ri1"])
+# the example mount without decoupler, with the viscous rubber of the same 4 deg at 10 Hz (so Br can
+# be freed): the DESIGN closed form is its linear model
+TRUE = LPParams(Kr=M["Kr"], Br=M["Br_viscous"], Ap=M["Ap"], C1=M["C1"], C2=M["C2"], Ii=M["Ii"], Ri1=M["Ri1"])
 FREE4 = ["Kr", "Ap", "Ii", "Ri1"]
 FREQ = np.concatenate([np.geomspace(1, 50, 50), np.geomspace(20, 200, 50)])
 AMP = np.repeat([1e-3, 1e-4], 50)
@@ -151,8 +140,6 @@ def set_text(p: LPParams) -> str:
         damping = (f"damping: chain\n  chain:\n    K_inf: {{value: {c.K_inf!r}, unit: N/m}}\n"
                    f"    k: {{value: {list(c.k)!r}, unit: N/m}}\n    tau: {{value: {list(c.tau)!r}, unit: s}}\n"
                    f"    frequency: {{value: {c.f_ref!r}, unit: Hz}}")
-    wall = ("" if p.wall is None else f"  C1_chain:\n    k: {{value: {list(p.wall.k)!r}, unit: N/m^5}}\n"
-            f"    tau: {{value: {list(p.wall.tau)!r}, unit: s}}\n")
     return f"""schema: hem.params/1
 mount: {{name: synthetic}}
 rubber:
@@ -162,7 +149,7 @@ chamber:
   C1: {{value: {p.C1!r}, unit: m^5/N}}
   C2: {{value: {p.C2!r}, unit: m^5/N}}
   Ap: {{value: {p.Ap * 1e4!r}, unit: cm^2}}
-{wall}inertia_track:
+inertia_track:
   Ii: {{value: {p.Ii!r}, unit: kg/m^4}}
   Ri1: {{value: {p.Ri1!r}, unit: N*s/m^5}}
 """
@@ -201,12 +188,11 @@ def results(study, rows):
 # ------------------------------------------------------------------ the example mount as a set file (test_cli_sweep)
 
 
-def example_set(tmp_path, mount=None):
-    """The example mount's full parameter set (its true values, the hysteretic rubber, the static
-    C1; decoupler at the stop, defaults); `mount` (keys as EXAMPLE_MOUNT's) another."""
+def example_set(tmp_path):
+    """The example mount's full parameter set (its true values; decoupler at the stop, defaults)."""
     from hem_cli.synthetic.measured import hysteretic_params
 
-    p = hysteretic_params(mount)
+    p = hysteretic_params()
     d = p.decoupler
     path = tmp_path / "mount.yaml"
     path.write_text(
@@ -215,11 +201,7 @@ def example_set(tmp_path, mount=None):
         f"inertia_track: {{Ii: {p.Ii!r} kg/m^4, Ri1: {p.Ri1!r} N*s/m^5, Ri2: {p.Ri2!r} N*s^2/m^8}}\n"
         f"decoupler: {{Id: {d.Id!r} kg/m^4, Rd1: {d.Rd1!r} N*s/m^5, Rd2: {d.Rd2!r} N*s^2/m^8, Ad: {d.Ad!r} m^2, "
         f"gap: {d.gap!r} m}}\n")
-    from hem_cli.params import load_params, lp_params
-
-    # the set the file gives: its stop takes the default E = Ap (1 mm) / C1 / 0.001 exactly, where
-    # EXAMPLE_MOUNT's E is that value to 6 digits (2.6e-6 apart: 6e-5 in Kd where the plate closes)
-    return path, lp_params(load_params(path))
+    return path, p
 
 
 def run_pipeline(config: str, out):

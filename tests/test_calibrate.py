@@ -14,7 +14,7 @@ from hem_cli.core.compare import MeasuredSweep
 from hem_cli.core.lp_model import closed_form_stiffness
 from hem_cli.errors import InputError
 from hem_cli.params import parse_params_text
-from hem_cli.synthetic import PAPER_MOUNT as M  # the mount of helpers.TRUE
+from hem_cli.synthetic import EXAMPLE_MOUNT as M
 
 from conftest import digest
 from helpers import AMP, FREE4, FREQ, TRUE, linear_measured, noisy, off, set_text

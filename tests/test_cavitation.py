@@ -12,17 +12,12 @@ from hem_cli.core import lp_model as lm
 from hem_cli.core.cavitation import (ATMOSPHERE, WATER_GLYCOL_VAPOUR_PRESSURE, Cavitation, cavity_pressure,
                                      gas_release)
 from hem_cli.core.sweep import simulate, sweep
-from hem_cli.synthetic import EXAMPLE_MOUNT, PAPER_MOUNT
+from hem_cli.synthetic import EXAMPLE_MOUNT
 from hem_cli.synthetic.family import family
 from hem_cli.synthetic.measured import hysteretic_params
 
 BUBBLE = Cavitation()  # the defaults: 0.1 cm^3 of gas at atmospheric, water-glycol, no preload
-# The mount of these tests: the example's former truth (PAPER_MOUNT, decoupler at its stop) with its
-# rubber hysteretic, whose chamber cavitates deeply where the tests need it (2 mm at 8-10 Hz: track only,
-# P1 down to the vapour pressure; the bubble softens Kd by more than 2 %); on the drawing's mount
-# (EXAMPLE_MOUNT) the track-only orbit at 2 mm, 8 Hz stays at 25 kPa absolute and the bubble softens
-# Kd at 10 Hz by 1.5 %.
-EXAMPLE = hysteretic_params(PAPER_MOUNT)
+EXAMPLE = hysteretic_params()  # the example mount (decoupler at its stop) with its rubber hysteretic
 TRACK_ONLY = replace(EXAMPLE, decoupler=None)
 
 
@@ -185,7 +180,7 @@ def test_stepped_protocol_reads_the_swept_orbit():
 
 
 def _yaml(tmp_path, cavitation, extra=""):
-    m = PAPER_MOUNT  # the mount of these tests (EXAMPLE)
+    m = EXAMPLE_MOUNT
     path = tmp_path / "mount.yaml"
     path.write_text(f"""schema: hem.params/1
 mount: {{name: track-only}}

@@ -12,10 +12,9 @@ from scipy.integrate import solve_ivp
 from hem_cli.core import lp_model as lm
 from hem_cli.core.wall import WallChain, chain_stiffness, default_taus, fit_wall_chain, scaled_chain
 from hem_cli.errors import InputError
-from hem_cli.synthetic import PAPER_MOUNT
 from hem_cli.synthetic.measured import hysteretic_params
 
-EXAMPLE = hysteretic_params(PAPER_MOUNT)  # a mount on which the wall shows at 3 Hz (on the drawing's, by 2e-5)
+EXAMPLE = hysteretic_params()  # the example mount with its rubber hysteretic
 C1 = EXAMPLE.C1
 # a wall that stiffens by 30 % between 1 and 100 Hz: branches at 10 ms and 1 ms of 15 % of 1/C1 each
 WALL = WallChain(k=(0.15 / C1, 0.15 / C1), tau=(1e-2, 1e-3))

@@ -100,8 +100,8 @@ def test_fix_ri2_zero_fits_the_rest(run):
     # with the quadratic loss dropped, Ri1 absorbs it and grows well above the truth
     assert pset.value("inertia_track.Ri1") > 1.3 * EXAMPLE_MOUNT["Ri1"]
     # fixed at the truth (with a unit), the rest comes back within 1 %
-    at_truth = _set(run(["identify", "inertia-track", *paths, "--fix", "Ri2=3.80777e11 N*s^2/m^8"]))
-    assert at_truth.value("inertia_track.Ri2") == 3.80777e11 == EXAMPLE_MOUNT["Ri2"]
+    at_truth = _set(run(["identify", "inertia-track", *paths, "--fix", "Ri2=1e11 N*s^2/m^8"]))
+    assert at_truth.value("inertia_track.Ri2") == 1e11
     for name in ("Ii", "Ri1"):
         assert at_truth.value(f"inertia_track.{name}") == pytest.approx(EXAMPLE_MOUNT[name], rel=0.01)
 
@@ -161,7 +161,7 @@ def flow_from_csv(tmp_path_factory):
 
 def test_flow_from_displacement_recovers_inertia(run, flow_from_csv):
     path, params = flow_from_csv
-    pset = _set(run(["identify", "inertia-track", path, "--flow-from", "x,p1", "--params", params, "--fix", "Ri2=3.80777e11"]))
+    pset = _set(run(["identify", "inertia-track", path, "--flow-from", "x,p1", "--params", params, "--fix", "Ri2=1e11"]))
     assert pset.value("inertia_track.Ii") == pytest.approx(EXAMPLE_MOUNT["Ii"], rel=0.02)
     assert pset.value("inertia_track.Ri1") == pytest.approx(EXAMPLE_MOUNT["Ri1"], rel=0.05)
     assert pset.value("chamber.C1") == EXAMPLE_MOUNT["C1"]  # the input set is kept

@@ -59,7 +59,7 @@ def _record(pset, key):
         ([], {}),
         (["--range", "1:5mm"], {"window": (1e-3, 5e-3)}),
         (["--at", "2mm"], {"at": 2e-3}),
-        (["--at-force", "1000N"], {"at_force": 1000.0}),  # within the example loop (max 1.30 kN)
+        (["--at-force", "2000N"], {"at_force": 2000.0}),
         (["--branch", "unloading"], {"branch": "unloading"}),
     ],
     ids=["default", "range", "at", "at-force", "unloading"],
@@ -171,7 +171,7 @@ def test_one_damping_form_in_the_set(run, ex, tmp_path):
     assert res.exit_code == 0, res.stderr
     hyst = load_params(tmp_path / "h.yaml")
     assert not hyst.has("rubber.Br") and hyst.value("rubber.loss_factor") == pytest.approx(math.tan(math.radians(5)))
-    assert "rubber.Br = 249.8 N*s/m (from stiffness-1) is dropped" in res.stderr
+    assert "rubber.Br = 451.9 N*s/m (from stiffness-1) is dropped" in res.stderr
     back = run(["stiffness", files["fd"], "--damping", "300N*s/m", "--params", tmp_path / "h.yaml",
                 "-o", tmp_path / "b.yaml"])
     assert back.exit_code == 0 and "rubber.loss_factor = 0.08749 (from stiffness-1) is dropped" in back.stderr

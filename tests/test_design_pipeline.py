@@ -136,9 +136,8 @@ def test_design_loss_angle_peak_is_a_passenger_car_mounts(design_run):
 
 @pytest.mark.slow
 def test_the_committed_drawn_set_is_what_the_design_pipeline_writes(design_run):
-    """configs/example-design-mount.yaml (a plan's `drawing:`) holds the design pipeline's values,
-    the chamber wall's chain (`hem fe chamber` derives it from the rubber's) and the rubber's among them."""
+    """configs/example-design-mount.yaml (a plan's `drawing:`) holds the design pipeline's values."""
     _, out = design_run
     made, kept = load_params(out / "mount.yaml"), load_params(DRAWN)
-    for key in LP_KEYS + ("rubber.chain.k", "rubber.chain.tau", "chamber.C1_chain.k", "chamber.C1_chain.tau"):
-        assert np.asarray(kept.value(key)) == pytest.approx(np.asarray(made.value(key)), rel=1e-6), key
+    for key in LP_KEYS:
+        assert kept.value(key) == pytest.approx(made.value(key), rel=1e-6), key

@@ -11,7 +11,7 @@ import pytest
 from hem_cli.core.identify import (Record, decoupler_mass_estimate, flow_from_displacement, identify,
                                    resample_uniform, track_geometry_estimate)
 from hem_cli.errors import InputError
-from hem_cli.synthetic import EXAMPLE_MOUNT, PAPER_MOUNT
+from hem_cli.synthetic import EXAMPLE_MOUNT
 from hem_cli.synthetic import identify as syn
 
 KINDS = ("inertia-track", "decoupler")
@@ -68,18 +68,12 @@ def test_interval_coverage_50_draws(clean, kind):
     assert np.all((rms_z > 0.7) & (rms_z < 1.35)), rms_z
 
 
-# A track whose quadratic loss matters less than the example's (Ri2 |Q| / Ri1 0.08-0.35 at RMS 20/50/100
-# kPa, where the example's is 0.7-3.9 at 1/3/8 kPa): PAPER_MOUNT's.
-PAPER_TRACK_LEVELS = (20e3, 50e3, 100e3)  # Pa, RMS of P1
-
-
-def test_ols_would_be_overconfident():
+def test_ols_would_be_overconfident(clean):
     """The residual autocorrelation is real: iid OLS errors of the same regression are several
-    times smaller than the block errors that pass the coverage test above (on PAPER_MOUNT's track: on the
-    example's track, level 3, Ri1's block error is 2.5 times its OLS error, Ii's 7.9, Ri2's 3.9)."""
+    times smaller than the block errors that pass the coverage test above."""
     from hem_cli.core.identify import _design
 
-    r = noisy(syn.clean_records("inertia-track", mount=PAPER_MOUNT, levels=PAPER_TRACK_LEVELS), 3)[2]
+    r = noisy(clean["inertia-track"], 3)[2]
     res = identify([r], "inertia-track", fit_offset=False, window=0.01)
     a, _ = _design(r.t, r.dp, r.q, r.t[1] - r.t[0], "integral", 50)
     x, y = a[:3].T, a[3]

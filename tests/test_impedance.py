@@ -66,11 +66,7 @@ def test_quadratic_loss_enters_as_its_equivalent_linear_part():
 def test_identify_plot_shows_the_impedance(run, tmp_path):
     """`hem identify --plot`: the figure has the impedance panels (five rows of panels: 1250 px
     high at 100 dpi), and the library's spectrum of a bundled record against its identified
-    model misfits by what the true model's does, within 10 %: the track's under 2 % rms (1.8 % at
-    1 kPa, where the 1 % noise is largest against the signal; 0.4 % at 3 and 8 kPa), the
-    decoupler's under 0.5 %; over 95 % of the lines coherent (the decoupler's 96-99 %, with the true
-    model too: its quadratic resistance moves power between lines, more at the higher levels)."""
-    from hem_cli.synthetic import EXAMPLE_MOUNT as M
+    model misfits by under 1 % rms (0.2-0.7 %), the decoupler's by under 0.5 %."""
     from matplotlib.image import imread
 
     from conftest import DATA
@@ -81,14 +77,11 @@ def test_identify_plot_shows_the_impedance(run, tmp_path):
     png = tmp_path / "track.png"
     assert run(["identify", "inertia-track", *files, "--plot", png, "-o", tmp_path / "m.yaml"]).exit_code == 0
     assert imread(png).shape[0] == 1250
-    for kind, name, limit, truth in (("inertia-track", "track", 0.02, ("Ii", "Ri1", "Ri2")),
-                                     ("decoupler", "decoupler", 0.005, ("Id", "Rd1", "Rd2"))):
+    for kind, name, limit in (("inertia-track", "track", 0.01), ("decoupler", "decoupler", 0.005)):
         recs = [read_record(str(DATA / f"{name}_level{k}.csv"), {}, flow_from=None, pset=None, resample=False)
                 for k in (1, 2, 3)]
         result = identify(recs, kind=kind)
         for rec in recs:
             z = impedance_spectrum(rec.t, rec.dp, rec.q, *(e.value for e in result.estimates),
                                    max_frequency=result.max_frequency)
-            true = impedance_spectrum(rec.t, rec.dp, rec.q, *(M[k] for k in truth), max_frequency=result.max_frequency)
-            assert z.rms_error < limit and z.coherent.mean() > 0.95
-            assert abs(z.rms_error / true.rms_error - 1) < 0.1
+            assert z.rms_error < limit and z.coherent.mean() > 0.99

@@ -79,8 +79,8 @@ def test_pipeline_writes_every_output(linear_pipeline):
     for key in ("rubber.ogden.mu", "rubber.Ks", "rubber.Kr", "rubber.chain.k", "chamber.C1", "chamber.C2", "chamber.Ap",
                 "inertia_track.Ii", "inertia_track.Ri1", "inertia_track.Ri2"):
         assert pset.has(key), key
-    assert abs(pset.value("rubber.Ks") / 1.60476e5 - 1) < 0.01  # EXAMPLE_MOUNT, the truth of the data
-    assert abs(pset.value("inertia_track.Ii") / 1.05085e6 - 1) < 0.05
+    assert abs(pset.value("rubber.Ks") / 2.903e5 - 1) < 0.01
+    assert abs(pset.value("inertia_track.Ii") / 1.9084e6 - 1) < 0.05
 
 
 @pytest.mark.slow

@@ -19,15 +19,13 @@ FREQS = (3.0, 9.0, 20.0)
 def test_recovers_the_stepped_sweep_on_unseen_mounts(contact, seed, k):
     """A record of the stepped test (from rest, states carried over, 2048 samples per period) of a
     family mount (and of the example mount, its rubber a Maxwell chain whose states carry over
-    too, and its wall's): hem rig's K* is the stepped sweep's (converged, check=True) within 0.2 %
-    and 0.1 deg, with commanded columns and with the steps found from x alone. The example's record
-    is marched on 4096 steps a period: at 9 Hz, 1 mm its plate slams into the cage near the loss-angle
-    peak, and a record of 2048 steps reads 0.21 deg low there (4096: 0.0007 deg, 8192: 0.0001 deg)."""
+    too): hem rig's K* is the stepped sweep's (converged, check=True) within 0.2 % and 0.1 deg,
+    with commanded columns and with the steps found from x alone."""
     from hem_cli.synthetic.measured import true_params
 
     p = true_params() if contact == "example" else family(4, contact, seed=seed)[k]
     ref = stepped_sweep(p, FREQS, [1e-3], PROTOCOL)
-    rec = stepped_record(p, FREQS, 1e-3, PROTOCOL, steps_per_period=4096 if contact == "example" else 2048)
+    rec = stepped_record(p, FREQS, 1e-3, PROTOCOL, steps_per_period=2048)
     for commanded in (True, False):
         r = rig_stepped(rec.t, rec.x, rec.F, settle=15, frequency_hz=rec.frequency if commanded else None,
                         amplitude_m=rec.amplitude if commanded else None)

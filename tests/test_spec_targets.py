@@ -8,12 +8,10 @@ import pytest
 
 from hem_cli.core.lp_model import closed_form_stiffness
 from hem_cli.core.spec import extremum
-from hem_cli.synthetic import PAPER_MOUNT
+from hem_cli.synthetic import EXAMPLE_MOUNT
 from hem_cli.synthetic.measured import hysteretic_params, true_params
 
-# linear: a closed form. PAPER_MOUNT's track, whose peak (6.54 Hz) lies between the 50-point grid's
-# points (the drawing's, 19.43 Hz, lies within 1.3 % of one)
-MOUNT = dataclasses.replace(hysteretic_params(PAPER_MOUNT), decoupler=None, Ri2=0.0)
+MOUNT = dataclasses.replace(hysteretic_params(), decoupler=None, Ri2=0.0)  # linear: a closed form
 FINE = np.arange(1.0, 50.0, 0.001)
 
 
@@ -64,11 +62,11 @@ def test_cli_peak_frequency_target(run, tmp_path, target, tolerance, code):
 
 
 def test_cli_notch_frequency_and_bare_tolerance(run, tmp_path):
-    """A Kd notch: the softest point in the band of PAPER_MOUNT's linearised model with the
+    """A Kd notch: the softest point in the band of the example mount's linearised model with the
     paper's viscous rubber (Br of 4 deg at 10 Hz), whose notch is at 12.17 Hz on a 0.001 Hz grid
     (with the mount's own hysteretic rubber Kd falls all through 5-30 Hz: the notch is made by
     the viscous rubber's j w Br)."""
-    full = dataclasses.replace(true_params(PAPER_MOUNT), chain=None, Br=PAPER_MOUNT["Br_viscous"])
+    full = dataclasses.replace(true_params(), chain=None, Br=EXAMPLE_MOUNT["Br_viscous"])
     f = np.geomspace(1, 50, 50)
     K = closed_form_stiffness(full, f, force_linear=True)
     sweep = tmp_path / "s.csv"

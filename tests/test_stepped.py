@@ -9,7 +9,6 @@ import pytest
 from hem_cli.core.stepped import Protocol, stepped_sweep
 from hem_cli.core.sweep import sweep
 from hem_cli.errors import InputError
-from hem_cli.synthetic import PAPER_MOUNT
 from helpers import radau_protocol, stepped_mount as mount
 
 
@@ -42,31 +41,21 @@ def test_stepped_amplitude_sweep_is_one_test_and_equals_radau():
 @pytest.mark.parametrize("X", [1e-3, 1e-4])
 def test_long_dwell_reaches_the_settled_sweep(X):
     """A 100-cycle dwell on the example mount reaches the periodic orbits `sweep` solves for:
-    within 0.03 % in Kd and 0.04 deg, and the measured cycles periodic. The two discretise the
-    plate's impacts differently: at 10 Hz, 1 mm (the plate slams into its cage near the loss-angle
-    peak) Radau of the same protocol (rtol 1e-7, helpers.radau_protocol) puts the march 0.025 deg
-    and the orbit 0.009 deg below and above it, each within its stated 0.1 deg, 0.034 deg apart
-    (the dwell changes nothing: 100, 300 and 1000 cycles give the same reading). At 150 Hz, 0.1 mm
-    the plate stays inside its gap, where its mean position is neutral (the track carries the
-    volume it displaces back): the march ends 0.06 gap off the centre with the centred orbit's K*
-    (within 1e-5), so a state off the centre counts when the plate never meets its cage."""
+    within 0.03 % in Kd and 0.03 deg, and the measured cycles periodic."""
     f = [3.0, 10.0, 40.0, 150.0]
     r = stepped_sweep(mount(), f, [X], Protocol(dwell=100))
     s = sweep(mount(), f, [X])
     np.testing.assert_array_less(np.abs(r.K_dyn / s.K_dyn - 1), 3e-4)
-    np.testing.assert_array_less(np.abs(r.loss_angle - s.loss_angle), 0.04)
-    free = (r.state == "off-centre") & (r.decoupler_contact == 0)
-    assert ((r.state == "centred") | free).all() and (r.residual < 1e-6).all()
+    np.testing.assert_array_less(np.abs(r.loss_angle - s.loss_angle), 0.03)
+    assert (r.state == "centred").all() and (r.residual < 1e-6).all()
 
 
 @pytest.mark.slow
 def test_up_and_down_differ_where_two_stable_states_coexist():
     """Spring contact at 0.1 mm: near 164 Hz the plate's resonance has two stable periodic states;
     a test coming from below stays on the one it was on (Kd ~0.84 kN/mm, 24 deg at 164 Hz) and one
-    coming from above on the other (0.97 kN/mm, 9 deg). Away from it, up and down agree. On
-    PAPER_MOUNT (the example's former truth): the two states are its plate's resonance; the
-    drawing's plate (EXAMPLE_MOUNT) has one state over 150-200 Hz (up and down agree)."""
-    p = mount("spring", mount=PAPER_MOUNT)
+    coming from above on the other (0.97 kN/mm, 9 deg). Away from it, up and down agree."""
+    p = mount("spring")
     f = np.linspace(150, 200, 26)
     proto = dict(dwell=40, measure=5)
     up = stepped_sweep(p, f, [1e-4], Protocol(direction="up", **proto))
@@ -198,11 +187,10 @@ def test_protocol_line_errors_name_file_and_line(tmp_path):
 @pytest.mark.slow
 def test_cli_hysteresis_up_and_down_in_one_plot(run, tmp_path):
     """The spring-contact mount stepped up, then down with the up run overlaid (--measured): the
-    error table shows the branches apart (over 10 deg at the coexisting states), the plot is written.
-    PAPER_MOUNT's, as test_up_and_down_differ_where_two_stable_states_coexist."""
+    error table shows the branches apart (over 10 deg at the coexisting states), the plot is written."""
     from helpers import example_set
 
-    path, _ = example_set(tmp_path, PAPER_MOUNT)
+    path, _ = example_set(tmp_path)
     path.write_text(path.read_text().replace("gap:", "contact: spring, E: 2e5 Pa, gamma: 9, gap:"))
     common = ["--protocol", "stepped", "--freq", "150:200", "--points", "26", "--spacing", "linear",
               "--amplitude", "0.1mm", "--dwell", "40"]

@@ -334,7 +334,7 @@ def test_rubber_dynamics_bad_ks():
 def test_write_examples_roundtrip(tmp_path):
     (path,) = spring.write_examples(tmp_path)
     lines = path.read_text().splitlines()
-    assert lines[0].startswith("# SYNTHETIC") and "seed=" in lines[0] and "160.476 N/mm" in lines[0]
+    assert lines[0].startswith("# SYNTHETIC") and "seed=" in lines[0] and "290.3 N/mm" in lines[0]
     assert lines[1] == "displacement [mm],force [N]"
     data = np.loadtxt(path, delimiter=",", skiprows=2)
     r = static_stiffness(data[:, 0] * 1e-3, data[:, 1])

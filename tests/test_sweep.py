@@ -8,19 +8,13 @@ from hem_cli.core.lp_model import Decoupler, LPParams, closed_form_stiffness, rh
 from hem_cli.core.orbits import OrbitOptions, periodic_orbit
 from hem_cli.core.sweep import simulate, sweep
 from hem_cli.errors import InputError
-from hem_cli.synthetic import PAPER_MOUNT, RESISTANCE_CONTACT as RC
+from hem_cli.synthetic import EXAMPLE_MOUNT as M, RESISTANCE_CONTACT as RC
 from helpers import check_against_reference, reference
 
 F30 = np.geomspace(1, 200, 30)
 
 
-def mount(decoupler=True, linear=False, contact="resistance", M=PAPER_MOUNT):
-    """The example's former mount (PAPER_MOUNT) with the paper's resistance contact: these tests'
-    premises are its regime (RESISTANCE_CONTACT's E is set against its Rd1 and Ri1; the drifting
-    centred orbit at 51.19 Hz, 0.1 mm and the plate held in its cage at 1.5 Hz, 1 mm are that
-    mount's). With the drawing's mount (EXAMPLE_MOUNT) and the soft spring contact, for one, 100 Hz
-    at 0.1 mm is a motion that does not repeat (Radau from rest, 300 cycles: P1's amplitude wanders
-    over 9.2-10.8 kPa cycle to cycle), which the solver reports as not converged."""
+def mount(decoupler=True, linear=False, contact="resistance"):
     d = None
     if decoupler:
         if linear:

@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 from conftest import ROOT
 from export_mounts import CHAIN, write_set
 from hem_cli.core import lp_model as lm
-from hem_cli.core.orbits import OrbitOptions, periodic_orbit
+from hem_cli.core.orbits import periodic_orbit
 from hem_cli.core.rubber import fit_loss_angle
 from hem_cli.core.stepped import Protocol, stepped_sweep
 from hem_cli.core.sweep import sweep
@@ -97,25 +97,17 @@ def _kernel_to_full(p, y):
 def test_kernel_orbit_is_a_periodic_solution_of_radau_on_the_written_equations():
     """The nonlinear mount (the track's Ri2) at 12 Hz, 1 mm: Radau from the
     solver's orbit at t = 0 comes back after a period (1e-5 of each state's scale, P1's for the
-    branch pressures, on a grid of 1024 steps a period), and K* over
-    that period is the solver's (its ktol 1e-3: measured 4e-6). What Radau finds is the orbit's SDIRK2
-    grid: 1.3e-5 on the default 512 steps, 3.3e-6 on 1024, 8e-7 on 2048 (second order), so the
-    closure must fall about fourfold from 512 to 1024 steps."""
+    branch pressures), and K* over
+    that period is the solver's (its ktol 1e-3: measured 4e-6)."""
     p, f, X = TRACK, 12.0, 1e-3
     w = 2 * np.pi * f
-
-    def closure(steps):
-        o = periodic_orbit(p, [f], [X], OrbitOptions(steps_per_period=steps))
-        assert o.converged[0] and o.y0.shape[1] == 4 + len(WALL.k)
-        y0 = _kernel_to_full(p, o.y0[0])
-        scale = np.concatenate([[np.abs(y0[:2]).max()] * 2, o.model.sc[0, 1:4], [o.model.sc[0, 0]] * len(WALL.k)])
-        sol = solve_ivp(_rhs(p, X, w), (0, 1 / f), y0, method="Radau", rtol=1e-9, atol=1e-10 * scale,
-                        dense_output=True, vectorized=True)
-        return o, sol, np.max(np.abs(sol.y[:, -1] - y0) / scale)
-
-    _, _, coarse = closure(512)
-    o, sol, fine = closure(1024)
-    assert fine < 1e-5 and coarse / fine > 3
+    o = periodic_orbit(p, [f], [X])
+    assert o.converged[0] and o.y0.shape[1] == 4 + len(WALL.k)
+    y0 = _kernel_to_full(p, o.y0[0])
+    scale = np.concatenate([[np.abs(y0[:2]).max()] * 2, o.model.sc[0, 1:4], [o.model.sc[0, 0]] * len(WALL.k)])
+    sol = solve_ivp(_rhs(p, X, w), (0, 1 / f), y0, method="Radau", rtol=1e-9, atol=1e-10 * scale, dense_output=True,
+                    vectorized=True)
+    assert np.max(np.abs(sol.y[:, -1] - y0) / scale) < 1e-5
     t = np.linspace(0, 1 / f, 8001)[:-1]
     F = _force(p, t, X, w, sol.sol(t))
     x = X * np.sin(w * t)
@@ -314,11 +306,6 @@ def test_fe_chamber_wall_of_a_rubber_without_a_chain(run, tmp_path):
 
 
 @pytest.mark.slow  # a calibration: sweeps and re-solves of 12 points (about 5 s)
-@pytest.mark.xfail(strict=True, reason=(
-    "a defect of core.calibrate on the drawing's mount: from Ii +10 %, Ri1 -20 % the trf search ends on "
-    "its xtol (33 evaluations) at Ri1 +14 % with a cost of 1.83e-4, where the same data started at the truth "
-    "end at Ri1 -1.5 % with 1.42e-4 (the trust region collapsed); on clean "
-    "data it stops at Ri1 -0.21 % with a stated error of 0.055 %"))
 def test_calibrate_a_mount_with_the_wall():
     """The example mount with the wall chain, its sweep at 1 and 0.1 mm with 0.5 % seeded noise:
     calibrate --free Ii,Ri1 from 10 % and 20 % off recovers both within 3 standard errors (the

@@ -36,7 +36,7 @@ SCHEMA = "hem.pipeline/1"
 TOP_KEYS = ("pipeline", "params", "drawing", "steps", "sweeps", "spec")
 STEP_COMMANDS = ("fit-ogden", "stiffness", "chamber", "identify inertia-track", "identify decoupler", "calibrate",
                  "fe stiffness", "fe chamber", "fe track", "fe decoupler")
-PATH_OPTIONS = {"uniaxial", "biaxial", "shear", "pv", "piston", "lower_pv", "pv_dynamic", "dynamic", "measured", "geometry"}
+PATH_OPTIONS = {"uniaxial", "biaxial", "shear", "pv", "piston", "lower_pv", "measured", "geometry"}
 SWEEP_KEYS = ("freq", "points", "spacing", "amplitude", "linear")
 
 

@@ -2,10 +2,10 @@
 
 Upper chamber P–V: V(P) = a P - b P^2 on a uniform grid P = 0..100 kPa (101 points), mild softening
 (the tangent at 100 kPa is 0.85 a). a is chosen so the least-squares line of the noise-free curve
-over all grid points has slope exactly C1 = EXAMPLE_MOUNT["C1"] (4.07939e4 mm^5/N): "true C1".
+over all grid points has slope exactly C1 = EXAMPLE_MOUNT["C1"] (1.6e5 mm^5/N): "true C1".
 Lower chamber P–V: the same form with 0.97 end tangent, P = 0..2 kPa (81 points), true C2 = EXAMPLE_MOUNT["C2"].
 Piston: V_r(x) = Ap x (1 - 0.3 exp(-(x/x1)^2)), x1 = 0.7 mm, x = -6..6 mm (61 points): Ap(x) = V/x is
-0.7 Ap at x = 0 and Ap within 3e-4 for |x| >= 2 mm; true Ap = EXAMPLE_MOUNT["Ap"] (4.62859e-3 m^2).
+0.7 Ap at x = 0 and Ap within 3e-4 for |x| >= 2 mm; true Ap = EXAMPLE_MOUNT["Ap"] (8e-3 m^2).
 Noise: Gaussian on the volume, standard deviation noise * max |V| (default 1%).
 """
 

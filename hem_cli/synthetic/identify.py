@@ -8,19 +8,18 @@ Gaussian random pressure P1(t) is applied to the upper chamber; the fluid flows 
     P1 - P2   = I dQ/dt + (R1 + R2 |Q|) Q            I [kg/m^4], R1 [N*s/m^5], R2 [N*s^2/m^8]
 
 integrated with a fixed-step RK4 at 1/8 of the sampling interval (P1 known at the half steps), from
-rest, and sampled at `fs` (5 kHz). Truth from EXAMPLE_MOUNT: Ii = 1.05085e6, Ri1 = 7.45379e6,
-Ri2 = 3.80777e11; Id = 4.93095e4, Rd1 = 2.21145e6, Rd2 = 4.50457e10; C2 = 4.07939e-8 m^5/N.
+rest, and sampled at `fs` (5 kHz). Truth from EXAMPLE_MOUNT: Ii = 1.9084e6, Ri1 = 1.02e8,
+Ri2 = 1e11; Id = 1.32e4, Rd1 = 3.8e6, Rd2 = 5e9; C2 = 1.6e-7 m^5/N.
 
 Why these excitation levels: the quadratic term is only identifiable if it matters.
-- Track, band 1-50 Hz, RMS dp 1/3/8 kPa: RMS flow about 1.4/3.5/7.5e-5 m^3/s, so Ri2 |Q| /
-  Ri1 is about 0.72/1.8/3.9 at the RMS flow (printed by `level_summary`); across the
-  three levels R2 matters from 'tens of percent' to dominant, which is what separates R1 from R2
-  (at 20/50/100 kPa the ratio would be 7-20 and Ri1 could not be identified).
-- Decoupler, band 50-500 Hz (not 1-50 Hz): the plate must stay inside its gap, |xd| = |V|/Ad <
-  gap = 0.75 mm, i.e. |V| < 9.4e-7 m^3. At 1-50 Hz a flow large enough for Rd2 to matter (~1e-4 m^3/s)
-  displaces tens of times that volume; at 50-500 Hz the volume is ~1/10 as large for the same flow.
-  RMS dp 0.5/1/2 kPa gives Rd2 |Q| / Rd1 about 0.21/0.40/0.79 at RMS flow (peaks 3-4x) with
-  max |xd| / gap 0.08/0.15/0.44. The contact term (Rinf, Pc) is not simulated: the free plate only.
+- Track, band 1-50 Hz, RMS dp 10/25/50 kPa: RMS flow about 0.6/1.3/2.2e-4 m^3/s, so Ri2 |Q| /
+  Ri1 is about 0.55/1.3/2.2 at the RMS flow (printed by `level_summary`); across the
+  three levels R2 matters from 'tens of percent' to dominant, which is what separates R1 from R2.
+- Decoupler, band 20-200 Hz (not 1-50 Hz): the plate must stay inside its gap, |xd| = |V|/Ad <
+  gap = 1 mm, i.e. |V| < 1e-6 m^3. At 1-50 Hz a flow large enough for Rd2 to matter (~1e-4 m^3/s)
+  displaces tens of times that volume; at 20-200 Hz the volume is ~1/10 as large for the same flow.
+  RMS dp 0.1/0.25/0.5 kPa gives Rd2 |Q| / Rd1 about 0.05/0.12/0.2 at RMS flow (peaks 3-4x) with
+  max |xd| / gap below 0.6. The contact term (Rinf, Pc) is not simulated: the free plate only.
 Noise: independent Gaussian, `noise` (default 1%) of each clean signal's RMS, on p1, p2 and q.
 """
 
@@ -37,14 +36,14 @@ FS = 5000.0  # Hz
 DURATION = 4.0  # s
 TRACK_BAND = (1.0, 50.0)  # Hz
 DECOUPLER_BAND = (50.0, 500.0)  # Hz
-TRACK_LEVELS = (1e3, 3e3, 8e3)  # Pa, RMS of P1
+TRACK_LEVELS = (20e3, 50e3, 100e3)  # Pa, RMS of P1
 DECOUPLER_LEVELS = (500.0, 1000.0, 2000.0)  # Pa, RMS of P1
 SUBSTEPS = 8
 
 
-def truth(kind: str, mount: dict | None = None) -> dict[str, float]:
-    """True (I, R1, R2) of `kind` ("inertia-track" or "decoupler") from `mount` (EXAMPLE_MOUNT), SI."""
-    m = EXAMPLE_MOUNT if mount is None else mount
+def truth(kind: str) -> dict[str, float]:
+    """True (I, R1, R2) of `kind` ("inertia-track" or "decoupler") from EXAMPLE_MOUNT, SI."""
+    m = EXAMPLE_MOUNT
     if kind == "inertia-track":
         return {"Ii": m["Ii"], "Ri1": m["Ri1"], "Ri2": m["Ri2"]}
     if kind == "decoupler":
@@ -79,17 +78,16 @@ def band_limited_noise(n: int, fs: float, band: tuple[float, float], rms: float,
 
 def simulate(kind: str = "inertia-track", level: float | None = None, *, seed: int = 0,
              fs: float = FS, duration: float = DURATION, band: tuple[float, float] | None = None,
-             pressure: np.ndarray | None = None, mount: dict | None = None) -> CleanRecord:
+             pressure: np.ndarray | None = None) -> CleanRecord:
     """Simulate one clean record.
 
     level : float [Pa]  RMS of the random P1 (ignored when `pressure` is given)
     pressure : optional callable-free array of P1 on the fine grid of len n*2*SUBSTEPS ... (None:
         band-limited random pressure, seeded). Mainly for tests (a sine): pass `sine=(amp, freq)`
         through `simulate_sine` instead.
-    mount : the truth, keys as EXAMPLE_MOUNT's (I, R1, R2 of `kind` and C2); None: EXAMPLE_MOUNT
     """
-    m = EXAMPLE_MOUNT if mount is None else mount
-    tr = truth(kind, m)
+    m = EXAMPLE_MOUNT
+    tr = truth(kind)
     inertia, r1, r2 = tr.values()
     band = band or (TRACK_BAND if kind == "inertia-track" else DECOUPLER_BAND)
     n = int(round(duration * fs))
@@ -157,12 +155,10 @@ def add_noise(clean: CleanRecord, rng, noise: float = 0.01) -> dict[str, np.ndar
     return out
 
 
-def clean_records(kind: str, *, seed: int = 0, mount: dict | None = None,
-                  levels: tuple[float, ...] | None = None) -> list[CleanRecord]:
-    """The excitation levels of `kind` (default its three), each with its own seeded random pressure,
-    on `mount` (default EXAMPLE_MOUNT)."""
-    levels = levels or (TRACK_LEVELS if kind == "inertia-track" else DECOUPLER_LEVELS)
-    return [simulate(kind, lv, seed=seed + i, mount=mount) for i, lv in enumerate(levels)]
+def clean_records(kind: str, *, seed: int = 0) -> list[CleanRecord]:
+    """The three excitation levels of `kind`, each with its own seeded random pressure."""
+    levels = TRACK_LEVELS if kind == "inertia-track" else DECOUPLER_LEVELS
+    return [simulate(kind, lv, seed=seed + i) for i, lv in enumerate(levels)]
 
 
 def level_summary(kind: str, *, seed: int = 0) -> list[dict[str, float]]:

@@ -1,7 +1,7 @@
 """A SYNTHETIC "test-rig" dynamic-stiffness sweep of the example mount (for --measured, calibrate).
 
 The nonlinear LP model with the true parameters of EXAMPLE_MOUNT (the rubber a Maxwell chain of
-4 deg, the chamber wall its chain scaled to 1/C1, decoupler with contact: stop), at the two usual test regimes, 1-50 Hz at 1 mm and 20-200 Hz at 0.1 mm peak,
+4 deg, decoupler with contact: stop), at the two usual test regimes, 1-50 Hz at 1 mm and 20-200 Hz at 0.1 mm peak,
 25 log-spaced points each, with seeded measurement noise: 1 % (relative, Gaussian) on Kd and
 0.3 deg on the loss angle. `measured_sweep.csv` is the settled state (`core.sweep`);
 `measured_stepped.csv` a stepped-sine test (`core.stepped`, STEPPED: up, 20-cycle dwell, K* over
@@ -28,52 +28,33 @@ def stepped_protocol():
     return Protocol(direction="up", dwell=20, measure=5)
 
 
-def true_chain(mount: dict | None = None):
-    """The example rubber's Maxwell chain: 4 deg, |K*| = Kr at 10 Hz (`core.rubber.fit_loss_angle`);
-    `mount` (keys as EXAMPLE_MOUNT's, default it) gives Kr."""
+def true_chain():
+    """The example rubber's Maxwell chain: 4 deg, |K*| = Kr at 10 Hz (`core.rubber.fit_loss_angle`)."""
     import math
 
     from hem_cli.core.rubber import fit_loss_angle
 
-    m = EXAMPLE_MOUNT if mount is None else mount
+    m = EXAMPLE_MOUNT
     return fit_loss_angle(math.radians(m["loss_angle_rubber_deg"]), m["Kr"], m["chain_frequency"]).chain
 
 
-def true_wall(mount: dict | None = None):
-    """The chamber wall's chain of `mount` (keys as EXAMPLE_MOUNT's, default it): with "wall":
-    "rubber" the rubber chain's (`true_chain`) scaled to 1/C1 (`core.wall.scaled_chain`, what `hem fe
-    chamber` derives), else None (the static C1)."""
-    from hem_cli.core.wall import scaled_chain
-
-    m = EXAMPLE_MOUNT if mount is None else mount
-    if m.get("wall") is None:
-        return None
-    if m["wall"] != "rubber":
-        raise ValueError(f"wall: expected 'rubber' or None, got {m['wall']!r}")
-    chain = true_chain(m)
-    return scaled_chain(m["C1"], chain.K_inf, chain.k, chain.tau)
-
-
-def hysteretic_params(mount: dict | None = None):
+def hysteretic_params():
     """The example mount with its rubber hysteretic (loss factor tan 4 deg): its truth before the
-    chain, for the tests of that form, with the static C1 (a hysteretic rubber has no relaxation
-    spectrum for the wall: `hem fe chamber` keeps the static C1 for it too); `mount` (keys as
-    EXAMPLE_MOUNT's, default it) another set."""
+    chain, for the tests of that form."""
     from hem_cli.core.lp_model import Decoupler, LPParams
 
-    m = EXAMPLE_MOUNT if mount is None else mount
+    m = EXAMPLE_MOUNT
     return LPParams(Kr=m["Kr"], Br=0.0, loss_factor=m["loss_factor"], Ap=m["Ap"], C1=m["C1"], C2=m["C2"], Ii=m["Ii"],
                     Ri1=m["Ri1"], Ri2=m["Ri2"],
                     decoupler=Decoupler(Id=m["Id"], Rd1=m["Rd1"], Rd2=m["Rd2"], Ad=m["Ad"], gap=m["gap"], E=m["E"],
                                         gamma=m["gamma"], contact=m["contact"]))
 
 
-def true_params(mount: dict | None = None):
-    """The example mount's truth: its rubber the Maxwell chain of 4 deg (`true_chain`), its chamber
-    wall `true_wall`; `mount` as in `hysteretic_params`."""
+def true_params():
+    """The example mount's truth: its rubber the Maxwell chain of 4 deg (`true_chain`)."""
     from dataclasses import replace
 
-    return replace(hysteretic_params(mount), loss_factor=None, chain=true_chain(mount), wall=true_wall(mount))
+    return replace(hysteretic_params(), loss_factor=None, chain=true_chain())
 
 
 def generate(seed: int = SEED, kd_noise: float = 0.01, phase_noise_deg: float = 0.3, protocol=None, params=None):

@@ -36,19 +36,15 @@ class RigRecord:
 
 def stepped_record(params: LPParams, frequencies_hz, amplitude_m: float, protocol: Protocol = Protocol(), *,
                    steps_per_period: int = 512, noise_x: float = 0.0, noise_F: float = 0.0,
-                   seed: int = 0, substeps: int = 1) -> RigRecord:
+                   seed: int = 0) -> RigRecord:
     """The stepped test of one amplitude through `frequencies_hz` (in the protocol's direction),
-    `steps_per_period` samples a period, marched on `substeps` integration steps a sample (the step
-    junctions sampled once, as the next step's start); noise_x [m] and noise_F [N] standard
-    deviations of the added noise (seeded)."""
+    one sample per integration step (the step junctions sampled once, as the next step's start);
+    noise_x [m] and noise_F [N] standard deviations of the added noise (seeded)."""
     validate_params(params)
     f = np.sort(np.asarray(frequencies_hz, float))
     if protocol.direction == "down":
         f = f[::-1]
-    S = int(substeps)
-    if S < 1:
-        raise InputError(f"substeps = {substeps} must be a positive integer")
-    N = int(steps_per_period) * S
+    N = int(steps_per_period)
     mod = OrbitModel(params, f, np.full(f.size, float(amplitude_m)))
     y = np.zeros((1, mod.ny))
     if mod.d is not None:
@@ -75,7 +71,7 @@ def stepped_record(params: LPParams, frequencies_hz, amplitude_m: float, protoco
             Fs -= ((k * (u - zs.imag))[None, :] * np.exp(-tl[:, None] / tau[None, :])).sum(axis=1)
             _, ue = chain_transient(chain, u[None, :], mod.X[i:i + 1], mod.w[i:i + 1], [0.0], [tl[-1]], 0)
             u = ue[0]
-        parts.append((t0 + tl[:-1:S], mod.X[i] * np.sin(mod.w[i] * tl[:-1:S]), Fs[:-1:S], np.full(n // S, f[i])))
+        parts.append((t0 + tl[:-1], mod.X[i] * np.sin(mod.w[i] * tl[:-1]), Fs[:-1], np.full(n, f[i])))
         y = np.ascontiguousarray(REC[0, -1][None, :])
         t0 += tl[-1]
     t, x, F, fr = (np.concatenate(v) for v in zip(*parts))
@@ -89,25 +85,23 @@ def stepped_record(params: LPParams, frequencies_hz, amplitude_m: float, protoco
 EXAMPLE_SEED = 20321
 EXAMPLE_FREQUENCIES = (2.0, 5.0, 10.0, 20.0, 40.0)  # Hz, stepped up at 1 mm
 EXAMPLE_STEPS = 128  # samples per period
-EXAMPLE_SUBSTEPS = 16  # integration steps a sample: the wall's and the plate's fast states resolved
 
 
 def write_examples(directory) -> list:
     """data/rig_stepped.csv: the stepped test (up, dwell 20) of EXAMPLE_MOUNT at 1 mm through
-    EXAMPLE_FREQUENCIES, 128 samples per period (marched on 16 steps a sample), noise 0.5 um on x and
-    0.5 N on F (seeded); no commanded columns, so `hem rig` finds the steps itself."""
+    EXAMPLE_FREQUENCIES, 128 samples per period, noise 0.5 um on x and 0.5 N on F (seeded); no
+    commanded columns, so `hem rig` finds the steps itself."""
     from pathlib import Path
 
     from hem_cli.synthetic.measured import true_params
 
     protocol = Protocol(dwell=20, measure=5)
     rec = stepped_record(true_params(), EXAMPLE_FREQUENCIES, 1e-3, protocol, steps_per_period=EXAMPLE_STEPS,
-                         noise_x=0.5e-6, noise_F=0.5, seed=EXAMPLE_SEED, substeps=EXAMPLE_SUBSTEPS)
+                         noise_x=0.5e-6, noise_F=0.5, seed=EXAMPLE_SEED)
     path = Path(directory) / "rig_stepped.csv"
     lines = [f"# SYNTHETIC rig record: hem_cli.synthetic.rig_record.stepped_record(seed={EXAMPLE_SEED}), true "
              f"EXAMPLE_MOUNT parameters, {protocol.describe()}, 1 mm at "
-             f"{', '.join(f'{f:g}' for f in EXAMPLE_FREQUENCIES)} Hz, {EXAMPLE_STEPS} samples per period "
-             f"(marched on {EXAMPLE_SUBSTEPS} steps a sample), "
+             f"{', '.join(f'{f:g}' for f in EXAMPLE_FREQUENCIES)} Hz, {EXAMPLE_STEPS} samples per period, "
              "noise 0.5 um on x and 0.5 N on F",
              "time [s],displacement [mm],force [N]"]
     lines += [f"{t:.9g},{x * 1e3:.6g},{F:.6g}" for t, x, F in zip(rec.t, rec.x, rec.F)]

@@ -2,7 +2,7 @@
 `hem stiffness --dynamic`.
 
 The truth is the example rubber's Maxwell chain (`synthetic.measured.true_chain`: a constant 4 deg
-loss angle, |K*| = Kr = 1.4 Ks at 10 Hz), at 20 log-spaced frequencies 1-200 Hz and three
+loss angle, |K*| = Kr = 406.42 N/mm at 10 Hz), at 20 log-spaced frequencies 1-200 Hz and three
 amplitudes (0.1, 0.5, 1 mm; the chain does not depend on amplitude), with seeded noise: 1 %
 (relative, Gaussian) on Kd and 0.1 deg on the loss angle.
 """
@@ -12,8 +12,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-
-from hem_cli.synthetic import EXAMPLE_MOUNT
 
 SEED = 20070
 FREQUENCIES = np.geomspace(1.0, 200.0, 20)  # [Hz]
@@ -38,7 +36,7 @@ def write_examples(directory) -> list[Path]:
     """Write `rubber_dynamic.csv` into `directory`; return the paths."""
     path = Path(directory) / "rubber_dynamic.csv"
     lines = [f"# SYNTHETIC dynamic test of the rubber spring alone: hem_cli.synthetic.rubber.generate_dynamic(seed={SEED}), "
-             f"true rubber the Maxwell chain of 4 deg with |K*| = {EXAMPLE_MOUNT['Kr'] / 1e3:.5g} N/mm at 10 Hz (synthetic.measured.true_chain), "
+             "true rubber the Maxwell chain of 4 deg with |K*| = 406.42 N/mm at 10 Hz (synthetic.measured.true_chain), "
              "noise 1% on Kd and 0.1 deg on the loss angle",
              "frequency [Hz],amplitude [mm],K_dyn [N/mm],loss_angle [deg]"]
     lines += [f"{f:.6g},{a * 1e3:g},{kd / 1e3:.6g},{phi:.4f}" for f, a, kd, phi in generate_dynamic()]

@@ -3,7 +3,7 @@
 Loading branch (noise-free):  F_L(x) = k1 x + k3 x^3, x = 0..X (X = 8 mm, uniform grid),
 with mild progressive stiffening: the tangent at X is 1.25 k1, i.e. k3 = 0.25 k1 / (3 X^2).
 k1 is chosen so that the least-squares line of the noise-free loading branch over all its grid
-points has slope exactly Ks = EXAMPLE_MOUNT["Ks"] (160.476 N/mm): that is what "true Ks" means.
+points has slope exactly Ks = EXAMPLE_MOUNT["Ks"] (290.3 N/mm): that is what "true Ks" means.
 Unloading branch: F_U(x) = F_L(x) - 4 H (x/X)(1 - x/X), x = X..0, so the loop encloses
 energy (2/3) H X [J] and the largest force gap is H at x = X/2.
 Noise: Gaussian on the force, standard deviation noise * max F_L (default 1%); displacement exact.
