@@ -16,7 +16,7 @@ from hem_cli.core import orbits as S
 from hem_cli.core.lp_model import _contact, stop_defaults
 from hem_cli.core.orbits import periodic_orbit
 from hem_cli.core.sweep import STATES, simulate, sweep
-from hem_cli.synthetic import PAPER_MOUNT, RESISTANCE_CONTACT
+from hem_cli.synthetic import RESISTANCE_CONTACT
 from hem_cli.synthetic.family import family
 from hem_cli.synthetic.measured import hysteretic_params
 
@@ -132,21 +132,15 @@ def test_stop_orbits_against_radau():
 def test_amplitude_dependence_is_monotonic_and_continuous():
     """10 Hz, 0.05-2 mm in steps of 10 %: all centred, Kd rises monotonically from the free plate's
     407 N/mm to the stopped plate's 856 N/mm; the steepest step (the plate starting to reach its
-    stop, 0.2-0.4 mm) is 8.6 %. With the resistance law the same sweep jumps (407 -> 879 -> 593).
-    On the former example mount (PAPER_MOUNT): the drawing's mount closes its plate with a jump
-    between two coexisting states near 10 Hz (docs/commands/sweep-simulate.md), where a smooth
-    rise is not its behaviour."""
-    paper = hysteretic_params(PAPER_MOUNT)
-    resistance = dataclasses.replace(paper, decoupler=dataclasses.replace(
-        paper.decoupler, contact="resistance", **RESISTANCE_CONTACT))
+    stop, 0.2-0.4 mm) is 8.6 %. With the resistance law the same sweep jumps (407 -> 879 -> 593)."""
     a = np.geomspace(0.05e-3, 2e-3, 40)
-    r = sweep(paper, [10.0], a)
+    r = sweep(EXAMPLE, [10.0], a)
     kd = r.K_dyn
     assert r.converged.all() and np.all(r.state == "centred")
     assert np.all(np.diff(kd) > -1e-3 * kd[1:])  # rises, then levels off (-0.02 % at 2 mm)
     assert np.max(np.abs(np.diff(kd)) / kd[:-1]) < 0.1
     assert kd[0] / 1e3 == pytest.approx(407, abs=2) and kd[-1] / 1e3 == pytest.approx(856, abs=5)
-    rr = sweep(resistance, [10.0], a[::4])
+    rr = sweep(RESISTANCE, [10.0], a[::4])
     assert np.max(np.abs(np.diff(rr.K_dyn)) / rr.K_dyn[:-1]) > 0.3
 
 
